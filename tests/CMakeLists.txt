@@ -1,0 +1,27 @@
+# One test program per library: tests/<lib>/*_test.cc. Each file is one unit.
+# gtest_discover_tests registers every TEST with CTest, so `ctest -L <lib>`
+# or `-R` picks subsets; slow tests carry the `slow` label through their name
+# prefix (e.g. `TEST(Slow...)`) and run too unless excluded with `-LE slow`.
+set(TOM_TEST_LIBS
+  sim tom_sim
+  sps tom_sps
+  coordinator tom_coordinator
+  workers tom_workers)
+list(LENGTH TOM_TEST_LIBS n)
+math(EXPR last "${n} - 1")
+foreach(i RANGE 0 ${last} 2)
+  math(EXPR j "${i} + 1")
+  list(GET TOM_TEST_LIBS ${i} dir)
+  list(GET TOM_TEST_LIBS ${j} lib)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
+  if(sources AND TARGET ${lib})
+    add_executable(${dir}_tests ${sources})
+    target_link_libraries(${dir}_tests PRIVATE ${lib} tom_warnings GTest::gtest GTest::gtest_main)
+    target_compile_definitions(${dir}_tests PRIVATE
+      TOM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      TOM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+    gtest_discover_tests(${dir}_tests
+      PROPERTIES LABELS ${dir}
+      DISCOVERY_TIMEOUT 60)
+  endif()
+endforeach()

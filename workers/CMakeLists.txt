@@ -1,0 +1,21 @@
+# The DDS layer, the planner and trainer workers, and the tomsweep CLI.
+# Every workers/*.cc except main.cc goes into tom_workers.
+file(GLOB TOM_WORKERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+list(REMOVE_ITEM TOM_WORKERS_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+add_library(tom_workers ${TOM_WORKERS_SOURCES})
+target_include_directories(tom_workers PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tom_workers
+  PUBLIC tom_sim CLI11::CLI11 spdlog::spdlog
+  PRIVATE tom_warnings OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+foreach(lib tom_sps tom_coordinator tom_idl)
+  if(TARGET ${lib})
+    target_link_libraries(tom_workers PUBLIC ${lib})
+  endif()
+endforeach()
+if(TARGET tom_idl)
+  find_package(CycloneDDS REQUIRED)
+  target_link_libraries(tom_workers PUBLIC CycloneDDS::ddsc)
+endif()
+
+add_executable(tomsweep main.cc)
+target_link_libraries(tomsweep PRIVATE tom_workers tom_warnings)

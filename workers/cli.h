@@ -1,0 +1,13 @@
+// Subcommand registration for the tomsweep CLI. Each add_*_commands() adds its
+// subcommands to `app`; their callbacks run the command inside App::parse and
+// report bad input by throwing tom::sim::InputError (exit 2 in main).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace tom::workers {
+
+// plan, inspect, render (sim/).
+void add_sim_commands(CLI::App& app);
+
+}  // namespace tom::workers

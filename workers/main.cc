@@ -1,0 +1,30 @@
+// tomsweep: one CLI over the five libraries. Exit 0 on success, 2 on bad input
+// (with a message that says what and where), 1 on a runtime failure.
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "sim/error.h"
+#include "workers/cli.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"tomsweep: distributed Theory-of-Mind experiment sweeps over DDS"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "tomsweep 0.1.0");
+  tom::workers::add_sim_commands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);  // prints help or the parse error
+    return rc == 0 ? 0 : 2;
+  } catch (const tom::sim::InputError& e) {
+    std::fprintf(stderr, "tomsweep: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tomsweep: failure: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
