@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "sim/episode.h"
 #include "sim/map.h"
 #include "sim/planner.h"
@@ -22,11 +24,11 @@ Split parse_split(const std::string& name);  // throws InputError
 struct DatasetSettings {
   MapSettings map;
   ViewSettings view;
-  PlannerSettings planner;    // planner.simulations is ignored: see `simulations`
+  PlannerSettings planner;  // planner.simulations is ignored: see `simulations`
   EpisodeSettings episode;
-  int maps = 10;              // number of maps in the set
-  int trajectories = 30;      // per map and per simulation count
-  uint64_t seed = 1;          // the map set's seed
+  int maps = 10;          // number of maps in the set
+  int trajectories = 30;  // per map and per simulation count
+  uint64_t seed = 1;      // the map set's seed
   Split split = Split::kTrain;
   std::vector<int> simulations = {250};  // one block of trajectories per count
   bool own = true;  // false: observed from another agent, beliefs unknown (not stored)
@@ -42,6 +44,12 @@ struct Dataset {
   std::vector<Trajectory> trajectories;
   bool has_beliefs() const { return settings.own; }
 };
+
+// Settings as JSON (the file header's "settings" object) and back. from_json
+// fills defaults for absent keys and throws InputError naming `where` and the
+// key for a wrong type, an unknown key or a bad value.
+nlohmann::json settings_to_json(const DatasetSettings& s);
+DatasetSettings settings_from_json(const nlohmann::json& j, const std::string& where);
 
 // Seed of map `index` of a set (derived from the set's seed and split).
 uint64_t map_seed(const DatasetSettings& s, int index);

@@ -21,10 +21,10 @@ void validate(const EpisodeSettings& s);
 
 // One recorded episode. T = actions.size().
 struct Trajectory {
-  uint32_t map = 0;            // index into Dataset::maps
-  uint32_t simulations = 0;    // the planner's simulations per step
-  int32_t target = -1;         // target cell
-  bool reached = false;        // true: stood on the target; false: capped
+  uint32_t map = 0;                // index into Dataset::maps
+  uint32_t simulations = 0;        // the planner's simulations per step
+  int32_t target = -1;             // target cell
+  bool reached = false;            // true: stood on the target; false: capped
   std::vector<int16_t> positions;  // p_0..p_T
   std::vector<uint8_t> actions;    // a_0..a_{T-1}
   std::vector<uint8_t> seen;       // seen[t] = 1 if the target was seen at some step <= t
@@ -32,7 +32,9 @@ struct Trajectory {
                                    // empty for another agent's trajectory (beliefs unknown)
   int steps() const { return static_cast<int>(actions.size()); }
   // Belief at step t, `cells` floats.
-  const float* belief(int t, int cells) const { return beliefs.data() + static_cast<size_t>(t) * cells; }
+  const float* belief(int t, int cells) const {
+    return beliefs.data() + static_cast<size_t>(t) * cells;
+  }
 };
 
 // Runs one episode from `start` to `target` (distinct free cells) with all

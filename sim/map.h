@@ -67,7 +67,9 @@ class Map {
 
   // Returns the cell reached from `cell` by `action` (the same cell if the
   // destination is a wall). A diagonal move needs only its destination free.
-  int step(int cell, int action) const { return next_[static_cast<size_t>(cell) * kNumActions + action]; }
+  int step(int cell, int action) const {
+    return next_[static_cast<size_t>(cell) * kNumActions + action];
+  }
   // True if `action` from `cell` changes the position, or is kStay.
   bool useful(int cell, int action) const { return action == kStay || step(cell, action) != cell; }
 
@@ -75,7 +77,9 @@ class Map {
   int distance(int from, int to) const { return dist_[static_cast<size_t>(to) * cells() + from]; }
   // Bit mask over actions (bit a set) of the moves from `from` that reduce the
   // distance to `to` by one. Zero when from == to.
-  uint16_t toward_mask(int from, int to) const { return toward_[static_cast<size_t>(to) * cells() + from]; }
+  uint16_t toward_mask(int from, int to) const {
+    return toward_[static_cast<size_t>(to) * cells() + from];
+  }
 
   // True if every free cell reaches every other.
   bool connected() const;
@@ -88,9 +92,9 @@ class Map {
   int height_ = 0;
   std::vector<uint8_t> walls_;
   std::vector<int> free_;
-  std::vector<int> next_;        // cells * kNumActions
-  std::vector<int16_t> dist_;    // [to][from]
-  std::vector<uint16_t> toward_; // [to][from]
+  std::vector<int> next_;         // cells * kNumActions
+  std::vector<int16_t> dist_;     // [to][from]
+  std::vector<uint16_t> toward_;  // [to][from]
 };
 
 // Generates map `seed` under `settings` (SPEC §1): border walls, 2–6 wall

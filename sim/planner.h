@@ -64,7 +64,7 @@ class Pomcp {
  private:
   struct ActionNode {
     int32_t visits = 0;
-    double value = 0.0;   // running mean return
+    double value = 0.0;        // running mean return
     int32_t first_child = -1;  // edge list of observation -> history node
   };
   struct HistNode {
@@ -90,7 +90,9 @@ class Pomcp {
   std::vector<HistNode> hist_;
   std::vector<ActionNode> act_;
   std::vector<Edge> edges_;
-  std::vector<double> cdf_;
+  std::vector<int> support_;     // cells with belief > 0 at the root
+  std::vector<double> cdf_;      // cumulative belief over support_
+  std::vector<uint16_t> legal_;  // per cell: mask of actions that move, plus kStay
   int32_t root_ = -1;
 };
 

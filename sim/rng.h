@@ -63,7 +63,9 @@ class Rng {
   }
 
   // Returns an integer uniform in [lo, hi] (inclusive); requires lo <= hi.
-  int range(int lo, int hi) { return lo + static_cast<int>(below(static_cast<uint32_t>(hi - lo + 1))); }
+  int range(int lo, int hi) {
+    return lo + static_cast<int>(below(static_cast<uint32_t>(hi - lo + 1)));
+  }
 
   // Returns a double uniform in [0, 1) with 53 random bits.
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
