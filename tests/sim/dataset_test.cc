@@ -1,0 +1,171 @@
+#include "sim/dataset.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/error.h"
+#include "sim/rng.h"
+#include "sim/stats.h"
+
+namespace tom::sim {
+namespace {
+
+DatasetSettings small() {
+  DatasetSettings s;
+  s.maps = 3;
+  s.trajectories = 4;
+  s.seed = 12;
+  return s;
+}
+
+std::string temp_path(const std::string& name) {
+  return (testing::TempDir() + "/tomsweep_" + name);
+}
+
+TEST(Dataset, HoldsMapsTimesTrajectoriesInMapOrder) {
+  DatasetSettings s = small();
+  s.simulations = {250, 25};
+  Dataset d = generate_dataset(s, 1);
+  ASSERT_EQ(d.maps.size(), 3u);
+  ASSERT_EQ(d.trajectories.size(), 24u);
+  EXPECT_EQ(d.trajectories[0].map, 0u);
+  EXPECT_EQ(d.trajectories[0].simulations, 250u);
+  EXPECT_EQ(d.trajectories[4].simulations, 25u);
+  EXPECT_EQ(d.trajectories[23].map, 2u);
+  // Actors of both simulation counts face the same start and target.
+  EXPECT_EQ(d.trajectories[0].target, d.trajectories[4].target);
+  EXPECT_EQ(d.trajectories[0].positions.front(), d.trajectories[4].positions.front());
+}
+
+TEST(Dataset, SameSeedGivesTheSameBytesForOneAndTwoThreads) {
+  DatasetSettings s = small();
+  s.maps = 4;
+  EXPECT_EQ(encode_dataset(generate_dataset(s, 1)), encode_dataset(generate_dataset(s, 2)));
+}
+
+TEST(Dataset, MapSetsNestAndTestMapsDifferFromTrainMaps) {
+  DatasetSettings a = small(), b = small();
+  b.maps = 5;
+  Dataset da = generate_dataset(a, 1), db = generate_dataset(b, 1);
+  for (int i = 0; i < a.maps; ++i) EXPECT_EQ(da.maps[i].walls(), db.maps[i].walls());
+  DatasetSettings t = small();
+  t.split = Split::kTest;
+  Dataset dt = generate_dataset(t, 1);
+  for (int i = 0; i < t.maps; ++i) EXPECT_NE(map_seed(t, i), map_seed(a, i));
+  EXPECT_NE(dt.maps[0].walls(), da.maps[0].walls());
+}
+
+TEST(Dataset, RoundTripsThroughAFile) {
+  Dataset d = generate_dataset(small(), 2);
+  const std::string path = temp_path("roundtrip.tsds");
+  write_dataset(d, path);
+  Dataset r = read_dataset(path);
+  EXPECT_EQ(encode_dataset(r), encode_dataset(d));
+  EXPECT_EQ(settings_to_json(r.settings), settings_to_json(d.settings));
+  ASSERT_EQ(r.trajectories.size(), d.trajectories.size());
+  EXPECT_EQ(r.trajectories[5].beliefs, d.trajectories[5].beliefs);
+  std::remove(path.c_str());
+}
+
+TEST(Dataset, OtherAgentDatasetsStoreNoBeliefs) {
+  DatasetSettings s = small();
+  s.own = false;
+  Dataset d = generate_dataset(s, 1);
+  EXPECT_FALSE(d.has_beliefs());
+  for (const auto& t : d.trajectories) EXPECT_TRUE(t.beliefs.empty());
+  std::vector<uint8_t> bytes = encode_dataset(d);
+  Dataset r = decode_dataset(bytes.data(), bytes.size(), "mem");
+  EXPECT_FALSE(r.has_beliefs());
+}
+
+TEST(Dataset, EveryTruncationIsRefused) {
+  DatasetSettings s = small();
+  s.maps = 1;
+  s.trajectories = 2;
+  std::vector<uint8_t> bytes = encode_dataset(generate_dataset(s, 1));
+  for (size_t n = 0; n < bytes.size(); ++n)
+    EXPECT_THROW(decode_dataset(bytes.data(), n, "cut"), InputError) << "length " << n;
+}
+
+TEST(Dataset, EveryFlippedByteIsRefused) {
+  DatasetSettings s = small();
+  s.maps = 1;
+  s.trajectories = 2;
+  std::vector<uint8_t> bytes = encode_dataset(generate_dataset(s, 1));
+  Rng rng(1);
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    std::vector<uint8_t> bad = bytes;
+    bad[i] ^= static_cast<uint8_t>(1u + rng.below(255));
+    EXPECT_THROW(decode_dataset(bad.data(), bad.size(), "flip"), InputError) << "byte " << i;
+  }
+}
+
+TEST(Dataset, WrongVersionIsRefusedByName) {
+  std::vector<uint8_t> bytes = encode_dataset(generate_dataset(small(), 1));
+  bytes[8] = 99;
+  try {
+    decode_dataset(bytes.data(), bytes.size(), "v99.tsds");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("version 99"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("v99.tsds"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Dataset, MissingAndUnwritableFilesGiveInputErrors) {
+  EXPECT_THROW(read_dataset("/nonexistent/dir/x.tsds"), InputError);
+  EXPECT_THROW(write_dataset(generate_dataset(small(), 1), "/nonexistent/dir/x.tsds"), InputError);
+  const std::string junk = temp_path("junk.tsds");
+  std::ofstream(junk) << "hello";
+  EXPECT_THROW(read_dataset(junk), InputError);
+  std::remove(junk.c_str());
+}
+
+TEST(Dataset, SettingsJsonRejectsUnknownKeysAndWrongTypes) {
+  nlohmann::json j = settings_to_json(small());
+  EXPECT_EQ(settings_to_json(settings_from_json(j, "x")), j);
+  nlohmann::json bad = j;
+  bad["planner"]["depht"] = 3;
+  EXPECT_THROW(settings_from_json(bad, "x"), InputError);
+  bad = j;
+  bad["maps"] = "three";
+  EXPECT_THROW(settings_from_json(bad, "x"), InputError);
+  bad = j;
+  bad["planner"]["rollout"] = "greedy";
+  EXPECT_THROW(settings_from_json(bad, "x"), InputError);
+}
+
+TEST(Dataset, BadSettingsAreRefused) {
+  DatasetSettings s = small();
+  s.simulations = {250, 250};
+  EXPECT_THROW(validate(s), InputError);
+  s = small();
+  s.simulations = {0};
+  EXPECT_THROW(validate(s), InputError);
+  s = small();
+  s.maps = 0;
+  EXPECT_THROW(validate(s), InputError);
+}
+
+TEST(DatasetStats, CountFailuresAtTheCapAndSplitBySimulationCount) {
+  DatasetSettings s = small();
+  s.simulations = {250, 25};
+  s.episode.step_cap = 3;
+  Dataset d = generate_dataset(s, 1);
+  std::vector<EpisodeStats> st = episode_stats(d);
+  ASSERT_EQ(st.size(), 3u);
+  EXPECT_EQ(st[0].trajectories, 24);
+  EXPECT_EQ(st[1].trajectories, 12);
+  double sum = 0.0;
+  for (const auto& t : d.trajectories) sum += t.reached ? t.steps() : 3;
+  EXPECT_DOUBLE_EQ(st[0].mean_steps, sum / 24);
+  EXPECT_LE(st[0].mean_steps, 3.0);
+}
+
+}  // namespace
+}  // namespace tom::sim
