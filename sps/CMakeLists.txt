@@ -1,0 +1,22 @@
+# tom_sps: encoding, the SPS network (LibTorch), training and evaluation.
+# LibTorch stays PRIVATE in spirit: the public header sps/api.h is torch-free,
+# but the library's link needs ${TORCH_LIBRARIES}, so they are PUBLIC link
+# items for the executables that link tom_sps.
+find_package(Torch REQUIRED)
+file(GLOB TOM_SPS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+add_library(tom_sps ${TOM_SPS_SOURCES})
+target_include_directories(tom_sps PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tom_sps
+  PUBLIC tom_sim nlohmann_json::nlohmann_json ${TORCH_LIBRARIES}
+  PRIVATE tom_warnings)
+# Torch's headers trip our warnings; mark them as system headers.
+target_include_directories(tom_sps SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
+# Torch's imported targets are directory-scoped; tom_workers and the tests
+# link tom_sps from other directories, so make them visible everywhere.
+get_property(_tom_torch_targets DIRECTORY PROPERTY IMPORTED_TARGETS)
+foreach(_t ${_tom_torch_targets})
+  get_target_property(_global ${_t} IMPORTED_GLOBAL)
+  if(NOT _global)
+    set_target_properties(${_t} PROPERTIES IMPORTED_GLOBAL TRUE)
+  endif()
+endforeach()

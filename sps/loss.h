@@ -1,0 +1,44 @@
+// Loss of one batch (SPEC §5) and one optimiser step. Private header (torch).
+#pragma once
+
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "sps/api.h"
+#include "sps/net.h"
+
+namespace tom::sps {
+
+// One batch of encoded samples.
+struct Batch {
+  torch::Tensor x;            // [B, 20, H, W] float
+  torch::Tensor target;       // [B] int64 cell
+  torch::Tensor action;       // [B] int64 a_t
+  torch::Tensor position;     // [B] int64 p_{t+1}
+  torch::Tensor belief;       // [B, cells] float b_t (zeros where unknown)
+  torch::Tensor belief_mask;  // [B] float, 1 where the belief is known
+};
+
+// The weight tensors the L1/L2 penalties act on: every parameter whose name
+// ends in "weight" (conv, linear and batch-norm scales, as in the PyTorch
+// reference); biases are not penalised.
+std::vector<torch::Tensor> penalised_weights(SpsNet& net);
+
+// Loss terms as tensors; `total` is what backward() runs on.
+struct LossTerms {
+  torch::Tensor target, action, position, belief, l1, l2, total;
+};
+
+// Cross-entropy for target, action and next position; the belief head's
+// KL(b_t || softmax(logits)) averaged over the batch samples whose belief is
+// known (zero if none, so other-agent data train no belief head); plus the
+// weighted L1/L2 penalties under `reduction`. Heads weigh equally.
+LossTerms compute_loss(const SpsOutput& out, const Batch& batch,
+                       const std::vector<torch::Tensor>& weights, double l1, double l2,
+                       RegReduction reduction);
+
+// Per-sample KL(p || softmax(logits)) in nats: [B].
+torch::Tensor belief_kl(const torch::Tensor& logits, const torch::Tensor& p);
+
+}  // namespace tom::sps

@@ -1,0 +1,766 @@
+// Training, checkpoints, model files and evaluation per condition (SPEC §4–5).
+#include <ATen/Parallel.h>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <numeric>
+#include <set>
+
+#include "sim/error.h"
+#include "sim/rng.h"
+#include "sps/api.h"
+#include "sps/encoding.h"
+#include "sps/loss.h"
+#include "sps/net.h"
+
+namespace tom::sps {
+
+using sim::InputError;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Stream indices for derive_seed(settings.seed, ·): each random use has its own.
+constexpr uint64_t kSplitStream = 1;
+constexpr uint64_t kShuffleStream = 2;
+constexpr uint64_t kAugmentStream = 3;
+constexpr uint64_t kValidationStream = 4;
+constexpr int64_t kEvalChunk = 256;  // samples per forward pass when not training
+constexpr const char* kModelFormat = "tomsweep-sps-model-1";
+constexpr const char* kCheckpointFormat = "tomsweep-sps-checkpoint-1";
+
+// The datasets of one call with a field of view per map.
+struct Corpus {
+  std::vector<const sim::Dataset*> data;
+  std::vector<std::vector<sim::FieldOfView>> views;  // [dataset][map]
+  int height = 0, width = 0, cells = 0;
+  bool any_beliefs = false;
+
+  const sim::Trajectory& traj(const SampleRef& r) const {
+    return data[static_cast<size_t>(r.dataset)]->trajectories[static_cast<size_t>(r.traj)];
+  }
+  const sim::Map& map(const SampleRef& r) const {
+    return data[static_cast<size_t>(r.dataset)]->maps[traj(r).map];
+  }
+  const sim::FieldOfView& view(const SampleRef& r) const {
+    return views[static_cast<size_t>(r.dataset)][traj(r).map];
+  }
+  bool has_beliefs(const SampleRef& r) const {
+    return data[static_cast<size_t>(r.dataset)]->has_beliefs();
+  }
+};
+
+// Checks every trajectory against its map so that later indexing is safe.
+Corpus make_corpus(const std::vector<const sim::Dataset*>& data, const std::string& what) {
+  if (data.empty()) throw InputError(what + ": no dataset given");
+  Corpus c;
+  c.data = data;
+  for (size_t i = 0; i < data.size(); ++i) {
+    const sim::Dataset* d = data[i];
+    const std::string where = what + " dataset " + std::to_string(i + 1);
+    if (d == nullptr) throw InputError(where + ": null dataset");
+    if (d->maps.empty() || d->trajectories.empty())
+      throw InputError(where + ": no maps or no trajectories");
+    for (const sim::Map& m : d->maps) {
+      if (c.cells == 0) {
+        c.height = m.height();
+        c.width = m.width();
+        c.cells = m.cells();
+      } else if (m.height() != c.height || m.width() != c.width) {
+        throw InputError(where + ": map size " + std::to_string(m.height()) + "x" +
+                         std::to_string(m.width()) + " differs from " + std::to_string(c.height) +
+                         "x" + std::to_string(c.width));
+      }
+    }
+    std::vector<sim::FieldOfView> views;
+    views.reserve(d->maps.size());
+    for (const sim::Map& m : d->maps) views.emplace_back(m, d->settings.view);
+    c.views.push_back(std::move(views));
+    c.any_beliefs = c.any_beliefs || d->has_beliefs();
+    for (size_t j = 0; j < d->trajectories.size(); ++j) {
+      const sim::Trajectory& tr = d->trajectories[j];
+      const std::string at = where + " trajectory " + std::to_string(j);
+      if (tr.map >= d->maps.size()) throw InputError(at + ": map index out of range");
+      const sim::Map& m = d->maps[tr.map];
+      const size_t steps = tr.actions.size();
+      if (tr.positions.size() != steps + 1 || tr.seen.size() < steps)
+        throw InputError(at + ": inconsistent lengths");
+      if (d->has_beliefs() && tr.beliefs.size() != (steps + 1) * static_cast<size_t>(m.cells())) {
+        throw InputError(at + ": belief size does not match the steps");
+      }
+      if (tr.target < 0 || tr.target >= m.cells() || m.wall(tr.target))
+        throw InputError(at + ": bad target cell");
+      for (int16_t p : tr.positions) {
+        if (p < 0 || p >= m.cells() || m.wall(p))
+          throw InputError(at + ": position off the free cells");
+      }
+      for (uint8_t a : tr.actions) {
+        if (a >= sim::kNumActions) throw InputError(at + ": action out of range");
+      }
+    }
+  }
+  return c;
+}
+
+// Fills row `row` of `b` with sample `r` and its objects.
+void fill_row(const Corpus& c, const SampleRef& r, const Objects& objects, int64_t row, Batch& b) {
+  const sim::Trajectory& tr = c.traj(r);
+  const size_t t = static_cast<size_t>(r.t);
+  encode(c.map(r), tr, r.t, objects, b.x.data_ptr<float>() + row * kPlanes * c.cells);
+  b.target.data_ptr<int64_t>()[row] = tr.target;
+  b.action.data_ptr<int64_t>()[row] = tr.actions[t];
+  b.position.data_ptr<int64_t>()[row] = tr.positions[t + 1];
+  float* bel = b.belief.data_ptr<float>() + row * c.cells;
+  if (c.has_beliefs(r)) {
+    std::copy(tr.belief(r.t, c.cells), tr.belief(r.t, c.cells) + c.cells, bel);
+    b.belief_mask.data_ptr<float>()[row] = 1.0f;
+  } else {
+    std::fill(bel, bel + c.cells, 0.0f);
+    b.belief_mask.data_ptr<float>()[row] = 0.0f;
+  }
+}
+
+Batch make_batch(int64_t n, const Corpus& c) {
+  Batch b;
+  b.x = torch::empty({n, kPlanes, c.height, c.width});
+  b.target = torch::empty({n}, torch::kInt64);
+  b.action = torch::empty({n}, torch::kInt64);
+  b.position = torch::empty({n}, torch::kInt64);
+  b.belief = torch::empty({n, static_cast<int64_t>(c.cells)});
+  b.belief_mask = torch::empty({n});
+  return b;
+}
+
+Batch slice(const Batch& b, int64_t from, int64_t to) {
+  return Batch{b.x.slice(0, from, to),      b.target.slice(0, from, to),
+               b.action.slice(0, from, to), b.position.slice(0, from, to),
+               b.belief.slice(0, from, to), b.belief_mask.slice(0, from, to)};
+}
+
+// Samples with objects placed under `cond` with seeds derive_seed(seed, i);
+// those that cannot be placed are counted in `skipped`.
+struct PlacedSet {
+  std::vector<SampleRef> refs;
+  std::vector<Objects> objects;
+  int skipped = 0;
+};
+
+PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
+                    DistractorRule rule, uint64_t seed) {
+  PlacedSet s;
+  for (size_t i = 0; i < refs.size(); ++i) {
+    const SampleRef& r = refs[i];
+    const sim::Trajectory& tr = c.traj(r);
+    if (!in_population(cond, tr, r.t)) continue;
+    const StepContext ctx = step_context(c.map(r), c.view(r), tr, r.t);
+    sim::Rng rng(sim::derive_seed(seed, i));
+    Objects o;
+    if (place_objects(cond, rule, c.map(r), tr, r.t, ctx, rng, &o)) {
+      s.refs.push_back(r);
+      s.objects.push_back(o);
+    } else {
+      ++s.skipped;
+    }
+  }
+  return s;
+}
+
+Batch encode_all(const Corpus& c, const PlacedSet& s) {
+  Batch b = make_batch(static_cast<int64_t>(s.refs.size()), c);
+  for (size_t i = 0; i < s.refs.size(); ++i)
+    fill_row(c, s.refs[i], s.objects[i], static_cast<int64_t>(i), b);
+  return b;
+}
+
+// Forward passes in eval mode over a whole encoded set.
+SpsOutput predict(SpsNet& net, const Batch& all) {
+  torch::NoGradGuard no_grad;
+  net->eval();
+  std::vector<torch::Tensor> t, p, bl, a;
+  const int64_t n = all.x.size(0);
+  for (int64_t from = 0; from < n; from += kEvalChunk) {
+    const SpsOutput o = net->forward(all.x.slice(0, from, std::min(n, from + kEvalChunk)));
+    t.push_back(o.target);
+    p.push_back(o.position);
+    a.push_back(o.action);
+    if (o.belief.defined()) bl.push_back(o.belief);
+  }
+  SpsOutput out;
+  if (n == 0) return out;
+  out.target = torch::cat(t);
+  out.position = torch::cat(p);
+  out.action = torch::cat(a);
+  if (!bl.empty()) out.belief = torch::cat(bl);
+  return out;
+}
+
+double accuracy(const torch::Tensor& logits, const torch::Tensor& labels) {
+  if (!logits.defined() || logits.size(0) == 0) return 0.0;
+  return logits.argmax(1).eq(labels).to(torch::kFloat64).mean().item<double>();
+}
+
+uint32_t majority_simulations(const Corpus& c) {
+  std::map<uint32_t, size_t> count;
+  for (const sim::Dataset* d : c.data) {
+    for (const sim::Trajectory& tr : d->trajectories) ++count[tr.simulations];
+  }
+  uint32_t best = 0;
+  size_t n = 0;
+  for (const auto& [s, k] : count) {
+    if (k > n) {
+      best = s;
+      n = k;
+    }
+  }
+  return best;
+}
+
+// Content fingerprint of the training data, so a checkpoint is only resumed
+// on the data it was made from.
+std::string fingerprint(const Corpus& c) {
+  uint64_t h = 0xcbf29ce484222325ULL;
+  auto mix = [&](const void* p, size_t n) {
+    h = sim::fnv1a64(static_cast<const uint8_t*>(p), n, h);
+  };
+  for (const sim::Dataset* d : c.data) {
+    const uint8_t own = d->has_beliefs() ? 1 : 0;
+    mix(&own, 1);
+    for (const sim::Map& m : d->maps) mix(m.walls().data(), m.walls().size());
+    for (const sim::Trajectory& tr : d->trajectories) {
+      mix(&tr.map, sizeof tr.map);
+      mix(&tr.simulations, sizeof tr.simulations);
+      mix(&tr.target, sizeof tr.target);
+      mix(tr.positions.data(), tr.positions.size() * sizeof(int16_t));
+      mix(tr.actions.data(), tr.actions.size());
+      mix(tr.seen.data(), tr.seen.size());
+      mix(tr.beliefs.data(), tr.beliefs.size() * sizeof(float));
+    }
+  }
+  return sim::hex64(h);
+}
+
+// Throws InputError if `path` cannot be created or written.
+void check_writable(const std::string& path, const std::string& what) {
+  const std::string probe = path + ".probe";
+  {
+    std::ofstream f(probe, std::ios::binary | std::ios::trunc);
+    if (!f) throw InputError(what + " '" + path + "' cannot be written");
+  }
+  std::error_code ec;
+  fs::remove(probe, ec);
+}
+
+void save_atomically(torch::serialize::OutputArchive& ar, const std::string& path,
+                     const std::string& what) {
+  const std::string tmp = path + ".tmp";
+  try {
+    ar.save_to(tmp);
+  } catch (const c10::Error& e) {
+    throw InputError(what + " '" + path + "' cannot be written");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw InputError(what + " '" + path + "' cannot be written: " + ec.message());
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> state_tensors(SpsNet& net) {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (const auto& p : net->named_parameters()) out.emplace_back(p.key(), p.value());
+  for (const auto& b : net->named_buffers()) out.emplace_back(b.key(), b.value());
+  return out;
+}
+
+std::vector<torch::Tensor> snapshot(SpsNet& net) {
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> s;
+  for (const auto& [name, t] : state_tensors(net)) s.push_back(t.detach().clone());
+  return s;
+}
+
+void restore(SpsNet& net, const std::vector<torch::Tensor>& s) {
+  torch::NoGradGuard no_grad;
+  const auto cur = state_tensors(net);
+  for (size_t i = 0; i < cur.size(); ++i) cur[i].second.copy_(s[i]);
+}
+
+SpsNet make_net(const Corpus& c, Arch arch) {
+  return SpsNet(SpsOptions(c.height, c.width).beliefs(arch == Arch::kBel));
+}
+
+void set_lr(torch::optim::Adam& opt, double lr) {
+  for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+}
+
+double scheduled_lr(const TrainSettings& s, int epoch) {
+  int passed = 0;
+  for (int m : s.milestones) passed += (epoch - 1 >= m) ? 1 : 0;
+  return s.lr * std::pow(s.gamma, passed);
+}
+
+nlohmann::json loss_json(const LossParts& l) {
+  return {{"target", l.target}, {"action", l.action}, {"position", l.position},
+          {"belief", l.belief}, {"l1", l.l1},         {"l2", l.l2}};
+}
+
+// Everything that changes from epoch to epoch, besides the model and optimiser.
+struct RunState {
+  int epoch = 0;  // epochs finished
+  int best_epoch = 0;
+  double best_acc = -1.0;
+  bool finished = false;
+  nlohmann::json history = nlohmann::json::array();
+};
+
+void save_checkpoint(const std::string& path, const nlohmann::json& settings_json,
+                     const std::string& fp, const RunState& st, const sim::Rng& rng, SpsNet& net,
+                     const torch::optim::Adam& opt, const std::vector<torch::Tensor>& best) {
+  nlohmann::json meta = {
+      {"format", kCheckpointFormat}, {"settings", settings_json},   {"data", fp},
+      {"epoch", st.epoch},           {"best_epoch", st.best_epoch}, {"best_acc", st.best_acc},
+      {"finished", st.finished},     {"history", st.history}};
+  meta["shuffle_rng"] = std::vector<uint64_t>(rng.state(), rng.state() + 4);
+  torch::serialize::OutputArchive ar;
+  ar.write("meta", c10::IValue(meta.dump()));
+  torch::serialize::OutputArchive model_ar, opt_ar, best_ar;
+  net->save(model_ar);
+  opt.save(opt_ar);
+  for (size_t i = 0; i < best.size(); ++i) best_ar.write("t" + std::to_string(i), best[i]);
+  ar.write("model", model_ar);
+  ar.write("optimizer", opt_ar);
+  ar.write("best", best_ar);
+  ar.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
+  save_atomically(ar, path, "checkpoint");
+}
+
+// Restores a checkpoint; false if there is none. Throws InputError if it
+// belongs to other settings or data.
+bool load_checkpoint(const std::string& path, const nlohmann::json& settings_json,
+                     const std::string& fp, RunState& st, sim::Rng& rng, SpsNet& net,
+                     torch::optim::Adam& opt, std::vector<torch::Tensor>& best) {
+  if (!fs::exists(path)) return false;
+  try {
+    torch::serialize::InputArchive ar;
+    ar.load_from(path);
+    c10::IValue v;
+    ar.read("meta", v);
+    const nlohmann::json meta = nlohmann::json::parse(v.toStringRef());
+    if (meta.value("format", "") != kCheckpointFormat)
+      throw InputError("checkpoint '" + path + "': unknown format");
+    if (meta.at("settings") != settings_json) {
+      throw InputError("checkpoint '" + path +
+                       "' was made with other settings: " + meta.at("settings").dump());
+    }
+    if (meta.at("data") != fp)
+      throw InputError("checkpoint '" + path + "' was made from other training data");
+    st.epoch = meta.at("epoch").get<int>();
+    st.best_epoch = meta.at("best_epoch").get<int>();
+    st.best_acc = meta.at("best_acc").get<double>();
+    st.finished = meta.at("finished").get<bool>();
+    st.history = meta.at("history");
+    const auto rs = meta.at("shuffle_rng").get<std::vector<uint64_t>>();
+    if (rs.size() != 4) throw InputError("checkpoint '" + path + "': bad RNG state");
+    rng.set_state(rs.data());
+    torch::serialize::InputArchive model_ar, opt_ar, best_ar;
+    ar.read("model", model_ar);
+    ar.read("optimizer", opt_ar);
+    ar.read("best", best_ar);
+    net->load(model_ar);
+    opt.load(opt_ar);
+    for (size_t i = 0; i < best.size(); ++i) best_ar.read("t" + std::to_string(i), best[i]);
+    torch::Tensor g;
+    ar.read("torch_rng", g);
+    at::Generator gen = at::detail::getDefaultCPUGenerator();  // a handle to the global generator
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    gen.set_state(g);
+  } catch (const c10::Error& e) {
+    throw InputError("checkpoint '" + path +
+                     "' cannot be read: " + std::string(e.what_without_backtrace()));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError("checkpoint '" + path + "' has a corrupt header: " + std::string(e.what()));
+  }
+  return true;
+}
+
+struct LoadedModel {
+  SpsNet net{nullptr};
+  TrainSettings settings;
+  uint32_t train_simulations = 0;
+  int height = 0, width = 0;
+  std::string path;
+};
+
+std::string resolve_model_path(const std::string& model_path) {
+  const std::string ext = ".json";
+  if (model_path.size() <= ext.size() ||
+      model_path.compare(model_path.size() - ext.size(), ext.size(), ext) != 0) {
+    return model_path;
+  }
+  std::ifstream f(model_path);
+  if (!f) throw InputError("run file '" + model_path + "' cannot be read");
+  nlohmann::json run;
+  try {
+    f >> run;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError("run file '" + model_path + "' is not valid JSON: " + e.what());
+  }
+  if (!run.contains("model") || !run["model"].is_string()) {
+    throw InputError("run file '" + model_path + "' names no model (key \"model\")");
+  }
+  fs::path m = run["model"].get<std::string>();
+  if (m.is_relative() && !fs::exists(m)) m = fs::path(model_path).parent_path() / m.filename();
+  return m.string();
+}
+
+LoadedModel load_model(const std::string& model_path) {
+  LoadedModel lm;
+  lm.path = resolve_model_path(model_path);
+  if (!fs::exists(lm.path)) throw InputError("model file '" + lm.path + "' does not exist");
+  try {
+    torch::serialize::InputArchive ar;
+    ar.load_from(lm.path);
+    c10::IValue v;
+    ar.read("meta", v);
+    const nlohmann::json meta = nlohmann::json::parse(v.toStringRef());
+    if (meta.value("format", "") != kModelFormat)
+      throw InputError("model file '" + lm.path + "': unknown format");
+    from_json(meta.at("settings"), lm.settings);
+    lm.train_simulations = meta.at("train_simulations").get<uint32_t>();
+    lm.height = meta.at("height").get<int>();
+    lm.width = meta.at("width").get<int>();
+    lm.net = SpsNet(SpsOptions(lm.height, lm.width).beliefs(lm.settings.arch == Arch::kBel));
+    torch::serialize::InputArchive model_ar;
+    ar.read("model", model_ar);
+    lm.net->load(model_ar);
+  } catch (const c10::Error& e) {
+    throw InputError("model file '" + lm.path +
+                     "' cannot be read: " + std::string(e.what_without_backtrace()));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError("model file '" + lm.path + "' has a corrupt header: " + std::string(e.what()));
+  }
+  return lm;
+}
+
+}  // namespace
+
+void configure_threads(int threads) {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    try {
+      at::set_num_interop_threads(1);
+    } catch (const c10::Error&) {
+      // Already started by earlier LibTorch work in this process: keep it.
+    }
+  });
+  if (at::get_num_threads() != threads) at::set_num_threads(threads);
+}
+
+nlohmann::json train(const TrainSettings& settings, const std::vector<const sim::Dataset*>& data,
+                     const std::string& model_out, const std::string& checkpoint_dir,
+                     const std::function<void(const EpochReport&)>& on_epoch,
+                     const std::atomic<bool>* cancel) {
+  validate(settings);
+  const Corpus corpus = make_corpus(data, "train");
+  if (settings.arch == Arch::kBel && !corpus.any_beliefs) {
+    throw InputError(
+        "arch bel needs at least one dataset with the actor's beliefs; every given dataset is "
+        "observed from another agent (beliefs unknown)");
+  }
+  if (model_out.empty()) throw InputError("no model output path given");
+  check_writable(model_out, "model output");
+  configure_threads(settings.threads);
+
+  // Validation split by map: a seeded shuffle of every (dataset, map) pair.
+  std::vector<std::pair<int, int>> maps;
+  for (size_t i = 0; i < corpus.data.size(); ++i) {
+    for (size_t m = 0; m < corpus.data[i]->maps.size(); ++m)
+      maps.emplace_back(static_cast<int>(i), static_cast<int>(m));
+  }
+  const int total_maps = static_cast<int>(maps.size());
+  const int n_val =
+      settings.validation_maps > 0
+          ? settings.validation_maps
+          : std::max(1, static_cast<int>(std::lround(settings.validation_fraction * total_maps)));
+  if (n_val >= total_maps) {
+    throw InputError("validation split takes " + std::to_string(n_val) + " of " +
+                     std::to_string(total_maps) +
+                     " training maps; at least one must stay for training");
+  }
+  {
+    sim::Rng split_rng(sim::derive_seed(settings.seed, kSplitStream));
+    for (int i = total_maps - 1; i > 0; --i) {
+      std::swap(maps[static_cast<size_t>(i)], maps[split_rng.below(static_cast<uint32_t>(i + 1))]);
+    }
+  }
+  std::set<std::pair<int, int>> val_maps(maps.begin(), maps.begin() + n_val);
+
+  std::vector<SampleRef> all, train_refs, val_refs;
+  for (size_t i = 0; i < corpus.data.size(); ++i) {
+    append_samples(*corpus.data[i], static_cast<int>(i), settings.min_history, 0, &all);
+  }
+  const Condition global = parse_condition("global");
+  int unplaceable = 0;
+  for (const SampleRef& r : all) {
+    // A sample whose map leaves no room for three distractors is never usable.
+    sim::Rng probe(0);
+    Objects o;
+    const StepContext ctx = step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t);
+    if (!place_objects(global, settings.distractors, corpus.map(r), corpus.traj(r), r.t, ctx, probe,
+                       &o)) {
+      ++unplaceable;
+      continue;
+    }
+    (val_maps.count({r.dataset, static_cast<int>(corpus.traj(r).map)}) ? val_refs : train_refs)
+        .push_back(r);
+  }
+  if (train_refs.empty() || val_refs.empty()) {
+    throw InputError("training data give no samples for " +
+                     std::string(train_refs.empty() ? "training" : "validation") +
+                     " (min_history " + std::to_string(settings.min_history) + ")");
+  }
+  const PlacedSet val_set = place_all(corpus, val_refs, global, settings.distractors,
+                                      sim::derive_seed(settings.seed, kValidationStream));
+  const Batch val = encode_all(corpus, val_set);
+
+  torch::manual_seed(settings.seed);
+  SpsNet net = make_net(corpus, settings.arch);
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(settings.lr));
+  const std::vector<torch::Tensor> weights = penalised_weights(net);
+  sim::Rng shuffle_rng(sim::derive_seed(settings.seed, kShuffleStream));
+  RunState st;
+  std::vector<torch::Tensor> best = snapshot(net);
+  nlohmann::json settings_json = settings;
+  const std::string fp = fingerprint(corpus);
+
+  std::string ckpt;
+  if (!checkpoint_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(checkpoint_dir, ec);
+    if (ec || !fs::is_directory(checkpoint_dir)) {
+      throw InputError("checkpoint directory '" + checkpoint_dir + "' cannot be created");
+    }
+    ckpt = (fs::path(checkpoint_dir) / "checkpoint.pt").string();
+    check_writable(ckpt, "checkpoint");
+    load_checkpoint(ckpt, settings_json, fp, st, shuffle_rng, net, opt, best);
+  }
+
+  const int64_t n_train = static_cast<int64_t>(train_refs.size());
+  Batch buf = make_batch(settings.batch, corpus);
+  std::vector<int64_t> order(static_cast<size_t>(n_train));
+  bool cancelled = false;
+  while (!st.finished) {
+    const int epoch = st.epoch + 1;
+    const double lr = scheduled_lr(settings, epoch);
+    set_lr(opt, lr);
+    std::iota(order.begin(), order.end(), 0);
+    for (int64_t i = n_train - 1; i > 0; --i) {
+      std::swap(order[static_cast<size_t>(i)],
+                order[shuffle_rng.below(static_cast<uint32_t>(i + 1))]);
+    }
+    const uint64_t aug_seed = sim::derive_seed(sim::derive_seed(settings.seed, kAugmentStream),
+                                               static_cast<uint64_t>(epoch));
+    const auto t0 = std::chrono::steady_clock::now();
+    net->train();
+    LossParts sum;
+    int batches = 0;
+    for (int64_t from = 0; from < n_train; from += settings.batch) {
+      const int64_t n = std::min<int64_t>(settings.batch, n_train - from);
+      for (int64_t k = 0; k < n; ++k) {
+        const int64_t idx = order[static_cast<size_t>(from + k)];
+        const SampleRef& r = train_refs[static_cast<size_t>(idx)];
+        const StepContext ctx = step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t);
+        sim::Rng rng(sim::derive_seed(aug_seed, static_cast<uint64_t>(idx)));
+        Objects o;
+        place_objects(global, settings.distractors, corpus.map(r), corpus.traj(r), r.t, ctx, rng,
+                      &o);
+        fill_row(corpus, r, o, k, buf);
+      }
+      const Batch b = n == settings.batch ? buf : slice(buf, 0, n);
+      const SpsOutput out = net->forward(b.x);
+      const LossTerms lt =
+          compute_loss(out, b, weights, settings.l1, settings.l2, settings.reduction);
+      opt.zero_grad();
+      lt.total.backward();
+      opt.step();
+      sum.target += lt.target.item<double>();
+      sum.action += lt.action.item<double>();
+      sum.position += lt.position.item<double>();
+      sum.belief += lt.belief.item<double>();
+      sum.l1 += lt.l1.item<double>();
+      sum.l2 += lt.l2.item<double>();
+      ++batches;
+    }
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const SpsOutput vo = predict(net, val);
+    net->train();
+    const double val_acc = accuracy(vo.target, val.target);
+    const double val_action = accuracy(vo.action, val.action);
+    const double nb = std::max(1, batches);
+    LossParts mean{sum.target / nb, sum.action / nb, sum.position / nb,
+                   sum.belief / nb, sum.l1 / nb,     sum.l2 / nb};
+    st.epoch = epoch;
+    if (val_acc > st.best_acc) {
+      st.best_acc = val_acc;
+      st.best_epoch = epoch;
+      best = snapshot(net);
+    }
+    const double sps = secs > 0 ? static_cast<double>(n_train) / secs : 0.0;
+    st.history.push_back({{"epoch", epoch},
+                          {"lr", lr},
+                          {"loss", loss_json(mean)},
+                          {"val_target_accuracy", val_acc},
+                          {"val_action_accuracy", val_action},
+                          {"samples_per_s", sps}});
+    st.finished = epoch >= settings.max_epochs ||
+                  (epoch >= settings.min_epochs && epoch - st.best_epoch >= settings.patience);
+    if (!ckpt.empty()) save_checkpoint(ckpt, settings_json, fp, st, shuffle_rng, net, opt, best);
+    if (on_epoch) {
+      EpochReport rep;
+      rep.epoch = epoch;
+      rep.max_epochs = settings.max_epochs;
+      rep.lr = lr;
+      rep.loss = mean;
+      rep.val_target_accuracy = val_acc;
+      rep.val_action_accuracy = val_action;
+      rep.samples_per_s = sps;
+      rep.best_epoch = st.best_epoch;
+      rep.best_val_target_accuracy = st.best_acc;
+      rep.train_samples = static_cast<int>(n_train);
+      rep.val_samples = static_cast<int>(val_set.refs.size());
+      on_epoch(rep);
+    }
+    if (!st.finished && cancel != nullptr && cancel->load()) {
+      cancelled = true;
+      break;
+    }
+  }
+
+  nlohmann::json run;
+  run["settings"] = settings_json;
+  run["model"] = model_out;
+  run["epochs_run"] = st.epoch;
+  run["best_epoch"] = st.best_epoch;
+  run["best_val_target_accuracy"] = st.best_acc;
+  run["train_samples"] = n_train;
+  run["val_samples"] = val_set.refs.size();
+  run["unplaceable_samples"] = unplaceable;
+  nlohmann::json vm = nlohmann::json::array();
+  for (const auto& [d, m] : val_maps) vm.push_back({{"dataset", d}, {"map", m}});
+  run["val_maps"] = vm;
+  run["train_simulations"] = majority_simulations(corpus);
+  run["history"] = st.history;
+  run["cancelled"] = cancelled;
+  if (cancelled) return run;
+
+  restore(net, best);
+  nlohmann::json meta = {{"format", kModelFormat},
+                         {"settings", settings_json},
+                         {"train_simulations", majority_simulations(corpus)},
+                         {"height", corpus.height},
+                         {"width", corpus.width},
+                         {"best_epoch", st.best_epoch},
+                         {"best_val_target_accuracy", st.best_acc}};
+  torch::serialize::OutputArchive ar, model_ar;
+  ar.write("meta", c10::IValue(meta.dump()));
+  net->save(model_ar);
+  ar.write("model", model_ar);
+  save_atomically(ar, model_out, "model output");
+  return run;
+}
+
+std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& test) {
+  std::vector<std::string> names = {"global", "hidden"};
+  for (const char* kind : {"neglected", "aligned"}) {
+    for (int k = 1; k <= 3; ++k) {
+      for (const char* seen : {"seen", "unseen"}) {
+        names.push_back(std::string(kind) + "-" + std::to_string(k) + "-" + seen);
+      }
+    }
+  }
+  std::set<uint32_t> sims;
+  for (const sim::Dataset* d : test) {
+    if (d == nullptr) continue;
+    for (const sim::Trajectory& tr : d->trajectories) sims.insert(tr.simulations);
+  }
+  for (auto it = sims.rbegin(); it != sims.rend(); ++it)
+    names.push_back("agent-" + std::to_string(*it));
+  return names;
+}
+
+nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
+                        const std::vector<std::string>& conditions, uint64_t seed, int threads) {
+  const Corpus corpus = make_corpus(test, "eval");
+  std::vector<Condition> conds;
+  const bool all = conditions.empty() || (conditions.size() == 1 && conditions[0] == "all");
+  for (const std::string& name : all ? all_conditions(test) : conditions)
+    conds.push_back(parse_condition(name));
+  // The action, position and belief numbers come from `global`: evaluate it
+  // even when it is not asked for, without reporting it.
+  bool report_global = false;
+  for (const Condition& c : conds) report_global |= c.kind == Condition::kGlobal;
+  if (!report_global) conds.insert(conds.begin(), parse_condition("global"));
+  if (threads <= 0) throw InputError("eval: threads must be > 0");
+  LoadedModel lm = load_model(model_path);
+  if (lm.height != corpus.height || lm.width != corpus.width) {
+    throw InputError("eval: the model was trained on " + std::to_string(lm.height) + "x" +
+                     std::to_string(lm.width) + " maps, the test data are " +
+                     std::to_string(corpus.height) + "x" + std::to_string(corpus.width));
+  }
+  configure_threads(threads);
+
+  // The trajectories of the training data's actor, or all if it is absent.
+  bool has_train_sims = false;
+  for (const sim::Dataset* d : corpus.data) {
+    for (const sim::Trajectory& tr : d->trajectories)
+      has_train_sims |= tr.simulations == lm.train_simulations;
+  }
+  const uint32_t base_sims = has_train_sims ? lm.train_simulations : 0;
+  std::vector<SampleRef> base, every;
+  for (size_t i = 0; i < corpus.data.size(); ++i) {
+    append_samples(*corpus.data[i], static_cast<int>(i), lm.settings.min_history, base_sims, &base);
+    append_samples(*corpus.data[i], static_cast<int>(i), lm.settings.min_history, 0, &every);
+  }
+
+  nlohmann::json metrics;
+  metrics["model"] = lm.path;
+  metrics["seed"] = seed;
+  metrics["arch"] = arch_name(lm.settings.arch);
+  metrics["train_simulations"] = lm.train_simulations;
+  metrics["min_history"] = lm.settings.min_history;
+  metrics["conditions"] = nlohmann::json::object();
+  metrics["next_action_accuracy"] = nullptr;
+  metrics["next_position_accuracy"] = nullptr;
+  metrics["belief_kl"] = nullptr;
+  for (const Condition& c : conds) {
+    const std::vector<SampleRef>& pool = c.kind == Condition::kAgent ? every : base;
+    const std::string& n = c.name;
+    const uint64_t cond_seed =
+        sim::derive_seed(seed, sim::fnv1a64(reinterpret_cast<const uint8_t*>(n.data()), n.size()));
+    const PlacedSet s = place_all(corpus, pool, c, lm.settings.distractors, cond_seed);
+    nlohmann::json entry = {
+        {"samples", s.refs.size()}, {"skipped", s.skipped}, {"target_accuracy", nullptr}};
+    if (!s.refs.empty()) {
+      const Batch b = encode_all(corpus, s);
+      const SpsOutput o = predict(lm.net, b);
+      entry["target_accuracy"] = accuracy(o.target, b.target);
+      if (c.kind == Condition::kGlobal) {
+        metrics["next_action_accuracy"] = accuracy(o.action, b.action);
+        metrics["next_position_accuracy"] = accuracy(o.position, b.position);
+        if (o.belief.defined() && b.belief_mask.sum().item<double>() > 0) {
+          metrics["belief_kl"] =
+              ((belief_kl(o.belief, b.belief) * b.belief_mask).sum() / b.belief_mask.sum())
+                  .item<double>();
+        }
+      }
+    }
+    if (c.kind != Condition::kGlobal || report_global) metrics["conditions"][n] = entry;
+  }
+  return metrics;
+}
+
+}  // namespace tom::sps

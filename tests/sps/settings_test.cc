@@ -1,0 +1,90 @@
+// TrainSettings validation and JSON.
+#include <gtest/gtest.h>
+
+#include "sim/error.h"
+#include "sps/api.h"
+
+namespace tom::sps {
+namespace {
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const sim::InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TrainSettings, RoundTripsThroughJsonWithEveryField) {
+  TrainSettings s;
+  s.arch = Arch::kNobel;
+  s.lr = 0.00075;
+  s.seed = 123456789012345ULL;
+  s.milestones = {5, 9};
+  s.reduction = RegReduction::kLayerMean;
+  s.distractors = DistractorRule::kAnyFree;
+  s.validation_maps = 4;
+  const nlohmann::json j = s;
+  EXPECT_EQ(j.at("arch"), "nobel");
+  EXPECT_EQ(j.at("reduction"), "layer-mean");
+  EXPECT_EQ(j.at("distractors"), "any-free");
+  TrainSettings back = j.get<TrainSettings>();
+  EXPECT_EQ(nlohmann::json(back), j);
+  EXPECT_EQ(back.seed, s.seed);
+}
+
+TEST(TrainSettings, FromJsonKeepsDefaultsForMissingKeys) {
+  const TrainSettings s = nlohmann::json{{"lr", 0.001}}.get<TrainSettings>();
+  EXPECT_EQ(s.lr, 0.001);
+  EXPECT_EQ(s.batch, 32);
+  EXPECT_EQ(s.milestones, (std::vector<int>{30, 60, 80, 160}));
+  EXPECT_EQ(s.gamma, 0.5);
+}
+
+TEST(TrainSettings, FromJsonNamesTheBadKey) {
+  EXPECT_NE(error_of([] {
+              nlohmann::json{{"learning_rate", 1}}.get<TrainSettings>();
+            }).find("'learning_rate'"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              nlohmann::json{{"batch", "big"}}.get<TrainSettings>();
+            }).find("'batch'"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              nlohmann::json{{"arch", "cnn"}}.get<TrainSettings>();
+            }).find("'cnn'"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              nlohmann::json{{"reduction", "max"}}.get<TrainSettings>();
+            }).find("reduction"),
+            std::string::npos);
+}
+
+TEST(TrainSettings, ValidateRefusesOutOfRangeValues) {
+  auto bad = [](const std::function<void(TrainSettings&)>& edit) {
+    TrainSettings s;
+    edit(s);
+    return error_of([&] { validate(s); });
+  };
+  EXPECT_EQ(bad([](TrainSettings&) {}), "");
+  EXPECT_NE(bad([](TrainSettings& s) { s.lr = 0; }).find("lr"), std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.lr = -1e-3; }).find("lr"), std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.batch = 0; }).find("batch"), std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) {
+              s.milestones = {30, 10};
+            }).find("milestones"),
+            std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.l1 = -1; }).find("l1"), std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.validation_fraction = 1.0; }).find("validation_fraction"),
+            std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.patience = 0; }).find("patience"), std::string::npos);
+}
+
+TEST(TrainSettings, ModelPathSitsNextToTheRunFile) {
+  EXPECT_EQ(model_path_for("runs/a.json"), "runs/a.pt");
+  EXPECT_EQ(model_path_for("runs/a"), "runs/a.pt");
+}
+
+}  // namespace
+}  // namespace tom::sps

@@ -1,0 +1,288 @@
+// Training, checkpoints, the belief-loss mask, bad input and evaluation.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "sim/error.h"
+#include "sps/api.h"
+#include "sps/loss.h"
+#include "sps/net.h"
+#include "tests/sps/fixture.h"
+
+namespace tom::sps {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A fresh directory per test under the build tree.
+std::string scratch(const std::string& name) {
+  const fs::path p = fs::path(TOM_BINARY_DIR) / "sps_test_scratch" / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+TrainSettings quick(Arch arch, int epochs) {
+  TrainSettings s;
+  s.arch = arch;
+  s.lr = 0.001;
+  s.seed = 11;
+  s.max_epochs = epochs;
+  s.min_epochs = epochs;  // run every epoch: the tests compare whole runs
+  s.patience = 1;
+  s.milestones = {2};
+  s.validation_maps = 1;
+  return s;
+}
+
+// Every parameter and buffer of a model file written by train().
+std::vector<torch::Tensor> model_tensors(const std::string& path) {
+  torch::serialize::InputArchive ar, model;
+  ar.load_from(path);
+  ar.read("model", model);
+  c10::IValue meta;
+  ar.read("meta", meta);
+  const auto j = nlohmann::json::parse(meta.toStringRef());
+  SpsNet net(SpsOptions(j["height"].get<int64_t>(), j["width"].get<int64_t>())
+                 .beliefs(j["settings"]["arch"] == "bel"));
+  net->load(model);
+  std::vector<torch::Tensor> out;
+  for (const auto& p : net->parameters()) out.push_back(p.detach().clone());
+  for (const auto& b : net->buffers()) out.push_back(b.detach().clone());
+  return out;
+}
+
+bool identical(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (!a[i].sizes().equals(b[i].sizes()) || !torch::equal(a[i], b[i])) return false;
+  }
+  return true;
+}
+
+nlohmann::json without_timing(nlohmann::json run) {
+  for (auto& h : run["history"]) h.erase("samples_per_s");
+  run.erase("model");
+  return run;
+}
+
+class Trainer : public ::testing::Test {
+ protected:
+  sim::Dataset own = testing::make_dataset(4, 5, 101);
+  sim::Dataset other = testing::make_dataset(3, 5, 202, /*own=*/false);
+};
+
+TEST_F(Trainer, SameSeedGivesIdenticalWeightsAndAnotherSeedDoesNot) {
+  const std::string dir = scratch("seed");
+  const TrainSettings s = quick(Arch::kBel, 2);
+  const nlohmann::json a = train(s, {&own}, dir + "/a.pt");
+  const nlohmann::json b = train(s, {&own}, dir + "/b.pt");
+  TrainSettings s2 = s;
+  s2.seed = 12;
+  train(s2, {&own}, dir + "/c.pt");
+  EXPECT_TRUE(identical(model_tensors(dir + "/a.pt"), model_tensors(dir + "/b.pt")));
+  EXPECT_FALSE(identical(model_tensors(dir + "/a.pt"), model_tensors(dir + "/c.pt")));
+  EXPECT_EQ(without_timing(a), without_timing(b));
+  EXPECT_EQ(a["epochs_run"], 2);
+  EXPECT_EQ(a["history"].size(), 2u);
+  for (const char* k : {"target", "action", "position", "belief", "l1", "l2"}) {
+    EXPECT_TRUE(a["history"][0]["loss"].contains(k)) << k;
+  }
+  EXPECT_GT(a["history"][0]["loss"]["belief"].get<double>(), 0.0);
+}
+
+TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
+  const std::string dir = scratch("resume");
+  TrainSettings s = quick(Arch::kBel, 4);
+  s.min_epochs = 0;
+  s.patience = 10;
+  const nlohmann::json whole = train(s, {&own, &other}, dir + "/whole.pt");
+
+  std::atomic<bool> stop{false};
+  const nlohmann::json first = train(
+      s, {&own, &other}, dir + "/parts.pt", dir + "/ckpt",
+      [&](const EpochReport& r) {
+        if (r.epoch == 2) stop = true;
+      },
+      &stop);
+  EXPECT_TRUE(first["cancelled"].get<bool>());
+  EXPECT_EQ(first["epochs_run"], 2);
+  EXPECT_FALSE(fs::exists(dir + "/parts.pt"));
+
+  std::vector<int> resumed_epochs;
+  const nlohmann::json second =
+      train(s, {&own, &other}, dir + "/parts.pt", dir + "/ckpt",
+            [&](const EpochReport& r) { resumed_epochs.push_back(r.epoch); });
+  EXPECT_EQ(resumed_epochs, (std::vector<int>{3, 4}));
+  EXPECT_FALSE(second["cancelled"].get<bool>());
+  EXPECT_TRUE(identical(model_tensors(dir + "/whole.pt"), model_tensors(dir + "/parts.pt")));
+  EXPECT_EQ(without_timing(whole), without_timing(second));
+}
+
+TEST_F(Trainer, CheckpointOfOtherSettingsIsRefused) {
+  const std::string dir = scratch("other_ckpt");
+  train(quick(Arch::kNobel, 1), {&own}, dir + "/a.pt", dir + "/ckpt");
+  TrainSettings s = quick(Arch::kNobel, 1);
+  s.lr = 0.0005;
+  EXPECT_THROW(train(s, {&own}, dir + "/b.pt", dir + "/ckpt"), sim::InputError);
+}
+
+TEST(BeliefMask, OtherAgentSamplesGiveNoBeliefLossAndNoBeliefGradient) {
+  torch::manual_seed(5);
+  SpsNet net(SpsOptions(7, 7).beliefs(true));
+  const auto weights = penalised_weights(net);
+  Batch b;
+  b.x = torch::randn({6, 20, 7, 7});
+  b.target = torch::randint(0, 49, {6}, torch::kInt64);
+  b.action = torch::randint(0, 9, {6}, torch::kInt64);
+  b.position = torch::randint(0, 49, {6}, torch::kInt64);
+  b.belief = torch::softmax(torch::randn({6, 49}), 1);
+  b.belief_mask = torch::zeros({6});
+  LossTerms none = compute_loss(net->forward(b.x), b, weights, 0, 0, RegReduction::kSum);
+  EXPECT_EQ(none.belief.item<double>(), 0.0);
+  net->zero_grad();
+  none.total.backward();
+  EXPECT_EQ(net->belief->fc->weight.grad().abs().sum().item<double>(), 0.0);
+  EXPECT_GT(net->target->fc->weight.grad().abs().sum().item<double>(), 0.0);
+
+  // Half the samples known: the loss is the mean KL over exactly those.
+  b.belief_mask = torch::tensor({1.f, 0.f, 1.f, 0.f, 0.f, 0.f});
+  const SpsOutput o = net->forward(b.x);
+  const LossTerms half = compute_loss(o, b, weights, 0, 0, RegReduction::kSum);
+  const torch::Tensor kl = belief_kl(o.belief, b.belief);
+  EXPECT_NEAR(half.belief.item<double>(), (kl[0] + kl[2]).item<double>() / 2, 1e-5);
+  EXPECT_GT(half.belief.item<double>(), 0.0);
+  net->zero_grad();
+  half.total.backward();
+  EXPECT_GT(net->belief->fc->weight.grad().abs().sum().item<double>(), 0.0);
+}
+
+TEST(BeliefMask, KlIsZeroWhenTheHeadMatchesTheBeliefAndIgnoresRuledOutCells) {
+  const torch::Tensor p = torch::tensor({{0.5f, 0.5f, 0.f}});
+  const torch::Tensor logits = torch::tensor({{0.f, 0.f, -1000.f}});
+  EXPECT_NEAR(belief_kl(logits, p).item<double>(), 0.0, 1e-6);
+}
+
+TEST(Regulariser, ReductionsNormaliseAsNamed) {
+  torch::manual_seed(1);
+  SpsNet net(SpsOptions(7, 7).beliefs(false));
+  const auto w = penalised_weights(net);
+  double abs_sum = 0, n = 0, layer_mean = 0;
+  for (const auto& t : w) {
+    abs_sum += t.abs().sum().item<double>();
+    layer_mean += t.abs().mean().item<double>();
+    n += static_cast<double>(t.numel());
+  }
+  Batch b;
+  b.x = torch::randn({2, 20, 7, 7});
+  b.target = torch::zeros({2}, torch::kInt64);
+  b.action = torch::zeros({2}, torch::kInt64);
+  b.position = torch::zeros({2}, torch::kInt64);
+  b.belief = torch::zeros({2, 49});
+  b.belief_mask = torch::zeros({2});
+  const SpsOutput o = net->forward(b.x);
+  EXPECT_NEAR(compute_loss(o, b, w, 0.5, 0, RegReduction::kSum).l1.item<double>(), 0.5 * abs_sum,
+              1e-2);
+  EXPECT_NEAR(compute_loss(o, b, w, 0.5, 0, RegReduction::kMean).l1.item<double>(),
+              0.5 * abs_sum / n, 1e-6);
+  EXPECT_NEAR(compute_loss(o, b, w, 0.5, 0, RegReduction::kLayerMean).l1.item<double>(),
+              0.5 * layer_mean, 1e-5);
+  // Biases are not penalised; batch-norm scales are (as in the reference).
+  for (const auto& t : w) EXPECT_NE(t.dim(), 0);
+  EXPECT_EQ(w.size(),
+            2u * 1 + 4u * 2 + 2u * 5 + 3u);  // stem+bn, 2 blocks, 2 map heads, action head
+}
+
+TEST_F(Trainer, BadInputIsRefusedWithAnInputError) {
+  const std::string dir = scratch("bad");
+  auto message = [&](const TrainSettings& s, const std::vector<const sim::Dataset*>& d,
+                     const std::string& out) {
+    try {
+      train(s, d, out);
+    } catch (const sim::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_NE(message(quick(Arch::kBel, 1), {&other}, dir + "/x.pt").find("beliefs"),
+            std::string::npos);
+  TrainSettings s = quick(Arch::kNobel, 1);
+  s.lr = 0;
+  EXPECT_NE(message(s, {&own}, dir + "/x.pt").find("lr"), std::string::npos);
+  s = quick(Arch::kNobel, 1);
+  s.batch = 0;
+  EXPECT_NE(message(s, {&own}, dir + "/x.pt").find("batch"), std::string::npos);
+  EXPECT_NE(
+      message(quick(Arch::kNobel, 1), {&own}, "/nonexistent-dir/x.pt").find("cannot be written"),
+      std::string::npos);
+  EXPECT_NE(message(quick(Arch::kNobel, 1), {}, dir + "/x.pt").find("no dataset"),
+            std::string::npos);
+  s = quick(Arch::kNobel, 1);
+  s.validation_maps = 4;
+  EXPECT_NE(message(s, {&own}, dir + "/x.pt").find("validation"), std::string::npos);
+  EXPECT_THROW(parse_arch("resnet"), sim::InputError);
+  // nobel trains on other-agent data alone.
+  EXPECT_EQ(message(quick(Arch::kNobel, 1), {&other}, dir + "/x.pt"), "(no error)");
+}
+
+TEST_F(Trainer, EvaluateReportsEveryConditionWithSamplesAndSkips) {
+  const std::string dir = scratch("eval");
+  train(quick(Arch::kBel, 1), {&own}, dir + "/m.pt");
+  sim::Dataset test = testing::make_dataset(3, 6, 303);
+  sim::Dataset weak = testing::make_dataset(3, 4, 404, true, 7, 25);
+  const nlohmann::json m = evaluate(dir + "/m.pt", {&test, &weak}, {"all"}, 9);
+  const std::vector<std::string> names = all_conditions({&test, &weak});
+  EXPECT_EQ(names.size(), 2u + 12u + 2u);
+  ASSERT_EQ(m["conditions"].size(), names.size());
+  int global_samples = 0;
+  for (const auto& t : test.trajectories) global_samples += t.steps();
+  for (const std::string& n : names) {
+    const auto& c = m["conditions"][n];
+    ASSERT_TRUE(c.contains("samples") && c.contains("skipped") && c.contains("target_accuracy"))
+        << n;
+    if (c["samples"].get<int>() > 0) {
+      EXPECT_GE(c["target_accuracy"].get<double>(), 0.0);
+      EXPECT_LE(c["target_accuracy"].get<double>(), 1.0);
+    }
+  }
+  // global uses only the training actor's trajectories (250 simulations).
+  EXPECT_EQ(m["conditions"]["global"]["samples"].get<int>(), global_samples);
+  EXPECT_EQ(m["conditions"]["global"]["skipped"].get<int>(), 0);
+  EXPECT_EQ(m["conditions"]["agent-250"]["samples"].get<int>(), global_samples);
+  int weak_samples = 0;
+  for (const auto& t : weak.trajectories) weak_samples += t.steps();
+  EXPECT_EQ(m["conditions"]["agent-25"]["samples"].get<int>(), weak_samples);
+  // The seen and unseen halves of a condition partition its population.
+  for (const char* kind : {"neglected-1", "aligned-2"}) {
+    const auto& seen = m["conditions"][std::string(kind) + "-seen"];
+    const auto& unseen = m["conditions"][std::string(kind) + "-unseen"];
+    EXPECT_EQ(seen["samples"].get<int>() + seen["skipped"].get<int>() +
+                  unseen["samples"].get<int>() + unseen["skipped"].get<int>(),
+              global_samples)
+        << kind;
+  }
+  EXPECT_GT(m["conditions"]["aligned-3-seen"]["skipped"].get<int>(), 0);
+  EXPECT_TRUE(m["belief_kl"].is_number());
+  EXPECT_TRUE(m["next_action_accuracy"].is_number());
+  EXPECT_EQ(m["seed"], 9);
+  // Same seed, same numbers.
+  EXPECT_EQ(evaluate(dir + "/m.pt", {&test, &weak}, {"all"}, 9)["conditions"], m["conditions"]);
+}
+
+TEST_F(Trainer, EvaluateRefusesAMissingOrCorruptModelAndUnknownConditions) {
+  const std::string dir = scratch("eval_bad");
+  sim::Dataset test = testing::make_dataset(2, 3, 505);
+  EXPECT_THROW(evaluate(dir + "/missing.pt", {&test}, {"all"}, 1), sim::InputError);
+  std::ofstream(dir + "/junk.pt") << "not a model";
+  EXPECT_THROW(evaluate(dir + "/junk.pt", {&test}, {"all"}, 1), sim::InputError);
+  train(quick(Arch::kNobel, 1), {&own}, dir + "/m.pt");
+  EXPECT_THROW(evaluate(dir + "/m.pt", {&test}, {"neglected-9-seen"}, 1), sim::InputError);
+  const nlohmann::json m = evaluate(dir + "/m.pt", {&test}, {"hidden"}, 1);
+  EXPECT_EQ(m["conditions"].size(), 1u);
+  EXPECT_TRUE(m["belief_kl"].is_null());
+  EXPECT_TRUE(m["next_action_accuracy"].is_number());
+}
+
+}  // namespace
+}  // namespace tom::sps
