@@ -1,0 +1,279 @@
+#include "coordinator/report.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "coordinator/plots.h"
+#include "sim/error.h"
+
+namespace tom::coord {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string html_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+void write_file(const fs::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+  out << text;
+  out.flush();
+  if (!out) throw std::runtime_error("error while writing " + path.string());
+}
+
+struct Figure {
+  std::string file;
+  std::string caption;
+  std::string svg;
+};
+
+// The learning-curve runs: named ones, or the default choice (see report.h).
+std::vector<RunRecord> curve_runs(const std::vector<RunRecord>& records,
+                                  const std::vector<TableSet>& sets, const ReportOptions& options) {
+  std::vector<RunRecord> out;
+  if (!options.curve_jobs.empty()) {
+    for (const auto& id : options.curve_jobs) {
+      auto it = std::find_if(records.begin(), records.end(),
+                             [&](const RunRecord& r) { return r.job_id == id; });
+      if (it == records.end())
+        throw tom::sim::InputError("learning curve: no run has job id \"" + id + "\"");
+      out.push_back(*it);
+    }
+    return out;
+  }
+  const TableSet& set = sets.front();
+  const std::vector<int> maps = map_counts(set);
+  for (const char* arch : {"bel", "nobel"}) {
+    const BestLr* best = find_best_lr(set, maps.back(), arch);
+    if (!best) continue;
+    const RunRecord* pick = nullptr;
+    for (const auto& r : set.runs)
+      if (r.maps == maps.back() && r.arch == arch && r.lr == best->lr &&
+          (!pick || r.val_accuracy > pick->val_accuracy))
+        pick = &r;
+    if (pick) out.push_back(*pick);
+  }
+  return out;
+}
+
+bool set_has(const TableSet& set, const std::string& cond) {
+  for (const auto& r : set.runs)
+    if (r.accuracy.count(cond)) return true;
+  return false;
+}
+
+std::vector<std::string> conditions_of(const TableSet& set, const std::string& prefix) {
+  std::set<std::string, bool (*)(const std::string&, const std::string&)> s(&condition_less);
+  for (const auto& r : set.runs)
+    for (const auto& [c, v] : r.accuracy)
+      if (c.rfind(prefix, 0) == 0) s.insert(c);
+  return std::vector<std::string>(s.begin(), s.end());
+}
+
+std::string lr_choice_html(const TableSet& set) {
+  std::ostringstream o;
+  o << "<table class=\"lr\">\n<thead><tr><th>Train maps</th><th>arch</th><th>chosen LR</th>"
+       "<th>mean val. accuracy (%) by LR (runs)</th></tr></thead>\n<tbody>\n";
+  for (const auto& b : set.best_lr) {
+    o << "<tr><th scope=\"row\">" << b.maps << "</th><td>" << html_escape(b.arch) << "</td><td>"
+      << format_double(b.lr) << "</td><td>";
+    for (size_t i = 0; i < b.candidates.size(); ++i) {
+      const auto& c = b.candidates[i];
+      const bool chosen = c.lr == b.lr;
+      o << (i ? "; " : "") << (chosen ? "<strong>" : "") << format_double(c.lr) << ": "
+        << format_percent(100.0 * c.mean_val_accuracy) << " (" << c.runs << ")"
+        << (chosen ? "</strong>" : "");
+    }
+    o << "</td></tr>\n";
+  }
+  o << "</tbody>\n</table>\n";
+  return o.str();
+}
+
+const char* const kCss = R"(body{font-family:"DejaVu Sans",Arial,sans-serif;margin:24px auto;
+max-width:1100px;color:#222;line-height:1.4;padding:0 16px}
+h1{font-size:24px}h2{font-size:20px;border-bottom:1px solid #ccc;padding-bottom:4px;margin-top:32px}
+h3{font-size:16px;margin-top:24px}
+table{border-collapse:collapse;margin:8px 0;font-size:13px}
+th,td{padding:3px 9px;border-top:1px solid #ddd;border-bottom:1px solid #ddd}
+thead th{border-bottom:2px solid #444;background:#f4f4f4}
+table.results td{text-align:right;font-variant-numeric:tabular-nums}
+tr.sig td{font-weight:bold;background:#fff6d5}
+p.note{font-size:12px;color:#555;margin:2px 0}p.omitted{color:#8a4b00}
+figure{margin:16px 0}figcaption{font-size:12px;color:#555}
+dl.meta{display:grid;grid-template-columns:max-content auto;gap:2px 12px;font-size:13px}
+dl.meta dt{font-weight:bold}dl.meta dd{margin:0})";
+
+}  // namespace
+
+ReportResult write_report(const std::vector<RunRecord>& records, const ReportOptions& options,
+                          const std::string& out_dir) {
+  const std::vector<TableSet> sets = build_tables(records, options.tables);
+  const fs::path dir(out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw std::runtime_error("cannot create report folder " + out_dir +
+                             (ec ? ": " + ec.message() : ""));
+  ReportResult res;
+  auto emit = [&](const std::string& name, const std::string& text) {
+    write_file(dir / name, text);
+    res.files.push_back(name);
+  };
+
+  emit("results.csv", [&] {
+    std::ostringstream o;
+    write_results_csv(records, o);
+    return o.str();
+  }());
+  res.markdown = render_markdown(sets, options.tables);
+  emit("tables.md", res.markdown);
+  emit("tables.csv", render_tables_csv(sets));
+  emit("tables.tex", render_latex(sets, options.tables));
+
+  std::vector<std::vector<Figure>> figures(sets.size());
+  for (size_t i = 0; i < sets.size(); ++i) {
+    const TableSet& set = sets[i];
+    const std::string suffix = sets.size() > 1 ? "-" + std::to_string(i + 1) : "";
+    auto add = [&](const std::string& stem, const std::string& caption, const LineChart& c) {
+      if (c.series.empty()) return;
+      bool any = false;
+      for (const auto& s : c.series) any |= !s.points.empty();
+      if (!any) return;
+      figures[i].push_back({stem + suffix + ".svg", caption, render_svg(c)});
+    };
+    for (const char* cond : {"global", "hidden"})
+      if (set_has(set, cond))
+        add(std::string("accuracy_") + cond,
+            std::string("Target accuracy vs train maps, ") + cond +
+                " condition (mean ± 1 s.d. over seeds).",
+            accuracy_chart(set, cond, options.tables));
+    std::vector<std::string> main = {"global", "hidden"};
+    for (const auto& a : conditions_of(set, "agent-")) main.push_back(a);
+    add("gain_main", "Gain bel − nobel vs train maps: global, hidden and test-agent conditions.",
+        gain_chart(set, main, "Gain bel - nobel", options.tables));
+    add("gain_neglected", "Gain bel − nobel vs train maps, neglected-distractor conditions.",
+        gain_chart(set, conditions_of(set, "neglected-"), "Gain bel - nobel, neglected",
+                   options.tables));
+    add("gain_aligned", "Gain bel − nobel vs train maps, aligned-distractor conditions.",
+        gain_chart(set, conditions_of(set, "aligned-"), "Gain bel - nobel, aligned",
+                   options.tables));
+  }
+  const std::vector<RunRecord> curves = curve_runs(records, sets, options);
+  Figure curve_fig;
+  if (!curves.empty()) {
+    std::string title = "Learning curves";
+    if (options.curve_jobs.empty()) title += ", " + std::to_string(curves.front().maps) + " maps";
+    curve_fig = {"learning_curves.svg",
+                 "Validation target accuracy per epoch" +
+                     std::string(options.curve_jobs.empty()
+                                     ? " of the best run of each architecture at the largest "
+                                       "map count."
+                                     : " of the chosen runs."),
+                 render_svg(learning_curve_chart(curves, title))};
+  }
+  for (const auto& fl : figures)
+    for (const auto& f : fl) emit(f.file, f.svg);
+  if (!curve_fig.file.empty()) emit(curve_fig.file, curve_fig.svg);
+
+  // index.html: everything inline, so the one file reads offline on its own.
+  std::set<std::string> archs, seeds;
+  std::set<int> maps;
+  std::map<std::string, std::set<std::string>> params;
+  for (const auto& r : records) {
+    archs.insert(r.arch);
+    seeds.insert(std::to_string(r.seed));
+    maps.insert(r.maps);
+    for (const auto& [k, v] : r.params) params[k].insert(v);
+  }
+  auto join = [](const auto& items) {
+    std::string s;
+    for (const auto& x : items) {
+      std::ostringstream o;
+      o << x;
+      s += (s.empty() ? "" : ", ") + o.str();
+    }
+    return s;
+  };
+  std::ostringstream h;
+  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>"
+    << html_escape(options.title) << "</title>\n<style>\n"
+    << kCss << "\n</style>\n</head>\n<body>\n";
+  h << "<h1>" << html_escape(options.title) << "</h1>\n<dl class=\"meta\">\n";
+  h << "<dt>training runs</dt><dd>" << records.size() << "</dd>\n";
+  h << "<dt>architectures</dt><dd>" << html_escape(join(archs)) << "</dd>\n";
+  h << "<dt>train maps</dt><dd>" << join(maps) << "</dd>\n";
+  h << "<dt>seeds</dt><dd>" << seeds.size() << "</dd>\n";
+  for (const auto& [k, v] : params)
+    if (k != "arch" && k != "maps")
+      h << "<dt>" << html_escape(k) << "</dt><dd>" << html_escape(join(v)) << "</dd>\n";
+  h << "<dt>test</dt><dd>" << (options.tables.paired ? "paired t-test by seed" : "Welch's t-test")
+    << ", two-sided, "
+    << "marked when p &lt; " << options.tables.alpha << "</dd>\n</dl>\n";
+  h << "<p>Files: <a href=\"tables.md\">tables.md</a>, <a href=\"tables.tex\">tables.tex</a>, "
+       "<a href=\"tables.csv\">tables.csv</a>, <a href=\"results.csv\">results.csv</a> "
+       "(one row per training run: every number in the tables comes from it).</p>\n";
+  h << render_html_tables(sets, options.tables);
+  for (size_t i = 0; i < sets.size(); ++i) {
+    h << "<h2>Figures" << (sets[i].label.empty() ? "" : " for " + html_escape(sets[i].label))
+      << "</h2>\n";
+    for (const auto& f : figures[i])
+      h << "<figure>\n"
+        << f.svg << "<figcaption>" << html_escape(f.caption) << " (<a href=\"" << f.file << "\">"
+        << f.file << "</a>)</figcaption>\n</figure>\n";
+    h << "<h3>Learning-rate choice"
+      << (sets[i].label.empty() ? "" : ", " + html_escape(sets[i].label))
+      << "</h3>\n<p class=\"note\">Per (train maps, arch), the rate with the highest mean "
+         "validation accuracy over seeds; every table row at that map count uses it.</p>\n"
+      << lr_choice_html(sets[i]);
+  }
+  if (!curve_fig.file.empty())
+    h << "<h2>Learning curves</h2>\n<figure>\n"
+      << curve_fig.svg << "<figcaption>" << html_escape(curve_fig.caption) << " (<a href=\""
+      << curve_fig.file << "\">" << curve_fig.file << "</a>)</figcaption>\n</figure>\n";
+  h << "</body>\n</html>\n";
+  emit("index.html", h.str());
+  return res;
+}
+
+int run_report(const std::vector<RunRecord>& records, const std::string& out_dir,
+               const ReportOptions& options, std::ostream& out) {
+  const ReportResult res = write_report(records, options, out_dir);
+  out << res.markdown;
+  out << "Report: " << (fs::path(out_dir) / "index.html").string() << " (" << res.files.size()
+      << " files)\n";
+  return 0;
+}
+
+int run_report(const std::vector<RunRecord>& records, const std::string& out_dir,
+               const ReportOptions& options) {
+  return run_report(records, out_dir, options, std::cout);
+}
+
+}  // namespace tom::coord

@@ -1,0 +1,459 @@
+#include "coordinator/results.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cstdlib>
+#include <fstream>
+#include <istream>
+#include <iterator>
+#include <ostream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <tuple>
+
+#include "sim/error.h"
+
+namespace tom::coord {
+namespace {
+
+using nlohmann::json;
+using tom::sim::InputError;
+
+const char* const kAccPrefix = "accuracy:";
+const char* const kSamplesPrefix = "samples:";
+
+bool starts_with(const std::string& s, const std::string& prefix) {
+  return s.compare(0, prefix.size(), prefix) == 0;
+}
+
+// Parses the whole of `text` as an integer (K or S in a condition name).
+bool parse_int_text(const std::string& text, long& out) {
+  if (text.empty()) return false;
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(text.data(), end, out);
+  return ec == std::errc() && ptr == end;
+}
+
+bool parse_double_text(const std::string& text, double& out) {
+  if (text.empty()) return false;
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(text.data(), end, out);
+  return ec == std::errc() && ptr == end;
+}
+
+// (family, k, unseen, -S, name): family 0 global, 1 hidden, 2 neglected, 3 aligned,
+// 4 agent, 5 anything else.
+std::tuple<int, long, int, long, std::string> condition_key(const std::string& name) {
+  if (name == "global") return {0, 0, 0, 0, ""};
+  if (name == "hidden") return {1, 0, 0, 0, ""};
+  for (int fam = 2; fam <= 3; ++fam) {
+    const std::string prefix = fam == 2 ? "neglected-" : "aligned-";
+    if (!starts_with(name, prefix)) continue;
+    const std::string rest = name.substr(prefix.size());
+    const auto dash = rest.find('-');
+    long k = 0;
+    if (dash == std::string::npos || !parse_int_text(rest.substr(0, dash), k)) break;
+    const std::string seen = rest.substr(dash + 1);
+    if (seen == "seen") return {fam, k, 0, 0, ""};
+    if (seen == "unseen") return {fam, k, 1, 0, ""};
+    break;
+  }
+  long s = 0;
+  if (starts_with(name, "agent-") && parse_int_text(name.substr(6), s)) return {4, 0, 0, -s, ""};
+  return {5, 0, 0, 0, name};
+}
+
+std::string where(const std::string& job_id, const std::string& path) {
+  return "job " + job_id + ": " + path;
+}
+
+double json_number(const json& j, const std::string& job_id, const std::string& path) {
+  if (!j.is_number()) throw InputError(where(job_id, path) + ": expected a number");
+  return j.get<double>();
+}
+
+long json_integer(const json& j, const std::string& job_id, const std::string& path) {
+  if (!j.is_number_integer()) throw InputError(where(job_id, path) + ": expected an integer");
+  return j.get<long>();
+}
+
+double json_share(const json& j, const std::string& job_id, const std::string& path) {
+  const double v = json_number(j, job_id, path);
+  if (!(v >= 0.0 && v <= 1.0))
+    throw InputError(where(job_id, path) + ": accuracy " + format_double(v) +
+                     " is not a share in [0, 1]");
+  return v;
+}
+
+const json& member(const json& obj, const char* key, const std::string& job_id,
+                   const std::string& path) {
+  auto it = obj.find(key);
+  if (it == obj.end()) throw InputError(where(job_id, path + "." + key) + ": missing");
+  return *it;
+}
+
+std::string scalar_text(const json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
+  if (v.is_number_integer()) return std::to_string(v.get<long long>());
+  if (v.is_number_unsigned()) return std::to_string(v.get<unsigned long long>());
+  return format_double(v.get<double>());
+}
+
+void check_arch(const std::string& arch, const std::string& context) {
+  if (arch != "bel" && arch != "nobel")
+    throw InputError(context + ": arch is \"" + arch + "\", expected \"bel\" or \"nobel\"");
+}
+
+// --- CSV ------------------------------------------------------------------------
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+struct CsvRow {
+  int line = 0;  // 1-based line where the row starts
+  std::vector<std::string> fields;
+};
+
+// Splits RFC 4180 text into rows. Quoted fields may hold commas, quotes and newlines.
+std::vector<CsvRow> split_csv(const std::string& text, const std::string& name) {
+  std::vector<CsvRow> rows;
+  CsvRow row;
+  std::string field;
+  int line = 1;
+  row.line = 1;
+  size_t i = 0;
+  bool row_has_content = false;
+  auto end_field = [&] {
+    row.fields.push_back(field);
+    field.clear();
+  };
+  auto end_row = [&] {
+    end_field();
+    // A blank line (one empty field) is skipped, so a trailing newline is harmless.
+    if (row_has_content || row.fields.size() > 1) rows.push_back(row);
+    row = CsvRow{};
+    row_has_content = false;
+  };
+  while (i < text.size()) {
+    const char c = text[i];
+    if (c == '"' && field.empty()) {
+      const int start_line = line;
+      ++i;
+      bool closed = false;
+      while (i < text.size()) {
+        if (text[i] == '"') {
+          if (i + 1 < text.size() && text[i + 1] == '"') {
+            field += '"';
+            i += 2;
+            continue;
+          }
+          ++i;
+          closed = true;
+          break;
+        }
+        if (text[i] == '\n') ++line;
+        field += text[i++];
+      }
+      if (!closed)
+        throw InputError(name + ":" + std::to_string(start_line) + ": unterminated quoted field");
+      row_has_content = true;
+      if (i < text.size() && text[i] != ',' && text[i] != '\n' && text[i] != '\r')
+        throw InputError(name + ":" + std::to_string(line) +
+                         ": text after a closing quote (write \"\" for a quote inside a field)");
+      continue;
+    }
+    if (c == ',') {
+      end_field();
+      row_has_content = true;
+      ++i;
+    } else if (c == '\r' && i + 1 < text.size() && text[i + 1] == '\n') {
+      ++i;  // CRLF: the '\n' ends the row
+    } else if (c == '\n') {
+      end_row();
+      ++line;
+      row.line = line;
+      ++i;
+    } else {
+      if (c == '"')
+        throw InputError(name + ":" + std::to_string(line) +
+                         ": quote inside an unquoted field (quote the whole field)");
+      field += c;
+      row_has_content = true;
+      ++i;
+    }
+  }
+  if (row_has_content || !field.empty()) end_row();
+  return rows;
+}
+
+}  // namespace
+
+const std::vector<std::string>& extra_metric_names() {
+  static const std::vector<std::string> names = {"next_action_accuracy", "next_position_accuracy",
+                                                 "belief_kl"};
+  return names;
+}
+
+bool condition_less(const std::string& a, const std::string& b) {
+  return condition_key(a) < condition_key(b);
+}
+
+std::string format_double(double v) {
+  // Shortest round-trip text; plain decimals ("0.0005", not "5e-04") unless they are
+  // much longer than the exponent form.
+  char sci[64], fix[400];
+  const auto a = std::to_chars(sci, sci + sizeof sci, v);
+  if (a.ec != std::errc()) throw std::runtime_error("format_double: to_chars failed");
+  const auto b = std::to_chars(fix, fix + sizeof fix, v, std::chars_format::fixed);
+  if (b.ec == std::errc() && (b.ptr - fix) <= (a.ptr - sci) + 4) return std::string(fix, b.ptr);
+  return std::string(sci, a.ptr);
+}
+
+RunRecord record_from_json(const std::string& job_id, const json& descriptor, const json& train_run,
+                           const json& metrics) {
+  RunRecord r;
+  r.job_id = job_id;
+  if (job_id.empty()) throw InputError("record_from_json: empty job id");
+  if (!descriptor.is_object()) throw InputError(where(job_id, "descriptor") + ": not an object");
+  for (auto it = descriptor.begin(); it != descriptor.end(); ++it) {
+    const json& v = it.value();
+    if (it.key() == "seed" || !(v.is_string() || v.is_number() || v.is_boolean())) continue;
+    r.params[it.key()] = scalar_text(v);
+  }
+  const json& arch = member(descriptor, "arch", job_id, "descriptor");
+  if (!arch.is_string()) throw InputError(where(job_id, "descriptor.arch") + ": expected a string");
+  r.arch = arch.get<std::string>();
+  check_arch(r.arch, where(job_id, "descriptor.arch"));
+  r.lr = json_number(member(descriptor, "lr", job_id, "descriptor"), job_id, "descriptor.lr");
+  if (!(r.lr > 0)) throw InputError(where(job_id, "descriptor.lr") + ": must be > 0");
+  const long maps =
+      json_integer(member(descriptor, "maps", job_id, "descriptor"), job_id, "descriptor.maps");
+  if (maps <= 0 || maps > 1000000)
+    throw InputError(where(job_id, "descriptor.maps") + ": must be a positive map count");
+  r.maps = static_cast<int>(maps);
+  r.seed = static_cast<int>(
+      json_integer(member(descriptor, "seed", job_id, "descriptor"), job_id, "descriptor.seed"));
+
+  if (!train_run.is_object()) throw InputError(where(job_id, "train_run") + ": not an object");
+  const long epochs = json_integer(member(train_run, "epochs_run", job_id, "train_run"), job_id,
+                                   "train_run.epochs_run");
+  if (epochs < 0) throw InputError(where(job_id, "train_run.epochs_run") + ": negative");
+  r.epochs_run = static_cast<int>(epochs);
+  r.val_accuracy = json_share(member(train_run, "best_val_target_accuracy", job_id, "train_run"),
+                              job_id, "train_run.best_val_target_accuracy");
+  const json& history = member(train_run, "history", job_id, "train_run");
+  if (!history.is_array()) throw InputError(where(job_id, "train_run.history") + ": not an array");
+  std::vector<std::pair<long, double>> curve;
+  for (size_t i = 0; i < history.size(); ++i) {
+    const std::string path = "train_run.history[" + std::to_string(i) + "]";
+    const json& h = history[i];
+    if (!h.is_object()) throw InputError(where(job_id, path) + ": not an object");
+    const long epoch = h.contains("epoch") ? json_integer(h["epoch"], job_id, path + ".epoch")
+                                           : static_cast<long>(i);
+    curve.emplace_back(epoch, json_share(member(h, "val_target_accuracy", job_id, path), job_id,
+                                         path + ".val_target_accuracy"));
+  }
+  std::stable_sort(curve.begin(), curve.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& [epoch, acc] : curve) r.val_curve.push_back(acc);
+
+  if (!metrics.is_object()) throw InputError(where(job_id, "metrics") + ": not an object");
+  const json& conds = member(metrics, "conditions", job_id, "metrics");
+  if (!conds.is_object()) throw InputError(where(job_id, "metrics.conditions") + ": not an object");
+  for (auto it = conds.begin(); it != conds.end(); ++it) {
+    const std::string path = "metrics.conditions." + it.key();
+    if (it.key().empty()) throw InputError(where(job_id, path) + ": empty condition name");
+    const json& c = it.value();
+    if (!c.is_object()) throw InputError(where(job_id, path) + ": not an object");
+    const long n = json_integer(member(c, "samples", job_id, path), job_id, path + ".samples");
+    if (n < 0) throw InputError(where(job_id, path + ".samples") + ": negative");
+    r.samples[it.key()] = n;
+    const json& acc = member(c, "target_accuracy", job_id, path);
+    // No samples: the accuracy is undefined, whatever the trainer wrote.
+    if (n > 0 && !acc.is_null())
+      r.accuracy[it.key()] = json_share(acc, job_id, path + ".target_accuracy");
+  }
+  for (const std::string& name : extra_metric_names()) {
+    auto it = metrics.find(name);
+    if (it == metrics.end() || it->is_null()) continue;
+    r.extras[name] = json_number(*it, job_id, "metrics." + name);
+  }
+  return r;
+}
+
+void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out) {
+  std::set<std::string> param_set;
+  std::set<std::string, bool (*)(const std::string&, const std::string&)> cond_set(&condition_less);
+  for (const auto& r : records) {
+    for (const auto& [k, v] : r.params)
+      if (k != "arch" && k != "lr" && k != "maps") param_set.insert(k);
+    for (const auto& [k, v] : r.accuracy) cond_set.insert(k);
+    for (const auto& [k, v] : r.samples) cond_set.insert(k);
+  }
+  std::set<std::string> reserved = {"job_id", "seed", "epochs_run", "val_accuracy", "val_curve"};
+  for (const auto& e : extra_metric_names()) reserved.insert(e);
+  for (const auto& p : param_set) {
+    if (reserved.count(p) || starts_with(p, kAccPrefix) || starts_with(p, kSamplesPrefix))
+      throw std::invalid_argument("write_results_csv: param \"" + p +
+                                  "\" collides with a fixed column name");
+  }
+  std::vector<std::string> header = {"job_id", "arch", "maps", "lr"};
+  header.insert(header.end(), param_set.begin(), param_set.end());
+  header.insert(header.end(), {"seed", "epochs_run", "val_accuracy"});
+  for (const auto& c : cond_set) {
+    header.push_back(kAccPrefix + c);
+    header.push_back(kSamplesPrefix + c);
+  }
+  for (const auto& e : extra_metric_names()) header.push_back(e);
+  header.push_back("val_curve");
+  for (size_t i = 0; i < header.size(); ++i) out << (i ? "," : "") << csv_field(header[i]);
+  out << '\n';
+  for (const auto& r : records) {
+    // arch, maps and lr come from the typed fields, which the analysis uses.
+    std::vector<std::string> f = {r.job_id, r.arch, std::to_string(r.maps), format_double(r.lr)};
+    for (const auto& p : param_set) {
+      auto it = r.params.find(p);
+      f.push_back(it == r.params.end() ? "" : it->second);
+    }
+    f.push_back(std::to_string(r.seed));
+    f.push_back(std::to_string(r.epochs_run));
+    f.push_back(format_double(r.val_accuracy));
+    for (const auto& c : cond_set) {
+      auto a = r.accuracy.find(c);
+      f.push_back(a == r.accuracy.end() ? "" : format_double(a->second));
+      auto n = r.samples.find(c);
+      f.push_back(n == r.samples.end() ? "" : std::to_string(n->second));
+    }
+    for (const auto& e : extra_metric_names()) {
+      auto it = r.extras.find(e);
+      f.push_back(it == r.extras.end() ? "" : format_double(it->second));
+    }
+    std::string curve;
+    for (size_t i = 0; i < r.val_curve.size(); ++i)
+      curve += (i ? ";" : "") + format_double(r.val_curve[i]);
+    f.push_back(curve);
+    for (size_t i = 0; i < f.size(); ++i) out << (i ? "," : "") << csv_field(f[i]);
+    out << '\n';
+  }
+}
+
+void write_results_csv(const std::vector<RunRecord>& records, const std::string& path) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw std::runtime_error("cannot write " + path);
+  write_results_csv(records, out);
+  out.flush();
+  if (!out) throw std::runtime_error("error while writing " + path);
+}
+
+std::vector<RunRecord> read_results_csv(std::istream& in, const std::string& name) {
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw InputError(name + ": read error");
+  const std::vector<CsvRow> rows = split_csv(text, name);
+  if (rows.empty()) throw InputError(name + ":1: empty file, expected a header row");
+  const CsvRow& head = rows[0];
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < head.fields.size(); ++i) {
+    const std::string& h = head.fields[i];
+    if (h.empty())
+      throw InputError(name + ":" + std::to_string(head.line) + ": empty column name in column " +
+                       std::to_string(i + 1));
+    if (!col.emplace(h, i).second)
+      throw InputError(name + ":" + std::to_string(head.line) + ": duplicate column \"" + h + "\"");
+  }
+  for (const char* req : {"job_id", "arch", "lr", "maps", "seed", "epochs_run", "val_accuracy"})
+    if (!col.count(req))
+      throw InputError(name + ":" + std::to_string(head.line) + ": missing column \"" + req + "\"");
+  const std::set<std::string> extras(extra_metric_names().begin(), extra_metric_names().end());
+  if (rows.size() < 2)
+    throw InputError(name + ":" + std::to_string(head.line + 1) + ": no result rows");
+
+  std::vector<RunRecord> out;
+  std::set<std::string> ids;
+  for (size_t ri = 1; ri < rows.size(); ++ri) {
+    const CsvRow& row = rows[ri];
+    const std::string at = name + ":" + std::to_string(row.line);
+    if (row.fields.size() != head.fields.size())
+      throw InputError(at + ": " + std::to_string(row.fields.size()) + " fields, the header has " +
+                       std::to_string(head.fields.size()));
+    auto cell = [&](const std::string& c) -> const std::string& { return row.fields[col.at(c)]; };
+    auto need_double = [&](const std::string& c, const std::string& s) {
+      double v = 0;
+      if (!parse_double_text(s, v))
+        throw InputError(at + ": column " + c + ": \"" + s + "\" is not a number");
+      return v;
+    };
+    auto need_long = [&](const std::string& c, const std::string& s) {
+      long v = 0;
+      if (!parse_int_text(s, v))
+        throw InputError(at + ": column " + c + ": \"" + s + "\" is not an integer");
+      return v;
+    };
+    auto need_share = [&](const std::string& c, const std::string& s) {
+      const double v = need_double(c, s);
+      if (!(v >= 0.0 && v <= 1.0))
+        throw InputError(at + ": column " + c + ": " + s + " is not a share in [0, 1]");
+      return v;
+    };
+    RunRecord r;
+    r.job_id = cell("job_id");
+    if (r.job_id.empty()) throw InputError(at + ": empty job_id");
+    if (!ids.insert(r.job_id).second)
+      throw InputError(at + ": job_id " + r.job_id + " appears twice");
+    for (const auto& [c, i] : col) {
+      const std::string& v = row.fields[i];
+      if (c == "job_id" || c == "seed" || c == "epochs_run" || c == "val_accuracy") continue;
+      if (c == "val_curve") {
+        if (v.empty()) continue;
+        size_t start = 0;
+        while (true) {
+          const size_t semi = v.find(';', start);
+          r.val_curve.push_back(need_share(c, v.substr(start, semi - start)));
+          if (semi == std::string::npos) break;
+          start = semi + 1;
+        }
+      } else if (starts_with(c, kAccPrefix)) {
+        if (!v.empty()) r.accuracy[c.substr(9)] = need_share(c, v);
+      } else if (starts_with(c, kSamplesPrefix)) {
+        if (v.empty()) continue;
+        const long n = need_long(c, v);
+        if (n < 0) throw InputError(at + ": column " + c + ": negative sample count");
+        r.samples[c.substr(8)] = n;
+      } else if (extras.count(c)) {
+        if (!v.empty()) r.extras[c] = need_double(c, v);
+      } else if (!v.empty()) {
+        r.params[c] = v;  // a grid axis; empty means "not an axis of this run"
+      }
+    }
+    r.arch = cell("arch");
+    check_arch(r.arch, at);
+    r.lr = need_double("lr", cell("lr"));
+    if (!(r.lr > 0)) throw InputError(at + ": column lr: must be > 0");
+    const long maps = need_long("maps", cell("maps"));
+    if (maps <= 0 || maps > 1000000) throw InputError(at + ": column maps: not a map count");
+    r.maps = static_cast<int>(maps);
+    r.seed = static_cast<int>(need_long("seed", cell("seed")));
+    const long epochs = need_long("epochs_run", cell("epochs_run"));
+    if (epochs < 0) throw InputError(at + ": column epochs_run: negative");
+    r.epochs_run = static_cast<int>(epochs);
+    r.val_accuracy = need_share("val_accuracy", cell("val_accuracy"));
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::vector<RunRecord> read_results_csv(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open");
+  return read_results_csv(in, path);
+}
+
+}  // namespace tom::coord

@@ -1,0 +1,75 @@
+// Training-run results: one RunRecord per finished trainer job, built from the
+// trainer's JSON (record_from_json) or read back from results.csv. This is the
+// only input of the statistics, the tables, the plots and the report.
+#pragma once
+
+#include <iosfwd>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace tom::coord {
+
+// One trained network (one seed at one grid point) and its test metrics.
+// Accuracies are shares in [0, 1]; the tables convert them to percent.
+struct RunRecord {
+  std::string job_id;
+  // Every grid axis value as text ("maps" -> "25", "lr" -> "0.0005", "arch" -> "bel",
+  // "min_history" -> "2", ...). Holds arch, lr and maps too; never seed.
+  std::map<std::string, std::string> params;
+  std::string arch;  // "bel" | "nobel"
+  double lr = 0;
+  int maps = 0;
+  int seed = 0;
+  int epochs_run = 0;
+  double val_accuracy = 0;  // best validation target accuracy (picks the learning rate)
+  // Condition name (SPEC §4: global, hidden, neglected-K-seen|unseen,
+  // aligned-K-seen|unseen, agent-S) -> target accuracy. A condition without samples is absent.
+  std::map<std::string, double> accuracy;
+  std::map<std::string, long> samples;  // condition -> evaluated samples
+  std::vector<double> val_curve;        // validation target accuracy per epoch, in order
+  // Other test metrics by name: next_action_accuracy, next_position_accuracy, belief_kl.
+  std::map<std::string, double> extras;
+};
+
+// The extra metric names record_from_json keeps, in column order.
+const std::vector<std::string>& extra_metric_names();
+
+// Sort key of a condition name: global, hidden, neglected-1-seen, neglected-1-unseen, ...
+// neglected-3-unseen, aligned-1-seen, ..., agent-S by S descending, then any other name
+// alphabetically. Returns true when a sorts before b. Pure; thread-safe.
+bool condition_less(const std::string& a, const std::string& b);
+
+// Builds a record from the trainer's three JSON documents (schemas in docs/analysis.md):
+// the job descriptor (arch, lr, maps, seed and every other scalar grid axis), the
+// train_run summary (epochs_run, best_val_target_accuracy, history[]) and the test
+// metrics (conditions{name: {target_accuracy, samples}}, next_*_accuracy, belief_kl).
+// Throws tom::sim::InputError naming the job and the JSON path of the first bad field.
+RunRecord record_from_json(const std::string& job_id, const nlohmann::json& descriptor,
+                           const nlohmann::json& train_run, const nlohmann::json& metrics);
+
+// Writes one CSV row per record (RFC 4180 quoting, '\n' line ends). Columns, in this
+// stable order: job_id, arch, maps, lr (from the typed fields), every other param name
+// (sorted), seed, epochs_run, val_accuracy,
+// accuracy:<cond> and samples:<cond> for every condition (condition_less order),
+// the extra metrics, val_curve (values joined by ';'). Missing values are empty cells.
+// Doubles are written in shortest round-trip form, so reading gives the same bits.
+// Throws std::invalid_argument if a param name collides with a fixed column.
+void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out);
+// As above, into a file (replaced). Throws std::runtime_error if it cannot be written.
+void write_results_csv(const std::vector<RunRecord>& records, const std::string& path);
+
+// Reads what write_results_csv wrote (columns in any order; unknown columns are params).
+// `name` is used in messages. Throws tom::sim::InputError "name:line: what" on a
+// malformed row, a missing required column (job_id, arch, lr, maps, seed), a bad number,
+// or a file without rows.
+std::vector<RunRecord> read_results_csv(std::istream& in, const std::string& name);
+std::vector<RunRecord> read_results_csv(const std::string& path);
+
+// Shortest text that reads back as the same double, as a plain decimal unless the
+// exponent form is more than 4 characters shorter ("0.00015", "25", "1e-20").
+std::string format_double(double v);
+
+}  // namespace tom::coord

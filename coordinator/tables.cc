@@ -1,0 +1,593 @@
+#include "coordinator/tables.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cstdio>
+#include <sstream>
+
+#include "sim/error.h"
+
+namespace tom::coord {
+namespace {
+
+const char* const kArchs[2] = {"bel", "nobel"};
+
+// Orders axis values numerically when both are numbers, as text otherwise.
+bool value_less(const std::string& a, const std::string& b) {
+  double x = 0, y = 0;
+  const auto ra = std::from_chars(a.data(), a.data() + a.size(), x);
+  const auto rb = std::from_chars(b.data(), b.data() + b.size(), y);
+  const bool na = ra.ec == std::errc() && ra.ptr == a.data() + a.size() && !a.empty();
+  const bool nb = rb.ec == std::errc() && rb.ptr == b.data() + b.size() && !b.empty();
+  if (na && nb && x != y) return x < y;
+  if (na != nb) return na;  // numbers first
+  return a < b;
+}
+
+bool has_condition(const TableSet& set, int maps, const std::string& cond) {
+  for (const auto& r : set.runs)
+    if (r.maps == maps && r.accuracy.count(cond)) return true;
+  return false;
+}
+
+// The S of every agent-S condition in the set, descending.
+std::vector<long> agent_sims(const TableSet& set) {
+  std::set<long> s;
+  for (const auto& r : set.runs)
+    for (const auto& [c, v] : r.accuracy) {
+      if (c.rfind("agent-", 0) != 0) continue;
+      long n = 0;
+      const std::string t = c.substr(6);
+      const auto res = std::from_chars(t.data(), t.data() + t.size(), n);
+      if (res.ec == std::errc() && res.ptr == t.data() + t.size() && !t.empty()) s.insert(n);
+    }
+  return std::vector<long>(s.rbegin(), s.rend());
+}
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+void build_set_tables(TableSet& set, const TableOptions& opt) {
+  const std::vector<int> maps = map_counts(set);
+  auto by_maps = [&](TableKind kind, const char* id, const char* title, const char* cond, bool lr) {
+    Table t;
+    t.kind = kind;
+    t.id = id;
+    t.title = title;
+    t.key_names = {"Train maps"};
+    t.show_lr = lr;
+    for (int m : maps)
+      if (has_condition(set, m, cond))
+        t.rows.push_back({{std::to_string(m)}, compare_condition(set, m, cond, opt)});
+    if (t.rows.empty())
+      set.omitted.push_back(std::string(title) + " left out: no run reports the \"" + cond +
+                            "\" condition.");
+    else
+      set.tables.push_back(std::move(t));
+  };
+  by_maps(TableKind::kGlobal, "global", "Table 1. Global target accuracy (%)", "global", true);
+  by_maps(TableKind::kHidden, "hidden", "Table 2. Hidden-target accuracy (%)", "hidden", false);
+
+  auto by_k = [&](TableKind kind, const char* id, const char* title, const std::string& family) {
+    Table t;
+    t.kind = kind;
+    t.id = id;
+    t.title = title;
+    t.key_names = {"Train maps", "k", "Target"};
+    for (int m : maps)
+      for (int k = 1; k <= 3; ++k)
+        for (const char* seen : {"seen", "unseen"}) {
+          const std::string cond = family + "-" + std::to_string(k) + "-" + seen;
+          if (!has_condition(set, m, cond)) continue;
+          t.rows.push_back({{std::to_string(m), std::to_string(k),
+                             std::string(seen) == "seen" ? "seen" : "not seen"},
+                            compare_condition(set, m, cond, opt)});
+        }
+    if (t.rows.empty())
+      set.omitted.push_back(std::string(title) + " left out: no run reports the \"" + family +
+                            "-K-seen\" / \"" + family + "-K-unseen\" conditions.");
+    else
+      set.tables.push_back(std::move(t));
+  };
+  by_k(TableKind::kNeglected, "neglected", "Table 3. Neglected distractors: target accuracy (%)",
+       "neglected");
+  by_k(TableKind::kAligned, "aligned", "Table 4. Aligned distractors: target accuracy (%)",
+       "aligned");
+
+  Table agents;
+  agents.kind = TableKind::kAgents;
+  agents.id = "agents";
+  agents.title = "Table 5. Different test agents: target accuracy (%)";
+  agents.key_names = {"Train maps", "Test actor sims"};
+  const std::vector<long> sims = agent_sims(set);
+  for (int m : maps)
+    for (long s : sims) {
+      const std::string cond = "agent-" + std::to_string(s);
+      if (has_condition(set, m, cond))
+        agents.rows.push_back(
+            {{std::to_string(m), std::to_string(s)}, compare_condition(set, m, cond, opt)});
+    }
+  if (agents.rows.empty())
+    set.omitted.push_back(agents.title +
+                          " left out: no run reports an \"agent-S\" condition (test "
+                          "trajectories from actors with S simulations per step).");
+  else
+    set.tables.push_back(std::move(agents));
+}
+
+// --- rendering helpers -------------------------------------------------------------
+
+struct Notes {
+  bool sig = false, degenerate = false, undefined = false, paired = false;
+};
+
+Notes table_notes(const Table& t) {
+  Notes n;
+  for (const auto& r : t.rows) {
+    n.sig |= r.cell.significant;
+    n.degenerate |= r.cell.test.degenerate;
+    n.undefined |= !r.cell.test.p.has_value();
+    n.paired |= r.cell.paired;
+  }
+  return n;
+}
+
+std::vector<std::string> note_lines(const Notes& n, double alpha) {
+  std::vector<std::string> out;
+  const std::string test = n.paired ? "paired t-test by seed" : "Welch's t-test";
+  out.push_back("Mean and sample variance over seeds (%, %^2); p: two-sided " + test +
+                ", Bel against NoBel, each at its best learning rate.");
+  if (n.sig) out.push_back("* p < " + fmt("%g", alpha) + ".");
+  if (n.degenerate)
+    out.push_back(
+        "(z) zero variance in both groups: p is the limit, 1 for equal means, 0 otherwise.");
+  if (n.undefined) out.push_back("n/a: fewer than 2 seeds (or pairs) in a group.");
+  return out;
+}
+
+std::string seeds_text(const Cell& c) {
+  return std::to_string(c.bel.n) + "/" + std::to_string(c.nobel.n);
+}
+
+std::string lr_text(const std::optional<double>& lr) {
+  return lr ? format_double(*lr) : "n/a";
+}
+
+std::optional<double> mean_of(const Summary& s) {
+  if (s.n == 0) return std::nullopt;
+  return s.mean;
+}
+
+std::string p_cell(const Cell& c) {
+  std::string s = format_p(c.test);
+  if (c.test.degenerate) s += " (z)";
+  if (c.significant) s += " *";
+  return s;
+}
+
+// Header and cells of a table as plain strings (Markdown and HTML share them).
+std::vector<std::string> header_cells(const Table& t) {
+  std::vector<std::string> h = t.key_names;
+  for (const char* arch : {"Bel", "NoBel"}) {
+    if (t.show_lr) h.push_back(std::string(arch) + " LR");
+    h.push_back(std::string(arch) + " mean");
+    h.push_back(std::string(arch) + " var");
+  }
+  h.insert(h.end(), {"Bel - NoBel", "p", "seeds"});
+  return h;
+}
+
+std::vector<std::string> row_cells(const Table& t, const TableRow& r) {
+  std::vector<std::string> v = r.keys;
+  const Cell& c = r.cell;
+  if (t.show_lr) v.push_back(lr_text(c.bel_lr));
+  v.push_back(format_percent(mean_of(c.bel)));
+  v.push_back(format_percent(c.bel.variance));
+  if (t.show_lr) v.push_back(lr_text(c.nobel_lr));
+  v.push_back(format_percent(mean_of(c.nobel)));
+  v.push_back(format_percent(c.nobel.variance));
+  v.push_back(format_diff(c.diff));
+  v.push_back(p_cell(c));
+  v.push_back(seeds_text(c));
+  return v;
+}
+
+std::string latex_escape(const std::string& s) {
+  std::string out;
+  for (char ch : s) {
+    switch (ch) {
+      case '\\':
+        out += "\\textbackslash{}";
+        break;
+      case '&':
+      case '%':
+      case '$':
+      case '#':
+      case '_':
+      case '{':
+      case '}':
+        out += '\\';
+        out += ch;
+        break;
+      case '~':
+        out += "\\textasciitilde{}";
+        break;
+      case '^':
+        out += "\\textasciicircum{}";
+        break;
+      default:
+        out += ch;
+    }
+  }
+  return out;
+}
+
+std::string html_escape(const std::string& s) {
+  std::string out;
+  for (char ch : s) {
+    switch (ch) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += ch;
+    }
+  }
+  return out;
+}
+
+std::string csv_cell(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string opt_num(const std::optional<double>& v) {
+  return v ? format_double(*v) : "";
+}
+
+}  // namespace
+
+std::vector<int> map_counts(const TableSet& set) {
+  std::set<int> m;
+  for (const auto& r : set.runs) m.insert(r.maps);
+  return std::vector<int>(m.begin(), m.end());
+}
+
+const BestLr* find_best_lr(const TableSet& set, int maps, const std::string& arch) {
+  for (const auto& b : set.best_lr)
+    if (b.maps == maps && b.arch == arch) return &b;
+  return nullptr;
+}
+
+Cell compare_condition(const TableSet& set, int maps, const std::string& condition,
+                       const TableOptions& opt) {
+  Cell c;
+  c.condition = condition;
+  c.maps = maps;
+  c.paired = opt.paired;
+  std::vector<double> values[2];
+  std::map<int, std::vector<double>> by_seed[2];
+  for (int a = 0; a < 2; ++a) {
+    const BestLr* best = find_best_lr(set, maps, kArchs[a]);
+    if (!best) continue;
+    (a == 0 ? c.bel_lr : c.nobel_lr) = best->lr;
+    for (const auto& r : set.runs) {
+      if (r.maps != maps || r.arch != kArchs[a] || r.lr != best->lr) continue;
+      auto it = r.accuracy.find(condition);
+      if (it == r.accuracy.end()) continue;
+      values[a].push_back(100.0 * it->second);
+      by_seed[a][r.seed].push_back(100.0 * it->second);
+      (a == 0 ? c.bel_jobs : c.nobel_jobs).push_back(r.job_id);
+    }
+  }
+  c.bel = summarize(values[0]);
+  c.nobel = summarize(values[1]);
+  if (c.bel.n > 0 && c.nobel.n > 0) c.diff = c.bel.mean - c.nobel.mean;
+  if (opt.paired) {
+    std::vector<std::pair<double, double>> pairs;
+    bool duplicate = false;
+    for (const auto& [seed, bel] : by_seed[0]) {
+      auto it = by_seed[1].find(seed);
+      if (it == by_seed[1].end()) continue;
+      if (bel.size() != 1 || it->second.size() != 1) duplicate = true;
+      pairs.emplace_back(bel.front(), it->second.front());
+    }
+    if (duplicate) {
+      c.test.note = "a seed occurs more than once in a group: cannot pair";
+    } else {
+      c.test = paired_t_test(pairs);
+    }
+  } else {
+    c.test = welch_t_test(values[0], values[1]);
+  }
+  c.significant = c.test.p.has_value() && *c.test.p < opt.alpha;
+  return c;
+}
+
+std::vector<TableSet> build_tables(const std::vector<RunRecord>& records, const TableOptions& opt) {
+  if (records.empty()) throw tom::sim::InputError("no training runs to analyse");
+  std::set<std::string> names;
+  for (const auto& r : records)
+    for (const auto& [k, v] : r.params)
+      if (k != "arch" && k != "lr" && k != "maps" && k != "seed" && !opt.ignore_params.count(k))
+        names.insert(k);
+  auto value = [](const RunRecord& r, const std::string& k) {
+    auto it = r.params.find(k);
+    return it == r.params.end() ? std::string() : it->second;
+  };
+  std::vector<std::string> varying;
+  for (const auto& n : names) {
+    const std::string first = value(records.front(), n);
+    for (const auto& r : records)
+      if (value(r, n) != first) {
+        varying.push_back(n);
+        break;
+      }
+  }
+  auto key_less = [](const std::vector<std::string>& a, const std::vector<std::string>& b) {
+    return std::lexicographical_compare(a.begin(), a.end(), b.begin(), b.end(), value_less);
+  };
+  std::map<std::vector<std::string>, std::vector<RunRecord>, decltype(key_less)> groups(key_less);
+  for (const auto& r : records) {
+    std::vector<std::string> key;
+    for (const auto& n : varying) key.push_back(value(r, n));
+    groups[key].push_back(r);
+  }
+
+  std::vector<TableSet> sets;
+  for (auto& [key, runs] : groups) {
+    TableSet set;
+    for (size_t i = 0; i < varying.size(); ++i) {
+      set.axes[varying[i]] = key[i];
+      set.label += (i ? ", " : "") + varying[i] + "=" + (key[i].empty() ? "(unset)" : key[i]);
+    }
+    set.runs = std::move(runs);
+    // Best learning rate per (maps, arch): highest mean validation accuracy over seeds.
+    std::map<std::pair<int, std::string>, std::map<double, std::vector<double>>> val;
+    for (const auto& r : set.runs) val[{r.maps, r.arch}][r.lr].push_back(r.val_accuracy);
+    for (const auto& [ma, by_lr] : val) {
+      BestLr b;
+      b.maps = ma.first;
+      b.arch = ma.second;
+      bool first = true;
+      for (const auto& [lr, v] : by_lr) {  // ascending lr, so ties keep the smaller rate
+        const double m = mean(v);
+        b.candidates.push_back({lr, m, static_cast<int>(v.size())});
+        if (first || m > b.mean_val_accuracy) {
+          b.lr = lr;
+          b.mean_val_accuracy = m;
+          b.seeds = static_cast<int>(v.size());
+          first = false;
+        }
+      }
+      set.best_lr.push_back(std::move(b));
+    }
+    build_set_tables(set, opt);
+    sets.push_back(std::move(set));
+  }
+  return sets;
+}
+
+std::string format_percent(const std::optional<double>& v) {
+  return v ? fmt("%.2f", *v) : "n/a";
+}
+
+std::string format_diff(const std::optional<double>& v) {
+  if (!v) return "n/a";
+  std::string s = fmt("%+.2f", *v);
+  return s == "-0.00" ? "+0.00" : s;
+}
+
+std::string format_p(const TestResult& t) {
+  if (!t.p) return "n/a";
+  if (t.degenerate) return *t.p == 0.0 ? "0" : "1";
+  if (*t.p < 0.001) return "<0.001";
+  return fmt("%.3f", *t.p);
+}
+
+std::string render_markdown(const std::vector<TableSet>& sets, const TableOptions& opt) {
+  std::ostringstream out;
+  for (const auto& set : sets) {
+    out << "## Results" << (set.label.empty() ? "" : " for " + set.label) << "\n\n";
+    for (const auto& t : set.tables) {
+      out << "### " << t.title << "\n\n";
+      std::vector<std::vector<std::string>> grid = {header_cells(t)};
+      for (const auto& r : t.rows) grid.push_back(row_cells(t, r));
+      std::vector<size_t> width(grid[0].size(), 3);
+      for (const auto& row : grid)
+        for (size_t i = 0; i < row.size(); ++i) width[i] = std::max(width[i], row[i].size());
+      auto line = [&](const std::vector<std::string>& row) {
+        out << "|";
+        for (size_t i = 0; i < row.size(); ++i) {
+          const std::string pad(width[i] - row[i].size(), ' ');
+          if (i < t.key_names.size())
+            out << " " << row[i] << pad << " |";
+          else
+            out << " " << pad << row[i] << " |";
+        }
+        out << "\n";
+      };
+      line(grid[0]);
+      out << "|";
+      for (size_t i = 0; i < width.size(); ++i)  // keys left-aligned, numbers right-aligned
+        out << " " << std::string(width[i] - 1, '-') << (i < t.key_names.size() ? "-" : ":")
+            << " |";
+      out << "\n";
+      for (size_t i = 1; i < grid.size(); ++i) line(grid[i]);
+      out << "\n";
+      for (const auto& n : note_lines(table_notes(t), opt.alpha)) out << n << "\n";
+      out << "\n";
+    }
+    for (const auto& o : set.omitted) out << o << "\n";
+    if (!set.omitted.empty()) out << "\n";
+  }
+  return out.str();
+}
+
+std::string render_tables_csv(const std::vector<TableSet>& sets) {
+  std::ostringstream out;
+  out << "set,table,condition,maps,k,target,test_actor_sims,bel_lr,bel_n,bel_mean,bel_var,"
+         "nobel_lr,nobel_n,nobel_mean,nobel_var,diff,test,t,df,p,significant,degenerate\n";
+  for (const auto& set : sets)
+    for (const auto& t : set.tables)
+      for (const auto& r : t.rows) {
+        const Cell& c = r.cell;
+        std::string k, target, sims;
+        if (t.kind == TableKind::kNeglected || t.kind == TableKind::kAligned) {
+          k = r.keys[1];
+          target = r.keys[2];
+        } else if (t.kind == TableKind::kAgents) {
+          sims = r.keys[1];
+        }
+        std::vector<std::string> f = {set.label,
+                                      t.id,
+                                      c.condition,
+                                      std::to_string(c.maps),
+                                      k,
+                                      target,
+                                      sims,
+                                      opt_num(c.bel_lr),
+                                      std::to_string(c.bel.n),
+                                      opt_num(mean_of(c.bel)),
+                                      opt_num(c.bel.variance),
+                                      opt_num(c.nobel_lr),
+                                      std::to_string(c.nobel.n),
+                                      opt_num(mean_of(c.nobel)),
+                                      opt_num(c.nobel.variance),
+                                      opt_num(c.diff),
+                                      c.paired ? "paired" : "welch",
+                                      opt_num(c.test.t),
+                                      opt_num(c.test.df),
+                                      opt_num(c.test.p),
+                                      c.significant ? "true" : "false",
+                                      c.test.degenerate ? "true" : "false"};
+        for (size_t i = 0; i < f.size(); ++i) out << (i ? "," : "") << csv_cell(f[i]);
+        out << "\n";
+      }
+  return out.str();
+}
+
+std::string render_latex(const std::vector<TableSet>& sets, const TableOptions& opt) {
+  std::ostringstream out;
+  out << "% Generated by tomsweep report. Needs \\usepackage{booktabs}.\n";
+  int set_index = 0;
+  for (const auto& set : sets) {
+    ++set_index;
+    if (!set.label.empty()) out << "\n% Table set: " << set.label << "\n";
+    for (const auto& t : set.tables) {
+      const int per_arch = t.show_lr ? 3 : 2;
+      const size_t nk = t.key_names.size();
+      std::string spec = std::string(nk, 'r');
+      spec += " " + std::string(per_arch, 'r') + " " + std::string(per_arch, 'r') + " rr";
+      const Notes notes = table_notes(t);
+      std::string caption = t.title.substr(t.title.find('.') + 2);  // drop "Table N. "
+      caption = latex_escape(caption);
+      caption += ": mean and sample variance (\\%$^2$) over seeds, $p$ of a two-sided ";
+      caption += notes.paired ? "paired $t$-test by seed" : "Welch $t$-test";
+      caption += t.show_lr ? ", each architecture at its best learning rate" : "";
+      if (!set.label.empty()) caption += " (" + latex_escape(set.label) + ")";
+      caption += ". Bold: $p<" + fmt("%g", opt.alpha) + "$.";
+      if (notes.degenerate) caption += " $^\\ddagger$zero variance in both groups.";
+      out << "\n\\begin{table}[ht]\n  \\centering\n  \\caption{" << caption << "}\n";
+      out << "  \\label{tab:" << t.id << (sets.size() > 1 ? "-" + std::to_string(set_index) : "")
+          << "}\n";
+      out << "  \\begin{tabular}{" << spec << "}\n    \\toprule\n    ";
+      for (size_t i = 0; i < nk; ++i) out << "& ";
+      out << "\\multicolumn{" << per_arch << "}{c}{Bel} & \\multicolumn{" << per_arch
+          << "}{c}{NoBel} & & \\\\\n";
+      out << "    \\cmidrule(lr){" << nk + 1 << "-" << nk + per_arch << "} \\cmidrule(lr){"
+          << nk + per_arch + 1 << "-" << nk + 2 * per_arch << "}\n    ";
+      for (size_t i = 0; i < nk; ++i) out << latex_escape(t.key_names[i]) << " & ";
+      for (int a = 0; a < 2; ++a) out << (t.show_lr ? "LR & " : "") << "Mean & Var & ";
+      out << "Diff & $p$ \\\\\n    \\midrule\n";
+      std::string prev_maps;
+      for (const auto& r : t.rows) {
+        const Cell& c = r.cell;
+        if (nk > 1 && !prev_maps.empty() && r.keys[0] != prev_maps) out << "    \\midrule\n";
+        out << "   ";
+        for (size_t i = 0; i < nk; ++i) {
+          // Repeated leading keys are left blank, as in the paper's grouped rows.
+          const bool repeat = i == 0 && nk > 1 && r.keys[0] == prev_maps;
+          out << " " << (repeat ? "" : latex_escape(r.keys[i])) << " &";
+        }
+        auto num = [](const std::string& s) { return s == "n/a" ? std::string("--") : s; };
+        auto add = [&](const std::optional<double>& lr, const Summary& s,
+                       const std::optional<double>& var) {
+          if (t.show_lr) out << " " << (lr ? format_double(*lr) : "--") << " &";
+          out << " " << num(format_percent(mean_of(s))) << " & " << num(format_percent(var))
+              << " &";
+        };
+        add(c.bel_lr, c.bel, c.bel.variance);
+        add(c.nobel_lr, c.nobel, c.nobel.variance);
+        std::string d = num(format_diff(c.diff));
+        std::string p = format_p(c.test);
+        p = p == "n/a" ? "--" : (p == "<0.001" ? "$<$0.001" : p);
+        if (c.test.degenerate) p += "$^\\ddagger$";
+        if (c.significant) {
+          d = "\\textbf{" + d + "}";
+          p = "\\textbf{" + p + "}";
+        }
+        out << " " << d << " & " << p << " \\\\\n";
+        prev_maps = r.keys[0];
+      }
+      out << "    \\bottomrule\n  \\end{tabular}\n\\end{table}\n";
+    }
+    for (const auto& o : set.omitted) out << "% " << o << "\n";
+  }
+  return out.str();
+}
+
+std::string render_html_tables(const std::vector<TableSet>& sets, const TableOptions& opt) {
+  std::ostringstream out;
+  for (const auto& set : sets) {
+    out << "<section class=\"set\">\n<h2>Results"
+        << (set.label.empty() ? "" : " for " + html_escape(set.label)) << "</h2>\n";
+    for (const auto& t : set.tables) {
+      out << "<h3>" << html_escape(t.title) << "</h3>\n<table class=\"results\" id=\"table-" << t.id
+          << "\">\n<thead>\n<tr>";
+      const int per_arch = t.show_lr ? 3 : 2;
+      for (const auto& k : t.key_names) out << "<th rowspan=\"2\">" << html_escape(k) << "</th>";
+      out << "<th colspan=\"" << per_arch << "\">Bel</th><th colspan=\"" << per_arch
+          << "\">NoBel</th><th rowspan=\"2\">Bel &minus; NoBel</th><th rowspan=\"2\">p</th>"
+          << "<th rowspan=\"2\">seeds</th></tr>\n<tr>";
+      for (int a = 0; a < 2; ++a)
+        out << (t.show_lr ? "<th>LR</th>" : "") << "<th>mean</th><th>var</th>";
+      out << "</tr>\n</thead>\n<tbody>\n";
+      for (const auto& r : t.rows) {
+        const std::vector<std::string> cells = row_cells(t, r);
+        out << "<tr" << (r.cell.significant ? " class=\"sig\"" : "") << ">";
+        for (size_t i = 0; i < cells.size(); ++i) {
+          const bool key = i < t.key_names.size();
+          out << (key ? "<th scope=\"row\">" : "<td>") << html_escape(cells[i])
+              << (key ? "</th>" : "</td>");
+        }
+        out << "</tr>\n";
+      }
+      out << "</tbody>\n</table>\n";
+      for (const auto& n : note_lines(table_notes(t), opt.alpha))
+        out << "<p class=\"note\">" << html_escape(n) << "</p>\n";
+    }
+    for (const auto& o : set.omitted) out << "<p class=\"omitted\">" << html_escape(o) << "</p>\n";
+    out << "</section>\n";
+  }
+  return out.str();
+}
+
+}  // namespace tom::coord
