@@ -1,0 +1,693 @@
+#include "coordinator/campaign.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <optional>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "sim/dataset.h"
+#include "sim/error.h"
+
+namespace tom::coord {
+namespace {
+
+using nlohmann::json;
+using sim::InputError;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+enum class Kind { kInt, kFloat, kBool, kString, kIntList };
+
+// One known setting: where it lives, its type and its admissible values.
+struct Setting {
+  const char* section;
+  const char* name;
+  Kind kind;
+  double lo = -kInf;  // numeric bounds (ints and floats; elements of int lists)
+  double hi = kInf;
+  bool lo_open = false;                   // true: value must be > lo (else >= lo)
+  std::vector<std::string> choices = {};  // admissible strings
+};
+
+const std::vector<Setting>& registry() {
+  static const std::vector<Setting> r = {
+      // [planner]: the actor (PlannerSettings, EpisodeSettings) and the data sets.
+      {"planner", "simulations", Kind::kInt, 1, 1e7},
+      {"planner", "trajectories", Kind::kInt, 1, 1e6},
+      {"planner", "test_maps", Kind::kInt, 1, 1e6},
+      {"planner", "discount", Kind::kFloat, 0, 1, true},
+      {"planner", "depth", Kind::kInt, 1, 1e5},
+      {"planner", "exploration", Kind::kFloat, 0, kInf},
+      {"planner", "step_reward", Kind::kFloat},
+      {"planner", "goal_reward", Kind::kFloat},
+      {"planner", "rollout", Kind::kString, -kInf, kInf, false, {"toward-sample", "random"}},
+      {"planner", "toward_probability", Kind::kFloat, 0, 1},
+      {"planner", "step_cap", Kind::kInt, 1, 1e6},
+      {"planner", "detection", Kind::kFloat, 0, 1, true},
+      // [map]: the generator (MapSettings).
+      {"map", "width", Kind::kInt, 3, 1000},
+      {"map", "height", Kind::kInt, 3, 1000},
+      {"map", "min_segments", Kind::kInt, 0, 1000},
+      {"map", "max_segments", Kind::kInt, 0, 1000},
+      {"map", "min_segment_length", Kind::kInt, 1, 1000},
+      {"map", "max_segment_length", Kind::kInt, 1, 1000},
+      {"map", "min_columns", Kind::kInt, 0, 1000},
+      {"map", "max_columns", Kind::kInt, 0, 1000},
+      {"map", "min_free_fraction", Kind::kFloat, 0, 1, true},
+      // [view]: the field of view (ViewSettings).
+      {"view", "radius", Kind::kInt, 0, 1000},
+      {"view", "occlusion", Kind::kBool},
+      // [training]: passed through to the SPS trainer (sps/api.h TrainSettings).
+      {"training", "batch", Kind::kInt, 1, 1e6},
+      {"training", "max_epochs", Kind::kInt, 1, 1e6},
+      {"training", "patience", Kind::kInt, 0, 1e6},
+      {"training", "min_epochs", Kind::kInt, 0, 1e6},
+      {"training", "milestones", Kind::kIntList, 1, 1e6},
+      {"training", "gamma", Kind::kFloat, 0, 1, true},
+      {"training", "l1", Kind::kFloat, 0, kInf},
+      {"training", "l2", Kind::kFloat, 0, kInf},
+      {"training",
+       "reg_reduction",
+       Kind::kString,
+       -kInf,
+       kInf,
+       false,
+       {"sum", "mean", "layer-mean"}},
+      {"training", "min_history", Kind::kInt, 0, 1000},
+      {"training", "distractors", Kind::kString, -kInf, kInf, false, {"avoid-visited", "any-free"}},
+      {"training", "val_maps", Kind::kInt, 1, 1e6},
+  };
+  return r;
+}
+
+const Setting* find_setting(const std::string& name) {
+  for (const Setting& s : registry())
+    if (name == s.name) return &s;
+  return nullptr;
+}
+
+const Setting* find_setting(const std::string& section, const std::string& name) {
+  const Setting* s = find_setting(name);
+  return (s && section == s->section) ? s : nullptr;
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
+  std::string out;
+  for (size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + v[i];
+  return out;
+}
+
+// Defaults of the sim-side sections, from the sim structs themselves.
+json section_defaults(const std::string& section) {
+  if (section == "planner") {
+    const sim::PlannerSettings p;
+    const sim::EpisodeSettings e;
+    return {{"simulations", p.simulations},
+            {"trajectories", 30},
+            {"test_maps", 10},
+            {"discount", p.discount},
+            {"depth", p.depth},
+            {"exploration", p.exploration},
+            {"step_reward", p.step_reward},
+            {"goal_reward", p.goal_reward},
+            {"rollout", p.rollout == sim::Rollout::kRandom ? "random" : "toward-sample"},
+            {"toward_probability", p.toward_probability},
+            {"step_cap", e.step_cap},
+            {"detection", e.detection}};
+  }
+  if (section == "map") {
+    const sim::MapSettings m;
+    return {{"width", m.width},
+            {"height", m.height},
+            {"min_segments", m.min_segments},
+            {"max_segments", m.max_segments},
+            {"min_segment_length", m.min_segment_length},
+            {"max_segment_length", m.max_segment_length},
+            {"min_columns", m.min_columns},
+            {"max_columns", m.max_columns},
+            {"min_free_fraction", m.min_free_fraction}};
+  }
+  if (section == "view") {
+    const sim::ViewSettings v;
+    return {{"radius", v.radius}, {"occlusion", v.occlusion}};
+  }
+  return json::object();
+}
+
+// Parses campaign text, remembering where each value came from.
+class Parser {
+ public:
+  explicit Parser(std::string source) : source_(std::move(source)) {}
+
+  Campaign parse(const std::string& text);
+
+ private:
+  [[noreturn]] void fail(uint32_t line, const std::string& key, const std::string& what) const {
+    std::string msg = source_ + ":" + std::to_string(line == 0 ? 1 : line) + ": ";
+    if (!key.empty()) msg += "key '" + key + "': ";
+    msg += what;
+    std::replace(msg.begin(), msg.end(), '\n', ' ');
+    throw InputError(msg);
+  }
+  [[noreturn]] void fail(const toml::node& n, const std::string& key,
+                         const std::string& what) const {
+    fail(n.source().begin.line, key, what);
+  }
+
+  static const char* type_name(const toml::node& n) {
+    switch (n.type()) {
+      case toml::node_type::table:
+        return "a table";
+      case toml::node_type::array:
+        return "an array";
+      case toml::node_type::string:
+        return "a string";
+      case toml::node_type::integer:
+        return "an integer";
+      case toml::node_type::floating_point:
+        return "a float";
+      case toml::node_type::boolean:
+        return "a boolean";
+      case toml::node_type::date:
+        return "a date";
+      case toml::node_type::time:
+        return "a time";
+      case toml::node_type::date_time:
+        return "a date-time";
+      default:
+        return "nothing";
+    }
+  }
+
+  // Converts one scalar TOML value to JSON under the rules of `kind` and bounds.
+  json scalar(const toml::node& n, const std::string& key, Kind kind, double lo, double hi,
+              bool lo_open, const std::vector<std::string>& choices) const {
+    switch (kind) {
+      case Kind::kInt: {
+        if (!n.is_integer()) fail(n, key, std::string("expected an integer, got ") + type_name(n));
+        const int64_t v = n.as_integer()->get();
+        check_range(n, key, static_cast<double>(v), lo, hi, lo_open, json(v).dump());
+        return json(v);
+      }
+      case Kind::kFloat: {
+        double v = 0;
+        if (n.is_integer())
+          v = static_cast<double>(n.as_integer()->get());
+        else if (n.is_floating_point())
+          v = n.as_floating_point()->get();
+        else
+          fail(n, key, std::string("expected a number, got ") + type_name(n));
+        if (!std::isfinite(v)) fail(n, key, "must be a finite number");
+        check_range(n, key, v, lo, hi, lo_open, json(v).dump());
+        return json(v);
+      }
+      case Kind::kBool:
+        if (!n.is_boolean())
+          fail(n, key, std::string("expected true or false, got ") + type_name(n));
+        return json(n.as_boolean()->get());
+      case Kind::kString: {
+        if (!n.is_string()) fail(n, key, std::string("expected a string, got ") + type_name(n));
+        const std::string v = n.as_string()->get();
+        if (!choices.empty() && std::find(choices.begin(), choices.end(), v) == choices.end())
+          fail(n, key, "unknown value \"" + v + "\" (valid: " + join(choices) + ")");
+        return json(v);
+      }
+      case Kind::kIntList: {
+        const toml::array* a = n.as_array();
+        if (!a) fail(n, key, std::string("expected an array of integers, got ") + type_name(n));
+        json out = json::array();
+        for (const toml::node& e : *a) {
+          json v = scalar(e, key, Kind::kInt, lo, hi, lo_open, {});
+          if (!out.empty() && v.get<int64_t>() <= out.back().get<int64_t>())
+            fail(e, key, "values must be strictly increasing");
+          out.push_back(v);
+        }
+        return out;
+      }
+    }
+    return json();
+  }
+
+  void check_range(const toml::node& n, const std::string& key, double v, double lo, double hi,
+                   bool lo_open, const std::string& shown) const {
+    auto bound = [](double b) {  // whole bounds print as integers: "> 0", not "> 0.0"
+      return b == std::floor(b) && std::abs(b) < 1e15 ? std::to_string(static_cast<int64_t>(b))
+                                                      : json(b).dump();
+    };
+    if (lo_open ? !(v > lo) : !(v >= lo))
+      fail(n, key,
+           std::string("must be ") + (lo_open ? "> " : ">= ") + bound(lo) + ", got " + shown);
+    if (v > hi) fail(n, key, "must be <= " + bound(hi) + ", got " + shown);
+  }
+
+  json setting_value(const Setting& s, const toml::node& n, const std::string& key) const {
+    return scalar(n, key, s.kind, s.lo, s.hi, s.lo_open, s.choices);
+  }
+
+  // A grid axis: a non-empty array of distinct scalars. Returns the values
+  // sorted, each with the line it was written on.
+  std::vector<std::pair<json, uint32_t>> axis(const toml::node& n, const std::string& key,
+                                              Kind kind, double lo, double hi, bool lo_open,
+                                              const std::vector<std::string>& choices) const {
+    const toml::array* a = n.as_array();
+    if (!a) fail(n, key, std::string("a grid axis must be an array, got ") + type_name(n));
+    if (a->empty()) fail(n, key, "empty grid axis (give at least one value)");
+    std::vector<std::pair<json, uint32_t>> out;
+    for (const toml::node& e : *a) {
+      json v = scalar(e, key, kind, lo, hi, lo_open, choices);
+      for (const auto& [prev, line] : out)
+        if (prev == v)
+          fail(e, key,
+               "duplicate value " + v.dump() + " (also on line " + std::to_string(line) + ")");
+      out.emplace_back(std::move(v), e.source().begin.line);
+    }
+    std::stable_sort(out.begin(), out.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    return out;
+  }
+
+  const toml::table* section(const toml::table& root, const char* name) const {
+    const toml::node* n = root.get(name);
+    if (!n) return nullptr;
+    if (!n->is_table())
+      fail(*n, name, std::string("expected a table [") + name + "], got " + type_name(*n));
+    return n->as_table();
+  }
+
+  void parse_section(const toml::table& root, const char* name, json& out);
+  void parse_grid(const toml::table& root, Campaign& c);
+  void parse_analysis(const toml::table& root, Campaign& c);
+  void check_combinations(const Campaign& c);
+
+  uint32_t line_of(const std::string& setting,
+                   const std::map<std::string, uint32_t>& axis_lines) const {
+    auto it = axis_lines.find(setting);
+    if (it != axis_lines.end()) return it->second;
+    auto b = lines_.find(setting);
+    if (b != lines_.end()) return b->second;
+    auto s = section_lines_.find(setting_section(setting));
+    return s != section_lines_.end() ? s->second : 1;
+  }
+
+  std::string source_;
+  std::map<std::string, uint32_t> lines_;                          // setting -> line in its section
+  std::map<std::string, uint32_t> section_lines_;                  // section -> header line
+  std::map<std::string, std::vector<uint32_t>> axis_value_lines_;  // axis -> line per sorted value
+  uint32_t grid_line_ = 1;
+};
+
+void Parser::parse_section(const toml::table& root, const char* name, json& out) {
+  const toml::table* t = section(root, name);
+  if (!t) return;
+  section_lines_[name] = t->source().begin.line;
+  for (auto&& [k, v] : *t) {
+    const std::string key = std::string(name) + "." + std::string(k.str());
+    const Setting* s = find_setting(name, std::string(k.str()));
+    if (!s)
+      fail(k.source().begin.line, key, "unknown key (known: " + join(setting_names(name)) + ")");
+    out[std::string(k.str())] = setting_value(*s, v, key);
+    lines_[s->name] = v.source().begin.line;
+  }
+}
+
+void Parser::parse_grid(const toml::table& root, Campaign& c) {
+  const toml::table* g = section(root, "grid");
+  if (!g) fail(1, "grid", "required table [grid] is missing");
+  grid_line_ = g->source().begin.line;
+  bool seen_maps = false, seen_lr = false, seen_seed = false, seen_arch = false;
+  for (auto&& [k, v] : *g) {
+    const std::string name(k.str());
+    const std::string key = "grid." + name;
+    std::vector<std::pair<json, uint32_t>> values;
+    if (name == "maps") {
+      values = axis(v, key, Kind::kInt, 1, 1e6, false, {});
+      for (auto& [x, line] : values) c.maps.push_back(x.get<int>());
+      seen_maps = true;
+    } else if (name == "lr") {
+      values = axis(v, key, Kind::kFloat, 0, kInf, true, {});
+      for (auto& [x, line] : values) c.lr.push_back(x.get<double>());
+      seen_lr = true;
+    } else if (name == "seed") {
+      values = axis(v, key, Kind::kInt, 0, kInf, false, {});
+      for (auto& [x, line] : values) c.seeds.push_back(x.get<uint64_t>());
+      seen_seed = true;
+    } else if (name == "arch") {
+      values = axis(v, key, Kind::kString, 0, 0, false, {"bel", "nobel"});
+      for (auto& [x, line] : values) c.archs.push_back(x.get<std::string>());
+      seen_arch = true;
+    } else if (name == "test_agents") {
+      values = axis(v, key, Kind::kInt, 1, 1e7, false, {});
+      c.test_agents.clear();
+      for (auto& [x, line] : values) c.test_agents.push_back(x.get<int>());
+    } else {
+      const Setting* s = find_setting(name);
+      if (!s)
+        fail(k.source().begin.line, key,
+             "unknown grid axis (known: maps, lr, seed, arch, test_agents, or a setting of "
+             "[planner], [map], [view] or [training])");
+      if (s->kind == Kind::kIntList)
+        fail(k.source().begin.line, key, "an array-valued setting cannot be a grid axis");
+      const json& base = s->section == std::string("training")  ? c.training
+                         : s->section == std::string("planner") ? c.planner
+                         : s->section == std::string("map")     ? c.map
+                                                                : c.view;
+      if (lines_.count(name) && base.contains(name))
+        fail(k.source().begin.line, key,
+             std::string("also set in [") + s->section + "] on line " +
+                 std::to_string(lines_.at(name)) + "; set it in one place");
+      values = axis(v, key, s->kind, s->lo, s->hi, s->lo_open, s->choices);
+      auto& dst = c.axes[name];
+      for (auto& [x, line] : values) dst.push_back(x);
+    }
+    auto& lines = axis_value_lines_[name];
+    for (auto& [x, line] : values) lines.push_back(line);
+  }
+  if (!seen_maps) fail(grid_line_, "grid.maps", "required grid axis is missing");
+  if (!seen_lr) fail(grid_line_, "grid.lr", "required grid axis is missing");
+  if (!seen_seed) fail(grid_line_, "grid.seed", "required grid axis is missing");
+  if (!seen_arch) fail(grid_line_, "grid.arch", "required grid axis is missing");
+}
+
+void Parser::parse_analysis(const toml::table& root, Campaign& c) {
+  const toml::table* t = section(root, "analysis");
+  if (!t) return;
+  for (auto&& [k, v] : *t) {
+    const std::string name(k.str());
+    const std::string key = "analysis." + name;
+    if (name == "paired")
+      c.paired = scalar(v, key, Kind::kBool, 0, 0, false, {}).get<bool>();
+    else if (name == "alpha")
+      c.alpha = scalar(v, key, Kind::kFloat, 0, 1, true, {}).get<double>();
+    else
+      fail(k.source().begin.line, key, "unknown key (known: paired, alpha)");
+    if (name == "alpha" && c.alpha >= 1) fail(v, key, "must be < 1, got " + json(c.alpha).dump());
+  }
+}
+
+// Checks that relate several settings, for every combination of axis values
+// (each axis changes one setting, so every grid point must be valid).
+void Parser::check_combinations(const Campaign& c) {
+  std::vector<std::string> names;
+  for (const auto& [n, vals] : c.axes) names.push_back(n);
+  std::vector<size_t> idx(names.size(), 0);
+  for (;;) {
+    json sec[4] = {c.planner, c.map, c.view, c.training};
+    const char* sec_names[4] = {"planner", "map", "view", "training"};
+    std::map<std::string, uint32_t> axis_lines;
+    for (size_t i = 0; i < names.size(); ++i) {
+      const std::string& n = names[i];
+      const std::string s = setting_section(n);
+      for (int j = 0; j < 4; ++j)
+        if (s == sec_names[j]) sec[j][n] = c.axes.at(n)[idx[i]];
+      axis_lines[n] = axis_value_lines_.at(n)[idx[i]];
+    }
+    const json& planner = sec[0];
+    const json& map = sec[1];
+    const json& training = sec[3];
+    auto ordered = [&](const json& obj, const char* lo, const char* hi) {
+      if (obj.contains(lo) && obj.contains(hi) && obj[lo].get<double>() > obj[hi].get<double>()) {
+        const std::string section = setting_section(hi);
+        fail(line_of(hi, axis_lines), section + "." + hi,
+             std::string("must be >= ") + lo + " (" + obj[lo].dump() + "), got " + obj[hi].dump());
+      }
+    };
+    ordered(map, "min_segments", "max_segments");
+    ordered(map, "min_segment_length", "max_segment_length");
+    ordered(map, "min_columns", "max_columns");
+    ordered(training, "min_epochs", "max_epochs");
+    if (training.contains("val_maps")) {
+      const int val = training["val_maps"].get<int>();
+      const int smallest = c.maps.front();
+      if (val >= smallest)
+        fail(line_of("val_maps", axis_lines), "training.val_maps",
+             "must be < the smallest grid.maps (" + std::to_string(smallest) + ") so that " +
+                 "training maps remain, got " + std::to_string(val));
+    }
+    // The simulator's own checks, as the last word on what it accepts.
+    try {
+      sim::validate(map_settings(map));
+    } catch (const InputError& e) {
+      fail(line_of("width", axis_lines), "map", e.what());
+    }
+    try {
+      sim::validate(view_settings(sec[2]));
+    } catch (const InputError& e) {
+      fail(line_of("radius", axis_lines), "view", e.what());
+    }
+    try {
+      sim::validate(planner_settings(planner));
+      sim::validate(episode_settings(planner));
+      for (int s : c.test_agents) {
+        json p = planner;
+        p["simulations"] = s;
+        sim::validate(planner_settings(p));
+      }
+    } catch (const InputError& e) {
+      fail(line_of("simulations", axis_lines), "planner", e.what());
+    }
+    size_t i = 0;
+    for (; i < names.size(); ++i) {
+      if (++idx[i] < c.axes.at(names[i]).size()) break;
+      idx[i] = 0;
+    }
+    if (i == names.size()) break;
+  }
+}
+
+Campaign Parser::parse(const std::string& text) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source_);
+  } catch (const toml::parse_error& e) {
+    fail(e.source().begin.line, "", "malformed TOML: " + std::string(e.description()));
+  }
+  Campaign c;
+  c.source = source_;
+  c.test_agents = {sim::PlannerSettings{}.simulations};
+  c.planner = section_defaults("planner");
+  c.map = section_defaults("map");
+  c.view = section_defaults("view");
+  c.training = json::object();
+
+  static const std::vector<std::string> top = {
+      "name", "description", "root_seed", "grid", "planner", "map", "view", "training", "analysis"};
+  for (auto&& [k, v] : root) {
+    const std::string name(k.str());
+    if (std::find(top.begin(), top.end(), name) == top.end())
+      fail(k.source().begin.line, name, "unknown key (known: " + join(top) + ")");
+  }
+  const toml::node* name = root.get("name");
+  if (!name) fail(1, "name", "required key is missing");
+  c.name = scalar(*name, "name", Kind::kString, 0, 0, false, {}).get<std::string>();
+  if (c.name.empty()) fail(*name, "name", "must not be empty");
+  for (char ch : c.name)
+    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_' || ch == '.'))
+      fail(*name, "name", "use only letters, digits, '-', '_' and '.'");
+  if (const toml::node* d = root.get("description"))
+    c.description = scalar(*d, "description", Kind::kString, 0, 0, false, {}).get<std::string>();
+  if (const toml::node* s = root.get("root_seed"))
+    c.root_seed = scalar(*s, "root_seed", Kind::kInt, 0, kInf, false, {}).get<uint64_t>();
+
+  parse_section(root, "planner", c.planner);
+  parse_section(root, "map", c.map);
+  parse_section(root, "view", c.view);
+  parse_section(root, "training", c.training);
+  parse_grid(root, c);
+  for (const auto& [n, vals] : c.axes) {
+    const std::string s = setting_section(n);
+    json& sec = s == "planner" ? c.planner : s == "map" ? c.map : s == "view" ? c.view : c.training;
+    sec.erase(n);  // an axis replaces the section's (default) value
+  }
+  parse_analysis(root, c);
+  check_combinations(c);
+  return c;
+}
+
+void diff_into(const json& a, const json& b, const std::string& path,
+               std::vector<std::string>& out) {
+  if (a.is_object() && b.is_object()) {
+    std::vector<std::string> keys;
+    for (auto it = a.begin(); it != a.end(); ++it) keys.push_back(it.key());
+    for (auto it = b.begin(); it != b.end(); ++it)
+      if (!a.contains(it.key())) keys.push_back(it.key());
+    std::sort(keys.begin(), keys.end());
+    for (const std::string& k : keys) {
+      const std::string p = path.empty() ? k : path + "." + k;
+      if (!a.contains(k))
+        out.push_back(p + ": (absent) -> " + b[k].dump());
+      else if (!b.contains(k))
+        out.push_back(p + ": " + a[k].dump() + " -> (absent)");
+      else
+        diff_into(a[k], b[k], p, out);
+    }
+    return;
+  }
+  if (a.dump() != b.dump())
+    out.push_back((path.empty() ? "(spec)" : path) + ": " + a.dump() + " -> " + b.dump());
+}
+
+}  // namespace
+
+std::string setting_section(const std::string& name) {
+  const Setting* s = find_setting(name);
+  return s ? s->section : "";
+}
+
+std::vector<std::string> setting_names(const std::string& section) {
+  std::vector<std::string> out;
+  for (const Setting& s : registry())
+    if (section == s.section) out.emplace_back(s.name);
+  return out;
+}
+
+json Campaign::canonical() const {
+  json grid = {
+      {"maps", maps}, {"lr", lr}, {"seed", seeds}, {"arch", archs}, {"test_agents", test_agents}};
+  for (const auto& [n, vals] : axes) grid[n] = vals;
+  return {{"format", kCampaignFormat},
+          {"name", name},
+          {"description", description},
+          {"root_seed", root_seed},
+          {"grid", grid},
+          {"planner", planner},
+          {"map", map},
+          {"view", view},
+          {"training", training},
+          {"analysis", {{"paired", paired}, {"alpha", alpha}}}};
+}
+
+std::string Campaign::hash() const {
+  return json_hash(canonical());
+}
+
+Campaign load_campaign(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    throw InputError(path + ": cannot read campaign file: no such file");
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(path + ": cannot read campaign file: not a regular file");
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (!in.good() && !in.eof()) throw InputError(path + ": cannot read campaign file");
+  return parse_campaign(text.str(), path);
+}
+
+Campaign parse_campaign(const std::string& text, const std::string& source) {
+  return Parser(source).parse(text);
+}
+
+Campaign campaign_from_spec(const json& spec) {
+  try {
+    if (!spec.is_object() || spec.value("format", 0) != kCampaignFormat)
+      throw InputError("not a campaign spec of format " + std::to_string(kCampaignFormat));
+    Campaign c;
+    c.source = "(ledger spec)";
+    c.name = spec.at("name").get<std::string>();
+    c.description = spec.at("description").get<std::string>();
+    c.root_seed = spec.at("root_seed").get<uint64_t>();
+    const json& g = spec.at("grid");
+    c.maps = g.at("maps").get<std::vector<int>>();
+    c.lr = g.at("lr").get<std::vector<double>>();
+    c.seeds = g.at("seed").get<std::vector<uint64_t>>();
+    c.archs = g.at("arch").get<std::vector<std::string>>();
+    c.test_agents = g.at("test_agents").get<std::vector<int>>();
+    for (auto it = g.begin(); it != g.end(); ++it) {
+      const std::string& k = it.key();
+      if (k == "maps" || k == "lr" || k == "seed" || k == "arch" || k == "test_agents") continue;
+      if (setting_section(k).empty()) throw InputError("unknown grid axis '" + k + "'");
+      c.axes[k] = it.value().get<std::vector<json>>();
+    }
+    c.planner = spec.at("planner");
+    c.map = spec.at("map");
+    c.view = spec.at("view");
+    c.training = spec.at("training");
+    c.paired = spec.at("analysis").at("paired").get<bool>();
+    c.alpha = spec.at("analysis").at("alpha").get<double>();
+    return c;
+  } catch (const json::exception& e) {
+    throw InputError(std::string("malformed campaign spec: ") + e.what());
+  }
+}
+
+namespace {
+template <typename T>
+T get_or(const json& j, const char* key, T fallback) {
+  if (!j.is_object() || !j.contains(key)) return fallback;
+  try {
+    return j.at(key).get<T>();
+  } catch (const json::exception&) {
+    throw InputError(std::string("setting '") + key + "' has the wrong type: " + j.at(key).dump());
+  }
+}
+}  // namespace
+
+sim::MapSettings map_settings(const json& m) {
+  sim::MapSettings s;
+  s.width = get_or(m, "width", s.width);
+  s.height = get_or(m, "height", s.height);
+  s.min_segments = get_or(m, "min_segments", s.min_segments);
+  s.max_segments = get_or(m, "max_segments", s.max_segments);
+  s.min_segment_length = get_or(m, "min_segment_length", s.min_segment_length);
+  s.max_segment_length = get_or(m, "max_segment_length", s.max_segment_length);
+  s.min_columns = get_or(m, "min_columns", s.min_columns);
+  s.max_columns = get_or(m, "max_columns", s.max_columns);
+  s.min_free_fraction = get_or(m, "min_free_fraction", s.min_free_fraction);
+  return s;
+}
+
+sim::ViewSettings view_settings(const json& v) {
+  sim::ViewSettings s;
+  s.radius = get_or(v, "radius", s.radius);
+  s.occlusion = get_or(v, "occlusion", s.occlusion);
+  return s;
+}
+
+sim::PlannerSettings planner_settings(const json& p) {
+  sim::PlannerSettings s;
+  s.simulations = get_or(p, "simulations", s.simulations);
+  s.discount = get_or(p, "discount", s.discount);
+  s.depth = get_or(p, "depth", s.depth);
+  s.exploration = get_or(p, "exploration", s.exploration);
+  s.step_reward = get_or(p, "step_reward", s.step_reward);
+  s.goal_reward = get_or(p, "goal_reward", s.goal_reward);
+  if (p.is_object() && p.contains("rollout"))
+    s.rollout = sim::parse_rollout(get_or(p, "rollout", std::string()));
+  s.toward_probability = get_or(p, "toward_probability", s.toward_probability);
+  return s;
+}
+
+sim::EpisodeSettings episode_settings(const json& p) {
+  sim::EpisodeSettings s;
+  s.step_cap = get_or(p, "step_cap", s.step_cap);
+  s.detection = get_or(p, "detection", s.detection);
+  return s;
+}
+
+std::string canonical_dump(const json& j) {
+  return j.dump();
+}
+
+std::string fnv1a64_hex(const void* data, size_t size) {
+  return sim::hex64(sim::fnv1a64(static_cast<const uint8_t*>(data), size));
+}
+
+std::string json_hash(const json& j) {
+  const std::string s = canonical_dump(j);
+  return fnv1a64_hex(s.data(), s.size());
+}
+
+std::vector<std::string> diff_specs(const json& before, const json& after) {
+  std::vector<std::string> out;
+  diff_into(before, after, "", out);
+  return out;
+}
+
+}  // namespace tom::coord

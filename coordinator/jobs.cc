@@ -1,0 +1,200 @@
+#include "coordinator/jobs.h"
+
+#include <map>
+#include <set>
+
+#include "sim/error.h"
+#include "sim/rng.h"
+
+namespace tom::coord {
+
+using nlohmann::json;
+using sim::InputError;
+
+const char* kind_name(JobKind k) {
+  return k == JobKind::kPlan ? "plan" : "train";
+}
+
+JobKind parse_kind(const std::string& name) {
+  if (name == "plan") return JobKind::kPlan;
+  if (name == "train") return JobKind::kTrain;
+  throw InputError("unknown job kind '" + name + "' (valid: plan, train)");
+}
+
+std::string job_id(const json& descriptor) {
+  return json_hash(descriptor);
+}
+
+uint64_t map_set_seed(uint64_t root_seed, sim::Split split) {
+  return sim::derive_seed(root_seed, static_cast<uint64_t>(split));
+}
+
+namespace {
+
+// Keys of the planner object in a planner descriptor (everything in [planner]
+// that shapes a dataset's trajectories; simulations, trajectories and
+// test_maps have their own places).
+bool is_dataset_key(const std::string& k) {
+  return k != "simulations" && k != "trajectories" && k != "test_maps";
+}
+
+json plan_descriptor(const json& planner, const json& map, const json& view, const char* split,
+                     int maps, uint64_t seed, int simulations) {
+  json p = json::object();
+  for (auto it = planner.begin(); it != planner.end(); ++it)
+    if (is_dataset_key(it.key())) p[it.key()] = it.value();
+  p["map"] = map;
+  p["view"] = view;
+  return {{"kind", "plan"},
+          {"split", split},
+          {"maps", maps},
+          {"seed", seed},
+          {"simulations", simulations},
+          {"trajectories", planner.at("trajectories")},
+          {"planner", p}};
+}
+
+std::string short_number(const json& v) {
+  return v.is_string() ? v.get<std::string>() : v.dump();
+}
+
+}  // namespace
+
+std::vector<Job> expand_jobs(const Campaign& c) {
+  std::vector<std::string> axis_names;
+  for (const auto& [n, vals] : c.axes) axis_names.push_back(n);
+
+  std::vector<Job> tests, trains, trainers;
+  std::set<std::string> seen;
+  auto add_plan = [&](std::vector<Job>& list, json d) {
+    Job j;
+    j.id = job_id(d);
+    j.kind = JobKind::kPlan;
+    j.descriptor = std::move(d);
+    if (seen.insert(j.id).second) list.push_back(j);
+    return j.id;
+  };
+
+  const uint64_t train_seed = map_set_seed(c.root_seed, sim::Split::kTrain);
+  const uint64_t test_seed = map_set_seed(c.root_seed, sim::Split::kTest);
+
+  for (int maps : c.maps) {
+    std::vector<size_t> idx(axis_names.size(), 0);
+    for (;;) {
+      // Settings of this point of the extra axes.
+      json planner = c.planner, map = c.map, view = c.view, training = c.training;
+      json extras = json::object();
+      for (size_t i = 0; i < axis_names.size(); ++i) {
+        const std::string& n = axis_names[i];
+        const json& v = c.axes.at(n)[idx[i]];
+        extras[n] = v;
+        const std::string s = setting_section(n);
+        if (s == "planner") planner[n] = v;
+        if (s == "map") map[n] = v;
+        if (s == "view") view[n] = v;
+      }
+      std::vector<std::string> test_ids;
+      for (int agents : c.test_agents)
+        test_ids.push_back(add_plan(
+            tests, plan_descriptor(planner, map, view, "test", planner.at("test_maps").get<int>(),
+                                   test_seed, agents)));
+      const std::string train_id =
+          add_plan(trains, plan_descriptor(planner, map, view, "train", maps, train_seed,
+                                           planner.at("simulations").get<int>()));
+      for (const std::string& arch : c.archs)
+        for (double lr : c.lr)
+          for (uint64_t seed : c.seeds) {
+            json d = {{"kind", "train"},
+                      {"arch", arch},
+                      {"lr", lr},
+                      {"seed", seed},
+                      {"maps", maps},
+                      {"train_dataset", train_id},
+                      {"test_datasets", test_ids},
+                      {"training", training}};
+            for (auto it = extras.begin(); it != extras.end(); ++it) d[it.key()] = it.value();
+            Job j;
+            j.id = job_id(d);
+            j.kind = JobKind::kTrain;
+            j.descriptor = std::move(d);
+            j.deps.push_back(train_id);
+            for (const std::string& t : test_ids)
+              if (t != train_id) j.deps.push_back(t);
+            trainers.push_back(std::move(j));
+          }
+      size_t i = 0;
+      for (; i < axis_names.size(); ++i) {
+        if (++idx[i] < c.axes.at(axis_names[i]).size()) break;
+        idx[i] = 0;
+      }
+      if (i == axis_names.size()) break;
+    }
+  }
+  std::vector<Job> out;
+  out.reserve(tests.size() + trains.size() + trainers.size());
+  for (auto* list : {&tests, &trains, &trainers})
+    for (Job& j : *list) out.push_back(std::move(j));
+  return out;
+}
+
+sim::DatasetSettings dataset_settings(const json& d) {
+  try {
+    if (!d.is_object() || d.value("kind", "") != "plan")
+      throw InputError("not a planner job descriptor");
+    sim::DatasetSettings s;
+    const json& p = d.at("planner");
+    s.map = map_settings(p.at("map"));
+    s.view = view_settings(p.at("view"));
+    s.planner = planner_settings(p);
+    s.episode = episode_settings(p);
+    s.maps = d.at("maps").get<int>();
+    s.trajectories = d.at("trajectories").get<int>();
+    s.seed = d.at("seed").get<uint64_t>();
+    const std::string split = d.at("split").get<std::string>();
+    if (split != "train" && split != "test") throw InputError("unknown split '" + split + "'");
+    s.split = split == "train" ? sim::Split::kTrain : sim::Split::kTest;
+    const int sims = d.at("simulations").get<int>();
+    s.planner.simulations = sims;
+    s.simulations = {sims};
+    s.own = true;
+    return s;
+  } catch (const json::exception& e) {
+    throw InputError(std::string("malformed planner job descriptor: ") + e.what());
+  }
+}
+
+json training_config(const json& d) {
+  try {
+    if (!d.is_object() || d.value("kind", "") != "train")
+      throw InputError("not a trainer job descriptor");
+    json t = d.at("training");
+    t["arch"] = d.at("arch");
+    t["lr"] = d.at("lr");
+    t["seed"] = d.at("seed");
+    for (auto it = d.begin(); it != d.end(); ++it)
+      if (setting_section(it.key()) == "training") t[it.key()] = it.value();
+    return t;
+  } catch (const json::exception& e) {
+    throw InputError(std::string("malformed trainer job descriptor: ") + e.what());
+  }
+}
+
+std::string job_summary(const json& d) {
+  if (!d.is_object()) return "(not a descriptor)";
+  const std::string kind = d.value("kind", "?");
+  std::string s = kind;
+  if (kind == "plan") {
+    s += " " + d.value("split", std::string("?")) + " maps=" + d.value("maps", json()).dump() +
+         " sims=" + d.value("simulations", json()).dump();
+    return s;
+  }
+  static const std::set<std::string> fixed = {
+      "kind", "arch", "lr", "seed", "maps", "train_dataset", "test_datasets", "training"};
+  for (const char* k : {"maps", "arch", "lr", "seed"})
+    if (d.contains(k)) s += std::string(" ") + k + "=" + short_number(d.at(k));
+  for (auto it = d.begin(); it != d.end(); ++it)
+    if (!fixed.count(it.key())) s += " " + it.key() + "=" + short_number(it.value());
+  return s;
+}
+
+}  // namespace tom::coord

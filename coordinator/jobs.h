@@ -1,0 +1,73 @@
+// Job expansion (docs/campaigns.md, "Jobs"): a campaign becomes planner jobs
+// (one per map set and agent, each writing one dataset) and trainer jobs (one
+// per grid point), with dependencies. A job is identified by the hash of its
+// descriptor, so the same campaign always yields the same ids, and two
+// campaigns that need the same dataset name it the same way.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "coordinator/campaign.h"
+#include "sim/dataset.h"
+
+namespace tom::coord {
+
+enum class JobKind { kPlan, kTrain };
+
+// "plan" / "train".
+const char* kind_name(JobKind k);
+// Parses "plan" / "train"; throws InputError otherwise.
+JobKind parse_kind(const std::string& name);
+
+// One unit of work. Plain value.
+struct Job {
+  std::string id;  // job_id(descriptor)
+  JobKind kind = JobKind::kPlan;
+  nlohmann::json descriptor;      // everything the worker needs; see expand_jobs
+  std::vector<std::string> deps;  // ids of the jobs that must be done first
+};
+
+// Returns hex64 of the 64-bit FNV-1a hash of the descriptor's canonical dump
+// (sorted keys, compact): 16 lowercase hex digits. Pure; thread-safe.
+std::string job_id(const nlohmann::json& descriptor);
+
+// Seeds of the train and the test map sets: derived from the root seed and the
+// split only, so the 5-map set is the first 5 maps of the 15-map set.
+uint64_t map_set_seed(uint64_t root_seed, sim::Split split);
+
+// Expands a campaign. Order (deterministic): test-set planner jobs, then
+// train-set planner jobs by map count, then trainer jobs in grid order (maps,
+// extra axes by name, arch, lr, seed; values ascending). Planner jobs shared by
+// several grid points appear once.
+//
+// Planner descriptor: {"kind":"plan", "split":"train"|"test", "maps", "seed"
+// (map-set seed), "simulations", "trajectories", "planner": {discount, depth,
+// exploration, step_reward, goal_reward, rollout, toward_probability,
+// step_cap, detection, "map": {...}, "view": {...}}}.
+// Trainer descriptor: {"kind":"train", "arch", "lr", "seed", "maps",
+// "train_dataset" (planner job id), "test_datasets" (planner job ids, in
+// test_agents order), "training" (the [training] keys the campaign sets),
+// plus one top-level scalar per extra grid axis}. deps = train_dataset
+// followed by test_datasets. Pure; thread-safe.
+std::vector<Job> expand_jobs(const Campaign& campaign);
+
+// Dataset settings of a planner descriptor, ready for sim::generate_dataset
+// (own = true: the actor's beliefs are stored). Throws InputError if
+// `descriptor` is not a well-formed planner descriptor.
+sim::DatasetSettings dataset_settings(const nlohmann::json& descriptor);
+
+// The JSON to hand to the SPS trainer (tom::sps::from_json) for a trainer
+// descriptor: its "training" object plus arch, lr, seed and every extra axis
+// that is a [training] setting. Planner axes (e.g. rollout) are left out: they
+// shaped the datasets, not the training. Throws InputError if `descriptor` is
+// not a trainer descriptor.
+nlohmann::json training_config(const nlohmann::json& descriptor);
+
+// One-line human summary, e.g. "plan train maps=5 sims=250" or
+// "train maps=5 arch=bel lr=0.0005 seed=1 min_history=2". Thread-safe.
+std::string job_summary(const nlohmann::json& descriptor);
+
+}  // namespace tom::coord

@@ -1,0 +1,1029 @@
+#include "coordinator/ledger.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <stdexcept>
+
+#include "sim/error.h"
+
+namespace tom::coord {
+
+using nlohmann::json;
+using sim::InputError;
+
+namespace {
+
+// SQLite failure with its result code, so open() can tell "not a database"
+// (bad input) from an I/O error (runtime failure).
+class SqlError : public std::runtime_error {
+ public:
+  SqlError(int code, const std::string& what) : std::runtime_error(what), code_(code) {}
+  int code() const { return code_; }
+
+ private:
+  int code_;
+};
+
+void check(sqlite3* db, int rc, const char* what) {
+  if (rc == SQLITE_OK || rc == SQLITE_ROW || rc == SQLITE_DONE) return;
+  throw SqlError(
+      rc, std::string("ledger: ") + what + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc)));
+}
+
+void exec(sqlite3* db, const char* sql) {
+  char* err = nullptr;
+  const int rc = sqlite3_exec(db, sql, nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
+    const std::string msg = err ? err : sqlite3_errstr(rc);
+    sqlite3_free(err);
+    throw SqlError(rc, std::string("ledger: ") + msg + " in: " + std::string(sql).substr(0, 60));
+  }
+}
+
+// One prepared statement; finalised on destruction.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const char* sql) : db_(db) {
+    check(db, sqlite3_prepare_v2(db, sql, -1, &s_, nullptr), sql);
+  }
+  ~Stmt() { sqlite3_finalize(s_); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  Stmt& bind(int i, const std::string& v) {
+    check(db_, sqlite3_bind_text(s_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT),
+          "bind");
+    return *this;
+  }
+  Stmt& bind(int i, const char* v) { return bind(i, std::string(v)); }
+  Stmt& bind(int i, int64_t v) {
+    check(db_, sqlite3_bind_int64(s_, i, v), "bind");
+    return *this;
+  }
+  Stmt& bind(int i, int v) { return bind(i, static_cast<int64_t>(v)); }
+  Stmt& bind(int i, double v) {
+    check(db_, sqlite3_bind_double(s_, i, v), "bind");
+    return *this;
+  }
+  Stmt& bind_blob(int i, const uint8_t* data, size_t size) {
+    check(db_,
+          sqlite3_bind_blob64(s_, i, size ? data : reinterpret_cast<const uint8_t*>(""), size,
+                              SQLITE_TRANSIENT),
+          "bind");
+    return *this;
+  }
+  // Returns true if a row is available.
+  bool step() {
+    const int rc = sqlite3_step(s_);
+    check(db_, rc, sqlite3_sql(s_));
+    return rc == SQLITE_ROW;
+  }
+  void run() {
+    while (step()) {
+    }
+  }
+  std::string text(int c) const {
+    const auto* p = sqlite3_column_text(s_, c);
+    return p ? std::string(reinterpret_cast<const char*>(p),
+                           static_cast<size_t>(sqlite3_column_bytes(s_, c)))
+             : std::string();
+  }
+  int64_t i64(int c) const { return sqlite3_column_int64(s_, c); }
+  int i32(int c) const { return static_cast<int>(sqlite3_column_int64(s_, c)); }
+  double dbl(int c) const { return sqlite3_column_double(s_, c); }
+  std::vector<uint8_t> blob(int c) const {
+    const auto* p = static_cast<const uint8_t*>(sqlite3_column_blob(s_, c));
+    const int n = sqlite3_column_bytes(s_, c);
+    return p ? std::vector<uint8_t>(p, p + n) : std::vector<uint8_t>();
+  }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* s_ = nullptr;
+};
+
+// BEGIN IMMEDIATE ... COMMIT; rolled back if destroyed uncommitted (an
+// exception), so a failed call leaves no partial write.
+class Tx {
+ public:
+  explicit Tx(sqlite3* db) : db_(db) { exec(db, "BEGIN IMMEDIATE"); }
+  ~Tx() {
+    if (!done_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+  }
+  void commit() {
+    exec(db_, "COMMIT");
+    done_ = true;
+  }
+
+ private:
+  sqlite3* db_;
+  bool done_ = false;
+};
+
+const char* kSchema = R"sql(
+CREATE TABLE IF NOT EXISTS meta(
+  key TEXT PRIMARY KEY,
+  value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS campaign(
+  id INTEGER PRIMARY KEY CHECK (id = 1),
+  name TEXT NOT NULL,
+  spec TEXT NOT NULL,
+  hash TEXT NOT NULL,
+  created REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS jobs(
+  id TEXT PRIMARY KEY,
+  seq INTEGER NOT NULL UNIQUE,
+  kind TEXT NOT NULL CHECK (kind IN ('plan', 'train')),
+  descriptor TEXT NOT NULL,
+  deps TEXT NOT NULL,
+  state TEXT NOT NULL CHECK (state IN ('pending', 'assigned', 'running', 'done', 'failed')),
+  attempt INTEGER NOT NULL DEFAULT 0,
+  worker TEXT NOT NULL DEFAULT '',
+  lease_deadline REAL NOT NULL DEFAULT 0,
+  error TEXT NOT NULL DEFAULT '',
+  duplicates INTEGER NOT NULL DEFAULT 0,
+  created REAL NOT NULL,
+  updated REAL NOT NULL,
+  finished REAL NOT NULL DEFAULT 0);
+CREATE INDEX IF NOT EXISTS jobs_by_state ON jobs(state, seq);
+CREATE TABLE IF NOT EXISTS job_deps(
+  job TEXT NOT NULL REFERENCES jobs(id),
+  dep TEXT NOT NULL REFERENCES jobs(id),
+  PRIMARY KEY (job, dep));
+CREATE TABLE IF NOT EXISTS attempts(
+  job TEXT NOT NULL REFERENCES jobs(id),
+  attempt INTEGER NOT NULL,
+  worker TEXT NOT NULL,
+  assigned REAL NOT NULL,
+  started REAL NOT NULL DEFAULT 0,
+  ended REAL NOT NULL DEFAULT 0,
+  outcome TEXT NOT NULL CHECK (outcome IN
+    ('assigned', 'running', 'done', 'failed', 'expired', 'released', 'superseded')),
+  error TEXT NOT NULL DEFAULT '',
+  PRIMARY KEY (job, attempt));
+CREATE TABLE IF NOT EXISTS results(
+  job TEXT PRIMARY KEY REFERENCES jobs(id),
+  attempt INTEGER NOT NULL,
+  worker TEXT NOT NULL,
+  payload TEXT NOT NULL,
+  committed REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS datasets(
+  id TEXT PRIMARY KEY REFERENCES jobs(id),
+  content_hash TEXT NOT NULL,
+  total_size INTEGER NOT NULL,
+  chunk_count INTEGER NOT NULL,
+  complete INTEGER NOT NULL DEFAULT 0,
+  created REAL NOT NULL,
+  completed REAL NOT NULL DEFAULT 0);
+CREATE TABLE IF NOT EXISTS dataset_chunks(
+  dataset TEXT NOT NULL REFERENCES datasets(id),
+  idx INTEGER NOT NULL,
+  data BLOB NOT NULL,
+  PRIMARY KEY (dataset, idx));
+CREATE TABLE IF NOT EXISTS events(
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  time REAL NOT NULL,
+  kind TEXT NOT NULL,
+  job TEXT NOT NULL DEFAULT '',
+  worker TEXT NOT NULL DEFAULT '',
+  message TEXT NOT NULL DEFAULT '');
+)sql";
+
+const char* kJobColumns =
+    "id, seq, kind, descriptor, deps, state, attempt, worker, lease_deadline, error, duplicates, "
+    "created, updated, finished";
+
+JobRecord read_job(const Stmt& s) {
+  JobRecord r;
+  r.id = s.text(0);
+  r.seq = s.i64(1);
+  r.kind = parse_kind(s.text(2));
+  r.descriptor = json::parse(s.text(3));
+  r.deps = json::parse(s.text(4)).get<std::vector<std::string>>();
+  r.state = parse_state(s.text(5));
+  r.attempt = s.i32(6);
+  r.worker = s.text(7);
+  r.lease_deadline = s.dbl(8);
+  r.error = s.text(9);
+  r.duplicates = s.i32(10);
+  r.created = s.dbl(11);
+  r.updated = s.dbl(12);
+  r.finished = s.dbl(13);
+  return r;
+}
+
+bool all_finite(const json& j) {
+  if (j.is_number_float()) return std::isfinite(j.get<double>());
+  if (j.is_structured()) {
+    for (const auto& v : j)
+      if (!all_finite(v)) return false;
+  }
+  return true;
+}
+
+DatasetInfo read_dataset_info(const Stmt& s) {
+  DatasetInfo d;
+  d.id = s.text(0);
+  d.content_hash = s.text(1);
+  d.total_size = s.i64(2);
+  d.chunk_count = s.i32(3);
+  d.complete = s.i32(4) != 0;
+  d.created = s.dbl(5);
+  d.completed = s.dbl(6);
+  d.chunks_stored = s.i32(7);
+  return d;
+}
+
+const char* kDatasetQuery =
+    "SELECT id, content_hash, total_size, chunk_count, complete, created, completed, "
+    "(SELECT COUNT(*) FROM dataset_chunks c WHERE c.dataset = d.id) FROM datasets d";
+
+}  // namespace
+
+const char* state_name(JobState s) {
+  switch (s) {
+    case JobState::kPending:
+      return "pending";
+    case JobState::kAssigned:
+      return "assigned";
+    case JobState::kRunning:
+      return "running";
+    case JobState::kDone:
+      return "done";
+    case JobState::kFailed:
+      return "failed";
+  }
+  return "?";
+}
+
+JobState parse_state(const std::string& n) {
+  for (JobState s : {JobState::kPending, JobState::kAssigned, JobState::kRunning, JobState::kDone,
+                     JobState::kFailed})
+    if (n == state_name(s)) return s;
+  throw InputError("unknown job state '" + n +
+                   "' (valid: pending, assigned, running, done, failed)");
+}
+
+const char* outcome_name(RecordOutcome o) {
+  switch (o) {
+    case RecordOutcome::kAccepted:
+      return "accepted";
+    case RecordOutcome::kDuplicate:
+      return "duplicate";
+    case RecordOutcome::kUnknownJob:
+      return "unknown_job";
+    case RecordOutcome::kStale:
+      return "stale";
+    case RecordOutcome::kInvalid:
+      return "invalid";
+  }
+  return "?";
+}
+
+const char* outcome_name(ChunkOutcome o) {
+  switch (o) {
+    case ChunkOutcome::kStored:
+      return "stored";
+    case ChunkOutcome::kComplete:
+      return "complete";
+    case ChunkOutcome::kDuplicate:
+      return "duplicate";
+    case ChunkOutcome::kCorrupt:
+      return "corrupt";
+    case ChunkOutcome::kConflict:
+      return "conflict";
+    case ChunkOutcome::kUnknownDataset:
+      return "unknown_dataset";
+  }
+  return "?";
+}
+
+Ledger::Ledger(std::string path, Clock clock) : path_(std::move(path)), clock_(std::move(clock)) {}
+
+Ledger::~Ledger() {
+  if (db_) sqlite3_close_v2(db_);
+}
+
+double Ledger::now() const {
+  if (clock_) return clock_();
+  using namespace std::chrono;
+  return duration<double>(system_clock::now().time_since_epoch()).count();
+}
+
+void Ledger::open_db(bool create) {
+  const int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
+  const int rc = sqlite3_open_v2(path_.c_str(), &db_, flags, nullptr);
+  if (rc != SQLITE_OK)
+    throw InputError(path_ +
+                     ": cannot open ledger: " + (db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc)));
+  sqlite3_busy_timeout(db_, 10000);
+  sqlite3_extended_result_codes(db_, 0);
+  try {
+    exec(db_, "PRAGMA foreign_keys = ON");
+    {
+      Stmt s(db_, "PRAGMA journal_mode = WAL");
+      if (!s.step() || s.text(0) != "wal")
+        throw std::runtime_error(path_ + ": ledger: cannot switch to WAL mode");
+    }
+    exec(db_, "PRAGMA synchronous = FULL");
+  } catch (const SqlError& e) {
+    if (e.code() == SQLITE_NOTADB || e.code() == SQLITE_CORRUPT)
+      throw InputError(path_ + ": not a tomsweep ledger (" + e.what() + ")");
+    throw;
+  }
+}
+
+void Ledger::load_or_store_spec(const json* spec) {
+  Tx tx(db_);
+  // A file that has tables but no meta table is some other database.
+  bool has_meta = false;
+  int tables = 0;
+  {
+    Stmt s(db_, "SELECT name FROM sqlite_master WHERE type = 'table'");
+    while (s.step()) {
+      ++tables;
+      if (s.text(0) == "meta") has_meta = true;
+    }
+  }
+  if (tables > 0 && !has_meta) throw InputError(path_ + ": not a tomsweep ledger (no meta table)");
+  if (!has_meta) {
+    if (!spec) throw InputError(path_ + ": not a tomsweep ledger (empty database)");
+    exec(db_, kSchema);
+    Stmt(db_, "INSERT INTO meta(key, value) VALUES ('schema', ?)")
+        .bind(1, std::to_string(kLedgerSchema))
+        .run();
+  } else {
+    Stmt s(db_, "SELECT value FROM meta WHERE key = 'schema'");
+    if (!s.step()) throw InputError(path_ + ": not a tomsweep ledger (no schema version)");
+    if (s.text(0) != std::to_string(kLedgerSchema))
+      throw InputError(path_ + ": ledger schema version " + s.text(0) + ", this tomsweep reads " +
+                       std::to_string(kLedgerSchema));
+  }
+  Stmt q(db_, "SELECT name, spec, hash FROM campaign WHERE id = 1");
+  if (q.step()) {
+    const std::string name = q.text(0);
+    json stored = json::parse(q.text(1));
+    if (spec) {
+      const std::string hash = json_hash(*spec);
+      if (hash != q.text(2)) {
+        const auto changes = diff_specs(stored, *spec);
+        std::string list;
+        const size_t shown = std::min<size_t>(changes.size(), 8);
+        for (size_t i = 0; i < shown; ++i) list += (i ? "; " : "") + changes[i];
+        if (changes.size() > shown)
+          list += "; and " + std::to_string(changes.size() - shown) + " more";
+        throw InputError(
+            path_ + ": ledger holds campaign '" + name +
+            "' with a different spec; changed: " + (list.empty() ? "(formatting)" : list));
+      }
+    }
+    spec_ = std::move(stored);
+    spec_hash_ = q.text(2);
+    created_ = false;
+  } else {
+    if (!spec) throw InputError(path_ + ": ledger holds no campaign");
+    spec_ = *spec;
+    spec_hash_ = json_hash(*spec);
+    Stmt(db_, "INSERT INTO campaign(id, name, spec, hash, created) VALUES (1, ?, ?, ?, ?)")
+        .bind(1, spec->value("name", std::string()))
+        .bind(2, canonical_dump(*spec))
+        .bind(3, spec_hash_)
+        .bind(4, now())
+        .run();
+    created_ = true;
+  }
+  tx.commit();
+}
+
+std::unique_ptr<Ledger> Ledger::open(const std::string& path, const json& spec, Clock clock) {
+  if (!spec.is_object()) throw InputError(path + ": ledger spec must be a JSON object");
+  std::unique_ptr<Ledger> l(new Ledger(path, std::move(clock)));
+  l->open_db(true);
+  l->load_or_store_spec(&spec);
+  return l;
+}
+
+std::unique_ptr<Ledger> Ledger::open_existing(const std::string& path, Clock clock) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path + ": no such ledger file");
+  std::unique_ptr<Ledger> l(new Ledger(path, std::move(clock)));
+  l->open_db(false);
+  l->load_or_store_spec(nullptr);
+  return l;
+}
+
+void Ledger::event_locked(const std::string& kind, const std::string& job,
+                          const std::string& worker, const std::string& message) {
+  Stmt(db_, "INSERT INTO events(time, kind, job, worker, message) VALUES (?, ?, ?, ?, ?)")
+      .bind(1, now())
+      .bind(2, kind)
+      .bind(3, job)
+      .bind(4, worker)
+      .bind(5, message)
+      .run();
+}
+
+void Ledger::log_event(const std::string& kind, const std::string& job, const std::string& worker,
+                       const std::string& message) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  event_locked(kind, job, worker, message);
+  tx.commit();
+}
+
+int Ledger::insert_jobs(const std::vector<Job>& jobs) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  std::set<std::string> batch;
+  for (const Job& j : jobs) batch.insert(j.id);
+  int64_t seq = 0;
+  {
+    Stmt s(db_, "SELECT COALESCE(MAX(seq), 0) FROM jobs");
+    s.step();
+    seq = s.i64(0);
+  }
+  const double t = now();
+  std::vector<const Job*> inserted;
+  std::set<std::string> done_in_batch;
+  for (const Job& j : jobs) {
+    if (!done_in_batch.insert(j.id).second) continue;  // repeated within the batch
+    if (j.id != job_id(j.descriptor))
+      throw InputError("job " + j.id + ": id does not match its descriptor (expected " +
+                       job_id(j.descriptor) + ")");
+    if (j.descriptor.value("kind", "") != kind_name(j.kind))
+      throw InputError("job " + j.id + ": kind does not match its descriptor");
+    Stmt q(db_, "SELECT descriptor FROM jobs WHERE id = ?");
+    q.bind(1, j.id);
+    if (q.step()) {
+      if (q.text(0) != canonical_dump(j.descriptor))
+        throw InputError("job " + j.id + ": already in the ledger with a different descriptor");
+      continue;
+    }
+    Stmt(db_,
+         "INSERT INTO jobs(id, seq, kind, descriptor, deps, state, created, updated) "
+         "VALUES (?, ?, ?, ?, ?, 'pending', ?, ?)")
+        .bind(1, j.id)
+        .bind(2, ++seq)
+        .bind(3, kind_name(j.kind))
+        .bind(4, canonical_dump(j.descriptor))
+        .bind(5, json(j.deps).dump())
+        .bind(6, t)
+        .bind(7, t)
+        .run();
+    inserted.push_back(&j);
+  }
+  for (const Job* j : inserted) {
+    for (const std::string& d : j->deps) {
+      if (!batch.count(d)) {
+        Stmt q(db_, "SELECT 1 FROM jobs WHERE id = ?");
+        q.bind(1, d);
+        if (!q.step()) throw InputError("job " + j->id + ": depends on unknown job " + d);
+      }
+      Stmt(db_, "INSERT OR IGNORE INTO job_deps(job, dep) VALUES (?, ?)")
+          .bind(1, j->id)
+          .bind(2, d)
+          .run();
+    }
+  }
+  tx.commit();
+  return static_cast<int>(inserted.size());
+}
+
+std::optional<JobRecord> Ledger::job(const std::string& id) const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_, (std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?").c_str());
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return read_job(s);
+}
+
+std::vector<JobRecord> Ledger::jobs() const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_, (std::string("SELECT ") + kJobColumns + " FROM jobs ORDER BY seq").c_str());
+  std::vector<JobRecord> out;
+  while (s.step()) out.push_back(read_job(s));
+  return out;
+}
+
+std::vector<JobRecord> Ledger::jobs_in_state(JobState st) const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(
+      db_,
+      (std::string("SELECT ") + kJobColumns + " FROM jobs WHERE state = ? ORDER BY seq").c_str());
+  s.bind(1, state_name(st));
+  std::vector<JobRecord> out;
+  while (s.step()) out.push_back(read_job(s));
+  return out;
+}
+
+std::vector<std::string> Ledger::ready_jobs(size_t limit) const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_,
+         "SELECT id FROM jobs j WHERE state = 'pending' AND NOT EXISTS ("
+         "  SELECT 1 FROM job_deps d JOIN jobs x ON x.id = d.dep"
+         "  WHERE d.job = j.id AND x.state != 'done') "
+         "ORDER BY seq LIMIT ?");
+  s.bind(1, limit > static_cast<size_t>(INT64_MAX) ? INT64_MAX : static_cast<int64_t>(limit));
+  std::vector<std::string> out;
+  while (s.step()) out.push_back(s.text(0));
+  return out;
+}
+
+std::optional<Assignment> Ledger::assign(const std::string& job, const std::string& worker,
+                                         double lease_seconds) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  Stmt q(
+      db_,
+      "SELECT attempt, (SELECT COUNT(*) FROM job_deps d JOIN jobs x ON x.id = d.dep"
+      "  WHERE d.job = j.id AND x.state != 'done') FROM jobs j WHERE id = ? AND state = 'pending'");
+  q.bind(1, job);
+  if (!q.step() || q.i64(1) != 0) return std::nullopt;
+  Assignment a;
+  a.job = job;
+  a.attempt = q.i32(0) + 1;
+  a.worker = worker;
+  const double t = now();
+  a.lease_deadline = t + lease_seconds;
+  Stmt(db_,
+       "UPDATE jobs SET state = 'assigned', attempt = ?, worker = ?, lease_deadline = ?, updated = "
+       "? "
+       "WHERE id = ?")
+      .bind(1, a.attempt)
+      .bind(2, worker)
+      .bind(3, a.lease_deadline)
+      .bind(4, t)
+      .bind(5, job)
+      .run();
+  Stmt(db_,
+       "INSERT INTO attempts(job, attempt, worker, assigned, outcome) VALUES (?, ?, ?, ?, "
+       "'assigned')")
+      .bind(1, job)
+      .bind(2, a.attempt)
+      .bind(3, worker)
+      .bind(4, t)
+      .run();
+  tx.commit();
+  return a;
+}
+
+bool Ledger::mark_running(const std::string& job, int attempt, const std::string& worker,
+                          double lease_seconds) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  const double t = now();
+  Stmt u(db_,
+         "UPDATE jobs SET state = 'running', lease_deadline = ?, updated = ? "
+         "WHERE id = ? AND attempt = ? AND worker = ? AND state IN ('assigned', 'running')");
+  u.bind(1, t + lease_seconds).bind(2, t).bind(3, job).bind(4, attempt).bind(5, worker).run();
+  if (sqlite3_changes(db_) == 0) return false;
+  Stmt(db_,
+       "UPDATE attempts SET outcome = 'running', started = ? WHERE job = ? AND attempt = ? "
+       "AND outcome = 'assigned'")
+      .bind(1, t)
+      .bind(2, job)
+      .bind(3, attempt)
+      .run();
+  tx.commit();
+  return true;
+}
+
+bool Ledger::renew_lease(const std::string& job, int attempt, const std::string& worker,
+                         double lease_seconds) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  const double t = now();
+  Stmt u(db_,
+         "UPDATE jobs SET lease_deadline = ?, updated = ? "
+         "WHERE id = ? AND attempt = ? AND worker = ? AND state IN ('assigned', 'running')");
+  u.bind(1, t + lease_seconds).bind(2, t).bind(3, job).bind(4, attempt).bind(5, worker).run();
+  const bool ok = sqlite3_changes(db_) > 0;
+  tx.commit();
+  return ok;
+}
+
+std::vector<std::string> Ledger::expire_locked(const std::string& where, const std::string& worker,
+                                               int max_attempts, const char* reason) {
+  Tx tx(db_);
+  const double t = now();
+  struct Open {
+    std::string id, worker;
+    int attempt;
+  };
+  std::vector<Open> open;
+  {
+    Stmt s(db_,
+           ("SELECT id, attempt, worker FROM jobs WHERE state IN ('assigned', 'running') AND " +
+            where + " ORDER BY seq")
+               .c_str());
+    if (where.find('?') != std::string::npos) {
+      if (worker.empty())
+        s.bind(1, t);
+      else
+        s.bind(1, worker);
+    }
+    while (s.step()) open.push_back({s.text(0), s.text(2), s.i32(1)});
+  }
+  std::vector<std::string> out;
+  for (const Open& o : open) {
+    const bool give_up = max_attempts > 0 && o.attempt >= max_attempts;
+    const std::string error =
+        std::string(reason == std::string("expired") ? "lease expired" : "worker lost") +
+        " on attempt " + std::to_string(o.attempt) + " (worker " + o.worker + ")";
+    Stmt(db_, "UPDATE attempts SET outcome = ?, ended = ? WHERE job = ? AND attempt = ?")
+        .bind(1, reason)
+        .bind(2, t)
+        .bind(3, o.id)
+        .bind(4, o.attempt)
+        .run();
+    Stmt(db_,
+         "UPDATE jobs SET state = ?, lease_deadline = 0, error = ?, updated = ?, finished = ? "
+         "WHERE id = ?")
+        .bind(1, give_up ? "failed" : "pending")
+        .bind(2, error)
+        .bind(3, t)
+        .bind(4, give_up ? t : 0.0)
+        .bind(5, o.id)
+        .run();
+    event_locked(give_up ? "job_failed" : (std::string("lease_") + reason), o.id, o.worker, error);
+    out.push_back(o.id);
+  }
+  tx.commit();
+  return out;
+}
+
+std::vector<std::string> Ledger::expire_leases(int max_attempts) {
+  std::lock_guard<std::mutex> g(mu_);
+  return expire_locked("lease_deadline < ?", "", max_attempts, "expired");
+}
+
+std::vector<std::string> Ledger::release_worker(const std::string& worker, int max_attempts) {
+  std::lock_guard<std::mutex> g(mu_);
+  if (worker.empty()) return {};
+  return expire_locked("worker = ?", worker, max_attempts, "released");
+}
+
+int Ledger::renew_all_leases(double lease_seconds) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  const double t = now();
+  Stmt(db_,
+       "UPDATE jobs SET lease_deadline = ?, updated = ? WHERE state IN ('assigned', 'running')")
+      .bind(1, t + lease_seconds)
+      .bind(2, t)
+      .run();
+  const int n = sqlite3_changes(db_);
+  tx.commit();
+  return n;
+}
+
+RecordOutcome Ledger::record_result(const std::string& job, int attempt, const std::string& worker,
+                                    const json& payload) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  auto reject = [&](RecordOutcome o, const std::string& why) {
+    event_locked(
+        o == RecordOutcome::kDuplicate ? "duplicate_result" : "rejected_result", job, worker,
+        std::string(outcome_name(o)) + ": attempt " + std::to_string(attempt) + ": " + why);
+    tx.commit();
+    return o;
+  };
+  std::string state;
+  {
+    Stmt q(db_, "SELECT state FROM jobs WHERE id = ?");
+    q.bind(1, job);
+    if (!q.step()) return reject(RecordOutcome::kUnknownJob, "no such job in this campaign");
+    state = q.text(0);
+  }
+  if (!payload.is_object()) return reject(RecordOutcome::kInvalid, "payload is not a JSON object");
+  if (!all_finite(payload))
+    return reject(RecordOutcome::kInvalid, "payload holds a non-finite number");
+  {
+    Stmt q(db_, "SELECT worker FROM attempts WHERE job = ? AND attempt = ?");
+    q.bind(1, job).bind(2, attempt);
+    if (!q.step()) return reject(RecordOutcome::kStale, "this attempt was never assigned");
+    if (q.text(0) != worker)
+      return reject(RecordOutcome::kStale, "attempt was assigned to worker " + q.text(0));
+  }
+  if (state == "done") {
+    Stmt(db_, "UPDATE jobs SET duplicates = duplicates + 1 WHERE id = ?").bind(1, job).run();
+    return reject(RecordOutcome::kDuplicate, "the job already has a result");
+  }
+  const double t = now();
+  Stmt(db_, "INSERT INTO results(job, attempt, worker, payload, committed) VALUES (?, ?, ?, ?, ?)")
+      .bind(1, job)
+      .bind(2, attempt)
+      .bind(3, worker)
+      .bind(4, canonical_dump(payload))
+      .bind(5, t)
+      .run();
+  Stmt(db_,
+       "UPDATE jobs SET state = 'done', worker = ?, lease_deadline = 0, error = '', updated = ?, "
+       "finished = ? WHERE id = ?")
+      .bind(1, worker)
+      .bind(2, t)
+      .bind(3, t)
+      .bind(4, job)
+      .run();
+  Stmt(db_, "UPDATE attempts SET outcome = 'done', ended = ? WHERE job = ? AND attempt = ?")
+      .bind(1, t)
+      .bind(2, job)
+      .bind(3, attempt)
+      .run();
+  Stmt(db_,
+       "UPDATE attempts SET outcome = 'superseded', ended = ? WHERE job = ? AND attempt != ? "
+       "AND outcome IN ('assigned', 'running')")
+      .bind(1, t)
+      .bind(2, job)
+      .bind(3, attempt)
+      .run();
+  tx.commit();
+  return RecordOutcome::kAccepted;
+}
+
+FailOutcome Ledger::fail(const std::string& job, int attempt, const std::string& worker,
+                         const std::string& error, int max_attempts) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  {
+    Stmt q(db_,
+           "SELECT 1 FROM jobs WHERE id = ? AND attempt = ? AND worker = ? "
+           "AND state IN ('assigned', 'running')");
+    q.bind(1, job).bind(2, attempt).bind(3, worker);
+    if (!q.step()) {
+      event_locked("ignored_failure", job, worker,
+                   "attempt " + std::to_string(attempt) + ": " + error);
+      tx.commit();
+      return FailOutcome::kIgnored;
+    }
+  }
+  const double t = now();
+  const bool give_up = max_attempts > 0 && attempt >= max_attempts;
+  Stmt(db_,
+       "UPDATE attempts SET outcome = 'failed', ended = ?, error = ? WHERE job = ? AND attempt = ?")
+      .bind(1, t)
+      .bind(2, error)
+      .bind(3, job)
+      .bind(4, attempt)
+      .run();
+  Stmt(db_,
+       "UPDATE jobs SET state = ?, lease_deadline = 0, error = ?, updated = ?, finished = ? "
+       "WHERE id = ?")
+      .bind(1, give_up ? "failed" : "pending")
+      .bind(2, error)
+      .bind(3, t)
+      .bind(4, give_up ? t : 0.0)
+      .bind(5, job)
+      .run();
+  event_locked(give_up ? "job_failed" : "attempt_failed", job, worker,
+               "attempt " + std::to_string(attempt) + ": " + error);
+  tx.commit();
+  return give_up ? FailOutcome::kFailed : FailOutcome::kRetry;
+}
+
+LedgerCounts Ledger::counts() const {
+  std::lock_guard<std::mutex> g(mu_);
+  LedgerCounts c;
+  for (JobState s : {JobState::kPending, JobState::kAssigned, JobState::kRunning, JobState::kDone,
+                     JobState::kFailed})
+    c.by_state[s] = 0;
+  {
+    Stmt s(db_, "SELECT kind, state, COUNT(*), SUM(duplicates) FROM jobs GROUP BY kind, state");
+    while (s.step()) {
+      const JobState st = parse_state(s.text(1));
+      const int n = s.i32(2);
+      c.by_state[st] += n;
+      c.by_kind[s.text(0)][st] += n;
+      c.total += n;
+      c.duplicates += s.i32(3);
+    }
+  }
+  {
+    Stmt s(db_, "SELECT COUNT(*) FROM results");
+    s.step();
+    c.results = s.i32(0);
+  }
+  {
+    Stmt s(db_, "SELECT COUNT(*) FROM events WHERE kind LIKE 'rejected\\_%' ESCAPE '\\'");
+    s.step();
+    c.rejected = s.i32(0);
+  }
+  return c;
+}
+
+std::vector<ResultRecord> Ledger::results(std::optional<JobKind> kind) const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_,
+         "SELECT r.job, j.kind, j.descriptor, r.attempt, r.worker, r.payload, r.committed "
+         "FROM results r JOIN jobs j ON j.id = r.job WHERE ? = '' OR j.kind = ? ORDER BY j.seq");
+  const std::string k = kind ? kind_name(*kind) : "";
+  s.bind(1, k).bind(2, k);
+  std::vector<ResultRecord> out;
+  while (s.step()) {
+    ResultRecord r;
+    r.job = s.text(0);
+    r.kind = parse_kind(s.text(1));
+    r.descriptor = json::parse(s.text(2));
+    r.attempt = s.i32(3);
+    r.worker = s.text(4);
+    r.payload = json::parse(s.text(5));
+    r.committed = s.dbl(6);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::optional<ResultRecord> Ledger::result(const std::string& job) const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_,
+         "SELECT r.job, j.kind, j.descriptor, r.attempt, r.worker, r.payload, r.committed "
+         "FROM results r JOIN jobs j ON j.id = r.job WHERE r.job = ?");
+  s.bind(1, job);
+  if (!s.step()) return std::nullopt;
+  ResultRecord r;
+  r.job = s.text(0);
+  r.kind = parse_kind(s.text(1));
+  r.descriptor = json::parse(s.text(2));
+  r.attempt = s.i32(3);
+  r.worker = s.text(4);
+  r.payload = json::parse(s.text(5));
+  r.committed = s.dbl(6);
+  return r;
+}
+
+ChunkOutcome Ledger::store_dataset_chunk(const std::string& dataset,
+                                         const std::string& content_hash, int64_t total_size,
+                                         int chunk_count, int index, const uint8_t* data,
+                                         size_t size) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  const std::string where = "chunk " + std::to_string(index) + "/" + std::to_string(chunk_count);
+  auto reject = [&](ChunkOutcome o, const std::string& why) {
+    event_locked(o == ChunkOutcome::kCorrupt ? "dataset_corrupt" : "rejected_chunk", dataset, "",
+                 std::string(outcome_name(o)) + ": " + where + ": " + why);
+    tx.commit();
+    return o;
+  };
+  {
+    Stmt q(db_, "SELECT 1 FROM jobs WHERE id = ? AND kind = 'plan'");
+    q.bind(1, dataset);
+    if (!q.step()) return reject(ChunkOutcome::kUnknownDataset, "no planner job with this id");
+  }
+  if (chunk_count < 1 || index < 0 || index >= chunk_count || total_size < 0 ||
+      static_cast<int64_t>(size) > total_size || content_hash.empty())
+    return reject(ChunkOutcome::kConflict, "malformed chunk header");
+  const double t = now();
+  {
+    Stmt q(
+        db_,
+        "SELECT content_hash, total_size, chunk_count, complete, "
+        "(SELECT COUNT(*) FROM dataset_chunks WHERE dataset = d.id) FROM datasets d WHERE id = ?");
+    q.bind(1, dataset);
+    if (q.step()) {
+      const bool same =
+          q.text(0) == content_hash && q.i64(1) == total_size && q.i32(2) == chunk_count;
+      if (q.i32(3) != 0) {
+        if (!same)
+          return reject(ChunkOutcome::kConflict, "differs from the complete dataset stored");
+        tx.commit();
+        return ChunkOutcome::kDuplicate;
+      }
+      if (!same) {
+        if (q.i32(4) > 0)
+          return reject(ChunkOutcome::kConflict, "metadata differs from stored chunks");
+        Stmt(db_,
+             "UPDATE datasets SET content_hash = ?, total_size = ?, chunk_count = ? WHERE id = ?")
+            .bind(1, content_hash)
+            .bind(2, total_size)
+            .bind(3, chunk_count)
+            .bind(4, dataset)
+            .run();
+      }
+    } else {
+      Stmt(db_,
+           "INSERT INTO datasets(id, content_hash, total_size, chunk_count, created) VALUES (?, ?, "
+           "?, ?, ?)")
+          .bind(1, dataset)
+          .bind(2, content_hash)
+          .bind(3, total_size)
+          .bind(4, chunk_count)
+          .bind(5, t)
+          .run();
+    }
+  }
+  {
+    Stmt q(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? AND idx = ?");
+    q.bind(1, dataset).bind(2, index);
+    if (q.step()) {
+      const auto stored = q.blob(0);
+      if (stored.size() == size && std::equal(stored.begin(), stored.end(), data)) {
+        tx.commit();
+        return ChunkOutcome::kDuplicate;
+      }
+      return reject(ChunkOutcome::kConflict, "bytes differ from the chunk stored");
+    }
+  }
+  Stmt(db_, "INSERT INTO dataset_chunks(dataset, idx, data) VALUES (?, ?, ?)")
+      .bind(1, dataset)
+      .bind(2, index)
+      .bind_blob(3, data, size)
+      .run();
+  int stored = 0;
+  {
+    Stmt q(db_, "SELECT COUNT(*) FROM dataset_chunks WHERE dataset = ?");
+    q.bind(1, dataset);
+    q.step();
+    stored = q.i32(0);
+  }
+  if (stored < chunk_count) {
+    tx.commit();
+    return ChunkOutcome::kStored;
+  }
+  std::vector<uint8_t> all;
+  all.reserve(static_cast<size_t>(total_size));
+  {
+    Stmt q(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? ORDER BY idx");
+    q.bind(1, dataset);
+    while (q.step()) {
+      const auto b = q.blob(0);
+      all.insert(all.end(), b.begin(), b.end());
+    }
+  }
+  const std::string got = fnv1a64_hex(all.data(), all.size());
+  if (static_cast<int64_t>(all.size()) != total_size || got != content_hash) {
+    Stmt(db_, "DELETE FROM dataset_chunks WHERE dataset = ?").bind(1, dataset).run();
+    return reject(ChunkOutcome::kCorrupt, "joined " + std::to_string(all.size()) +
+                                              " bytes with hash " + got + ", expected " +
+                                              std::to_string(total_size) + " bytes with hash " +
+                                              content_hash + "; chunks dropped");
+  }
+  Stmt(db_, "UPDATE datasets SET complete = 1, completed = ? WHERE id = ?")
+      .bind(1, t)
+      .bind(2, dataset)
+      .run();
+  tx.commit();
+  return ChunkOutcome::kComplete;
+}
+
+std::optional<DatasetInfo> Ledger::dataset_info(const std::string& dataset) const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_, (std::string(kDatasetQuery) + " WHERE id = ?").c_str());
+  s.bind(1, dataset);
+  if (!s.step()) return std::nullopt;
+  return read_dataset_info(s);
+}
+
+std::vector<DatasetInfo> Ledger::datasets() const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_, (std::string(kDatasetQuery) + " ORDER BY (SELECT seq FROM jobs WHERE jobs.id = d.id)")
+                  .c_str());
+  std::vector<DatasetInfo> out;
+  while (s.step()) out.push_back(read_dataset_info(s));
+  return out;
+}
+
+std::optional<std::vector<uint8_t>> Ledger::dataset_chunk(const std::string& dataset,
+                                                          int index) const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? AND idx = ?");
+  s.bind(1, dataset).bind(2, index);
+  if (!s.step()) return std::nullopt;
+  return s.blob(0);
+}
+
+std::optional<std::vector<uint8_t>> Ledger::load_dataset(const std::string& dataset) const {
+  std::lock_guard<std::mutex> g(mu_);
+  {
+    Stmt q(db_, "SELECT complete FROM datasets WHERE id = ?");
+    q.bind(1, dataset);
+    if (!q.step() || q.i32(0) == 0) return std::nullopt;
+  }
+  Stmt s(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? ORDER BY idx");
+  s.bind(1, dataset);
+  std::vector<uint8_t> all;
+  while (s.step()) {
+    const auto b = s.blob(0);
+    all.insert(all.end(), b.begin(), b.end());
+  }
+  return all;
+}
+
+std::vector<Event> Ledger::events(size_t limit, const std::string& kind) const {
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_,
+         "SELECT seq, time, kind, job, worker, message FROM events WHERE ? = '' OR kind = ? "
+         "ORDER BY seq DESC LIMIT ?");
+  s.bind(1, kind).bind(2, kind).bind(
+      3, limit > static_cast<size_t>(INT64_MAX) ? INT64_MAX : static_cast<int64_t>(limit));
+  std::vector<Event> out;
+  while (s.step()) out.push_back({s.i64(0), s.dbl(1), s.text(2), s.text(3), s.text(4), s.text(5)});
+  std::reverse(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace tom::coord

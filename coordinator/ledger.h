@@ -1,0 +1,251 @@
+// The campaign ledger (ARCHITECTURE.md "Ledger", schema in docs/campaigns.md):
+// one SQLite file per campaign in WAL mode holding the spec, every job with
+// its state and attempts, every result, every dataset (as chunks) and a log of
+// events such as rejected samples.
+//
+// Durability: every write is one IMMEDIATE transaction committed with
+// synchronous=FULL, so a process killed at any instant leaves the file at the
+// last committed call. A result counts once record_result has returned
+// kAccepted. Nothing is renumbered on reopen: job rows keep their seq and
+// attempt numbers.
+//
+// Threads and processes: one Ledger object per process. Every method locks an
+// internal mutex, so a Ledger may be shared by threads. Other processes may
+// open the same file (e.g. `tomsweep status`); SQLite's busy timeout (10 s)
+// serialises them.
+//
+// Times are seconds since the Unix epoch from the ledger's clock (the system
+// clock unless a Clock is given, e.g. a fake one in tests).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "coordinator/jobs.h"
+
+struct sqlite3;
+
+namespace tom::coord {
+
+// Version of the ledger schema, stored in its meta table.
+constexpr int kLedgerSchema = 1;
+
+// pending -> assigned -> running -> done; any open state -> pending on lease
+// expiry or a failed attempt below the attempt limit; -> failed at the limit.
+enum class JobState { kPending, kAssigned, kRunning, kDone, kFailed };
+const char* state_name(JobState s);             // "pending", "assigned", ...
+JobState parse_state(const std::string& name);  // throws InputError
+
+// One row of the jobs table.
+struct JobRecord {
+  std::string id;
+  int64_t seq = 0;  // insertion order, 1-based; never changes
+  JobKind kind = JobKind::kPlan;
+  nlohmann::json descriptor;
+  std::vector<std::string> deps;
+  JobState state = JobState::kPending;
+  int attempt = 0;            // number of the latest attempt; 0 = never assigned
+  std::string worker;         // worker of the latest attempt (or the winning one once done)
+  double lease_deadline = 0;  // while assigned/running
+  std::string error;          // last error reported
+  int duplicates = 0;         // results dropped because one had already won
+  double created = 0, updated = 0, finished = 0;
+};
+
+// What assign() hands out.
+struct Assignment {
+  std::string job;
+  int attempt = 0;
+  std::string worker;
+  double lease_deadline = 0;
+};
+
+enum class RecordOutcome {
+  kAccepted,    // committed: this is the job's result
+  kDuplicate,   // the job already has a result; dropped and counted
+  kUnknownJob,  // no such job in this ledger; logged
+  kStale,       // (attempt, worker) was never handed out for this job; logged
+  kInvalid,     // payload not a JSON object, or holds a non-finite number; logged
+};
+const char* outcome_name(RecordOutcome o);
+
+enum class FailOutcome {
+  kRetry,    // back to pending; the next assign() starts attempt + 1
+  kFailed,   // attempt limit reached; the job is failed
+  kIgnored,  // not the job's current (attempt, worker), or the job is not open
+};
+
+// Totals for `tomsweep status` and the coordinator's progress line.
+struct LedgerCounts {
+  std::map<JobState, int> by_state;                        // every state present, 0 if none
+  std::map<std::string, std::map<JobState, int>> by_kind;  // "plan"/"train" -> state -> n
+  int total = 0;
+  int results = 0;     // committed results
+  int duplicates = 0;  // duplicate results dropped
+  int rejected = 0;    // results and chunks rejected (events of kind "rejected_*")
+};
+
+// One committed result joined with its job.
+struct ResultRecord {
+  std::string job;
+  JobKind kind = JobKind::kPlan;
+  nlohmann::json descriptor;
+  int attempt = 0;
+  std::string worker;
+  nlohmann::json payload;
+  double committed = 0;
+};
+
+enum class ChunkOutcome {
+  kStored,          // new chunk kept; the dataset is not complete yet
+  kComplete,        // new chunk kept and every chunk is in; the hash verified
+  kDuplicate,       // the same bytes were already stored (or the dataset is complete)
+  kCorrupt,         // all chunks in but the content hash did not match: chunks dropped, logged
+  kConflict,        // metadata or bytes differ from what is stored; logged
+  kUnknownDataset,  // no planner job with this id; logged
+};
+const char* outcome_name(ChunkOutcome o);
+
+struct DatasetInfo {
+  std::string id;            // = the planner job id
+  std::string content_hash;  // hex64(fnv1a64(whole file bytes))
+  int64_t total_size = 0;    // bytes
+  int chunk_count = 0;
+  int chunks_stored = 0;
+  bool complete = false;
+  double created = 0, completed = 0;
+};
+
+struct Event {
+  int64_t seq = 0;
+  double time = 0;
+  std::string kind;  // e.g. rejected_result, duplicate_result, lease_expired, job_failed
+  std::string job;
+  std::string worker;
+  std::string message;
+};
+
+class Ledger {
+ public:
+  using Clock = std::function<double()>;
+
+  // Opens the ledger at `path` for campaign `spec` (a Campaign::canonical()).
+  // Creates the file if missing. If it exists, it must hold the same spec:
+  // otherwise throws InputError "PATH: ledger holds campaign 'NAME' with a
+  // different spec; changed: KEY: OLD -> NEW; ...". Also InputError if the
+  // file is not a tomsweep ledger or has another schema version; other
+  // exceptions (std::runtime_error) on SQLite failures.
+  static std::unique_ptr<Ledger> open(const std::string& path, const nlohmann::json& spec,
+                                      Clock clock = {});
+  // Opens an existing ledger whatever its spec (for status and reports).
+  // Throws InputError if `path` is missing or not a ledger.
+  static std::unique_ptr<Ledger> open_existing(const std::string& path, Clock clock = {});
+
+  ~Ledger();
+  Ledger(const Ledger&) = delete;
+  Ledger& operator=(const Ledger&) = delete;
+
+  const std::string& path() const { return path_; }
+  const nlohmann::json& spec() const { return spec_; }
+  const std::string& spec_hash() const { return spec_hash_; }
+  // True if open() created the file (a fresh campaign), false on resume.
+  bool created() const { return created_; }
+
+  // Inserts jobs not yet present (by id), in order, after the existing ones;
+  // present ids are left untouched. Every dep must be a job of the ledger or
+  // of `jobs`. Returns the number inserted. Throws InputError on an unknown
+  // dep or an id already present with a different descriptor.
+  int insert_jobs(const std::vector<Job>& jobs);
+
+  std::optional<JobRecord> job(const std::string& id) const;
+  // Every job in seq order.
+  std::vector<JobRecord> jobs() const;
+  std::vector<JobRecord> jobs_in_state(JobState s) const;
+  // Ids of pending jobs whose deps are all done, in seq order, at most `limit`.
+  std::vector<std::string> ready_jobs(size_t limit = SIZE_MAX) const;
+
+  // Hands a ready pending job to `worker` with a lease of `lease_seconds`:
+  // attempt + 1, state assigned. Returns nothing if the job is not pending or
+  // not ready.
+  std::optional<Assignment> assign(const std::string& job, const std::string& worker,
+                                   double lease_seconds);
+  // assigned -> running, renewing the lease. False unless (attempt, worker)
+  // is the job's current, open attempt.
+  bool mark_running(const std::string& job, int attempt, const std::string& worker,
+                    double lease_seconds);
+  // Pushes the lease deadline to now + lease_seconds. Same conditions.
+  bool renew_lease(const std::string& job, int attempt, const std::string& worker,
+                   double lease_seconds);
+  // Every assigned/running job whose lease has passed goes back to pending
+  // (or to failed once `max_attempts` attempts were made; 0 = no limit).
+  // Returns the ids affected, in seq order.
+  std::vector<std::string> expire_leases(int max_attempts);
+  // The same for every open job of `worker` (its liveliness was lost).
+  std::vector<std::string> release_worker(const std::string& worker, int max_attempts);
+  // Gives every assigned/running job a fresh lease of `lease_seconds`; for a
+  // coordinator restarting on this ledger, so that workers still running
+  // their jobs can report before the leases expire. Returns how many.
+  int renew_all_leases(double lease_seconds);
+
+  // Records the result of (job, attempt, worker). The first valid result of a
+  // job wins, whichever of its attempts produced it; the job becomes done.
+  // See RecordOutcome; every outcome but kAccepted is logged as an event.
+  RecordOutcome record_result(const std::string& job, int attempt, const std::string& worker,
+                              const nlohmann::json& payload);
+  // Reports a failed attempt with `error`. See FailOutcome.
+  FailOutcome fail(const std::string& job, int attempt, const std::string& worker,
+                   const std::string& error, int max_attempts);
+
+  LedgerCounts counts() const;
+  // Committed results (of `kind` only, if given) in job seq order.
+  std::vector<ResultRecord> results(std::optional<JobKind> kind = std::nullopt) const;
+  std::optional<ResultRecord> result(const std::string& job) const;
+
+  // Stores chunk `index` (0-based, < chunk_count) of dataset `dataset` (a
+  // planner job id) whose whole content has `total_size` bytes and hash
+  // `content_hash`. When the last chunk arrives the chunks are joined and
+  // verified. See ChunkOutcome.
+  ChunkOutcome store_dataset_chunk(const std::string& dataset, const std::string& content_hash,
+                                   int64_t total_size, int chunk_count, int index,
+                                   const uint8_t* data, size_t size);
+  std::optional<DatasetInfo> dataset_info(const std::string& dataset) const;
+  std::vector<DatasetInfo> datasets() const;
+  // One stored chunk, for serving it again; nothing if absent.
+  std::optional<std::vector<uint8_t>> dataset_chunk(const std::string& dataset, int index) const;
+  // The whole content of a complete dataset; nothing if absent or incomplete.
+  std::optional<std::vector<uint8_t>> load_dataset(const std::string& dataset) const;
+
+  // Appends an event (e.g. a rejected sample the coordinator saw on DDS).
+  void log_event(const std::string& kind, const std::string& job, const std::string& worker,
+                 const std::string& message);
+  // The latest `limit` events (of `kind` only, if non-empty), oldest first.
+  std::vector<Event> events(size_t limit = 100, const std::string& kind = {}) const;
+
+ private:
+  Ledger(std::string path, Clock clock);
+  void open_db(bool create);
+  void load_or_store_spec(const nlohmann::json* spec);
+  double now() const;
+  void event_locked(const std::string& kind, const std::string& job, const std::string& worker,
+                    const std::string& message);
+  std::vector<std::string> expire_locked(const std::string& where, const std::string& worker,
+                                         int max_attempts, const char* reason);
+
+  std::string path_;
+  Clock clock_;
+  sqlite3* db_ = nullptr;
+  nlohmann::json spec_;
+  std::string spec_hash_;
+  bool created_ = false;
+  mutable std::mutex mu_;
+};
+
+}  // namespace tom::coord

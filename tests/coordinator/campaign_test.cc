@@ -1,0 +1,345 @@
+#include "coordinator/campaign.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "sim/error.h"
+
+namespace tom::coord {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A minimal valid campaign; tests append or replace lines.
+const char* kMinimal = R"(name = "tiny"
+root_seed = 7
+
+[grid]
+maps = [15, 5]
+lr = [0.001, 0.0005]
+seed = [2, 1]
+arch = ["nobel", "bel"]
+)";
+
+class CampaignFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("tomsweep-campaign-" + std::string(info->name()) + "-" + std::to_string(getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string write(const std::string& text, const std::string& name = "c.toml") {
+    const std::string path = (dir_ / name).string();
+    std::ofstream(path) << text;
+    return path;
+  }
+
+  // Loads `text` and returns the InputError message; fails if none is thrown.
+  std::string error_of(const std::string& text) {
+    const std::string path = write(text);
+    try {
+      load_campaign(path);
+    } catch (const sim::InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
+      return msg;
+    }
+    ADD_FAILURE() << "no InputError for:\n" << text;
+    return "";
+  }
+
+  // Expects "PATH:LINE: key 'KEY': ..." containing `what`.
+  void expect_error(const std::string& text, int line, const std::string& key,
+                    const std::string& what) {
+    const std::string msg = error_of(text);
+    const std::string prefix =
+        (dir_ / "c.toml").string() + ":" + std::to_string(line) + ": key '" + key + "': ";
+    EXPECT_EQ(msg.rfind(prefix, 0), 0u) << "expected prefix '" << prefix << "' in: " << msg;
+    EXPECT_NE(msg.find(what), std::string::npos) << "expected '" << what << "' in: " << msg;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(CampaignFile, LoadsAMinimalFileAndFillsTheDefaults) {
+  const Campaign c = load_campaign(write(kMinimal));
+  EXPECT_EQ(c.name, "tiny");
+  EXPECT_EQ(c.root_seed, 7u);
+  EXPECT_EQ(c.maps, (std::vector<int>{5, 15}));
+  EXPECT_EQ(c.lr, (std::vector<double>{0.0005, 0.001}));
+  EXPECT_EQ(c.seeds, (std::vector<uint64_t>{1, 2}));
+  EXPECT_EQ(c.archs, (std::vector<std::string>{"bel", "nobel"}));
+  EXPECT_EQ(c.test_agents, (std::vector<int>{250}));
+  EXPECT_EQ(c.planner.at("simulations"), 250);
+  EXPECT_EQ(c.planner.at("trajectories"), 30);
+  EXPECT_EQ(c.planner.at("test_maps"), 10);
+  EXPECT_EQ(c.planner.at("rollout"), "toward-sample");
+  EXPECT_EQ(c.map.at("width"), 11);
+  EXPECT_EQ(c.view.at("radius"), 2);
+  EXPECT_TRUE(c.training.empty());
+  EXPECT_TRUE(c.paired);
+  EXPECT_DOUBLE_EQ(c.alpha, 0.05);
+}
+
+TEST_F(CampaignFile, ReadsEverySectionAndKeepsOnlyGivenTrainingKeys) {
+  const Campaign c = load_campaign(write(std::string(kMinimal) + R"(test_agents = [25, 250]
+
+[planner]
+simulations = 150
+rollout = "random"
+detection = 0.9
+
+[map]
+width = 13
+height = 9
+
+[view]
+radius = 3
+occlusion = true
+
+[training]
+max_epochs = 12
+milestones = [4, 8]
+l1 = 0
+reg_reduction = "layer-mean"
+
+[analysis]
+paired = false
+alpha = 0.01
+)"));
+  EXPECT_EQ(c.test_agents, (std::vector<int>{25, 250}));
+  EXPECT_EQ(c.planner.at("simulations"), 150);
+  EXPECT_EQ(c.planner.at("rollout"), "random");
+  EXPECT_DOUBLE_EQ(c.planner.at("detection").get<double>(), 0.9);
+  EXPECT_EQ(c.map.at("width"), 13);
+  EXPECT_EQ(c.view.at("occlusion"), true);
+  EXPECT_EQ(c.training.size(), 4u);
+  EXPECT_EQ(c.training.at("milestones"), nlohmann::json({4, 8}));
+  EXPECT_TRUE(c.training.at("l1").is_number_float())
+      << "an integer for a float key becomes a float";
+  EXPECT_FALSE(c.paired);
+  EXPECT_DOUBLE_EQ(c.alpha, 0.01);
+}
+
+TEST_F(CampaignFile, GridValueOrderAndFormattingDoNotChangeTheSpec) {
+  const Campaign a = load_campaign(write(kMinimal, "a.toml"));
+  const Campaign b = load_campaign(write(R"(# same campaign, written differently
+name = "tiny"
+root_seed = 7
+grid.maps = [5, 15]
+grid.lr = [5e-4, 1e-3]
+grid.seed = [1, 2]
+grid.arch = ["bel", "nobel"]
+)",
+                                         "b.toml"));
+  EXPECT_EQ(canonical_dump(a.canonical()), canonical_dump(b.canonical()));
+  EXPECT_EQ(a.hash(), b.hash());
+  EXPECT_EQ(a.hash().size(), 16u);
+}
+
+TEST_F(CampaignFile, CanonicalSpecRebuildsTheSameCampaign) {
+  const Campaign a =
+      load_campaign(write(std::string(kMinimal) + "min_history = [0, 2]\n"
+                                                  "rollout = [\"random\", \"toward-sample\"]\n"
+                                                  "[training]\nl2 = 0.001\n"));
+  const Campaign b = campaign_from_spec(a.canonical());
+  EXPECT_EQ(a.hash(), b.hash());
+  EXPECT_EQ(b.axes.at("min_history").size(), 2u);
+  EXPECT_THROW(campaign_from_spec(nlohmann::json{{"format", 99}}), sim::InputError);
+}
+
+TEST_F(CampaignFile, AcceptsAnyPlannerOrTrainingSettingAsAGridAxis) {
+  const Campaign c = load_campaign(write(std::string(kMinimal) + R"(min_history = [2, 0]
+rollout = ["toward-sample", "random"]
+reg_reduction = ["sum", "mean"]
+radius = [1, 2]
+)"));
+  EXPECT_EQ(c.axes.size(), 4u);
+  EXPECT_EQ(c.axes.at("min_history"), (std::vector<nlohmann::json>{0, 2}));
+  EXPECT_EQ(c.axes.at("rollout"), (std::vector<nlohmann::json>{"random", "toward-sample"}));
+  // An axis replaces the section's own value.
+  EXPECT_FALSE(c.planner.contains("rollout"));
+  EXPECT_FALSE(c.view.contains("radius"));
+  EXPECT_EQ(c.canonical().at("grid").at("radius"), nlohmann::json({1, 2}));
+}
+
+TEST_F(CampaignFile, RejectsAMissingFileNamingIt) {
+  const std::string path = (dir_ / "absent.toml").string();
+  try {
+    load_campaign(path);
+    FAIL() << "no error";
+  } catch (const sim::InputError& e) {
+    EXPECT_EQ(std::string(e.what()), path + ": cannot read campaign file: no such file");
+  }
+}
+
+TEST_F(CampaignFile, RejectsMalformedTomlWithItsLine) {
+  const std::string msg = error_of(std::string(kMinimal) + "lr = [0.1,\n");
+  EXPECT_TRUE(std::regex_search(msg, std::regex("c\\.toml:(9|10): malformed TOML: "))) << msg;
+}
+
+TEST_F(CampaignFile, RejectsAnUnknownTopLevelKey) {
+  expect_error(std::string(kMinimal) + "[extra]\nx = 1\n", 9, "extra", "unknown key");
+}
+
+TEST_F(CampaignFile, RejectsAnUnknownKeyInASection) {
+  expect_error(std::string(kMinimal) + "[planner]\nrolout = \"random\"\n", 10, "planner.rolout",
+               "unknown key (known: simulations, trajectories");
+}
+
+TEST_F(CampaignFile, RejectsAnUnknownTrainingKey) {
+  expect_error(std::string(kMinimal) + "[training]\nepochs = 3\n", 10, "training.epochs",
+               "unknown key");
+}
+
+TEST_F(CampaignFile, RejectsAnUnknownGridAxis) {
+  expect_error(std::string(kMinimal) + "colour = [1]\n", 9, "grid.colour", "unknown grid axis");
+}
+
+TEST_F(CampaignFile, RejectsAWrongType) {
+  expect_error("name = \"x\"\n[grid]\nmaps = \"5\"\nlr = [0.1]\nseed = [1]\narch = [\"bel\"]\n", 3,
+               "grid.maps", "must be an array, got a string");
+  expect_error(std::string(kMinimal) + "[planner]\nsimulations = 2.5\n", 10, "planner.simulations",
+               "expected an integer, got a float");
+  expect_error(std::string(kMinimal) + "[view]\nocclusion = 1\n", 10, "view.occlusion",
+               "expected true or false, got an integer");
+  expect_error("name = 3\n[grid]\nmaps = [5]\nlr = [0.1]\nseed = [1]\narch = [\"bel\"]\n", 1,
+               "name", "expected a string, got an integer");
+  expect_error(std::string(kMinimal) + "[training]\nmilestones = 30\n", 10, "training.milestones",
+               "expected an array of integers");
+}
+
+TEST_F(CampaignFile, RejectsAWrongElementTypeOnTheElementsLine) {
+  expect_error(
+      "name = \"x\"\n[grid]\nmaps = [5,\n  \"ten\"]\nlr = [0.1]\nseed = [1]\narch = [\"bel\"]\n", 4,
+      "grid.maps", "expected an integer, got a string");
+}
+
+TEST_F(CampaignFile, RejectsAnEmptyGridAxis) {
+  expect_error("name = \"x\"\n[grid]\nmaps = [5]\nlr = []\nseed = [1]\narch = [\"bel\"]\n", 4,
+               "grid.lr", "empty grid axis");
+}
+
+TEST_F(CampaignFile, RejectsANegativeOrZeroLearningRate) {
+  expect_error(
+      "name = \"x\"\n[grid]\nmaps = [5]\nlr = [0.1, -0.001]\nseed = [1]\narch = [\"bel\"]\n", 4,
+      "grid.lr", "must be > 0, got -0.001");
+  expect_error("name = \"x\"\n[grid]\nmaps = [5]\nlr = [0]\nseed = [1]\narch = [\"bel\"]\n", 4,
+               "grid.lr", "must be > 0");
+}
+
+TEST_F(CampaignFile, RejectsDuplicateValuesNamingTheFirstLine) {
+  expect_error(
+      "name = \"x\"\n[grid]\nmaps = [5]\nlr = [0.001,\n 1e-3]\nseed = [1]\narch = [\"bel\"]\n", 5,
+      "grid.lr", "duplicate value 0.001 (also on line 4)");
+  expect_error(
+      "name = \"x\"\n[grid]\nmaps = [5]\nlr = [0.1]\nseed = [1]\narch = [\"bel\", \"bel\"]\n", 6,
+      "grid.arch", "duplicate value \"bel\"");
+}
+
+TEST_F(CampaignFile, RejectsAMissingRequiredKey) {
+  expect_error("[grid]\nmaps = [5]\nlr = [0.1]\nseed = [1]\narch = [\"bel\"]\n", 1, "name",
+               "required");
+  expect_error("name = \"x\"\n[grid]\nmaps = [5]\nlr = [0.1]\narch = [\"bel\"]\n", 2, "grid.seed",
+               "required grid axis is missing");
+  expect_error("name = \"x\"\n", 1, "grid", "required table [grid] is missing");
+}
+
+TEST_F(CampaignFile, RejectsUnknownNames) {
+  expect_error(std::string(kMinimal) + "[planner]\nrollout = \"greedy\"\n", 10, "planner.rollout",
+               "unknown value \"greedy\" (valid: toward-sample, random)");
+  expect_error("name = \"x\"\n[grid]\nmaps = [5]\nlr = [0.1]\nseed = [1]\narch = [\"belief\"]\n", 6,
+               "grid.arch", "valid: bel, nobel");
+  expect_error(std::string(kMinimal) + "distractors = [\"any-free\", \"nowhere\"]\n", 9,
+               "grid.distractors", "unknown value \"nowhere\"");
+}
+
+TEST_F(CampaignFile, RejectsOutOfRangeSettings) {
+  expect_error(std::string(kMinimal) + "[planner]\ndiscount = 1.5\n", 10, "planner.discount",
+               "must be <= 1");
+  expect_error(std::string(kMinimal) + "[training]\nl2 = -1e-4\n", 10, "training.l2",
+               "must be >= 0");
+  expect_error(std::string(kMinimal) + "test_agents = [0]\n", 9, "grid.test_agents",
+               "must be >= 1, got 0");
+  expect_error("name = \"x\"\n[grid]\nmaps = [0]\nlr = [0.1]\nseed = [1]\narch = [\"bel\"]\n", 3,
+               "grid.maps", "must be >= 1");
+  expect_error(
+      "name = \"x\"\nroot_seed = -3\n[grid]\nmaps = [1]\nlr = [0.1]\nseed = [1]\narch = "
+      "[\"bel\"]\n",
+      2, "root_seed", "must be >= 0");
+  expect_error(std::string(kMinimal) + "[analysis]\nalpha = 1.0\n", 10, "analysis.alpha",
+               "must be < 1");
+  expect_error(std::string(kMinimal) + "[planner]\ndetection = nan\n", 10, "planner.detection",
+               "finite");
+}
+
+TEST_F(CampaignFile, RejectsASettingGivenBothAsAxisAndInItsSection) {
+  expect_error(std::string(kMinimal) + "min_history = [0, 2]\n[training]\nmin_history = 1\n", 9,
+               "grid.min_history", "also set in [training] on line 11");
+}
+
+TEST_F(CampaignFile, RejectsAnArrayValuedSettingAsAnAxis) {
+  expect_error(std::string(kMinimal) + "milestones = [[1], [2]]\n", 9, "grid.milestones",
+               "cannot be a grid axis");
+}
+
+TEST_F(CampaignFile, RejectsNonIncreasingMilestones) {
+  expect_error(std::string(kMinimal) + "[training]\nmilestones = [30, 30]\n", 10,
+               "training.milestones", "strictly increasing");
+}
+
+TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
+  expect_error(std::string(kMinimal) + "[map]\nmin_segments = 4\nmax_segments = 3\n", 11,
+               "map.max_segments", "must be >= min_segments (4), got 3");
+  // The contradiction may come from an axis value: the message points at it.
+  expect_error(std::string(kMinimal) + "max_columns = [6,\n 1]\n", 10, "map.max_columns",
+               "must be >= min_columns (2), got 1");
+  expect_error(std::string(kMinimal) + "[training]\nmin_epochs = 9\nmax_epochs = 5\n", 11,
+               "training.max_epochs", "must be >= min_epochs");
+  expect_error(std::string(kMinimal) + "[training]\nval_maps = 5\n", 10, "training.val_maps",
+               "smallest grid.maps (5)");
+}
+
+TEST_F(CampaignFile, RejectsABadCampaignName) {
+  expect_error("name = \"a b\"\n[grid]\nmaps = [5]\nlr = [0.1]\nseed = [1]\narch = [\"bel\"]\n", 1,
+               "name", "letters, digits");
+}
+
+TEST_F(CampaignFile, DiffNamesChangedAddedAndRemovedKeys) {
+  const Campaign a = load_campaign(write(kMinimal, "a.toml"));
+  const Campaign b =
+      load_campaign(write(std::string(kMinimal) + "min_history = [0, 2]\n[training]\nl1 = 0.01\n"
+                                                  "[planner]\ntrajectories = 5\n",
+                          "b.toml"));
+  const auto d = diff_specs(a.canonical(), b.canonical());
+  ASSERT_EQ(d.size(), 3u);
+  EXPECT_EQ(d[0], "grid.min_history: (absent) -> [0,2]");
+  EXPECT_EQ(d[1], "planner.trajectories: 30 -> 5");
+  EXPECT_EQ(d[2], "training.l1: (absent) -> 0.01");
+  EXPECT_TRUE(diff_specs(a.canonical(), a.canonical()).empty());
+  EXPECT_EQ(diff_specs(b.canonical(), a.canonical())[0], "grid.min_history: [0,2] -> (absent)");
+}
+
+TEST_F(CampaignFile, TheCheckedInCampaignsLoad) {
+  const Campaign quick = load_campaign(std::string(TOM_SOURCE_DIR) + "/campaigns/quick.toml");
+  EXPECT_EQ(quick.archs, (std::vector<std::string>{"bel", "nobel"}));
+  EXPECT_EQ(quick.maps.size(), 2u);
+  const Campaign paper = load_campaign(std::string(TOM_SOURCE_DIR) + "/campaigns/paper.toml");
+  EXPECT_EQ(paper.maps, (std::vector<int>{5, 10, 15, 20, 25, 30, 60, 120, 300}));
+  EXPECT_EQ(paper.lr, (std::vector<double>{0.00015, 0.0003, 0.0005, 0.00075, 0.0009, 0.001}));
+  EXPECT_EQ(paper.seeds.size(), 18u);
+  EXPECT_EQ(paper.test_agents, (std::vector<int>{25, 50, 150, 250}));
+}
+
+}  // namespace
+}  // namespace tom::coord

@@ -1,0 +1,473 @@
+#include "coordinator/ledger.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "sim/dataset.h"
+#include "sim/error.h"
+
+namespace tom::coord {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+Campaign tiny(const std::string& extra = "") {
+  return parse_campaign(R"(name = "tiny"
+[grid]
+maps = [5]
+lr = [0.001]
+seed = [1, 2]
+arch = ["bel"]
+)" + extra,
+                        "tiny.toml");
+}
+
+class LedgerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("tomsweep-ledger-" + std::string(info->name()) + "-" + std::to_string(getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    path_ = (dir_ / "campaign.db").string();
+    campaign_ = tiny();
+    jobs_ = expand_jobs(campaign_);  // test set, train set, trainer seed 1, trainer seed 2
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::unique_ptr<Ledger> open() {
+    return Ledger::open(path_, campaign_.canonical(), [this] { return clock_; });
+  }
+  const std::string& id(size_t i) const { return jobs_[i].id; }
+
+  // Runs job `i` to completion on `worker`; returns the outcome.
+  RecordOutcome run(Ledger& l, size_t i, const std::string& worker = "w1") {
+    auto a = l.assign(id(i), worker, 30);
+    EXPECT_TRUE(a.has_value());
+    if (!a) return RecordOutcome::kStale;
+    EXPECT_TRUE(l.mark_running(id(i), a->attempt, worker, 30));
+    return l.record_result(id(i), a->attempt, worker, json{{"job", i}});
+  }
+
+  fs::path dir_;
+  std::string path_;
+  Campaign campaign_;
+  std::vector<Job> jobs_;
+  double clock_ = 1000.0;
+};
+
+TEST_F(LedgerTest, CreatesAFreshLedgerAndResumesItWithTheSameSpec) {
+  {
+    auto l = open();
+    EXPECT_TRUE(l->created());
+    EXPECT_EQ(l->spec_hash(), campaign_.hash());
+    EXPECT_EQ(l->insert_jobs(jobs_), 4);
+  }
+  auto l = open();
+  EXPECT_FALSE(l->created());
+  EXPECT_EQ(l->spec(), campaign_.canonical());
+  EXPECT_EQ(l->jobs().size(), 4u);
+  auto e = Ledger::open_existing(path_);
+  EXPECT_EQ(e->spec_hash(), campaign_.hash());
+}
+
+TEST_F(LedgerTest, RefusesAChangedSpecAndNamesTheChange) {
+  open();
+  const Campaign changed = tiny("min_history = [0, 2]\n[training]\nl1 = 0.01\n");
+  try {
+    Ledger::open(path_, changed.canonical());
+    FAIL() << "a changed spec was accepted";
+  } catch (const sim::InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(msg.find('\n'), std::string::npos);
+    EXPECT_NE(msg.find(path_ + ": ledger holds campaign 'tiny' with a different spec; changed: "),
+              std::string::npos)
+        << msg;
+    EXPECT_NE(msg.find("grid.min_history: (absent) -> [0,2]"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("training.l1: (absent) -> 0.01"), std::string::npos) << msg;
+  }
+}
+
+TEST_F(LedgerTest, RefusesAFileThatIsNotALedger) {
+  std::ofstream(path_) << "this is not a database, just some text that is long enough to read";
+  EXPECT_THROW(Ledger::open(path_, campaign_.canonical()), sim::InputError);
+  EXPECT_THROW(Ledger::open_existing((dir_ / "absent.db").string()), sim::InputError);
+}
+
+TEST_F(LedgerTest, InsertsJobsIdempotentlyWithoutRenumbering) {
+  auto l = open();
+  EXPECT_EQ(l->insert_jobs({jobs_[0], jobs_[1]}), 2);
+  EXPECT_EQ(l->insert_jobs(jobs_), 2);
+  EXPECT_EQ(l->insert_jobs(jobs_), 0);
+  const auto all = l->jobs();
+  ASSERT_EQ(all.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(all[i].id, id(i));
+    EXPECT_EQ(all[i].seq, static_cast<int64_t>(i + 1));
+    EXPECT_EQ(all[i].state, JobState::kPending);
+    EXPECT_EQ(all[i].attempt, 0);
+    EXPECT_EQ(all[i].descriptor, jobs_[i].descriptor);
+    EXPECT_EQ(all[i].deps, jobs_[i].deps);
+  }
+}
+
+TEST_F(LedgerTest, RejectsJobsWithUnknownDepsOrAMismatchedId) {
+  auto l = open();
+  EXPECT_THROW(l->insert_jobs({jobs_[2]}), sim::InputError);  // its datasets are not in
+  Job bad = jobs_[0];
+  bad.descriptor["maps"] = 99;  // id no longer matches
+  EXPECT_THROW(l->insert_jobs({bad}), sim::InputError);
+  EXPECT_EQ(l->jobs().size(), 0u) << "a failed insert leaves nothing behind";
+}
+
+TEST_F(LedgerTest, ReadyJobsWaitForTheirDependenciesInSeqOrder) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  EXPECT_EQ(l->ready_jobs(), (std::vector<std::string>{id(0), id(1)}));
+  EXPECT_EQ(l->ready_jobs(1), (std::vector<std::string>{id(0)}));
+  EXPECT_FALSE(l->assign(id(2), "w1", 30).has_value()) << "a trainer before its datasets";
+  EXPECT_EQ(run(*l, 1), RecordOutcome::kAccepted);
+  EXPECT_EQ(l->ready_jobs(), (std::vector<std::string>{id(0)})) << "still needs the test set";
+  EXPECT_EQ(run(*l, 0), RecordOutcome::kAccepted);
+  EXPECT_EQ(l->ready_jobs(), (std::vector<std::string>{id(2), id(3)}));
+}
+
+TEST_F(LedgerTest, AssignRunAndRecordMakeAJobDone) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  auto a = l->assign(id(0), "w1", 30);
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->attempt, 1);
+  EXPECT_DOUBLE_EQ(a->lease_deadline, 1030);
+  EXPECT_FALSE(l->assign(id(0), "w2", 30)) << "assigned twice";
+  EXPECT_EQ(l->job(id(0))->state, JobState::kAssigned);
+  EXPECT_FALSE(l->mark_running(id(0), 1, "w2", 30)) << "wrong worker";
+  EXPECT_FALSE(l->mark_running(id(0), 2, "w1", 30)) << "wrong attempt";
+  clock_ = 1010;
+  EXPECT_TRUE(l->mark_running(id(0), 1, "w1", 30));
+  EXPECT_EQ(l->job(id(0))->state, JobState::kRunning);
+  EXPECT_DOUBLE_EQ(l->job(id(0))->lease_deadline, 1040);
+  clock_ = 1020;
+  EXPECT_TRUE(l->renew_lease(id(0), 1, "w1", 30));
+  EXPECT_DOUBLE_EQ(l->job(id(0))->lease_deadline, 1050);
+  EXPECT_EQ(l->record_result(id(0), 1, "w1", json{{"bytes", 12}}), RecordOutcome::kAccepted);
+  const auto j = l->job(id(0));
+  EXPECT_EQ(j->state, JobState::kDone);
+  EXPECT_DOUBLE_EQ(j->finished, 1020);
+  EXPECT_FALSE(l->renew_lease(id(0), 1, "w1", 30)) << "no lease on a done job";
+  const auto r = l->result(id(0));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->payload, json({{"bytes", 12}}));
+  EXPECT_EQ(r->attempt, 1);
+  EXPECT_EQ(r->worker, "w1");
+  EXPECT_EQ(r->kind, JobKind::kPlan);
+  EXPECT_EQ(r->descriptor, jobs_[0].descriptor);
+}
+
+TEST_F(LedgerTest, AnExpiredLeaseReturnsTheJobToPendingAndTheNextAttemptIsNumberedOnward) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  ASSERT_TRUE(l->assign(id(0), "w1", 30));
+  clock_ = 1029;
+  EXPECT_TRUE(l->expire_leases(3).empty());
+  clock_ = 1031;
+  EXPECT_EQ(l->expire_leases(3), (std::vector<std::string>{id(0)}));
+  auto j = l->job(id(0));
+  EXPECT_EQ(j->state, JobState::kPending);
+  EXPECT_EQ(j->attempt, 1);
+  EXPECT_NE(j->error.find("lease expired on attempt 1"), std::string::npos);
+  auto a = l->assign(id(0), "w2", 30);
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->attempt, 2);
+  EXPECT_FALSE(l->renew_lease(id(0), 1, "w1", 30)) << "the abandoned attempt has no lease";
+  EXPECT_EQ(l->events(10, "lease_expired").size(), 1u);
+}
+
+TEST_F(LedgerTest, AJobFailsForGoodAtTheAttemptLimit) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  auto a = l->assign(id(0), "w1", 30);
+  EXPECT_EQ(l->fail(id(0), a->attempt, "w1", "disk full", 2), FailOutcome::kRetry);
+  EXPECT_EQ(l->job(id(0))->state, JobState::kPending);
+  EXPECT_EQ(l->job(id(0))->error, "disk full");
+  EXPECT_EQ(l->fail(id(0), a->attempt, "w1", "again", 2), FailOutcome::kIgnored) << "not open";
+  a = l->assign(id(0), "w2", 30);
+  EXPECT_EQ(a->attempt, 2);
+  EXPECT_EQ(l->fail(id(0), 2, "w1", "wrong worker", 2), FailOutcome::kIgnored);
+  EXPECT_EQ(l->fail(id(0), 2, "w2", "disk still full", 2), FailOutcome::kFailed);
+  EXPECT_EQ(l->job(id(0))->state, JobState::kFailed);
+  EXPECT_FALSE(l->assign(id(0), "w3", 30));
+  EXPECT_TRUE(l->ready_jobs() == std::vector<std::string>{id(1)});
+  // Expiry also counts towards the limit.
+  ASSERT_TRUE(l->assign(id(1), "w1", 30));
+  clock_ = 2000;
+  EXPECT_EQ(l->expire_leases(1), (std::vector<std::string>{id(1)}));
+  EXPECT_EQ(l->job(id(1))->state, JobState::kFailed);
+  EXPECT_EQ(l->counts().by_state.at(JobState::kFailed), 2);
+}
+
+TEST_F(LedgerTest, TheFirstFinishedAttemptWinsAndLaterResultsAreDroppedAndCounted) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  ASSERT_TRUE(l->assign(id(0), "w1", 30));
+  clock_ = 1100;
+  l->expire_leases(0);
+  ASSERT_TRUE(l->assign(id(0), "w2", 30));
+  // The abandoned attempt 1 finishes first: no other attempt has, so it wins.
+  EXPECT_EQ(l->record_result(id(0), 1, "w1", json{{"from", 1}}), RecordOutcome::kAccepted);
+  EXPECT_EQ(l->record_result(id(0), 2, "w2", json{{"from", 2}}), RecordOutcome::kDuplicate);
+  EXPECT_EQ(l->record_result(id(0), 1, "w1", json{{"from", 1}}), RecordOutcome::kDuplicate);
+  const auto j = l->job(id(0));
+  EXPECT_EQ(j->state, JobState::kDone);
+  EXPECT_EQ(j->duplicates, 2);
+  EXPECT_EQ(j->attempt, 2) << "attempt numbers are never reused";
+  EXPECT_EQ(l->result(id(0))->payload, json({{"from", 1}}));
+  EXPECT_EQ(l->results().size(), 1u);
+  const auto c = l->counts();
+  EXPECT_EQ(c.results, 1);
+  EXPECT_EQ(c.duplicates, 2);
+  EXPECT_EQ(l->events(10, "duplicate_result").size(), 2u);
+}
+
+TEST_F(LedgerTest, RejectsUnknownStaleAndNonFiniteResultsAndLogsThem) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  ASSERT_TRUE(l->assign(id(0), "w1", 30));
+  EXPECT_EQ(l->record_result("0123456789abcdef", 1, "w1", json::object()),
+            RecordOutcome::kUnknownJob);
+  EXPECT_EQ(l->record_result(id(0), 2, "w1", json::object()), RecordOutcome::kStale)
+      << "future attempt";
+  EXPECT_EQ(l->record_result(id(0), 0, "w1", json::object()), RecordOutcome::kStale);
+  EXPECT_EQ(l->record_result(id(0), 1, "intruder", json::object()), RecordOutcome::kStale);
+  EXPECT_EQ(l->record_result(id(1), 1, "w1", json::object()), RecordOutcome::kStale)
+      << "never assigned";
+  EXPECT_EQ(l->record_result(id(0), 1, "w1", json{{"acc", std::nan("")}}), RecordOutcome::kInvalid);
+  EXPECT_EQ(l->record_result(id(0), 1, "w1",
+                             json{{"c", {{"acc", std::numeric_limits<double>::infinity()}}}}),
+            RecordOutcome::kInvalid);
+  EXPECT_EQ(l->record_result(id(0), 1, "w1", json::array()), RecordOutcome::kInvalid);
+  EXPECT_EQ(l->job(id(0))->state, JobState::kAssigned) << "nothing above touched the job";
+  EXPECT_EQ(l->counts().results, 0);
+  EXPECT_EQ(l->counts().rejected, 8);
+  const auto ev = l->events(100, "rejected_result");
+  ASSERT_EQ(ev.size(), 8u);
+  EXPECT_NE(ev[0].message.find("unknown_job"), std::string::npos);
+  EXPECT_EQ(ev[0].job, "0123456789abcdef");
+  EXPECT_NE(ev[5].message.find("non-finite"), std::string::npos);
+  EXPECT_EQ(l->record_result(id(0), 1, "w1", json{{"acc", 0.5}}), RecordOutcome::kAccepted);
+}
+
+TEST_F(LedgerTest, LosingAWorkerReturnsItsJobsToPending) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  ASSERT_TRUE(l->assign(id(0), "w1", 30));
+  ASSERT_TRUE(l->assign(id(1), "w2", 30));
+  EXPECT_EQ(l->release_worker("w1", 0), (std::vector<std::string>{id(0)}));
+  EXPECT_EQ(l->job(id(0))->state, JobState::kPending);
+  EXPECT_EQ(l->job(id(1))->state, JobState::kAssigned);
+  EXPECT_EQ(l->events(10, "lease_released").size(), 1u);
+}
+
+TEST_F(LedgerTest, RenewsEveryOpenLeaseForARestartedCoordinator) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  ASSERT_TRUE(l->assign(id(0), "w1", 30));
+  run(*l, 1);
+  clock_ = 5000;
+  EXPECT_EQ(l->renew_all_leases(60), 1);
+  EXPECT_DOUBLE_EQ(l->job(id(0))->lease_deadline, 5060);
+  EXPECT_TRUE(l->expire_leases(0).empty());
+}
+
+TEST_F(LedgerTest, StoresDatasetChunksInAnyOrderAndVerifiesTheWhole) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  std::vector<uint8_t> bytes(1000);
+  for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<uint8_t>(i * 7);
+  const std::string hash = sim::hex64(sim::fnv1a64(bytes.data(), bytes.size()));
+  auto chunk = [&](int i) {
+    const size_t lo = static_cast<size_t>(i) * 400, hi = std::min(bytes.size(), lo + 400);
+    return l->store_dataset_chunk(id(1), hash, 1000, 3, i, bytes.data() + lo, hi - lo);
+  };
+  EXPECT_EQ(chunk(2), ChunkOutcome::kStored);
+  EXPECT_EQ(chunk(0), ChunkOutcome::kStored);
+  EXPECT_EQ(chunk(0), ChunkOutcome::kDuplicate);
+  EXPECT_FALSE(l->load_dataset(id(1))) << "incomplete";
+  EXPECT_EQ(l->dataset_info(id(1))->chunks_stored, 2);
+  EXPECT_EQ(chunk(1), ChunkOutcome::kComplete);
+  EXPECT_EQ(chunk(1), ChunkOutcome::kDuplicate);
+  EXPECT_EQ(*l->load_dataset(id(1)), bytes);
+  EXPECT_EQ(l->dataset_chunk(id(1), 2)->size(), 200u);
+  const auto info = l->dataset_info(id(1));
+  EXPECT_TRUE(info->complete);
+  EXPECT_EQ(info->content_hash, hash);
+  EXPECT_EQ(info->total_size, 1000);
+  EXPECT_EQ(l->datasets().size(), 1u);
+}
+
+TEST_F(LedgerTest, DropsADatasetWhoseHashDoesNotVerifyAndRejectsForeignChunks) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  const std::vector<uint8_t> a(10, 1), b(10, 2);
+  EXPECT_EQ(l->store_dataset_chunk(id(0), "0000000000000000", 20, 2, 0, a.data(), a.size()),
+            ChunkOutcome::kStored);
+  EXPECT_EQ(l->store_dataset_chunk(id(0), "0000000000000000", 20, 2, 1, b.data(), b.size()),
+            ChunkOutcome::kCorrupt);
+  EXPECT_EQ(l->dataset_info(id(0))->chunks_stored, 0);
+  EXPECT_FALSE(l->dataset_info(id(0))->complete);
+  EXPECT_EQ(l->events(10, "dataset_corrupt").size(), 1u);
+  // Unknown dataset, a trainer's id, a bad index, and bytes that differ.
+  EXPECT_EQ(l->store_dataset_chunk("feedfeedfeedfeed", "x", 10, 1, 0, a.data(), a.size()),
+            ChunkOutcome::kUnknownDataset);
+  EXPECT_EQ(l->store_dataset_chunk(id(2), "x", 10, 1, 0, a.data(), a.size()),
+            ChunkOutcome::kUnknownDataset);
+  EXPECT_EQ(l->store_dataset_chunk(id(0), "x", 10, 1, 1, a.data(), a.size()),
+            ChunkOutcome::kConflict);
+  EXPECT_EQ(l->store_dataset_chunk(id(0), "h", 20, 2, 0, a.data(), a.size()),
+            ChunkOutcome::kStored);
+  EXPECT_EQ(l->store_dataset_chunk(id(0), "h", 20, 2, 0, b.data(), b.size()),
+            ChunkOutcome::kConflict);
+  EXPECT_EQ(l->store_dataset_chunk(id(0), "other", 20, 2, 1, b.data(), b.size()),
+            ChunkOutcome::kConflict);
+  EXPECT_EQ(l->counts().rejected, 5);
+}
+
+TEST_F(LedgerTest, CountsJobsPerStateAndKind) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  run(*l, 0);
+  run(*l, 1);
+  ASSERT_TRUE(l->assign(id(2), "w1", 30));
+  const auto c = l->counts();
+  EXPECT_EQ(c.total, 4);
+  EXPECT_EQ(c.by_state.at(JobState::kDone), 2);
+  EXPECT_EQ(c.by_state.at(JobState::kAssigned), 1);
+  EXPECT_EQ(c.by_state.at(JobState::kPending), 1);
+  EXPECT_EQ(c.by_state.at(JobState::kRunning), 0);
+  EXPECT_EQ(c.by_kind.at("plan").at(JobState::kDone), 2);
+  EXPECT_EQ(c.by_kind.at("train").at(JobState::kPending), 1);
+  EXPECT_EQ(c.results, 2);
+  EXPECT_EQ(l->jobs_in_state(JobState::kAssigned).front().id, id(2));
+}
+
+TEST_F(LedgerTest, ListsResultsWithTheirDescriptorsForTheReport) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  for (size_t i = 0; i < 4; ++i) ASSERT_EQ(run(*l, i), RecordOutcome::kAccepted);
+  const auto trainers = l->results(JobKind::kTrain);
+  ASSERT_EQ(trainers.size(), 2u);
+  EXPECT_EQ(trainers[0].job, id(2));
+  EXPECT_EQ(trainers[0].descriptor.at("seed"), 1);
+  EXPECT_EQ(trainers[1].descriptor.at("seed"), 2);
+  EXPECT_EQ(trainers[1].payload, json({{"job", 3}}));
+  EXPECT_EQ(l->results().size(), 4u);
+}
+
+TEST_F(LedgerTest, ThreadsSharingOneLedgerAssignAJobOnlyOnce) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  std::atomic<int> won{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      for (size_t i = 0; i < 2; ++i)
+        if (l->assign(id(i), "w" + std::to_string(t), 30)) ++won;
+    });
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(won.load(), 2);
+}
+
+TEST_F(LedgerTest, ASecondConnectionSeesEveryCommittedWrite) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  auto reader = Ledger::open_existing(path_);
+  run(*l, 0);
+  EXPECT_EQ(reader->job(id(0))->state, JobState::kDone);
+  EXPECT_EQ(reader->counts().results, 1);
+}
+
+// A coordinator killed mid-campaign, even inside a transaction, and restarted
+// on the same file: finished jobs stay finished, the running one is re-leased
+// with the next attempt number, nothing is renumbered.
+TEST_F(LedgerTest, SurvivesACrashMidCampaign) {
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    // Child: no gtest assertions here; exit codes other than 9 mean trouble.
+    try {
+      double t = 1000;
+      bool armed = false;
+      int calls = 0;
+      auto l = Ledger::open(path_, campaign_.canonical(), [&] {
+        // expire_leases reads the clock once before its writes and once more
+        // for the event after them: the kill lands between the two.
+        if (armed && ++calls == 2) _exit(9);
+        return t;
+      });
+      l->insert_jobs(jobs_);
+      for (size_t i : {0, 1, 2}) {
+        auto a = l->assign(id(i), "w1", 30);
+        if (!a || !l->mark_running(id(i), a->attempt, "w1", 30)) _exit(3);
+        if (i < 2 &&
+            l->record_result(id(i), a->attempt, "w1", json{{"job", i}}) != RecordOutcome::kAccepted)
+          _exit(4);
+      }
+      t = 2000;  // job 2's lease has passed
+      armed = true;
+      l->expire_leases(0);
+      _exit(5);
+    } catch (...) {
+      _exit(6);
+    }
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 9);
+
+  clock_ = 2000;
+  auto l = open();
+  EXPECT_FALSE(l->created());
+  EXPECT_EQ(l->insert_jobs(jobs_), 0) << "a restarted coordinator re-inserts nothing";
+  const auto all = l->jobs();
+  ASSERT_EQ(all.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) EXPECT_EQ(all[i].seq, static_cast<int64_t>(i + 1));
+  EXPECT_EQ(all[0].state, JobState::kDone);
+  EXPECT_EQ(all[1].state, JobState::kDone);
+  EXPECT_EQ(all[2].state, JobState::kRunning) << "the interrupted expiry was rolled back";
+  EXPECT_EQ(all[2].attempt, 1);
+  EXPECT_EQ(all[3].state, JobState::kPending);
+  EXPECT_EQ(l->results().size(), 2u);
+  EXPECT_TRUE(l->events(10, "lease_expired").empty());
+  // The restarted coordinator re-leases the running job.
+  EXPECT_EQ(l->expire_leases(0), (std::vector<std::string>{id(2)}));
+  auto a = l->assign(id(2), "w2", 30);
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->attempt, 2);
+  EXPECT_EQ(l->record_result(id(2), 2, "w2", json::object()), RecordOutcome::kAccepted);
+  EXPECT_EQ(run(*l, 3), RecordOutcome::kAccepted);
+  EXPECT_EQ(l->counts().results, 4);
+}
+
+TEST(LedgerNames, StatesAndOutcomesHaveNames) {
+  EXPECT_EQ(parse_state("running"), JobState::kRunning);
+  EXPECT_STREQ(state_name(JobState::kFailed), "failed");
+  EXPECT_THROW(parse_state("lost"), sim::InputError);
+  EXPECT_STREQ(outcome_name(RecordOutcome::kUnknownJob), "unknown_job");
+  EXPECT_STREQ(outcome_name(ChunkOutcome::kComplete), "complete");
+}
+
+}  // namespace
+}  // namespace tom::coord
