@@ -10,4 +10,13 @@ namespace tom::workers {
 // plan, inspect, render (sim/).
 void add_sim_commands(CLI::App& app);
 
+// run, coordinator, worker (the orchestrator).
+void add_run_commands(CLI::App& app);
+
+// train, eval (sps/).
+void add_sps_commands(CLI::App& app);
+
+// report (coordinator/): tables, plots and index.html from results.csv.
+void add_report_commands(CLI::App& app);
+
 }  // namespace tom::workers

@@ -1,0 +1,185 @@
+// tomsweep train / eval: the Social Perception System's commands (sps/api.h).
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/dataset.h"
+#include "sim/error.h"
+#include "sps/api.h"
+#include "workers/cli.h"
+#include "workers/progress.h"
+
+namespace tom::workers {
+
+namespace {
+
+using sim::InputError;
+
+struct TrainCli {
+  std::vector<std::string> data;
+  std::string arch = "bel";
+  std::string reduction;
+  std::string distractors;
+  sps::TrainSettings s;
+  std::string checkpoint;
+  std::string out;
+};
+
+struct EvalCli {
+  std::string model;
+  std::vector<std::string> data;
+  std::vector<std::string> conditions{"all"};
+  uint64_t seed = 1;
+  int threads = 1;
+  std::string out;
+};
+
+// Writes `j` to `path` atomically (temporary file + rename).
+void write_json(const nlohmann::json& j, const std::string& path) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::trunc);
+    if (!f) throw InputError("output '" + path + "' cannot be written");
+    f << j.dump(2) << "\n";
+    if (!f) throw InputError("output '" + path + "' cannot be written");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw InputError("output '" + path + "' cannot be written: " + ec.message());
+}
+
+void check_writable(const std::string& path) {
+  const std::string probe = path + ".probe";
+  std::FILE* f = std::fopen(probe.c_str(), "wb");
+  if (!f) throw InputError("output '" + path + "' is not writable");
+  std::fclose(f);
+  std::remove(probe.c_str());
+}
+
+std::vector<sim::Dataset> read_all(const std::vector<std::string>& paths) {
+  std::vector<sim::Dataset> out;
+  out.reserve(paths.size());
+  for (const std::string& p : paths) out.push_back(sim::read_dataset(p));
+  return out;
+}
+
+std::vector<const sim::Dataset*> pointers(const std::vector<sim::Dataset>& d) {
+  std::vector<const sim::Dataset*> p;
+  for (const sim::Dataset& x : d) p.push_back(&x);
+  return p;
+}
+
+void run_train(TrainCli& o) {
+  o.s.arch = sps::parse_arch(o.arch);
+  if (!o.reduction.empty()) o.s.reduction = sps::parse_reduction(o.reduction);
+  if (!o.distractors.empty()) o.s.distractors = sps::parse_distractor_rule(o.distractors);
+  sps::validate(o.s);
+  check_writable(o.out);
+  const std::string model = sps::model_path_for(o.out);
+  const std::vector<sim::Dataset> data = read_all(o.data);
+  const bool tty = isatty(STDOUT_FILENO) != 0;
+  ProgressBar bar("train", tty);
+  std::printf("train: %s, lr %g, seed %llu, %zu dataset(s) -> %s\n", sps::arch_name(o.s.arch),
+              o.s.lr, static_cast<unsigned long long>(o.s.seed), data.size(), model.c_str());
+  std::fflush(stdout);
+  const nlohmann::json run =
+      sps::train(o.s, pointers(data), model, o.checkpoint, [&](const sps::EpochReport& r) {
+        if (tty) bar.finish();
+        std::printf(
+            "epoch %3d/%d lr %.2e  loss target %.3f action %.3f position %.3f belief %.3f l1 %.3f "
+            "l2 %.3f  "
+            "val target %.3f action %.3f  %.0f samples/s  best %.3f@%d\n",
+            r.epoch, r.max_epochs, r.lr, r.loss.target, r.loss.action, r.loss.position,
+            r.loss.belief, r.loss.l1, r.loss.l2, r.val_target_accuracy, r.val_action_accuracy,
+            r.samples_per_s, r.best_val_target_accuracy, r.best_epoch);
+        std::fflush(stdout);
+        if (tty) bar.update(r.epoch, r.max_epochs);
+      });
+  bar.finish();
+  write_json(run, o.out);
+  std::printf("train: %d epochs, best validation target accuracy %.3f at epoch %d -> %s\n",
+              run["epochs_run"].get<int>(), run["best_val_target_accuracy"].get<double>(),
+              run["best_epoch"].get<int>(), o.out.c_str());
+}
+
+void run_eval(const EvalCli& o) {
+  check_writable(o.out);
+  const std::vector<sim::Dataset> data = read_all(o.data);
+  const nlohmann::json m = sps::evaluate(o.model, pointers(data), o.conditions, o.seed, o.threads);
+  write_json(m, o.out);
+  std::printf("%-20s %8s %8s %8s\n", "condition", "accuracy", "samples", "skipped");
+  for (auto it = m["conditions"].begin(); it != m["conditions"].end(); ++it) {
+    const auto& c = it.value();
+    const std::string acc = c["target_accuracy"].is_null()
+                                ? "-"
+                                : std::to_string(c["target_accuracy"].get<double>()).substr(0, 5);
+    std::printf("%-20s %8s %8d %8d\n", it.key().c_str(), acc.c_str(), c["samples"].get<int>(),
+                c["skipped"].get<int>());
+  }
+  auto num = [&](const char* k) {
+    return m[k].is_null() ? std::string("-") : std::to_string(m[k].get<double>());
+  };
+  std::printf("next action %s, next position %s, belief KL %s -> %s\n",
+              num("next_action_accuracy").c_str(), num("next_position_accuracy").c_str(),
+              num("belief_kl").c_str(), o.out.c_str());
+}
+
+}  // namespace
+
+void add_sps_commands(CLI::App& app) {
+  auto t = std::make_shared<TrainCli>();
+  CLI::App* tr =
+      app.add_subcommand("train", "Train the Social Perception System on trajectory datasets");
+  tr->add_option("--data", t->data,
+                 "Training dataset file (repeat for more; other-agent files train no belief head)")
+      ->required();
+  tr->add_option("--arch", t->arch, "bel or nobel")->capture_default_str();
+  tr->add_option("--lr", t->s.lr, "Adam learning rate")->capture_default_str();
+  tr->add_option("--seed", t->s.seed, "Seed: weights, shuffling, distractors, validation split")
+      ->capture_default_str();
+  tr->add_option("--max-epochs", t->s.max_epochs, "Epoch cap")->capture_default_str();
+  tr->add_option("--patience", t->s.patience,
+                 "Epochs without a better validation accuracy before stopping")
+      ->capture_default_str();
+  tr->add_option("--min-epochs", t->s.min_epochs, "Never stop early before this epoch")
+      ->capture_default_str();
+  tr->add_option("--batch", t->s.batch, "Batch size")->capture_default_str();
+  tr->add_option("--l1", t->s.l1, "L1 coefficient")->capture_default_str();
+  tr->add_option("--l2", t->s.l2, "L2 coefficient")->capture_default_str();
+  tr->add_option("--reduction", t->reduction,
+                 "L1/L2 normalisation: sum, mean or layer-mean (default sum)");
+  tr->add_option("--min-history", t->s.min_history,
+                 "Keep samples with at least this many past steps")
+      ->capture_default_str();
+  tr->add_option("--distractors", t->distractors,
+                 "Distractor cells: avoid-visited (default) or any-free");
+  tr->add_option("--val-maps", t->s.validation_maps, "Validation maps (0: use --val-fraction)")
+      ->capture_default_str();
+  tr->add_option("--val-fraction", t->s.validation_fraction,
+                 "Share of training maps used for validation")
+      ->capture_default_str();
+  tr->add_option("--threads", t->s.threads, "LibTorch intra-op threads")->capture_default_str();
+  tr->add_option("--checkpoint", t->checkpoint,
+                 "Checkpoint directory (resume if it holds this run's checkpoint)");
+  tr->add_option("-o,--output", t->out, "Run JSON; the model goes next to it (.pt)")->required();
+  tr->callback([t] { run_train(*t); });
+
+  auto e = std::make_shared<EvalCli>();
+  CLI::App* ev = app.add_subcommand("eval", "Evaluate a trained SPS per test condition");
+  ev->add_option("--model", e->model, "Run JSON written by train, or its .pt model")->required();
+  ev->add_option("--data", e->data, "Test dataset file (repeat for more)")->required();
+  ev->add_option("--conditions", e->conditions, "Conditions (comma list) or all")
+      ->delimiter(',')
+      ->capture_default_str();
+  ev->add_option("--seed", e->seed, "Seed of the distractor placement")->capture_default_str();
+  ev->add_option("--threads", e->threads, "LibTorch intra-op threads")->capture_default_str();
+  ev->add_option("-o,--output", e->out, "Metrics JSON")->required();
+  ev->callback([e] { run_eval(*e); });
+}
+
+}  // namespace tom::workers
