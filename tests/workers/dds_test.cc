@@ -1,0 +1,522 @@
+// Tests of the RAII layer over Cyclone DDS (workers/dds.h). Each test joins its
+// own DDS domain id in 150..169 (docs/dds.md) with the loopback configuration,
+// so tests cannot hear each other, and every wait has a timeout.
+#include "workers/dds.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace tom::dds {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+const std::string kDeployFile = std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-local.xml";
+
+std::string deploy_config() {
+  return config_file(kDeployFile);
+}
+
+Job sample_job(const std::string& id, JobState state) {
+  Job j;
+  j.job_id = id;
+  j.campaign_id = "c0ffee";
+  j.kind = JobKind::kTrainer;
+  j.descriptor_json = R"({"arch":"sps","lr":0.001,"seed":3})";
+  j.state = state;
+  j.attempt = 2;
+  j.worker_id = "host-a:4242";
+  j.lease_seconds = 30;
+  return j;
+}
+
+void expect_same_job(const Job& a, const Job& b) {
+  EXPECT_EQ(a.job_id, b.job_id);
+  EXPECT_EQ(a.campaign_id, b.campaign_id);
+  EXPECT_EQ(a.kind, b.kind);
+  EXPECT_EQ(a.descriptor_json, b.descriptor_json);
+  EXPECT_EQ(a.state, b.state);
+  EXPECT_EQ(a.attempt, b.attempt);
+  EXPECT_EQ(a.worker_id, b.worker_id);
+  EXPECT_EQ(a.lease_seconds, b.lease_seconds);
+}
+
+// 1 MiB of a fixed, non-repeating byte pattern (a 64-bit LCG with a fixed
+// seed), so a misplaced fragment cannot go unnoticed.
+Dataset mebibyte_chunk() {
+  Dataset d;
+  d.dataset_id = "d5e7";
+  d.chunk_index = 3;
+  d.campaign_id = "c0ffee";
+  d.total_chunks = 8;
+  d.total_bytes = 8u << 20;
+  d.content_hash = "9f86d081884c7d659a2feaa0c55ad015";
+  d.chunk.resize(1u << 20);
+  uint64_t x = 0x2545F4914F6CDD1Dull;
+  for (auto& b : d.chunk) {
+    x = x * 6364136223846793005ull + 1442695040888963407ull;
+    b = static_cast<uint8_t>(x >> 56);
+  }
+  return d;
+}
+
+Worker sample_worker(const std::string& id) {
+  Worker w;
+  w.worker_id = id;
+  w.host = "host-a";
+  w.pid = 4242;
+  w.roles = {JobKind::kPlanner, JobKind::kTrainer};
+  w.total_slots = 4;
+  w.free_slots = 3;
+  w.campaign_id = "c0ffee";
+  w.domain_id = 7;
+  w.running_job_ids = {"j1", "j2"};
+  w.version = "tomsweep 0.1.0";
+  return w;
+}
+
+// Takes samples until `want` arrived or the timeout passed.
+template <class T>
+std::vector<Sample<T>> take_at_least(const Reader<T>& r, std::size_t want, Duration timeout) {
+  std::vector<Sample<T>> got;
+  const auto deadline = Clock::now() + timeout;
+  while (got.size() < want) {
+    const auto left = deadline - Clock::now();
+    if (left <= Duration::zero() || !r.wait_for_data(left)) break;
+    for (auto& s : r.take()) got.push_back(std::move(s));
+  }
+  return got;
+}
+
+// A forked process running fn; fn's return value is its exit code. The child
+// never returns into GoogleTest. Fork happens before the test creates any DDS
+// entity, and Cyclone leaves no threads behind once every entity is deleted,
+// so the child starts from a single-threaded copy.
+class Child {
+ public:
+  explicit Child(const std::function<int()>& fn) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      int code = 100;
+      try {
+        code = fn();
+      } catch (...) {
+        code = 101;
+      }
+      _exit(code);
+    }
+  }
+  ~Child() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  bool started() const { return pid_ > 0; }
+  void kill9() { kill(pid_, SIGKILL); }
+  // The exit code, or -1 if it did not exit within timeout (it is killed), or
+  // -2 if a signal ended it.
+  int wait(Duration timeout) {
+    const auto deadline = Clock::now() + timeout;
+    while (true) {
+      int status = 0;
+      const pid_t r = waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -2;
+      }
+      if (Clock::now() >= deadline) {
+        kill9();
+        waitpid(pid_, nullptr, 0);
+        pid_ = -1;
+        return -1;
+      }
+      std::this_thread::sleep_for(10ms);  // reaping a process, not DDS
+    }
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+std::size_t thread_count() {
+  std::size_t n = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator("/proc/self/task")) ++n;
+  return n;
+}
+
+// Strips the XML declaration, comments and whitespace between tags.
+std::string canonical_xml(std::string s) {
+  s = std::regex_replace(s, std::regex(R"(<\?xml[^>]*\?>)"), "");
+  s = std::regex_replace(s, std::regex(R"(<!--[\s\S]*?-->)"), "");
+  s = std::regex_replace(s, std::regex(R"(>\s+<)"), "><");
+  s = std::regex_replace(s, std::regex(R"(^\s+|\s+$)"), "");
+  return s;
+}
+
+// ---------------------------------------------------------------------------
+
+TEST(DdsConfig, LocalConfigStringMatchesTheDeployFile) {
+  std::ifstream in(kDeployFile);
+  ASSERT_TRUE(in) << kDeployFile;
+  std::stringstream file;
+  file << in.rdbuf();
+  EXPECT_EQ(canonical_xml(file.str()), canonical_xml(local_config()));
+}
+
+TEST(DdsConfig, RejectsAParticipantIndexBeyondThePortMapping) {
+  LocalConfig s;
+  s.max_participant_index = 120;
+  EXPECT_THROW(local_config(s), std::invalid_argument);
+  EXPECT_THROW(config_file("/nonexistent/cyclonedds.xml"), std::invalid_argument);
+}
+
+TEST(Dds, JobWrittenByOneParticipantIsReadByAnother) {
+  Participant pub(150, deploy_config());
+  Participant sub(150, deploy_config());
+  Topic<Job> tw(pub), tr(sub);
+  Writer<Job> w(pub, tw, qos::job());
+  Reader<Job> r(sub, tr, qos::job());
+  ASSERT_TRUE(w.wait_for_matched(1, 5s));
+  ASSERT_TRUE(r.wait_for_matched(1, 5s));
+
+  const Job sent = sample_job("a1b2", JobState::kAssigned);
+  w.write(sent);
+  const auto got = take_at_least(r, 1, 5s);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_TRUE(got[0].info.valid);
+  EXPECT_EQ(got[0].info.instance_state, InstanceState::kAlive);
+  EXPECT_EQ(got[0].info.publication, w.instance_handle());
+  expect_same_job(got[0].data, sent);
+  EXPECT_TRUE(r.take().empty());
+}
+
+TEST(Dds, OneMebibyteDatasetChunkArrivesIntact) {
+  // The generated config string, not the file, to show both work.
+  Participant pub(151, local_config());
+  Participant sub(151, local_config());
+  Topic<Dataset> tw(pub), tr(sub);
+  Writer<Dataset> w(pub, tw, qos::dataset());
+  Reader<Dataset> r(sub, tr, qos::dataset());
+  ASSERT_TRUE(w.wait_for_matched(1, 5s));
+
+  const Dataset sent = mebibyte_chunk();
+  w.write(sent);
+  EXPECT_TRUE(w.wait_for_acks(5s));
+  const auto got = take_at_least(r, 1, 5s);
+  ASSERT_EQ(got.size(), 1u);
+  const Dataset& d = got[0].data;
+  EXPECT_EQ(d.dataset_id, sent.dataset_id);
+  EXPECT_EQ(d.chunk_index, sent.chunk_index);
+  EXPECT_EQ(d.campaign_id, sent.campaign_id);
+  EXPECT_EQ(d.total_chunks, sent.total_chunks);
+  EXPECT_EQ(d.total_bytes, sent.total_bytes);
+  EXPECT_EQ(d.content_hash, sent.content_hash);
+  EXPECT_TRUE(d.chunk == sent.chunk);
+}
+
+TEST(Dds, JobAndMebibyteChunkCrossFromAnotherProcess) {
+  ASSERT_EQ(thread_count(), 1u) << "fork needs a single-threaded process";
+  const Dataset chunk = mebibyte_chunk();
+  const Job job = sample_job("f00d", JobState::kRunning);
+  Child child([&]() {
+    Participant p(152, deploy_config());
+    Topic<Job> tj(p);
+    Topic<Dataset> td(p);
+    Writer<Job> wj(p, tj, qos::job());
+    Writer<Dataset> wd(p, td, qos::dataset());
+    if (!wj.wait_for_matched(1, 10s) || !wd.wait_for_matched(1, 10s)) return 2;
+    wj.write(job);
+    wd.write(chunk);
+    if (!wj.wait_for_acks(10s) || !wd.wait_for_acks(10s)) return 3;
+    return 0;
+  });
+  ASSERT_TRUE(child.started());
+
+  Participant p(152, deploy_config());
+  Topic<Job> tj(p);
+  Topic<Dataset> td(p);
+  Reader<Job> rj(p, tj, qos::job());
+  Reader<Dataset> rd(p, td, qos::dataset());
+  const auto t0 = Clock::now();
+  const auto jobs = take_at_least(rj, 1, 10s);
+  const auto chunks = take_at_least(rd, 1, 10s);
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  EXPECT_EQ(child.wait(10s), 0);
+  ASSERT_EQ(jobs.size(), 1u);
+  expect_same_job(jobs[0].data, job);
+  ASSERT_EQ(chunks.size(), 1u);
+  EXPECT_TRUE(chunks[0].data.chunk == chunk.chunk);
+  // Discovery plus 1 MiB over loopback; seconds would mean a config problem.
+  EXPECT_LT(seconds, 5.0);
+}
+
+TEST(Dds, LateJoiningReaderGetsTheLastJobOfEachKey) {
+  Participant pub(153, deploy_config());
+  Topic<Job> tw(pub);
+  Writer<Job> w(pub, tw, qos::job());
+  w.write(sample_job("aaaa", JobState::kPending));
+  w.write(sample_job("aaaa", JobState::kRunning));
+  w.write(sample_job("bbbb", JobState::kPending));
+
+  Participant sub(153, deploy_config());
+  Topic<Job> tr(sub);
+  Reader<Job> r(sub, tr, qos::job());
+  ASSERT_TRUE(r.wait_for_matched(1, 5s));
+  auto got = take_at_least(r, 2, 5s);
+  // Nothing more is coming: a third sample would be an old state of "aaaa".
+  if (r.wait_for_data(200ms))
+    for (auto& s : r.take()) got.push_back(std::move(s));
+  ASSERT_EQ(got.size(), 2u);
+  std::map<std::string, JobState> latest;
+  for (const auto& s : got) latest[s.data.job_id] = s.data.state;
+  EXPECT_EQ(latest["aaaa"], JobState::kRunning);
+  EXPECT_EQ(latest["bbbb"], JobState::kPending);
+}
+
+TEST(Dds, WaitForMatchedReturnsFalseWhenNothingMatches) {
+  Participant p(154, deploy_config());
+  Topic<Job> t(p);
+  Writer<Job> w(p, t, qos::job());
+  auto t0 = Clock::now();
+  EXPECT_FALSE(w.wait_for_matched(1, 300ms));
+  auto waited = Clock::now() - t0;
+  EXPECT_GE(waited, 290ms);
+  EXPECT_LT(waited, 2s);
+
+  Topic<Result> tr(p);
+  Reader<Result> r(p, tr, qos::result());
+  t0 = Clock::now();
+  EXPECT_FALSE(r.wait_for_matched(1, 300ms));
+  EXPECT_FALSE(r.wait_for_data(100ms));
+  EXPECT_LT(Clock::now() - t0, 2s);
+}
+
+TEST(Dds, ReliableReaderDoesNotMatchABestEffortWriter) {
+  Participant p(155, deploy_config());
+  Participant q(155, deploy_config());
+  Topic<Progress> tp(p), tq(q);
+  Writer<Progress> w(p, tp, qos::progress());
+  Reader<Progress> r(q, tq, Qos(qos::progress()).reliable());
+  EXPECT_FALSE(r.wait_for_matched(1, 500ms));
+  Reader<Progress> ok(q, tq, qos::progress());
+  EXPECT_TRUE(ok.wait_for_matched(1, 5s));
+}
+
+TEST(Dds, ReaderSeesNoWritersWhenTheWritersParticipantIsDeleted) {
+  Participant coord(156, deploy_config());
+  Topic<Worker> tc(coord);
+  Reader<Worker> r(coord, tc, qos::worker_reader());
+  {
+    Participant worker(156, deploy_config());
+    Topic<Worker> tw(worker);
+    Writer<Worker> w(worker, tw, qos::worker());
+    ASSERT_TRUE(w.wait_for_matched(1, 5s));
+    w.write(sample_worker("w1"));
+    const auto got = take_at_least(r, 1, 5s);
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_EQ(got[0].data.roles, (std::vector<JobKind>{JobKind::kPlanner, JobKind::kTrainer}));
+    EXPECT_EQ(got[0].data.running_job_ids, (std::vector<std::string>{"j1", "j2"}));
+    EXPECT_EQ(r.liveliness_status().alive, 1u);
+  }  // the worker's participant (and its writer) is deleted here
+
+  ASSERT_TRUE(r.wait_for_data(5s));
+  const auto gone = r.take();
+  ASSERT_EQ(gone.size(), 1u);
+  EXPECT_FALSE(gone[0].info.valid);
+  EXPECT_EQ(gone[0].info.instance_state, InstanceState::kNoWriters);
+  EXPECT_EQ(gone[0].data.worker_id, "w1");  // the key of an invalid sample is set
+  const LivelinessStatus live = r.liveliness_status();
+  EXPECT_EQ(live.alive, 0u);
+  EXPECT_EQ(live.alive_change, -1);
+}
+
+TEST(Dds, KilledWorkerProcessLosesLivelinessWithinItsLease) {
+  ASSERT_EQ(thread_count(), 1u) << "fork needs a single-threaded process";
+  constexpr auto kLease = 1s;
+  Child child([&]() {
+    Participant p(157, deploy_config());
+    Topic<Worker> t(p);
+    Writer<Worker> w(p, t, qos::worker(kLease));
+    if (!w.wait_for_matched(1, 10s)) return 2;
+    w.write(sample_worker("doomed"));
+    std::this_thread::sleep_for(20s);  // the parent kills us long before
+    return 3;
+  });
+  ASSERT_TRUE(child.started());
+
+  Participant coord(157, deploy_config());
+  Topic<Worker> t(coord);
+  Reader<Worker> r(coord, t, qos::worker_reader());
+  const auto hello = take_at_least(r, 1, 10s);
+  ASSERT_EQ(hello.size(), 1u);
+  EXPECT_EQ(hello[0].data.worker_id, "doomed");
+  EXPECT_EQ(r.liveliness_status().alive, 1u);
+
+  child.kill9();
+  const auto t0 = Clock::now();
+  ASSERT_TRUE(r.wait_for_liveliness_change(kLease + 3s));
+  const auto detected = Clock::now() - t0;
+  const LivelinessStatus live = r.liveliness_status();
+  EXPECT_EQ(live.alive, 0u);
+  EXPECT_EQ(live.not_alive, 1u);
+  EXPECT_EQ(live.not_alive_change, 1);
+  EXPECT_LT(detected, kLease + 1500ms);
+
+  // The instance goes NOT_ALIVE_NO_WRITERS: the coordinator learns which
+  // worker died from the key of the invalid sample.
+  const auto gone = take_at_least(r, 1, 2s);
+  ASSERT_EQ(gone.size(), 1u);
+  EXPECT_FALSE(gone[0].info.valid);
+  EXPECT_EQ(gone[0].info.instance_state, InstanceState::kNoWriters);
+  EXPECT_EQ(gone[0].data.worker_id, "doomed");
+  EXPECT_EQ(child.wait(2s), -2);
+}
+
+TEST(Dds, WaitSetReportsWhichReaderHasDataAndTheGuard) {
+  Participant p(158, deploy_config());
+  Participant q(158, deploy_config());
+  Topic<Job> tjp(p), tjq(q);
+  Topic<Result> trp(p), trq(q);
+  Writer<Result> wr(p, trp, qos::result());
+  Reader<Job> rj(q, tjq, qos::job());
+  Reader<Result> rr(q, trq, qos::result());
+  GuardCondition stop(q);
+  WaitSet ws(q);
+  ws.attach_data(rj, 1);
+  ws.attach_data(rr, 2);
+  ws.attach_guard(stop, 3);
+  ws.attach_status(rr, 4);
+
+  // Matching shows on the status attachment; consuming it quiets it.
+  auto fired = ws.wait(5s);
+  EXPECT_EQ(fired, std::vector<WaitSet::Token>{4});
+  EXPECT_EQ(rr.matched_status().current, 1u);
+
+  const auto t0 = Clock::now();
+  EXPECT_TRUE(ws.wait(200ms).empty());
+  EXPECT_GE(Clock::now() - t0, 190ms);
+
+  Result res;
+  res.job_id = "a1b2";
+  res.attempt = 1;
+  res.ok = true;
+  res.payload_json = R"({"acc":0.9})";
+  wr.write(res);
+  res.attempt = 2;  // another instance: the key is job id + attempt
+  wr.write(res);
+  fired = ws.wait(5s);
+  EXPECT_EQ(fired, std::vector<WaitSet::Token>{2});
+  std::set<uint32_t> attempts;
+  const auto got = take_at_least(rr, 2, 5s);
+  for (const auto& s : got) attempts.insert(s.data.attempt);
+  EXPECT_EQ(attempts, (std::set<uint32_t>{1, 2}));
+
+  std::thread t([&] { stop.trigger(); });
+  fired = ws.wait(5s);
+  t.join();
+  EXPECT_EQ(fired, std::vector<WaitSet::Token>{3});
+  EXPECT_TRUE(ws.wait(100ms).empty()) << "the guard is reset by the wait that reports it";
+}
+
+TEST(Dds, DisposedJobIsSeenAsDisposedWithItsKey) {
+  Participant p(159, deploy_config());
+  Topic<Job> t(p);
+  Writer<Job> w(p, t, qos::job());
+  Reader<Job> r(p, t, qos::job());
+  const Job j = sample_job("dead", JobState::kFailed);
+  w.write(j);
+  ASSERT_EQ(take_at_least(r, 1, 5s).size(), 1u);
+  w.dispose(j);
+  const auto got = take_at_least(r, 1, 5s);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_FALSE(got[0].info.valid);
+  EXPECT_EQ(got[0].info.instance_state, InstanceState::kDisposed);
+  EXPECT_EQ(got[0].data.job_id, "dead");
+}
+
+TEST(Dds, ReadKeepsSamplesAndOnlyNewSkipsThoseAlreadyRead) {
+  Participant p(160, deploy_config());
+  Topic<Campaign> t(p);
+  Writer<Campaign> w(p, t, qos::campaign());
+  Reader<Campaign> r(p, t, qos::campaign());
+  Campaign c;
+  c.campaign_id = "c0ffee";
+  c.name = "tiny";
+  c.jobs_total = 12;
+  c.jobs_done = 5;
+  c.state = CampaignState::kRunning;
+  c.started_unix_ms = 1700000000000;
+  w.write(c);
+  ASSERT_TRUE(r.wait_for_data(5s));
+  const auto first = r.read();
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(first[0].data.jobs_done, 5u);
+  EXPECT_EQ(first[0].data.started_unix_ms, 1700000000000);
+  EXPECT_TRUE(r.read().empty());
+  EXPECT_EQ(r.read(16, false).size(), 1u);
+  EXPECT_EQ(r.take_data().size(), 1u);
+  EXPECT_TRUE(r.take().empty());
+}
+
+TEST(Dds, MovedWrapperKeepsWorkingAndTheSourceIsEmpty) {
+  Participant p0(161, deploy_config());
+  Participant p = std::move(p0);
+  EXPECT_EQ(p0.handle(), 0);
+  Topic<Progress> t(p);
+  Writer<Progress> w0(p, t, qos::progress());
+  Reader<Progress> r0(p, t, qos::progress());
+  Writer<Progress> w = std::move(w0);
+  Reader<Progress> r(std::move(r0));
+  EXPECT_EQ(w0.handle(), 0);
+  EXPECT_EQ(r0.handle(), 0);
+  Progress pr;
+  pr.job_id = "a1b2";
+  pr.epoch = 3;
+  pr.loss = 0.25;
+  w.write(pr);
+  const auto got = take_at_least(r, 1, 5s);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].data.epoch, 3u);
+  EXPECT_DOUBLE_EQ(got[0].data.loss, 0.25);
+  EXPECT_LT(r.liveliness_status().not_alive, 1u);
+}
+
+TEST(Dds, ErrorsNameTheCallAndTheReturnCode) {
+  Participant p(162, deploy_config());
+  try {
+    Topic<Job> bad(p, "1-not a topic name");
+    FAIL() << "created a topic with an invalid name";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("dds_create_topic [1-not a topic name]"),
+              std::string::npos)
+        << e.what();
+    EXPECT_LT(e.code(), 0);
+  }
+  // A second, different configuration for a domain this process already uses.
+  EXPECT_THROW(Participant(162, local_config()), Error);
+}
+
+}  // namespace
+}  // namespace tom::dds

@@ -1,0 +1,987 @@
+// The only file of tomsweep that calls the Cyclone DDS C API.
+#include "workers/dds.h"
+
+#include <dds/dds.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <type_traits>
+#include <utility>
+
+#include "tomsweep.h"
+
+namespace tom::dds {
+
+static_assert(std::is_same_v<Handle, dds_entity_t>, "Handle must be dds_entity_t");
+static_assert(std::is_same_v<InstanceHandle, dds_instance_handle_t>,
+              "InstanceHandle must be dds_instance_handle_t");
+
+namespace {
+
+// ---------------------------------------------------------------------------
+// Small helpers
+
+dds_duration_t to_dds(Duration d) {
+  if (d == kInfinite) return DDS_INFINITY;
+  return d.count() < 0 ? 0 : static_cast<dds_duration_t>(d.count());
+}
+
+// Throws Error if rc is a DDS error code; returns rc otherwise.
+int32_t check(int32_t rc, const std::string& call) {
+  if (rc < 0) throw Error(call, rc);
+  return rc;
+}
+
+std::string with_topic(const char* call, const std::string& topic) {
+  return std::string(call) + " [" + topic + "]";
+}
+
+// A C string pointing into s, for the duration of one dds_* call that only
+// reads it (write, dispose, unregister never keep or modify the sample).
+char* borrow(const std::string& s) {
+  return const_cast<char*>(s.c_str());
+}
+std::string copy(const char* s) {
+  return s ? std::string(s) : std::string();
+}
+
+// A waitset that is deleted however the scope is left.
+class ScopedWaitSet {
+ public:
+  ScopedWaitSet(Handle entity, const char* what) {
+    const Handle pp = check(dds_get_participant(entity), "dds_get_participant");
+    ws_ = check(dds_create_waitset(pp), std::string("dds_create_waitset for ") + what);
+  }
+  ~ScopedWaitSet() { dds_delete(ws_); }
+  ScopedWaitSet(const ScopedWaitSet&) = delete;
+  ScopedWaitSet& operator=(const ScopedWaitSet&) = delete;
+  void attach(Handle e) { check(dds_waitset_attach(ws_, e, 0), "dds_waitset_attach"); }
+  // Waits until the deadline at most; false if nothing triggered.
+  bool wait_until(std::chrono::steady_clock::time_point deadline) {
+    const auto left = deadline - std::chrono::steady_clock::now();
+    if (left <= Duration::zero()) return false;
+    dds_attach_t x = 0;
+    return check(dds_waitset_wait(ws_, &x, 1, to_dds(left)), "dds_waitset_wait") > 0;
+  }
+
+ private:
+  Handle ws_ = 0;
+};
+
+std::chrono::steady_clock::time_point deadline_after(Duration timeout) {
+  const auto now = std::chrono::steady_clock::now();
+  if (timeout >= std::chrono::steady_clock::time_point::max() - now) {
+    return std::chrono::steady_clock::time_point::max();
+  }
+  return now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(timeout);
+}
+
+// ---------------------------------------------------------------------------
+// Message <-> idlc type conversion
+
+static_assert(static_cast<int>(JobState::kPending) == tomsweep_JOB_PENDING &&
+                  static_cast<int>(JobState::kAssigned) == tomsweep_JOB_ASSIGNED &&
+                  static_cast<int>(JobState::kRunning) == tomsweep_JOB_RUNNING &&
+                  static_cast<int>(JobState::kDone) == tomsweep_JOB_DONE &&
+                  static_cast<int>(JobState::kFailed) == tomsweep_JOB_FAILED,
+              "JobState must mirror tomsweep_JobState");
+static_assert(static_cast<int>(JobKind::kPlanner) == tomsweep_JOB_PLANNER &&
+                  static_cast<int>(JobKind::kTrainer) == tomsweep_JOB_TRAINER,
+              "JobKind must mirror tomsweep_JobKind");
+static_assert(static_cast<int>(CampaignState::kRunning) == tomsweep_CAMPAIGN_RUNNING &&
+                  static_cast<int>(CampaignState::kDone) == tomsweep_CAMPAIGN_DONE &&
+                  static_cast<int>(CampaignState::kFailed) == tomsweep_CAMPAIGN_FAILED &&
+                  static_cast<int>(CampaignState::kStopped) == tomsweep_CAMPAIGN_STOPPED,
+              "CampaignState must mirror tomsweep_CampaignState");
+
+// Enum values from the wire may be anything a foreign writer sent; keep the
+// number, the reader validates it.
+template <class E, class C>
+E enum_from_c(C v) {
+  return static_cast<E>(static_cast<int32_t>(v));
+}
+template <class C, class E>
+C enum_to_c(E v) {
+  return static_cast<C>(static_cast<int32_t>(v));
+}
+
+using Fn = std::function<int32_t(const void*)>;
+
+int32_t campaign_with_c(const void* m, const Fn& fn) {
+  const auto& x = *static_cast<const Campaign*>(m);
+  tomsweep_Campaign c{};
+  c.campaign_id = borrow(x.campaign_id);
+  c.name = borrow(x.name);
+  c.spec_hash = borrow(x.spec_hash);
+  c.spec_json = borrow(x.spec_json);
+  c.jobs_total = x.jobs_total;
+  c.jobs_pending = x.jobs_pending;
+  c.jobs_assigned = x.jobs_assigned;
+  c.jobs_running = x.jobs_running;
+  c.jobs_done = x.jobs_done;
+  c.jobs_failed = x.jobs_failed;
+  c.results_duplicate = x.results_duplicate;
+  c.results_rejected = x.results_rejected;
+  c.state = enum_to_c<tomsweep_CampaignState>(x.state);
+  c.coordinator = borrow(x.coordinator);
+  c.started_unix_ms = x.started_unix_ms;
+  return fn(&c);
+}
+
+void campaign_from_c(const void* p, void* m) {
+  const auto& c = *static_cast<const tomsweep_Campaign*>(p);
+  auto& x = *static_cast<Campaign*>(m);
+  x.campaign_id = copy(c.campaign_id);
+  x.name = copy(c.name);
+  x.spec_hash = copy(c.spec_hash);
+  x.spec_json = copy(c.spec_json);
+  x.jobs_total = c.jobs_total;
+  x.jobs_pending = c.jobs_pending;
+  x.jobs_assigned = c.jobs_assigned;
+  x.jobs_running = c.jobs_running;
+  x.jobs_done = c.jobs_done;
+  x.jobs_failed = c.jobs_failed;
+  x.results_duplicate = c.results_duplicate;
+  x.results_rejected = c.results_rejected;
+  x.state = enum_from_c<CampaignState>(c.state);
+  x.coordinator = copy(c.coordinator);
+  x.started_unix_ms = c.started_unix_ms;
+}
+
+int32_t job_with_c(const void* m, const Fn& fn) {
+  const auto& x = *static_cast<const Job*>(m);
+  tomsweep_Job c{};
+  c.job_id = borrow(x.job_id);
+  c.campaign_id = borrow(x.campaign_id);
+  c.kind = enum_to_c<tomsweep_JobKind>(x.kind);
+  c.descriptor_json = borrow(x.descriptor_json);
+  c.state = enum_to_c<tomsweep_JobState>(x.state);
+  c.attempt = x.attempt;
+  c.worker_id = borrow(x.worker_id);
+  c.lease_seconds = x.lease_seconds;
+  return fn(&c);
+}
+
+void job_from_c(const void* p, void* m) {
+  const auto& c = *static_cast<const tomsweep_Job*>(p);
+  auto& x = *static_cast<Job*>(m);
+  x.job_id = copy(c.job_id);
+  x.campaign_id = copy(c.campaign_id);
+  x.kind = enum_from_c<JobKind>(c.kind);
+  x.descriptor_json = copy(c.descriptor_json);
+  x.state = enum_from_c<JobState>(c.state);
+  x.attempt = c.attempt;
+  x.worker_id = copy(c.worker_id);
+  x.lease_seconds = c.lease_seconds;
+}
+
+int32_t worker_with_c(const void* m, const Fn& fn) {
+  const auto& x = *static_cast<const Worker*>(m);
+  std::vector<tomsweep_JobKind> roles;
+  roles.reserve(x.roles.size());
+  for (JobKind k : x.roles) roles.push_back(enum_to_c<tomsweep_JobKind>(k));
+  std::vector<char*> running;
+  running.reserve(x.running_job_ids.size());
+  for (const auto& id : x.running_job_ids) running.push_back(borrow(id));
+
+  tomsweep_Worker c{};
+  c.worker_id = borrow(x.worker_id);
+  c.host = borrow(x.host);
+  c.pid = x.pid;
+  c.roles._length = c.roles._maximum = static_cast<uint32_t>(roles.size());
+  c.roles._buffer = roles.empty() ? nullptr : roles.data();
+  c.roles._release = false;
+  c.total_slots = x.total_slots;
+  c.free_slots = x.free_slots;
+  c.campaign_id = borrow(x.campaign_id);
+  c.domain_id = x.domain_id;
+  c.running_job_ids._length = c.running_job_ids._maximum = static_cast<uint32_t>(running.size());
+  c.running_job_ids._buffer = running.empty() ? nullptr : running.data();
+  c.running_job_ids._release = false;
+  c.version = borrow(x.version);
+  return fn(&c);
+}
+
+void worker_from_c(const void* p, void* m) {
+  const auto& c = *static_cast<const tomsweep_Worker*>(p);
+  auto& x = *static_cast<Worker*>(m);
+  x.worker_id = copy(c.worker_id);
+  x.host = copy(c.host);
+  x.pid = c.pid;
+  x.roles.clear();
+  for (uint32_t i = 0; i < c.roles._length; ++i)
+    x.roles.push_back(enum_from_c<JobKind>(c.roles._buffer[i]));
+  x.total_slots = c.total_slots;
+  x.free_slots = c.free_slots;
+  x.campaign_id = copy(c.campaign_id);
+  x.domain_id = c.domain_id;
+  x.running_job_ids.clear();
+  for (uint32_t i = 0; i < c.running_job_ids._length; ++i)
+    x.running_job_ids.push_back(copy(c.running_job_ids._buffer[i]));
+  x.version = copy(c.version);
+}
+
+int32_t progress_with_c(const void* m, const Fn& fn) {
+  const auto& x = *static_cast<const Progress*>(m);
+  tomsweep_Progress c{};
+  c.job_id = borrow(x.job_id);
+  c.attempt = x.attempt;
+  c.worker_id = borrow(x.worker_id);
+  c.campaign_id = borrow(x.campaign_id);
+  c.epoch = x.epoch;
+  c.total_epochs = x.total_epochs;
+  c.step = x.step;
+  c.total_steps = x.total_steps;
+  c.loss = x.loss;
+  c.accuracy = x.accuracy;
+  c.eta_seconds = x.eta_seconds;
+  c.message = borrow(x.message);
+  return fn(&c);
+}
+
+void progress_from_c(const void* p, void* m) {
+  const auto& c = *static_cast<const tomsweep_Progress*>(p);
+  auto& x = *static_cast<Progress*>(m);
+  x.job_id = copy(c.job_id);
+  x.attempt = c.attempt;
+  x.worker_id = copy(c.worker_id);
+  x.campaign_id = copy(c.campaign_id);
+  x.epoch = c.epoch;
+  x.total_epochs = c.total_epochs;
+  x.step = c.step;
+  x.total_steps = c.total_steps;
+  x.loss = c.loss;
+  x.accuracy = c.accuracy;
+  x.eta_seconds = c.eta_seconds;
+  x.message = copy(c.message);
+}
+
+int32_t result_with_c(const void* m, const Fn& fn) {
+  const auto& x = *static_cast<const Result*>(m);
+  tomsweep_Result c{};
+  c.job_id = borrow(x.job_id);
+  c.attempt = x.attempt;
+  c.worker_id = borrow(x.worker_id);
+  c.campaign_id = borrow(x.campaign_id);
+  c.ok = x.ok;
+  c.payload_json = borrow(x.payload_json);
+  c.error = borrow(x.error);
+  c.dataset_id = borrow(x.dataset_id);
+  c.run_seconds = x.run_seconds;
+  return fn(&c);
+}
+
+void result_from_c(const void* p, void* m) {
+  const auto& c = *static_cast<const tomsweep_Result*>(p);
+  auto& x = *static_cast<Result*>(m);
+  x.job_id = copy(c.job_id);
+  x.attempt = c.attempt;
+  x.worker_id = copy(c.worker_id);
+  x.campaign_id = copy(c.campaign_id);
+  x.ok = c.ok;
+  x.payload_json = copy(c.payload_json);
+  x.error = copy(c.error);
+  x.dataset_id = copy(c.dataset_id);
+  x.run_seconds = c.run_seconds;
+}
+
+int32_t dataset_with_c(const void* m, const Fn& fn) {
+  const auto& x = *static_cast<const Dataset*>(m);
+  tomsweep_Dataset c{};
+  c.dataset_id = borrow(x.dataset_id);
+  c.chunk_index = x.chunk_index;
+  c.campaign_id = borrow(x.campaign_id);
+  c.total_chunks = x.total_chunks;
+  c.total_bytes = x.total_bytes;
+  c.content_hash = borrow(x.content_hash);
+  c.chunk._length = c.chunk._maximum = static_cast<uint32_t>(x.chunk.size());
+  c.chunk._buffer = x.chunk.empty() ? nullptr : const_cast<uint8_t*>(x.chunk.data());
+  c.chunk._release = false;
+  return fn(&c);
+}
+
+void dataset_from_c(const void* p, void* m) {
+  const auto& c = *static_cast<const tomsweep_Dataset*>(p);
+  auto& x = *static_cast<Dataset*>(m);
+  x.dataset_id = copy(c.dataset_id);
+  x.chunk_index = c.chunk_index;
+  x.campaign_id = copy(c.campaign_id);
+  x.total_chunks = c.total_chunks;
+  x.total_bytes = c.total_bytes;
+  x.content_hash = copy(c.content_hash);
+  if (c.chunk._length > 0 && c.chunk._buffer != nullptr) {
+    x.chunk.assign(c.chunk._buffer, c.chunk._buffer + c.chunk._length);
+  } else {
+    x.chunk.clear();
+  }
+}
+
+const dds_topic_descriptor_t* descriptor_of(const detail::TypeOps& ops) {
+  return static_cast<const dds_topic_descriptor_t*>(ops.descriptor);
+}
+
+// ---------------------------------------------------------------------------
+// Explicitly configured domains, shared by the participants of this process.
+
+struct DomainRef {
+  Handle handle;
+  std::string config;
+  ~DomainRef();
+};
+
+std::mutex& domains_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+std::map<uint32_t, std::weak_ptr<DomainRef>>& domains() {
+  static std::map<uint32_t, std::weak_ptr<DomainRef>> d;
+  return d;
+}
+
+DomainRef::~DomainRef() {
+  // Under the lock, so a new domain with this id is only created once this
+  // one is gone.
+  std::lock_guard<std::mutex> lock(domains_mutex());
+  dds_delete(handle);
+}
+
+std::shared_ptr<DomainRef> acquire_domain(uint32_t id, const std::string& config) {
+  std::lock_guard<std::mutex> lock(domains_mutex());
+  auto& map = domains();
+  if (auto it = map.find(id); it != map.end()) {
+    if (auto live = it->second.lock()) {
+      if (live->config != config) {
+        throw Error("dds_create_domain(" + std::to_string(id) +
+                        "): already configured differently in this process",
+                    DDS_RETCODE_PRECONDITION_NOT_MET);
+      }
+      return live;
+    }
+  }
+  const Handle h = dds_create_domain(id, config.c_str());
+  if (h < 0) {
+    const std::string hint = h == DDS_RETCODE_PRECONDITION_NOT_MET
+                                 ? " (a participant without explicit config already uses it)"
+                                 : " (is the configuration valid? Cyclone logs why on stderr)";
+    throw Error("dds_create_domain(" + std::to_string(id) + ")" + hint, h);
+  }
+  auto ref = std::shared_ptr<DomainRef>(new DomainRef{h, config});
+  map[id] = ref;
+  return ref;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// Error, names
+
+Error::Error(const std::string& call, int32_t code)
+    : std::runtime_error(call + ": " + dds_strretcode(code)), code_(code) {}
+
+const char* to_string(JobState s) {
+  switch (s) {
+    case JobState::kPending:
+      return "pending";
+    case JobState::kAssigned:
+      return "assigned";
+    case JobState::kRunning:
+      return "running";
+    case JobState::kDone:
+      return "done";
+    case JobState::kFailed:
+      return "failed";
+  }
+  return "invalid";
+}
+
+const char* to_string(JobKind k) {
+  switch (k) {
+    case JobKind::kPlanner:
+      return "planner";
+    case JobKind::kTrainer:
+      return "trainer";
+  }
+  return "invalid";
+}
+
+const char* to_string(CampaignState s) {
+  switch (s) {
+    case CampaignState::kRunning:
+      return "running";
+    case CampaignState::kDone:
+      return "done";
+    case CampaignState::kFailed:
+      return "failed";
+    case CampaignState::kStopped:
+      return "stopped";
+  }
+  return "invalid";
+}
+
+const char* to_string(InstanceState s) {
+  switch (s) {
+    case InstanceState::kAlive:
+      return "alive";
+    case InstanceState::kDisposed:
+      return "disposed";
+    case InstanceState::kNoWriters:
+      return "no-writers";
+  }
+  return "invalid";
+}
+
+namespace detail {
+template <>
+const TypeOps& type_ops<Campaign>() {
+  static const TypeOps ops{&tomsweep_Campaign_desc, kCampaignTopic, sizeof(tomsweep_Campaign),
+                           campaign_with_c, campaign_from_c};
+  return ops;
+}
+template <>
+const TypeOps& type_ops<Job>() {
+  static const TypeOps ops{&tomsweep_Job_desc, kJobTopic, sizeof(tomsweep_Job), job_with_c,
+                           job_from_c};
+  return ops;
+}
+template <>
+const TypeOps& type_ops<Worker>() {
+  static const TypeOps ops{&tomsweep_Worker_desc, kWorkerTopic, sizeof(tomsweep_Worker),
+                           worker_with_c, worker_from_c};
+  return ops;
+}
+template <>
+const TypeOps& type_ops<Progress>() {
+  static const TypeOps ops{&tomsweep_Progress_desc, kProgressTopic, sizeof(tomsweep_Progress),
+                           progress_with_c, progress_from_c};
+  return ops;
+}
+template <>
+const TypeOps& type_ops<Result>() {
+  static const TypeOps ops{&tomsweep_Result_desc, kResultTopic, sizeof(tomsweep_Result),
+                           result_with_c, result_from_c};
+  return ops;
+}
+template <>
+const TypeOps& type_ops<Dataset>() {
+  static const TypeOps ops{&tomsweep_Dataset_desc, kDatasetTopic, sizeof(tomsweep_Dataset),
+                           dataset_with_c, dataset_from_c};
+  return ops;
+}
+}  // namespace detail
+
+// ---------------------------------------------------------------------------
+// Configuration
+
+std::string local_config(const LocalConfig& s) {
+  if (s.max_participant_index > 119) {
+    throw std::invalid_argument("local_config: max_participant_index " +
+                                std::to_string(s.max_participant_index) + " > 119");
+  }
+  const auto lease_ms = std::chrono::duration_cast<std::chrono::milliseconds>(s.participant_lease);
+  if (lease_ms.count() <= 0) {
+    throw std::invalid_argument("local_config: participant_lease must be positive");
+  }
+  const std::string lease = lease_ms.count() % 1000 == 0
+                                ? std::to_string(lease_ms.count() / 1000) + "s"
+                                : std::to_string(lease_ms.count()) + "ms";
+  std::ostringstream x;
+  x << "<CycloneDDS xmlns=\"https://cdds.io/config\">"
+    << "<Domain Id=\"any\">"
+    << "<General>"
+    << "<Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
+    << "<AllowMulticast>false</AllowMulticast>"
+    << "<MaxMessageSize>65000B</MaxMessageSize>"
+    << "<MaxRexmitMessageSize>65000B</MaxRexmitMessageSize>"
+    << "<FragmentSize>64000B</FragmentSize>"
+    << "</General>"
+    << "<Discovery>"
+    << "<ParticipantIndex>auto</ParticipantIndex>"
+    << "<MaxAutoParticipantIndex>" << s.max_participant_index << "</MaxAutoParticipantIndex>"
+    << "<Peers><Peer Address=\"127.0.0.1\"/></Peers>"
+    << "<LeaseDuration>" << lease << "</LeaseDuration>"
+    << "</Discovery>"
+    << "<Internal>"
+    << "<SocketReceiveBufferSize min=\"default\" max=\"4MiB\"/>"
+    << "<SocketSendBufferSize min=\"64KiB\" max=\"4MiB\"/>"
+    << "<Watermarks><WhcHigh>4MiB</WhcHigh><WhcHighInit>1MiB</WhcHighInit></Watermarks>"
+    << "<MaxQueuedRexmitBytes>8MiB</MaxQueuedRexmitBytes>"
+    << "</Internal>"
+    << "</Domain>"
+    << "</CycloneDDS>";
+  return x.str();
+}
+
+std::string config_file(const std::string& path) {
+  std::error_code ec;
+  const auto abs = std::filesystem::absolute(path, ec);
+  if (ec || !std::filesystem::is_regular_file(abs, ec)) {
+    throw std::invalid_argument("DDS config file " + path + " does not exist");
+  }
+  return "file://" + abs.string();
+}
+
+// ---------------------------------------------------------------------------
+// QoS
+
+Qos::Qos() : q_(dds_create_qos()) {}
+Qos::~Qos() {
+  if (q_) dds_delete_qos(static_cast<dds_qos_t*>(q_));
+}
+Qos::Qos(const Qos& o) : q_(dds_create_qos()) {
+  check(dds_copy_qos(static_cast<dds_qos_t*>(q_), static_cast<const dds_qos_t*>(o.q_)),
+        "dds_copy_qos");
+}
+Qos& Qos::operator=(const Qos& o) {
+  if (this != &o) {
+    Qos tmp(o);
+    std::swap(q_, tmp.q_);
+  }
+  return *this;
+}
+Qos::Qos(Qos&& o) noexcept : q_(std::exchange(o.q_, nullptr)) {}
+Qos& Qos::operator=(Qos&& o) noexcept {
+  std::swap(q_, o.q_);
+  return *this;
+}
+
+#define TOM_Q static_cast<dds_qos_t*>(q_)
+
+Qos& Qos::reliable(Duration max_blocking) {
+  dds_qset_reliability(TOM_Q, DDS_RELIABILITY_RELIABLE, to_dds(max_blocking));
+  return *this;
+}
+Qos& Qos::best_effort() {
+  dds_qset_reliability(TOM_Q, DDS_RELIABILITY_BEST_EFFORT, 0);
+  return *this;
+}
+Qos& Qos::volatile_durability() {
+  dds_qset_durability(TOM_Q, DDS_DURABILITY_VOLATILE);
+  return *this;
+}
+Qos& Qos::transient_local(int32_t depth) {
+  dds_qset_durability(TOM_Q, DDS_DURABILITY_TRANSIENT_LOCAL);
+  // Cyclone keeps transient-local data per the durability-service history.
+  if (depth <= 0) {
+    dds_qset_durability_service(TOM_Q, 0, DDS_HISTORY_KEEP_ALL, 1, DDS_LENGTH_UNLIMITED,
+                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+  } else {
+    dds_qset_durability_service(TOM_Q, 0, DDS_HISTORY_KEEP_LAST, depth, DDS_LENGTH_UNLIMITED,
+                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+  }
+  return *this;
+}
+Qos& Qos::keep_last(int32_t depth) {
+  dds_qset_history(TOM_Q, DDS_HISTORY_KEEP_LAST, depth);
+  return *this;
+}
+Qos& Qos::keep_all() {
+  dds_qset_history(TOM_Q, DDS_HISTORY_KEEP_ALL, DDS_LENGTH_UNLIMITED);
+  return *this;
+}
+Qos& Qos::liveliness_automatic(Duration lease) {
+  dds_qset_liveliness(TOM_Q, DDS_LIVELINESS_AUTOMATIC, to_dds(lease));
+  return *this;
+}
+Qos& Qos::resource_limits(int32_t max_samples, int32_t max_instances,
+                          int32_t max_samples_per_instance) {
+  dds_qset_resource_limits(TOM_Q, max_samples, max_instances, max_samples_per_instance);
+  return *this;
+}
+Qos& Qos::autodispose(bool on) {
+  dds_qset_writer_data_lifecycle(TOM_Q, on);
+  return *this;
+}
+Qos& Qos::entity_name(const std::string& name) {
+  dds_qset_entity_name(TOM_Q, name.c_str());
+  return *this;
+}
+
+#undef TOM_Q
+
+namespace qos {
+Qos campaign() {
+  return Qos().reliable().transient_local(1).keep_last(1).autodispose(false);
+}
+Qos job() {
+  return Qos().reliable().transient_local(1).keep_last(1).autodispose(false);
+}
+Qos worker(Duration lease) {
+  return Qos().reliable().transient_local(1).keep_last(1).liveliness_automatic(lease).autodispose(
+      false);
+}
+Qos worker_reader() {
+  return worker(kInfinite);
+}
+Qos progress() {
+  return Qos().best_effort().volatile_durability().keep_last(1).autodispose(false);
+}
+Qos result() {
+  return Qos().reliable().volatile_durability().keep_all().autodispose(false);
+}
+Qos dataset() {
+  return Qos().reliable(std::chrono::seconds(10)).transient_local(1).keep_all().autodispose(false);
+}
+}  // namespace qos
+
+// ---------------------------------------------------------------------------
+// Entity
+
+Entity::Entity(Entity&& o) noexcept : h_(std::exchange(o.h_, 0)) {}
+Entity& Entity::operator=(Entity&& o) noexcept {
+  if (this != &o) {
+    reset();
+    h_ = std::exchange(o.h_, 0);
+  }
+  return *this;
+}
+Entity::~Entity() {
+  reset();
+}
+void Entity::adopt(Handle h) noexcept {
+  reset();
+  h_ = h;
+}
+void Entity::reset() noexcept {
+  // An already deleted child (its participant went first) reports
+  // ALREADY_DELETED / BAD_PARAMETER; nothing to do then.
+  if (h_ > 0) dds_delete(h_);
+  h_ = 0;
+}
+InstanceHandle Entity::instance_handle() const {
+  dds_instance_handle_t ih = 0;
+  check(dds_get_instance_handle(h_, &ih), "dds_get_instance_handle");
+  return ih;
+}
+
+// ---------------------------------------------------------------------------
+// Participant
+
+Participant::Participant(uint32_t domain_id, const std::string& config) : domain_id_(domain_id) {
+  if (!config.empty()) domain_ = acquire_domain(domain_id, config);
+  adopt(check(dds_create_participant(domain_id, nullptr, nullptr),
+              "dds_create_participant(" + std::to_string(domain_id) + ")"));
+}
+
+Participant::~Participant() {
+  reset();  // before the domain it lives in
+}
+
+Participant& Participant::operator=(Participant&& o) noexcept {
+  if (this != &o) {
+    reset();
+    domain_.reset();
+    Entity::operator=(std::move(o));
+    domain_id_ = o.domain_id_;
+    domain_ = std::move(o.domain_);
+  }
+  return *this;
+}
+
+// ---------------------------------------------------------------------------
+// Topic
+
+TopicBase::TopicBase(const Participant& p, const detail::TypeOps& ops, const std::string& name)
+    : Entity(), name_(name.empty() ? ops.topic_name : name), ops_(&ops) {
+  adopt(check(dds_create_topic(p.handle(), descriptor_of(ops), name_.c_str(), nullptr, nullptr),
+              with_topic("dds_create_topic", name_)));
+}
+
+// ---------------------------------------------------------------------------
+// Writer
+
+WriterBase::WriterBase(const Participant& p, const TopicBase& t, const Qos& q)
+    : Entity(), ops_(&t.ops()), topic_(t.name()) {
+  adopt(check(
+      dds_create_writer(p.handle(), t.handle(), static_cast<const dds_qos_t*>(q.native()), nullptr),
+      with_topic("dds_create_writer", topic_)));
+  // Only matching may trigger a WaitSet attached to the writer.
+  check(dds_set_status_mask(handle(), DDS_PUBLICATION_MATCHED_STATUS),
+        with_topic("dds_set_status_mask", topic_));
+}
+
+void WriterBase::write_msg(const void* msg) const {
+  const Handle w = handle();
+  check(ops_->with_c(msg, [w](const void* c) { return dds_write(w, c); }),
+        with_topic("dds_write", topic_));
+}
+
+void WriterBase::dispose_msg(const void* msg) const {
+  const Handle w = handle();
+  check(ops_->with_c(msg, [w](const void* c) { return dds_dispose(w, c); }),
+        with_topic("dds_dispose", topic_));
+}
+
+void WriterBase::unregister_msg(const void* msg) const {
+  const Handle w = handle();
+  check(ops_->with_c(msg, [w](const void* c) { return dds_unregister_instance(w, c); }),
+        with_topic("dds_unregister_instance", topic_));
+}
+
+MatchedStatus WriterBase::matched_status() const {
+  dds_publication_matched_status_t st{};
+  check(dds_get_publication_matched_status(handle(), &st),
+        with_topic("dds_get_publication_matched_status", topic_));
+  return MatchedStatus{st.current_count, st.total_count};
+}
+
+bool WriterBase::wait_for_matched(uint32_t n, Duration timeout) const {
+  const auto deadline = deadline_after(timeout);
+  ScopedWaitSet ws(handle(), topic_.c_str());
+  ws.attach(handle());
+  while (true) {
+    if (matched_status().current >= n) return true;  // also resets the trigger
+    if (!ws.wait_until(deadline)) return matched_status().current >= n;
+  }
+}
+
+bool WriterBase::wait_for_acks(Duration timeout) const {
+  const int32_t rc = dds_wait_for_acks(handle(), to_dds(timeout));
+  if (rc == DDS_RETCODE_TIMEOUT) return false;
+  check(rc, with_topic("dds_wait_for_acks", topic_));
+  return true;
+}
+
+// ---------------------------------------------------------------------------
+// Reader
+
+// Liveliness changes consumed by any status query, kept until
+// liveliness_status() hands them out, so no query loses another's news.
+struct ReaderBase::Status {
+  std::mutex m;
+  dds_liveliness_changed_status_t live{};
+  int32_t alive_change = 0;
+  int32_t not_alive_change = 0;
+};
+
+ReaderBase::ReaderBase(const Participant& p, const TopicBase& t, const Qos& q)
+    : Entity(), ops_(&t.ops()), topic_(t.name()), status_(std::make_unique<Status>()) {
+  adopt(check(
+      dds_create_reader(p.handle(), t.handle(), static_cast<const dds_qos_t*>(q.native()), nullptr),
+      with_topic("dds_create_reader", topic_)));
+  // Data is waited for with read conditions; the reader entity itself only
+  // triggers on matching and liveliness.
+  check(dds_set_status_mask(handle(),
+                            DDS_SUBSCRIPTION_MATCHED_STATUS | DDS_LIVELINESS_CHANGED_STATUS),
+        with_topic("dds_set_status_mask", topic_));
+}
+
+ReaderBase::~ReaderBase() = default;
+ReaderBase::ReaderBase(ReaderBase&&) noexcept = default;
+ReaderBase& ReaderBase::operator=(ReaderBase&&) noexcept = default;
+
+void ReaderBase::fetch(
+    std::size_t max, bool take, bool only_new,
+    const std::function<void(const void* c, const SampleInfo& info)>& sink) const {
+  if (max == 0) return;
+  const auto* desc = descriptor_of(*ops_);
+  const std::size_t stride =
+      (ops_->c_size + sizeof(std::max_align_t) - 1) / sizeof(std::max_align_t);
+  // Zeroed C samples: Cyclone deserialises into them (allocating strings and
+  // sequences); the guard frees those contents however we leave.
+  std::vector<std::max_align_t> storage(stride * max);
+  std::memset(storage.data(), 0, storage.size() * sizeof(std::max_align_t));
+  std::vector<void*> ptrs(max);
+  for (std::size_t i = 0; i < max; ++i) ptrs[i] = &storage[i * stride];
+  std::vector<dds_sample_info_t> infos(max);
+  struct FreeContents {
+    std::vector<void*>& ptrs;
+    const dds_topic_descriptor_t* desc;
+    ~FreeContents() {
+      for (void* p : ptrs) dds_sample_free(p, desc, DDS_FREE_CONTENTS);
+    }
+  } guard{ptrs, desc};
+
+  const uint32_t mask =
+      only_new ? (DDS_NOT_READ_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ANY_INSTANCE_STATE)
+               : DDS_ANY_STATE;
+  const auto n32 = static_cast<uint32_t>(std::min<std::size_t>(max, INT32_MAX));
+  const int32_t n = take ? dds_take_mask(handle(), ptrs.data(), infos.data(), max, n32, mask)
+                         : dds_read_mask(handle(), ptrs.data(), infos.data(), max, n32, mask);
+  check(n, with_topic(take ? "dds_take" : "dds_read", topic_));
+  for (int32_t i = 0; i < n; ++i) {
+    const dds_sample_info_t& si = infos[static_cast<std::size_t>(i)];
+    SampleInfo info;
+    info.valid = si.valid_data;
+    info.instance_state = si.instance_state == DDS_IST_ALIVE ? InstanceState::kAlive
+                          : si.instance_state == DDS_IST_NOT_ALIVE_DISPOSED
+                              ? InstanceState::kDisposed
+                              : InstanceState::kNoWriters;
+    info.first_of_instance = si.view_state == DDS_VST_NEW;
+    info.source_time_ns = si.source_timestamp;
+    info.instance = si.instance_handle;
+    info.publication = si.publication_handle;
+    sink(ptrs[static_cast<std::size_t>(i)], info);
+  }
+}
+
+void ReaderBase::refresh_status() const {
+  dds_subscription_matched_status_t matched{};
+  check(dds_get_subscription_matched_status(handle(), &matched),
+        with_topic("dds_get_subscription_matched_status", topic_));
+  dds_liveliness_changed_status_t live{};
+  check(dds_get_liveliness_changed_status(handle(), &live),
+        with_topic("dds_get_liveliness_changed_status", topic_));
+  std::lock_guard<std::mutex> lock(status_->m);
+  status_->live = live;
+  status_->alive_change += live.alive_count_change;
+  status_->not_alive_change += live.not_alive_count_change;
+}
+
+MatchedStatus ReaderBase::matched_status() const {
+  refresh_status();
+  dds_subscription_matched_status_t st{};
+  check(dds_get_subscription_matched_status(handle(), &st),
+        with_topic("dds_get_subscription_matched_status", topic_));
+  return MatchedStatus{st.current_count, st.total_count};
+}
+
+LivelinessStatus ReaderBase::liveliness_status() const {
+  refresh_status();
+  std::lock_guard<std::mutex> lock(status_->m);
+  LivelinessStatus out;
+  out.alive = status_->live.alive_count;
+  out.not_alive = status_->live.not_alive_count;
+  out.alive_change = std::exchange(status_->alive_change, 0);
+  out.not_alive_change = std::exchange(status_->not_alive_change, 0);
+  out.last_publication = status_->live.last_publication_handle;
+  return out;
+}
+
+bool ReaderBase::wait_for_data(Duration timeout) const {
+  const auto deadline = deadline_after(timeout);
+  ScopedWaitSet ws(handle(), topic_.c_str());
+  const Handle cond =
+      check(dds_create_readcondition(
+                handle(), DDS_NOT_READ_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ANY_INSTANCE_STATE),
+            with_topic("dds_create_readcondition", topic_));
+  struct DeleteCond {
+    Handle c;
+    ~DeleteCond() { dds_delete(c); }
+  } cond_guard{cond};
+  ws.attach(cond);
+  return ws.wait_until(deadline);
+}
+
+bool ReaderBase::wait_for_matched(uint32_t n, Duration timeout) const {
+  const auto deadline = deadline_after(timeout);
+  ScopedWaitSet ws(handle(), topic_.c_str());
+  ws.attach(handle());
+  while (true) {
+    if (matched_status().current >= n) return true;  // resets both triggers
+    if (!ws.wait_until(deadline)) return matched_status().current >= n;
+  }
+}
+
+bool ReaderBase::wait_for_liveliness_change(Duration timeout) const {
+  const auto deadline = deadline_after(timeout);
+  ScopedWaitSet ws(handle(), topic_.c_str());
+  ws.attach(handle());
+  auto changed = [this] {
+    refresh_status();
+    std::lock_guard<std::mutex> lock(status_->m);
+    return status_->alive_change != 0 || status_->not_alive_change != 0;
+  };
+  while (true) {
+    if (changed()) return true;
+    if (!ws.wait_until(deadline)) return changed();
+  }
+}
+
+// ---------------------------------------------------------------------------
+// GuardCondition, WaitSet
+
+GuardCondition::GuardCondition(const Participant& p)
+    : Entity(check(dds_create_guardcondition(p.handle()), "dds_create_guardcondition")) {}
+
+void GuardCondition::trigger() const {
+  check(dds_set_guardcondition(handle(), true), "dds_set_guardcondition");
+}
+
+struct WaitSet::Attached {
+  Handle h;
+  Token token;
+  bool owned;  // a read condition we created
+  bool guard;  // reset after it fired
+};
+
+WaitSet::WaitSet(const Participant& p)
+    : Entity(check(dds_create_waitset(p.handle()), "dds_create_waitset")),
+      attached_(std::make_unique<std::vector<Attached>>()) {}
+
+WaitSet::~WaitSet() {
+  if (attached_) {
+    for (const auto& a : *attached_)
+      if (a.owned) dds_delete(a.h);
+  }
+}
+
+WaitSet::WaitSet(WaitSet&&) noexcept = default;
+WaitSet& WaitSet::operator=(WaitSet&& o) noexcept {
+  if (this != &o) {
+    if (attached_) {
+      for (const auto& a : *attached_)
+        if (a.owned) dds_delete(a.h);
+    }
+    Entity::operator=(std::move(o));
+    attached_ = std::move(o.attached_);
+  }
+  return *this;
+}
+
+void WaitSet::attach(Handle h, Token token, bool owned, bool guard) {
+  // The attach argument is the index into attached_, so wait() can map back
+  // to the caller's token and know what to reset.
+  const auto index = static_cast<dds_attach_t>(attached_->size());
+  const int32_t rc = dds_waitset_attach(handle(), h, index);
+  if (rc < 0) {
+    if (owned) dds_delete(h);
+    throw Error("dds_waitset_attach", rc);
+  }
+  attached_->push_back(Attached{h, token, owned, guard});
+}
+
+void WaitSet::attach_data(const ReaderBase& reader, Token token) {
+  const Handle cond = check(
+      dds_create_readcondition(
+          reader.handle(), DDS_NOT_READ_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ANY_INSTANCE_STATE),
+      with_topic("dds_create_readcondition", reader.topic_name()));
+  attach(cond, token, true, false);
+}
+
+void WaitSet::attach_status(const ReaderBase& reader, Token token) {
+  attach(reader.handle(), token, false, false);
+}
+
+void WaitSet::attach_status(const WriterBase& writer, Token token) {
+  attach(writer.handle(), token, false, false);
+}
+
+void WaitSet::attach_guard(const GuardCondition& guard, Token token) {
+  attach(guard.handle(), token, false, true);
+}
+
+std::vector<WaitSet::Token> WaitSet::wait(Duration timeout) {
+  std::vector<dds_attach_t> xs(std::max<std::size_t>(attached_->size(), 1));
+  const int32_t n =
+      check(dds_waitset_wait(handle(), xs.data(), xs.size(), to_dds(timeout)), "dds_waitset_wait");
+  std::vector<Token> out;
+  for (int32_t i = 0; i < n && static_cast<std::size_t>(i) < xs.size(); ++i) {
+    const auto index = static_cast<std::size_t>(xs[static_cast<std::size_t>(i)]);
+    if (index >= attached_->size()) continue;
+    const Attached& a = (*attached_)[index];
+    if (a.guard) {
+      bool was = false;
+      dds_take_guardcondition(a.h, &was);
+    }
+    if (std::find(out.begin(), out.end(), a.token) == out.end()) out.push_back(a.token);
+  }
+  return out;
+}
+
+}  // namespace tom::dds
