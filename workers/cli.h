@@ -16,4 +16,7 @@ void add_sps_commands(CLI::App& app);
 // report (coordinator/): tables, plots and index.html from results.csv.
 void add_report_commands(CLI::App& app);
 
+// status, jobs (coordinator/): a campaign's ledger summary, a campaign's job list.
+void add_status_commands(CLI::App& app);
+
 }  // namespace tom::workers

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   tom::workers::add_sim_commands(app);
   tom::workers::add_sps_commands(app);
   tom::workers::add_report_commands(app);
+  tom::workers::add_status_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
