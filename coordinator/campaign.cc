@@ -67,7 +67,7 @@ const std::vector<Setting>& registry() {
       // [training]: passed through to the SPS trainer (sps/api.h TrainSettings).
       {"training", "batch", Kind::kInt, 1, 1e6},
       {"training", "max_epochs", Kind::kInt, 1, 1e6},
-      {"training", "patience", Kind::kInt, 0, 1e6},
+      {"training", "patience", Kind::kInt, 1, 1e6},
       {"training", "min_epochs", Kind::kInt, 0, 1e6},
       {"training", "milestones", Kind::kIntList, 1, 1e6},
       {"training", "gamma", Kind::kFloat, 0, 1, true},

@@ -2,6 +2,7 @@
 
 #include <map>
 #include <set>
+#include <utility>
 
 #include "sim/error.h"
 #include "sim/rng.h"
@@ -173,6 +174,15 @@ json training_config(const json& d) {
     t["seed"] = d.at("seed");
     for (auto it = d.begin(); it != d.end(); ++it)
       if (setting_section(it.key()) == "training") t[it.key()] = it.value();
+    // Campaign names -> the names tom::sps::from_json reads.
+    for (const auto& [ours, theirs] :
+         {std::pair<const char*, const char*>{"reg_reduction", "reduction"},
+          {"val_maps", "validation_maps"}}) {
+      if (t.contains(ours)) {
+        t[theirs] = t[ours];
+        t.erase(ours);
+      }
+    }
     return t;
   } catch (const json::exception& e) {
     throw InputError(std::string("malformed trainer job descriptor: ") + e.what());

@@ -61,9 +61,10 @@ sim::DatasetSettings dataset_settings(const nlohmann::json& descriptor);
 
 // The JSON to hand to the SPS trainer (tom::sps::from_json) for a trainer
 // descriptor: its "training" object plus arch, lr, seed and every extra axis
-// that is a [training] setting. Planner axes (e.g. rollout) are left out: they
-// shaped the datasets, not the training. Throws InputError if `descriptor` is
-// not a trainer descriptor.
+// that is a [training] setting, with the two keys whose names differ renamed
+// to the trainer's (reg_reduction -> reduction, val_maps -> validation_maps).
+// Planner axes (e.g. rollout) are left out: they shaped the datasets, not the
+// training. Throws InputError if `descriptor` is not a trainer descriptor.
 nlohmann::json training_config(const nlohmann::json& descriptor);
 
 // One-line human summary, e.g. "plan train maps=5 sims=250" or

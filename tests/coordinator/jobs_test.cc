@@ -164,18 +164,22 @@ TEST(Jobs, APlannerAxisMultipliesDatasetsAndATrainingAxisDoesNot) {
 
 TEST(Jobs, TrainingConfigMergesTrainingKeysAndTrainingAxesOnly) {
   const auto jobs = expand_jobs(campaign("min_history = [2]\nrollout = [\"random\"]\n",
-                                         "[training]\nmax_epochs = 7\nl1 = 0.0005\n"));
+                                         "[training]\nmax_epochs = 7\nl1 = 0.0005\n"
+                                         "reg_reduction = \"mean\"\nval_maps = 2\n"));
   const Job& t = jobs.back();
   EXPECT_EQ(t.descriptor.at("min_history"), 2);
   EXPECT_EQ(t.descriptor.at("rollout"), "random");
-  EXPECT_EQ(t.descriptor.at("training"), json({{"max_epochs", 7}, {"l1", 0.0005}}));
+  EXPECT_EQ(t.descriptor.at("training"),
+            json({{"max_epochs", 7}, {"l1", 0.0005}, {"reg_reduction", "mean"}, {"val_maps", 2}}));
   const json cfg = training_config(t.descriptor);
   EXPECT_EQ(cfg, json({{"arch", "nobel"},
                        {"lr", 0.001},
                        {"seed", 3},
                        {"max_epochs", 7},
                        {"l1", 0.0005},
-                       {"min_history", 2}}));
+                       {"min_history", 2},
+                       {"reduction", "mean"},
+                       {"validation_maps", 2}}));
   EXPECT_THROW(training_config(jobs.front().descriptor), sim::InputError);
 }
 
