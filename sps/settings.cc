@@ -1,6 +1,7 @@
 // TrainSettings: names, validation and JSON (torch-free).
 #include <cmath>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "sim/error.h"
@@ -52,7 +53,11 @@ DistractorRule parse_distractor_rule(const std::string& name) {
 
 void validate(const TrainSettings& s) {
   auto bad = [](const std::string& what) { throw InputError("train settings: " + what); };
-  if (!(s.lr > 0) || !std::isfinite(s.lr)) bad("lr must be > 0 (got " + std::to_string(s.lr) + ")");
+  if (!(s.lr > 0) || !std::isfinite(s.lr)) {
+    std::ostringstream got;
+    got << s.lr;
+    bad("lr must be > 0 (got " + got.str() + ")");
+  }
   if (s.batch <= 0) bad("batch must be > 0 (got " + std::to_string(s.batch) + ")");
   if (s.max_epochs <= 0) bad("max_epochs must be > 0");
   if (s.patience <= 0) bad("patience must be > 0");
