@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <sstream>
 
 namespace tom::coord {
@@ -287,12 +288,18 @@ LineChart gain_chart(const TableSet& set, const std::vector<std::string>& condit
   const std::vector<int> maps = map_counts(set);
   if (!maps.empty() && maps.back() >= 8 * maps.front()) c.log_x = true;
   for (int m : maps) c.x_ticks.push_back(m);
-  int colour = 0;
+  // seen / unseen of the same k share a colour; unseen is dashed.
+  std::map<std::string, int> colour_of;
+  auto ends_with = [](const std::string& s, const std::string& tail) {
+    return s.size() > tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
+  };
   for (const auto& cond : conditions) {
     PlotSeries s;
     s.name = cond;
-    s.color = kPalette[colour % kPaletteSize];
-    s.dashed = cond.size() > 7 && cond.compare(cond.size() - 7, 7, "-unseen") == 0;
+    s.dashed = ends_with(cond, "-unseen");
+    const std::string base = s.dashed                   ? cond.substr(0, cond.size() - 7)
+                             : ends_with(cond, "-seen") ? cond.substr(0, cond.size() - 5)
+                                                        : cond;
     for (int m : maps) {
       const Cell cell = compare_condition(set, m, cond, opt);
       if (!cell.diff) continue;
@@ -303,8 +310,9 @@ LineChart gain_chart(const TableSet& set, const std::vector<std::string>& condit
       s.points.push_back(p);
     }
     if (s.points.empty()) continue;
+    const int colour = colour_of.emplace(base, static_cast<int>(colour_of.size())).first->second;
+    s.color = kPalette[colour % kPaletteSize];
     c.series.push_back(std::move(s));
-    ++colour;
   }
   c.notes.push_back("Filled marker: p < " + tick_text(opt.alpha) + " (" +
                     (opt.paired ? "paired t-test" : "Welch t-test") +

@@ -1,0 +1,365 @@
+#include "coordinator/report.h"
+
+#include <dlfcn.h>
+#include <zlib.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "coordinator/stats.h"
+#include "sim/error.h"
+#include "sim/rng.h"
+
+namespace tom::coord {
+namespace {
+
+namespace fs = std::filesystem;
+
+double normal(tom::sim::Rng& rng) {
+  const double u1 = 1.0 - rng.uniform(), u2 = rng.uniform();
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+}
+
+// A small campaign with every condition; `extra` adds a second min_history value.
+std::vector<RunRecord> campaign(uint64_t seed, bool extra = false) {
+  tom::sim::Rng rng(seed);
+  std::vector<RunRecord> out;
+  for (const char* mh : extra ? std::vector<const char*>{"0", "3"} : std::vector<const char*>{"0"})
+    for (int maps : {5, 25, 120})
+      for (const char* arch : {"bel", "nobel"})
+        for (double lr : {0.00015, 0.0005, 0.001})
+          for (int s = 1; s <= 5; ++s) {
+            RunRecord r;
+            r.arch = arch;
+            r.lr = lr;
+            r.maps = maps;
+            r.seed = s;
+            r.job_id = std::string(arch) + "-" + std::to_string(maps) + "-" + format_double(lr) +
+                       "-s" + std::to_string(s) + "-mh" + mh;
+            r.params = {{"arch", arch},
+                        {"lr", format_double(lr)},
+                        {"maps", std::to_string(maps)},
+                        {"min_history", mh}};
+            const double base = 28 + 7 * std::log10(maps) -
+                                1.2 * std::pow(std::log(lr / 0.0005), 2) +
+                                (r.arch == "bel" ? 3.0 : 0.0);
+            auto acc = [&](double off) {
+              return std::clamp((base + off + 1.5 * normal(rng)) / 100.0, 0.0, 1.0);
+            };
+            r.val_accuracy = acc(1);
+            r.epochs_run = 12;
+            for (int e = 0; e < 12; ++e)
+              r.val_curve.push_back(std::clamp(
+                  r.val_accuracy * (1 - std::exp(-0.4 * (e + 1))) + 0.005 * normal(rng), 0.0, 1.0));
+            r.accuracy["global"] = acc(0);
+            r.accuracy["hidden"] = acc(-5);
+            for (int k = 1; k <= 3; ++k)
+              for (const char* seen : {"seen", "unseen"}) {
+                r.accuracy["neglected-" + std::to_string(k) + "-" + seen] = acc(-k);
+                r.accuracy["aligned-" + std::to_string(k) + "-" + seen] = acc(-2 * k);
+              }
+            for (int sims : {250, 150, 50, 25})
+              r.accuracy["agent-" + std::to_string(sims)] = acc(-30.0 / std::sqrt(sims));
+            for (const auto& [c, v] : r.accuracy) r.samples[c] = 900 + rng.range(0, 200);
+            r.extras["next_action_accuracy"] = acc(-10);
+            out.push_back(r);
+          }
+  return out;
+}
+
+// Named, so GCC 12 does not warn about a braced temporary's std::set (a false positive).
+const ReportOptions kDefaults;
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::path(TOM_BINARY_DIR) / "test_output" / name;
+  fs::remove_all(dir);
+  return dir;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Splits a CSV without quoted fields (what the synthetic campaign produces).
+std::vector<std::vector<std::string>> simple_csv(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::string cell;
+    std::istringstream ls(line);
+    while (std::getline(ls, cell, ',')) f.push_back(cell);
+    if (!line.empty() && line.back() == ',') f.push_back("");
+    rows.push_back(f);
+  }
+  return rows;
+}
+
+TEST(Report, WritesEveryFileAndReturnsTheMarkdown) {
+  const fs::path dir = fresh_dir("all_files");
+  const ReportResult res = write_report(campaign(1), kDefaults, dir.string());
+  for (const char* f : {"results.csv", "tables.md", "tables.csv", "tables.tex", "index.html",
+                        "accuracy_global.svg", "accuracy_hidden.svg", "gain_main.svg",
+                        "gain_neglected.svg", "gain_aligned.svg", "learning_curves.svg"}) {
+    EXPECT_TRUE(fs::is_regular_file(dir / f)) << f;
+    EXPECT_GT(fs::file_size(dir / f), 200u) << f;
+    EXPECT_NE(std::find(res.files.begin(), res.files.end(), f), res.files.end()) << f;
+  }
+  EXPECT_EQ(res.files.back(), "index.html");
+  EXPECT_EQ(slurp(dir / "tables.md"), res.markdown);
+  for (const char* t : {"Table 1.", "Table 2.", "Table 3.", "Table 4.", "Table 5."})
+    EXPECT_NE(res.markdown.find(t), std::string::npos) << t;
+}
+
+TEST(Report, IndexHtmlIsSelfContained) {
+  const fs::path dir = fresh_dir("self_contained");
+  write_report(campaign(2), kDefaults, dir.string());
+  std::string html = slurp(dir / "index.html");
+  EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("<link"), std::string::npos);
+  EXPECT_EQ(html.find(" src="), std::string::npos);
+  // The only URL is the SVG namespace name, which is never fetched.
+  for (size_t at = html.find("xmlns=\"http://www.w3.org/2000/svg\""); at != std::string::npos;
+       at = html.find("xmlns=\"http://www.w3.org/2000/svg\""))
+    html.erase(at, 34);
+  EXPECT_EQ(html.find("http"), std::string::npos);
+  size_t svgs = 0;
+  for (size_t at = html.find("<svg "); at != std::string::npos; at = html.find("<svg ", at + 1))
+    ++svgs;
+  EXPECT_EQ(svgs, 6u);  // 2 accuracy, 3 gain, 1 learning-curve plots, inline
+}
+
+// The traceability check: rebuild Table 1 from results.csv alone, with its own
+// parsing and learning-rate choice, and compare with tables.csv and tables.md.
+TEST(Report, GlobalTableCanBeRecomputedFromResultsCsv) {
+  const fs::path dir = fresh_dir("recompute");
+  const ReportResult res = write_report(campaign(3), kDefaults, dir.string());
+  const auto rows = simple_csv(slurp(dir / "results.csv"));
+  ASSERT_GT(rows.size(), 1u);
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < rows[0].size(); ++i) col[rows[0][i]] = i;
+  // (maps, arch) -> lr -> [(val, global accuracy %)]
+  std::map<std::pair<int, std::string>, std::map<double, std::vector<std::pair<double, double>>>>
+      runs;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    runs[{std::stoi(r[col.at("maps")]), r[col.at("arch")]}][std::stod(r[col.at("lr")])].push_back(
+        {std::stod(r[col.at("val_accuracy")]), 100 * std::stod(r[col.at("accuracy:global")])});
+  }
+  auto best = [&](int maps, const std::string& arch, double& lr_out) {
+    double best_mean = -1;
+    std::vector<double> acc;
+    for (const auto& [lr, v] : runs.at({maps, arch})) {
+      double m = 0;
+      for (const auto& x : v) m += x.first / static_cast<double>(v.size());
+      if (m > best_mean + 1e-12) {
+        best_mean = m;
+        lr_out = lr;
+        acc.clear();
+        for (const auto& x : v) acc.push_back(x.second);
+      }
+    }
+    return acc;
+  };
+  const auto table = simple_csv(slurp(dir / "tables.csv"));
+  std::map<std::string, size_t> tc;
+  for (size_t i = 0; i < table[0].size(); ++i) tc[table[0][i]] = i;
+  int checked = 0;
+  for (size_t i = 1; i < table.size(); ++i) {
+    const auto& t = table[i];
+    if (t[tc.at("table")] != "global") continue;
+    const int maps = std::stoi(t[tc.at("maps")]);
+    double lr_bel = 0, lr_nobel = 0;
+    const std::vector<double> bel = best(maps, "bel", lr_bel);
+    const std::vector<double> nobel = best(maps, "nobel", lr_nobel);
+    double mb = 0, mn = 0, vb = 0;
+    for (double x : bel) mb += x / static_cast<double>(bel.size());
+    for (double x : nobel) mn += x / static_cast<double>(nobel.size());
+    for (double x : bel) vb += (x - mb) * (x - mb) / static_cast<double>(bel.size() - 1);
+    EXPECT_EQ(std::stod(t[tc.at("bel_lr")]), lr_bel);
+    EXPECT_EQ(std::stod(t[tc.at("nobel_lr")]), lr_nobel);
+    EXPECT_EQ(std::stoi(t[tc.at("bel_n")]), 5);
+    EXPECT_NEAR(std::stod(t[tc.at("bel_mean")]), mb, 1e-9);
+    EXPECT_NEAR(std::stod(t[tc.at("nobel_mean")]), mn, 1e-9);
+    EXPECT_NEAR(std::stod(t[tc.at("bel_var")]), vb, 1e-9);
+    EXPECT_NEAR(std::stod(t[tc.at("diff")]), mb - mn, 1e-9);
+    EXPECT_NEAR(std::stod(t[tc.at("p")]), *welch_t_test(bel, nobel).p, 1e-12);
+    char text[32];
+    std::snprintf(text, sizeof text, "%.2f", mb);
+    EXPECT_NE(res.markdown.find(text), std::string::npos) << text;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
+}
+
+TEST(Report, ExtraAxesGiveNumberedPlotsAndLabelledSections) {
+  const fs::path dir = fresh_dir("two_sets");
+  const ReportResult res = write_report(campaign(4, true), kDefaults, dir.string());
+  EXPECT_TRUE(fs::is_regular_file(dir / "accuracy_global-1.svg"));
+  EXPECT_TRUE(fs::is_regular_file(dir / "gain_aligned-2.svg"));
+  EXPECT_NE(res.markdown.find("## Results for min_history=3"), std::string::npos);
+  EXPECT_NE(slurp(dir / "index.html").find("Figures for min_history=0"), std::string::npos);
+}
+
+TEST(Report, NamedRunsGiveTheLearningCurvesAndUnknownOnesAreRefused) {
+  const auto recs = campaign(5);
+  ReportOptions opt;
+  opt.curve_jobs = {recs[3].job_id, recs[40].job_id};
+  const fs::path dir = fresh_dir("curves");
+  write_report(recs, opt, dir.string());
+  const std::string svg = slurp(dir / "learning_curves.svg");
+  EXPECT_NE(svg.find(recs[3].arch + " lr " + format_double(recs[3].lr) + " seed " +
+                     std::to_string(recs[3].seed)),
+            std::string::npos);
+  opt.curve_jobs = {"no-such-job"};
+  EXPECT_THROW(write_report(recs, opt, dir.string()), tom::sim::InputError);
+}
+
+TEST(Report, RunReportPrintsTheTablesAndWhereTheReportIs) {
+  const fs::path dir = fresh_dir("run_report");
+  std::ostringstream out;
+  EXPECT_EQ(run_report(campaign(6), dir.string(), kDefaults, out), 0);
+  EXPECT_NE(out.str().find("### Table 1. Global target accuracy (%)"), std::string::npos);
+  EXPECT_NE(out.str().find("Report: " + (dir / "index.html").string()), std::string::npos);
+  EXPECT_THROW(run_report({}, dir.string(), kDefaults, out), tom::sim::InputError);
+}
+
+// --- headless browser ---------------------------------------------------------------
+
+// Decodes an 8-bit RGB/RGBA non-interlaced PNG (what Chromium writes) with zlib loaded at
+// run time, and returns the share of pixels that differ from the top-left one; -1 on
+// a decoding problem (with `why` set).
+double share_off_background(const std::string& png, std::string& why) {
+  auto be32 = [&](size_t at) {
+    return (static_cast<uint32_t>(static_cast<unsigned char>(png[at])) << 24) |
+           (static_cast<uint32_t>(static_cast<unsigned char>(png[at + 1])) << 16) |
+           (static_cast<uint32_t>(static_cast<unsigned char>(png[at + 2])) << 8) |
+           static_cast<uint32_t>(static_cast<unsigned char>(png[at + 3]));
+  };
+  if (png.size() < 33 || png.compare(1, 3, "PNG") != 0) return why = "not a PNG", -1;
+  const uint32_t w = be32(16), h = be32(20);
+  const int depth = png[24], type = png[25], interlace = png[28];
+  const int bpp = type == 6 ? 4 : type == 2 ? 3 : 0;
+  if (depth != 8 || bpp == 0 || interlace != 0) return why = "unexpected PNG format", -1;
+  std::string idat;
+  for (size_t at = 8; at + 8 <= png.size();) {
+    const uint32_t len = be32(at);
+    if (png.compare(at + 4, 4, "IDAT") == 0) idat += png.substr(at + 8, len);
+    at += 12 + len;
+  }
+  void* lib = dlopen("libz.so.1", RTLD_NOW);
+  if (!lib) return why = "libz.so.1 not found", -1;
+  using Uncompress = int (*)(Bytef*, uLongf*, const Bytef*, uLong);
+  auto uncompress_fn = reinterpret_cast<Uncompress>(dlsym(lib, "uncompress"));
+  const size_t stride = static_cast<size_t>(w) * bpp;
+  std::vector<unsigned char> raw((stride + 1) * h);
+  uLongf raw_len = raw.size();
+  const int rc = uncompress_fn
+                     ? uncompress_fn(raw.data(), &raw_len,
+                                     reinterpret_cast<const Bytef*>(idat.data()), idat.size())
+                     : -1;
+  dlclose(lib);
+  if (rc != Z_OK || raw_len != raw.size()) return why = "inflate failed", -1;
+  std::vector<unsigned char> img(stride * h), prev(stride, 0);
+  for (uint32_t y = 0; y < h; ++y) {
+    const unsigned char filter = raw[y * (stride + 1)];
+    const unsigned char* in = &raw[y * (stride + 1) + 1];
+    unsigned char* row = &img[y * stride];
+    for (size_t x = 0; x < stride; ++x) {
+      const int a = x >= static_cast<size_t>(bpp) ? row[x - bpp] : 0;
+      const int b = prev[x];
+      const int c = x >= static_cast<size_t>(bpp) ? prev[x - bpp] : 0;
+      int pred = 0;
+      switch (filter) {
+        case 0:
+          pred = 0;
+          break;
+        case 1:
+          pred = a;
+          break;
+        case 2:
+          pred = b;
+          break;
+        case 3:
+          pred = (a + b) / 2;
+          break;
+        case 4: {
+          const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+          pred = pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
+          break;
+        }
+        default:
+          return why = "bad PNG filter", -1;
+      }
+      row[x] = static_cast<unsigned char>(in[x] + pred);
+    }
+    std::copy(row, row + stride, prev.begin());
+  }
+  size_t off = 0;
+  for (size_t i = 0; i < static_cast<size_t>(w) * h; ++i)
+    if (!std::equal(img.begin() + i * bpp, img.begin() + (i + 1) * bpp, img.begin())) ++off;
+  return static_cast<double>(off) / (static_cast<double>(w) * h);
+}
+
+int run_chromium(const std::string& args, const fs::path& stdout_file) {
+  const fs::path profile = stdout_file.parent_path() / "chromium-profile";
+  fs::remove_all(profile);
+  const std::string cmd =
+      "timeout 120 /usr/bin/chromium --headless --no-sandbox --disable-gpu --disable-quic "
+      "--no-first-run --disable-background-networking --disable-component-update --disable-sync "
+      "--user-data-dir=" +
+      profile.string() + " " + args + " > " + stdout_file.string() + " 2> " + stdout_file.string() +
+      ".stderr";
+  return std::system(cmd.c_str());
+}
+
+TEST(Report, IndexHtmlRendersInHeadlessChromium) {
+  if (!fs::exists("/usr/bin/chromium"))
+    GTEST_SKIP() << "/usr/bin/chromium is not installed (Debian package chromium): the "
+                    "browser rendering check is skipped";
+  const fs::path dir = fs::absolute(fresh_dir("chromium"));
+  const auto recs = campaign(7);
+  write_report(recs, kDefaults, dir.string());
+  const auto sets = build_tables(recs);
+  const Cell& cell = sets[0].tables[0].rows[1].cell;  // Table 1, 25 maps
+  const std::string url = "file://" + (dir / "index.html").string();
+
+  ASSERT_EQ(run_chromium("--dump-dom " + url, dir / "dom.html"), 0)
+      << slurp(dir.string() + "/dom.html.stderr");
+  const std::string dom = slurp(dir / "dom.html");
+  EXPECT_NE(dom.find("Table 1. Global target accuracy (%)"), std::string::npos);
+  EXPECT_NE(dom.find("Table 5. Different test agents"), std::string::npos);
+  EXPECT_NE(dom.find("<td>" + format_percent(cell.bel.mean) + "</td>"), std::string::npos);
+  EXPECT_NE(dom.find("<td>" + format_p(cell.test) + (cell.significant ? " *" : "") + "</td>"),
+            std::string::npos);
+  EXPECT_NE(dom.find("<svg"), std::string::npos);
+
+  const fs::path shot = dir / "screenshot.png";
+  ASSERT_EQ(run_chromium("--window-size=1200,1600 --screenshot=" + shot.string() + " " + url,
+                         dir / "shot.log"),
+            0)
+      << slurp(dir.string() + "/shot.log.stderr");
+  const std::string png = slurp(shot);
+  ASSERT_GT(png.size(), 1000u);
+  std::string why;
+  const double share = share_off_background(png, why);
+  ASSERT_GE(share, 0.0) << why;
+  // Text, table rules and plot lines: far more than a blank page, far less than a flood.
+  EXPECT_GT(share, 0.02);
+  EXPECT_LT(share, 0.9);
+}
+
+}  // namespace
+}  // namespace tom::coord
