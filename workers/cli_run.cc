@@ -1,0 +1,350 @@
+// tomsweep run / coordinator / worker / monitor: the orchestrator's commands.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "coordinator/campaign.h"
+#include "coordinator/ledger.h"
+#include "coordinator/report.h"
+#include "coordinator/results.h"
+#include "sim/error.h"
+#include "workers/cli.h"
+#include "workers/coordinator_node.h"
+#include "workers/dds.h"
+#include "workers/worker_node.h"
+
+namespace tom::workers {
+
+namespace fs = std::filesystem;
+using sim::InputError;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void on_signal(int) {
+  g_stop = true;
+}
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+// "local" = the loopback configuration built in; "" = CYCLONEDDS_URI or
+// Cyclone's default; anything else = a Cyclone XML file.
+std::string dds_config(const std::string& choice) {
+  if (choice.empty()) return {};
+  if (choice == "local") return dds::local_config();
+  if (!fs::exists(choice)) throw InputError("--dds-config: no such file '" + choice + "'");
+  return dds::config_file(choice);
+}
+
+void check_domain(long domain) {
+  if (domain < 0 || domain > 232)
+    throw InputError("--domain must be in 0..232 (got " + std::to_string(domain) + ")");
+}
+
+std::vector<coord::RunRecord> run_records(const coord::Ledger& ledger) {
+  std::vector<coord::RunRecord> out;
+  for (const auto& r : ledger.results(coord::JobKind::kTrain))
+    out.push_back(coord::record_from_json(r.job, r.descriptor, r.payload.at("train"),
+                                          r.payload.at("metrics")));
+  return out;
+}
+
+std::string format_duration(double s) {
+  char buf[64];
+  if (s < 0) return "?";
+  if (s < 90)
+    std::snprintf(buf, sizeof buf, "%.0fs", s);
+  else if (s < 5400)
+    std::snprintf(buf, sizeof buf, "%.0fm%02.0fs", std::floor(s / 60), std::fmod(s, 60));
+  else
+    std::snprintf(buf, sizeof buf, "%.0fh%02.0fm", std::floor(s / 3600), std::fmod(s / 60, 60));
+  return buf;
+}
+
+// One progress line from the ledger counts: done/running/pending and an ETA
+// from the rate of finished jobs so far.
+class ProgressLine {
+ public:
+  explicit ProgressLine(bool tty) : tty_(tty), start_(std::chrono::steady_clock::now()) {}
+  void update(const coord::LedgerCounts& c) {
+    const auto now = std::chrono::steady_clock::now();
+    const double el = std::chrono::duration<double>(now - start_).count();
+    const int done = c.by_state.at(coord::JobState::kDone),
+              failed = c.by_state.at(coord::JobState::kFailed);
+    const int running =
+        c.by_state.at(coord::JobState::kRunning) + c.by_state.at(coord::JobState::kAssigned);
+    const int pending = c.by_state.at(coord::JobState::kPending);
+    if (first_done_ < 0) first_done_ = done;
+    const int new_done = done - first_done_;
+    const double eta = new_done > 0 ? el / new_done * (c.total - done - failed) : -1;
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "jobs %d/%d done, %d running, %d pending, %d failed | %s elapsed, eta %s", done,
+                  c.total, running, pending, failed, format_duration(el).c_str(),
+                  format_duration(eta).c_str());
+    if (tty_) {
+      std::fprintf(stderr, "\r%-110s", line);
+    } else if (now - last_ >= std::chrono::seconds(10) || done + failed == c.total) {
+      std::fprintf(stderr, "%s\n", line);
+      last_ = now;
+    }
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (tty_) std::fputc('\n', stderr);
+  }
+
+ private:
+  bool tty_;
+  std::chrono::steady_clock::time_point start_, last_{};
+  int first_done_ = -1;
+};
+
+struct RunOptions {
+  std::string campaign;
+  int workers = 0;
+  std::string db;
+  std::string out;
+  long domain = 0;
+  double lease = 30;
+  int max_attempts = 3;
+  bool no_report = false;
+};
+
+pid_t spawn_worker(const std::vector<std::string>& args) {
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv("/proc/self/exe", argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int run_campaign(const RunOptions& o) {
+  check_domain(o.domain);
+  const coord::Campaign campaign =
+      coord::load_campaign(o.campaign);  // bad file: exit 2 before anything
+  const std::string out = o.out.empty() ? "runs/" + campaign.name : o.out;
+  fs::create_directories(out);
+  const std::string db = o.db.empty() ? out + "/ledger.sqlite" : o.db;
+  if (o.workers < 0)
+    throw InputError("--workers must be >= 0 (got " + std::to_string(o.workers) + ")");
+  const int nworkers = o.workers > 0
+                           ? o.workers
+                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  install_signal_handlers();
+
+  // The ledger decides the campaign id; open it once here to learn it (and to
+  // refuse a changed spec before any process starts).
+  std::string campaign_id;
+  {
+    auto ledger = coord::Ledger::open(db, campaign.canonical());
+    campaign_id = campaign_id_of(*ledger);
+  }
+  std::fprintf(
+      stderr,
+      "tomsweep run: campaign '%s' (%s), %d worker(s), DDS domain %ld on loopback, ledger %s\n",
+      campaign.name.c_str(), campaign_id.c_str(), nworkers, o.domain, db.c_str());
+
+  std::vector<pid_t> children;
+  for (int i = 0; i < nworkers; ++i) {
+    children.push_back(
+        spawn_worker({"tomsweep", "worker", "--domain", std::to_string(o.domain), "--dds-config",
+                      "local", "--slots", "1", "--campaign", campaign_id, "--cache", out + "/cache",
+                      "--log-file", out + "/worker-" + std::to_string(i) + ".log"}));
+  }
+  ProgressLine progress(isatty(STDERR_FILENO) != 0);
+  CoordinatorOptions co;
+  co.campaign_path = o.campaign;
+  co.db = db;
+  co.domain = static_cast<uint32_t>(o.domain);
+  co.dds_config = dds::local_config();
+  co.lease_s = o.lease;
+  co.max_attempts = o.max_attempts;
+  std::atomic<bool> stop{false};
+  co.on_tick = [&](const coord::LedgerCounts& c) {
+    progress.update(c);
+    if (g_stop) stop = true;
+    // Every local worker gone: nothing can finish.
+    int alive = 0;
+    for (pid_t& p : children) {
+      if (p <= 0) continue;
+      int status = 0;
+      if (waitpid(p, &status, WNOHANG) == p) {
+        spdlog::warn("run: worker process {} exited (status {})", p, status);
+        p = -1;
+      } else {
+        ++alive;
+      }
+    }
+    if (alive == 0) {
+      spdlog::error("run: every worker process has exited; stopping");
+      stop = true;
+    }
+  };
+  CampaignOutcome outcome = CampaignOutcome::kStopped;
+  std::string failure;
+  try {
+    outcome = run_coordinator(co, stop);
+  } catch (const std::exception& e) {
+    failure = e.what();
+  }
+  progress.finish();
+  for (pid_t p : children)
+    if (p > 0) kill(p, SIGTERM);
+  for (pid_t p : children) {
+    if (p <= 0) continue;
+    for (int i = 0; i < 100; ++i) {
+      if (waitpid(p, nullptr, WNOHANG) == p) {
+        p = -1;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (p > 0) {
+      kill(p, SIGKILL);
+      waitpid(p, nullptr, 0);
+    }
+  }
+  if (!failure.empty()) throw std::runtime_error(failure);
+
+  auto ledger = coord::Ledger::open_existing(db);
+  const coord::LedgerCounts c = ledger->counts();
+  std::fprintf(
+      stderr,
+      "tomsweep run: %s: %d/%d jobs done, %d failed, %d duplicate result(s) dropped, %d rejected\n",
+      outcome == CampaignOutcome::kDone     ? "campaign complete"
+      : outcome == CampaignOutcome::kFailed ? "campaign ended with failures"
+                                            : "stopped",
+      c.by_state.at(coord::JobState::kDone), c.total, c.by_state.at(coord::JobState::kFailed),
+      c.duplicates, c.rejected);
+  const auto records = run_records(*ledger);
+  if (!o.no_report && !records.empty()) {
+    coord::ReportOptions ro;
+    ro.title = "tomsweep report: " + campaign.name;
+    ro.tables.paired = campaign.paired;
+    ro.tables.alpha = campaign.alpha;
+    coord::run_report(records, out + "/report", ro);
+  }
+  return outcome == CampaignOutcome::kDone ? 0 : 1;
+}
+
+}  // namespace
+
+void add_run_commands(CLI::App& app) {
+  auto ro = std::make_shared<RunOptions>();
+  CLI::App* run =
+      app.add_subcommand("run", "Run a campaign: coordinator + local workers over DDS on loopback");
+  run->add_option("campaign", ro->campaign, "Campaign file (TOML)")->required();
+  run->add_option("--workers", ro->workers,
+                  "Local worker processes, one slot each (0 = one per core)");
+  run->add_option("--db", ro->db, "Ledger file (default OUT/ledger.sqlite)");
+  run->add_option("--out", ro->out, "Output folder (default runs/<campaign name>)");
+  run->add_option("--domain", ro->domain, "DDS domain id")->capture_default_str();
+  run->add_option("--lease", ro->lease, "Seconds without progress before a job is re-assigned")
+      ->capture_default_str();
+  run->add_option("--max-attempts", ro->max_attempts, "Failed attempts before a job fails for good")
+      ->capture_default_str();
+  run->add_flag("--no-report", ro->no_report, "Do not write the report folder");
+  run->callback([ro] {
+    const int rc = run_campaign(*ro);
+    if (rc != 0) throw std::runtime_error("the campaign did not complete");
+  });
+
+  struct CoordCli {
+    std::string campaign, db, config;
+    long domain = 0;
+    double lease = 30;
+    int max_attempts = 3;
+  };
+  auto cc = std::make_shared<CoordCli>();
+  CLI::App* coord_cmd =
+      app.add_subcommand("coordinator", "Run the coordinator of a campaign (one DDS domain)");
+  coord_cmd->add_option("campaign", cc->campaign, "Campaign file (TOML)")->required();
+  coord_cmd->add_option("--db", cc->db, "Ledger file")->required();
+  coord_cmd->add_option("--domain", cc->domain, "DDS domain id")->capture_default_str();
+  coord_cmd->add_option("--dds-config", cc->config,
+                        "'local' (loopback), a Cyclone XML file, or empty for CYCLONEDDS_URI");
+  coord_cmd->add_option("--lease", cc->lease, "Lease in seconds")->capture_default_str();
+  coord_cmd->add_option("--max-attempts", cc->max_attempts, "Failed attempts before a job fails")
+      ->capture_default_str();
+  coord_cmd->callback([cc] {
+    check_domain(cc->domain);
+    install_signal_handlers();
+    CoordinatorOptions co;
+    co.campaign_path = cc->campaign;
+    co.db = cc->db;
+    co.domain = static_cast<uint32_t>(cc->domain);
+    co.dds_config = dds_config(cc->config);
+    co.lease_s = cc->lease;
+    co.max_attempts = cc->max_attempts;
+    ProgressLine progress(isatty(STDERR_FILENO) != 0);
+    co.on_tick = [&](const coord::LedgerCounts& c) { progress.update(c); };
+    const CampaignOutcome out = run_coordinator(co, g_stop);
+    progress.finish();
+    if (out != CampaignOutcome::kDone) throw std::runtime_error("the campaign did not complete");
+  });
+
+  struct WorkerCli {
+    std::vector<std::string> roles{"plan", "train"};
+    WorkerOptions o;
+    long domain = 0;
+    std::string config, log_file;
+  };
+  auto wc = std::make_shared<WorkerCli>();
+  CLI::App* worker =
+      app.add_subcommand("worker", "Run a worker that takes planner and trainer jobs from DDS");
+  worker->add_option("--roles", wc->roles, "Job kinds to take: plan, train")->delimiter(',');
+  worker->add_option("--slots", wc->o.slots, "Concurrent jobs (0 = one per core)")
+      ->capture_default_str();
+  worker->add_option("--domain", wc->domain, "DDS domain id")->capture_default_str();
+  worker->add_option("--dds-config", wc->config,
+                     "'local' (loopback), a Cyclone XML file, or empty for CYCLONEDDS_URI");
+  worker->add_option("--cache", wc->o.cache_dir, "Cache folder: datasets, checkpoints, outbox");
+  worker->add_option("--campaign", wc->o.campaign, "Serve only this campaign id");
+  worker->add_option("--id", wc->o.id, "Worker id (default host:pid)");
+  worker->add_option("--log-file", wc->log_file, "Append the log to this file instead of stderr");
+  worker->callback([wc] {
+    check_domain(wc->domain);
+    wc->o.plan = wc->o.train = false;
+    for (const auto& r : wc->roles) {
+      if (r == "plan")
+        wc->o.plan = true;
+      else if (r == "train")
+        wc->o.train = true;
+      else
+        throw InputError("--roles: unknown role '" + r + "' (valid: plan, train)");
+    }
+    if (!wc->log_file.empty()) {
+      std::FILE* f = std::freopen(wc->log_file.c_str(), "a", stderr);
+      if (!f) throw InputError("--log-file: cannot write '" + wc->log_file + "'");
+    }
+    wc->o.domain = static_cast<uint32_t>(wc->domain);
+    wc->o.dds_config = dds_config(wc->config);
+    install_signal_handlers();
+    run_worker(wc->o, g_stop);
+  });
+}
+
+}  // namespace tom::workers

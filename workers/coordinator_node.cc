@@ -1,0 +1,422 @@
+#include "workers/coordinator_node.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "coordinator/campaign.h"
+#include "coordinator/jobs.h"
+#include "sim/error.h"
+#include "workers/dataset_cache.h"
+#include "workers/dds.h"
+
+namespace tom::workers {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+std::string campaign_id_of(const coord::Ledger& ledger) {
+  return ledger.spec_hash();
+}
+
+namespace {
+
+dds::JobKind to_dds(coord::JobKind k) {
+  return k == coord::JobKind::kPlan ? dds::JobKind::kPlanner : dds::JobKind::kTrainer;
+}
+
+dds::JobState to_dds(coord::JobState s) {
+  switch (s) {
+    case coord::JobState::kPending:
+      return dds::JobState::kPending;
+    case coord::JobState::kAssigned:
+      return dds::JobState::kAssigned;
+    case coord::JobState::kRunning:
+      return dds::JobState::kRunning;
+    case coord::JobState::kDone:
+      return dds::JobState::kDone;
+    case coord::JobState::kFailed:
+      return dds::JobState::kFailed;
+  }
+  return dds::JobState::kPending;
+}
+
+struct WorkerInfo {
+  std::set<dds::JobKind> roles;
+  uint32_t slots = 0;
+  std::string campaign;
+  std::string host;
+};
+
+class CoordinatorNode {
+ public:
+  CoordinatorNode(const CoordinatorOptions& o, const std::atomic<bool>& stop)
+      : o_(o),
+        stop_(stop),
+        campaign_(coord::load_campaign(o.campaign_path)),
+        ledger_(coord::Ledger::open(o.db, campaign_.canonical())),
+        id_(campaign_id_of(*ledger_)),
+        participant_(o.domain, o.dds_config),
+        t_campaign_(participant_),
+        t_job_(participant_),
+        t_worker_(participant_),
+        t_progress_(participant_),
+        t_result_(participant_),
+        t_dataset_(participant_),
+        w_campaign_(participant_, t_campaign_, dds::qos::campaign()),
+        w_job_(participant_, t_job_, dds::qos::job()),
+        w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        r_worker_(participant_, t_worker_, dds::qos::worker_reader()),
+        r_progress_(participant_, t_progress_, dds::qos::progress()),
+        r_result_(participant_, t_result_, dds::qos::result()),
+        r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        waitset_(participant_) {
+    if (o.lease_s <= 0) throw sim::InputError("--lease must be > 0 seconds");
+    if (o.max_attempts < 0) throw sim::InputError("--max-attempts must be >= 0");
+    const int inserted = ledger_->insert_jobs(coord::expand_jobs(campaign_));
+    char host[256] = {};
+    gethostname(host, sizeof host - 1);
+    coordinator_name_ = std::string(host) + ":" + std::to_string(getpid());
+    if (ledger_->created()) {
+      spdlog::info("coordinator: new campaign '{}' ({}), {} jobs, ledger {}", campaign_.name, id_,
+                   inserted, o.db);
+    } else {
+      // Workers may still be running jobs of the previous coordinator: give
+      // them a full lease to report before anything is re-assigned.
+      const int renewed = ledger_->renew_all_leases(o.lease_s);
+      spdlog::info("coordinator: resuming campaign '{}' ({}) from {}: {} open job(s) re-leased",
+                   campaign_.name, id_, o.db, renewed);
+    }
+    waitset_.attach_data(r_worker_, 1);
+    waitset_.attach_data(r_progress_, 2);
+    waitset_.attach_data(r_result_, 3);
+    waitset_.attach_data(r_dataset_, 4);
+  }
+
+  CampaignOutcome run() {
+    for (const auto& j : ledger_->jobs()) publish(j);
+    for (const auto& d : ledger_->datasets())
+      if (d.complete) serve_dataset(d.id);
+    publish_campaign(dds::CampaignState::kRunning);
+    auto last_tick = Clock::now() - std::chrono::seconds(10);
+    CampaignOutcome outcome = CampaignOutcome::kStopped;
+    while (!stop_) {
+      waitset_.wait(std::chrono::milliseconds(200));
+      take_datasets();
+      take_workers();
+      take_progress();
+      take_results();
+      for (const auto& id : ledger_->expire_leases(o_.max_attempts)) {
+        spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
+        publish(id);
+      }
+      assign();
+      const auto now = Clock::now();
+      if (now - last_tick >= std::chrono::seconds(1)) {
+        last_tick = now;
+        const coord::LedgerCounts c = ledger_->counts();
+        publish_campaign(dds::CampaignState::kRunning, &c);
+        if (o_.on_tick) o_.on_tick(c);
+        const int open = c.by_state.at(coord::JobState::kPending) +
+                         c.by_state.at(coord::JobState::kAssigned) +
+                         c.by_state.at(coord::JobState::kRunning);
+        if (open == 0) {
+          outcome = c.by_state.at(coord::JobState::kFailed) ? CampaignOutcome::kFailed
+                                                            : CampaignOutcome::kDone;
+          break;
+        }
+        // Pending jobs that can never become ready (a dependency failed) end
+        // the campaign too.
+        if (c.by_state.at(coord::JobState::kAssigned) + c.by_state.at(coord::JobState::kRunning) ==
+                0 &&
+            ledger_->ready_jobs(1).empty() && c.by_state.at(coord::JobState::kFailed) > 0) {
+          outcome = CampaignOutcome::kFailed;
+          break;
+        }
+      }
+    }
+    const coord::LedgerCounts c = ledger_->counts();
+    publish_campaign(outcome == CampaignOutcome::kDone     ? dds::CampaignState::kDone
+                     : outcome == CampaignOutcome::kFailed ? dds::CampaignState::kFailed
+                                                           : dds::CampaignState::kStopped,
+                     &c);
+    if (o_.on_tick) o_.on_tick(c);
+    w_job_.wait_for_acks(std::chrono::seconds(2));
+    w_campaign_.wait_for_acks(std::chrono::seconds(2));
+    return outcome;
+  }
+
+  coord::Ledger& ledger() { return *ledger_; }
+
+ private:
+  void publish(const std::string& id) {
+    if (auto j = ledger_->job(id)) publish(*j);
+  }
+
+  void publish(const coord::JobRecord& j) {
+    dds::Job m;
+    m.job_id = j.id;
+    m.campaign_id = id_;
+    m.kind = to_dds(j.kind);
+    m.descriptor_json = j.descriptor.dump();
+    m.state = to_dds(j.state);
+    m.attempt = static_cast<uint32_t>(j.attempt);
+    m.worker_id = j.worker;
+    m.lease_seconds = static_cast<uint32_t>(std::ceil(o_.lease_s));
+    w_job_.write(m);
+  }
+
+  void publish_campaign(dds::CampaignState state, const coord::LedgerCounts* counts = nullptr) {
+    coord::LedgerCounts local;
+    if (!counts) {
+      local = ledger_->counts();
+      counts = &local;
+    }
+    dds::Campaign m;
+    m.campaign_id = id_;
+    m.name = campaign_.name;
+    m.spec_hash = ledger_->spec_hash();
+    m.spec_json = ledger_->spec().dump();
+    m.jobs_total = static_cast<uint32_t>(counts->total);
+    m.jobs_pending = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kPending));
+    m.jobs_assigned = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kAssigned));
+    m.jobs_running = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kRunning));
+    m.jobs_done = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kDone));
+    m.jobs_failed = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kFailed));
+    m.results_duplicate = static_cast<uint32_t>(counts->duplicates);
+    m.results_rejected = static_cast<uint32_t>(counts->rejected);
+    m.state = state;
+    m.coordinator = coordinator_name_;
+    w_campaign_.write(m);
+  }
+
+  void serve_dataset(const std::string& id) {
+    if (served_.count(id)) return;
+    const auto info = ledger_->dataset_info(id);
+    if (!info || !info->complete) return;
+    for (int i = 0; i < info->chunk_count; ++i) {
+      auto bytes = ledger_->dataset_chunk(id, i);
+      if (!bytes) return;
+      dds::Dataset c;
+      c.dataset_id = id;
+      c.chunk_index = static_cast<uint32_t>(i);
+      c.campaign_id = id_;
+      c.total_chunks = static_cast<uint32_t>(info->chunk_count);
+      c.total_bytes = static_cast<uint64_t>(info->total_size);
+      c.content_hash = info->content_hash;
+      c.chunk = std::move(*bytes);
+      w_dataset_.write(c);
+    }
+    served_.insert(id);
+  }
+
+  void take_datasets() {
+    for (auto& s : r_dataset_.take(64)) {
+      if (!s.info.valid || s.info.publication == w_dataset_.instance_handle()) continue;
+      const dds::Dataset& d = s.data;
+      if (d.campaign_id != id_) {
+        reject("rejected_chunk", d.dataset_id, "",
+               "dataset chunk of campaign '" + d.campaign_id + "'");
+        continue;
+      }
+      if (served_.count(d.dataset_id)) continue;  // already complete and served
+      const coord::ChunkOutcome out = ledger_->store_dataset_chunk(
+          d.dataset_id, d.content_hash, static_cast<int64_t>(d.total_bytes),
+          static_cast<int>(d.total_chunks), static_cast<int>(d.chunk_index), d.chunk.data(),
+          d.chunk.size());
+      if (out == coord::ChunkOutcome::kComplete) {
+        spdlog::info("coordinator: dataset {} complete ({} bytes)", d.dataset_id, d.total_bytes);
+        serve_dataset(d.dataset_id);
+      }
+    }
+  }
+
+  void take_workers() {
+    for (auto& s : r_worker_.take()) {
+      const std::string& id = s.data.worker_id;
+      if (!s.info.valid) {
+        if (s.info.instance_state != dds::InstanceState::kAlive) lost_worker(id);
+        continue;
+      }
+      if (!s.data.campaign_id.empty() && s.data.campaign_id != id_)
+        continue;  // serves another campaign
+      WorkerInfo& w = workers_[id];
+      if (w.slots == 0)
+        spdlog::info("coordinator: worker {} joined ({} slot(s))", id, s.data.total_slots);
+      w.roles = std::set<dds::JobKind>(s.data.roles.begin(), s.data.roles.end());
+      w.slots = s.data.total_slots;
+      w.campaign = s.data.campaign_id;
+      w.host = s.data.host;
+    }
+  }
+
+  void lost_worker(const std::string& id) {
+    if (!workers_.erase(id)) return;
+    const auto released = ledger_->release_worker(id, o_.max_attempts);
+    spdlog::warn("coordinator: worker {} lost its liveliness; {} job(s) return to the queue", id,
+                 released.size());
+    for (const auto& j : released) publish(j);
+  }
+
+  void take_progress() {
+    for (auto& s : r_progress_.take()) {
+      if (!s.info.valid) continue;
+      const dds::Progress& p = s.data;
+      if (p.campaign_id != id_) continue;
+      const auto j = ledger_->job(p.job_id);
+      if (!j) continue;
+      if (j->state == coord::JobState::kAssigned) {
+        if (ledger_->mark_running(p.job_id, static_cast<int>(p.attempt), p.worker_id, o_.lease_s))
+          publish(p.job_id);
+      } else if (j->state == coord::JobState::kRunning) {
+        ledger_->renew_lease(p.job_id, static_cast<int>(p.attempt), p.worker_id, o_.lease_s);
+      }
+    }
+  }
+
+  void reject(const std::string& kind, const std::string& job, const std::string& worker,
+              const std::string& why) {
+    spdlog::warn("coordinator: rejected sample (job '{}', worker '{}'): {}", job, worker, why);
+    ledger_->log_event(kind, job, worker, why);
+  }
+
+  void take_results() {
+    for (auto& s : r_result_.take()) {
+      if (!s.info.valid) continue;
+      const dds::Result& r = s.data;
+      if (r.campaign_id != id_) {
+        reject("rejected_result", r.job_id, r.worker_id,
+               "result for campaign '" + r.campaign_id + "'");
+        continue;
+      }
+      const auto job = ledger_->job(r.job_id);
+      if (!job) {
+        reject("rejected_result", r.job_id, r.worker_id, "unknown job");
+        continue;
+      }
+      if (job->state == coord::JobState::kDone || job->state == coord::JobState::kFailed) {
+        if (job->state == coord::JobState::kDone &&
+            !(job->attempt == static_cast<int>(r.attempt) && job->worker == r.worker_id))
+          ledger_->record_result(r.job_id, static_cast<int>(r.attempt), r.worker_id,
+                                 json::object());
+        publish(*job);  // tells the sender the job is settled
+        continue;
+      }
+      if (!r.ok) {
+        const coord::FailOutcome f = ledger_->fail(r.job_id, static_cast<int>(r.attempt),
+                                                   r.worker_id, r.error, o_.max_attempts);
+        if (f != coord::FailOutcome::kIgnored) {
+          spdlog::warn("coordinator: job {} attempt {} failed on {}: {}", r.job_id, r.attempt,
+                       r.worker_id, r.error);
+          publish(r.job_id);
+        }
+        continue;
+      }
+      json payload;
+      try {
+        payload = json::parse(r.payload_json);
+      } catch (const json::exception& e) {
+        reject("rejected_result", r.job_id, r.worker_id,
+               std::string("payload is not JSON: ") + e.what());
+        continue;
+      }
+      if (job->kind == coord::JobKind::kPlan) {
+        // The result counts only once the dataset itself is in the ledger;
+        // the worker re-sends both until it sees the job done.
+        const auto info = ledger_->dataset_info(r.job_id);
+        if (!info || !info->complete) continue;
+        if (!payload.is_object() || payload.value("content_hash", "") != info->content_hash) {
+          reject("rejected_result", r.job_id, r.worker_id,
+                 "planner result does not match the stored dataset");
+          continue;
+        }
+      } else if (!payload.is_object() || !payload.contains("metrics") ||
+                 !payload.contains("train")) {
+        reject("rejected_result", r.job_id, r.worker_id,
+               "trainer result lacks 'metrics' or 'train'");
+        continue;
+      }
+      const coord::RecordOutcome out =
+          ledger_->record_result(r.job_id, static_cast<int>(r.attempt), r.worker_id, payload);
+      if (out == coord::RecordOutcome::kAccepted) {
+        spdlog::info("coordinator: job {} done (attempt {}, {}, {:.1f} s)", r.job_id, r.attempt,
+                     r.worker_id, r.run_seconds);
+      } else {
+        spdlog::warn("coordinator: result of {} attempt {} from {}: {}", r.job_id, r.attempt,
+                     r.worker_id, coord::outcome_name(out));
+      }
+      publish(r.job_id);
+    }
+  }
+
+  void assign() {
+    if (workers_.empty()) return;
+    std::vector<std::string> ready = ledger_->ready_jobs();
+    if (ready.empty()) return;
+    std::map<std::string, int> busy;
+    for (const auto& j : ledger_->jobs_in_state(coord::JobState::kAssigned)) ++busy[j.worker];
+    for (const auto& j : ledger_->jobs_in_state(coord::JobState::kRunning)) ++busy[j.worker];
+    for (const std::string& job_id : ready) {
+      const auto job = ledger_->job(job_id);
+      if (!job) continue;
+      const dds::JobKind kind = to_dds(job->kind);
+      // Fill the least busy worker first, so load spreads over hosts.
+      const std::string* best = nullptr;
+      int best_free = 0;
+      for (const auto& [wid, w] : workers_) {
+        if (!w.roles.count(kind)) continue;
+        const int free = static_cast<int>(w.slots) - busy[wid];
+        if (free > best_free) {
+          best_free = free;
+          best = &wid;
+        }
+      }
+      if (!best) continue;
+      if (auto a = ledger_->assign(job_id, *best, o_.lease_s)) {
+        ++busy[*best];
+        spdlog::info("coordinator: {} -> {} (attempt {}): {}", job_id, *best, a->attempt,
+                     coord::job_summary(job->descriptor));
+        publish(job_id);
+      }
+    }
+  }
+
+  CoordinatorOptions o_;
+  const std::atomic<bool>& stop_;
+  coord::Campaign campaign_;
+  std::unique_ptr<coord::Ledger> ledger_;
+  std::string id_;
+  std::string coordinator_name_;
+  dds::Participant participant_;
+  dds::Topic<dds::Campaign> t_campaign_;
+  dds::Topic<dds::Job> t_job_;
+  dds::Topic<dds::Worker> t_worker_;
+  dds::Topic<dds::Progress> t_progress_;
+  dds::Topic<dds::Result> t_result_;
+  dds::Topic<dds::Dataset> t_dataset_;
+  dds::Writer<dds::Campaign> w_campaign_;
+  dds::Writer<dds::Job> w_job_;
+  dds::Writer<dds::Dataset> w_dataset_;
+  dds::Reader<dds::Worker> r_worker_;
+  dds::Reader<dds::Progress> r_progress_;
+  dds::Reader<dds::Result> r_result_;
+  dds::Reader<dds::Dataset> r_dataset_;
+  dds::WaitSet waitset_;
+  std::map<std::string, WorkerInfo> workers_;
+  std::set<std::string> served_;
+};
+
+}  // namespace
+
+CampaignOutcome run_coordinator(const CoordinatorOptions& options, const std::atomic<bool>& stop) {
+  CoordinatorNode node(options, stop);
+  return node.run();
+}
+
+}  // namespace tom::workers

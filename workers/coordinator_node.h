@@ -1,0 +1,38 @@
+// The coordinator process: owns the campaign's ledger, publishes the campaign
+// and its jobs on DDS, assigns ready jobs to workers with free slots, renews
+// leases from progress, re-assigns on lease expiry or lost liveliness, commits
+// results (first finished attempt wins), stores and re-serves dataset chunks,
+// and resumes from the ledger after being killed.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "coordinator/ledger.h"
+
+namespace tom::workers {
+
+struct CoordinatorOptions {
+  std::string campaign_path;  // the campaign TOML
+  std::string db;             // the ledger file
+  uint32_t domain = 0;
+  std::string dds_config;  // XML or file URI; empty = CYCLONEDDS_URI
+  double lease_s = 30.0;   // no progress for this long: the job is re-assigned
+  int max_attempts = 3;    // failed attempts before a job is failed for good
+  // Called about once a second from the coordinator's thread.
+  std::function<void(const coord::LedgerCounts&)> on_tick;
+};
+
+// What the campaign ended as.
+enum class CampaignOutcome { kDone, kFailed, kStopped };
+
+// Runs until every job is done or failed for good, or until `stop`. Throws
+// InputError for a bad campaign file or a ledger holding another spec.
+CampaignOutcome run_coordinator(const CoordinatorOptions& options, const std::atomic<bool>& stop);
+
+// The campaign id used on DDS: the ledger's spec hash.
+std::string campaign_id_of(const coord::Ledger& ledger);
+
+}  // namespace tom::workers

@@ -1,0 +1,510 @@
+#include "workers/worker_node.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "coordinator/jobs.h"
+#include "sim/dataset.h"
+#include "sim/error.h"
+#include "sim/stats.h"
+#include "sps/api.h"
+#include "workers/dataset_cache.h"
+#include "workers/dds.h"
+
+namespace tom::workers {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::string default_cache_dir() {
+  const char* home = std::getenv("HOME");
+  return std::string(home && *home ? home : "/tmp") + "/.cache/tomsweep";
+}
+
+std::string hostname() {
+  char buf[256] = {};
+  gethostname(buf, sizeof buf - 1);
+  return buf;
+}
+
+// One job running on a slot.
+struct Running {
+  dds::Job job;
+  std::atomic<bool> cancel{false};
+  std::atomic<bool> finished{false};
+  std::thread thread;
+  std::mutex mu;
+  dds::Progress progress;  // latest, re-sent as the heartbeat
+};
+
+class WorkerNode {
+ public:
+  WorkerNode(const WorkerOptions& o, const std::atomic<bool>& stop)
+      : o_(o),
+        stop_(stop),
+        id_(o.id.empty() ? hostname() + ":" + std::to_string(getpid()) : o.id),
+        cache_dir_(o.cache_dir.empty() ? default_cache_dir() : o.cache_dir),
+        datasets_(cache_dir_ + "/datasets"),
+        participant_(o.domain, o.dds_config),
+        t_job_(participant_),
+        t_worker_(participant_),
+        t_progress_(participant_),
+        t_result_(participant_),
+        t_dataset_(participant_),
+        t_campaign_(participant_),
+        w_worker_(participant_, t_worker_, dds::qos::worker()),
+        w_progress_(participant_, t_progress_, dds::qos::progress()),
+        w_result_(participant_, t_result_, dds::qos::result()),
+        w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        r_job_(participant_, t_job_, dds::qos::job()),
+        r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
+        waitset_(participant_) {
+    slots_ =
+        o.slots > 0 ? o.slots : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    fs::create_directories(cache_dir_ + "/outbox");
+    fs::create_directories(cache_dir_ + "/checkpoints");
+    fs::create_directories(cache_dir_ + "/runs");
+    waitset_.attach_data(r_job_, 1);
+    waitset_.attach_data(r_dataset_, 2);
+    waitset_.attach_data(r_campaign_, 3);
+    load_outbox();
+  }
+
+  ~WorkerNode() {
+    for (auto& [id, r] : running_) r->cancel = true;
+    for (auto& [id, r] : running_)
+      if (r->thread.joinable()) r->thread.join();
+  }
+
+  int run() {
+    spdlog::info("worker {}: {} slot(s), roles{}{}, domain {}, cache {}", id_, slots_,
+                 o_.plan ? " plan" : "", o_.train ? " train" : "", o_.domain, cache_dir_);
+    announce();
+    auto last_beat = Clock::now();
+    while (!stop_ && !campaign_over_) {
+      waitset_.wait(std::chrono::milliseconds(250));
+      take_datasets();
+      take_campaign();
+      take_jobs();
+      reap();
+      const auto now = Clock::now();
+      if (now - last_beat >= std::chrono::duration<double>(o_.heartbeat_s)) {
+        last_beat = now;
+        heartbeat();
+        resend_outbox();
+        announce();
+      }
+    }
+    for (auto& [id, r] : running_) r->cancel = true;
+    for (auto& [id, r] : running_)
+      if (r->thread.joinable()) r->thread.join();
+    reap();
+    resend_outbox();
+    // Give reliable writers a moment to deliver what they hold.
+    w_result_.wait_for_acks(std::chrono::seconds(2));
+    spdlog::info("worker {}: stopped", id_);
+    return 0;
+  }
+
+ private:
+  bool accepts(dds::JobKind k) const {
+    return (k == dds::JobKind::kPlanner && o_.plan) || (k == dds::JobKind::kTrainer && o_.train);
+  }
+
+  void announce() {
+    dds::Worker w;
+    w.worker_id = id_;
+    w.host = hostname();
+    w.pid = getpid();
+    if (o_.plan) w.roles.push_back(dds::JobKind::kPlanner);
+    if (o_.train) w.roles.push_back(dds::JobKind::kTrainer);
+    w.total_slots = static_cast<uint32_t>(slots_);
+    w.free_slots = static_cast<uint32_t>(std::max(0, slots_ - static_cast<int>(running_.size())));
+    w.campaign_id = o_.campaign;
+    w.domain_id = o_.domain;
+    for (const auto& [id, r] : running_) w.running_job_ids.push_back(id);
+    w.version = "0.1.0";
+    w_worker_.write(w);
+  }
+
+  void take_campaign() {
+    for (auto& s : r_campaign_.take()) {
+      if (!s.info.valid) continue;
+      if (!o_.campaign.empty() && s.data.campaign_id != o_.campaign) continue;
+      if (o_.exit_when_campaign_ends && s.data.state != dds::CampaignState::kRunning &&
+          outbox_.empty() && running_.empty())
+        campaign_over_ = true;
+    }
+  }
+
+  void take_datasets() {
+    for (auto& s : r_dataset_.take(64)) {
+      if (!s.info.valid) continue;
+      const dds::Dataset& d = s.data;
+      if (!o_.campaign.empty() && d.campaign_id != o_.campaign) continue;
+      if (datasets_.add_chunk(d.dataset_id, d.content_hash, d.total_bytes, d.total_chunks,
+                              d.chunk_index, d.chunk))
+        spdlog::info("worker {}: dataset {} received ({} bytes)", id_, d.dataset_id, d.total_bytes);
+    }
+  }
+
+  void take_jobs() {
+    for (auto& s : r_job_.take()) {
+      if (!s.info.valid) continue;
+      const dds::Job& j = s.data;
+      if (!o_.campaign.empty() && j.campaign_id != o_.campaign) continue;
+      // The coordinator's word on a job this worker finished: committed.
+      if (j.state == dds::JobState::kDone || j.state == dds::JobState::kFailed)
+        acknowledge(j.job_id);
+      auto it = running_.find(j.job_id);
+      if (it != running_.end() &&
+          (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
+           j.state == dds::JobState::kDone || j.state == dds::JobState::kFailed ||
+           j.state == dds::JobState::kPending)) {
+        // Re-assigned elsewhere or finished by another attempt: stop ours.
+        if (!it->second->cancel)
+          spdlog::info("worker {}: job {} taken back, cancelling", id_, j.job_id);
+        it->second->cancel = true;
+      }
+      if (j.worker_id != id_ || j.state != dds::JobState::kAssigned || !accepts(j.kind)) continue;
+      if (running_.count(j.job_id) || in_outbox(j.job_id, j.attempt)) continue;
+      if (static_cast<int>(running_.size()) >= slots_) continue;  // the lease will hand it on
+      start(j);
+    }
+  }
+
+  void start(const dds::Job& j) {
+    auto r = std::make_unique<Running>();
+    r->job = j;
+    r->progress.job_id = j.job_id;
+    r->progress.attempt = j.attempt;
+    r->progress.worker_id = id_;
+    r->progress.campaign_id = j.campaign_id;
+    r->progress.loss = std::nan("");
+    r->progress.accuracy = std::nan("");
+    r->progress.message = "starting";
+    Running* raw = r.get();
+    w_progress_.write(raw->progress);
+    spdlog::info("worker {}: starting {} attempt {}", id_, j.job_id, j.attempt);
+    raw->thread = std::thread([this, raw] { execute(*raw); });
+    running_[j.job_id] = std::move(r);
+    announce();
+  }
+
+  void send_progress(Running& r, const std::function<void(dds::Progress&)>& edit) {
+    dds::Progress p;
+    {
+      std::lock_guard<std::mutex> lock(r.mu);
+      edit(r.progress);
+      p = r.progress;
+    }
+    w_progress_.write(p);
+  }
+
+  void heartbeat() {
+    for (auto& [id, r] : running_) {
+      if (r->finished) continue;
+      dds::Progress p;
+      {
+        std::lock_guard<std::mutex> lock(r->mu);
+        p = r->progress;
+      }
+      w_progress_.write(p);
+    }
+  }
+
+  // The job's body, on its own thread. Never throws: errors become a failed result.
+  void execute(Running& r) {
+    dds::Result res;
+    res.job_id = r.job.job_id;
+    res.attempt = r.job.attempt;
+    res.worker_id = id_;
+    res.campaign_id = r.job.campaign_id;
+    const auto t0 = Clock::now();
+    try {
+      const json desc = json::parse(r.job.descriptor_json);
+      json payload =
+          r.job.kind == dds::JobKind::kPlanner ? run_planner(r, desc, res) : run_trainer(r, desc);
+      if (r.cancel) {
+        r.finished = true;
+        return;  // taken back: no result
+      }
+      res.ok = true;
+      res.payload_json = payload.dump();
+    } catch (const std::exception& e) {
+      if (r.cancel) {
+        r.finished = true;
+        return;
+      }
+      res.ok = false;
+      res.error = e.what();
+      spdlog::warn("worker {}: job {} failed: {}", id_, r.job.job_id, e.what());
+    }
+    res.run_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    {
+      std::lock_guard<std::mutex> lock(done_mu_);
+      finished_results_.push_back(res);
+    }
+    r.finished = true;
+  }
+
+  json run_planner(Running& r, const json& desc, dds::Result& res) {
+    const sim::DatasetSettings settings = coord::dataset_settings(desc);
+    const sim::Dataset d = sim::generate_dataset(settings, 1, [&](int done, int total) {
+      if (done % 10 != 0 && done != total) return;
+      send_progress(r, [&](dds::Progress& p) {
+        p.step = static_cast<uint64_t>(done);
+        p.total_steps = static_cast<uint64_t>(total);
+        p.message = "episodes";
+      });
+    });
+    const std::vector<uint8_t> bytes = sim::encode_dataset(d);
+    const std::string hash = content_hash(bytes);
+    datasets_.put(r.job.job_id, bytes);
+    publish_dataset(r.job.campaign_id, r.job.job_id, bytes, hash);
+    const sim::EpisodeStats st = sim::episode_stats(d).front();
+    res.dataset_id = r.job.job_id;
+    return json{{"dataset_id", r.job.job_id}, {"content_hash", hash},
+                {"bytes", bytes.size()},      {"trajectories", st.trajectories},
+                {"samples", st.samples},      {"mean_steps", st.mean_steps},
+                {"reach_rate", st.reach_rate}};
+  }
+
+  void publish_dataset(const std::string& campaign, const std::string& id,
+                       const std::vector<uint8_t>& bytes, const std::string& hash) {
+    const uint32_t n =
+        static_cast<uint32_t>((bytes.size() + kDatasetChunkBytes - 1) / kDatasetChunkBytes);
+    for (uint32_t i = 0; i < n; ++i) {
+      dds::Dataset c;
+      c.dataset_id = id;
+      c.chunk_index = i;
+      c.campaign_id = campaign;
+      c.total_chunks = n;
+      c.total_bytes = bytes.size();
+      c.content_hash = hash;
+      const size_t begin = i * kDatasetChunkBytes,
+                   end = std::min(bytes.size(), begin + kDatasetChunkBytes);
+      c.chunk.assign(bytes.begin() + static_cast<long>(begin),
+                     bytes.begin() + static_cast<long>(end));
+      w_dataset_.write(c);
+    }
+    w_dataset_.wait_for_acks(std::chrono::seconds(30));
+  }
+
+  json run_trainer(Running& r, const json& desc) {
+    const std::string train_id = desc.at("train_dataset").get<std::string>();
+    std::vector<std::string> test_ids = desc.at("test_datasets").get<std::vector<std::string>>();
+    auto fetch = [&](const std::string& id) {
+      send_progress(r, [&](dds::Progress& p) { p.message = "waiting for dataset " + id; });
+      auto path = datasets_.wait(id, o_.dataset_wait_s, [&] { return r.cancel.load(); });
+      if (!path) {
+        if (r.cancel) throw std::runtime_error("cancelled");
+        throw std::runtime_error("dataset " + id + " did not arrive within " +
+                                 std::to_string(static_cast<int>(o_.dataset_wait_s)) + " s");
+      }
+      return sim::read_dataset(*path);
+    };
+    const sim::Dataset train = fetch(train_id);
+    std::vector<sim::Dataset> tests;
+    for (const auto& id : test_ids) tests.push_back(fetch(id));
+    sps::TrainSettings ts;
+    sps::from_json(coord::training_config(desc), ts);
+    ts.threads = 1;  // one intra-op thread per trainer, one trainer per slot
+    sps::validate(ts);
+    const std::string run_dir = cache_dir_ + "/runs/" + r.job.job_id;
+    fs::create_directories(run_dir);
+    // Checkpoints by job id: a re-assigned attempt on this host resumes.
+    const std::string ckpt = cache_dir_ + "/checkpoints/" + r.job.job_id;
+    const auto t0 = Clock::now();
+    json run = sps::train(
+        ts, {&train}, run_dir + "/model.pt", ckpt,
+        [&](const sps::EpochReport& e) {
+          const double el = std::chrono::duration<double>(Clock::now() - t0).count();
+          send_progress(r, [&](dds::Progress& p) {
+            p.epoch = static_cast<uint32_t>(e.epoch);
+            p.total_epochs = static_cast<uint32_t>(e.max_epochs);
+            p.loss = e.loss.total();
+            p.accuracy = e.val_target_accuracy;
+            p.eta_seconds = e.epoch > 0 ? el / e.epoch * (e.max_epochs - e.epoch) : -1.0;
+            p.message = "training";
+          });
+        },
+        &r.cancel);
+    if (r.cancel || run.value("cancelled", false)) return json::object();
+    std::vector<const sim::Dataset*> test_ptrs;
+    for (const auto& t : tests) test_ptrs.push_back(&t);
+    send_progress(r, [&](dds::Progress& p) { p.message = "evaluating"; });
+    json metrics = sps::evaluate(run_dir + "/model.pt", test_ptrs, {"all"}, ts.seed, 1);
+    run.erase("settings");  // the descriptor already holds them
+    return json{{"train", run}, {"metrics", metrics}};
+  }
+
+  // Moves finished jobs' results into the outbox (disk first, then DDS).
+  void reap() {
+    std::vector<dds::Result> done;
+    {
+      std::lock_guard<std::mutex> lock(done_mu_);
+      done.swap(finished_results_);
+    }
+    for (auto& res : done) {
+      save_outbox(res);
+      w_result_.write(res);
+      spdlog::info("worker {}: job {} attempt {} {} in {:.1f} s", id_, res.job_id, res.attempt,
+                   res.ok ? "finished" : "failed", res.run_seconds);
+    }
+    bool changed = false;
+    for (auto it = running_.begin(); it != running_.end();) {
+      if (it->second->finished) {
+        if (it->second->thread.joinable()) it->second->thread.join();
+        it = running_.erase(it);
+        changed = true;
+      } else {
+        ++it;
+      }
+    }
+    if (changed) announce();
+  }
+
+  std::string outbox_path(const std::string& job, uint32_t attempt) const {
+    return cache_dir_ + "/outbox/" + job + "-" + std::to_string(attempt) + ".json";
+  }
+
+  void save_outbox(const dds::Result& r) {
+    const json j{{"job_id", r.job_id},
+                 {"attempt", r.attempt},
+                 {"worker_id", r.worker_id},
+                 {"campaign_id", r.campaign_id},
+                 {"ok", r.ok},
+                 {"payload_json", r.payload_json},
+                 {"error", r.error},
+                 {"dataset_id", r.dataset_id},
+                 {"run_seconds", r.run_seconds}};
+    const std::string path = outbox_path(r.job_id, r.attempt), tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp);
+      out << j.dump();
+      out.flush();
+      if (!out) throw std::runtime_error("cannot write " + tmp);
+    }
+    fs::rename(tmp, path);
+    outbox_[r.job_id + "#" + std::to_string(r.attempt)] = r;
+  }
+
+  void load_outbox() {
+    for (const auto& e : fs::directory_iterator(cache_dir_ + "/outbox")) {
+      if (e.path().extension() != ".json") continue;
+      try {
+        std::ifstream in(e.path());
+        const json j = json::parse(in);
+        dds::Result r;
+        r.job_id = j.at("job_id");
+        r.attempt = j.at("attempt");
+        r.worker_id = j.at("worker_id");
+        r.campaign_id = j.at("campaign_id");
+        r.ok = j.at("ok");
+        r.payload_json = j.at("payload_json");
+        r.error = j.at("error");
+        r.dataset_id = j.at("dataset_id");
+        r.run_seconds = j.at("run_seconds");
+        if (!o_.campaign.empty() && r.campaign_id != o_.campaign) continue;
+        outbox_[r.job_id + "#" + std::to_string(r.attempt)] = r;
+        spdlog::info("worker {}: outbox holds an unacknowledged result of {} (attempt {})", id_,
+                     r.job_id, r.attempt);
+      } catch (const std::exception& ex) {
+        spdlog::warn("worker {}: unreadable outbox file {}: {}", id_, e.path().string(), ex.what());
+      }
+    }
+  }
+
+  bool in_outbox(const std::string& job, uint32_t attempt) const {
+    return outbox_.count(job + "#" + std::to_string(attempt)) > 0;
+  }
+
+  void acknowledge(const std::string& job) {
+    for (auto it = outbox_.begin(); it != outbox_.end();) {
+      if (it->second.job_id == job) {
+        std::error_code ec;
+        fs::remove(outbox_path(it->second.job_id, it->second.attempt), ec);
+        it = outbox_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+  void resend_outbox() {
+    for (const auto& [key, r] : outbox_) {
+      // A planner result needs its dataset on the wire too (the coordinator
+      // may have restarted before it stored every chunk).
+      if (!r.dataset_id.empty()) {
+        if (auto path = datasets_.path(r.dataset_id)) {
+          if (!republished_.count(r.dataset_id)) {
+            std::ifstream in(*path, std::ios::binary);
+            std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                       std::istreambuf_iterator<char>());
+            publish_dataset(r.campaign_id, r.dataset_id, bytes, content_hash(bytes));
+            republished_.insert(r.dataset_id);
+          }
+        }
+      }
+      w_result_.write(r);
+    }
+  }
+
+  WorkerOptions o_;
+  const std::atomic<bool>& stop_;
+  std::string id_;
+  std::string cache_dir_;
+  DatasetCache datasets_;
+  int slots_ = 1;
+  bool campaign_over_ = false;
+  dds::Participant participant_;
+  dds::Topic<dds::Job> t_job_;
+  dds::Topic<dds::Worker> t_worker_;
+  dds::Topic<dds::Progress> t_progress_;
+  dds::Topic<dds::Result> t_result_;
+  dds::Topic<dds::Dataset> t_dataset_;
+  dds::Topic<dds::Campaign> t_campaign_;
+  dds::Writer<dds::Worker> w_worker_;
+  dds::Writer<dds::Progress> w_progress_;
+  dds::Writer<dds::Result> w_result_;
+  dds::Writer<dds::Dataset> w_dataset_;
+  dds::Reader<dds::Job> r_job_;
+  dds::Reader<dds::Dataset> r_dataset_;
+  dds::Reader<dds::Campaign> r_campaign_;
+  dds::WaitSet waitset_;
+  std::map<std::string, std::unique_ptr<Running>> running_;
+  std::map<std::string, dds::Result> outbox_;  // "job#attempt" -> result
+  std::set<std::string> republished_;
+  std::mutex done_mu_;
+  std::vector<dds::Result> finished_results_;
+};
+
+}  // namespace
+
+int run_worker(const WorkerOptions& options, const std::atomic<bool>& stop) {
+  if (options.slots < 0)
+    throw sim::InputError("--slots must be >= 0 (got " + std::to_string(options.slots) + ")");
+  if (!options.plan && !options.train)
+    throw sim::InputError("--roles: give at least one of plan, train");
+  WorkerNode node(options, stop);
+  return node.run();
+}
+
+}  // namespace tom::workers
