@@ -125,6 +125,22 @@ class Tx {
   bool done_ = false;
 };
 
+// Commits without an fsync for the duration (WAL + synchronous=NORMAL): the
+// transaction survives a killed process, and only a power loss can undo it.
+// For lease renewals and running marks, which come with every progress
+// message and which a restarted coordinator redoes anyway (renew_all_leases).
+// The next FULL commit makes them durable too.
+class RelaxedSync {
+ public:
+  explicit RelaxedSync(sqlite3* db) : db_(db) { exec(db, "PRAGMA synchronous = NORMAL"); }
+  ~RelaxedSync() { sqlite3_exec(db_, "PRAGMA synchronous = FULL", nullptr, nullptr, nullptr); }
+  RelaxedSync(const RelaxedSync&) = delete;
+  RelaxedSync& operator=(const RelaxedSync&) = delete;
+
+ private:
+  sqlite3* db_;
+};
+
 const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(
   key TEXT PRIMARY KEY,
@@ -575,6 +591,7 @@ std::optional<Assignment> Ledger::assign(const std::string& job, const std::stri
 bool Ledger::mark_running(const std::string& job, int attempt, const std::string& worker,
                           double lease_seconds) {
   std::lock_guard<std::mutex> g(mu_);
+  RelaxedSync relaxed(db_);
   Tx tx(db_);
   const double t = now();
   Stmt u(db_,
@@ -596,6 +613,7 @@ bool Ledger::mark_running(const std::string& job, int attempt, const std::string
 bool Ledger::renew_lease(const std::string& job, int attempt, const std::string& worker,
                          double lease_seconds) {
   std::lock_guard<std::mutex> g(mu_);
+  RelaxedSync relaxed(db_);
   Tx tx(db_);
   const double t = now();
   Stmt u(db_,

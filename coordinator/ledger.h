@@ -3,11 +3,11 @@
 // its state and attempts, every result, every dataset (as chunks) and a log of
 // events such as rejected samples.
 //
-// Durability: every write is one IMMEDIATE transaction committed with
-// synchronous=FULL, so a process killed at any instant leaves the file at the
-// last committed call. A result counts once record_result has returned
-// kAccepted. Nothing is renumbered on reopen: job rows keep their seq and
-// attempt numbers.
+// Durability: every write is one IMMEDIATE transaction, committed with
+// synchronous=FULL (fsync) except lease renewals and running marks, so a
+// process killed at any instant leaves the file at the last committed call. A result counts once
+// record_result has returned kAccepted. Nothing is renumbered on reopen: job rows keep their seq
+// and attempt numbers.
 //
 // Threads and processes: one Ledger object per process. Every method locks an
 // internal mutex, so a Ledger may be shared by threads. Other processes may
@@ -182,6 +182,9 @@ class Ledger {
   bool mark_running(const std::string& job, int attempt, const std::string& worker,
                     double lease_seconds);
   // Pushes the lease deadline to now + lease_seconds. Same conditions.
+  // mark_running and renew_lease commit without an fsync of their own (cheap
+  // enough for every progress message): they survive a killed process; only a
+  // power loss can undo them, leaving an older lease or "assigned".
   bool renew_lease(const std::string& job, int attempt, const std::string& worker,
                    double lease_seconds);
   // Every assigned/running job whose lease has passed goes back to pending
