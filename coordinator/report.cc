@@ -231,7 +231,7 @@ ReportResult write_report(const std::vector<RunRecord>& records, const ReportOpt
   h << "<dt>train maps</dt><dd>" << join(maps) << "</dd>\n";
   h << "<dt>seeds</dt><dd>" << seeds.size() << "</dd>\n";
   for (const auto& [k, v] : params)
-    if (k != "arch" && k != "maps")
+    if (k != "arch" && k != "maps" && !options.tables.ignore_params.count(k))
       h << "<dt>" << html_escape(k) << "</dt><dd>" << html_escape(join(v)) << "</dd>\n";
   h << "<dt>test</dt><dd>" << (options.tables.paired ? "paired t-test by seed" : "Welch's t-test")
     << ", two-sided, "

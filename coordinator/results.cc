@@ -240,8 +240,13 @@ RunRecord record_from_json(const std::string& job_id, const json& descriptor, co
   if (maps <= 0 || maps > 1000000)
     throw InputError(where(job_id, "descriptor.maps") + ": must be a positive map count");
   r.maps = static_cast<int>(maps);
-  r.seed = static_cast<int>(
-      json_integer(member(descriptor, "seed", job_id, "descriptor"), job_id, "descriptor.seed"));
+  const json& seed = member(descriptor, "seed", job_id, "descriptor");
+  if (!seed.is_number_integer() ||
+      (seed.is_number_unsigned() && seed.get<uint64_t>() > 2147483647u) ||
+      (!seed.is_number_unsigned() &&
+       (seed.get<long long>() < -2147483647LL - 1 || seed.get<long long>() > 2147483647LL)))
+    throw InputError(where(job_id, "descriptor.seed") + ": expected an integer that fits 32 bits");
+  r.seed = static_cast<int>(seed.get<long long>());
 
   if (!train_run.is_object()) throw InputError(where(job_id, "train_run") + ": not an object");
   const long epochs = json_integer(member(train_run, "epochs_run", job_id, "train_run"), job_id,

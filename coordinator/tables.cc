@@ -499,10 +499,11 @@ std::string render_latex(const std::vector<TableSet>& sets, const TableOptions& 
       const Notes notes = table_notes(t);
       std::string caption = t.title.substr(t.title.find('.') + 2);  // drop "Table N. "
       caption = latex_escape(caption);
-      caption += ": mean and sample variance (\\%$^2$) over seeds, $p$ of a two-sided ";
+      if (!set.label.empty()) caption += ", " + latex_escape(set.label);
+      caption += ". Mean and sample variance (\\%$^2$) over seeds, $p$ of a two-sided ";
       caption += notes.paired ? "paired $t$-test by seed" : "Welch $t$-test";
-      caption += t.show_lr ? ", each architecture at its best learning rate" : "";
-      if (!set.label.empty()) caption += " (" + latex_escape(set.label) + ")";
+      caption += t.show_lr ? "; each architecture at its best learning rate"
+                           : "; each architecture at its learning rate of Table~1";
       caption += ". Bold: $p<" + fmt("%g", opt.alpha) + "$.";
       if (notes.degenerate) caption += " $^\\ddagger$zero variance in both groups.";
       out << "\n\\begin{table}[ht]\n  \\centering\n  \\caption{" << caption << "}\n";

@@ -22,9 +22,11 @@
 namespace tom::coord {
 
 struct TableOptions {
-  bool paired = false;                  // paired t-test by seed instead of Welch
-  double alpha = 0.05;                  // significance level for the marks
-  std::set<std::string> ignore_params;  // params that never split table sets
+  bool paired = false;  // paired t-test by seed instead of Welch
+  double alpha = 0.05;  // significance level for the marks
+  // Params that never split table sets: by default the trainer descriptor's job kind and
+  // its training dataset id (coordinator/jobs.h), which follow from the grid axes.
+  std::set<std::string> ignore_params = {"kind", "train_dataset"};
 };
 
 // The learning rate chosen for one (map count, arch) of a table set.

@@ -9,10 +9,13 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <gtest/gtest.h>
 
+#include "coordinator/campaign.h"
+#include "coordinator/jobs.h"
 #include "coordinator/stats.h"
 #include "sim/error.h"
 #include "sim/rng.h"
@@ -234,6 +237,45 @@ TEST(Report, RunReportPrintsTheTablesAndWhereTheReportIs) {
   EXPECT_NE(out.str().find("### Table 1. Global target accuracy (%)"), std::string::npos);
   EXPECT_NE(out.str().find("Report: " + (dir / "index.html").string()), std::string::npos);
   EXPECT_THROW(run_report({}, dir.string(), kDefaults, out), tom::sim::InputError);
+}
+
+// The real trainer descriptors of campaigns/quick.toml (coordinator/jobs.h) become
+// records whose only split is by map count, and the report covers every trainer job.
+TEST(Report, QuickCampaignDescriptorsGiveOneTableSetPerCampaign) {
+  const Campaign c = load_campaign(std::string(TOM_SOURCE_DIR) + "/campaigns/quick.toml");
+  tom::sim::Rng rng(12);
+  std::vector<RunRecord> recs;
+  std::set<int> maps;
+  for (const Job& j : expand_jobs(c)) {
+    if (j.kind != JobKind::kTrain) continue;
+    const double acc = 0.3 + 0.1 * rng.uniform();
+    const nlohmann::json train_run = {{"epochs_run", 2},
+                                      {"best_epoch", 2},
+                                      {"best_val_target_accuracy", acc},
+                                      {"history",
+                                       {{{"epoch", 1}, {"val_target_accuracy", acc / 2}},
+                                        {{"epoch", 2}, {"val_target_accuracy", acc}}}}};
+    const nlohmann::json metrics = {
+        {"conditions",
+         {{"global", {{"target_accuracy", acc}, {"samples", 300u}, {"skipped", 0u}}},
+          {"hidden", {{"target_accuracy", acc - 0.05}, {"samples", 40u}, {"skipped", 2u}}}}},
+        {"next_action_accuracy", 0.25},
+        {"next_position_accuracy", 0.3},
+        {"belief_kl", nullptr}};
+    recs.push_back(record_from_json(j.id, j.descriptor, train_run, metrics));
+    maps.insert(recs.back().maps);
+    EXPECT_EQ(recs.back().params.count("train_dataset"), 1u);
+  }
+  ASSERT_FALSE(recs.empty());
+  const auto sets = build_tables(recs);
+  ASSERT_EQ(sets.size(), 1u);
+  EXPECT_EQ(sets[0].runs.size(), recs.size());
+  EXPECT_EQ(map_counts(sets[0]), std::vector<int>(maps.begin(), maps.end()));
+  ASSERT_EQ(sets[0].tables.size(), 2u);  // global and hidden
+  EXPECT_EQ(sets[0].tables[0].rows.size(), maps.size());
+  const fs::path dir = fresh_dir("quick_descriptors");
+  write_report(recs, kDefaults, dir.string());
+  EXPECT_EQ(read_results_csv((dir / "results.csv").string()).size(), recs.size());
 }
 
 // --- headless browser ---------------------------------------------------------------

@@ -178,6 +178,19 @@ TEST(Tables, ExtraGridAxesGiveOneLabelledTableSetEach) {
   EXPECT_EQ(build_tables(make_runs(s, 9), opt).size(), 1u);
 }
 
+TEST(Tables, TheTrainingDatasetIdOfADescriptorDoesNotSplitTheTables) {
+  // jobs.h trainer descriptors carry "kind" and "train_dataset" (one id per map count).
+  auto runs = make_runs(Synth{}, 10);
+  for (auto& r : runs) {
+    r.params["kind"] = "train";
+    r.params["train_dataset"] = "plan-" + std::to_string(r.maps * 7919);
+  }
+  const auto sets = build_tables(runs);
+  ASSERT_EQ(sets.size(), 1u);
+  EXPECT_EQ(sets[0].label, "");
+  EXPECT_EQ(map_counts(sets[0]), (std::vector<int>{5, 25, 120}));
+}
+
 TEST(Tables, MissingConditionsLeaveTheirTablesOutWithAReason) {
   Synth s;
   s.neglected = s.aligned = s.agents = false;
