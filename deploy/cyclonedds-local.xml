@@ -25,9 +25,10 @@
       <!-- Without multicast a participant finds the others by sending to the
            ports of every participant index 0..MaxAutoParticipantIndex-1 on each
            peer, so indices must be predictable (auto) and the range must hold
-           every process of the domain on this host; the default of 9 is the
-           "Failed to find a free participant index" error of the 11th process.
-           119 is the highest index the port mapping allows. -->
+           every process of the domain on this host. Cyclone 0.10.2 hands out
+           indices 0..MaxAutoParticipantIndex-1, so the default of 9 is the
+           "Failed to find a free participant index" error of the 10th process;
+           99 allows 99 processes. 119 is the most the port mapping allows. -->
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>99</MaxAutoParticipantIndex>
       <Peers>

@@ -193,8 +193,8 @@ const TypeOps& type_ops<Dataset>();
 // Settings of local_config(); the defaults are those of
 // deploy/cyclonedds-local.xml.
 struct LocalConfig {
-  // Highest DDSI participant index (= how many processes can join one domain
-  // on this host, see docs/dds.md); at most 119.
+  // Cyclone's MaxAutoParticipantIndex: how many processes can join one domain
+  // on this host (docs/dds.md); at most 119.
   uint32_t max_participant_index = 99;
   // Participant lease: how long a silent process (e.g. kill -9) stays known.
   Duration participant_lease = std::chrono::seconds(10);

@@ -394,6 +394,41 @@ TEST(Dds, KilledWorkerProcessLosesLivelinessWithinItsLease) {
   EXPECT_EQ(child.wait(2s), -2);
 }
 
+TEST(Dds, TwelveProcessesJoinOneDomainOnLoopback) {
+  // Cyclone's default MaxAutoParticipantIndex (9) fails the 11th process with
+  // "Failed to find a free participant index"; the local config allows 99.
+  ASSERT_EQ(thread_count(), 1u) << "fork needs a single-threaded process";
+  constexpr int kWorkers = 11;
+  std::vector<std::unique_ptr<Child>> workers;
+  for (int i = 0; i < kWorkers; ++i) {
+    workers.push_back(std::make_unique<Child>([i]() {
+      Participant p(163, deploy_config());
+      Topic<Worker> t(p);
+      Writer<Worker> w(p, t, qos::worker());
+      w.write(sample_worker("w" + std::to_string(i)));
+      std::this_thread::sleep_for(15s);  // killed by the parent long before
+      return 3;
+    }));
+    ASSERT_TRUE(workers.back()->started());
+  }
+  Participant coord(163, deploy_config());
+  Topic<Worker> t(coord);
+  Reader<Worker> r(coord, t, qos::worker_reader());
+  std::set<std::string> seen;
+  const auto deadline = Clock::now() + 10s;
+  while (seen.size() < kWorkers && Clock::now() < deadline) {
+    if (r.wait_for_data(deadline - Clock::now()))
+      for (const auto& w : r.take_data()) seen.insert(w.worker_id);
+  }
+  EXPECT_EQ(seen.size(), static_cast<std::size_t>(kWorkers));
+  EXPECT_EQ(r.matched_status().current, static_cast<uint32_t>(kWorkers));
+  // A child that failed to create its participant exits at once with 101.
+  for (auto& w : workers) {
+    w->kill9();
+    EXPECT_EQ(w->wait(2s), -2);
+  }
+}
+
 TEST(Dds, WaitSetReportsWhichReaderHasDataAndTheGuard) {
   Participant p(158, deploy_config());
   Participant q(158, deploy_config());
