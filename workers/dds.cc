@@ -602,6 +602,11 @@ Qos& Qos::entity_name(const std::string& name) {
   return *this;
 }
 
+Qos& Qos::ignore_own_participant() {
+  dds_qset_ignorelocal(TOM_Q, DDS_IGNORELOCAL_PARTICIPANT);
+  return *this;
+}
+
 #undef TOM_Q
 
 namespace qos {

@@ -248,6 +248,10 @@ class Qos {
   // dispose is always an explicit decision.
   Qos& autodispose(bool on);
   Qos& entity_name(const std::string& name);
+  // For a reader: drop samples from writers of the same participant (e.g. the
+  // coordinator's own Dataset writer); for a writer: not seen by readers of
+  // its own participant. Cyclone's ignorelocal QoS, not sent on the wire.
+  Qos& ignore_own_participant();
 
   // The dds_qos_t*, owned by this object (for dds.cc).
   const void* native() const noexcept { return q_; }

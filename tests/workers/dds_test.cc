@@ -515,6 +515,27 @@ TEST(Dds, ReadKeepsSamplesAndOnlyNewSkipsThoseAlreadyRead) {
   EXPECT_TRUE(r.take().empty());
 }
 
+TEST(Dds, ReaderIgnoringItsOwnParticipantHearsOnlyOthers) {
+  Participant coord(164, deploy_config());
+  Participant planner(164, deploy_config());
+  Topic<Dataset> tc(coord), tp(planner);
+  Writer<Dataset> serve(coord, tc, qos::dataset());
+  Reader<Dataset> r(coord, tc, Qos(qos::dataset()).ignore_own_participant());
+  Writer<Dataset> w(planner, tp, qos::dataset());
+  ASSERT_TRUE(w.wait_for_matched(1, 5s));
+  Dataset own;
+  own.dataset_id = "served";
+  serve.write(own);
+  Dataset other;
+  other.dataset_id = "planned";
+  w.write(other);
+  auto got = take_at_least(r, 1, 5s);
+  if (r.wait_for_data(200ms))
+    for (auto& s : r.take()) got.push_back(std::move(s));
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].data.dataset_id, "planned");
+}
+
 TEST(Dds, MovedWrapperKeepsWorkingAndTheSourceIsEmpty) {
   Participant p0(161, deploy_config());
   Participant p = std::move(p0);
