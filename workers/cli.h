@@ -10,6 +10,9 @@ namespace tom::workers {
 // plan, inspect, render (sim/).
 void add_sim_commands(CLI::App& app);
 
+// run, coordinator, worker (the orchestrator).
+void add_run_commands(CLI::App& app);
+
 // train, eval (sps/).
 void add_sps_commands(CLI::App& app);
 

@@ -1,5 +1,6 @@
 // tomsweep run / coordinator / worker / monitor: the orchestrator's commands.
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -132,6 +133,8 @@ pid_t spawn_worker(const std::vector<std::string>& args) {
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error("fork failed");
   if (pid == 0) {
+    // Local workers die with `run`, even when it is killed with SIGKILL.
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
     std::vector<char*> argv;
     for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);

@@ -12,13 +12,13 @@ namespace {
 
 const std::string kTomsweep = std::string(TOM_BINARY_DIR) + "/workers/tomsweep";
 
-struct Run {
+struct CmdResult {
   int code;
   std::string out;
 };
 
 // Runs tomsweep with `args` (shell syntax), capturing stdout+stderr.
-Run tomsweep(const std::string& args) {
+CmdResult tomsweep(const std::string& args) {
   const std::string cmd = kTomsweep + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
@@ -40,7 +40,7 @@ std::string slurp(const std::string& path) {
 }
 
 TEST(CliPlan, WritesADatasetAndASummaryLine) {
-  Run r = tomsweep("plan --maps 2 --seed 3 --trajectories 3 -o " + tmp("a.tsds"));
+  CmdResult r = tomsweep("plan --maps 2 --seed 3 --trajectories 3 -o " + tmp("a.tsds"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("6 trajectories on 2 maps"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("reached"), std::string::npos);
@@ -69,11 +69,11 @@ TEST(CliPlan, BadSettingsExitWithCodeTwoAndSayWhat) {
       {"--maps two --seed 1", "maps"},
   };
   for (const Case& c : cases) {
-    Run r = tomsweep("plan " + c.args + o);
+    CmdResult r = tomsweep("plan " + c.args + o);
     EXPECT_EQ(r.code, 2) << c.args << "\n" << r.out;
     EXPECT_NE(r.out.find(c.says), std::string::npos) << c.args << "\n" << r.out;
   }
-  Run r = tomsweep("plan --maps 1 --seed 1 -o /nonexistent/dir/x.tsds");
+  CmdResult r = tomsweep("plan --maps 1 --seed 1 -o /nonexistent/dir/x.tsds");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("/nonexistent/dir/x.tsds"), std::string::npos) << r.out;
 }
@@ -82,7 +82,7 @@ TEST(CliInspect, PrintsSettingsAndStatisticsPerSimulationCount) {
   ASSERT_EQ(
       tomsweep("plan --maps 2 --seed 4 --trajectories 3 --sims 250,25 -o " + tmp("i.tsds")).code,
       0);
-  Run r = tomsweep("inspect " + tmp("i.tsds"));
+  CmdResult r = tomsweep("inspect " + tmp("i.tsds"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("\"rollout\": \"toward-sample\""), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("\n250 "), std::string::npos) << r.out;
@@ -94,7 +94,7 @@ TEST(CliInspect, CorruptFileExitsWithCodeTwo) {
   std::string bytes = slurp(tmp("c.tsds"));
   bytes[bytes.size() / 2] ^= 0x5a;
   std::ofstream(tmp("c.tsds"), std::ios::binary) << bytes;
-  Run r = tomsweep("inspect " + tmp("c.tsds"));
+  CmdResult r = tomsweep("inspect " + tmp("c.tsds"));
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("checksum"), std::string::npos) << r.out;
   EXPECT_EQ(tomsweep("inspect " + tmp("missing.tsds")).code, 2);
@@ -102,8 +102,9 @@ TEST(CliInspect, CorruptFileExitsWithCodeTwo) {
 
 TEST(CliRender, DrawsTheTrajectoryInThePapersColours) {
   ASSERT_EQ(tomsweep("plan --maps 1 --seed 5 --trajectories 2 -o " + tmp("r.tsds")).code, 0);
-  Run r = tomsweep("render " + tmp("r.tsds") +
-                   " --map 0 --trajectory 1 --belief --step 1 --distractors 3 -o " + tmp("r.svg"));
+  CmdResult r =
+      tomsweep("render " + tmp("r.tsds") +
+               " --map 0 --trajectory 1 --belief --step 1 --distractors 3 -o " + tmp("r.svg"));
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string svg = slurp(tmp("r.svg"));
   EXPECT_NE(svg.find("<svg"), std::string::npos);
