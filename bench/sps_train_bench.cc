@@ -47,11 +47,13 @@ struct Step {
     b.belief = torch::softmax(torch::randn({batch, kCells}), 1);
     b.belief_mask = torch::ones({batch});
   }
+  bool analytic_penalty = true;  // false: L1/L2 through autograd, as the reference does
   void run() {
     opt.zero_grad();
-    const LossTerms lt =
-        compute_loss(net->forward(b.x), b, weights, 0.005, 0.001, RegReduction::kSum);
+    const LossTerms lt = compute_loss(net->forward(b.x), b, weights, 0.005, 0.001,
+                                      RegReduction::kSum, !analytic_penalty);
     lt.total.backward();
+    if (analytic_penalty) add_penalty_grad(weights, 0.005, 0.001, RegReduction::kSum);
     opt.step();
   }
 };
@@ -74,10 +76,12 @@ void BM_TrainStep(benchmark::State& state) {
   const int64_t batch = state.range(2);
   const bool cl = state.range(3) != 0;
   Step step(beliefs, fused, batch, cl);
+  step.analytic_penalty = state.range(4) != 0;
   for (int i = 0; i < 10; ++i) step.run();  // warm-up, as the reference does
   for (auto _ : state) step.run();
   state.SetLabel(std::string(beliefs ? "bel" : "nobel") +
-                 (fused ? " fused-heads" : " separate-heads") + (cl ? " channels-last" : ""));
+                 (fused ? " fused-heads" : " separate-heads") + (cl ? " channels-last" : "") +
+                 (step.analytic_penalty ? "" : " autograd-penalty"));
   state.counters["samples_per_s"] =
       benchmark::Counter(static_cast<double>(batch), benchmark::Counter::kIsIterationInvariantRate);
   // Training ~ 3x the forward pass (forward, input grads, weight grads).
@@ -86,13 +90,15 @@ void BM_TrainStep(benchmark::State& state) {
   state.counters["fwd_MFLOP_per_sample"] = forward_flops(beliefs) * 1e-6;
 }
 BENCHMARK(BM_TrainStep)
-    ->ArgNames({"bel", "fused", "batch", "cl"})
-    ->Args({1, 1, 32, 0})
-    ->Args({0, 1, 32, 0})
-    ->Args({1, 0, 32, 0})
-    ->Args({0, 0, 32, 0})
-    ->Args({1, 1, 32, 1})
-    ->Args({1, 0, 32, 1})
+    ->ArgNames({"bel", "fused", "batch", "cl", "analytic"})
+    ->Args({1, 1, 32, 0, 1})
+    ->Args({0, 1, 32, 0, 1})
+    ->Args({1, 0, 32, 0, 1})
+    ->Args({0, 0, 32, 0, 1})
+    ->Args({1, 1, 32, 1, 1})
+    ->Args({0, 1, 32, 1, 1})
+    ->Args({1, 0, 32, 0, 0})
+    ->Args({0, 0, 32, 0, 0})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond)
     ->MinTime(3.0);

@@ -1,5 +1,6 @@
 #include "sps/loss.h"
 
+#include <optional>
 #include <string>
 
 namespace tom::sps {
@@ -23,9 +24,35 @@ torch::Tensor belief_kl(const torch::Tensor& logits, const torch::Tensor& p) {
   return (torch::xlogy(p, p) - p * log_q).sum(1);
 }
 
+namespace {
+
+int64_t total_numel(const std::vector<torch::Tensor>& weights) {
+  int64_t n = 0;
+  for (const torch::Tensor& w : weights) n += w.numel();
+  return n;
+}
+
+}  // namespace
+
+void add_penalty_grad(const std::vector<torch::Tensor>& weights, double l1, double l2,
+                      RegReduction reduction) {
+  if (l1 <= 0 && l2 <= 0) return;
+  torch::NoGradGuard no_grad;
+  const double all = static_cast<double>(total_numel(weights));
+  for (const torch::Tensor& w : weights) {
+    const double n = reduction == RegReduction::kSum    ? 1.0
+                     : reduction == RegReduction::kMean ? all
+                                                        : static_cast<double>(w.numel());
+    if (!w.grad().defined()) w.mutable_grad() = torch::zeros_like(w);
+    torch::Tensor g = w.mutable_grad();
+    if (l1 > 0) g.add_(w.sign(), l1 / n);
+    if (l2 > 0) g.add_(w, 2.0 * l2 / n);
+  }
+}
+
 LossTerms compute_loss(const SpsOutput& out, const Batch& batch,
                        const std::vector<torch::Tensor>& weights, double l1, double l2,
-                       RegReduction reduction) {
+                       RegReduction reduction, bool penalty_in_graph) {
   namespace F = torch::nn::functional;
   LossTerms t;
   t.target = F::cross_entropy(out.target, batch.target);
@@ -41,6 +68,8 @@ LossTerms compute_loss(const SpsOutput& out, const Batch& batch,
   torch::Tensor abs_sum = torch::zeros({}, out.target.options());
   torch::Tensor sq_sum = torch::zeros({}, out.target.options());
   if (l1 > 0 || l2 > 0) {
+    std::optional<torch::NoGradGuard> no_grad;
+    if (!penalty_in_graph) no_grad.emplace();
     int64_t count = 0;
     for (const torch::Tensor& w : weights) {
       if (reduction == RegReduction::kLayerMean) {
@@ -59,7 +88,8 @@ LossTerms compute_loss(const SpsOutput& out, const Batch& batch,
   }
   t.l1 = abs_sum * l1;
   t.l2 = sq_sum * l2;
-  t.total = t.target + t.action + t.position + t.belief + t.l1 + t.l2;
+  t.total = t.target + t.action + t.position + t.belief;
+  if (penalty_in_graph) t.total = t.total + t.l1 + t.l2;
   return t;
 }
 

@@ -34,9 +34,20 @@ struct LossTerms {
 // KL(b_t || softmax(logits)) averaged over the batch samples whose belief is
 // known (zero if none, so other-agent data train no belief head); plus the
 // weighted L1/L2 penalties under `reduction`. Heads weigh equally.
+// `total` includes the penalties. With `penalty_in_graph` false the
+// penalties are computed without autograd (for reporting) and `total` holds
+// only the heads' terms: the caller then adds their exact gradient with
+// add_penalty_grad() after backward(), the same gradient at a fraction of
+// autograd's cost (docs/performance.md).
 LossTerms compute_loss(const SpsOutput& out, const Batch& batch,
                        const std::vector<torch::Tensor>& weights, double l1, double l2,
-                       RegReduction reduction);
+                       RegReduction reduction, bool penalty_in_graph = true);
+
+// Adds d(l1·L1 + l2·L2)/dw to every weight's grad under `reduction`:
+// l1·sign(w)/n + 2·l2·w/n with n = 1 (sum), the count of all weights (mean)
+// or the layer's size (layer-mean). Call after backward().
+void add_penalty_grad(const std::vector<torch::Tensor>& weights, double l1, double l2,
+                      RegReduction reduction);
 
 // Per-sample KL(p || softmax(logits)) in nats: [B].
 torch::Tensor belief_kl(const torch::Tensor& logits, const torch::Tensor& p);

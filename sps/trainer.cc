@@ -582,9 +582,10 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
       const Batch b = n == settings.batch ? buf : slice(buf, 0, n);
       const SpsOutput out = net->forward(b.x);
       const LossTerms lt =
-          compute_loss(out, b, weights, settings.l1, settings.l2, settings.reduction);
+          compute_loss(out, b, weights, settings.l1, settings.l2, settings.reduction, false);
       opt.zero_grad();
       lt.total.backward();
+      add_penalty_grad(weights, settings.l1, settings.l2, settings.reduction);
       opt.step();
       sum.target += lt.target.item<double>();
       sum.action += lt.action.item<double>();

@@ -194,6 +194,36 @@ TEST(Regulariser, ReductionsNormaliseAsNamed) {
             2u * 1 + 4u * 2 + 2u * 5 + 3u);  // stem+bn, 2 blocks, 2 map heads, action head
 }
 
+TEST(Regulariser, AnalyticPenaltyGradientEqualsAutograd) {
+  for (RegReduction red : {RegReduction::kSum, RegReduction::kMean, RegReduction::kLayerMean}) {
+    torch::manual_seed(2);
+    SpsNet net(SpsOptions(7, 7).beliefs(true));
+    const auto w = penalised_weights(net);
+    Batch b;
+    b.x = torch::randn({3, 20, 7, 7});
+    b.target = torch::randint(0, 49, {3}, torch::kInt64);
+    b.action = torch::randint(0, 9, {3}, torch::kInt64);
+    b.position = torch::randint(0, 49, {3}, torch::kInt64);
+    b.belief = torch::softmax(torch::randn({3, 49}), 1);
+    b.belief_mask = torch::ones({3});
+    net->eval();  // same forward twice (no batch-norm statistics update)
+    net->zero_grad();
+    compute_loss(net->forward(b.x), b, w, 0.05, 0.01, red, true).total.backward();
+    std::vector<torch::Tensor> autograd;
+    for (const auto& p : net->parameters()) autograd.push_back(p.grad().clone());
+    net->zero_grad();
+    const LossTerms lt = compute_loss(net->forward(b.x), b, w, 0.05, 0.01, red, false);
+    lt.total.backward();
+    add_penalty_grad(w, 0.05, 0.01, red);
+    const auto params = net->parameters();
+    for (size_t i = 0; i < params.size(); ++i) {
+      EXPECT_TRUE(torch::allclose(params[i].grad(), autograd[i], 1e-4, 1e-6))
+          << reduction_name(red) << " parameter " << i;
+    }
+    EXPECT_GT(lt.l1.item<double>(), 0.0);
+  }
+}
+
 TEST_F(Trainer, BadInputIsRefusedWithAnInputError) {
   const std::string dir = scratch("bad");
   auto message = [&](const TrainSettings& s, const std::vector<const sim::Dataset*>& d,
