@@ -160,14 +160,19 @@ std::string render_svg(const LineChart& c) {
       xt = nice_ticks(x0, x1, 8);
     }
   }
+  double last_label = -1e9;
   for (double v : xt) {
     if (c.log_x && !(v > 0)) continue;
     const double px = X(v);
     if (px < left - 0.5 || px > left + pw + 0.5) continue;
     o << "<line x1=\"" << num(px) << "\" y1=\"" << num(top) << "\" x2=\"" << num(px) << "\" y2=\""
       << num(top + ph) << "\" stroke=\"#e4e4e4\"/>\n";
+    const std::string label = tick_text(v);
+    // Skip a label that would touch the previous one (e.g. 20, 25, 30 on a log axis).
+    if (px - last_label < 8.0 * static_cast<double>(label.size()) + 6) continue;
     o << "<text x=\"" << num(px) << "\" y=\"" << num(top + ph + 16) << "\" text-anchor=\"middle\">"
-      << tick_text(v) << "</text>\n";
+      << label << "</text>\n";
+    last_label = px;
   }
   if (c.y_ref && *c.y_ref >= y0 && *c.y_ref <= y1)
     o << "<line x1=\"" << num(left) << "\" y1=\"" << num(Y(*c.y_ref)) << "\" x2=\""

@@ -187,7 +187,9 @@ ReportResult write_report(const std::vector<RunRecord>& records, const ReportOpt
   }
   const std::vector<RunRecord> curves = curve_runs(records, sets, options);
   Figure curve_fig;
-  if (!curves.empty()) {
+  bool any_curve = false;
+  for (const auto& r : curves) any_curve |= !r.val_curve.empty();
+  if (any_curve) {
     std::string title = "Learning curves";
     if (options.curve_jobs.empty()) title += ", " + std::to_string(curves.front().maps) + " maps";
     curve_fig = {"learning_curves.svg",
