@@ -11,7 +11,8 @@
 //
 // Entities are created in dependency order (participant -> topic -> writer or
 // reader) and destroyed in reverse, as C++ members and locals naturally are.
-// Every wrapper is move-only and deletes its entity in its destructor. Deleting
+// Every wrapper is move-only and deletes its entity in its destructor; a
+// moved-from wrapper may only be destroyed or assigned to. Deleting
 // a participant also deletes everything created from it; the children's own
 // destructors are then harmless no-ops.
 //
@@ -442,7 +443,7 @@ class ReaderBase : public Entity {
   LivelinessStatus liveliness_status() const;
   // Waits until the alive or not-alive writer count changed since the last
   // liveliness_status() call; true if so (then call liveliness_status()),
-  // false on timeout.
+  // false on timeout. A newly matched writer counts as a change (alive + 1).
   bool wait_for_liveliness_change(Duration timeout) const;
   const std::string& topic_name() const noexcept { return topic_; }
 
@@ -521,9 +522,9 @@ class WaitSet : public Entity {
   // includes instance state changes such as a worker losing liveliness).
   // The WaitSet owns the read condition it creates for this.
   void attach_data(const ReaderBase& reader, Token token);
-  // Triggers when the reader's matched or liveliness status changed since its
-  // last matched_status()/liveliness_status(), or the writer's matched
-  // status changed since its last matched_status().
+  // Triggers when the reader's matched or liveliness status changed since the
+  // last status query or wait_* call on it (each consumes the trigger), or the
+  // writer's matched status changed since its last matched_status().
   void attach_status(const ReaderBase& reader, Token token);
   void attach_status(const WriterBase& writer, Token token);
   // Triggers when the guard is triggered; wait() resets it.
