@@ -230,6 +230,18 @@ TEST(Results, LineNumbersCountNewlinesInsideQuotedFields) {
   EXPECT_EQ(csv_error(text), "r.csv:4: column seed: \"x\" is not an integer");
 }
 
+TEST(Results, WindowsLineEndsAndABlankLastLineAreAccepted) {
+  std::istringstream in(
+      "job_id,arch,maps,lr,seed,epochs_run,val_accuracy,accuracy:global\r\n"
+      "a,bel,5,0.001,1,3,0.4,0.3\r\n"
+      "b,nobel,5,0.001,1,3,0.4,\r\n\r\n");
+  const auto recs = read_results_csv(in, "crlf.csv");
+  ASSERT_EQ(recs.size(), 2u);
+  EXPECT_DOUBLE_EQ(recs[0].accuracy.at("global"), 0.3);
+  EXPECT_TRUE(recs[1].accuracy.empty());  // empty cell: not measured
+  EXPECT_EQ(recs[1].arch, "nobel");
+}
+
 TEST(Results, MissingFileIsAnInputError) {
   EXPECT_EQ(error_of([] { read_results_csv("/nonexistent/results.csv"); }),
             "/nonexistent/results.csv: cannot open");
