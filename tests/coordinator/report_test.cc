@@ -384,8 +384,9 @@ TEST(Report, IndexHtmlRendersInHeadlessChromium) {
   EXPECT_NE(dom.find("Table 1. Global target accuracy (%)"), std::string::npos);
   EXPECT_NE(dom.find("Table 5. Different test agents"), std::string::npos);
   EXPECT_NE(dom.find("<td>" + format_percent(cell.bel.mean) + "</td>"), std::string::npos);
-  EXPECT_NE(dom.find("<td>" + format_p(cell.test) + (cell.significant ? " *" : "") + "</td>"),
-            std::string::npos);
+  std::string p_text = format_p(cell.test) + (cell.significant ? " *" : "");
+  if (p_text[0] == '<') p_text = "&lt;" + p_text.substr(1);  // as the DOM serialises it
+  EXPECT_NE(dom.find("<td>" + p_text + "</td>"), std::string::npos) << p_text;
   EXPECT_NE(dom.find("<svg"), std::string::npos);
 
   const fs::path shot = dir / "screenshot.png";
