@@ -139,8 +139,8 @@ ReportResult write_report(const std::vector<RunRecord>& records, const ReportOpt
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir))
-    throw std::runtime_error("cannot create report folder " + out_dir +
-                             (ec ? ": " + ec.message() : ""));
+    throw tom::sim::InputError("--out " + out_dir + ": cannot create the report folder" +
+                               (ec ? ": " + ec.message() : ""));
   ReportResult res;
   auto emit = [&](const std::string& name, const std::string& text) {
     write_file(dir / name, text);

@@ -237,6 +237,9 @@ TEST(Report, RunReportPrintsTheTablesAndWhereTheReportIs) {
   EXPECT_NE(out.str().find("### Table 1. Global target accuracy (%)"), std::string::npos);
   EXPECT_NE(out.str().find("Report: " + (dir / "index.html").string()), std::string::npos);
   EXPECT_THROW(run_report({}, dir.string(), kDefaults, out), tom::sim::InputError);
+  // A file where the folder should go is bad input, not a crash.
+  EXPECT_THROW(run_report(campaign(6), (dir / "tables.md").string(), kDefaults, out),
+               tom::sim::InputError);
 }
 
 // The real trainer descriptors of campaigns/quick.toml (coordinator/jobs.h) become
