@@ -47,6 +47,16 @@ dds::JobState to_dds(coord::JobState s) {
   return dds::JobState::kPending;
 }
 
+// True if any number in `j` is NaN or infinite (JSON has no such numbers, but
+// a parser may turn an overflowing literal into one).
+bool has_non_finite(const json& j) {
+  if (j.is_number_float()) return !std::isfinite(j.get<double>());
+  if (j.is_structured())
+    for (const auto& v : j)
+      if (has_non_finite(v)) return true;
+  return false;
+}
+
 struct WorkerInfo {
   std::set<dds::JobKind> roles;
   uint32_t slots = 0;
@@ -301,8 +311,11 @@ class CoordinatorNode {
         continue;
       }
       if (job->state == coord::JobState::kDone || job->state == coord::JobState::kFailed) {
-        if (job->state == coord::JobState::kDone &&
-            !(job->attempt == static_cast<int>(r.attempt) && job->worker == r.worker_id))
+        // A late result of another attempt: dropped, counted once per attempt.
+        const std::string key = r.job_id + "#" + std::to_string(r.attempt);
+        const auto winner =
+            job->state == coord::JobState::kDone ? ledger_->result(r.job_id) : std::nullopt;
+        if (winner && winner->attempt != static_cast<int>(r.attempt) && counted_.insert(key).second)
           ledger_->record_result(r.job_id, static_cast<int>(r.attempt), r.worker_id,
                                  json::object());
         publish(*job);  // tells the sender the job is settled
@@ -410,6 +423,7 @@ class CoordinatorNode {
   dds::WaitSet waitset_;
   std::map<std::string, WorkerInfo> workers_;
   std::set<std::string> served_;
+  std::set<std::string> counted_;  // "job#attempt" of duplicates already counted
 };
 
 }  // namespace

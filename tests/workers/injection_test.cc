@@ -1,0 +1,82 @@
+// A participant on the campaign's domain that publishes malformed or foreign
+// Result samples cannot corrupt the ledger: the coordinator rejects and logs
+// every one. Real coordinator process; the intruder is this test, on domain 214.
+#include <gtest/gtest.h>
+
+#include "coordinator/ledger.h"
+#include "tests/workers/e2e_util.h"
+#include "workers/dds.h"
+
+namespace tom {
+namespace {
+
+using e2e::eventually;
+using e2e::Process;
+
+TEST(ResultInjection, MalformedAndForeignResultsAreRejectedAndLogged) {
+  const std::string dir = e2e::fresh_dir("inject");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "214", "--dds-config", "local",
+                 "--lease", "60"},
+                dir + "/coord.log");
+
+  dds::Participant p(214, dds::local_config());
+  dds::Topic<dds::Worker> tw(p);
+  dds::Topic<dds::Result> tr(p);
+  dds::Topic<dds::Job> tj(p);
+  dds::Writer<dds::Worker> worker(p, tw, dds::qos::worker());
+  dds::Writer<dds::Result> results(p, tr, dds::qos::result());
+  dds::Reader<dds::Job> jobs(p, tj, dds::qos::job());
+
+  // Pose as a planner worker and wait to be handed a job.
+  dds::Worker me;
+  me.worker_id = "intruder:1";
+  me.host = "intruder";
+  me.pid = 1;
+  me.roles = {dds::JobKind::kPlanner};
+  me.total_slots = me.free_slots = 1;
+  dds::Job mine;
+  ASSERT_TRUE(eventually(60, [&] {
+    worker.write(me);
+    for (auto& j : jobs.take_data())
+      if (j.worker_id == me.worker_id && j.state == dds::JobState::kAssigned) mine = j;
+    return !mine.job_id.empty();
+  })) << coord.log();
+
+  auto result = [&](const std::string& job, const std::string& campaign,
+                    const std::string& payload) {
+    dds::Result r;
+    r.job_id = job;
+    r.attempt = mine.attempt;
+    r.worker_id = me.worker_id;
+    r.campaign_id = campaign;
+    r.ok = true;
+    r.payload_json = payload;
+    r.dataset_id = job;
+    results.write(r);
+  };
+  result("deadbeefdeadbeef", mine.campaign_id, R"({"content_hash":"00"})");  // unknown job
+  result(mine.job_id, "0000000000000000", R"({"content_hash":"00"})");       // foreign campaign
+  result(mine.job_id, mine.campaign_id,
+         R"({"content_hash":"00","mean_steps":NaN})");               // NaN: not JSON
+  result(mine.job_id, mine.campaign_id, R"({"mean_steps":1e999})");  // overflows to inf
+  result(mine.job_id, mine.campaign_id, "garbage");                  // not JSON at all
+
+  ASSERT_TRUE(eventually(30, [&] {
+    try {
+      return coord::Ledger::open_existing(db)->events(100, "rejected_result").size() >= 5;
+    } catch (const std::exception&) {
+      return false;
+    }
+  })) << coord.log();
+  auto ledger = coord::Ledger::open_existing(db);
+  EXPECT_TRUE(ledger->results().empty());
+  const auto job = ledger->job(mine.job_id);
+  ASSERT_TRUE(job);
+  EXPECT_NE(job->state, coord::JobState::kDone);
+  EXPECT_GE(ledger->counts().rejected, 5);
+  EXPECT_NE(coord.log().find("rejected"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tom
