@@ -104,8 +104,8 @@ void configure_threads(int threads);
 // returns the run JSON with "cancelled": true.
 // Returns the run JSON: {"settings", "model", "epochs_run", "best_epoch",
 // "best_val_target_accuracy", "train_samples", "val_samples", "val_maps",
-// "history": [{"epoch", "lr", "loss": {target, action, position, belief, l1,
-// l2}, "val_target_accuracy", "val_action_accuracy", "samples_per_s"}],
+// "unplaceable_samples", "train_simulations", "history": [{"epoch", "lr", "loss": {target, action,
+// position, belief, l1, l2}, "val_target_accuracy", "val_action_accuracy", "samples_per_s"}],
 // "cancelled"}. Calls configure_threads(settings.threads). Not reentrant with
 // other LibTorch work in the same process that needs other thread counts.
 nlohmann::json train(const TrainSettings& settings, const std::vector<const sim::Dataset*>& data,
