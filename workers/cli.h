@@ -13,6 +13,18 @@ void add_sim_commands(CLI::App& app);
 // run, coordinator, worker (the orchestrator).
 void add_run_commands(CLI::App& app);
 
+// monitor: a live view of a campaign from DDS.
+void add_monitor_commands(CLI::App& app);
+
+// The participant configuration named by a --dds-config value: "auto"
+// (CYCLONEDDS_URI if set, else the loopback configuration), "local" (loopback),
+// "" (CYCLONEDDS_URI / Cyclone's default) or a path to a Cyclone XML file.
+// Throws InputError for a missing file.
+std::string dds_config(const std::string& choice);
+
+// Throws InputError unless 0 <= domain <= 231 (Cyclone's port formula).
+void check_domain(long domain);
+
 // train, eval (sps/).
 void add_sps_commands(CLI::App& app);
 

@@ -1,8 +1,11 @@
-// `tomsweep report`: tables, plots and index.html from a campaign's results.csv.
+// `tomsweep report`: tables, plots and index.html from a campaign's ledger or results.csv.
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "coordinator/campaign.h"
+#include "coordinator/ledger.h"
+#include "coordinator/ledger_records.h"
 #include "coordinator/report.h"
 #include "coordinator/results.h"
 #include "sim/error.h"
@@ -14,6 +17,7 @@ namespace {
 
 struct ReportArgs {
   std::string csv;
+  std::string db;
   std::string out;
   bool paired = false;
   double alpha = 0.05;
@@ -28,9 +32,10 @@ void add_report_commands(CLI::App& app) {
   auto args = std::make_shared<ReportArgs>();
   CLI::App* cmd = app.add_subcommand(
       "report", "Write the five tables (Markdown, CSV, LaTeX), SVG plots and index.html");
-  cmd->add_option("--csv", args->csv, "results.csv: one row per training run")
-      ->required()
-      ->check(CLI::ExistingFile);
+  CLI::Option* csv = cmd->add_option("--csv", args->csv, "results.csv: one row per training run");
+  CLI::Option* db = cmd->add_option("--db", args->db, "A campaign's ledger (SQLite)");
+  csv->excludes(db);
+  db->excludes(csv);
   cmd->add_option("--out", args->out, "Output folder (created if missing)")->required();
   cmd->add_flag("--paired", args->paired, "Paired t-test by seed instead of Welch's t-test");
   cmd->add_option("--alpha", args->alpha, "Significance level for the marks")
@@ -41,9 +46,22 @@ void add_report_commands(CLI::App& app) {
   cmd->add_option("--ignore-param", args->ignore,
                   "Param that must not split the tables into sets (repeatable)");
   cmd->add_option("--title", args->title, "Report title");
-  cmd->callback([args] {
-    const std::vector<coord::RunRecord> records = coord::read_results_csv(args->csv);
+  cmd->callback([args, cmd] {
+    if (args->csv.empty() == args->db.empty())
+      throw sim::InputError("report: give exactly one of --db FILE or --csv FILE");
     coord::ReportOptions options;
+    std::vector<coord::RunRecord> records;
+    if (!args->db.empty()) {
+      auto ledger = coord::Ledger::open_existing(args->db);
+      records = coord::run_records(*ledger);
+      // The campaign's [analysis] settings, unless given on the command line.
+      const coord::Campaign c = coord::campaign_from_spec(ledger->spec());
+      if (cmd->count("--paired") == 0) args->paired = c.paired;
+      if (cmd->count("--alpha") == 0) args->alpha = c.alpha;
+      if (cmd->count("--title") == 0) args->title = "tomsweep report: " + c.name;
+    } else {
+      records = coord::read_results_csv(args->csv);
+    }
     options.tables.paired = args->paired;
     options.tables.alpha = args->alpha;
     options.tables.ignore_params.insert(args->ignore.begin(), args->ignore.end());

@@ -22,6 +22,7 @@
 #include "workers/cli.h"
 #include "workers/coordinator_node.h"
 #include "workers/dds.h"
+#include "workers/dds_config.h"
 #include "workers/worker_node.h"
 
 namespace tom::workers {
@@ -45,18 +46,11 @@ void install_signal_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-// "local" = the loopback configuration built in; "" = CYCLONEDDS_URI or
-// Cyclone's default; anything else = a Cyclone XML file.
-std::string dds_config(const std::string& choice) {
-  if (choice.empty()) return {};
-  if (choice == "local") return dds::local_config();
-  if (!fs::exists(choice)) throw InputError("--dds-config: no such file '" + choice + "'");
-  return dds::config_file(choice);
-}
-
-void check_domain(long domain) {
-  if (domain < 0 || domain > 232)
-    throw InputError("--domain must be in 0..232 (got " + std::to_string(domain) + ")");
+// --peers, --interface, --secure: the multi-host options (docs/deploy.md).
+void add_host_options(CLI::App* cmd, dds::HostOptions& h) {
+  cmd->add_option("--peers", h.peers, "Hosts of the campaign for unicast discovery: host1,host2,...");
+  cmd->add_option("--interface", h.interface, "Network interface or address to use (with --peers)");
+  cmd->add_option("--secure", h.secure, "DDS Security folder made by deploy/security/make-pki.sh");
 }
 
 std::vector<coord::RunRecord> run_records(const coord::Ledger& ledger) {
@@ -127,6 +121,7 @@ struct RunOptions {
   double lease = 30;
   int max_attempts = 3;
   bool no_report = false;
+  dds::HostOptions host;
 };
 
 pid_t spawn_worker(const std::vector<std::string>& args) {
@@ -170,19 +165,25 @@ int run_campaign(const RunOptions& o) {
       "tomsweep run: campaign '%s' (%s), %d worker(s), DDS domain %ld on loopback, ledger %s\n",
       campaign.name.c_str(), campaign_id.c_str(), nworkers, o.domain, db.c_str());
 
+  const std::string config = dds::host_config(dds::local_config(), false, o.host);
+  std::vector<std::string> net{"--dds-config", "local"};
+  if (!o.host.peers.empty()) net = {"--peers", o.host.peers};
+  if (!o.host.interface.empty()) net.insert(net.end(), {"--interface", o.host.interface});
+  if (!o.host.secure.empty()) net.insert(net.end(), {"--secure", o.host.secure});
   std::vector<pid_t> children;
   for (int i = 0; i < nworkers; ++i) {
-    children.push_back(
-        spawn_worker({"tomsweep", "worker", "--domain", std::to_string(o.domain), "--dds-config",
-                      "local", "--slots", "1", "--campaign", campaign_id, "--cache", out + "/cache",
-                      "--log-file", out + "/worker-" + std::to_string(i) + ".log"}));
+    std::vector<std::string> args{"tomsweep", "worker", "--domain", std::to_string(o.domain)};
+    args.insert(args.end(), net.begin(), net.end());
+    args.insert(args.end(), {"--slots", "1", "--campaign", campaign_id, "--cache", out + "/cache",
+                             "--log-file", out + "/worker-" + std::to_string(i) + ".log"});
+    children.push_back(spawn_worker(args));
   }
   ProgressLine progress(isatty(STDERR_FILENO) != 0);
   CoordinatorOptions co;
   co.campaign_path = o.campaign;
   co.db = db;
   co.domain = static_cast<uint32_t>(o.domain);
-  co.dds_config = dds::local_config();
+  co.dds_config = config;
   co.lease_s = o.lease;
   co.max_attempts = o.max_attempts;
   std::atomic<bool> stop{false};
@@ -256,6 +257,8 @@ int run_campaign(const RunOptions& o) {
 }  // namespace
 
 void add_run_commands(CLI::App& app) {
+  static const char* kDdsConfigHelp =
+      "auto (CYCLONEDDS_URI if set, else loopback), local (loopback), '' (CYCLONEDDS_URI), or a Cyclone XML file";
   auto ro = std::make_shared<RunOptions>();
   CLI::App* run =
       app.add_subcommand("run", "Run a campaign: coordinator + local workers over DDS on loopback");
@@ -270,16 +273,18 @@ void add_run_commands(CLI::App& app) {
   run->add_option("--max-attempts", ro->max_attempts, "Failed attempts before a job fails for good")
       ->capture_default_str();
   run->add_flag("--no-report", ro->no_report, "Do not write the report folder");
+  add_host_options(run, ro->host);
   run->callback([ro] {
     const int rc = run_campaign(*ro);
     if (rc != 0) throw std::runtime_error("the campaign did not complete");
   });
 
   struct CoordCli {
-    std::string campaign, db, config;
+    std::string campaign, db, config = "auto";
     long domain = 0;
     double lease = 30;
     int max_attempts = 3;
+    dds::HostOptions host;
   };
   auto cc = std::make_shared<CoordCli>();
   CLI::App* coord_cmd =
@@ -288,10 +293,11 @@ void add_run_commands(CLI::App& app) {
   coord_cmd->add_option("--db", cc->db, "Ledger file")->required();
   coord_cmd->add_option("--domain", cc->domain, "DDS domain id")->capture_default_str();
   coord_cmd->add_option("--dds-config", cc->config,
-                        "'local' (loopback), a Cyclone XML file, or empty for CYCLONEDDS_URI");
+                        kDdsConfigHelp);
   coord_cmd->add_option("--lease", cc->lease, "Lease in seconds")->capture_default_str();
   coord_cmd->add_option("--max-attempts", cc->max_attempts, "Failed attempts before a job fails")
       ->capture_default_str();
+  add_host_options(coord_cmd, cc->host);
   coord_cmd->callback([cc] {
     check_domain(cc->domain);
     install_signal_handlers();
@@ -299,7 +305,7 @@ void add_run_commands(CLI::App& app) {
     co.campaign_path = cc->campaign;
     co.db = cc->db;
     co.domain = static_cast<uint32_t>(cc->domain);
-    co.dds_config = dds_config(cc->config);
+    co.dds_config = dds::host_config(dds_config(cc->config), cc->config != "auto", cc->host);
     co.lease_s = cc->lease;
     co.max_attempts = cc->max_attempts;
     ProgressLine progress(isatty(STDERR_FILENO) != 0);
@@ -313,7 +319,8 @@ void add_run_commands(CLI::App& app) {
     std::vector<std::string> roles{"plan", "train"};
     WorkerOptions o;
     long domain = 0;
-    std::string config, log_file;
+    std::string config = "auto", log_file;
+    dds::HostOptions host;
   };
   auto wc = std::make_shared<WorkerCli>();
   CLI::App* worker =
@@ -323,11 +330,12 @@ void add_run_commands(CLI::App& app) {
       ->capture_default_str();
   worker->add_option("--domain", wc->domain, "DDS domain id")->capture_default_str();
   worker->add_option("--dds-config", wc->config,
-                     "'local' (loopback), a Cyclone XML file, or empty for CYCLONEDDS_URI");
+                     kDdsConfigHelp);
   worker->add_option("--cache", wc->o.cache_dir, "Cache folder: datasets, checkpoints, outbox");
   worker->add_option("--campaign", wc->o.campaign, "Serve only this campaign id");
   worker->add_option("--id", wc->o.id, "Worker id (default host:pid)");
   worker->add_option("--log-file", wc->log_file, "Append the log to this file instead of stderr");
+  add_host_options(worker, wc->host);
   worker->callback([wc] {
     check_domain(wc->domain);
     wc->o.plan = wc->o.train = false;
@@ -344,7 +352,7 @@ void add_run_commands(CLI::App& app) {
       if (!f) throw InputError("--log-file: cannot write '" + wc->log_file + "'");
     }
     wc->o.domain = static_cast<uint32_t>(wc->domain);
-    wc->o.dds_config = dds_config(wc->config);
+    wc->o.dds_config = dds::host_config(dds_config(wc->config), wc->config != "auto", wc->host);
     install_signal_handlers();
     run_worker(wc->o, g_stop);
   });

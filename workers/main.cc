@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "tomsweep 0.1.0");
   tom::workers::add_sim_commands(app);
   tom::workers::add_run_commands(app);
+  tom::workers::add_monitor_commands(app);
   tom::workers::add_sps_commands(app);
   tom::workers::add_report_commands(app);
   tom::workers::add_status_commands(app);

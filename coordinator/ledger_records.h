@@ -1,0 +1,17 @@
+// Training-run records from a ledger: the bridge between the orchestrator's
+// results and the analysis (tables, plots, report).
+#pragma once
+
+#include <vector>
+
+#include "coordinator/ledger.h"
+#include "coordinator/results.h"
+
+namespace tom::coord {
+
+// One RunRecord per committed trainer result, in job order. A trainer payload
+// is {"train": <run JSON>, "metrics": <metrics JSON>}; throws InputError
+// naming the job if one is not. Thread-safe as Ledger is.
+std::vector<RunRecord> run_records(const Ledger& ledger);
+
+}  // namespace tom::coord

@@ -1,0 +1,204 @@
+// tomsweep monitor: a live view of campaigns from DDS alone (no ledger access),
+// so it works from any host on the domain: campaigns and their job counts,
+// workers and their slots, running jobs with progress bars, failures.
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include "sim/error.h"
+#include "workers/cli.h"
+#include "workers/dds.h"
+
+namespace tom::workers {
+
+namespace {
+
+std::atomic<bool> g_monitor_stop{false};
+void on_monitor_signal(int) {
+  g_monitor_stop = true;
+}
+
+struct MonitorOptions {
+  long domain = 0;
+  std::string config = "auto";
+  std::string campaign;  // filter by id; empty = all
+  bool once = false;
+  double seconds = 3.0;  // --once: how long to listen before printing
+};
+
+std::string bar(double share, int width) {
+  share = std::max(0.0, std::min(1.0, share));
+  const int filled = static_cast<int>(std::lround(share * width));
+  return "[" + std::string(static_cast<size_t>(filled), '#') +
+         std::string(static_cast<size_t>(width - filled), ' ') + "]";
+}
+
+// The latest sample of every instance seen, by key.
+struct View {
+  std::map<std::string, dds::Campaign> campaigns;
+  std::map<std::string, dds::Worker> workers;
+  std::map<std::string, bool> worker_alive;
+  std::map<std::string, dds::Job> jobs;
+  std::map<std::string, dds::Progress> progress;
+  std::vector<dds::Result> failures;
+};
+
+std::string render(const View& v, const MonitorOptions& o) {
+  std::ostringstream s;
+  char line[512];
+  s << "tomsweep monitor, DDS domain " << o.domain << "\n\n";
+  if (v.campaigns.empty()) s << "no campaign seen yet\n";
+  for (const auto& [id, c] : v.campaigns) {
+    const double share = c.jobs_total ? static_cast<double>(c.jobs_done) / c.jobs_total : 0.0;
+    std::snprintf(
+        line, sizeof line,
+        "campaign %s (%s) %s %s %u/%u done, %u running, %u assigned, %u pending, %u failed, "
+        "%u duplicate, %u rejected; coordinator %s\n",
+        c.name.c_str(), id.c_str(), dds::to_string(c.state), bar(share, 20).c_str(), c.jobs_done,
+        c.jobs_total, c.jobs_running, c.jobs_assigned, c.jobs_pending, c.jobs_failed,
+        c.results_duplicate, c.results_rejected, c.coordinator.c_str());
+    s << line;
+  }
+  s << "\nworkers\n";
+  for (const auto& [id, w] : v.workers) {
+    std::string roles;
+    for (auto r : w.roles)
+      roles +=
+          std::string(roles.empty() ? "" : ",") + (r == dds::JobKind::kPlanner ? "plan" : "train");
+    std::snprintf(line, sizeof line,
+                  "  %-28s %-5s host %-16s slots %u/%u free  roles %-10s jobs %zu\n", id.c_str(),
+                  v.worker_alive.at(id) ? "alive" : "LOST", w.host.c_str(), w.free_slots,
+                  w.total_slots, roles.c_str(), w.running_job_ids.size());
+    s << line;
+  }
+  s << "\nrunning jobs\n";
+  for (const auto& [id, j] : v.jobs) {
+    if (j.state != dds::JobState::kRunning && j.state != dds::JobState::kAssigned) continue;
+    auto it = v.progress.find(id);
+    double share = 0.0;
+    std::string detail = dds::to_string(j.state);
+    if (it != v.progress.end() && it->second.attempt == j.attempt) {
+      const dds::Progress& p = it->second;
+      if (p.total_epochs)
+        share = static_cast<double>(p.epoch) / p.total_epochs;
+      else if (p.total_steps)
+        share = static_cast<double>(p.step) / static_cast<double>(p.total_steps);
+      char d[200];
+      std::snprintf(
+          d, sizeof d, "%s epoch %u/%u acc %s eta %s", p.message.c_str(), p.epoch, p.total_epochs,
+          std::isnan(p.accuracy)
+              ? "-"
+              : (std::to_string(std::lround(p.accuracy * 1000) / 10.0).substr(0, 4) + "%").c_str(),
+          p.eta_seconds < 0 ? "?" : (std::to_string(std::lround(p.eta_seconds)) + "s").c_str());
+      detail = d;
+    }
+    std::snprintf(line, sizeof line, "  %s %s #%u on %-24s %s %s\n", id.c_str(),
+                  j.kind == dds::JobKind::kPlanner ? "plan " : "train", j.attempt,
+                  j.worker_id.c_str(), bar(share, 20).c_str(), detail.c_str());
+    s << line;
+  }
+  if (!v.failures.empty()) {
+    s << "\nfailures\n";
+    for (const auto& r : v.failures)
+      s << "  " << r.job_id << " #" << r.attempt << " on " << r.worker_id << ": " << r.error
+        << "\n";
+  }
+  return s.str();
+}
+
+void run_monitor(const MonitorOptions& o) {
+  check_domain(o.domain);
+  if (o.seconds <= 0) throw sim::InputError("--seconds must be > 0");
+  struct sigaction sa {};
+  sa.sa_handler = on_monitor_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  dds::Participant p(static_cast<uint32_t>(o.domain), dds_config(o.config));
+  dds::Topic<dds::Campaign> tc(p);
+  dds::Topic<dds::Worker> tw(p);
+  dds::Topic<dds::Job> tj(p);
+  dds::Topic<dds::Progress> tp(p);
+  dds::Topic<dds::Result> tr(p);
+  dds::Reader<dds::Campaign> rc(p, tc, dds::qos::campaign());
+  dds::Reader<dds::Worker> rw(p, tw, dds::qos::worker_reader());
+  dds::Reader<dds::Job> rj(p, tj, dds::qos::job());
+  dds::Reader<dds::Progress> rp(p, tp, dds::qos::progress());
+  dds::Reader<dds::Result> rr(p, tr, dds::qos::result());
+  dds::WaitSet ws(p);
+  ws.attach_data(rc, 1);
+  ws.attach_data(rw, 2);
+  ws.attach_data(rj, 3);
+  ws.attach_data(rp, 4);
+  ws.attach_data(rr, 5);
+  View v;
+  const bool tty = isatty(STDOUT_FILENO) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  auto last_draw = start - std::chrono::seconds(10);
+  auto wanted = [&](const std::string& campaign) {
+    return o.campaign.empty() || campaign == o.campaign;
+  };
+  while (!g_monitor_stop) {
+    ws.wait(std::chrono::milliseconds(200));
+    for (auto& s : rc.take())
+      if (s.info.valid && wanted(s.data.campaign_id)) v.campaigns[s.data.campaign_id] = s.data;
+    for (auto& s : rw.take()) {
+      if (s.info.valid) {
+        if (!s.data.campaign_id.empty() && !wanted(s.data.campaign_id)) continue;
+        v.workers[s.data.worker_id] = s.data;
+        v.worker_alive[s.data.worker_id] = true;
+      } else if (v.workers.count(s.data.worker_id)) {
+        v.worker_alive[s.data.worker_id] = false;
+      }
+    }
+    for (auto& s : rj.take())
+      if (s.info.valid && wanted(s.data.campaign_id)) v.jobs[s.data.job_id] = s.data;
+    for (auto& s : rp.take())
+      if (s.info.valid && wanted(s.data.campaign_id)) v.progress[s.data.job_id] = s.data;
+    for (auto& s : rr.take())
+      if (s.info.valid && !s.data.ok && wanted(s.data.campaign_id)) {
+        v.failures.push_back(s.data);
+        if (v.failures.size() > 10) v.failures.erase(v.failures.begin());
+      }
+    const auto now = std::chrono::steady_clock::now();
+    if (o.once) {
+      if (now - start >= std::chrono::duration<double>(o.seconds)) break;
+      continue;
+    }
+    if (now - last_draw >= std::chrono::seconds(1)) {
+      last_draw = now;
+      if (tty) std::fputs("\x1b[H\x1b[2J", stdout);
+      std::fputs(render(v, o).c_str(), stdout);
+      if (!tty) std::fputs("\n", stdout);
+      std::fflush(stdout);
+    }
+  }
+  if (o.once) std::fputs(render(v, o).c_str(), stdout);
+}
+
+}  // namespace
+
+void add_monitor_commands(CLI::App& app) {
+  auto o = std::make_shared<MonitorOptions>();
+  CLI::App* m = app.add_subcommand(
+      "monitor", "Live view of campaigns on a DDS domain: workers, jobs, progress");
+  m->add_option("--domain", o->domain, "DDS domain id")->capture_default_str();
+  m->add_option("--dds-config", o->config,
+                "auto (CYCLONEDDS_URI if set, else loopback), local, '' (CYCLONEDDS_URI), or a "
+                "Cyclone XML file")
+      ->capture_default_str();
+  m->add_option("--campaign", o->campaign, "Show only this campaign id");
+  m->add_flag("--once", o->once, "Listen for --seconds, print one view and exit");
+  m->add_option("--seconds", o->seconds, "With --once: how long to listen")->capture_default_str();
+  m->callback([o] { run_monitor(*o); });
+}
+
+}  // namespace tom::workers
