@@ -1,6 +1,7 @@
 // Tests of the RAII layer over Cyclone DDS (workers/dds.h). Each test joins its
 // own DDS domain id in 150..169 (docs/dds.md) with the loopback configuration,
-// so tests cannot hear each other, and every wait has a timeout.
+// so tests cannot hear each other, and every wait has a timeout. Multi-process
+// tests re-execute this binary as the other process (see Child).
 #include "workers/dds.h"
 
 #include <gtest/gtest.h>
@@ -9,9 +10,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
+#include <cstring>
+
 #include <chrono>
 #include <cstdint>
-#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -106,22 +109,72 @@ std::vector<Sample<T>> take_at_least(const Reader<T>& r, std::size_t want, Durat
   return got;
 }
 
-// A forked process running fn; fn's return value is its exit code. The child
-// never returns into GoogleTest. Fork happens before the test creates any DDS
-// entity, and Cyclone leaves no threads behind once every entity is deleted,
-// so the child starts from a single-threaded copy.
+// Roles of the child processes of the multi-process tests, selected by
+// TOM_DDS_CHILD="role:domain[:arg]". The return value is the exit code.
+int run_child_role(const std::string& spec) {
+  std::vector<std::string> part;
+  std::stringstream ss(spec);
+  for (std::string x; std::getline(ss, x, ':');) part.push_back(x);
+  if (part.size() < 2) return 90;
+  const auto domain = static_cast<uint32_t>(std::stoul(part[1]));
+  const std::string arg = part.size() > 2 ? part[2] : "";
+  Participant p(domain, deploy_config());
+  if (part[0] == "send-job-and-chunk") {
+    Topic<Job> tj(p);
+    Topic<Dataset> td(p);
+    Writer<Job> wj(p, tj, qos::job());
+    Writer<Dataset> wd(p, td, qos::dataset());
+    if (!wj.wait_for_matched(1, 10s) || !wd.wait_for_matched(1, 10s)) return 2;
+    wj.write(sample_job("f00d", JobState::kRunning));
+    wd.write(mebibyte_chunk());
+    if (!wj.wait_for_acks(10s) || !wd.wait_for_acks(10s)) return 3;
+    return 0;
+  }
+  if (part[0] == "worker") {  // arg: the worker id; "doomed" offers a 1 s lease
+    Topic<Worker> t(p);
+    Writer<Worker> w(p, t, qos::worker(arg == "doomed" ? Duration(1s) : qos::kWorkerLease));
+    w.write(sample_worker(arg));
+    std::this_thread::sleep_for(60s);  // the parent kills us long before
+    return 4;
+  }
+  return 91;
+}
+
+// Before main: a child re-executed by Child runs its role and exits, so it
+// never reaches GoogleTest.
+const int kChildHook = [] {
+  const char* role = std::getenv("TOM_DDS_CHILD");
+  if (role == nullptr) return 0;
+  int code = 100;
+  try {
+    code = run_child_role(role);
+  } catch (...) {
+    code = 101;
+  }
+  std::_Exit(code);
+}();
+
+// A child process: fork, then exec this test binary with TOM_DDS_CHILD=role,
+// so the child is a fresh process whatever threads the parent runs (LibTorch
+// and OpenMP start some in this binary, and fork alone would copy a process
+// whose other threads vanished). Killed and reaped on destruction.
 class Child {
  public:
-  explicit Child(const std::function<int()>& fn) {
+  explicit Child(const std::string& role) {
+    // Everything exec needs is prepared before fork: only execve and _exit
+    // run in the child.
+    std::vector<std::string> env_strings{"TOM_DDS_CHILD=" + role};
+    for (char** e = environ; *e != nullptr; ++e)
+      if (std::strncmp(*e, "TOM_DDS_CHILD=", 14) != 0) env_strings.emplace_back(*e);
+    std::vector<char*> envp;
+    for (auto& e : env_strings) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    std::string exe = "/proc/self/exe", filter = "--gtest_filter=-*";
+    char* argv[] = {exe.data(), filter.data(), nullptr};
     pid_ = fork();
     if (pid_ == 0) {
-      int code = 100;
-      try {
-        code = fn();
-      } catch (...) {
-        code = 101;
-      }
-      _exit(code);
+      execve(exe.c_str(), argv, envp.data());
+      _exit(99);
     }
   }
   ~Child() {
@@ -159,12 +212,6 @@ class Child {
  private:
   pid_t pid_ = -1;
 };
-
-std::size_t thread_count() {
-  std::size_t n = 0;
-  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator("/proc/self/task")) ++n;
-  return n;
-}
 
 // Strips the XML declaration, comments and whitespace between tags.
 std::string canonical_xml(std::string s) {
@@ -237,21 +284,10 @@ TEST(Dds, OneMebibyteDatasetChunkArrivesIntact) {
 }
 
 TEST(Dds, JobAndMebibyteChunkCrossFromAnotherProcess) {
-  ASSERT_EQ(thread_count(), 1u) << "fork needs a single-threaded process";
   const Dataset chunk = mebibyte_chunk();
   const Job job = sample_job("f00d", JobState::kRunning);
-  Child child([&]() {
-    Participant p(152, deploy_config());
-    Topic<Job> tj(p);
-    Topic<Dataset> td(p);
-    Writer<Job> wj(p, tj, qos::job());
-    Writer<Dataset> wd(p, td, qos::dataset());
-    if (!wj.wait_for_matched(1, 10s) || !wd.wait_for_matched(1, 10s)) return 2;
-    wj.write(job);
-    wd.write(chunk);
-    if (!wj.wait_for_acks(10s) || !wd.wait_for_acks(10s)) return 3;
-    return 0;
-  });
+  Child child("send-job-and-chunk:152");
+
   ASSERT_TRUE(child.started());
 
   Participant p(152, deploy_config());
@@ -259,17 +295,14 @@ TEST(Dds, JobAndMebibyteChunkCrossFromAnotherProcess) {
   Topic<Dataset> td(p);
   Reader<Job> rj(p, tj, qos::job());
   Reader<Dataset> rd(p, td, qos::dataset());
-  const auto t0 = Clock::now();
-  const auto jobs = take_at_least(rj, 1, 10s);
-  const auto chunks = take_at_least(rd, 1, 10s);
-  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  EXPECT_EQ(child.wait(10s), 0);
+  // Generous timeouts: the child first loads this binary (LibTorch included).
+  const auto jobs = take_at_least(rj, 1, 20s);
+  const auto chunks = take_at_least(rd, 1, 20s);
+  EXPECT_EQ(child.wait(20s), 0);
   ASSERT_EQ(jobs.size(), 1u);
   expect_same_job(jobs[0].data, job);
   ASSERT_EQ(chunks.size(), 1u);
   EXPECT_TRUE(chunks[0].data.chunk == chunk.chunk);
-  // Discovery plus 1 MiB over loopback; seconds would mean a config problem.
-  EXPECT_LT(seconds, 5.0);
 }
 
 TEST(Dds, LateJoiningReaderGetsTheLastJobOfEachKey) {
@@ -353,23 +386,15 @@ TEST(Dds, ReaderSeesNoWritersWhenTheWritersParticipantIsDeleted) {
 }
 
 TEST(Dds, KilledWorkerProcessLosesLivelinessWithinItsLease) {
-  ASSERT_EQ(thread_count(), 1u) << "fork needs a single-threaded process";
-  constexpr auto kLease = 1s;
-  Child child([&]() {
-    Participant p(157, deploy_config());
-    Topic<Worker> t(p);
-    Writer<Worker> w(p, t, qos::worker(kLease));
-    if (!w.wait_for_matched(1, 10s)) return 2;
-    w.write(sample_worker("doomed"));
-    std::this_thread::sleep_for(20s);  // the parent kills us long before
-    return 3;
-  });
+  constexpr auto kLease = 1s;  // what the "worker:...:doomed" role offers
+  Child child("worker:157:doomed");
+
   ASSERT_TRUE(child.started());
 
   Participant coord(157, deploy_config());
   Topic<Worker> t(coord);
   Reader<Worker> r(coord, t, qos::worker_reader());
-  const auto hello = take_at_least(r, 1, 10s);
+  const auto hello = take_at_least(r, 1, 20s);
   ASSERT_EQ(hello.size(), 1u);
   EXPECT_EQ(hello[0].data.worker_id, "doomed");
   EXPECT_EQ(r.liveliness_status().alive, 1u);
@@ -397,32 +422,27 @@ TEST(Dds, KilledWorkerProcessLosesLivelinessWithinItsLease) {
 TEST(Dds, TwelveProcessesJoinOneDomainOnLoopback) {
   // Cyclone's default MaxAutoParticipantIndex (9) fails the 11th process with
   // "Failed to find a free participant index"; the local config allows 99.
-  ASSERT_EQ(thread_count(), 1u) << "fork needs a single-threaded process";
   constexpr int kWorkers = 11;
   std::vector<std::unique_ptr<Child>> workers;
   for (int i = 0; i < kWorkers; ++i) {
-    workers.push_back(std::make_unique<Child>([i]() {
-      Participant p(163, deploy_config());
-      Topic<Worker> t(p);
-      Writer<Worker> w(p, t, qos::worker());
-      w.write(sample_worker("w" + std::to_string(i)));
-      std::this_thread::sleep_for(15s);  // killed by the parent long before
-      return 3;
-    }));
+    workers.push_back(std::make_unique<Child>("worker:163:w" + std::to_string(i)));
+
     ASSERT_TRUE(workers.back()->started());
   }
   Participant coord(163, deploy_config());
   Topic<Worker> t(coord);
   Reader<Worker> r(coord, t, qos::worker_reader());
   std::set<std::string> seen;
-  const auto deadline = Clock::now() + 10s;
+  // Eleven children loading this binary at once take a few seconds on a
+  // loaded machine; the deadline only bounds a failure.
+  const auto deadline = Clock::now() + 30s;
   while (seen.size() < kWorkers && Clock::now() < deadline) {
     if (r.wait_for_data(deadline - Clock::now()))
       for (const auto& w : r.take_data()) seen.insert(w.worker_id);
   }
   EXPECT_EQ(seen.size(), static_cast<std::size_t>(kWorkers));
   EXPECT_EQ(r.matched_status().current, static_cast<uint32_t>(kWorkers));
-  // A child that failed to create its participant exits at once with 101.
+  // A child that failed to create its participant has exited (code 101).
   for (auto& w : workers) {
     w->kill9();
     EXPECT_EQ(w->wait(2s), -2);
