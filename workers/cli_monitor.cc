@@ -91,13 +91,11 @@ std::string render(const View& v, const MonitorOptions& o) {
         share = static_cast<double>(p.epoch) / p.total_epochs;
       else if (p.total_steps)
         share = static_cast<double>(p.step) / static_cast<double>(p.total_steps);
-      char d[200];
-      std::snprintf(
-          d, sizeof d, "%s epoch %u/%u acc %s eta %s", p.message.c_str(), p.epoch, p.total_epochs,
-          std::isnan(p.accuracy)
-              ? "-"
-              : (std::to_string(std::lround(p.accuracy * 1000) / 10.0).substr(0, 4) + "%").c_str(),
-          p.eta_seconds < 0 ? "?" : (std::to_string(std::lround(p.eta_seconds)) + "s").c_str());
+      char acc[32] = "-", eta[32] = "?", d[256];
+      if (!std::isnan(p.accuracy)) std::snprintf(acc, sizeof acc, "%.1f%%", 100.0 * p.accuracy);
+      if (p.eta_seconds >= 0) std::snprintf(eta, sizeof eta, "%.0fs", p.eta_seconds);
+      std::snprintf(d, sizeof d, "%s epoch %u/%u val acc %s eta %s", p.message.c_str(), p.epoch,
+                    p.total_epochs, acc, eta);
       detail = d;
     }
     std::snprintf(line, sizeof line, "  %s %s #%u on %-24s %s %s\n", id.c_str(),
