@@ -74,7 +74,8 @@ class WorkerNode {
         r_job_(participant_, t_job_, dds::qos::job()),
         r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
         r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
-        waitset_(participant_) {
+        waitset_(participant_),
+        wake_(participant_) {
     slots_ =
         o.slots > 0 ? o.slots : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     fs::create_directories(cache_dir_ + "/outbox");
@@ -83,6 +84,9 @@ class WorkerNode {
     waitset_.attach_data(r_job_, 1);
     waitset_.attach_data(r_dataset_, 2);
     waitset_.attach_data(r_campaign_, 3);
+    // A finished job wakes the loop at once: its result goes out without
+    // waiting for the next timeout (that wait was most of a tiny job's cost).
+    waitset_.attach_guard(wake_, 4);
     load_outbox();
   }
 
@@ -262,6 +266,7 @@ class WorkerNode {
       finished_results_.push_back(res);
     }
     r.finished = true;
+    wake_.trigger();
   }
 
   json run_planner(Running& r, const json& desc, dds::Result& res) {
@@ -489,6 +494,7 @@ class WorkerNode {
   dds::Reader<dds::Dataset> r_dataset_;
   dds::Reader<dds::Campaign> r_campaign_;
   dds::WaitSet waitset_;
+  dds::GuardCondition wake_;
   std::map<std::string, std::unique_ptr<Running>> running_;
   std::map<std::string, dds::Result> outbox_;  // "job#attempt" -> result
   std::set<std::string> republished_;
