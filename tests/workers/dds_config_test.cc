@@ -1,0 +1,357 @@
+// Multi-host configuration (workers/dds_config.h) and the deployment templates
+// in deploy/: the unicast XML agrees with its template, the port formula with
+// the ports Cyclone really binds, security folders are found and checked, the
+// systemd units pass `systemd-analyze verify`, and the Slurm script's worker
+// stops on SIGTERM and hands its job back. DDS domains 175..179 and 188.
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "coordinator/ledger.h"
+#include "sim/error.h"
+#include "tests/workers/e2e_util.h"
+#include "workers/dds.h"
+#include "workers/dds_config.h"
+
+namespace tom {
+namespace {
+
+namespace fs = std::filesystem;
+using e2e::eventually;
+using sim::InputError;
+
+const std::string kSrc = TOM_SOURCE_DIR;
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int sh(const std::string& cmd, std::string* out = nullptr) {
+  std::FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return -1;
+  std::string text;
+  std::array<char, 512> buf{};
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
+  const int st = pclose(p);
+  if (out) *out = text;
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+// XML without declaration, comments and whitespace between tags.
+std::string normalise(std::string x) {
+  x = std::regex_replace(x, std::regex("<\\?xml[^>]*\\?>"), "");
+  x = std::regex_replace(x, std::regex("<!--[\\s\\S]*?-->"), "");
+  x = std::regex_replace(x, std::regex(">\\s+<"), "><");
+  x = std::regex_replace(x, std::regex("^\\s+|\\s+$"), "");
+  return x;
+}
+
+TEST(HostConfig, UnicastConfigIsTheTemplateFileWithPeersAndInterfaceFilledIn) {
+  std::string t = slurp(kSrc + "/deploy/cyclonedds-unicast.xml.in");
+  ASSERT_FALSE(t.empty());
+  t = std::regex_replace(t, std::regex("@INTERFACE@"), "eth0");
+  t = std::regex_replace(t, std::regex("@PEERS@"),
+                         "<Peer Address=\"10.1.0.1\"/><Peer Address=\"node2\"/>");
+  dds::UnicastConfig c;
+  c.peers = {"10.1.0.1", "node2"};
+  c.interface = "eth0";
+  EXPECT_EQ(normalise(t), normalise(dds::unicast_config(c)));
+}
+
+TEST(HostConfig, InterfaceIsNamedByAddressOrByName) {
+  dds::UnicastConfig c;
+  c.peers = {"a"};
+  c.interface = "192.168.1.7";
+  EXPECT_NE(dds::unicast_config(c).find("<NetworkInterface address=\"192.168.1.7\"/>"),
+            std::string::npos);
+  c.interface = "enp3s0";
+  EXPECT_NE(dds::unicast_config(c).find("<NetworkInterface name=\"enp3s0\"/>"), std::string::npos);
+  c.interface.clear();
+  EXPECT_EQ(dds::unicast_config(c).find("NetworkInterface"), std::string::npos);
+}
+
+TEST(HostConfig, BadPeersAndSettingsAreRefusedWithTheReason) {
+  EXPECT_EQ(dds::parse_peers(" a, b ,10.0.0.3"), (std::vector<std::string>{"a", "b", "10.0.0.3"}));
+  EXPECT_THROW(dds::parse_peers(""), InputError);
+  EXPECT_THROW(dds::parse_peers("a,,b"), InputError);
+  EXPECT_THROW(dds::parse_peers("a,"), InputError);
+  dds::UnicastConfig c;
+  EXPECT_THROW(dds::unicast_config(c), InputError);  // no peers
+  c.peers = {"a\"/><Evil"};
+  try {
+    dds::unicast_config(c);
+    FAIL() << "accepted a peer that breaks the XML";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--peers"), std::string::npos) << e.what();
+  }
+  c.peers = {"a"};
+  c.max_participant_index = 120;
+  EXPECT_THROW(dds::unicast_config(c), InputError);
+  c.max_participant_index = 20;
+  c.fragment_size = 14700;
+  EXPECT_THROW(dds::unicast_config(c), InputError);
+}
+
+TEST(HostConfig, PortFormulaMatchesTheFirewallTable) {
+  const dds::PortRange p0 = dds::ports(0, 20);
+  EXPECT_EQ(p0.multicast_discovery, 7400u);
+  EXPECT_EQ(p0.multicast_data, 7401u);
+  EXPECT_EQ(p0.unicast_first, 7410u);
+  EXPECT_EQ(p0.unicast_last, 7449u);
+  const dds::PortRange p7 = dds::ports(7, 20);
+  EXPECT_EQ(p7.multicast_discovery, 9150u);
+  EXPECT_EQ(p7.unicast_last, 9199u);
+  EXPECT_EQ(dds::ports(232, 1).unicast_last, 65411u);
+  EXPECT_THROW(dds::ports(232, 120), InputError);
+}
+
+// UDP ports bound by this process (from /proc/net/udp, all of this netns).
+std::set<uint32_t> bound_udp_ports() {
+  std::set<uint32_t> out;
+  std::ifstream in("/proc/net/udp");
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::istringstream l(line);
+    std::string sl, local;
+    l >> sl >> local;
+    const auto colon = local.find(':');
+    if (colon != std::string::npos) out.insert(std::stoul(local.substr(colon + 1), nullptr, 16));
+  }
+  return out;
+}
+
+TEST(HostConfig, CycloneBindsTheUnicastPortsOfTheFormula) {
+  const uint32_t domain = 175;
+  dds::UnicastConfig c;
+  c.peers = {"127.0.0.1"};
+  c.interface = "127.0.0.1";
+  const dds::PortRange r = dds::ports(domain, c.max_participant_index);
+  std::set<uint32_t> mine;
+  {
+    dds::Participant p(domain, dds::unicast_config(c));
+    const auto ports = bound_udp_ports();
+    for (uint32_t port = r.unicast_first; port <= r.unicast_last; ++port)
+      if (ports.count(port)) mine.insert(port);
+    EXPECT_EQ(ports.count(r.multicast_discovery), 0u) << "multicast is off";
+  }
+  // Index i: discovery on 7410 + 250 d + 2 i, data on the next port.
+  ASSERT_EQ(mine.size(), 2u);
+  const uint32_t first = *mine.begin();
+  EXPECT_EQ((first - r.unicast_first) % 2, 0u);
+  EXPECT_EQ(*mine.rbegin(), first + 1);
+}
+
+TEST(HostConfig, SecurityFilesAreFoundInAHostFolderOrByHostNameAndMissingOnesNamed) {
+  const std::string dir = e2e::fresh_dir("secfiles");
+  const std::string host = dir + "/node7";
+  fs::create_directories(host);
+  for (const char* f : {"ca.pem", "cert.pem", "key.pem", "governance.p7s", "permissions.p7s"})
+    std::ofstream(host + "/" + f) << "x";
+  EXPECT_EQ(dds::security_files(host).certificate, host + "/cert.pem");
+  EXPECT_EQ(dds::security_files(dir, "node7").governance, host + "/governance.p7s");
+  fs::remove(host + "/permissions.p7s");
+  try {
+    dds::security_files(host);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("permissions.p7s"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(dds::security_files(dir, "other"), InputError);
+  EXPECT_THROW(dds::security_files(dir + "/none"), InputError);
+}
+
+TEST(HostConfig, SecurityConfigNamesThePluginLibrariesByFullPath) {
+  const std::string plugins = dds::security_plugin_dir();
+  for (const char* lib : {"auth", "ac", "crypto"})
+    EXPECT_TRUE(fs::exists(plugins + "/libdds_security_" + std::string(lib) + ".so")) << plugins;
+  dds::SecurityFiles f{"/p/ca.pem", "/p/cert.pem", "/p/key.pem", "/p/g.p7s", "/p/perm.p7s"};
+  const std::string x = dds::security_config(f);
+  EXPECT_NE(x.find("path=\"" + plugins + "/libdds_security_auth.so\""), std::string::npos) << x;
+  EXPECT_NE(x.find("<IdentityCertificate>file:/p/cert.pem</IdentityCertificate>"),
+            std::string::npos);
+  EXPECT_NE(x.find("<PermissionsCA>file:/p/ca.pem</PermissionsCA>"), std::string::npos);
+  f.ca = "/a,b/ca.pem";
+  EXPECT_THROW(dds::security_config(f), InputError);
+}
+
+TEST(HostConfig, HostConfigCombinesPeersAndSecurityAndRefusesContradictions) {
+  dds::HostOptions o;
+  EXPECT_EQ(dds::host_config("BASE", true, o), "BASE");
+  o.peers = "h1,h2";
+  EXPECT_THROW(dds::host_config("BASE", true, o), InputError);
+  EXPECT_NE(dds::host_config("", false, o).find("<Peer Address=\"h2\"/>"), std::string::npos);
+  o.peers.clear();
+  o.interface = "eth0";
+  EXPECT_THROW(dds::host_config("", false, o), InputError);
+}
+
+TEST(HostConfig, MakePkiSignsDocumentsAndCertificatesThatOpensslVerifies) {
+  const std::string dir = e2e::fresh_dir("pki");
+  std::string out;
+  ASSERT_EQ(sh(kSrc + "/deploy/security/make-pki.sh " + dir + " alpha beta", &out), 0) << out;
+  for (const char* h : {"alpha", "beta"}) {
+    const std::string d = dir + "/" + h;
+    EXPECT_EQ(sh("openssl verify -CAfile " + d + "/ca.pem " + d + "/cert.pem", &out), 0) << out;
+    for (const char* doc : {"governance", "permissions"})
+      EXPECT_EQ(sh("openssl smime -verify -in " + d + "/" + doc + ".p7s -CAfile " + d +
+                       "/ca.pem -out /dev/null",
+                   &out),
+                0)
+          << out;
+    EXPECT_EQ(fs::status(d + "/key.pem").permissions() & fs::perms::others_read, fs::perms::none);
+    EXPECT_NO_THROW(dds::security_files(d));
+  }
+  const std::string perms = slurp(dir + "/permissions.xml");
+  EXPECT_NE(perms.find("<subject_name>CN=alpha,O=tomsweep</subject_name>"), std::string::npos);
+  EXPECT_NE(perms.find("<subject_name>CN=beta,O=tomsweep</subject_name>"), std::string::npos);
+  // A later run adds a host and keeps the CA and the existing identities.
+  const std::string ca = slurp(dir + "/ca/ca.pem"), alpha = slurp(dir + "/alpha/cert.pem");
+  ASSERT_EQ(sh(kSrc + "/deploy/security/make-pki.sh " + dir + " gamma", &out), 0) << out;
+  EXPECT_EQ(slurp(dir + "/ca/ca.pem"), ca);
+  EXPECT_EQ(slurp(dir + "/alpha/cert.pem"), alpha);
+  EXPECT_NE(slurp(dir + "/alpha/permissions.p7s").find("CN=gamma"), std::string::npos);
+  EXPECT_NE(sh(kSrc + "/deploy/security/make-pki.sh " + dir + " 'bad name'", &out), 0);
+}
+
+TEST(Deploy, SystemdUnitsPassSystemdAnalyzeVerify) {
+  if (sh("command -v systemd-analyze") != 0) GTEST_SKIP() << "systemd-analyze not installed";
+  const std::string dir = e2e::fresh_dir("systemd");
+  // The units name /usr/local/bin/tomsweep; verify against the built binary.
+  for (const char* unit : {"tomsweep-worker@.service", "tomsweep-coordinator.service"}) {
+    std::string text = slurp(kSrc + "/deploy/systemd/" + unit);
+    ASSERT_NE(text.find("/usr/local/bin/tomsweep "), std::string::npos) << unit;
+    text = std::regex_replace(text, std::regex("/usr/local/bin/tomsweep"), e2e::kTomsweep);
+    std::ofstream(dir + "/" + unit) << text;
+  }
+  std::string out;
+  const int rc = sh("cd " + dir +
+                        " && systemd-analyze verify --man=no ./tomsweep-worker@7.service "
+                        "./tomsweep-coordinator.service",
+                    &out);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(out, "") << "systemd-analyze has remarks:\n" << out;
+}
+
+// A process running `argv` with `env` added, output to `log`; SIGKILLed on
+// destruction.
+class Script {
+ public:
+  Script(const std::vector<std::string>& argv, const std::vector<std::string>& env,
+         const std::string& log) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      setpgid(0, 0);
+      std::FILE* f = std::freopen(log.c_str(), "a", stdout);
+      if (f) dup2(fileno(stdout), STDERR_FILENO);
+      for (const auto& e : env) putenv(const_cast<char*>(e.c_str()));
+      std::vector<char*> a;
+      for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
+      a.push_back(nullptr);
+      execvp(a[0], a.data());
+      _exit(127);
+    }
+  }
+  ~Script() {
+    if (!exited_) {
+      ::kill(-pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  void signal(int sig) { ::kill(pid_, sig); }
+  int wait(double seconds) {
+    int st = 0;
+    if (!eventually(seconds, [&] { return waitpid(pid_, &st, WNOHANG) == pid_; })) return -1;
+    exited_ = true;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -2;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  bool exited_ = false;
+};
+
+TEST(SlowDeploy, SlurmWorkerStopsCleanlyOnSigtermAndItsJobIsHandedBack) {
+  const std::string dir = e2e::fresh_dir("slurm");
+  const std::string db = dir + "/ledger.sqlite";
+  // srun stand-in: drops its options and runs the task (one node).
+  std::ofstream(dir + "/srun") << "#!/bin/sh\nwhile [ \"${1#-}\" != \"$1\" ]; do shift; done\n"
+                                  "exec \"$@\"\n";
+  fs::permissions(dir + "/srun", fs::perms::owner_all);
+  const std::string domain = "188";
+  // A long lease: the job can only move this fast because the worker left.
+  e2e::Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", domain, "--peers",
+                      "127.0.0.1", "--interface", "127.0.0.1", "--lease", "120"},
+                     dir + "/coord.log");
+  e2e::Process other({"worker", "--domain", domain, "--peers", "127.0.0.1", "--interface",
+                      "127.0.0.1", "--slots", "1", "--id", "other", "--cache", dir + "/cache-o"},
+                     dir + "/other.log");
+  const char* path = std::getenv("PATH");
+  Script batch(
+      {"bash", kSrc + "/deploy/slurm/workers.sbatch"},
+      {"PATH=" + dir + ":" + (path ? path : "/usr/bin:/bin"), "TOMSWEEP_DOMAIN=" + domain,
+       "TOMSWEEP_PEERS=127.0.0.1", "TOMSWEEP_INTERFACE=127.0.0.1", "TOMSWEEP_BIN=" + e2e::kTomsweep,
+       "TOMSWEEP_CACHE=" + dir + "/cache-s", "SLURM_CPUS_ON_NODE=1", "SLURM_JOB_ID=4242"},
+      dir + "/slurm.log");
+  std::string job;
+  int attempt = 0;
+  ASSERT_TRUE(eventually(120, [&] {
+    if (!fs::exists(db)) return false;
+    try {
+      for (const auto& j :
+           coord::Ledger::open_existing(db)->jobs_in_state(coord::JobState::kRunning))
+        if (j.kind == coord::JobKind::kTrain && j.worker != "other") {
+          job = j.id;
+          attempt = j.attempt;
+          return true;
+        }
+    } catch (const std::exception&) {
+    }
+    return false;
+  })) << coord.log();
+  batch.signal(SIGTERM);  // what scancel / the time limit does to the batch shell
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(batch.wait(30), 0) << slurp(dir + "/slurm.log");
+  EXPECT_NE(slurp(dir + "/slurm.log").find("stopped"), std::string::npos)
+      << slurp(dir + "/slurm.log");
+  // Handed back at once (not after the 120 s lease) and finished elsewhere.
+  EXPECT_TRUE(eventually(20, [&] {
+    try {
+      const auto j = coord::Ledger::open_existing(db)->job(job);
+      return j && j->attempt > attempt;
+    } catch (const std::exception&) {
+      return false;
+    }
+  })) << coord.log();
+  const double handed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(handed, 30.0);
+  ASSERT_EQ(coord.wait(180), 0) << coord.log();
+  auto ledger = coord::Ledger::open_existing(db);
+  std::map<std::string, int> results;
+  for (const auto& r : ledger->results()) ++results[r.job];
+  for (const auto& j : ledger->jobs()) {
+    EXPECT_EQ(j.state, coord::JobState::kDone) << j.id;
+    EXPECT_EQ(results[j.id], 1) << j.id;
+  }
+  EXPECT_EQ(ledger->job(job)->worker, "other");
+}
+
+}  // namespace
+}  // namespace tom
