@@ -16,6 +16,7 @@
 #include "sim/error.h"
 #include "workers/cli.h"
 #include "workers/dds.h"
+#include "workers/dds_config.h"
 
 namespace tom::workers {
 
@@ -32,6 +33,7 @@ struct MonitorOptions {
   std::string campaign;  // filter by id; empty = all
   bool once = false;
   double seconds = 3.0;  // --once: how long to listen before printing
+  dds::HostOptions host;  // --peers, --interface, --secure (docs/deploy.md)
 };
 
 std::string bar(double share, int width) {
@@ -120,7 +122,8 @@ void run_monitor(const MonitorOptions& o) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-  dds::Participant p(static_cast<uint32_t>(o.domain), dds_config(o.config));
+  dds::Participant p(static_cast<uint32_t>(o.domain),
+                     dds::host_config(dds_config(o.config), o.config != "auto", o.host));
   dds::Topic<dds::Campaign> tc(p);
   dds::Topic<dds::Worker> tw(p);
   dds::Topic<dds::Job> tj(p);
@@ -196,6 +199,9 @@ void add_monitor_commands(CLI::App& app) {
   m->add_option("--campaign", o->campaign, "Show only this campaign id");
   m->add_flag("--once", o->once, "Listen for --seconds, print one view and exit");
   m->add_option("--seconds", o->seconds, "With --once: how long to listen")->capture_default_str();
+  m->add_option("--peers", o->host.peers, "Hosts of the campaign for unicast discovery: h1,h2,...");
+  m->add_option("--interface", o->host.interface, "Network interface or address (with --peers)");
+  m->add_option("--secure", o->host.secure, "DDS Security folder made by deploy/security/make-pki.sh");
   m->callback([o] { run_monitor(*o); });
 }
 
