@@ -164,12 +164,14 @@ void enter(const std::string& ns) {
 // A tomsweep process inside a namespace; SIGKILLed on destruction.
 class NsProcess {
  public:
-  NsProcess(const std::string& ns, const std::vector<std::string>& args, const std::string& log)
+  NsProcess(const std::string& ns, const std::vector<std::string>& args, const std::string& log,
+            const std::vector<std::string>& env = {})
       : log_(log) {
     pid_ = fork();
     if (pid_ == 0) {
       prctl(PR_SET_PDEATHSIG, SIGKILL);
       enter(ns);
+      for (const auto& e : env) putenv(const_cast<char*>(e.c_str()));
       std::FILE* f = std::freopen(log.c_str(), "a", stdout);
       if (f) dup2(fileno(stdout), STDERR_FILENO);
       std::vector<char*> argv{const_cast<char*>(e2e::kTomsweep.c_str())};
@@ -273,6 +275,13 @@ class NsChild {
   int fd_ = -1;
   bool reaped_ = false;
 };
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
 
 std::vector<uint8_t> synthetic_dataset(size_t bytes, uint64_t seed) {
   std::vector<uint8_t> v(bytes);
@@ -593,10 +602,17 @@ TEST(SlowNetns, CutWorkerLinkMovesTheJobAndItsLateResultIsDroppedAsDuplicate) {
   const std::string campaign = write_campaign(dir);
   const std::string peers = hosts.peers(3);
   const std::string domain = "184";
+  // The coordinator reads deploy/cyclonedds-unicast.xml.in, filled in as
+  // docs/deploy.md says, through CYCLONEDDS_URI; the workers use --peers.
+  std::string xml = slurp(std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-unicast.xml.in");
+  std::string peer_xml;
+  for (int i = 0; i < 3; ++i) peer_xml += "<Peer Address=\"" + Hosts::ip(i) + "\"/>";
+  for (size_t k; (k = xml.find("@INTERFACE@")) != std::string::npos;) xml.replace(k, 11, "eth0");
+  for (size_t k; (k = xml.find("@PEERS@")) != std::string::npos;) xml.replace(k, 7, peer_xml);
+  std::ofstream(dir + "/cyclonedds.xml") << xml;
   NsProcess coord(hosts.host(0),
-                  {"coordinator", campaign, "--db", db, "--domain", domain, "--peers", peers,
-                   "--interface", "eth0", "--lease", "6"},
-                  dir + "/coord.log");
+                  {"coordinator", campaign, "--db", db, "--domain", domain, "--lease", "6"},
+                  dir + "/coord.log", {"CYCLONEDDS_URI=file://" + dir + "/cyclonedds.xml"});
   std::vector<std::unique_ptr<NsProcess>> workers;
   for (int i = 1; i <= 2; ++i)
     workers.push_back(std::make_unique<NsProcess>(
@@ -622,15 +638,21 @@ TEST(SlowNetns, CutWorkerLinkMovesTheJobAndItsLateResultIsDroppedAsDuplicate) {
   // and finish there, while the cut worker finishes its own attempt.
   const std::string finished_line =
       "job " + cut.job + " attempt " + std::to_string(attempt_before) + " finished";
-  const bool moved = eventually(25, [&] {
+  const bool reassigned = eventually(25, [&] {
     const auto j = job_of(db, cut.job);
-    return j && j->state == coord::JobState::kDone && j->worker == other;
+    return j && j->attempt > attempt_before;
   });
+  const double reassigned_s = std::chrono::duration<double>(Clock::now() - t_cut).count();
+  const bool moved = reassigned && eventually(25 - reassigned_s, [&] {
+                       const auto j = job_of(db, cut.job);
+                       return j && j->state == coord::JobState::kDone && j->worker == other;
+                     });
   const bool victim_done =
       eventually(25 - std::chrono::duration<double>(Clock::now() - t_cut).count(),
                  [&] { return vp.log().find(finished_line) != std::string::npos; });
   eventually(8, [&] { return Clock::now() - t_cut > std::chrono::seconds(8); });
   hosts.link(victim, true);
+  const auto t_up = Clock::now();
   ASSERT_TRUE(moved) << "the job did not move to " << other << "\n" << coord.log();
   ASSERT_TRUE(victim_done) << "the cut worker did not finish its attempt\n" << vp.log();
 
@@ -639,6 +661,10 @@ TEST(SlowNetns, CutWorkerLinkMovesTheJobAndItsLateResultIsDroppedAsDuplicate) {
     const auto j = job_of(db, cut.job);
     return j && j->duplicates >= 1;
   });
+  std::printf(
+      "[ measured ] cable pulled -> job re-assigned %.1f s; cable back -> late result "
+      "counted as duplicate %.1f s\n",
+      reassigned_s, std::chrono::duration<double>(Clock::now() - t_up).count());
   ASSERT_EQ(coord.wait(180), 0) << coord.log();
   EXPECT_TRUE(dropped) << "the late result never arrived\n" << coord.log() << vp.log();
 
