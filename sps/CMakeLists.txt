@@ -1,7 +1,6 @@
 # tom_sps: encoding, the SPS network (LibTorch), training and evaluation.
-# LibTorch stays PRIVATE in spirit: the public header sps/api.h is torch-free,
-# but the library's link needs ${TORCH_LIBRARIES}, so they are PUBLIC link
-# items for the executables that link tom_sps.
+# The public header sps/api.h is torch-free; ${TORCH_LIBRARIES} are PUBLIC
+# link items only because a static tom_sps needs them at the final link.
 find_package(Torch REQUIRED)
 file(GLOB TOM_SPS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_library(tom_sps ${TOM_SPS_SOURCES})
