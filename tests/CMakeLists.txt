@@ -1,7 +1,8 @@
 # One test program per library: tests/<lib>/*_test.cc. Each file is one unit.
-# gtest_discover_tests registers every TEST with CTest, so `ctest -L <lib>`
-# or `-R` picks subsets; slow tests carry the `slow` label through their name
-# prefix (e.g. `TEST(Slow...)`) and run too unless excluded with `-LE slow`.
+# gtest_discover_tests registers every TEST with CTest, labelled with its
+# library, so `ctest -L <lib>` picks one library. Slow tests (tens of seconds:
+# network namespaces, DDS Security) have suite names starting with `Slow`;
+# they run in CI, and `ctest -E '^Slow'` skips them locally.
 set(TOM_TEST_LIBS
   sim tom_sim
   sps tom_sps
