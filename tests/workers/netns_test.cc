@@ -473,13 +473,19 @@ struct Transfer {
   std::string detail;
 };
 
+// pki: a make-pki.sh folder with identities h0 and h1 for DDS Security; empty: none.
 Transfer move_dataset(Hosts& hosts, uint32_t domain, const dds::UnicastConfig& base, size_t size,
-                      const std::string& hash) {
-  const std::map<std::string, std::string> settings{{"DOMAIN", std::to_string(domain)},
-                                                    {"CONFIG", unicast_xml(base, 2)},
-                                                    {"BYTES", std::to_string(size)}};
-  NsChild reader(hosts.host(1), "dataset-reader", settings);
-  NsChild writer(hosts.host(0), "dataset-writer", settings);
+                      const std::string& hash, const std::string& pki = {}) {
+  auto settings = [&](const char* identity) {
+    std::string config = unicast_xml(base, 2);
+    if (!pki.empty())
+      config = dds::join_configs(
+          {config, dds::security_config(dds::security_files(pki + "/" + identity))});
+    return std::map<std::string, std::string>{
+        {"DOMAIN", std::to_string(domain)}, {"CONFIG", config}, {"BYTES", std::to_string(size)}};
+  };
+  NsChild reader(hosts.host(1), "dataset-reader", settings("h1"));
+  NsChild writer(hosts.host(0), "dataset-writer", settings("h0"));
   Transfer t;
   const int rr = reader.wait(90);
   const int wr = writer.wait(40);
@@ -520,6 +526,16 @@ TEST(SlowNetns, A45MBDatasetMovesBetweenTwoHostsWithItsChecksumIntact) {
     std::printf("[ measured ] %s: %.1f MB in %.2f s written+acked (%.0f MB/s), %.2f s read\n",
                 v.name, mb, t.write_s, mb / t.write_s, t.read_s);
   }
+  // With DDS Security (every fragment AES-GCM encrypted and authenticated).
+  const std::string pki = e2e::fresh_dir("netns_pki") + "/pki";
+  ASSERT_EQ(std::system((std::string(TOM_SOURCE_DIR) + "/deploy/security/make-pki.sh " + pki +
+                         " h0 h1 >/dev/null")
+                            .c_str()),
+            0);
+  const Transfer t = move_dataset(hosts, 183, dds::UnicastConfig{}, size, hash, pki);
+  ASSERT_TRUE(t.ok) << "secure: " << t.detail;
+  std::printf("[ measured ] default settings + DDS Security: %.1f MB in %.2f s (%.0f MB/s)\n", mb,
+              t.write_s, mb / t.write_s);
 }
 
 // ---------------------------------------------------------------------------
