@@ -131,6 +131,33 @@ TEST(Orchestrator, KilledCoordinatorResumesFromTheLedgerWithoutRerunningFinished
   EXPECT_NE(coord2.log().find("resuming"), std::string::npos) << coord2.log();
 }
 
+TEST(Orchestrator, AResultFinishedWhileTheCoordinatorIsDownIsDeliveredWhenItIsBack) {
+  const std::string dir = e2e::fresh_dir("outbox");
+  const std::string db = dir + "/ledger.sqlite";
+  const std::vector<std::string> cargs{"coordinator", e2e::kTiny, "--db",         db,
+                                       "--domain",    "216",      "--dds-config", "local",
+                                       "--lease",     "60"};
+  auto coord = std::make_unique<Process>(cargs, dir + "/coord1.log");
+  Process w(worker_args("216", dir + "/cache"), dir + "/w.log");
+  std::string worker, job;
+  ASSERT_TRUE(eventually(120, [&] { return some_trainer_running(db, &worker, &job); }))
+      << coord->log();
+  coord->kill9();
+  // The worker finishes the job with nobody listening and keeps the result.
+  ASSERT_TRUE(eventually(120, [&] {
+    return w.log().find("job " + job + " attempt 1 finished") != std::string::npos;
+  })) << w.log();
+  EXPECT_TRUE(open_ledger(db)->results(coord::JobKind::kTrain).empty());
+  Process coord2(cargs, dir + "/coord2.log");
+  ASSERT_EQ(coord2.wait(240), 0) << coord2.log();
+  expect_complete(db);
+  const auto r = open_ledger(db)->result(job);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->attempt, 1)
+      << "the result finished while the coordinator was down was not the one kept";
+  EXPECT_EQ(r->worker, worker);
+}
+
 TEST(Orchestrator, BadCampaignFilesExitWithCodeTwoAndNameFileAndLine) {
   const std::string dir = e2e::fresh_dir("badcampaign");
   struct Case {
