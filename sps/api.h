@@ -87,6 +87,13 @@ struct EpochReport {
   int val_samples = 0;
 };
 
+// What on_progress receives within an epoch (a heartbeat for long epochs).
+struct BatchProgress {
+  int epoch = 0;              // the epoch being trained, from 1
+  int64_t samples_done = 0;   // training samples of this epoch already stepped
+  int64_t samples_total = 0;  // training samples per epoch
+};
+
 // Sets LibTorch to `threads` intra-op threads and one inter-op thread. The
 // inter-op count can be set only once per process, so this does it once
 // (std::call_once) and later calls change only the intra-op count.
@@ -99,9 +106,13 @@ void configure_threads(int threads);
 // non-empty, a checkpoint is written there after every epoch and a run with
 // the same settings and data resumes from it, ending bit-identical to an
 // uninterrupted run. `on_epoch` (may be empty) is called after each epoch on
-// the calling thread. If `cancel` (may be null) becomes true, training stops
-// after the current epoch, keeps the checkpoint, does not write the model and
-// returns the run JSON with "cancelled": true.
+// the calling thread. `on_progress` (may be empty) is called on the calling
+// thread before the first batch of every epoch and then at most once a
+// second, so a caller can send heartbeats during long epochs. `cancel` (may be
+// null) is checked before every batch: once true, training stops at once,
+// drops the unfinished epoch (the checkpoint keeps the last finished one, so a
+// resumed run is still bit-identical), does not write the model and returns
+// the run JSON with "cancelled": true.
 // Returns the run JSON: {"settings", "model", "epochs_run", "best_epoch",
 // "best_val_target_accuracy", "train_samples", "val_samples", "val_maps",
 // "unplaceable_samples", "train_simulations", "history": [{"epoch", "lr", "loss": {target, action,
@@ -111,7 +122,8 @@ void configure_threads(int threads);
 nlohmann::json train(const TrainSettings& settings, const std::vector<const sim::Dataset*>& data,
                      const std::string& model_out, const std::string& checkpoint_dir = {},
                      const std::function<void(const EpochReport&)>& on_epoch = {},
-                     const std::atomic<bool>* cancel = nullptr);
+                     const std::atomic<bool>* cancel = nullptr,
+                     const std::function<void(const BatchProgress&)>& on_progress = {});
 
 // Names of every condition evaluate() knows for `test` (global, hidden,
 // neglected-K-seen/unseen, aligned-K-seen/unseen for K = 1..3, and agent-S

@@ -30,7 +30,8 @@ constexpr uint64_t kSplitStream = 1;
 constexpr uint64_t kShuffleStream = 2;
 constexpr uint64_t kAugmentStream = 3;
 constexpr uint64_t kValidationStream = 4;
-constexpr int64_t kEvalChunk = 256;  // samples per forward pass when not training
+constexpr int64_t kEvalChunk = 256;                   // samples per forward pass when not training
+constexpr std::chrono::seconds kProgressInterval{1};  // on_progress at most this often
 constexpr const char* kModelFormat = "tomsweep-sps-model-1";
 constexpr const char* kCheckpointFormat = "tomsweep-sps-checkpoint-1";
 
@@ -462,7 +463,8 @@ void configure_threads(int threads) {
 nlohmann::json train(const TrainSettings& settings, const std::vector<const sim::Dataset*>& data,
                      const std::string& model_out, const std::string& checkpoint_dir,
                      const std::function<void(const EpochReport&)>& on_epoch,
-                     const std::atomic<bool>* cancel) {
+                     const std::atomic<bool>* cancel,
+                     const std::function<void(const BatchProgress&)>& on_progress) {
   validate(settings);
   const Corpus corpus = make_corpus(data, "train");
   if (settings.arch == Arch::kBel && !corpus.any_beliefs) {
@@ -567,7 +569,19 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
     net->train();
     LossParts sum;
     int batches = 0;
+    auto last_progress = t0;
     for (int64_t from = 0; from < n_train; from += settings.batch) {
+      if (cancel != nullptr && cancel->load()) {
+        cancelled = true;
+        break;
+      }
+      if (on_progress) {
+        const auto now = std::chrono::steady_clock::now();
+        if (from == 0 || now - last_progress >= kProgressInterval) {
+          last_progress = now;
+          on_progress(BatchProgress{epoch, from, n_train});
+        }
+      }
       const int64_t n = std::min<int64_t>(settings.batch, n_train - from);
       for (int64_t k = 0; k < n; ++k) {
         const int64_t idx = order[static_cast<size_t>(from + k)];
@@ -595,6 +609,7 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
       sum.l2 += lt.l2.item<double>();
       ++batches;
     }
+    if (cancelled) break;  // the unfinished epoch is dropped
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const SpsOutput vo = predict(net, val);

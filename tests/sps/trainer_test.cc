@@ -120,6 +120,32 @@ TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
   EXPECT_EQ(without_timing(whole), without_timing(second));
 }
 
+TEST_F(Trainer, CancelMidEpochDropsThatEpochAndTheResumedRunIsStillIdentical) {
+  const std::string dir = scratch("resume_mid");
+  TrainSettings s = quick(Arch::kBel, 3);
+  s.batch = 8;  // several batches per epoch
+  const nlohmann::json whole = train(s, {&own}, dir + "/whole.pt");
+
+  std::atomic<bool> stop{false};
+  std::vector<BatchProgress> beats;
+  const nlohmann::json first =
+      train(s, {&own}, dir + "/parts.pt", dir + "/ckpt", {}, &stop, [&](const BatchProgress& p) {
+        beats.push_back(p);
+        if (p.epoch == 2) stop = true;  // epoch 2 stops after its first batch
+      });
+  EXPECT_TRUE(first["cancelled"].get<bool>());
+  EXPECT_EQ(first["epochs_run"], 1);
+  ASSERT_EQ(beats.size(), 2u);
+  EXPECT_EQ(beats[0].epoch, 1);
+  EXPECT_EQ(beats[0].samples_done, 0);
+  EXPECT_EQ(beats[0].samples_total, whole["train_samples"].get<int64_t>());
+
+  const nlohmann::json second = train(s, {&own}, dir + "/parts.pt", dir + "/ckpt");
+  EXPECT_EQ(second["epochs_run"], 3);
+  EXPECT_TRUE(identical(model_tensors(dir + "/whole.pt"), model_tensors(dir + "/parts.pt")));
+  EXPECT_EQ(without_timing(whole), without_timing(second));
+}
+
 TEST_F(Trainer, CheckpointOfOtherSettingsIsRefused) {
   const std::string dir = scratch("other_ckpt");
   train(quick(Arch::kNobel, 1), {&own}, dir + "/a.pt", dir + "/ckpt");
