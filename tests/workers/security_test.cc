@@ -117,11 +117,15 @@ int probe_campaign(const std::string& config, const std::string& probe, const st
   dds::Writer<dds::Result> results(p, tr, dds::qos::result());
   size_t seen = 0;
   uint32_t matched = 0;
-  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  const auto start = Clock::now();
+  double first_job_s = -1;
+  const auto end = start + std::chrono::duration<double>(seconds);
   auto next_write = Clock::now();
   while (Clock::now() < end) {
     jobs.wait_for_data(std::chrono::milliseconds(200));
     seen += jobs.take_data().size();
+    if (seen > 0 && first_job_s < 0)
+      first_job_s = std::chrono::duration<double>(Clock::now() - start).count();
     matched = std::max(matched, results.matched_status().current);
     if (Clock::now() >= next_write) {
       dds::Result r;
@@ -136,7 +140,7 @@ int probe_campaign(const std::string& config, const std::string& probe, const st
     }
   }
   results.wait_for_acks(std::chrono::seconds(1));
-  std::printf("jobs %zu matched_result_readers %u\n", seen, matched);
+  std::printf("jobs %zu matched_result_readers %u first_job_s %f\n", seen, matched, first_job_s);
   return 0;
 }
 
@@ -157,13 +161,14 @@ const int kChildHook = [] {
 struct Probe {
   size_t jobs = 0;
   uint32_t matched = 0;
+  double first_job_s = -1;
 };
 
 Probe parse_probe(const std::string& s) {
   Probe p;
   std::istringstream in(s);
-  std::string k1, k2;
-  in >> k1 >> p.jobs >> k2 >> p.matched;
+  std::string k1, k2, k3;
+  in >> k1 >> p.jobs >> k2 >> p.matched >> k3 >> p.first_job_s;
   return p;
 }
 
@@ -221,6 +226,10 @@ TEST(SlowSecurity, StrangersCannotReadJobsOrInjectResultsButCertifiedHostsCan) {
   // Certified: sees the jobs, and its (bogus) result reaches the coordinator,
   // which rejects it as an unknown job: the channel works.
   EXPECT_GT(pm.jobs, 0u) << coord.log();
+  std::printf(
+      "[ measured ] certified participant: first Job %.2f s after it started "
+      "(discovery + authentication handshake + key exchange)\n",
+      pm.first_job_s);
   EXPECT_EQ(pm.matched, 1u);
   EXPECT_TRUE(eventually(10, [&] { return has_rejection(db, "member-probe"); })) << coord.log();
   // Strangers: no job, no matched reader for their results, nothing arrives.
