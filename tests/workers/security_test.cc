@@ -230,6 +230,7 @@ TEST(SlowSecurity, StrangersCannotReadJobsOrInjectResultsButCertifiedHostsCan) {
       "[ measured ] certified participant: first Job %.2f s after it started "
       "(discovery + authentication handshake + key exchange)\n",
       pm.first_job_s);
+  std::fflush(stdout);  // before the workers below fork
   EXPECT_EQ(pm.matched, 1u);
   EXPECT_TRUE(eventually(10, [&] { return has_rejection(db, "member-probe"); })) << coord.log();
   // Strangers: no job, no matched reader for their results, nothing arrives.
