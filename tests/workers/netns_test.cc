@@ -5,7 +5,7 @@
 // namespaces over unicast discovery (--peers). Needs root and iproute2's
 // `ip`; skips with the reason otherwise. Namespaces are deleted by the
 // fixture's destructor whatever happens, and stale ones of killed earlier
-// runs (prefix "tsw", dead pid) at the next start. DDS domains 180..184.
+// runs (prefix "tsw", dead pid) at the next start. DDS domains 180..185.
 //
 // The Slow* tests take 20-60 s each; ctest runs them (they must pass in CI).
 #include <fcntl.h>
@@ -564,6 +564,23 @@ TEST(SlowNetns, JobAssignmentRoundTripAcrossHostsIsMeasured) {
   EXPECT_GT(med, 0);
 }
 
+// deploy/cyclonedds-multicast.xml: hosts on one segment find each other with
+// no peer list at all (the bridge forwards multicast like a switch).
+TEST(SlowNetns, MulticastFileFindsTheOtherHostWithoutAPeerList) {
+  SKIP_WITHOUT_NETNS();
+  Hosts hosts("mcast", 2);
+  const std::map<std::string, std::string> settings{
+      {"DOMAIN", "185"},
+      {"CONFIG",
+       dds::config_file(std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-multicast.xml")}};
+  NsChild worker(hosts.host(1), "latency-worker", settings);
+  NsChild coord(hosts.host(0), "latency-coordinator", settings);
+  const int cr = coord.wait(90);
+  const std::string co = coord.output();
+  ASSERT_EQ(cr, 0) << co;
+  EXPECT_EQ(worker.wait(10), 0) << worker.output();
+}
+
 // ---------------------------------------------------------------------------
 // A campaign over three hosts; one worker's cable is pulled mid-job.
 
@@ -612,17 +629,17 @@ std::optional<coord::JobRecord> job_of(const std::string& db, const std::string&
 
 TEST(SlowNetns, CutWorkerLinkMovesTheJobAndItsLateResultIsDroppedAsDuplicate) {
   SKIP_WITHOUT_NETNS();
-  Hosts hosts("camp", 3);
+  Hosts hosts("camp", 4);  // 0 coordinator, 1 and 2 workers, 3 watches
   const std::string dir = e2e::fresh_dir("netns_campaign");
   const std::string db = dir + "/ledger.sqlite";
   const std::string campaign = write_campaign(dir);
-  const std::string peers = hosts.peers(3);
+  const std::string peers = hosts.peers(4);
   const std::string domain = "184";
   // The coordinator reads deploy/cyclonedds-unicast.xml.in, filled in as
   // docs/deploy.md says, through CYCLONEDDS_URI; the workers use --peers.
   std::string xml = slurp(std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-unicast.xml.in");
   std::string peer_xml;
-  for (int i = 0; i < 3; ++i) peer_xml += "<Peer Address=\"" + Hosts::ip(i) + "\"/>";
+  for (int i = 0; i < 4; ++i) peer_xml += "<Peer Address=\"" + Hosts::ip(i) + "\"/>";
   for (size_t k; (k = xml.find("@INTERFACE@")) != std::string::npos;) xml.replace(k, 11, "eth0");
   for (size_t k; (k = xml.find("@PEERS@")) != std::string::npos;) xml.replace(k, 7, peer_xml);
   std::ofstream(dir + "/cyclonedds.xml") << xml;
@@ -637,6 +654,12 @@ TEST(SlowNetns, CutWorkerLinkMovesTheJobAndItsLateResultIsDroppedAsDuplicate) {
                                  "eth0", "--slots", "1", "--id", "w" + std::to_string(i), "--cache",
                                  dir + "/cache-" + std::to_string(i)},
         dir + "/w" + std::to_string(i) + ".log"));
+
+  // A third place watches the campaign live over DDS.
+  NsProcess monitor(hosts.host(3),
+                    {"monitor", "--domain", domain, "--peers", peers, "--interface", "eth0",
+                     "--once", "--seconds", "4"},
+                    dir + "/monitor.log");
 
   Snapshot cut;
   ASSERT_TRUE(eventually(120, [&] { return running_trainer(db, &cut); })) << coord.log();
@@ -697,7 +720,12 @@ TEST(SlowNetns, CutWorkerLinkMovesTheJobAndItsLateResultIsDroppedAsDuplicate) {
   EXPECT_EQ(rec->worker, other);
   EXPECT_EQ(ledger->result(cut.job)->attempt, rec->attempt);
   EXPECT_GE(ledger->counts().duplicates, 1);
-  // The cut worker rejoined: after the link came back it was seen again.
+  ASSERT_EQ(monitor.wait(30), 0) << monitor.log();
+  const std::string seen = monitor.log();
+  EXPECT_NE(seen.find("campaign netns"), std::string::npos) << seen;
+  EXPECT_NE(seen.find("w1"), std::string::npos) << seen;
+  EXPECT_NE(seen.find("w2"), std::string::npos) << seen;
+  // The cut worker had lost its liveliness while cut off.
   EXPECT_NE(coord.log().find("worker " + cut.worker + " lost its liveliness"), std::string::npos)
       << coord.log();
 }
