@@ -1,4 +1,5 @@
 #include "coordinator/plots.h"
+#include "coordinator/tables.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,29 +15,6 @@ const char* const kPalette[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff
 constexpr int kPaletteSize = sizeof kPalette / sizeof kPalette[0];
 const char* const kBelColor = "#1f77b4";
 const char* const kNobelColor = "#d62728";
-
-std::string xml_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
 
 std::string num(double v) {
   char buf[32];
@@ -102,11 +80,11 @@ std::string render_svg(const LineChart& c) {
   o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << c.width << "\" height=\"" << c.height
     << "\" viewBox=\"0 0 " << c.width << " " << c.height
     << "\" font-family=\"DejaVu Sans, Arial, sans-serif\" font-size=\"12\">\n";
-  o << "<title>" << xml_escape(c.title) << "</title>\n";
+  o << "<title>" << html_escape(c.title) << "</title>\n";
   o << "<rect x=\"0\" y=\"0\" width=\"" << c.width << "\" height=\"" << c.height
     << "\" fill=\"#ffffff\"/>\n";
   o << "<text x=\"" << num(left + pw / 2) << "\" y=\"24\" text-anchor=\"middle\" "
-    << "font-size=\"15\" font-weight=\"bold\">" << xml_escape(c.title) << "</text>\n";
+    << "font-size=\"15\" font-weight=\"bold\">" << html_escape(c.title) << "</text>\n";
   o << "<rect x=\"" << num(left) << "\" y=\"" << num(top) << "\" width=\"" << num(pw)
     << "\" height=\"" << num(ph) << "\" fill=\"none\" stroke=\"#444444\"/>\n";
   if (!ex.any) {
@@ -179,9 +157,9 @@ std::string render_svg(const LineChart& c) {
       << num(left + pw) << "\" y2=\"" << num(Y(*c.y_ref))
       << "\" stroke=\"#000000\" stroke-width=\"1\"/>\n";
   o << "<text x=\"" << num(left + pw / 2) << "\" y=\"" << num(top + ph + 36)
-    << "\" text-anchor=\"middle\">" << xml_escape(c.x_label) << "</text>\n";
+    << "\" text-anchor=\"middle\">" << html_escape(c.x_label) << "</text>\n";
   o << "<text transform=\"translate(18 " << num(top + ph / 2)
-    << ") rotate(-90)\" text-anchor=\"middle\">" << xml_escape(c.y_label) << "</text>\n";
+    << ") rotate(-90)\" text-anchor=\"middle\">" << html_escape(c.y_label) << "</text>\n";
 
   // Bands first (under the lines), one polygon per run of consecutive points with limits.
   for (const auto& s : c.series) {
@@ -237,14 +215,14 @@ std::string render_svg(const LineChart& c) {
     o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly) << "\" x2=\"" << num(lx + 24)
       << "\" y2=\"" << num(ly) << "\" stroke=\"" << s.color << "\" stroke-width=\"2\""
       << (s.dashed ? " stroke-dasharray=\"6 4\"" : "") << "/>\n";
-    o << "<text x=\"" << num(lx + 30) << "\" y=\"" << num(ly + 4) << "\">" << xml_escape(s.name)
+    o << "<text x=\"" << num(lx + 30) << "\" y=\"" << num(ly + 4) << "\">" << html_escape(s.name)
       << "</text>\n";
     ly += 18;
   }
   double ny = top + ph + 52;
   for (const auto& n : c.notes) {
     o << "<text x=\"" << num(left) << "\" y=\"" << num(ny)
-      << "\" font-size=\"11\" fill=\"#555555\">" << xml_escape(n) << "</text>\n";
+      << "\" font-size=\"11\" fill=\"#555555\">" << html_escape(n) << "</text>\n";
     ny += 16;
   }
   o << "</svg>\n";

@@ -225,6 +225,22 @@ std::string latex_escape(const std::string& s) {
   return out;
 }
 
+std::string csv_cell(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string opt_num(const std::optional<double>& v) {
+  return v ? format_double(*v) : "";
+}
+
+}  // namespace
+
 std::string html_escape(const std::string& s) {
   std::string out;
   for (char ch : s) {
@@ -247,22 +263,6 @@ std::string html_escape(const std::string& s) {
   }
   return out;
 }
-
-std::string csv_cell(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + "\"";
-}
-
-std::string opt_num(const std::optional<double>& v) {
-  return v ? format_double(*v) : "";
-}
-
-}  // namespace
 
 std::vector<int> map_counts(const TableSet& set) {
   std::set<int> m;

@@ -111,6 +111,9 @@ std::string format_p(const TestResult& t);                   // "0.012", "<0.001
 std::string render_markdown(const std::vector<TableSet>& sets, const TableOptions& opt = {});
 std::string render_tables_csv(const std::vector<TableSet>& sets);
 std::string render_latex(const std::vector<TableSet>& sets, const TableOptions& opt = {});
+// Escapes &, <, > and " for HTML and SVG (XML) text and attributes. Pure.
+std::string html_escape(const std::string& s);
+
 std::string render_html_tables(const std::vector<TableSet>& sets, const TableOptions& opt = {});
 
 }  // namespace tom::coord
