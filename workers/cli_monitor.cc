@@ -32,7 +32,7 @@ struct MonitorOptions {
   std::string config = "auto";
   std::string campaign;  // filter by id; empty = all
   bool once = false;
-  double seconds = 3.0;  // --once: how long to listen before printing
+  double seconds = 3.0;   // --once: how long to listen before printing
   dds::HostOptions host;  // --peers, --interface, --secure (docs/deploy.md)
 };
 
@@ -201,7 +201,8 @@ void add_monitor_commands(CLI::App& app) {
   m->add_option("--seconds", o->seconds, "With --once: how long to listen")->capture_default_str();
   m->add_option("--peers", o->host.peers, "Hosts of the campaign for unicast discovery: h1,h2,...");
   m->add_option("--interface", o->host.interface, "Network interface or address (with --peers)");
-  m->add_option("--secure", o->host.secure, "DDS Security folder made by deploy/security/make-pki.sh");
+  m->add_option("--secure", o->host.secure,
+                "DDS Security folder made by deploy/security/make-pki.sh");
   m->callback([o] { run_monitor(*o); });
 }
 
