@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -290,13 +291,21 @@ class Script {
 TEST(SlowDeploy, SlurmWorkerStopsCleanlyOnSigtermAndItsJobIsHandedBack) {
   const std::string dir = e2e::fresh_dir("slurm");
   const std::string db = dir + "/ledger.sqlite";
+  // Two trainer jobs of 15 epochs each: long enough that the signal lands
+  // in the middle of one.
+  const std::string campaign = dir + "/slurm.toml";
+  std::ofstream(campaign) << "name = \"slurm\"\nroot_seed = 5\n\n[grid]\nmaps = [2]\n"
+                             "lr = [0.001]\nseed = [1, 2]\narch = [\"bel\"]\n"
+                             "test_agents = [250]\n\n[planner]\ntrajectories = 4\ntest_maps = 2\n\n"
+                             "[training]\nmax_epochs = 15\nmin_epochs = 15\npatience = 15\n"
+                             "milestones = [10]\nval_maps = 1\n";
   // srun stand-in: drops its options and runs the task (one node).
   std::ofstream(dir + "/srun") << "#!/bin/sh\nwhile [ \"${1#-}\" != \"$1\" ]; do shift; done\n"
                                   "exec \"$@\"\n";
   fs::permissions(dir + "/srun", fs::perms::owner_all);
   const std::string domain = "188";
   // A long lease: the job can only move this fast because the worker left.
-  e2e::Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", domain, "--peers",
+  e2e::Process coord({"coordinator", campaign, "--db", db, "--domain", domain, "--peers",
                       "127.0.0.1", "--interface", "127.0.0.1", "--lease", "120"},
                      dir + "/coord.log");
   e2e::Process other({"worker", "--domain", domain, "--peers", "127.0.0.1", "--interface",
