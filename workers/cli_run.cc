@@ -16,6 +16,7 @@
 
 #include "coordinator/campaign.h"
 #include "coordinator/ledger.h"
+#include "coordinator/ledger_records.h"
 #include "coordinator/report.h"
 #include "coordinator/results.h"
 #include "sim/error.h"
@@ -48,17 +49,10 @@ void install_signal_handlers() {
 
 // --peers, --interface, --secure: the multi-host options (docs/deploy.md).
 void add_host_options(CLI::App* cmd, dds::HostOptions& h) {
-  cmd->add_option("--peers", h.peers, "Hosts of the campaign for unicast discovery: host1,host2,...");
+  cmd->add_option("--peers", h.peers,
+                  "Hosts of the campaign for unicast discovery: host1,host2,...");
   cmd->add_option("--interface", h.interface, "Network interface or address to use (with --peers)");
   cmd->add_option("--secure", h.secure, "DDS Security folder made by deploy/security/make-pki.sh");
-}
-
-std::vector<coord::RunRecord> run_records(const coord::Ledger& ledger) {
-  std::vector<coord::RunRecord> out;
-  for (const auto& r : ledger.results(coord::JobKind::kTrain))
-    out.push_back(coord::record_from_json(r.job, r.descriptor, r.payload.at("train"),
-                                          r.payload.at("metrics")));
-  return out;
 }
 
 std::string format_duration(double s) {
@@ -121,6 +115,7 @@ struct RunOptions {
   double lease = 30;
   int max_attempts = 3;
   bool no_report = false;
+  bool verbose = false;
   dds::HostOptions host;
 };
 
@@ -152,6 +147,9 @@ int run_campaign(const RunOptions& o) {
                            ? o.workers
                            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   install_signal_handlers();
+  // The progress line is the interface; per-job log lines only on request
+  // (warnings, such as expired leases, always show).
+  if (!o.verbose) spdlog::set_level(spdlog::level::warn);
 
   // The ledger decides the campaign id; open it once here to learn it (and to
   // refuse a changed spec before any process starts).
@@ -243,7 +241,7 @@ int run_campaign(const RunOptions& o) {
                                             : "stopped",
       c.by_state.at(coord::JobState::kDone), c.total, c.by_state.at(coord::JobState::kFailed),
       c.duplicates, c.rejected);
-  const auto records = run_records(*ledger);
+  const auto records = coord::run_records(*ledger);
   if (!o.no_report && !records.empty()) {
     coord::ReportOptions ro;
     ro.title = "tomsweep report: " + campaign.name;
@@ -258,7 +256,8 @@ int run_campaign(const RunOptions& o) {
 
 void add_run_commands(CLI::App& app) {
   static const char* kDdsConfigHelp =
-      "auto (CYCLONEDDS_URI if set, else loopback), local (loopback), '' (CYCLONEDDS_URI), or a Cyclone XML file";
+      "auto (CYCLONEDDS_URI if set, else loopback), local (loopback), '' (CYCLONEDDS_URI), or a "
+      "Cyclone XML file";
   auto ro = std::make_shared<RunOptions>();
   CLI::App* run =
       app.add_subcommand("run", "Run a campaign: coordinator + local workers over DDS on loopback");
@@ -273,6 +272,7 @@ void add_run_commands(CLI::App& app) {
   run->add_option("--max-attempts", ro->max_attempts, "Failed attempts before a job fails for good")
       ->capture_default_str();
   run->add_flag("--no-report", ro->no_report, "Do not write the report folder");
+  run->add_flag("-v,--verbose", ro->verbose, "Log every assignment and result of the coordinator");
   add_host_options(run, ro->host);
   run->callback([ro] {
     const int rc = run_campaign(*ro);
@@ -292,8 +292,7 @@ void add_run_commands(CLI::App& app) {
   coord_cmd->add_option("campaign", cc->campaign, "Campaign file (TOML)")->required();
   coord_cmd->add_option("--db", cc->db, "Ledger file")->required();
   coord_cmd->add_option("--domain", cc->domain, "DDS domain id")->capture_default_str();
-  coord_cmd->add_option("--dds-config", cc->config,
-                        kDdsConfigHelp);
+  coord_cmd->add_option("--dds-config", cc->config, kDdsConfigHelp);
   coord_cmd->add_option("--lease", cc->lease, "Lease in seconds")->capture_default_str();
   coord_cmd->add_option("--max-attempts", cc->max_attempts, "Failed attempts before a job fails")
       ->capture_default_str();
@@ -329,8 +328,7 @@ void add_run_commands(CLI::App& app) {
   worker->add_option("--slots", wc->o.slots, "Concurrent jobs (0 = one per core)")
       ->capture_default_str();
   worker->add_option("--domain", wc->domain, "DDS domain id")->capture_default_str();
-  worker->add_option("--dds-config", wc->config,
-                     kDdsConfigHelp);
+  worker->add_option("--dds-config", wc->config, kDdsConfigHelp);
   worker->add_option("--cache", wc->o.cache_dir, "Cache folder: datasets, checkpoints, outbox");
   worker->add_option("--campaign", wc->o.campaign, "Serve only this campaign id");
   worker->add_option("--id", wc->o.id, "Worker id (default host:pid)");

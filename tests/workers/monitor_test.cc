@@ -11,18 +11,26 @@ using e2e::Process;
 
 TEST(Monitor, ShowsTheCampaignItsWorkersAndTheirJobs) {
   const std::string dir = e2e::fresh_dir("monitor");
-  Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "215"},
-              dir + "/run.log");
-  // Wait until the campaign is under way, then listen for a few seconds.
-  ASSERT_TRUE(eventually(60, [&] { return run.log().find("joined") != std::string::npos; }))
-      << run.log();
-  Process mon({"monitor", "--domain", "215", "--once", "--seconds", "4"}, dir + "/monitor.log");
+  const std::string db = dir + "/ledger.sqlite";
+  // Workers outlive the campaign, so they are alive whenever the monitor looks.
+  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "215", "--dds-config", "local"},
+                dir + "/coord.log");
+  Process a(
+      {"worker", "--domain", "215", "--dds-config", "local", "--slots", "1", "--cache", dir + "/a"},
+      dir + "/a.log");
+  Process b(
+      {"worker", "--domain", "215", "--dds-config", "local", "--slots", "1", "--cache", dir + "/b"},
+      dir + "/b.log");
+  ASSERT_TRUE(eventually(60, [&] { return coord.log().find("joined") != std::string::npos; }))
+      << coord.log();
+  Process mon({"monitor", "--domain", "215", "--once", "--seconds", "3"}, dir + "/monitor.log");
   ASSERT_EQ(mon.wait(60), 0) << mon.log();
   const std::string out = mon.log();
   EXPECT_NE(out.find("campaign tiny"), std::string::npos) << out;
   EXPECT_NE(out.find("alive"), std::string::npos) << out;
   EXPECT_NE(out.find("slots"), std::string::npos) << out;
-  EXPECT_EQ(run.wait(240), 0) << run.log();
+  EXPECT_NE(out.find("roles plan,train"), std::string::npos) << out;
+  EXPECT_EQ(coord.wait(240), 0) << coord.log();
 }
 
 TEST(Monitor, BadOptionsExitWithCodeTwo) {
