@@ -309,7 +309,11 @@ class WorkerNode {
                      bytes.begin() + static_cast<long>(end));
       w_dataset_.write(c);
     }
-    w_dataset_.wait_for_acks(std::chrono::seconds(30));
+    // A short wait lets the result usually follow the chunks at once; no
+    // longer, because one unreachable worker host would stall every planner
+    // (reliable data stays queued for it anyway, and the coordinator ignores a
+    // planner result until it holds the whole dataset; the result is re-sent).
+    w_dataset_.wait_for_acks(std::chrono::seconds(2));
   }
 
   json run_trainer(Running& r, const json& desc) {
