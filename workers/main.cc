@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <exception>
 
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -10,6 +11,8 @@
 #include "workers/cli.h"
 
 int main(int argc, char** argv) {
+  // Logs go to stderr: stdout carries results (tables, summaries) only.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("tomsweep"));
   CLI::App app{"tomsweep: distributed Theory-of-Mind experiment sweeps over DDS"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "tomsweep 0.1.0");
