@@ -370,12 +370,15 @@ class CoordinatorNode {
 
   void assign() {
     if (workers_.empty()) return;
-    std::vector<std::string> ready = ledger_->ready_jobs();
-    if (ready.empty()) return;
     std::map<std::string, int> busy;
     for (const auto& j : ledger_->jobs_in_state(coord::JobState::kAssigned)) ++busy[j.worker];
     for (const auto& j : ledger_->jobs_in_state(coord::JobState::kRunning)) ++busy[j.worker];
-    for (const std::string& job_id : ready) {
+    int free_total = 0;
+    for (const auto& [wid, w] : workers_)
+      free_total += std::max(0, static_cast<int>(w.slots) - busy[wid]);
+    if (free_total == 0) return;  // the common case in a big campaign: every slot busy
+    for (const std::string& job_id : ledger_->ready_jobs()) {
+      if (free_total == 0) break;
       const auto job = ledger_->job(job_id);
       if (!job) continue;
       const dds::JobKind kind = to_dds(job->kind);
@@ -393,6 +396,7 @@ class CoordinatorNode {
       if (!best) continue;
       if (auto a = ledger_->assign(job_id, *best, o_.lease_s)) {
         ++busy[*best];
+        --free_total;
         spdlog::info("coordinator: {} -> {} (attempt {}): {}", job_id, *best, a->attempt,
                      coord::job_summary(job->descriptor));
         publish(job_id);
