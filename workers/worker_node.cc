@@ -373,6 +373,12 @@ class WorkerNode {
     }
     for (auto& res : done) {
       save_outbox(res);
+      // The result is safe on disk: the job's checkpoints (~10 MB) are no
+      // longer needed to resume it.
+      if (res.ok) {
+        std::error_code ec;
+        fs::remove_all(cache_dir_ + "/checkpoints/" + res.job_id, ec);
+      }
       w_result_.write(res);
       spdlog::info("worker {}: job {} attempt {} {} in {:.1f} s", id_, res.job_id, res.attempt,
                    res.ok ? "finished" : "failed", res.run_seconds);
