@@ -549,6 +549,7 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
     check_writable(ckpt, "checkpoint");
     load_checkpoint(ckpt, settings_json, fp, st, shuffle_rng, net, opt, best);
   }
+  const int resumed_from = st.epoch;  // 0: a fresh start
 
   const int64_t n_train = static_cast<int64_t>(train_refs.size());
   Batch buf = make_batch(settings.batch, corpus);
@@ -660,6 +661,7 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   run["settings"] = settings_json;
   run["model"] = model_out;
   run["epochs_run"] = st.epoch;
+  run["resumed_from_epoch"] = resumed_from;
   run["best_epoch"] = st.best_epoch;
   run["best_val_target_accuracy"] = st.best_acc;
   run["train_samples"] = n_train;

@@ -341,20 +341,34 @@ class WorkerNode {
     // Checkpoints by job id: a re-assigned attempt on this host resumes.
     const std::string ckpt = cache_dir_ + "/checkpoints/" + r.job.job_id;
     const auto t0 = Clock::now();
-    json run = sps::train(
-        ts, {&train}, run_dir + "/model.pt", ckpt,
-        [&](const sps::EpochReport& e) {
-          const double el = std::chrono::duration<double>(Clock::now() - t0).count();
-          send_progress(r, [&](dds::Progress& p) {
-            p.epoch = static_cast<uint32_t>(e.epoch);
-            p.total_epochs = static_cast<uint32_t>(e.max_epochs);
-            p.loss = e.loss.total();
-            p.accuracy = e.val_target_accuracy;
-            p.eta_seconds = e.epoch > 0 ? el / e.epoch * (e.max_epochs - e.epoch) : -1.0;
-            p.message = "training";
-          });
-        },
-        &r.cancel);
+    auto train_once = [&] {
+      return sps::train(
+          ts, {&train}, run_dir + "/model.pt", ckpt,
+          [&](const sps::EpochReport& e) {
+            const double el = std::chrono::duration<double>(Clock::now() - t0).count();
+            send_progress(r, [&](dds::Progress& p) {
+              p.epoch = static_cast<uint32_t>(e.epoch);
+              p.total_epochs = static_cast<uint32_t>(e.max_epochs);
+              p.loss = e.loss.total();
+              p.accuracy = e.val_target_accuracy;
+              p.eta_seconds = e.epoch > 0 ? el / e.epoch * (e.max_epochs - e.epoch) : -1.0;
+              p.message = "training";
+            });
+          },
+          &r.cancel);
+    };
+    json run;
+    try {
+      run = train_once();
+    } catch (const sim::InputError& e) {
+      // A checkpoint that cannot be used (another build's format, a damaged
+      // file) must not fail the job on every attempt: drop it, start over.
+      if (!fs::exists(ckpt)) throw;
+      spdlog::warn("worker {}: job {}: discarding checkpoint ({}); training from scratch", id_,
+                   r.job.job_id, e.what());
+      fs::remove_all(ckpt);
+      run = train_once();
+    }
     if (r.cancel || run.value("cancelled", false)) return json::object();
     std::vector<const sim::Dataset*> test_ptrs;
     for (const auto& t : tests) test_ptrs.push_back(&t);

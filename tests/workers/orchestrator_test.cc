@@ -158,6 +158,33 @@ TEST(Orchestrator, AResultFinishedWhileTheCoordinatorIsDownIsDeliveredWhenItIsBa
   EXPECT_EQ(r->worker, worker);
 }
 
+TEST(Orchestrator, AReassignedTrainerResumesFromItsCheckpointOnTheSameHost) {
+  const std::string dir = e2e::fresh_dir("resume");
+  const std::string db = dir + "/ledger.sqlite", cache = dir + "/cache";
+  const std::string campaign = std::string(TOM_SOURCE_DIR) + "/tests/data/resume.toml";
+  Process coord({"coordinator", campaign, "--db", db, "--domain", "217", "--dds-config", "local",
+                 "--lease", "5"},
+                dir + "/coord.log");
+  auto a = std::make_unique<Process>(worker_args("217", cache), dir + "/a.log");
+  std::string worker, job;
+  ASSERT_TRUE(eventually(120, [&] { return some_trainer_running(db, &worker, &job); }))
+      << coord.log();
+  // Kill the worker once a checkpoint (after at least one epoch) is on disk.
+  const std::string ckpt = cache + "/checkpoints/" + job + "/checkpoint.pt";
+  ASSERT_TRUE(eventually(120, [&] { return std::filesystem::exists(ckpt); })) << a->log();
+  a->kill9();
+  // A new worker process on the same host (same cache) takes the job over.
+  Process b(worker_args("217", cache), dir + "/b.log");
+  ASSERT_EQ(coord.wait(240), 0) << coord.log() << b.log();
+  expect_complete(db);
+  const auto r = open_ledger(db)->result(job);
+  ASSERT_TRUE(r);
+  EXPECT_GE(r->attempt, 2);
+  EXPECT_GE(r->payload.at("train").value("resumed_from_epoch", 0), 1)
+      << r->payload.at("train").dump();
+  EXPECT_EQ(r->payload.at("train").value("epochs_run", 0), 6);
+}
+
 TEST(Orchestrator, BadCampaignFilesExitWithCodeTwoAndNameFileAndLine) {
   const std::string dir = e2e::fresh_dir("badcampaign");
   struct Case {
