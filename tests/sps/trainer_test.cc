@@ -61,9 +61,12 @@ bool identical(const std::vector<torch::Tensor>& a, const std::vector<torch::Ten
   return true;
 }
 
+// The run JSON without what may differ between identical trainings: timing,
+// the model path, and where a run resumed from.
 nlohmann::json without_timing(nlohmann::json run) {
   for (auto& h : run["history"]) h.erase("samples_per_s");
   run.erase("model");
+  run.erase("resumed_from_epoch");
   return run;
 }
 
@@ -115,6 +118,8 @@ TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
       train(s, {&own, &other}, dir + "/parts.pt", dir + "/ckpt",
             [&](const EpochReport& r) { resumed_epochs.push_back(r.epoch); });
   EXPECT_EQ(resumed_epochs, (std::vector<int>{3, 4}));
+  EXPECT_EQ(whole["resumed_from_epoch"], 0);
+  EXPECT_EQ(second["resumed_from_epoch"], 2);
   EXPECT_FALSE(second["cancelled"].get<bool>());
   EXPECT_TRUE(identical(model_tensors(dir + "/whole.pt"), model_tensors(dir + "/parts.pt")));
   EXPECT_EQ(without_timing(whole), without_timing(second));
@@ -142,6 +147,7 @@ TEST_F(Trainer, CancelMidEpochDropsThatEpochAndTheResumedRunIsStillIdentical) {
 
   const nlohmann::json second = train(s, {&own}, dir + "/parts.pt", dir + "/ckpt");
   EXPECT_EQ(second["epochs_run"], 3);
+  EXPECT_EQ(second["resumed_from_epoch"], 1);
   EXPECT_TRUE(identical(model_tensors(dir + "/whole.pt"), model_tensors(dir + "/parts.pt")));
   EXPECT_EQ(without_timing(whole), without_timing(second));
 }
