@@ -90,9 +90,11 @@ class ProgressLine {
                   format_duration(eta).c_str());
     if (tty_) {
       std::fprintf(stderr, "\r%-110s", line);
-    } else if (now - last_ >= std::chrono::seconds(10) || done + failed == c.total) {
+    } else if (now - last_ >= std::chrono::seconds(10) || (done + failed == c.total && !ended_)) {
+      // A log file gets a line every 10 s, and the final state once.
       std::fprintf(stderr, "%s\n", line);
       last_ = now;
+      ended_ = done + failed == c.total;
     }
     std::fflush(stderr);
   }
@@ -104,6 +106,7 @@ class ProgressLine {
   bool tty_;
   std::chrono::steady_clock::time_point start_, last_{};
   int first_done_ = -1;
+  bool ended_ = false;
 };
 
 struct RunOptions {
