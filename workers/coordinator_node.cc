@@ -310,17 +310,22 @@ class CoordinatorNode {
         reject("rejected_result", r.job_id, r.worker_id, "unknown job");
         continue;
       }
-      if (job->state == coord::JobState::kDone || job->state == coord::JobState::kFailed) {
+      if (job->state == coord::JobState::kDone) {
         // A late result of another attempt: dropped, counted once per attempt.
         const std::string key = r.job_id + "#" + std::to_string(r.attempt);
-        const auto winner =
-            job->state == coord::JobState::kDone ? ledger_->result(r.job_id) : std::nullopt;
+        const auto winner = ledger_->result(r.job_id);
         if (winner && winner->attempt != static_cast<int>(r.attempt) && counted_.insert(key).second)
           ledger_->record_result(r.job_id, static_cast<int>(r.attempt), r.worker_id,
                                  json::object());
         publish(*job);  // tells the sender the job is settled
         continue;
       }
+      if (job->state == coord::JobState::kFailed && !r.ok) {
+        publish(*job);
+        continue;
+      }
+      // A valid result still counts for a job that failed on its other
+      // attempts: a finished result is never thrown away.
       if (!r.ok) {
         const coord::FailOutcome f = ledger_->fail(r.job_id, static_cast<int>(r.attempt),
                                                    r.worker_id, r.error, o_.max_attempts);

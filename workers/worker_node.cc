@@ -173,9 +173,11 @@ class WorkerNode {
       if (!s.info.valid) continue;
       const dds::Job& j = s.data;
       if (!o_.campaign.empty() && j.campaign_id != o_.campaign) continue;
-      // The coordinator's word on a job this worker finished: committed.
-      if (j.state == dds::JobState::kDone || j.state == dds::JobState::kFailed)
-        acknowledge(j.job_id);
+      // The coordinator's word on a job this worker finished: committed (done),
+      // or failed for good, which settles only a failure report; a valid
+      // result is re-sent until the job is done.
+      if (j.state == dds::JobState::kDone) acknowledge(j.job_id, true);
+      if (j.state == dds::JobState::kFailed) acknowledge(j.job_id, false);
       auto it = running_.find(j.job_id);
       if (it != running_.end() &&
           (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
@@ -465,9 +467,10 @@ class WorkerNode {
     return outbox_.count(job + "#" + std::to_string(attempt)) > 0;
   }
 
-  void acknowledge(const std::string& job) {
+  // Drops the outbox entries of `job` (all of them, or only failure reports).
+  void acknowledge(const std::string& job, bool all) {
     for (auto it = outbox_.begin(); it != outbox_.end();) {
-      if (it->second.job_id == job) {
+      if (it->second.job_id == job && (all || !it->second.ok)) {
         std::error_code ec;
         fs::remove(outbox_path(it->second.job_id, it->second.attempt), ec);
         it = outbox_.erase(it);
