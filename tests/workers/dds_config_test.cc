@@ -41,18 +41,6 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-int sh(const std::string& cmd, std::string* out = nullptr) {
-  std::FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return -1;
-  std::string text;
-  std::array<char, 512> buf{};
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
-  const int st = pclose(p);
-  if (out) *out = text;
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
 // XML without declaration, comments and whitespace between tags.
 std::string normalise(std::string x) {
   x = std::regex_replace(x, std::regex("<\\?xml[^>]*\\?>"), "");
@@ -205,14 +193,15 @@ TEST(HostConfig, HostConfigCombinesPeersAndSecurityAndRefusesContradictions) {
 TEST(HostConfig, MakePkiSignsDocumentsAndCertificatesThatOpensslVerifies) {
   const std::string dir = e2e::fresh_dir("pki");
   std::string out;
-  ASSERT_EQ(sh(kSrc + "/deploy/security/make-pki.sh " + dir + " alpha beta", &out), 0) << out;
+  ASSERT_EQ(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + dir + " alpha beta", &out), 0) << out;
   for (const char* h : {"alpha", "beta"}) {
     const std::string d = dir + "/" + h;
-    EXPECT_EQ(sh("openssl verify -CAfile " + d + "/ca.pem " + d + "/cert.pem", &out), 0) << out;
+    EXPECT_EQ(e2e::sh("openssl verify -CAfile " + d + "/ca.pem " + d + "/cert.pem", &out), 0)
+        << out;
     for (const char* doc : {"governance", "permissions"})
-      EXPECT_EQ(sh("openssl smime -verify -in " + d + "/" + doc + ".p7s -CAfile " + d +
-                       "/ca.pem -out /dev/null",
-                   &out),
+      EXPECT_EQ(e2e::sh("openssl smime -verify -in " + d + "/" + doc + ".p7s -CAfile " + d +
+                            "/ca.pem -out /dev/null",
+                        &out),
                 0)
           << out;
     EXPECT_EQ(fs::status(d + "/key.pem").permissions() & fs::perms::others_read, fs::perms::none);
@@ -223,15 +212,15 @@ TEST(HostConfig, MakePkiSignsDocumentsAndCertificatesThatOpensslVerifies) {
   EXPECT_NE(perms.find("<subject_name>CN=beta,O=tomsweep</subject_name>"), std::string::npos);
   // A later run adds a host and keeps the CA and the existing identities.
   const std::string ca = slurp(dir + "/ca/ca.pem"), alpha = slurp(dir + "/alpha/cert.pem");
-  ASSERT_EQ(sh(kSrc + "/deploy/security/make-pki.sh " + dir + " gamma", &out), 0) << out;
+  ASSERT_EQ(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + dir + " gamma", &out), 0) << out;
   EXPECT_EQ(slurp(dir + "/ca/ca.pem"), ca);
   EXPECT_EQ(slurp(dir + "/alpha/cert.pem"), alpha);
   EXPECT_NE(slurp(dir + "/alpha/permissions.p7s").find("CN=gamma"), std::string::npos);
-  EXPECT_NE(sh(kSrc + "/deploy/security/make-pki.sh " + dir + " 'bad name'", &out), 0);
+  EXPECT_NE(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + dir + " 'bad name'", &out), 0);
 }
 
 TEST(Deploy, SystemdUnitsPassSystemdAnalyzeVerify) {
-  if (sh("command -v systemd-analyze") != 0) GTEST_SKIP() << "systemd-analyze not installed";
+  if (e2e::sh("command -v systemd-analyze") != 0) GTEST_SKIP() << "systemd-analyze not installed";
   const std::string dir = e2e::fresh_dir("systemd");
   // The units name /usr/local/bin/tomsweep; verify against the built binary.
   for (const char* unit : {"tomsweep-worker@.service", "tomsweep-coordinator.service"}) {
@@ -241,10 +230,10 @@ TEST(Deploy, SystemdUnitsPassSystemdAnalyzeVerify) {
     std::ofstream(dir + "/" + unit) << text;
   }
   std::string out;
-  const int rc = sh("cd " + dir +
-                        " && systemd-analyze verify --man=no ./tomsweep-worker@7.service "
-                        "./tomsweep-coordinator.service",
-                    &out);
+  const int rc = e2e::sh("cd " + dir +
+                             " && systemd-analyze verify --man=no ./tomsweep-worker@7.service "
+                             "./tomsweep-coordinator.service",
+                         &out);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_EQ(out, "") << "systemd-analyze has remarks:\n" << out;
 }

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -82,6 +83,20 @@ class Process {
   int status_ = 0;
   bool exited_ = false;
 };
+
+// Runs a shell command; returns its exit status (-1 if it did not exit) and
+// puts its stdout+stderr in *out.
+inline int sh(const std::string& cmd, std::string* out = nullptr) {
+  std::FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return -1;
+  std::string text;
+  std::array<char, 512> buf{};
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
+  const int st = pclose(p);
+  if (out) *out = text;
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
 
 // Polls `cond` every 100 ms for up to `seconds`; true once it holds.
 inline bool eventually(double seconds, const std::function<bool()>& cond) {

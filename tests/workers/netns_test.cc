@@ -46,23 +46,10 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using e2e::eventually;
 
-// Runs a shell command; returns its exit status and puts stdout+stderr in *out.
-int sh(const std::string& cmd, std::string* out = nullptr) {
-  std::FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return -1;
-  std::string text;
-  std::array<char, 512> buf{};
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
-  const int st = pclose(p);
-  if (out) *out = text;
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
 // Deletes namespaces "tsw<pid>..." left by test processes that no longer exist.
 void delete_stale_namespaces() {
   std::string list;
-  if (sh("ip netns list", &list) != 0) return;
+  if (e2e::sh("ip netns list", &list) != 0) return;
   std::istringstream in(list);
   std::string line;
   while (std::getline(in, line)) {
@@ -71,7 +58,7 @@ void delete_stale_namespaces() {
     const std::string digits = name.substr(3, name.find('_') - 3);
     if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
     if (fs::exists("/proc/" + digits)) continue;
-    sh("ip netns del " + name);
+    e2e::sh("ip netns del " + name);
   }
 }
 
@@ -82,12 +69,12 @@ class Hosts {
   // Empty if namespaces can be made here, else why not.
   static std::string unavailable() {
     if (geteuid() != 0) return "creating network namespaces needs root (CI runs as root)";
-    if (sh("command -v ip") != 0) return "iproute2's `ip` is not installed";
+    if (e2e::sh("command -v ip") != 0) return "iproute2's `ip` is not installed";
     std::string out;
     const std::string probe = "tsw" + std::to_string(getpid()) + "_probe";
-    if (sh("ip netns add " + probe, &out) != 0)
+    if (e2e::sh("ip netns add " + probe, &out) != 0)
       return "`ip netns add` failed (no CAP_SYS_ADMIN or no netns support): " + out;
-    sh("ip netns del " + probe);
+    e2e::sh("ip netns del " + probe);
     return {};
   }
 
@@ -109,7 +96,7 @@ class Hosts {
       // Wait until every switch port forwards (no STP: at once, normally).
       std::string state;
       if (!eventually(10, [&] {
-            sh("bridge -n " + sw() + " link show", &state);
+            e2e::sh("bridge -n " + sw() + " link show", &state);
             size_t k = 0, pos = 0;
             while ((pos = state.find("state forwarding", pos)) != std::string::npos) ++k, ++pos;
             return k == static_cast<size_t>(n);
@@ -144,10 +131,10 @@ class Hosts {
   }
   static void run(const std::string& cmd) {
     std::string out;
-    if (sh(cmd, &out) != 0) throw std::runtime_error("`" + cmd + "` failed: " + out);
+    if (e2e::sh(cmd, &out) != 0) throw std::runtime_error("`" + cmd + "` failed: " + out);
   }
   void cleanup() {
-    for (auto it = made_.rbegin(); it != made_.rend(); ++it) sh("ip netns del " + *it);
+    for (auto it = made_.rbegin(); it != made_.rend(); ++it) e2e::sh("ip netns del " + *it);
     made_.clear();
   }
   std::string prefix_;
