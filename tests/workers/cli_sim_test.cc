@@ -8,7 +8,11 @@
 #include <sstream>
 #include <string>
 
+#include "tests/workers/e2e_util.h"
+
 namespace {
+
+using tom::e2e::slurp;
 
 const std::string kTomsweep = std::string(TOM_BINARY_DIR) + "/workers/tomsweep";
 
@@ -30,13 +34,6 @@ CmdResult tomsweep(const std::string& args) {
 
 std::string tmp(const std::string& name) {
   return testing::TempDir() + "/cli_sim_" + name;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 TEST(CliPlan, WritesADatasetAndASummaryLine) {

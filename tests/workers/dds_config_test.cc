@@ -34,13 +34,6 @@ using sim::InputError;
 
 const std::string kSrc = TOM_SOURCE_DIR;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // XML without declaration, comments and whitespace between tags.
 std::string normalise(std::string x) {
   x = std::regex_replace(x, std::regex("<\\?xml[^>]*\\?>"), "");
@@ -51,7 +44,7 @@ std::string normalise(std::string x) {
 }
 
 TEST(HostConfig, UnicastConfigIsTheTemplateFileWithPeersAndInterfaceFilledIn) {
-  std::string t = slurp(kSrc + "/deploy/cyclonedds-unicast.xml.in");
+  std::string t = e2e::slurp(kSrc + "/deploy/cyclonedds-unicast.xml.in");
   ASSERT_FALSE(t.empty());
   t = std::regex_replace(t, std::regex("@INTERFACE@"), "eth0");
   t = std::regex_replace(t, std::regex("@PEERS@"),
@@ -207,15 +200,16 @@ TEST(HostConfig, MakePkiSignsDocumentsAndCertificatesThatOpensslVerifies) {
     EXPECT_EQ(fs::status(d + "/key.pem").permissions() & fs::perms::others_read, fs::perms::none);
     EXPECT_NO_THROW(dds::security_files(d));
   }
-  const std::string perms = slurp(dir + "/permissions.xml");
+  const std::string perms = e2e::slurp(dir + "/permissions.xml");
   EXPECT_NE(perms.find("<subject_name>CN=alpha,O=tomsweep</subject_name>"), std::string::npos);
   EXPECT_NE(perms.find("<subject_name>CN=beta,O=tomsweep</subject_name>"), std::string::npos);
   // A later run adds a host and keeps the CA and the existing identities.
-  const std::string ca = slurp(dir + "/ca/ca.pem"), alpha = slurp(dir + "/alpha/cert.pem");
+  const std::string ca = e2e::slurp(dir + "/ca/ca.pem"),
+                    alpha = e2e::slurp(dir + "/alpha/cert.pem");
   ASSERT_EQ(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + dir + " gamma", &out), 0) << out;
-  EXPECT_EQ(slurp(dir + "/ca/ca.pem"), ca);
-  EXPECT_EQ(slurp(dir + "/alpha/cert.pem"), alpha);
-  EXPECT_NE(slurp(dir + "/alpha/permissions.p7s").find("CN=gamma"), std::string::npos);
+  EXPECT_EQ(e2e::slurp(dir + "/ca/ca.pem"), ca);
+  EXPECT_EQ(e2e::slurp(dir + "/alpha/cert.pem"), alpha);
+  EXPECT_NE(e2e::slurp(dir + "/alpha/permissions.p7s").find("CN=gamma"), std::string::npos);
   EXPECT_NE(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + dir + " 'bad name'", &out), 0);
 }
 
@@ -224,7 +218,7 @@ TEST(Deploy, SystemdUnitsPassSystemdAnalyzeVerify) {
   const std::string dir = e2e::fresh_dir("systemd");
   // The units name /usr/local/bin/tomsweep; verify against the built binary.
   for (const char* unit : {"tomsweep-worker@.service", "tomsweep-coordinator.service"}) {
-    std::string text = slurp(kSrc + "/deploy/systemd/" + unit);
+    std::string text = e2e::slurp(kSrc + "/deploy/systemd/" + unit);
     ASSERT_NE(text.find("/usr/local/bin/tomsweep "), std::string::npos) << unit;
     text = std::regex_replace(text, std::regex("/usr/local/bin/tomsweep"), e2e::kTomsweep);
     std::ofstream(dir + "/" + unit) << text;
@@ -325,9 +319,9 @@ TEST(SlowDeploy, SlurmWorkerStopsCleanlyOnSigtermAndItsJobIsHandedBack) {
   })) << coord.log();
   batch.signal(SIGTERM);  // what scancel / the time limit does to the batch shell
   const auto t0 = std::chrono::steady_clock::now();
-  EXPECT_EQ(batch.wait(30), 0) << slurp(dir + "/slurm.log");
-  EXPECT_NE(slurp(dir + "/slurm.log").find("stopped"), std::string::npos)
-      << slurp(dir + "/slurm.log");
+  EXPECT_EQ(batch.wait(30), 0) << e2e::slurp(dir + "/slurm.log");
+  EXPECT_NE(e2e::slurp(dir + "/slurm.log").find("stopped"), std::string::npos)
+      << e2e::slurp(dir + "/slurm.log");
   // Handed back at once (not after the 120 s lease) and finished elsewhere.
   EXPECT_TRUE(eventually(20, [&] {
     try {

@@ -23,6 +23,14 @@ namespace tom::e2e {
 inline const std::string kTomsweep = std::string(TOM_BINARY_DIR) + "/workers/tomsweep";
 inline const std::string kTiny = std::string(TOM_SOURCE_DIR) + "/tests/data/tiny.toml";
 
+// The whole content of a file ("" if it cannot be read).
+inline std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 // A child process running tomsweep with `args`, output appended to `log`.
 // Killed with SIGKILL on destruction if still running.
 class Process {
@@ -70,12 +78,7 @@ class Process {
     }
     return WIFEXITED(status_) ? WEXITSTATUS(status_) : -2;
   }
-  std::string log() const {
-    std::ifstream in(log_);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-  }
+  std::string log() const { return slurp(log_); }
 
  private:
   std::string log_;

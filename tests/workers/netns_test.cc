@@ -187,12 +187,7 @@ class NsProcess {
     if (!ok) return -1;
     return WIFEXITED(status_) ? WEXITSTATUS(status_) : -2;
   }
-  std::string log() const {
-    std::ifstream in(log_);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-  }
+  std::string log() const { return e2e::slurp(log_); }
 
  private:
   std::string log_;
@@ -262,13 +257,6 @@ class NsChild {
   int fd_ = -1;
   bool reaped_ = false;
 };
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::vector<uint8_t> synthetic_dataset(size_t bytes, uint64_t seed) {
   std::vector<uint8_t> v(bytes);
@@ -624,7 +612,7 @@ TEST(SlowNetns, CutWorkerLinkMovesTheJobAndItsLateResultIsDroppedAsDuplicate) {
   const std::string domain = "184";
   // The coordinator reads deploy/cyclonedds-unicast.xml.in, filled in as
   // docs/deploy.md says, through CYCLONEDDS_URI; the workers use --peers.
-  std::string xml = slurp(std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-unicast.xml.in");
+  std::string xml = e2e::slurp(std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-unicast.xml.in");
   std::string peer_xml;
   for (int i = 0; i < 4; ++i) peer_xml += "<Peer Address=\"" + Hosts::ip(i) + "\"/>";
   for (size_t k; (k = xml.find("@INTERFACE@")) != std::string::npos;) xml.replace(k, 11, "eth0");
