@@ -82,6 +82,10 @@ const std::vector<Setting>& registry() {
        {"sum", "mean", "layer-mean"}},
       {"training", "min_history", Kind::kInt, 0, 1000},
       {"training", "distractors", Kind::kString, -kInf, kInf, false, {"avoid-visited", "any-free"}},
+      {"training", "include_final", Kind::kBool},
+      {"training", "window", Kind::kInt, 1, 100},
+      {"training", "symmetry", Kind::kBool},
+      {"training", "reg_preset", Kind::kString, -kInf, kInf, false, {"paper", "default"}},
       {"training", "val_maps", Kind::kInt, 1, 1e6},
   };
   return r;
@@ -422,6 +426,21 @@ void Parser::check_combinations(const Campaign& c) {
     ordered(map, "min_segment_length", "max_segment_length");
     ordered(map, "min_columns", "max_columns");
     ordered(training, "min_epochs", "max_epochs");
+    if (training.contains("reg_preset")) {
+      for (const char* k : {"l1", "l2", "reg_reduction"}) {
+        if (training.contains(k))
+          fail(line_of(k, axis_lines), std::string("training.") + k,
+               "cannot be combined with training.reg_preset (the preset sets l1, l2 and "
+               "reg_reduction)");
+      }
+    }
+    if (training.contains("window")) {
+      const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
+      if (training["window"].get<int>() > cap)
+        fail(line_of("window", axis_lines), "training.window",
+             "must be <= planner.step_cap (" + std::to_string(cap) + "), got " +
+                 training["window"].dump());
+    }
     if (training.contains("val_maps")) {
       const int val = training["val_maps"].get<int>();
       const int smallest = c.maps.front();

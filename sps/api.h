@@ -29,6 +29,10 @@ enum class RegReduction : uint8_t { kSum = 0, kMean = 1, kLayerMean = 2 };
 // actor's current cell.
 enum class DistractorRule : uint8_t { kAvoidVisited = 0, kAnyFree = 1 };
 
+// The input window of the paper: the last 5 steps.
+constexpr int kDefaultWindow = 5;
+constexpr int kMaxWindow = 100;  // also never more than the data's step cap
+
 const char* arch_name(Arch a);               // "bel" / "nobel"
 Arch parse_arch(const std::string& name);    // throws InputError listing the names
 const char* reduction_name(RegReduction r);  // "sum" / "mean" / "layer-mean"
@@ -51,8 +55,11 @@ struct TrainSettings {
   double l1 = 0.0005;
   double l2 = 0.0001;
   RegReduction reduction = RegReduction::kSum;
-  int min_history = 0;  // keep samples with t >= min_history
-  DistractorRule distractors = DistractorRule::kAvoidVisited;
+  int min_history = 0;          // keep samples with t >= min_history
+  bool include_final = true;    // also the step t = T, the actor on the target
+  int window = kDefaultWindow;  // past steps in the input (planes 13..13+window-1)
+  bool symmetry = false;        // draw one of the map's 8 symmetries per sample and epoch
+  DistractorRule distractors = DistractorRule::kAnyFree;
   int validation_maps = 0;            // > 0: this many maps; 0: use the fraction
   double validation_fraction = 0.12;  // of all training maps, rounded, at least 1
   int threads = 1;                    // LibTorch intra-op threads
@@ -60,9 +67,15 @@ struct TrainSettings {
 
 // Throws InputError naming the first bad setting.
 void validate(const TrainSettings& s);
+// Named L1/L2 presets: "paper" (summed L1 5e-3 + L2 1e-3, the paper's values;
+// it drives the action head to a constant, docs/sps.md) and "default" (the
+// TrainSettings defaults). Sets l1, l2 and reduction; throws InputError
+// listing the names.
+void apply_reg_preset(const std::string& name, TrainSettings* s);
 // JSON with every field (enums as names). from_json starts from the defaults,
 // accepts a subset of keys and throws InputError naming an unknown or
-// ill-typed key.
+// ill-typed key. The key "reg_preset" applies apply_reg_preset() and may not
+// be combined with l1, l2 or reduction.
 void to_json(nlohmann::json& j, const TrainSettings& s);
 void from_json(const nlohmann::json& j, TrainSettings& s);
 
@@ -127,21 +140,43 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
                      const std::function<void(const BatchProgress&)>& on_progress = {});
 
 // Names of every condition evaluate() knows for `test` (global, hidden,
-// neglected-K-seen/unseen, aligned-K-seen/unseen for K = 1..3, and agent-S
-// for every simulation count S in the data).
+// hidden-history, neglected-, viewed- and aligned-K-seen/unseen for K = 1..3,
+// and agent-S for every simulation count S in the data).
 std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& test);
 
 // Evaluates the model written by train() at `model_path` on `test` (not
-// owned). `conditions` empty or {"all"} means all_conditions(test); unknown
-// names throw InputError. Distractor placement per condition is fixed by
-// `seed`. Returns the metrics JSON: {"conditions": {name: {"target_accuracy",
-// "samples", "skipped"}}, "next_action_accuracy", "next_position_accuracy",
+// owned). `conditions` empty or {"all"} means all_conditions(test); `phases`
+// empty or {"all"} every phase; unknown names throw InputError. Samples
+// (min_history, include_final, window) follow the model's settings;
+// distractor placement per condition is fixed by `seed` and is the one
+// observer_bound() uses. Returns the metrics JSON: {"conditions": {name:
+// {"target_accuracy", "samples", "skipped", "bound", "bound_history",
+// "phases": {phase: {"target_accuracy", "samples", "bound",
+// "bound_history"}}}}, "next_action_accuracy", "next_position_accuracy",
 // "belief_kl" (null for nobel or belief-less data), "model", "seed", "arch",
-// "train_simulations"}. Samples of `global` (and the action, position and
-// belief numbers) come from the trajectories whose simulation count equals the
-// training data's, or all trajectories if no such count is present.
+// "train_simulations", "min_history", "include_final", "window"}. Samples of
+// `global` (and the action, position and belief numbers) come from the
+// trajectories whose simulation count equals the training data's, or all
+// trajectories if no such count is present.
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
-                        const std::vector<std::string>& conditions, uint64_t seed, int threads = 1);
+                        const std::vector<std::string>& conditions, uint64_t seed, int threads = 1,
+                        const std::vector<std::string>& phases = {});
+
+// The ideal-observer bound (SPEC §4) on `test` with the samples and
+// distractor rule of `settings` (min_history, include_final, window,
+// distractors) and the placement evaluate() uses for `seed`: per condition
+// and phase the expected accuracy of an observer that picks uniformly among
+// the objects its input cannot rule out ("bound": the input window;
+// "bound_history": the whole history). `train_simulations` picks the base
+// trajectories as in evaluate() (0: the first simulation count of the first
+// dataset). Returns {"conditions": {name: {"samples", "skipped", "bound",
+// "bound_history", "phases": {...}}}, "seed", "window", "include_final",
+// "min_history", "distractors", "train_simulations"}. Torch-free work only;
+// thread-safe.
+nlohmann::json observer_bound(const std::vector<const sim::Dataset*>& test,
+                              const std::vector<std::string>& conditions,
+                              const std::vector<std::string>& phases, const TrainSettings& settings,
+                              uint64_t seed, uint32_t train_simulations = 0);
 
 // The model file train() writes for a run JSON at `run_json`: the same path
 // with ".json" replaced by ".pt" (or ".pt" appended).

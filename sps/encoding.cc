@@ -7,32 +7,87 @@
 
 namespace tom::sps {
 
-void append_samples(const sim::Dataset& d, int dataset_index, int min_history, uint32_t simulations,
-                    std::vector<SampleRef>* out) {
+SampleOptions sample_options(const TrainSettings& s) {
+  return SampleOptions{s.min_history, s.include_final, s.window};
+}
+
+void append_samples(const sim::Dataset& d, int dataset_index, const SampleOptions& opt,
+                    uint32_t simulations, std::vector<SampleRef>* out) {
   for (size_t j = 0; j < d.trajectories.size(); ++j) {
     const sim::Trajectory& tr = d.trajectories[j];
     if (simulations != 0 && tr.simulations != simulations) continue;
-    for (int t = std::max(0, min_history); t < tr.steps(); ++t) {
+    const int last = opt.include_final && tr.reached ? tr.steps() : tr.steps() - 1;
+    for (int t = std::max(0, opt.min_history); t <= last; ++t) {
       out->push_back(SampleRef{dataset_index, static_cast<int32_t>(j), t});
     }
   }
 }
 
+int action_label(const sim::Trajectory& tr, int t) {
+  return t < tr.steps() ? static_cast<int>(tr.actions[static_cast<size_t>(t)])
+                        : static_cast<int>(sim::kStay);
+}
+
+int position_label(const sim::Trajectory& tr, int t) {
+  return tr.positions[static_cast<size_t>(std::min(t + 1, tr.steps()))];
+}
+
+const char* phase_name(Phase p) {
+  switch (p) {
+    case Phase::kUnseen:
+      return "unseen";
+    case Phase::kSighting:
+      return "sighting";
+    case Phase::kLater:
+      return "later";
+    case Phase::kFinal:
+      return "final";
+  }
+  return "?";
+}
+
+Phase parse_phase(const std::string& name) {
+  for (int i = 0; i < kPhases; ++i) {
+    if (name == phase_name(static_cast<Phase>(i))) return static_cast<Phase>(i);
+  }
+  throw sim::InputError("unknown phase '" + name + "' (expected unseen, sighting, later or final)");
+}
+
+namespace {
+bool seen_at(const sim::Trajectory& tr, int t) {
+  if (t < 0) return false;
+  if (static_cast<size_t>(t) < tr.seen.size()) return tr.seen[static_cast<size_t>(t)] != 0;
+  return tr.reached;  // t = T without a stored flag: on the target iff reached
+}
+}  // namespace
+
+Phase phase_of(const sim::Trajectory& tr, int t) {
+  if (t >= tr.steps()) return Phase::kFinal;
+  if (!seen_at(tr, t)) return Phase::kUnseen;
+  return seen_at(tr, t - 1) ? Phase::kLater : Phase::kSighting;
+}
+
 StepContext step_context(const sim::Map& map, const sim::FieldOfView& view,
-                         const sim::Trajectory& tr, int t) {
+                         const sim::Trajectory& tr, int t, int window) {
   const size_t n = static_cast<size_t>(map.cells());
   StepContext c;
-  c.visited.assign(n, 0);
-  c.viewed.assign(n, 0);
-  c.window_viewed.assign(n, 0);
-  c.future.assign(n, 0);
+  for (auto* v : {&c.visited, &c.viewed, &c.viewed_before, &c.window_viewed,
+                  &c.window_viewed_before, &c.window_stood, &c.current_view, &c.future}) {
+    v->assign(n, 0);
+  }
+  const int current = tr.positions[static_cast<size_t>(t)];
   for (int s = 0; s <= t; ++s) {
     const int p = tr.positions[static_cast<size_t>(s)];
     c.visited[static_cast<size_t>(p)] = 1;
-    const bool in_window = s >= t - kHistory;
+    const bool in_window = s >= t - window;
+    if (in_window && s < t && p != current) c.window_stood[static_cast<size_t>(p)] = 1;
     for (int v : view.visible(p)) {
-      c.viewed[static_cast<size_t>(v)] = 1;
-      if (in_window) c.window_viewed[static_cast<size_t>(v)] = 1;
+      const size_t i = static_cast<size_t>(v);
+      c.viewed[i] = 1;
+      if (s < t) c.viewed_before[i] = 1;
+      if (in_window) c.window_viewed[i] = 1;
+      if (in_window && s < t) c.window_viewed_before[i] = 1;
+      if (s == t) c.current_view[i] = 1;
     }
   }
   for (size_t s = static_cast<size_t>(t) + 1; s < tr.positions.size(); ++s) {
@@ -87,7 +142,10 @@ Condition parse_condition(const std::string& name) {
     c.kind = Condition::kGlobal;
   } else if (name == "hidden") {
     c.kind = Condition::kHidden;
+  } else if (name == "hidden-history") {
+    c.kind = Condition::kHiddenHistory;
   } else if (split_kind("neglected-", Condition::kNeglected) ||
+             split_kind("viewed-", Condition::kViewed) ||
              split_kind("aligned-", Condition::kAligned)) {
   } else if (name.rfind("agent-", 0) == 0 && name.size() > 6 && name.size() < 16 &&
              name.find_first_not_of("0123456789", 6) == std::string::npos) {
@@ -98,22 +156,25 @@ Condition parse_condition(const std::string& name) {
   } else {
     throw sim::InputError(
         "unknown condition '" + name +
-        "' (known: global, hidden, neglected-K-seen, neglected-K-unseen, aligned-K-seen, "
-        "aligned-K-unseen for K = 1..3, agent-S, all)");
+        "' (known: global, hidden, hidden-history, neglected-K-seen, neglected-K-unseen, "
+        "viewed-K-seen, viewed-K-unseen, aligned-K-seen, aligned-K-unseen for K = 1..3, "
+        "agent-S, all)");
   }
   return c;
 }
 
 bool in_population(const Condition& c, const sim::Trajectory& tr, int t) {
-  const bool seen = tr.seen[static_cast<size_t>(t)] != 0;
+  const bool seen = phase_of(tr, t) != Phase::kUnseen;
   switch (c.kind) {
     case Condition::kGlobal:
       return true;
     case Condition::kAgent:
       return tr.simulations == c.simulations;
     case Condition::kHidden:
+    case Condition::kHiddenHistory:
       return !seen;
     case Condition::kNeglected:
+    case Condition::kViewed:
     case Condition::kAligned:
       return seen == c.seen;
   }
@@ -124,30 +185,37 @@ bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
                    const sim::Trajectory& tr, int t, const StepContext& ctx, sim::Rng& rng,
                    Objects* out) {
   const int current = tr.positions[static_cast<size_t>(t)];
-  auto allowed = [&](int cell) {
-    if (cell == tr.target || cell == current) return false;
-    return rule == DistractorRule::kAnyFree || !ctx.visited[static_cast<size_t>(cell)];
-  };
-  // Cell pools for the condition's classes, each in increasing index order.
+  // Cell pools for the condition's classes, each in increasing index order:
+  // `any` under the distractor rule, `special` the condition's own cells
+  // (which override the rule), `never` cells never in view under the rule.
   std::vector<int> any, special, never;
   for (int cell : map.free_cells()) {
-    if (!allowed(cell)) continue;
+    if (cell == tr.target || cell == current) continue;
     const size_t i = static_cast<size_t>(cell);
-    any.push_back(cell);
-    if (!ctx.viewed[i]) never.push_back(cell);
+    const bool by_rule = rule == DistractorRule::kAnyFree || !ctx.visited[i];
+    if (by_rule) any.push_back(cell);
+    if (by_rule && !ctx.viewed[i]) never.push_back(cell);
+    bool sp = false;
     switch (c.kind) {
       case Condition::kHidden:
-        if (ctx.viewed[i]) special.push_back(cell);
+        sp = ctx.window_viewed[i] != 0;
+        break;
+      case Condition::kHiddenHistory:
+        sp = ctx.viewed[i] != 0;
         break;
       case Condition::kNeglected:
-        if (ctx.window_viewed[i]) special.push_back(cell);
+        sp = ctx.window_stood[i] != 0;
+        break;
+      case Condition::kViewed:
+        sp = ctx.window_viewed[i] != 0;
         break;
       case Condition::kAligned:
-        if (ctx.future[i]) special.push_back(cell);
+        sp = ctx.future[i] != 0;
         break;
       default:
         break;
     }
+    if (sp) special.push_back(cell);
   }
   std::vector<int> taken;
   taken.reserve(kDistractors);
@@ -158,11 +226,21 @@ bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
       ok = draw(any, kDistractors, rng, taken);
       break;
     case Condition::kHidden:
+    case Condition::kHiddenHistory:
       ok = draw(special, kDistractors, rng, taken);
+      break;
+    case Condition::kViewed:
+      ok = draw(special, c.k, rng, taken) && draw(never, kDistractors - c.k, rng, taken);
       break;
     case Condition::kNeglected:
     case Condition::kAligned:
-      ok = draw(special, c.k, rng, taken) && draw(never, kDistractors - c.k, rng, taken);
+      // The rest at random, but not in the special cells: exactly k are there.
+      any.erase(std::remove_if(any.begin(), any.end(),
+                               [&](int cell) {
+                                 return std::binary_search(special.begin(), special.end(), cell);
+                               }),
+                any.end());
+      ok = draw(special, c.k, rng, taken) && draw(any, kDistractors - c.k, rng, taken);
       break;
   }
   if (!ok) return false;
@@ -177,9 +255,10 @@ bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
 }
 
 void encode(const sim::Map& map, const sim::Trajectory& tr, int t, const Objects& objects,
-            float* out) {
+            int window, float* out) {
   const int n = map.cells();
-  std::memset(out, 0, sizeof(float) * static_cast<size_t>(kPlanes) * static_cast<size_t>(n));
+  std::memset(out, 0,
+              sizeof(float) * static_cast<size_t>(planes_for(window)) * static_cast<size_t>(n));
   auto plane = [&](int p) { return out + static_cast<size_t>(p) * static_cast<size_t>(n); };
   if (t > 0) {
     float* a = plane(kActionPlane + tr.actions[static_cast<size_t>(t) - 1]);
@@ -187,12 +266,103 @@ void encode(const sim::Map& map, const sim::Trajectory& tr, int t, const Objects
   }
   for (int i = 0; i < kObjects; ++i)
     plane(kObjectPlane + i)[objects.cells[static_cast<size_t>(i)]] = 1.0f;
-  for (int k = 1; k <= kHistory && t - k >= 0; ++k) {
+  for (int k = 1; k <= window && t - k >= 0; ++k) {
     plane(kPastPlane + k - 1)[tr.positions[static_cast<size_t>(t - k)]] = 1.0f;
   }
-  float* w = plane(kWallPlane);
+  float* w = plane(wall_plane(window));
   for (int c = 0; c < n; ++c) w[c] = map.wall(c) ? 1.0f : 0.0f;
-  plane(kCurrentPlane)[tr.positions[static_cast<size_t>(t)]] = 1.0f;
+  plane(current_plane(window))[tr.positions[static_cast<size_t>(t)]] = 1.0f;
+}
+
+int symmetry_count(int height, int width) {
+  return height == width ? 8 : 4;
+}
+
+namespace {
+// Symmetry `sym` on a displacement (dr, dc): 0 identity, 1 half turn, 2 flip
+// rows, 3 flip columns (the four of any rectangle), then for squares 4
+// transpose, 5 anti-transpose, 6 and 7 the quarter turns.
+void transform_vector(int sym, int dr, int dc, int* odr, int* odc) {
+  switch (sym) {
+    case 1:
+      *odr = -dr;
+      *odc = -dc;
+      return;
+    case 2:
+      *odr = -dr;
+      *odc = dc;
+      return;
+    case 3:
+      *odr = dr;
+      *odc = -dc;
+      return;
+    case 4:
+      *odr = dc;
+      *odc = dr;
+      return;
+    case 5:
+      *odr = -dc;
+      *odc = -dr;
+      return;
+    case 6:
+      *odr = dc;
+      *odc = -dr;
+      return;
+    case 7:
+      *odr = -dc;
+      *odc = dr;
+      return;
+    default:
+      *odr = dr;
+      *odc = dc;
+      return;
+  }
+}
+}  // namespace
+
+int transform_cell(int sym, int height, int width, int cell) {
+  const int r = cell / width, c = cell % width;
+  // Work on doubled coordinates about the centre so every symmetry is linear.
+  int dr = 2 * r - (height - 1), dc = 2 * c - (width - 1), odr = 0, odc = 0;
+  transform_vector(sym, dr, dc, &odr, &odc);
+  const int nr = (odr + (height - 1)) / 2, nc = (odc + (width - 1)) / 2;
+  return nr * width + nc;
+}
+
+int transform_action(int sym, int action) {
+  int odr = 0, odc = 0;
+  transform_vector(sym, sim::kActionDRow[static_cast<size_t>(action)],
+                   sim::kActionDCol[static_cast<size_t>(action)], &odr, &odc);
+  for (int a = 0; a < sim::kNumActions; ++a) {
+    if (sim::kActionDRow[static_cast<size_t>(a)] == odr &&
+        sim::kActionDCol[static_cast<size_t>(a)] == odc)
+      return a;
+  }
+  return action;
+}
+
+void transform_cells(int sym, int height, int width, float* v, float* scratch) {
+  if (sym == 0) return;
+  const int n = height * width;
+  std::copy(v, v + n, scratch);
+  for (int c = 0; c < n; ++c) v[transform_cell(sym, height, width, c)] = scratch[c];
+}
+
+void transform_input(int sym, int height, int width, int planes, float* x, float* scratch) {
+  if (sym == 0) return;
+  const size_t n = static_cast<size_t>(height) * static_cast<size_t>(width);
+  std::copy(x, x + n * static_cast<size_t>(planes), scratch);
+  for (int a = 0; a < sim::kNumActions; ++a) {
+    const float* from = scratch + static_cast<size_t>(kActionPlane + a) * n;
+    std::copy(from, from + n, x + static_cast<size_t>(kActionPlane + transform_action(sym, a)) * n);
+  }
+  std::vector<int> to(n);
+  for (size_t c = 0; c < n; ++c) to[c] = transform_cell(sym, height, width, static_cast<int>(c));
+  for (int p = kObjectPlane; p < planes; ++p) {
+    const float* from = scratch + static_cast<size_t>(p) * n;
+    float* dst = x + static_cast<size_t>(p) * n;
+    for (size_t c = 0; c < n; ++c) dst[to[c]] = from[c];
+  }
 }
 
 }  // namespace tom::sps

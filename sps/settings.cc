@@ -71,6 +71,9 @@ void validate(const TrainSettings& s) {
   if (!(s.l1 >= 0) || !std::isfinite(s.l1)) bad("l1 must be >= 0");
   if (!(s.l2 >= 0) || !std::isfinite(s.l2)) bad("l2 must be >= 0");
   if (s.min_history < 0 || s.min_history > 1000) bad("min_history must be in 0..1000");
+  if (s.window < 1 || s.window > kMaxWindow)
+    bad("window must be in 1.." + std::to_string(kMaxWindow) + " (got " + std::to_string(s.window) +
+        ")");
   if (s.validation_maps < 0) bad("validation_maps must be >= 0");
   if (!(s.validation_fraction > 0 && s.validation_fraction < 1))
     bad("validation_fraction must be in (0, 1)");
@@ -91,6 +94,9 @@ void to_json(nlohmann::json& j, const TrainSettings& s) {
                      {"l2", s.l2},
                      {"reduction", reduction_name(s.reduction)},
                      {"min_history", s.min_history},
+                     {"include_final", s.include_final},
+                     {"window", s.window},
+                     {"symmetry", s.symmetry},
                      {"distractors", distractor_rule_name(s.distractors)},
                      {"validation_maps", s.validation_maps},
                      {"validation_fraction", s.validation_fraction},
@@ -100,6 +106,16 @@ void to_json(nlohmann::json& j, const TrainSettings& s) {
 void from_json(const nlohmann::json& j, TrainSettings& s) {
   if (!j.is_object()) throw InputError("train settings: expected a JSON object");
   TrainSettings d;
+  if (j.contains("reg_preset")) {
+    for (const char* k : {"l1", "l2", "reduction"}) {
+      if (j.contains(k))
+        throw InputError(std::string("train settings: key 'reg_preset' cannot be combined with '") +
+                         k + "'");
+    }
+    const nlohmann::json& v = j.at("reg_preset");
+    if (!v.is_string()) throw InputError("train settings: bad value for 'reg_preset': " + v.dump());
+    apply_reg_preset(v.get<std::string>(), &d);
+  }
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string& k = it.key();
     const nlohmann::json& v = it.value();
@@ -130,6 +146,14 @@ void from_json(const nlohmann::json& j, TrainSettings& s) {
         d.reduction = parse_reduction(v.get<std::string>());
       } else if (k == "min_history") {
         d.min_history = v.get<int>();
+      } else if (k == "include_final") {
+        d.include_final = v.get<bool>();
+      } else if (k == "window") {
+        d.window = v.get<int>();
+      } else if (k == "symmetry") {
+        d.symmetry = v.get<bool>();
+      } else if (k == "reg_preset") {
+        // applied above
       } else if (k == "distractors") {
         d.distractors = parse_distractor_rule(v.get<std::string>());
       } else if (k == "validation_maps") {
@@ -150,6 +174,21 @@ void from_json(const nlohmann::json& j, TrainSettings& s) {
     }
   }
   s = d;
+}
+
+void apply_reg_preset(const std::string& name, TrainSettings* s) {
+  if (name == "paper") {
+    s->l1 = 0.005;
+    s->l2 = 0.001;
+    s->reduction = RegReduction::kSum;
+  } else if (name == "default") {
+    const TrainSettings d;
+    s->l1 = d.l1;
+    s->l2 = d.l2;
+    s->reduction = d.reduction;
+  } else {
+    throw InputError("unknown regularisation preset '" + name + "' (expected paper or default)");
+  }
 }
 
 std::string model_path_for(const std::string& run_json) {

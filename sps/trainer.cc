@@ -17,6 +17,7 @@
 #include "sps/encoding.h"
 #include "sps/loss.h"
 #include "sps/net.h"
+#include "sps/samples.h"
 
 namespace tom::sps {
 
@@ -35,90 +36,28 @@ constexpr std::chrono::seconds kProgressInterval{1};  // on_progress at most thi
 constexpr const char* kModelFormat = "tomsweep-sps-model-1";
 constexpr const char* kCheckpointFormat = "tomsweep-sps-checkpoint-1";
 
-// The datasets of one call with a field of view per map.
-struct Corpus {
-  std::vector<const sim::Dataset*> data;
-  std::vector<std::vector<sim::FieldOfView>> views;  // [dataset][map]
-  int height = 0, width = 0, cells = 0;
-  bool any_beliefs = false;
-
-  const sim::Trajectory& traj(const SampleRef& r) const {
-    return data[static_cast<size_t>(r.dataset)]->trajectories[static_cast<size_t>(r.traj)];
-  }
-  const sim::Map& map(const SampleRef& r) const {
-    return data[static_cast<size_t>(r.dataset)]->maps[traj(r).map];
-  }
-  const sim::FieldOfView& view(const SampleRef& r) const {
-    return views[static_cast<size_t>(r.dataset)][traj(r).map];
-  }
-  bool has_beliefs(const SampleRef& r) const {
-    return data[static_cast<size_t>(r.dataset)]->has_beliefs();
-  }
-};
-
-// Checks every trajectory against its map so that later indexing is safe.
-Corpus make_corpus(const std::vector<const sim::Dataset*>& data, const std::string& what) {
-  if (data.empty()) throw InputError(what + ": no dataset given");
-  Corpus c;
-  c.data = data;
-  for (size_t i = 0; i < data.size(); ++i) {
-    const sim::Dataset* d = data[i];
-    const std::string where = what + " dataset " + std::to_string(i + 1);
-    if (d == nullptr) throw InputError(where + ": null dataset");
-    if (d->maps.empty() || d->trajectories.empty())
-      throw InputError(where + ": no maps or no trajectories");
-    for (const sim::Map& m : d->maps) {
-      if (c.cells == 0) {
-        c.height = m.height();
-        c.width = m.width();
-        c.cells = m.cells();
-      } else if (m.height() != c.height || m.width() != c.width) {
-        throw InputError(where + ": map size " + std::to_string(m.height()) + "x" +
-                         std::to_string(m.width()) + " differs from " + std::to_string(c.height) +
-                         "x" + std::to_string(c.width));
-      }
-    }
-    std::vector<sim::FieldOfView> views;
-    views.reserve(d->maps.size());
-    for (const sim::Map& m : d->maps) views.emplace_back(m, d->settings.view);
-    c.views.push_back(std::move(views));
-    c.any_beliefs = c.any_beliefs || d->has_beliefs();
-    for (size_t j = 0; j < d->trajectories.size(); ++j) {
-      const sim::Trajectory& tr = d->trajectories[j];
-      const std::string at = where + " trajectory " + std::to_string(j);
-      if (tr.map >= d->maps.size()) throw InputError(at + ": map index out of range");
-      const sim::Map& m = d->maps[tr.map];
-      const size_t steps = tr.actions.size();
-      if (tr.positions.size() != steps + 1 || tr.seen.size() < steps)
-        throw InputError(at + ": inconsistent lengths");
-      if (d->has_beliefs() && tr.beliefs.size() != (steps + 1) * static_cast<size_t>(m.cells())) {
-        throw InputError(at + ": belief size does not match the steps");
-      }
-      if (tr.target < 0 || tr.target >= m.cells() || m.wall(tr.target))
-        throw InputError(at + ": bad target cell");
-      for (int16_t p : tr.positions) {
-        if (p < 0 || p >= m.cells() || m.wall(p))
-          throw InputError(at + ": position off the free cells");
-      }
-      for (uint8_t a : tr.actions) {
-        if (a >= sim::kNumActions) throw InputError(at + ": action out of range");
-      }
-    }
-  }
-  return c;
-}
-
-// Fills row `row` of `b` with sample `r` and its objects.
-void fill_row(const Corpus& c, const SampleRef& r, const Objects& objects, int64_t row, Batch& b) {
+// Fills row `row` of `b` with sample `r` and its objects, seen through
+// symmetry `sym` (0: as recorded). `scratch` holds one input.
+void fill_row(const Corpus& c, const SampleRef& r, const Objects& objects, int window, int sym,
+              int64_t row, Batch& b, float* scratch) {
   const sim::Trajectory& tr = c.traj(r);
-  const size_t t = static_cast<size_t>(r.t);
-  encode(c.map(r), tr, r.t, objects, b.x.data_ptr<float>() + row * kPlanes * c.cells);
-  b.target.data_ptr<int64_t>()[row] = tr.target;
-  b.action.data_ptr<int64_t>()[row] = tr.actions[t];
-  b.position.data_ptr<int64_t>()[row] = tr.positions[t + 1];
+  const int planes = planes_for(window);
+  float* x = b.x.data_ptr<float>() + row * planes * c.cells;
+  encode(c.map(r), tr, r.t, objects, window, x);
+  int target = tr.target, action = action_label(tr, r.t), position = position_label(tr, r.t);
+  if (sym != 0) {
+    transform_input(sym, c.height, c.width, planes, x, scratch);
+    target = transform_cell(sym, c.height, c.width, target);
+    position = transform_cell(sym, c.height, c.width, position);
+    action = transform_action(sym, action);
+  }
+  b.target.data_ptr<int64_t>()[row] = target;
+  b.action.data_ptr<int64_t>()[row] = action;
+  b.position.data_ptr<int64_t>()[row] = position;
   float* bel = b.belief.data_ptr<float>() + row * c.cells;
   if (c.has_beliefs(r)) {
     std::copy(tr.belief(r.t, c.cells), tr.belief(r.t, c.cells) + c.cells, bel);
+    transform_cells(sym, c.height, c.width, bel, scratch);
     b.belief_mask.data_ptr<float>()[row] = 1.0f;
   } else {
     std::fill(bel, bel + c.cells, 0.0f);
@@ -126,9 +65,9 @@ void fill_row(const Corpus& c, const SampleRef& r, const Objects& objects, int64
   }
 }
 
-Batch make_batch(int64_t n, const Corpus& c) {
+Batch make_batch(int64_t n, const Corpus& c, int window) {
   Batch b;
-  b.x = torch::empty({n, kPlanes, c.height, c.width});
+  b.x = torch::empty({n, planes_for(window), c.height, c.width});
   b.target = torch::empty({n}, torch::kInt64);
   b.action = torch::empty({n}, torch::kInt64);
   b.position = torch::empty({n}, torch::kInt64);
@@ -143,38 +82,11 @@ Batch slice(const Batch& b, int64_t from, int64_t to) {
                b.belief.slice(0, from, to), b.belief_mask.slice(0, from, to)};
 }
 
-// Samples with objects placed under `cond` with seeds derive_seed(seed, i);
-// those that cannot be placed are counted in `skipped`.
-struct PlacedSet {
-  std::vector<SampleRef> refs;
-  std::vector<Objects> objects;
-  int skipped = 0;
-};
-
-PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
-                    DistractorRule rule, uint64_t seed) {
-  PlacedSet s;
-  for (size_t i = 0; i < refs.size(); ++i) {
-    const SampleRef& r = refs[i];
-    const sim::Trajectory& tr = c.traj(r);
-    if (!in_population(cond, tr, r.t)) continue;
-    const StepContext ctx = step_context(c.map(r), c.view(r), tr, r.t);
-    sim::Rng rng(sim::derive_seed(seed, i));
-    Objects o;
-    if (place_objects(cond, rule, c.map(r), tr, r.t, ctx, rng, &o)) {
-      s.refs.push_back(r);
-      s.objects.push_back(o);
-    } else {
-      ++s.skipped;
-    }
-  }
-  return s;
-}
-
-Batch encode_all(const Corpus& c, const PlacedSet& s) {
-  Batch b = make_batch(static_cast<int64_t>(s.refs.size()), c);
+Batch encode_all(const Corpus& c, const PlacedSet& s, int window) {
+  Batch b = make_batch(static_cast<int64_t>(s.refs.size()), c, window);
+  std::vector<float> scratch(static_cast<size_t>(planes_for(window) * c.cells));
   for (size_t i = 0; i < s.refs.size(); ++i)
-    fill_row(c, s.refs[i], s.objects[i], static_cast<int64_t>(i), b);
+    fill_row(c, s.refs[i], s.objects[i], window, 0, static_cast<int64_t>(i), b, scratch.data());
   return b;
 }
 
@@ -289,8 +201,9 @@ void restore(SpsNet& net, const std::vector<torch::Tensor>& s) {
   for (size_t i = 0; i < cur.size(); ++i) cur[i].second.copy_(s[i]);
 }
 
-SpsNet make_net(const Corpus& c, Arch arch) {
-  return SpsNet(SpsOptions(c.height, c.width).beliefs(arch == Arch::kBel));
+SpsNet make_net(int height, int width, const TrainSettings& s) {
+  return SpsNet(
+      SpsOptions(height, width).in_planes(planes_for(s.window)).beliefs(s.arch == Arch::kBel));
 }
 
 void set_lr(torch::optim::Adam& opt, double lr) {
@@ -433,7 +346,7 @@ LoadedModel load_model(const std::string& model_path) {
     lm.train_simulations = meta.at("train_simulations").get<uint32_t>();
     lm.height = meta.at("height").get<int>();
     lm.width = meta.at("width").get<int>();
-    lm.net = SpsNet(SpsOptions(lm.height, lm.width).beliefs(lm.settings.arch == Arch::kBel));
+    lm.net = make_net(lm.height, lm.width, lm.settings);
     torch::serialize::InputArchive model_ar;
     ar.read("model", model_ar);
     lm.net->load(model_ar);
@@ -467,6 +380,9 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
                      const std::function<void(const BatchProgress&)>& on_progress) {
   validate(settings);
   const Corpus corpus = make_corpus(data, "train");
+  check_window(corpus, settings.window, "train");
+  const SampleOptions sample_opt = sample_options(settings);
+  const int n_sym = settings.symmetry ? symmetry_count(corpus.height, corpus.width) : 1;
   if (settings.arch == Arch::kBel && !corpus.any_beliefs) {
     throw InputError(
         "arch bel needs at least one dataset with the actor's beliefs; every given dataset is "
@@ -502,7 +418,7 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
 
   std::vector<SampleRef> all, train_refs, val_refs;
   for (size_t i = 0; i < corpus.data.size(); ++i) {
-    append_samples(*corpus.data[i], static_cast<int>(i), settings.min_history, 0, &all);
+    append_samples(*corpus.data[i], static_cast<int>(i), sample_opt, 0, &all);
   }
   const Condition global = parse_condition("global");
   int unplaceable = 0;
@@ -510,7 +426,8 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
     // A sample whose map leaves no room for three distractors is never usable.
     sim::Rng probe(0);
     Objects o;
-    const StepContext ctx = step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t);
+    const StepContext ctx =
+        step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t, settings.window);
     if (!place_objects(global, settings.distractors, corpus.map(r), corpus.traj(r), r.t, ctx, probe,
                        &o)) {
       ++unplaceable;
@@ -524,12 +441,13 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
                      std::string(train_refs.empty() ? "training" : "validation") +
                      " (min_history " + std::to_string(settings.min_history) + ")");
   }
-  const PlacedSet val_set = place_all(corpus, val_refs, global, settings.distractors,
-                                      sim::derive_seed(settings.seed, kValidationStream));
-  const Batch val = encode_all(corpus, val_set);
+  const PlacedSet val_set =
+      place_all(corpus, val_refs, global, settings.distractors, settings.window,
+                sim::derive_seed(settings.seed, kValidationStream), false);
+  const Batch val = encode_all(corpus, val_set, settings.window);
 
   torch::manual_seed(settings.seed);
-  SpsNet net = make_net(corpus, settings.arch);
+  SpsNet net = make_net(corpus.height, corpus.width, settings);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(settings.lr));
   const std::vector<torch::Tensor> weights = penalised_weights(net);
   sim::Rng shuffle_rng(sim::derive_seed(settings.seed, kShuffleStream));
@@ -552,7 +470,8 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   const int resumed_from = st.epoch;  // 0: a fresh start
 
   const int64_t n_train = static_cast<int64_t>(train_refs.size());
-  Batch buf = make_batch(settings.batch, corpus);
+  Batch buf = make_batch(settings.batch, corpus, settings.window);
+  std::vector<float> scratch(static_cast<size_t>(planes_for(settings.window) * corpus.cells));
   std::vector<int64_t> order(static_cast<size_t>(n_train));
   bool cancelled = false;
   while (!st.finished) {
@@ -587,12 +506,14 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
       for (int64_t k = 0; k < n; ++k) {
         const int64_t idx = order[static_cast<size_t>(from + k)];
         const SampleRef& r = train_refs[static_cast<size_t>(idx)];
-        const StepContext ctx = step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t);
+        const StepContext ctx =
+            step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t, settings.window);
         sim::Rng rng(sim::derive_seed(aug_seed, static_cast<uint64_t>(idx)));
         Objects o;
         place_objects(global, settings.distractors, corpus.map(r), corpus.traj(r), r.t, ctx, rng,
                       &o);
-        fill_row(corpus, r, o, k, buf);
+        const int sym = n_sym > 1 ? static_cast<int>(rng.below(static_cast<uint32_t>(n_sym))) : 0;
+        fill_row(corpus, r, o, settings.window, sym, k, buf, scratch.data());
       }
       const Batch b = n == settings.batch ? buf : slice(buf, 0, n);
       const SpsOutput out = net->forward(b.x);
@@ -691,32 +612,12 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   return run;
 }
 
-std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& test) {
-  std::vector<std::string> names = {"global", "hidden"};
-  for (const char* kind : {"neglected", "aligned"}) {
-    for (int k = 1; k <= 3; ++k) {
-      for (const char* seen : {"seen", "unseen"}) {
-        names.push_back(std::string(kind) + "-" + std::to_string(k) + "-" + seen);
-      }
-    }
-  }
-  std::set<uint32_t> sims;
-  for (const sim::Dataset* d : test) {
-    if (d == nullptr) continue;
-    for (const sim::Trajectory& tr : d->trajectories) sims.insert(tr.simulations);
-  }
-  for (auto it = sims.rbegin(); it != sims.rend(); ++it)
-    names.push_back("agent-" + std::to_string(*it));
-  return names;
-}
-
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
-                        const std::vector<std::string>& conditions, uint64_t seed, int threads) {
+                        const std::vector<std::string>& conditions, uint64_t seed, int threads,
+                        const std::vector<std::string>& phases) {
   const Corpus corpus = make_corpus(test, "eval");
-  std::vector<Condition> conds;
-  const bool all = conditions.empty() || (conditions.size() == 1 && conditions[0] == "all");
-  for (const std::string& name : all ? all_conditions(test) : conditions)
-    conds.push_back(parse_condition(name));
+  std::vector<Condition> conds = parse_conditions(conditions, test);
+  const std::vector<Phase> ph = parse_phases(phases);
   // The action, position and belief numbers come from `global`: evaluate it
   // even when it is not asked for, without reporting it.
   bool report_global = false;
@@ -729,20 +630,10 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
                      std::to_string(lm.width) + " maps, the test data are " +
                      std::to_string(corpus.height) + "x" + std::to_string(corpus.width));
   }
+  const int window = lm.settings.window;
+  check_window(corpus, window, "eval");
   configure_threads(threads);
-
-  // The trajectories of the training data's actor, or all if it is absent.
-  bool has_train_sims = false;
-  for (const sim::Dataset* d : corpus.data) {
-    for (const sim::Trajectory& tr : d->trajectories)
-      has_train_sims |= tr.simulations == lm.train_simulations;
-  }
-  const uint32_t base_sims = has_train_sims ? lm.train_simulations : 0;
-  std::vector<SampleRef> base, every;
-  for (size_t i = 0; i < corpus.data.size(); ++i) {
-    append_samples(*corpus.data[i], static_cast<int>(i), lm.settings.min_history, base_sims, &base);
-    append_samples(*corpus.data[i], static_cast<int>(i), lm.settings.min_history, 0, &every);
-  }
+  const EvalPools pools = eval_pools(corpus, sample_options(lm.settings), lm.train_simulations);
 
   nlohmann::json metrics;
   metrics["model"] = lm.path;
@@ -750,22 +641,22 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   metrics["arch"] = arch_name(lm.settings.arch);
   metrics["train_simulations"] = lm.train_simulations;
   metrics["min_history"] = lm.settings.min_history;
+  metrics["include_final"] = lm.settings.include_final;
+  metrics["window"] = window;
   metrics["conditions"] = nlohmann::json::object();
   metrics["next_action_accuracy"] = nullptr;
   metrics["next_position_accuracy"] = nullptr;
   metrics["belief_kl"] = nullptr;
   for (const Condition& c : conds) {
-    const std::vector<SampleRef>& pool = c.kind == Condition::kAgent ? every : base;
-    const std::string& n = c.name;
-    const uint64_t cond_seed =
-        sim::derive_seed(seed, sim::fnv1a64(reinterpret_cast<const uint8_t*>(n.data()), n.size()));
-    const PlacedSet s = place_all(corpus, pool, c, lm.settings.distractors, cond_seed);
-    nlohmann::json entry = {
-        {"samples", s.refs.size()}, {"skipped", s.skipped}, {"target_accuracy", nullptr}};
+    const std::vector<SampleRef>& pool = c.kind == Condition::kAgent ? pools.every : pools.base;
+    const PlacedSet s = place_all(corpus, pool, c, lm.settings.distractors, window,
+                                  condition_seed(seed, c.name), true);
+    std::vector<uint8_t> correct(s.refs.size(), 0);
     if (!s.refs.empty()) {
-      const Batch b = encode_all(corpus, s);
+      const Batch b = encode_all(corpus, s, window);
       const SpsOutput o = predict(lm.net, b);
-      entry["target_accuracy"] = accuracy(o.target, b.target);
+      const torch::Tensor hit = o.target.argmax(1).eq(b.target).to(torch::kUInt8).contiguous();
+      std::copy(hit.data_ptr<uint8_t>(), hit.data_ptr<uint8_t>() + hit.numel(), correct.begin());
       if (c.kind == Condition::kGlobal) {
         metrics["next_action_accuracy"] = accuracy(o.action, b.action);
         metrics["next_position_accuracy"] = accuracy(o.position, b.position);
@@ -776,7 +667,8 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
         }
       }
     }
-    if (c.kind != Condition::kGlobal || report_global) metrics["conditions"][n] = entry;
+    if (c.kind != Condition::kGlobal || report_global)
+      metrics["conditions"][c.name] = condition_entry(s, &correct, ph);
   }
   return metrics;
 }

@@ -25,6 +25,8 @@ struct TrainCli {
   std::string arch = "bel";
   std::string reduction;
   std::string distractors;
+  std::string reg_preset;
+  bool no_final = false;
   sps::TrainSettings s;
   std::string checkpoint;
   std::string out;
@@ -34,8 +36,21 @@ struct EvalCli {
   std::string model;
   std::vector<std::string> data;
   std::vector<std::string> conditions{"all"};
+  std::vector<std::string> phases{"all"};
   uint64_t seed = 1;
   int threads = 1;
+  std::string out;
+};
+
+struct BoundCli {
+  std::vector<std::string> data;
+  std::vector<std::string> conditions{"all"};
+  std::vector<std::string> phases{"all"};
+  std::string distractors;
+  bool no_final = false;
+  sps::TrainSettings s;
+  uint64_t seed = 1;
+  uint32_t simulations = 0;
   std::string out;
 };
 
@@ -76,7 +91,9 @@ std::vector<const sim::Dataset*> pointers(const std::vector<sim::Dataset>& d) {
 
 void run_train(TrainCli& o) {
   o.s.arch = sps::parse_arch(o.arch);
+  if (!o.reg_preset.empty()) sps::apply_reg_preset(o.reg_preset, &o.s);
   if (!o.reduction.empty()) o.s.reduction = sps::parse_reduction(o.reduction);
+  if (o.no_final) o.s.include_final = false;
   if (!o.distractors.empty()) o.s.distractors = sps::parse_distractor_rule(o.distractors);
   sps::validate(o.s);
   check_writable(o.out);
@@ -107,20 +124,56 @@ void run_train(TrainCli& o) {
               run["best_epoch"].get<int>(), o.out.c_str());
 }
 
+std::string pct(const nlohmann::json& v) {
+  if (!v.is_number()) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", 100.0 * v.get<double>());
+  return buf;
+}
+
+// One line per condition and one per phase: accuracy / window bound
+// (history bound) and sample counts, in %.
+void print_condition_table(const nlohmann::json& m, bool with_accuracy) {
+  std::printf("%-22s %9s %7s %7s %8s %8s\n", "condition / phase", with_accuracy ? "accuracy" : "",
+              "bound", "history", "samples", "skipped");
+  for (auto it = m["conditions"].begin(); it != m["conditions"].end(); ++it) {
+    const auto& c = it.value();
+    std::printf("%-22s %9s %7s %7s %8d %8d\n", it.key().c_str(),
+                with_accuracy ? pct(c.value("target_accuracy", nlohmann::json())).c_str() : "",
+                pct(c["bound"]).c_str(), pct(c["bound_history"]).c_str(), c["samples"].get<int>(),
+                c["skipped"].get<int>());
+    for (auto p = c["phases"].begin(); p != c["phases"].end(); ++p) {
+      const auto& e = p.value();
+      if (e["samples"].get<int>() == 0) continue;
+      std::printf("  %-20s %9s %7s %7s %8d\n", p.key().c_str(),
+                  with_accuracy ? pct(e.value("target_accuracy", nlohmann::json())).c_str() : "",
+                  pct(e["bound"]).c_str(), pct(e["bound_history"]).c_str(),
+                  e["samples"].get<int>());
+    }
+  }
+}
+
+void run_bound(BoundCli& o) {
+  if (!o.distractors.empty()) o.s.distractors = sps::parse_distractor_rule(o.distractors);
+  if (o.no_final) o.s.include_final = false;
+  sps::validate(o.s);
+  check_writable(o.out);
+  const std::vector<sim::Dataset> data = read_all(o.data);
+  const nlohmann::json m =
+      sps::observer_bound(pointers(data), o.conditions, o.phases, o.s, o.seed, o.simulations);
+  write_json(m, o.out);
+  print_condition_table(m, false);
+  std::printf("ideal-observer bound (window %d, %s) -> %s\n", o.s.window,
+              o.s.include_final ? "with the final step" : "without the final step", o.out.c_str());
+}
+
 void run_eval(const EvalCli& o) {
   check_writable(o.out);
   const std::vector<sim::Dataset> data = read_all(o.data);
-  const nlohmann::json m = sps::evaluate(o.model, pointers(data), o.conditions, o.seed, o.threads);
+  const nlohmann::json m =
+      sps::evaluate(o.model, pointers(data), o.conditions, o.seed, o.threads, o.phases);
   write_json(m, o.out);
-  std::printf("%-20s %8s %8s %8s\n", "condition", "accuracy", "samples", "skipped");
-  for (auto it = m["conditions"].begin(); it != m["conditions"].end(); ++it) {
-    const auto& c = it.value();
-    const std::string acc = c["target_accuracy"].is_null()
-                                ? "-"
-                                : std::to_string(c["target_accuracy"].get<double>()).substr(0, 5);
-    std::printf("%-20s %8s %8d %8d\n", it.key().c_str(), acc.c_str(), c["samples"].get<int>(),
-                c["skipped"].get<int>());
-  }
+  print_condition_table(m, true);
   auto num = [&](const char* k) {
     return m[k].is_null() ? std::string("-") : std::to_string(m[k].get<double>());
   };
@@ -149,15 +202,29 @@ void add_sps_commands(CLI::App& app) {
   tr->add_option("--min-epochs", t->s.min_epochs, "Never stop early before this epoch")
       ->capture_default_str();
   tr->add_option("--batch", t->s.batch, "Batch size")->capture_default_str();
-  tr->add_option("--l1", t->s.l1, "L1 coefficient")->capture_default_str();
-  tr->add_option("--l2", t->s.l2, "L2 coefficient")->capture_default_str();
-  tr->add_option("--reduction", t->reduction,
-                 "L1/L2 normalisation: sum, mean or layer-mean (default sum)");
+  CLI::Option* l1 = tr->add_option("--l1", t->s.l1, "L1 coefficient")->capture_default_str();
+  CLI::Option* l2 = tr->add_option("--l2", t->s.l2, "L2 coefficient")->capture_default_str();
+  CLI::Option* red = tr->add_option("--reduction", t->reduction,
+                                    "L1/L2 normalisation: sum, mean or layer-mean (default sum)");
   tr->add_option("--min-history", t->s.min_history,
                  "Keep samples with at least this many past steps")
       ->capture_default_str();
   tr->add_option("--distractors", t->distractors,
-                 "Distractor cells: avoid-visited (default) or any-free");
+                 "Distractor cells: any-free (default) or avoid-visited");
+  tr->add_option("--window", t->s.window, "Past steps in the input (1..step cap)")
+      ->capture_default_str();
+  tr->add_flag("--no-final", t->no_final,
+               "Leave out the sample at t = T (the actor on the target)");
+  tr->add_flag(
+        "--symmetry,!--no-symmetry", t->s.symmetry,
+        "Augment with the map's 8 rotations and reflections (one drawn per sample and epoch)")
+      ->capture_default_str();
+  tr->add_option(
+        "--reg-preset", t->reg_preset,
+        "L1/L2 preset: paper (summed 5e-3/1e-3) or default (not with --l1/--l2/--reduction)")
+      ->excludes(l1)
+      ->excludes(l2)
+      ->excludes(red);
   tr->add_option("--val-maps", t->s.validation_maps, "Validation maps (0: use --val-fraction)")
       ->capture_default_str();
   tr->add_option("--val-fraction", t->s.validation_fraction,
@@ -176,10 +243,41 @@ void add_sps_commands(CLI::App& app) {
   ev->add_option("--conditions", e->conditions, "Conditions (comma list) or all")
       ->delimiter(',')
       ->capture_default_str();
+  ev->add_option("--phases", e->phases,
+                 "Phases (comma list: unseen, sighting, later, final) or all")
+      ->delimiter(',')
+      ->capture_default_str();
   ev->add_option("--seed", e->seed, "Seed of the distractor placement")->capture_default_str();
   ev->add_option("--threads", e->threads, "LibTorch intra-op threads")->capture_default_str();
   ev->add_option("-o,--output", e->out, "Metrics JSON")->required();
   ev->callback([e] { run_eval(*e); });
+
+  auto b = std::make_shared<BoundCli>();
+  CLI::App* bo = app.add_subcommand(
+      "bound", "Ideal-observer bound per test condition and phase (no network needed)");
+  bo->add_option("--data", b->data, "Test dataset file (repeat for more)")->required();
+  bo->add_option("--conditions", b->conditions, "Conditions (comma list) or all")
+      ->delimiter(',')
+      ->capture_default_str();
+  bo->add_option("--phases", b->phases,
+                 "Phases (comma list: unseen, sighting, later, final) or all")
+      ->delimiter(',')
+      ->capture_default_str();
+  bo->add_option("--window", b->s.window, "Past steps the observer sees (1..step cap)")
+      ->capture_default_str();
+  bo->add_flag("--no-final", b->no_final, "Leave out the sample at t = T");
+  bo->add_option("--min-history", b->s.min_history,
+                 "Keep samples with at least this many past steps")
+      ->capture_default_str();
+  bo->add_option("--distractors", b->distractors,
+                 "Distractor cells: any-free (default) or avoid-visited");
+  bo->add_option("--seed", b->seed, "Seed of the distractor placement (as eval --seed)")
+      ->capture_default_str();
+  bo->add_option("--simulations", b->simulations,
+                 "The training actor's simulations (base trajectories; 0: the data's first count)")
+      ->capture_default_str();
+  bo->add_option("-o,--output", b->out, "Bound JSON")->required();
+  bo->callback([b] { run_bound(*b); });
 }
 
 }  // namespace tom::workers

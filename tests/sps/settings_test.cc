@@ -81,6 +81,37 @@ TEST(TrainSettings, ValidateRefusesOutOfRangeValues) {
   EXPECT_NE(bad([](TrainSettings& s) { s.patience = 0; }).find("patience"), std::string::npos);
 }
 
+TEST(TrainSettings, ThePaperPresetSetsSummedL1AndL2AndExcludesExplicitCoefficients) {
+  TrainSettings s;
+  from_json(nlohmann::json{{"reg_preset", "paper"}, {"lr", 0.001}}, s);
+  EXPECT_DOUBLE_EQ(s.l1, 0.005);
+  EXPECT_DOUBLE_EQ(s.l2, 0.001);
+  EXPECT_EQ(s.reduction, RegReduction::kSum);
+  EXPECT_DOUBLE_EQ(s.lr, 0.001);
+  EXPECT_NE(error_of([] {
+              TrainSettings t;
+              from_json(nlohmann::json{{"reg_preset", "paper"}, {"l1", 0.1}}, t);
+            }).find("'reg_preset'"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              TrainSettings t;
+              apply_reg_preset("strong", &t);
+            }).find("'strong'"),
+            std::string::npos);
+}
+
+TEST(TrainSettings, TheFidelityDefaultsAreAnyFreeDistractorsTheFinalStepAndAFiveStepWindow) {
+  const TrainSettings s;
+  EXPECT_EQ(s.distractors, DistractorRule::kAnyFree);
+  EXPECT_TRUE(s.include_final);
+  EXPECT_EQ(s.window, 5);
+  TrainSettings w;
+  w.window = 0;
+  EXPECT_NE(error_of([&] { validate(w); }).find("window"), std::string::npos);
+  w.window = 101;
+  EXPECT_NE(error_of([&] { validate(w); }).find("window"), std::string::npos);
+}
+
 TEST(TrainSettings, ModelPathSitsNextToTheRunFile) {
   EXPECT_EQ(model_path_for("runs/a.json"), "runs/a.pt");
   EXPECT_EQ(model_path_for("runs/a"), "runs/a.pt");

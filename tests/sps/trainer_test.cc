@@ -95,6 +95,27 @@ TEST_F(Trainer, SameSeedGivesIdenticalWeightsAndAnotherSeedDoesNot) {
   EXPECT_GT(a["history"][0]["loss"]["belief"].get<double>(), 0.0);
 }
 
+TEST_F(Trainer, ALongerWindowAndSymmetryAugmentationTrainDeterministicallyAndEvaluate) {
+  const std::string dir = scratch("window");
+  TrainSettings s = quick(Arch::kBel, 2);
+  s.window = 8;
+  s.symmetry = true;
+  train(s, {&own}, dir + "/a.pt");
+  train(s, {&own}, dir + "/b.pt");
+  EXPECT_TRUE(identical(model_tensors(dir + "/a.pt"), model_tensors(dir + "/b.pt")));
+  TrainSettings plain = s;
+  plain.symmetry = false;
+  train(plain, {&own}, dir + "/c.pt");
+  EXPECT_FALSE(identical(model_tensors(dir + "/a.pt"), model_tensors(dir + "/c.pt")));
+  sim::Dataset test = testing::make_dataset(2, 4, 505);
+  const nlohmann::json m = evaluate(dir + "/a.pt", {&test}, {"global", "hidden"}, 3);
+  EXPECT_EQ(m["window"], 8);
+  EXPECT_TRUE(m["conditions"]["hidden"]["bound"].is_number());
+  // The window must fit the data: 100 steps exceed the data's step cap (60).
+  s.window = 61;
+  EXPECT_THROW(train(s, {&own}, dir + "/d.pt"), sim::InputError);
+}
+
 TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
   const std::string dir = scratch("resume");
   TrainSettings s = quick(Arch::kBel, 4);
@@ -295,10 +316,11 @@ TEST_F(Trainer, EvaluateReportsEveryConditionWithSamplesAndSkips) {
   sim::Dataset weak = testing::make_dataset(3, 4, 404, true, 7, 25);
   const nlohmann::json m = evaluate(dir + "/m.pt", {&test, &weak}, {"all"}, 9);
   const std::vector<std::string> names = all_conditions({&test, &weak});
-  EXPECT_EQ(names.size(), 2u + 12u + 2u);
+  EXPECT_EQ(names.size(), 3u + 18u + 2u);
   ASSERT_EQ(m["conditions"].size(), names.size());
   int global_samples = 0;
-  for (const auto& t : test.trajectories) global_samples += t.steps();
+  // Every step, plus t = T of the trajectories that reached the target.
+  for (const auto& t : test.trajectories) global_samples += t.steps() + (t.reached ? 1 : 0);
   for (const std::string& n : names) {
     const auto& c = m["conditions"][n];
     ASSERT_TRUE(c.contains("samples") && c.contains("skipped") && c.contains("target_accuracy"))
@@ -313,7 +335,7 @@ TEST_F(Trainer, EvaluateReportsEveryConditionWithSamplesAndSkips) {
   EXPECT_EQ(m["conditions"]["global"]["skipped"].get<int>(), 0);
   EXPECT_EQ(m["conditions"]["agent-250"]["samples"].get<int>(), global_samples);
   int weak_samples = 0;
-  for (const auto& t : weak.trajectories) weak_samples += t.steps();
+  for (const auto& t : weak.trajectories) weak_samples += t.steps() + (t.reached ? 1 : 0);
   EXPECT_EQ(m["conditions"]["agent-25"]["samples"].get<int>(), weak_samples);
   // The seen and unseen halves of a condition partition its population.
   for (const char* kind : {"neglected-1", "aligned-2"}) {
@@ -330,6 +352,25 @@ TEST_F(Trainer, EvaluateReportsEveryConditionWithSamplesAndSkips) {
   EXPECT_EQ(m["seed"], 9);
   // Same seed, same numbers.
   EXPECT_EQ(evaluate(dir + "/m.pt", {&test, &weak}, {"all"}, 9)["conditions"], m["conditions"]);
+  // The bound next to each accuracy is observer_bound's, on the same placement.
+  const nlohmann::json b =
+      observer_bound({&test, &weak}, {"all"}, {}, quick(Arch::kBel, 1), 9, 250);
+  for (const std::string& n : names) {
+    const auto& e = m["conditions"][n];
+    const auto& f = b["conditions"][n];
+    EXPECT_EQ(e["samples"], f["samples"]) << n;
+    EXPECT_EQ(e["bound"], f["bound"]) << n;
+    EXPECT_EQ(e["bound_history"], f["bound_history"]) << n;
+    ASSERT_EQ(e["phases"].size(), 4u) << n;
+    for (auto p = e["phases"].begin(); p != e["phases"].end(); ++p) {
+      EXPECT_EQ(p.value()["bound"], f["phases"][p.key()]["bound"]) << n << " " << p.key();
+    }
+  }
+  const nlohmann::json one = evaluate(dir + "/m.pt", {&test}, {"global"}, 9, 1, {"final"});
+  ASSERT_EQ(one["conditions"]["global"]["phases"].size(), 1u);
+  EXPECT_EQ(one["conditions"]["global"]["phases"]["final"]["target_accuracy"].is_number(),
+            one["conditions"]["global"]["phases"]["final"]["samples"].get<int>() > 0);
+  EXPECT_THROW(evaluate(dir + "/m.pt", {&test}, {"global"}, 9, 1, {"finale"}), sim::InputError);
 }
 
 TEST_F(Trainer, EvaluateRefusesAMissingOrCorruptModelAndUnknownConditions) {

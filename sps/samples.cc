@@ -1,0 +1,231 @@
+// Corpus checks, condition placement and the ideal-observer bound (torch-free).
+#include "sps/samples.h"
+
+#include <algorithm>
+#include <array>
+#include <map>
+#include <set>
+
+#include "sim/error.h"
+
+namespace tom::sps {
+
+using sim::InputError;
+
+Corpus make_corpus(const std::vector<const sim::Dataset*>& data, const std::string& what) {
+  if (data.empty()) throw InputError(what + ": no dataset given");
+  Corpus c;
+  c.data = data;
+  for (size_t i = 0; i < data.size(); ++i) {
+    const sim::Dataset* d = data[i];
+    const std::string where = what + " dataset " + std::to_string(i + 1);
+    if (d == nullptr) throw InputError(where + ": null dataset");
+    if (d->maps.empty() || d->trajectories.empty())
+      throw InputError(where + ": no maps or no trajectories");
+    for (const sim::Map& m : d->maps) {
+      if (c.cells == 0) {
+        c.height = m.height();
+        c.width = m.width();
+        c.cells = m.cells();
+      } else if (m.height() != c.height || m.width() != c.width) {
+        throw InputError(where + ": map size " + std::to_string(m.height()) + "x" +
+                         std::to_string(m.width()) + " differs from " + std::to_string(c.height) +
+                         "x" + std::to_string(c.width));
+      }
+    }
+    std::vector<sim::FieldOfView> views;
+    views.reserve(d->maps.size());
+    for (const sim::Map& m : d->maps) views.emplace_back(m, d->settings.view);
+    c.views.push_back(std::move(views));
+    c.any_beliefs = c.any_beliefs || d->has_beliefs();
+    const int cap = d->settings.episode.step_cap;
+    c.step_cap = c.step_cap == 0 ? cap : std::min(c.step_cap, cap);
+    for (size_t j = 0; j < d->trajectories.size(); ++j) {
+      const sim::Trajectory& tr = d->trajectories[j];
+      const std::string at = where + " trajectory " + std::to_string(j);
+      if (tr.map >= d->maps.size()) throw InputError(at + ": map index out of range");
+      const sim::Map& m = d->maps[tr.map];
+      const size_t steps = tr.actions.size();
+      if (tr.positions.size() != steps + 1 || tr.seen.size() < steps)
+        throw InputError(at + ": inconsistent lengths");
+      if (d->has_beliefs() && tr.beliefs.size() != (steps + 1) * static_cast<size_t>(m.cells())) {
+        throw InputError(at + ": belief size does not match the steps");
+      }
+      if (tr.target < 0 || tr.target >= m.cells() || m.wall(tr.target))
+        throw InputError(at + ": bad target cell");
+      for (int16_t p : tr.positions) {
+        if (p < 0 || p >= m.cells() || m.wall(p))
+          throw InputError(at + ": position off the free cells");
+      }
+      for (uint8_t a : tr.actions) {
+        if (a >= sim::kNumActions) throw InputError(at + ": action out of range");
+      }
+    }
+  }
+  return c;
+}
+
+void check_window(const Corpus& c, int window, const std::string& what) {
+  if (window < 1 || window > kMaxWindow || (c.step_cap > 0 && window > c.step_cap)) {
+    throw InputError(
+        what + ": window must be in 1.." +
+        std::to_string(std::min(kMaxWindow, c.step_cap > 0 ? c.step_cap : kMaxWindow)) +
+        " (the data's step cap is " + std::to_string(c.step_cap) + "), got " +
+        std::to_string(window));
+  }
+}
+
+double ideal_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                      bool history) {
+  if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
+  int candidates = 0;
+  bool target_in = false;
+  for (int cell : objects.cells) {
+    const size_t i = static_cast<size_t>(cell);
+    bool possible = false;
+    if (phase == Phase::kUnseen) {
+      possible = !(history ? ctx.viewed[i] : ctx.window_viewed[i]);
+    } else {
+      possible =
+          ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
+    }
+    if (possible) {
+      ++candidates;
+      target_in = target_in || cell == target;
+    }
+  }
+  if (candidates == 0) return 1.0 / kObjects;  // nothing ruled in: a uniform guess
+  return target_in ? 1.0 / candidates : 0.0;
+}
+
+PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
+                    DistractorRule rule, int window, uint64_t seed, bool with_bounds) {
+  PlacedSet s;
+  for (size_t i = 0; i < refs.size(); ++i) {
+    const SampleRef& r = refs[i];
+    const sim::Trajectory& tr = c.traj(r);
+    if (!in_population(cond, tr, r.t)) continue;
+    const StepContext ctx = step_context(c.map(r), c.view(r), tr, r.t, window);
+    sim::Rng rng(sim::derive_seed(seed, i));
+    Objects o;
+    if (!place_objects(cond, rule, c.map(r), tr, r.t, ctx, rng, &o)) {
+      ++s.skipped;
+      continue;
+    }
+    const Phase ph = phase_of(tr, r.t);
+    s.refs.push_back(r);
+    s.objects.push_back(o);
+    s.phases.push_back(ph);
+    if (with_bounds) {
+      s.bound.push_back(static_cast<float>(ideal_observer(ph, o, tr.target, ctx, false)));
+      s.bound_history.push_back(static_cast<float>(ideal_observer(ph, o, tr.target, ctx, true)));
+    }
+  }
+  return s;
+}
+
+uint64_t condition_seed(uint64_t seed, const std::string& name) {
+  return sim::derive_seed(seed,
+                          sim::fnv1a64(reinterpret_cast<const uint8_t*>(name.data()), name.size()));
+}
+
+EvalPools eval_pools(const Corpus& c, const SampleOptions& opt, uint32_t train_simulations) {
+  bool has_train_sims = false;
+  for (const sim::Dataset* d : c.data) {
+    for (const sim::Trajectory& tr : d->trajectories)
+      has_train_sims |= tr.simulations == train_simulations;
+  }
+  EvalPools p;
+  p.base_simulations = has_train_sims ? train_simulations : 0;
+  for (size_t i = 0; i < c.data.size(); ++i) {
+    append_samples(*c.data[i], static_cast<int>(i), opt, p.base_simulations, &p.base);
+    append_samples(*c.data[i], static_cast<int>(i), opt, 0, &p.every);
+  }
+  return p;
+}
+
+std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& test) {
+  std::vector<std::string> names = {"global", "hidden", "hidden-history"};
+  for (const char* kind : {"neglected", "viewed", "aligned"}) {
+    for (int k = 1; k <= 3; ++k) {
+      for (const char* seen : {"seen", "unseen"}) {
+        names.push_back(std::string(kind) + "-" + std::to_string(k) + "-" + seen);
+      }
+    }
+  }
+  std::set<uint32_t> sims;
+  for (const sim::Dataset* d : test) {
+    if (d == nullptr) continue;
+    for (const sim::Trajectory& tr : d->trajectories) sims.insert(tr.simulations);
+  }
+  for (auto it = sims.rbegin(); it != sims.rend(); ++it)
+    names.push_back("agent-" + std::to_string(*it));
+  return names;
+}
+
+std::vector<Condition> parse_conditions(const std::vector<std::string>& names,
+                                        const std::vector<const sim::Dataset*>& test) {
+  const bool all = names.empty() || (names.size() == 1 && names[0] == "all");
+  std::vector<Condition> out;
+  std::set<std::string> seen;
+  for (const std::string& n : all ? all_conditions(test) : names) {
+    if (!seen.insert(n).second) continue;
+    out.push_back(parse_condition(n));
+  }
+  return out;
+}
+
+std::vector<Phase> parse_phases(const std::vector<std::string>& names) {
+  std::vector<Phase> out;
+  const bool all = names.empty() || (names.size() == 1 && names[0] == "all");
+  if (all) {
+    for (int i = 0; i < kPhases; ++i) out.push_back(static_cast<Phase>(i));
+    return out;
+  }
+  for (const std::string& n : names) {
+    const Phase p = parse_phase(n);
+    if (std::find(out.begin(), out.end(), p) == out.end()) out.push_back(p);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* correct,
+                               const std::vector<Phase>& phases) {
+  struct Sum {
+    size_t n = 0;
+    double bound = 0, history = 0, hits = 0;
+  };
+  Sum all;
+  std::array<Sum, kPhases> by;
+  const bool bounds = s.bound.size() == s.refs.size();
+  for (size_t i = 0; i < s.refs.size(); ++i) {
+    for (Sum* x : {&all, &by[static_cast<size_t>(s.phases[i])]}) {
+      ++x->n;
+      if (bounds) {
+        x->bound += s.bound[i];
+        x->history += s.bound_history[i];
+      }
+      if (correct) x->hits += (*correct)[i];
+    }
+  }
+  auto mean = [](double v, size_t n) {
+    return n ? nlohmann::json(v / static_cast<double>(n)) : nlohmann::json();
+  };
+  auto fill = [&](nlohmann::json& j, const Sum& x) {
+    j["samples"] = x.n;
+    if (bounds) {
+      j["bound"] = mean(x.bound, x.n);
+      j["bound_history"] = mean(x.history, x.n);
+    }
+    if (correct) j["target_accuracy"] = mean(x.hits, x.n);
+  };
+  nlohmann::json e = nlohmann::json::object();
+  fill(e, all);
+  e["skipped"] = s.skipped;
+  e["phases"] = nlohmann::json::object();
+  for (Phase p : phases) fill(e["phases"][phase_name(p)], by[static_cast<size_t>(p)]);
+  return e;
+}
+
+}  // namespace tom::sps

@@ -1,0 +1,97 @@
+// The data of one train/eval/bound call and the seeded placement of a
+// condition's objects over its samples. Torch-free, shared by the trainer,
+// evaluation and the ideal-observer bound so that all three see the same
+// samples with the same objects. Private to sps/ (the public API is api.h).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/dataset.h"
+#include "sim/view.h"
+#include "sps/encoding.h"
+
+namespace tom::sps {
+
+// The datasets of one call with a field of view per map. Holds pointers
+// (not owned) that must outlive it. Read-only after make_corpus: thread-safe.
+struct Corpus {
+  std::vector<const sim::Dataset*> data;
+  std::vector<std::vector<sim::FieldOfView>> views;  // [dataset][map]
+  int height = 0, width = 0, cells = 0;
+  int step_cap = 0;  // the smallest step cap among the datasets
+  bool any_beliefs = false;
+
+  const sim::Trajectory& traj(const SampleRef& r) const {
+    return data[static_cast<size_t>(r.dataset)]->trajectories[static_cast<size_t>(r.traj)];
+  }
+  const sim::Map& map(const SampleRef& r) const {
+    return data[static_cast<size_t>(r.dataset)]->maps[traj(r).map];
+  }
+  const sim::FieldOfView& view(const SampleRef& r) const {
+    return views[static_cast<size_t>(r.dataset)][traj(r).map];
+  }
+  bool has_beliefs(const SampleRef& r) const {
+    return data[static_cast<size_t>(r.dataset)]->has_beliefs();
+  }
+};
+
+// Checks every trajectory against its map so that later indexing is safe;
+// `what` names the call in errors. Throws InputError.
+Corpus make_corpus(const std::vector<const sim::Dataset*>& data, const std::string& what);
+
+// Throws InputError if `window` does not fit the data (1..step cap).
+void check_window(const Corpus& c, int window, const std::string& what);
+
+// Samples with their objects placed under one condition.
+struct PlacedSet {
+  std::vector<SampleRef> refs;
+  std::vector<Objects> objects;
+  std::vector<Phase> phases;
+  std::vector<float> bound;          // the ideal window observer's expected accuracy
+  std::vector<float> bound_history;  // the same for an observer of the whole history
+  int skipped = 0;                   // in the population but not placeable
+};
+
+// Places objects under `cond` for every sample of `refs` in its population,
+// sample i with the RNG seeded derive_seed(seed, i); computes both bounds
+// when `with_bounds`.
+PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
+                    DistractorRule rule, int window, uint64_t seed, bool with_bounds);
+
+// The seed of condition `name`'s placement under the evaluation seed.
+uint64_t condition_seed(uint64_t seed, const std::string& name);
+
+// The ideal observer's expected accuracy on one placed sample: uniform among
+// the objects the input cannot rule out. Unseen: the target is in no cell
+// viewed in the window (or, with `history`, ever); sighting: it is in the
+// current view and in no cell viewed before within the window (or ever);
+// later and final: known (1). With detection < 1 this is the accuracy of
+// that exclusion rule, not the Bayes optimum.
+double ideal_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                      bool history);
+
+// The sample lists eval and bound use: `base` holds the trajectories of the
+// training actor (`train_simulations`, or all if absent from the data),
+// `every` all of them.
+struct EvalPools {
+  std::vector<SampleRef> base, every;
+  uint32_t base_simulations = 0;
+};
+EvalPools eval_pools(const Corpus& c, const SampleOptions& opt, uint32_t train_simulations);
+
+// Parses condition and phase names ("all" or empty = every one).
+std::vector<Condition> parse_conditions(const std::vector<std::string>& names,
+                                        const std::vector<const sim::Dataset*>& test);
+std::vector<Phase> parse_phases(const std::vector<std::string>& names);
+
+// The JSON entry of one condition: {"samples", "skipped", "bound",
+// "bound_history", "target_accuracy" (only with `correct`, one flag per
+// sample of `s`), "phases": {name: {"samples", "bound", "bound_history",
+// "target_accuracy"}} for each of `phases`}. Means are null without samples.
+nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* correct,
+                               const std::vector<Phase>& phases);
+
+}  // namespace tom::sps
