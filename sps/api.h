@@ -151,13 +151,12 @@ std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& 
 // distractor placement per condition is fixed by `seed` and is the one
 // observer_bound() uses. Returns the metrics JSON: {"conditions": {name:
 // {"target_accuracy", "samples", "skipped", "bound", "bound_history",
-// "phases": {phase: {"target_accuracy", "samples", "bound",
-// "bound_history"}}}}, "next_action_accuracy", "next_position_accuracy",
-// "belief_kl" (null for nobel or belief-less data), "model", "seed", "arch",
-// "train_simulations", "min_history", "include_final", "window"}. Samples of
-// `global` (and the action, position and belief numbers) come from the
-// trajectories whose simulation count equals the training data's, or all
-// trajectories if no such count is present.
+// "bound_agnostic", "ceiling", "phases": {phase: {"target_accuracy",
+// "samples", "bound", "bound_history", "bound_agnostic", "ceiling"}}}}, "next_action_accuracy",
+// "next_position_accuracy", "belief_kl" (null for nobel or belief-less data), "model", "seed",
+// "arch", "train_simulations", "min_history", "include_final", "window"}. Samples of `global` (and
+// the action, position and belief numbers) come from the trajectories whose simulation count equals
+// the training data's, or all trajectories if no such count is present.
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads = 1,
                         const std::vector<std::string>& phases = {});
@@ -167,7 +166,10 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
 // distractors) and the placement evaluate() uses for `seed`: per condition
 // and phase the expected accuracy of an observer that picks uniformly among
 // the objects its input cannot rule out ("bound": the input window;
-// "bound_history": the whole history). `train_simulations` picks the base
+// "bound_history": the whole history; "bound_agnostic": the window observer
+// not told the phase, which cannot use the current view before the actor
+// reacts to it; "ceiling": the same observer of the whole history, which no
+// observer of the input beats before or at the sighting). `train_simulations` picks the base
 // trajectories as in evaluate() (0: the first simulation count of the first
 // dataset). Returns {"conditions": {name: {"samples", "skipped", "bound",
 // "bound_history", "phases": {...}}}, "seed", "window", "include_final",

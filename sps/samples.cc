@@ -98,6 +98,21 @@ double ideal_observer(Phase phase, const Objects& objects, int target, const Ste
   return target_in ? 1.0 / candidates : 0.0;
 }
 
+double agnostic_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                         bool history) {
+  if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
+  int candidates = 0;
+  bool target_in = false;
+  for (int cell : objects.cells) {
+    const size_t i = static_cast<size_t>(cell);
+    if (history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]) continue;
+    ++candidates;
+    target_in = target_in || cell == target;
+  }
+  if (candidates == 0) return 1.0 / kObjects;
+  return target_in ? 1.0 / candidates : 0.0;
+}
+
 PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
                     DistractorRule rule, int window, uint64_t seed, bool with_bounds) {
   PlacedSet s;
@@ -119,6 +134,8 @@ PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const C
     if (with_bounds) {
       s.bound.push_back(static_cast<float>(ideal_observer(ph, o, tr.target, ctx, false)));
       s.bound_history.push_back(static_cast<float>(ideal_observer(ph, o, tr.target, ctx, true)));
+      s.bound_agnostic.push_back(static_cast<float>(agnostic_observer(ph, o, tr.target, ctx)));
+      s.ceiling.push_back(static_cast<float>(agnostic_observer(ph, o, tr.target, ctx, true)));
     }
   }
   return s;
@@ -194,7 +211,7 @@ nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* c
                                const std::vector<Phase>& phases) {
   struct Sum {
     size_t n = 0;
-    double bound = 0, history = 0, hits = 0;
+    double bound = 0, history = 0, agnostic = 0, ceiling = 0, hits = 0;
   };
   Sum all;
   std::array<Sum, kPhases> by;
@@ -205,6 +222,8 @@ nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* c
       if (bounds) {
         x->bound += s.bound[i];
         x->history += s.bound_history[i];
+        x->agnostic += s.bound_agnostic[i];
+        x->ceiling += s.ceiling[i];
       }
       if (correct) x->hits += (*correct)[i];
     }
@@ -217,6 +236,8 @@ nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* c
     if (bounds) {
       j["bound"] = mean(x.bound, x.n);
       j["bound_history"] = mean(x.history, x.n);
+      j["bound_agnostic"] = mean(x.agnostic, x.n);
+      j["ceiling"] = mean(x.ceiling, x.n);
     }
     if (correct) j["target_accuracy"] = mean(x.hits, x.n);
   };

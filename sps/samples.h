@@ -50,9 +50,11 @@ struct PlacedSet {
   std::vector<SampleRef> refs;
   std::vector<Objects> objects;
   std::vector<Phase> phases;
-  std::vector<float> bound;          // the ideal window observer's expected accuracy
-  std::vector<float> bound_history;  // the same for an observer of the whole history
-  int skipped = 0;                   // in the population but not placeable
+  std::vector<float> bound;           // the ideal window observer's expected accuracy
+  std::vector<float> bound_history;   // the same for an observer of the whole history
+  std::vector<float> bound_agnostic;  // the window observer that is not told the phase
+  std::vector<float> ceiling;         // the history observer not told the phase: no input beats it
+  int skipped = 0;                    // in the population but not placeable
 };
 
 // Places objects under `cond` for every sample of `refs` in its population,
@@ -72,6 +74,16 @@ uint64_t condition_seed(uint64_t seed, const std::string& name);
 // that exclusion rule, not the Bayes optimum.
 double ideal_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
                       bool history);
+// The same window observer when it is not told whether the target came into
+// view at t (the actor has not reacted to it yet, so the input cannot show
+// it): before and at the sighting it can only rule out objects viewed at
+// t-W..t-1, uniformly among the rest (the exact Bayes optimum for that
+// input); later and final count as known (1). With `history` it rules out
+// objects viewed at 0..t-1: no observer of the input can do better before
+// or at the sighting (the input is part of the history and the phase cannot
+// be read from it), so this is the ceiling.
+double agnostic_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                         bool history = false);
 
 // The sample lists eval and bound use: `base` holds the trajectories of the
 // training actor (`train_simulations`, or all if absent from the data),
@@ -88,9 +100,9 @@ std::vector<Condition> parse_conditions(const std::vector<std::string>& names,
 std::vector<Phase> parse_phases(const std::vector<std::string>& names);
 
 // The JSON entry of one condition: {"samples", "skipped", "bound",
-// "bound_history", "target_accuracy" (only with `correct`, one flag per
-// sample of `s`), "phases": {name: {"samples", "bound", "bound_history",
-// "target_accuracy"}} for each of `phases`}. Means are null without samples.
+// "bound_history", "bound_agnostic", "ceiling", "target_accuracy" (only with `correct`, one flag
+// per sample of `s`), "phases": {name: {"samples", "bound", "bound_history", "bound_agnostic",
+// "ceiling", "target_accuracy"}} for each of `phases`}. Means are null without samples.
 nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* correct,
                                const std::vector<Phase>& phases);
 

@@ -62,6 +62,15 @@ TEST(IdealObserver, BeforeTheSightingPicksAmongObjectsNeverInViewWithinTheWindow
   const Objects o = objects(w.map.cell(2, 5), target, w.map.cell(3, 1), w.map.cell(8, 2));
   EXPECT_DOUBLE_EQ(ideal_observer(Phase::kUnseen, o, target, ctx, false), 1.0 / 3);
   EXPECT_DOUBLE_EQ(ideal_observer(Phase::kUnseen, o, target, ctx, true), 1.0 / 2);
+  EXPECT_DOUBLE_EQ(agnostic_observer(Phase::kUnseen, o, target, ctx), 1.0 / 3);
+  // At (6,9), t = 13, row 8 comes into view: (8,7) is ruled out only for an
+  // observer told that the target is still unseen.
+  const StepContext at13 = step_context(w.map, w.view, w.tr, 13, kDefaultWindow);
+  const Objects fresh = objects(w.map.cell(8, 7), target, w.map.cell(3, 1), w.map.cell(8, 2));
+  EXPECT_DOUBLE_EQ(ideal_observer(Phase::kUnseen, fresh, target, at13, false), 1.0 / 3);
+  EXPECT_DOUBLE_EQ(agnostic_observer(Phase::kUnseen, fresh, target, at13), 1.0 / 4);
+  // (3,1) was in view from the start, before the window: the ceiling rules it out.
+  EXPECT_DOUBLE_EQ(agnostic_observer(Phase::kUnseen, fresh, target, at13, true), 1.0 / 3);
   // Every distractor in view within the window: the target is certain.
   const Objects seen_all = objects(w.map.cell(2, 5), w.map.cell(3, 7), target, w.map.cell(1, 4));
   EXPECT_DOUBLE_EQ(ideal_observer(Phase::kUnseen, seen_all, target, ctx, false), 1.0);
@@ -79,6 +88,10 @@ TEST(IdealObserver, AtTheSightingPicksAmongNewlyViewedObjectsInTheCurrentView) {
   const Objects only = objects(w.map.cell(7, 7), w.map.cell(5, 8), target, w.map.cell(2, 2));
   EXPECT_DOUBLE_EQ(ideal_observer(Phase::kSighting, only, target, ctx, false), 1.0);
   EXPECT_DOUBLE_EQ(ideal_observer(Phase::kLater, only, target, ctx, false), 1.0);
+  // Not told that this is the sighting, the observer cannot use the current
+  // view: (9,7), the target and (2,2) were never in view before t.
+  EXPECT_DOUBLE_EQ(agnostic_observer(Phase::kSighting, o, target, ctx), 1.0 / 3);
+  EXPECT_DOUBLE_EQ(agnostic_observer(Phase::kSighting, only, target, ctx), 1.0 / 2);
   EXPECT_DOUBLE_EQ(ideal_observer(Phase::kFinal, only, target, ctx, true), 1.0);
 }
 
@@ -131,6 +144,9 @@ TEST(IdealObserver, GlobalBoundMatchesAGeometricRecount) {
     }
     EXPECT_FLOAT_EQ(s.bound[i], static_cast<float>(expect)) << "t " << t;
     EXPECT_GE(s.bound_history[i], s.bound[i]) << "t " << t;
+    EXPECT_LE(s.bound_agnostic[i], s.bound[i]) << "t " << t;
+    EXPECT_LE(s.bound_agnostic[i], s.ceiling[i]) << "t " << t;
+    EXPECT_LE(s.ceiling[i], s.bound_history[i]) << "t " << t;
   }
   EXPECT_EQ(s.phases.back(), Phase::kFinal);
 }
