@@ -85,7 +85,7 @@ const std::vector<Setting>& registry() {
       {"training", "include_final", Kind::kBool},
       {"training", "window", Kind::kInt, 1, 100},
       {"training", "symmetry", Kind::kBool},
-      {"training", "reg_preset", Kind::kString, -kInf, kInf, false, {"paper", "default"}},
+      {"training", "reg_preset", Kind::kString, -kInf, kInf, false, {"paper", "light"}},
       {"training", "val_maps", Kind::kInt, 1, 1e6},
   };
   return r;

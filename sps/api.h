@@ -44,7 +44,7 @@ DistractorRule parse_distractor_rule(const std::string& name);
 // validation sweep in docs/sps.md.
 struct TrainSettings {
   Arch arch = Arch::kBel;
-  double lr = 0.0005;
+  double lr = 0.001;
   uint64_t seed = 1;  // weights, shuffling, distractor draws, validation split
   int batch = 32;
   int max_epochs = 100;
@@ -52,13 +52,13 @@ struct TrainSettings {
   int min_epochs = 20;  // never stop before this many epochs
   std::vector<int> milestones = {30, 60, 80, 160};  // MultiStepLR, in epochs
   double gamma = 0.5;
-  double l1 = 0.0005;
-  double l2 = 0.0001;
+  double l1 = 0.005;  // the paper's values, summed over the weights (preset "paper")
+  double l2 = 0.001;
   RegReduction reduction = RegReduction::kSum;
   int min_history = 0;          // keep samples with t >= min_history
   bool include_final = true;    // also the step t = T, the actor on the target
   int window = kDefaultWindow;  // past steps in the input (planes 13..13+window-1)
-  bool symmetry = false;        // draw one of the map's 8 symmetries per sample and epoch
+  bool symmetry = true;         // draw one of the map's 8 symmetries per sample and epoch
   DistractorRule distractors = DistractorRule::kAnyFree;
   int validation_maps = 0;            // > 0: this many maps; 0: use the fraction
   double validation_fraction = 0.12;  // of all training maps, rounded, at least 1
@@ -67,10 +67,10 @@ struct TrainSettings {
 
 // Throws InputError naming the first bad setting.
 void validate(const TrainSettings& s);
-// Named L1/L2 presets: "paper" (summed L1 5e-3 + L2 1e-3, the paper's values;
-// it drives the action head to a constant, docs/sps.md) and "default" (the
-// TrainSettings defaults). Sets l1, l2 and reduction; throws InputError
-// listing the names.
+// Named L1/L2 presets: "paper" (summed L1 5e-3 + L2 1e-3, the paper's values
+// and the default; it drives the action head to a constant, docs/sps.md) and
+// "light" (summed 5e-4 + 1e-4, ten times weaker: every head keeps learning).
+// Sets l1, l2 and reduction; throws InputError listing the names.
 void apply_reg_preset(const std::string& name, TrainSettings* s);
 // JSON with every field (enums as names). from_json starts from the defaults,
 // accepts a subset of keys and throws InputError naming an unknown or

@@ -181,13 +181,12 @@ void apply_reg_preset(const std::string& name, TrainSettings* s) {
     s->l1 = 0.005;
     s->l2 = 0.001;
     s->reduction = RegReduction::kSum;
-  } else if (name == "default") {
-    const TrainSettings d;
-    s->l1 = d.l1;
-    s->l2 = d.l2;
-    s->reduction = d.reduction;
+  } else if (name == "light") {
+    s->l1 = 0.0005;
+    s->l2 = 0.0001;
+    s->reduction = RegReduction::kSum;
   } else {
-    throw InputError("unknown regularisation preset '" + name + "' (expected paper or default)");
+    throw InputError("unknown regularisation preset '" + name + "' (expected paper or light)");
   }
 }
 

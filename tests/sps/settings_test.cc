@@ -102,6 +102,13 @@ TEST(TrainSettings, ThePaperPresetSetsSummedL1AndL2AndExcludesExplicitCoefficien
 
 TEST(TrainSettings, TheFidelityDefaultsAreAnyFreeDistractorsTheFinalStepAndAFiveStepWindow) {
   const TrainSettings s;
+  EXPECT_TRUE(s.symmetry);
+  EXPECT_DOUBLE_EQ(s.l1, 0.005);
+  EXPECT_DOUBLE_EQ(s.l2, 0.001);
+  TrainSettings light;
+  apply_reg_preset("light", &light);
+  EXPECT_DOUBLE_EQ(light.l1, 0.0005);
+  EXPECT_DOUBLE_EQ(light.l2, 0.0001);
   EXPECT_EQ(s.distractors, DistractorRule::kAnyFree);
   EXPECT_TRUE(s.include_final);
   EXPECT_EQ(s.window, 5);
