@@ -543,7 +543,7 @@ std::vector<std::string> Ledger::ready_jobs(size_t limit) const {
          "SELECT id FROM jobs j WHERE state = 'pending' AND NOT EXISTS ("
          "  SELECT 1 FROM job_deps d JOIN jobs x ON x.id = d.dep"
          "  WHERE d.job = j.id AND x.state != 'done') "
-         "ORDER BY seq LIMIT ?");
+         "ORDER BY attempt = 0, seq LIMIT ?");  // handed-back jobs first
   s.bind(1, limit > static_cast<size_t>(INT64_MAX) ? INT64_MAX : static_cast<int64_t>(limit));
   std::vector<std::string> out;
   while (s.step()) out.push_back(s.text(0));

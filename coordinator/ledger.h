@@ -169,7 +169,10 @@ class Ledger {
   // Every job in seq order.
   std::vector<JobRecord> jobs() const;
   std::vector<JobRecord> jobs_in_state(JobState s) const;
-  // Ids of pending jobs whose deps are all done, in seq order, at most `limit`.
+  // Ids of pending jobs whose deps are all done, at most `limit`: first the
+  // jobs handed back (started before: a lost worker, an expired lease, a
+  // failed attempt), then those never started, each group in seq order, so a
+  // freed slot goes to the oldest unfinished work.
   std::vector<std::string> ready_jobs(size_t limit = SIZE_MAX) const;
 
   // Hands a ready pending job to `worker` with a lease of `lease_seconds`:

@@ -12,7 +12,7 @@ PACKAGES=(
   libtorch-dev libopenblas0-openmp libopenblas-dev
   cyclonedds-dev cyclonedds-tools
   python3-torch
-  iproute2 openssl
+  iproute2 openssl nftables
   chromium
   clang-format
 )

@@ -280,6 +280,26 @@ TEST_F(LedgerTest, LosingAWorkerReturnsItsJobsToPending) {
   EXPECT_EQ(l->events(10, "lease_released").size(), 1u);
 }
 
+TEST_F(LedgerTest, JobsHandedBackComeBeforeJobsNeverStarted) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  ASSERT_EQ(run(*l, 0), RecordOutcome::kAccepted);
+  ASSERT_EQ(run(*l, 1), RecordOutcome::kAccepted);
+  // Trainer 3 (seq after trainer 2) starts on w1, which is then lost.
+  ASSERT_TRUE(l->assign(id(3), "w1", 30));
+  EXPECT_EQ(l->ready_jobs(), (std::vector<std::string>{id(2)}));
+  ASSERT_EQ(l->release_worker("w1", 0), (std::vector<std::string>{id(3)}));
+  EXPECT_EQ(l->ready_jobs(), (std::vector<std::string>{id(3), id(2)}));
+  EXPECT_EQ(l->ready_jobs(1), (std::vector<std::string>{id(3)}))
+      << "one free slot: the returned job";
+  // The same for a lease that expired: trainer 3 runs again, its lease runs out.
+  ASSERT_TRUE(l->assign(id(3), "w2", 30));
+  EXPECT_EQ(l->ready_jobs(), (std::vector<std::string>{id(2)}));
+  clock_ += 31;
+  ASSERT_EQ(l->expire_leases(0), (std::vector<std::string>{id(3)}));
+  EXPECT_EQ(l->ready_jobs(), (std::vector<std::string>{id(3), id(2)}));
+}
+
 TEST_F(LedgerTest, RenewsEveryOpenLeaseForARestartedCoordinator) {
   auto l = open();
   l->insert_jobs(jobs_);
