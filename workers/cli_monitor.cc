@@ -1,7 +1,6 @@
 // tomsweep monitor: a live view of campaigns from DDS alone (no ledger access),
 // so it works from any host on the domain: campaigns and their job counts,
 // workers and their slots, running jobs with progress bars, failures.
-#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -17,15 +16,11 @@
 #include "workers/cli.h"
 #include "workers/dds.h"
 #include "workers/dds_config.h"
+#include "workers/signals.h"
 
 namespace tom::workers {
 
 namespace {
-
-std::atomic<bool> g_monitor_stop{false};
-void on_monitor_signal(int) {
-  g_monitor_stop = true;
-}
 
 struct MonitorOptions {
   long domain = 0;
@@ -117,11 +112,17 @@ std::string render(const View& v, const MonitorOptions& o) {
 void run_monitor(const MonitorOptions& o) {
   check_domain(o.domain);
   if (o.seconds <= 0) throw sim::InputError("--seconds must be > 0");
-  struct sigaction sa {};
-  sa.sa_handler = on_monitor_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  install_stop_signals(0);
+  const auto start = std::chrono::steady_clock::now();
+  // --once ends at --seconds whatever DDS is doing (discovery, a security
+  // handshake, a participant that will not delete): the view is printed at the
+  // deadline, and the watchdog ends the process if even that is stuck.
+  if (o.once)
+    exit_at(start +
+                std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                    std::chrono::duration<double>(o.seconds)) +
+                kStopGrace,
+            1, "monitor --once: DDS did not let go within --seconds plus 0.8 s");
   dds::Participant p(static_cast<uint32_t>(o.domain),
                      dds::host_config(dds_config(o.config), o.config != "auto", o.host));
   dds::Topic<dds::Campaign> tc(p);
@@ -142,13 +143,13 @@ void run_monitor(const MonitorOptions& o) {
   ws.attach_data(rr, 5);
   View v;
   const bool tty = isatty(STDOUT_FILENO) != 0;
-  const auto start = std::chrono::steady_clock::now();
   auto last_draw = start - std::chrono::seconds(10);
   auto wanted = [&](const std::string& campaign) {
     return o.campaign.empty() || campaign == o.campaign;
   };
-  while (!g_monitor_stop) {
-    ws.wait(std::chrono::milliseconds(200));
+  const auto& stop = stop_requested();
+  while (!stop) {
+    ws.wait(std::chrono::milliseconds(100));
     for (auto& s : rc.take())
       if (s.info.valid && wanted(s.data.campaign_id)) v.campaigns[s.data.campaign_id] = s.data;
     for (auto& s : rw.take()) {
@@ -183,6 +184,11 @@ void run_monitor(const MonitorOptions& o) {
     }
   }
   if (o.once) std::fputs(render(v, o).c_str(), stdout);
+  std::fflush(stdout);
+  // Deleting the participant can block in Cyclone (a receive thread waiting
+  // for a datagram a firewall drops): the view is out, so bound it.
+  exit_at(std::chrono::steady_clock::now() + kStopGrace, 0,
+          "monitor: DDS did not shut down within 0.8 s");
 }
 
 }  // namespace

@@ -24,6 +24,7 @@
 #include "workers/coordinator_node.h"
 #include "workers/dds.h"
 #include "workers/dds_config.h"
+#include "workers/signals.h"
 #include "workers/worker_node.h"
 
 namespace tom::workers {
@@ -32,20 +33,6 @@ namespace fs = std::filesystem;
 using sim::InputError;
 
 namespace {
-
-std::atomic<bool> g_stop{false};
-
-void on_signal(int) {
-  g_stop = true;
-}
-
-void install_signal_handlers() {
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
 
 // --peers, --interface, --secure: the multi-host options (docs/deploy.md).
 void add_host_options(CLI::App* cmd, dds::HostOptions& h) {
@@ -149,7 +136,7 @@ int run_campaign(const RunOptions& o) {
   const int nworkers = o.workers > 0
                            ? o.workers
                            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  install_signal_handlers();
+  install_stop_signals(1);
   // The progress line is the interface; per-job log lines only on request
   // (warnings, such as expired leases, always show).
   if (!o.verbose) spdlog::set_level(spdlog::level::warn);
@@ -188,9 +175,17 @@ int run_campaign(const RunOptions& o) {
   co.lease_s = o.lease;
   co.max_attempts = o.max_attempts;
   std::atomic<bool> stop{false};
+  // A signal stops the coordinator and the workers at once (not at the next
+  // tick): the workers wind down while the coordinator does.
+  std::atomic<bool> done{false};
+  std::thread relay([&, pids = children] {
+    while (!done && !stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (!stop_requested()) return;
+    stop = true;
+    for (pid_t p : pids) kill(p, SIGTERM);
+  });
   co.on_tick = [&](const coord::LedgerCounts& c) {
     progress.update(c);
-    if (g_stop) stop = true;
     // Every local worker gone: nothing can finish.
     int alive = 0;
     for (pid_t& p : children) {
@@ -215,12 +210,17 @@ int run_campaign(const RunOptions& o) {
   } catch (const std::exception& e) {
     failure = e.what();
   }
+  done = true;
+  relay.join();
   progress.finish();
   for (pid_t p : children)
     if (p > 0) kill(p, SIGTERM);
+  // After a signal the whole command has kStopGrace; a worker that needs
+  // longer loses nothing (its results wait in its outbox).
+  const int polls = stop_requested() ? 8 : 100;
   for (pid_t p : children) {
     if (p <= 0) continue;
-    for (int i = 0; i < 100; ++i) {
+    for (int i = 0; i < polls; ++i) {
       if (waitpid(p, nullptr, WNOHANG) == p) {
         p = -1;
         break;
@@ -244,6 +244,12 @@ int run_campaign(const RunOptions& o) {
                                             : "stopped",
       c.by_state.at(coord::JobState::kDone), c.total, c.by_state.at(coord::JobState::kFailed),
       c.duplicates, c.rejected);
+  if (stop_requested()) {
+    std::fprintf(stderr,
+                 "tomsweep run: no report after a signal; `tomsweep report --db %s` makes it\n",
+                 db.c_str());
+    return 1;
+  }
   const auto records = coord::run_records(*ledger);
   if (!o.no_report && !records.empty()) {
     coord::ReportOptions ro;
@@ -302,7 +308,7 @@ void add_run_commands(CLI::App& app) {
   add_host_options(coord_cmd, cc->host);
   coord_cmd->callback([cc] {
     check_domain(cc->domain);
-    install_signal_handlers();
+    install_stop_signals(1);
     CoordinatorOptions co;
     co.campaign_path = cc->campaign;
     co.db = cc->db;
@@ -312,7 +318,7 @@ void add_run_commands(CLI::App& app) {
     co.max_attempts = cc->max_attempts;
     ProgressLine progress(isatty(STDERR_FILENO) != 0);
     co.on_tick = [&](const coord::LedgerCounts& c) { progress.update(c); };
-    const CampaignOutcome out = run_coordinator(co, g_stop);
+    const CampaignOutcome out = run_coordinator(co, stop_requested());
     progress.finish();
     if (out != CampaignOutcome::kDone) throw std::runtime_error("the campaign did not complete");
   });
@@ -354,8 +360,8 @@ void add_run_commands(CLI::App& app) {
     }
     wc->o.domain = static_cast<uint32_t>(wc->domain);
     wc->o.dds_config = dds::host_config(dds_config(wc->config), wc->config != "auto", wc->host);
-    install_signal_handlers();
-    run_worker(wc->o, g_stop);
+    install_stop_signals(0);
+    run_worker(wc->o, stop_requested());
   });
 }
 

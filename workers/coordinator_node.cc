@@ -157,8 +157,10 @@ class CoordinatorNode {
                                                            : dds::CampaignState::kStopped,
                      &c);
     if (o_.on_tick) o_.on_tick(c);
-    w_job_.wait_for_acks(std::chrono::seconds(2));
-    w_campaign_.wait_for_acks(std::chrono::seconds(2));
+    // Stopped (a signal): the command has under a second to end, so wait less.
+    const auto acks = stop_ ? std::chrono::milliseconds(200) : std::chrono::milliseconds(2000);
+    w_job_.wait_for_acks(acks);
+    w_campaign_.wait_for_acks(acks);
     return outcome;
   }
 

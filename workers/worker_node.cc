@@ -115,13 +115,19 @@ class WorkerNode {
         announce();
       }
     }
+    // Stopped: withdraw first, so the coordinator hands our jobs on now
+    // rather than when our liveliness lease runs out.
+    if (stop_) withdraw();
     for (auto& [id, r] : running_) r->cancel = true;
+    // A trainer stops at its next batch; a planner cannot be interrupted
+    // mid-episode, and the stop watchdog (signals.h) ends the process then.
     for (auto& [id, r] : running_)
       if (r->thread.joinable()) r->thread.join();
     reap();
     resend_outbox();
-    // Give reliable writers a moment to deliver what they hold.
-    w_result_.wait_for_acks(std::chrono::seconds(2));
+    // Give reliable writers a moment to deliver what they hold (less after
+    // a signal: the command has under a second; the outbox keeps the rest).
+    w_result_.wait_for_acks(stop_ ? std::chrono::milliseconds(300) : std::chrono::seconds(2));
     spdlog::info("worker {}: stopped", id_);
     return 0;
   }
@@ -145,6 +151,15 @@ class WorkerNode {
     for (const auto& [id, r] : running_) w.running_job_ids.push_back(id);
     w.version = "0.1.0";
     w_worker_.write(w);
+  }
+
+  // Disposes this worker's instance of tomsweep/Worker: to the coordinator
+  // the worker is gone and its jobs return to the queue.
+  void withdraw() {
+    dds::Worker w;
+    w.worker_id = id_;
+    w_worker_.dispose(w);
+    w_worker_.wait_for_acks(std::chrono::milliseconds(200));
   }
 
   void take_campaign() {
