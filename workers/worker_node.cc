@@ -138,6 +138,7 @@ class WorkerNode {
   }
 
   void announce() {
+    if (withdrawn_) return;  // a Worker sample now would make us join again
     dds::Worker w;
     w.worker_id = id_;
     w.host = hostname();
@@ -156,6 +157,7 @@ class WorkerNode {
   // Disposes this worker's instance of tomsweep/Worker: to the coordinator
   // the worker is gone and its jobs return to the queue.
   void withdraw() {
+    withdrawn_ = true;
     dds::Worker w;
     w.worker_id = id_;
     w_worker_.dispose(w);
@@ -521,6 +523,7 @@ class WorkerNode {
   DatasetCache datasets_;
   int slots_ = 1;
   bool campaign_over_ = false;
+  bool withdrawn_ = false;  // stopping: our Worker instance is disposed
   dds::Participant participant_;
   dds::Topic<dds::Job> t_job_;
   dds::Topic<dds::Worker> t_worker_;
