@@ -18,13 +18,8 @@ def acc(r, cond, phase=None, key="target_accuracy"):
 conds = [("global", None), ("global", "unseen"), ("global", "sighting"), ("global", "later"), ("global", "final"),
          ("hidden", None), ("hidden-history", None), ("neglected-1-seen", None), ("neglected-3-seen", None), ("neglected-1-unseen", None), ("neglected-3-unseen", None),
          ("viewed-1-unseen", None), ("aligned-1-seen", None), ("aligned-1-unseen", None), ("aligned-3-unseen", None)]
-def tcrit(df):
-    # two-sided 0.05 t quantiles
-    tab = {1:12.706,2:4.303,3:3.182,4:2.776,5:2.571,6:2.447,7:2.365,8:2.306,9:2.262,10:2.228,11:2.201,12:2.179,15:2.131,20:2.086,22:2.074}
-    return tab.get(df, 2.0)
-from math import erf
 def pval_t(t, df):
-    # two-sided p from Student t via regularized incomplete beta (simple numeric integration)
+    # two-sided p of Student's t: the regularised incomplete beta I_x(df/2, 1/2), integrated numerically
     x = df / (df + t * t)
     # integrate beta density
     import math
@@ -59,7 +54,6 @@ for maps in sorted({r["maps"] for r in runs}):
             line += [f"{md:+.2f} ± {sd:.2f}", f"{p:.3f}"]
         else:
             line += ["-", "-"]
-        b = [acc(r, cond, phase, k) for k in ("bound", "bound_agnostic", "ceiling") for r in runs if r["maps"] == maps][:0]
         for k in ("bound", "bound_agnostic", "ceiling"):
             xs = [acc(r, cond, phase, k) for r in runs if r["maps"] == maps]
             xs = [x for x in xs if x is not None]
