@@ -83,20 +83,23 @@ void expect_stops_on_signals(const std::string& what, const std::vector<std::str
   }
 }
 
-// `monitor ... --once --seconds 1` ends in about a second and prints a view;
-// the bound allows for starting the process (seconds on a loaded machine).
+// `monitor ... --once --seconds 1` prints a view and ends with code 0: had
+// its deadline passed inside the process, the watchdog would have ended it
+// with code 1 and no view. The wall-time bound only catches a hang: starting
+// the binary (loading LibTorch's libraries) took up to 20 s on a machine
+// loaded with other builds.
 void expect_once_ends(const std::string& what, std::vector<std::string> args,
                       const std::string& dir) {
   args.insert(args.end(), {"--once", "--seconds", "1"});
   const auto t0 = Clock::now();
   Process p(args, dir + "/" + what + "-once.log");
-  const int code = p.wait(30);
+  const int code = p.wait(60);
   const double s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::printf("[ measured ] %s: --once --seconds 1 -> exit %d after %.2f s\n", what.c_str(), code,
               s);
   std::fflush(stdout);  // before the next fork copies the buffer
   EXPECT_EQ(code, 0) << what << "\n" << p.log();
-  EXPECT_LT(s, 10.0) << what << "\n" << p.log();
+  EXPECT_NE(code, -1) << what << ": still running after 60 s\n" << p.log();
   EXPECT_NE(p.log().find("tomsweep monitor, DDS domain"), std::string::npos) << p.log();
 }
 
