@@ -3,7 +3,8 @@
 // no coordinator, no workers), discovery towards peers that never answer, a
 // DDS Security handshake with a participant of another CA, and running jobs.
 // `monitor --once --seconds N` ends after N seconds in all of them. Real
-// tomsweep processes on loopback, DDS domains 60..69.
+// tomsweep processes on loopback, DDS domains 60..69. Slow: each test
+// starts several processes (seconds each on a loaded machine).
 //
 // Timing: the commands promise one second (workers/signals.h: 0.8 s grace);
 // the tests allow 2.5 s, so a loaded CI machine cannot fail them, and print
@@ -103,21 +104,21 @@ void expect_once_ends(const std::string& what, std::vector<std::string> args,
   EXPECT_NE(p.log().find("tomsweep monitor, DDS domain"), std::string::npos) << p.log();
 }
 
-TEST(Signals, MonitorEndsOnASignalAndOnItsDeadlineWithNothingOnTheDomain) {
+TEST(SlowSignals, MonitorEndsOnASignalAndOnItsDeadlineWithNothingOnTheDomain) {
   const std::string dir = e2e::fresh_dir("sig_monitor_empty");
   const std::vector<std::string> args{"monitor", "--domain", "60", "--dds-config", "local"};
   expect_stops_on_signals("monitor (no campaign)", args, dir, 0, kMonitorUp);
   expect_once_ends("monitor (no campaign)", args, dir);
 }
 
-TEST(Signals, MonitorEndsOnASignalAndOnItsDeadlineWhilePeersNeverAnswer) {
+TEST(SlowSignals, MonitorEndsOnASignalAndOnItsDeadlineWhilePeersNeverAnswer) {
   const std::string dir = e2e::fresh_dir("sig_monitor_peers");
   const std::vector<std::string> args{"monitor", "--domain", "61", "--peers", kSilentPeers};
   expect_stops_on_signals("monitor (discovery)", args, dir, 0, kMonitorUp);
   expect_once_ends("monitor (discovery)", args, dir);
 }
 
-TEST(Signals, WorkerEndsOnASignalWithNoCoordinatorAndWhilePeersNeverAnswer) {
+TEST(SlowSignals, WorkerEndsOnASignalWithNoCoordinatorAndWhilePeersNeverAnswer) {
   const std::string dir = e2e::fresh_dir("sig_worker");
   expect_stops_on_signals("worker (no campaign)",
                           {"worker", "--domain", "62", "--dds-config", "local", "--slots", "1",
@@ -129,7 +130,7 @@ TEST(Signals, WorkerEndsOnASignalWithNoCoordinatorAndWhilePeersNeverAnswer) {
                           dir, 0, kWorkerUp);
 }
 
-TEST(Signals, CoordinatorEndsOnASignalWithNoWorkersAndWhilePeersNeverAnswer) {
+TEST(SlowSignals, CoordinatorEndsOnASignalWithNoWorkersAndWhilePeersNeverAnswer) {
   const std::string dir = e2e::fresh_dir("sig_coord");
   // Stopped before the campaign is complete: exit 1 ("did not complete").
   expect_stops_on_signals("coordinator (no workers)",
@@ -142,7 +143,7 @@ TEST(Signals, CoordinatorEndsOnASignalWithNoWorkersAndWhilePeersNeverAnswer) {
                           dir, 1, kCoordinatorUp);
 }
 
-TEST(Signals, WorkerAndCoordinatorEndOnASignalWhileJobsRunAndTheJobsAreHandedOn) {
+TEST(SlowSignals, WorkerAndCoordinatorEndOnASignalWhileJobsRunAndTheJobsAreHandedOn) {
   const std::string dir = e2e::fresh_dir("sig_running");
   const std::string db = dir + "/ledger.sqlite";
   Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "64", "--dds-config", "local"},
@@ -185,7 +186,7 @@ TEST(Signals, WorkerAndCoordinatorEndOnASignalWhileJobsRunAndTheJobsAreHandedOn)
   EXPECT_LT(stop(*w1, SIGTERM, &code), kBound) << w1->log();
 }
 
-TEST(Signals, RunEndsOnASignalAndTakesItsWorkersWithIt) {
+TEST(SlowSignals, RunEndsOnASignalAndTakesItsWorkersWithIt) {
   const std::string dir = e2e::fresh_dir("sig_run");
   for (int sig : {SIGINT, SIGTERM}) {
     const std::string out = dir + (sig == SIGINT ? "/int" : "/term");
@@ -215,7 +216,7 @@ TEST(Signals, RunEndsOnASignalAndTakesItsWorkersWithIt) {
   }
 }
 
-TEST(Signals, StatusWaitingForALockedLedgerEndsOnASignal) {
+TEST(SlowSignals, StatusWaitingForALockedLedgerEndsOnASignal) {
   if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 not installed";
   const std::string dir = e2e::fresh_dir("sig_status");
   const std::string db = dir + "/ledger.sqlite";
