@@ -108,6 +108,21 @@ std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
   return out;
 }
 
+// True for a condition name sps::evaluate and sps::observer_bound know (SPEC §4), or "all".
+bool known_condition(const std::string& c) {
+  if (c == "all" || c == "global" || c == "hidden" || c == "hidden-history") return true;
+  for (const char* fam : {"neglected-", "viewed-", "aligned-"})
+    for (int k = 1; k <= 3; ++k)
+      for (const char* seen : {"-seen", "-unseen"})
+        if (c == fam + std::to_string(k) + seen) return true;
+  if (c.rfind("agent-", 0) == 0 && c.size() > 6) {
+    for (size_t i = 6; i < c.size(); ++i)
+      if (!std::isdigit(static_cast<unsigned char>(c[i]))) return false;
+    return true;
+  }
+  return false;
+}
+
 // Defaults of the sim-side sections, from the sim structs themselves.
 json section_defaults(const std::string& section) {
   if (section == "planner") {
@@ -143,6 +158,36 @@ json section_defaults(const std::string& section) {
     return {{"radius", v.radius}, {"occlusion", v.occlusion}};
   }
   return json::object();
+}
+
+// Index vectors over the campaign's grid axes (by name; -1 = the setting's
+// default): every combination, first axis fastest; or for a one-at-a-time world
+// sweep the defaults first, then each value of each axis alone.
+std::vector<std::vector<int>> axis_points(const Campaign& c) {
+  std::vector<size_t> sizes;
+  for (const auto& [n, vals] : c.axes) sizes.push_back(vals.size());
+  std::vector<std::vector<int>> out;
+  if (c.bound.one_at_a_time && !c.trains()) {
+    out.emplace_back(sizes.size(), -1);
+    for (size_t a = 0; a < sizes.size(); ++a)
+      for (size_t v = 0; v < sizes[a]; ++v) {
+        std::vector<int> p(sizes.size(), -1);
+        p[a] = static_cast<int>(v);
+        out.push_back(std::move(p));
+      }
+    return out;
+  }
+  std::vector<int> idx(sizes.size(), 0);
+  for (;;) {
+    out.push_back(idx);
+    size_t i = 0;
+    for (; i < sizes.size(); ++i) {
+      if (++idx[i] < static_cast<int>(sizes[i])) break;
+      idx[i] = 0;
+    }
+    if (i == sizes.size()) break;
+  }
+  return out;
 }
 
 // Parses campaign text, remembering where each value came from.
@@ -287,6 +332,8 @@ class Parser {
 
   void parse_section(const toml::table& root, const char* name, json& out);
   void parse_grid(const toml::table& root, Campaign& c);
+  void parse_bound(const toml::table& root, Campaign& c);
+  void check_world(const toml::table& root, const Campaign& c);
   void parse_analysis(const toml::table& root, Campaign& c);
   void check_combinations(const Campaign& c);
 
@@ -323,7 +370,11 @@ void Parser::parse_section(const toml::table& root, const char* name, json& out)
 
 void Parser::parse_grid(const toml::table& root, Campaign& c) {
   const toml::table* g = section(root, "grid");
-  if (!g) fail(1, "grid", "required table [grid] is missing");
+  if (!g && !c.bound.present)
+    fail(1, "grid",
+         "required table [grid] is missing (a campaign needs training axes in [grid], or a "
+         "[bound] table for a world sweep)");
+  if (!g) return;  // a world sweep at the defaults
   grid_line_ = g->source().begin.line;
   bool seen_maps = false, seen_lr = false, seen_seed = false, seen_arch = false;
   for (auto&& [k, v] : *g) {
@@ -373,10 +424,112 @@ void Parser::parse_grid(const toml::table& root, Campaign& c) {
     auto& lines = axis_value_lines_[name];
     for (auto& [x, line] : values) lines.push_back(line);
   }
+  if (!seen_maps && !seen_lr && !seen_seed && !seen_arch) {
+    // No training axis: a world sweep, which needs a [bound] table.
+    if (!c.bound.present)
+      fail(grid_line_, "grid",
+           "the campaign asks for neither training (grid.maps, grid.lr, grid.seed, grid.arch) "
+           "nor bounds (a [bound] table)");
+    return;
+  }
   if (!seen_maps) fail(grid_line_, "grid.maps", "required grid axis is missing");
   if (!seen_lr) fail(grid_line_, "grid.lr", "required grid axis is missing");
   if (!seen_seed) fail(grid_line_, "grid.seed", "required grid axis is missing");
   if (!seen_arch) fail(grid_line_, "grid.arch", "required grid axis is missing");
+}
+
+// A [bound] value that may be one scalar or a list (an axis of the bound jobs).
+void Parser::parse_bound(const toml::table& root, Campaign& c) {
+  const toml::table* t = section(root, "bound");
+  if (!t) return;
+  Campaign::Bound& b = c.bound;
+  b.present = true;
+  section_lines_["bound"] = t->source().begin.line;
+  static const std::vector<std::string> known = {"window",     "include_final", "distractors",
+                                                 "min_history", "placements",   "map_sets",
+                                                 "conditions",  "vary"};
+  auto list = [&](const toml::node& v, const std::string& key, Kind kind, double lo, double hi,
+                  const std::vector<std::string>& choices) {
+    std::vector<json> out;
+    if (v.is_array()) {
+      for (auto& [x, line] : axis(v, key, kind, lo, hi, false, choices)) out.push_back(x);
+    } else {
+      out.push_back(scalar(v, key, kind, lo, hi, false, choices));
+    }
+    return out;
+  };
+  for (auto&& [k, v] : *t) {
+    const std::string name(k.str());
+    const std::string key = "bound." + name;
+    lines_[key] = v.source().begin.line;
+    if (name == "window") {
+      b.window.clear();
+      for (const json& x : list(v, key, Kind::kInt, 1, 100, {})) b.window.push_back(x.get<int>());
+    } else if (name == "include_final") {
+      b.include_final.clear();
+      for (const json& x : list(v, key, Kind::kBool, 0, 0, {}))
+        b.include_final.push_back(x.get<bool>());
+    } else if (name == "distractors") {
+      b.distractors.clear();
+      for (const json& x : list(v, key, Kind::kString, 0, 0, {"avoid-visited", "any-free"}))
+        b.distractors.push_back(x.get<std::string>());
+    } else if (name == "min_history") {
+      b.min_history.clear();
+      for (const json& x : list(v, key, Kind::kInt, 0, 1000, {}))
+        b.min_history.push_back(x.get<int>());
+    } else if (name == "placements") {
+      const int n = scalar(v, key, Kind::kInt, 1, 100, false, {}).get<int>();
+      b.placement_seeds.clear();
+      for (int i = 1; i <= n; ++i) b.placement_seeds.push_back(static_cast<uint64_t>(i));
+    } else if (name == "map_sets") {
+      b.map_sets = scalar(v, key, Kind::kInt, 1, 1000, false, {}).get<int>();
+    } else if (name == "conditions") {
+      const toml::array* a = v.as_array();
+      if (!a) fail(v, key, std::string("expected an array of condition names, got ") + type_name(v));
+      for (const toml::node& e : *a) {
+        const std::string cond = scalar(e, key, Kind::kString, 0, 0, false, {}).get<std::string>();
+        if (!known_condition(cond))
+          fail(e, key,
+               "unknown condition \"" + cond +
+                   "\" (valid: all, global, hidden, hidden-history, neglected-K-seen, "
+                   "neglected-K-unseen, viewed-K-seen, viewed-K-unseen, aligned-K-seen, "
+                   "aligned-K-unseen for K = 1..3, agent-S)");
+        b.conditions.push_back(cond);
+      }
+      if (b.conditions.empty()) fail(v, key, "give at least one condition (or omit the key)");
+      if (std::find(b.conditions.begin(), b.conditions.end(), "all") != b.conditions.end())
+        b.conditions.clear();  // every condition
+    } else if (name == "vary") {
+      const std::string mode =
+          scalar(v, key, Kind::kString, 0, 0, false, {"all-combinations", "one-at-a-time"})
+              .get<std::string>();
+      b.one_at_a_time = mode == "one-at-a-time";
+    } else {
+      fail(k.source().begin.line, key, "unknown key (known: " + join(known) + ")");
+    }
+  }
+}
+
+// What a campaign without training may not contain.
+void Parser::check_world(const toml::table& root, const Campaign& c) {
+  if (c.trains()) {
+    if (c.bound.one_at_a_time)
+      fail(lines_.at("bound.vary"), "bound.vary",
+           "\"one-at-a-time\" is for world sweeps (a campaign without training axes)");
+    return;
+  }
+  if (const toml::table* t = section(root, "training"); t && !t->empty())
+    fail(t->source().begin.line, "training",
+         "a world sweep (no grid.maps, grid.lr, grid.seed, grid.arch) trains nothing; set the "
+         "bound's window, include_final, distractors and min_history in [bound]");
+  for (const auto& [n, vals] : c.axes)
+    if (setting_section(n) == "training")
+      fail(axis_value_lines_.at(n).front(), "grid." + n,
+           "a world sweep trains nothing: give the bound's settings in [bound] instead");
+  if (const toml::table* g = section(root, "grid"))
+    if (const toml::node* ta = g->get("test_agents"))
+      fail(*ta, "grid.test_agents",
+           "a world sweep has one test actor per point: sweep grid.simulations instead");
 }
 
 void Parser::parse_analysis(const toml::table& root, Campaign& c) {
@@ -400,17 +553,17 @@ void Parser::parse_analysis(const toml::table& root, Campaign& c) {
 void Parser::check_combinations(const Campaign& c) {
   std::vector<std::string> names;
   for (const auto& [n, vals] : c.axes) names.push_back(n);
-  std::vector<size_t> idx(names.size(), 0);
-  for (;;) {
+  for (const std::vector<int>& idx : axis_points(c)) {
     json sec[4] = {c.planner, c.map, c.view, c.training};
     const char* sec_names[4] = {"planner", "map", "view", "training"};
     std::map<std::string, uint32_t> axis_lines;
     for (size_t i = 0; i < names.size(); ++i) {
       const std::string& n = names[i];
       const std::string s = setting_section(n);
+      const json v = idx[i] < 0 ? setting_default(n) : c.axes.at(n)[static_cast<size_t>(idx[i])];
       for (int j = 0; j < 4; ++j)
-        if (s == sec_names[j]) sec[j][n] = c.axes.at(n)[idx[i]];
-      axis_lines[n] = axis_value_lines_.at(n)[idx[i]];
+        if (s == sec_names[j]) sec[j][n] = v;
+      if (idx[i] >= 0) axis_lines[n] = axis_value_lines_.at(n)[static_cast<size_t>(idx[i])];
     }
     const json& planner = sec[0];
     const json& map = sec[1];
@@ -471,12 +624,13 @@ void Parser::check_combinations(const Campaign& c) {
     } catch (const InputError& e) {
       fail(line_of("simulations", axis_lines), "planner", e.what());
     }
-    size_t i = 0;
-    for (; i < names.size(); ++i) {
-      if (++idx[i] < c.axes.at(names[i]).size()) break;
-      idx[i] = 0;
-    }
-    if (i == names.size()) break;
+    const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
+    for (int w : c.bound.window)
+      if (w > cap)
+        fail(lines_.count("bound.window") ? lines_.at("bound.window") : line_of("step_cap", axis_lines),
+             "bound.window",
+             "must be <= planner.step_cap (" + std::to_string(cap) + "), got " +
+                 std::to_string(w));
   }
 }
 
@@ -496,7 +650,8 @@ Campaign Parser::parse(const std::string& text) {
   c.training = json::object();
 
   static const std::vector<std::string> top = {
-      "name", "description", "root_seed", "grid", "planner", "map", "view", "training", "analysis"};
+      "name",    "description", "root_seed", "grid",  "planner",
+      "map",     "view",        "training",  "bound", "analysis"};
   for (auto&& [k, v] : root) {
     const std::string name(k.str());
     if (std::find(top.begin(), top.end(), name) == top.end())
@@ -518,13 +673,16 @@ Campaign Parser::parse(const std::string& text) {
   parse_section(root, "map", c.map);
   parse_section(root, "view", c.view);
   parse_section(root, "training", c.training);
+  parse_bound(root, c);
   parse_grid(root, c);
+  if (!c.trains()) c.test_agents.clear();  // a world point's test actor: planner.simulations
   for (const auto& [n, vals] : c.axes) {
     const std::string s = setting_section(n);
     json& sec = s == "planner" ? c.planner : s == "map" ? c.map : s == "view" ? c.view : c.training;
     sec.erase(n);  // an axis replaces the section's (default) value
   }
   parse_analysis(root, c);
+  check_world(root, c);
   check_combinations(c);
   return c;
 }
@@ -559,6 +717,55 @@ std::string setting_section(const std::string& name) {
   return s ? s->section : "";
 }
 
+json setting_default(const std::string& name) {
+  const std::string s = setting_section(name);
+  if (s != "planner" && s != "map" && s != "view") return json();
+  const json d = section_defaults(s);
+  return d.contains(name) ? d.at(name) : json();
+}
+
+std::vector<std::map<std::string, json>> world_points(const Campaign& c) {
+  // The world axes: planner/map/view grid axes, then the [bound] lists of more than
+  // one value.
+  struct Axis {
+    std::string name;
+    std::vector<json> values;
+  };
+  std::vector<Axis> axes;
+  for (const auto& [n, vals] : c.axes) {
+    const std::string s = setting_section(n);
+    if (s == "planner" || s == "map" || s == "view") axes.push_back({n, vals});
+  }
+  const Campaign::Bound& b = c.bound;
+  auto add = [&](const char* name, const std::vector<json>& vals) {
+    if (vals.size() > 1) axes.push_back({name, vals});
+  };
+  add("window", std::vector<json>(b.window.begin(), b.window.end()));
+  add("include_final", std::vector<json>(b.include_final.begin(), b.include_final.end()));
+  add("distractors", std::vector<json>(b.distractors.begin(), b.distractors.end()));
+  add("min_history", std::vector<json>(b.min_history.begin(), b.min_history.end()));
+  std::vector<std::map<std::string, json>> out;
+  if (b.one_at_a_time && !c.trains()) {
+    out.emplace_back();
+    for (const Axis& a : axes)
+      for (const json& v : a.values) out.push_back({{a.name, v}});
+    return out;
+  }
+  std::vector<size_t> idx(axes.size(), 0);
+  for (;;) {
+    std::map<std::string, json> p;
+    for (size_t i = 0; i < axes.size(); ++i) p[axes[i].name] = axes[i].values[idx[i]];
+    out.push_back(std::move(p));
+    size_t i = 0;
+    for (; i < axes.size(); ++i) {
+      if (++idx[i] < axes[i].values.size()) break;
+      idx[i] = 0;
+    }
+    if (i == axes.size()) break;
+  }
+  return out;
+}
+
 std::vector<std::string> setting_names(const std::string& section) {
   std::vector<std::string> out;
   for (const Setting& s : registry())
@@ -570,16 +777,28 @@ json Campaign::canonical() const {
   json grid = {
       {"maps", maps}, {"lr", lr}, {"seed", seeds}, {"arch", archs}, {"test_agents", test_agents}};
   for (const auto& [n, vals] : axes) grid[n] = vals;
-  return {{"format", kCampaignFormat},
-          {"name", name},
-          {"description", description},
-          {"root_seed", root_seed},
-          {"grid", grid},
-          {"planner", planner},
-          {"map", map},
-          {"view", view},
-          {"training", training},
-          {"analysis", {{"paired", paired}, {"alpha", alpha}}}};
+  json spec = {{"format", kCampaignFormat},
+               {"name", name},
+               {"description", description},
+               {"root_seed", root_seed},
+               {"grid", grid},
+               {"planner", planner},
+               {"map", map},
+               {"view", view},
+               {"training", training},
+               {"analysis", {{"paired", paired}, {"alpha", alpha}}}};
+  // Only campaigns with a [bound] table carry the key, so that the specs (and hashes)
+  // of the other campaigns, and the ledgers that hold them, stay as they were.
+  if (bound.present)
+    spec["bound"] = {{"window", bound.window},
+                     {"include_final", bound.include_final},
+                     {"distractors", bound.distractors},
+                     {"min_history", bound.min_history},
+                     {"placement_seeds", bound.placement_seeds},
+                     {"map_sets", bound.map_sets},
+                     {"conditions", bound.conditions},
+                     {"vary", bound.one_at_a_time ? "one-at-a-time" : "all-combinations"}};
+  return spec;
 }
 
 std::string Campaign::hash() const {
@@ -630,6 +849,18 @@ Campaign campaign_from_spec(const json& spec) {
     c.training = spec.at("training");
     c.paired = spec.at("analysis").at("paired").get<bool>();
     c.alpha = spec.at("analysis").at("alpha").get<double>();
+    if (spec.contains("bound")) {
+      const json& b = spec.at("bound");
+      c.bound.present = true;
+      c.bound.window = b.at("window").get<std::vector<int>>();
+      c.bound.include_final = b.at("include_final").get<std::vector<bool>>();
+      c.bound.distractors = b.at("distractors").get<std::vector<std::string>>();
+      c.bound.min_history = b.at("min_history").get<std::vector<int>>();
+      c.bound.placement_seeds = b.at("placement_seeds").get<std::vector<uint64_t>>();
+      c.bound.map_sets = b.at("map_sets").get<int>();
+      c.bound.conditions = b.at("conditions").get<std::vector<std::string>>();
+      c.bound.one_at_a_time = b.at("vary").get<std::string>() == "one-at-a-time";
+    }
     return c;
   } catch (const json::exception& e) {
     throw InputError(std::string("malformed campaign spec: ") + e.what());

@@ -48,6 +48,26 @@ struct Campaign {
   nlohmann::json view = nlohmann::json::object();
   nlohmann::json training = nlohmann::json::object();
 
+  // [bound] (docs/campaigns.md "World sweeps"): ideal-observer bound jobs on every
+  // test dataset. Each list is swept; `vary` says how the grid's planner/map/view axes
+  // and these lists combine: every combination, or one at a time from the defaults.
+  struct Bound {
+    bool present = false;  // the file has a [bound] table
+    std::vector<int> window = {5};
+    std::vector<bool> include_final = {true};
+    std::vector<std::string> distractors = {"any-free"};
+    std::vector<int> min_history = {0};
+    std::vector<uint64_t> placement_seeds = {1};  // one bound per seed, averaged in tables
+    int map_sets = 1;                    // test map sets per world point (1: the campaign's own)
+    std::vector<std::string> conditions;  // empty: every condition
+    bool one_at_a_time = false;           // vary = "one-at-a-time" (else "all-combinations")
+  };
+  Bound bound;
+
+  // True if the grid asks for training (maps, lr, seed, arch); false for a world sweep,
+  // which has only planner and bound jobs.
+  bool trains() const { return !maps.empty(); }
+
   bool paired = true;   // analysis: paired t-test by seed (else Welch's)
   double alpha = 0.05;  // analysis: significance level
 
@@ -69,8 +89,9 @@ std::vector<std::string> setting_names(const std::string& section);
 // Reads and validates a campaign file. Throws tom::sim::InputError with one
 // line "FILE:LINE: key 'SECTION.KEY': what is wrong" on an unknown key, a
 // wrong type, an empty or duplicated grid axis, an out-of-range value
-// (e.g. a learning rate <= 0) or malformed TOML; "FILE: ..." if the file
-// cannot be read. Thread-safe.
+// (e.g. a learning rate <= 0), a campaign that asks for neither training nor
+// bounds, or malformed TOML; "FILE: ..." if the file cannot be read.
+// Thread-safe.
 Campaign load_campaign(const std::string& path);
 
 // Same as load_campaign on text already in memory; `source` names it in
@@ -80,6 +101,18 @@ Campaign parse_campaign(const std::string& text, const std::string& source);
 // Rebuilds a campaign from its canonical spec (e.g. the one a ledger holds).
 // Throws InputError if `spec` is not a canonical spec of this format.
 Campaign campaign_from_spec(const nlohmann::json& spec);
+
+// The points of the world axes: the grid's planner, map and view axes and the
+// [bound] lists of more than one value (window, include_final, distractors,
+// min_history). Each point maps the settings it sets to their values. Every
+// combination (axes by name, the first varying fastest), or with
+// bound.one_at_a_time first the defaults (an empty point) and then each axis
+// value alone, axes by name. Pure; thread-safe.
+std::vector<std::map<std::string, nlohmann::json>> world_points(const Campaign& c);
+
+// The default of a planner, map or view setting (from the sim structs); null
+// for other names. Pure; thread-safe.
+nlohmann::json setting_default(const std::string& name);
 
 // Typed sim settings from the JSON sections of a spec or a planner job
 // descriptor (keys as in docs/campaigns.md; a missing key keeps the sim

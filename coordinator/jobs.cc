@@ -13,13 +13,22 @@ using nlohmann::json;
 using sim::InputError;
 
 const char* kind_name(JobKind k) {
-  return k == JobKind::kPlan ? "plan" : "train";
+  switch (k) {
+    case JobKind::kPlan:
+      return "plan";
+    case JobKind::kTrain:
+      return "train";
+    case JobKind::kBound:
+      return "bound";
+  }
+  return "plan";
 }
 
 JobKind parse_kind(const std::string& name) {
   if (name == "plan") return JobKind::kPlan;
   if (name == "train") return JobKind::kTrain;
-  throw InputError("unknown job kind '" + name + "' (valid: plan, train)");
+  if (name == "bound") return JobKind::kBound;
+  throw InputError("unknown job kind '" + name + "' (valid: plan, train, bound)");
 }
 
 std::string job_id(const json& descriptor) {
@@ -28,6 +37,11 @@ std::string job_id(const json& descriptor) {
 
 uint64_t map_set_seed(uint64_t root_seed, sim::Split split) {
   return sim::derive_seed(root_seed, static_cast<uint64_t>(split));
+}
+
+uint64_t test_map_set_seed(uint64_t root_seed, int index) {
+  const uint64_t own = map_set_seed(root_seed, sim::Split::kTest);
+  return index == 0 ? own : sim::derive_seed(own, static_cast<uint64_t>(index));
 }
 
 namespace {
@@ -131,11 +145,96 @@ std::vector<Job> expand_jobs(const Campaign& c) {
       if (i == axis_names.size()) break;
     }
   }
+  std::vector<Job> bounds;
+  if (c.bound.present) {
+    const Campaign::Bound& b = c.bound;
+    std::set<std::string> bound_ids;
+    for (const auto& point : world_points(c)) {
+      // Settings at this point: the sections, the defaults of the axes this point
+      // leaves alone (one at a time), then the point's own values.
+      json planner = c.planner, map = c.map, view = c.view;
+      json* sections[3] = {&planner, &map, &view};
+      const char* names[3] = {"planner", "map", "view"};
+      for (const auto& [n, vals] : c.axes)
+        for (int i = 0; i < 3; ++i)
+          if (setting_section(n) == names[i] && b.one_at_a_time && !c.trains())
+            (*sections[i])[n] = setting_default(n);
+      auto pick = [&](const char* key, const json& single, const json& fallback) {
+        auto it = point.find(key);
+        if (it != point.end()) return it->second;
+        return single.size() == 1 ? single.front() : fallback;
+      };
+      for (const auto& [n, v] : point)
+        for (int i = 0; i < 3; ++i)
+          if (setting_section(n) == names[i]) (*sections[i])[n] = v;
+      const json window = pick("window", json(b.window), 5);
+      const json include_final = pick("include_final", json(b.include_final), true);
+      const json distractors = pick("distractors", json(b.distractors), "any-free");
+      const json min_history = pick("min_history", json(b.min_history), 0);
+      std::vector<int> sims = c.test_agents;
+      if (!c.trains()) sims = {planner.at("simulations").get<int>()};
+      const int train_sims =
+          c.trains() ? planner.at("simulations").get<int>() : sims.front();
+      json point_json = json::object();
+      for (const auto& [n, v] : point) point_json[n] = v;
+      for (int set = 0; set < b.map_sets; ++set) {
+        std::vector<std::string> ids;
+        for (int s : sims)
+          ids.push_back(add_plan(tests, plan_descriptor(planner, map, view, "test",
+                                                        planner.at("test_maps").get<int>(),
+                                                        test_map_set_seed(c.root_seed, set), s)));
+        json d = {{"kind", "bound"},
+                  {"test_datasets", ids},
+                  {"train_simulations", train_sims},
+                  {"window", window},
+                  {"include_final", include_final},
+                  {"distractors", distractors},
+                  {"min_history", min_history},
+                  {"seeds", b.placement_seeds},
+                  {"conditions", b.conditions.empty() ? std::vector<std::string>{"all"}
+                                                      : b.conditions},
+                  {"map_set", set},
+                  {"point", point_json}};
+        Job j;
+        j.id = job_id(d);
+        j.kind = JobKind::kBound;
+        j.descriptor = std::move(d);
+        j.deps = ids;
+        if (bound_ids.insert(j.id).second) bounds.push_back(std::move(j));
+      }
+    }
+  }
   std::vector<Job> out;
-  out.reserve(tests.size() + trains.size() + trainers.size());
-  for (auto* list : {&tests, &trains, &trainers})
+  out.reserve(tests.size() + trains.size() + bounds.size() + trainers.size());
+  for (auto* list : {&tests, &trains, &bounds, &trainers})
     for (Job& j : *list) out.push_back(std::move(j));
   return out;
+}
+
+BoundJob bound_job(const json& d) {
+  try {
+    if (!d.is_object() || d.value("kind", "") != "bound")
+      throw InputError("not a bound job descriptor");
+    BoundJob b;
+    b.test_datasets = d.at("test_datasets").get<std::vector<std::string>>();
+    if (b.test_datasets.empty()) throw InputError("bound job descriptor: no test_datasets");
+    b.train_simulations = d.at("train_simulations").get<uint32_t>();
+    b.window = d.at("window").get<int>();
+    if (b.window < 1) throw InputError("bound job descriptor: window must be >= 1");
+    b.include_final = d.at("include_final").get<bool>();
+    b.distractors = d.at("distractors").get<std::string>();
+    b.min_history = d.at("min_history").get<int>();
+    if (b.min_history < 0) throw InputError("bound job descriptor: min_history must be >= 0");
+    b.seeds = d.at("seeds").get<std::vector<uint64_t>>();
+    if (b.seeds.empty()) throw InputError("bound job descriptor: no seeds");
+    b.conditions = d.at("conditions").get<std::vector<std::string>>();
+    b.map_set = d.at("map_set").get<int>();
+    b.point = d.at("point");
+    if (!b.point.is_object()) throw InputError("bound job descriptor: point is not an object");
+    return b;
+  } catch (const json::exception& e) {
+    throw InputError(std::string("malformed bound job descriptor: ") + e.what());
+  }
 }
 
 sim::DatasetSettings dataset_settings(const json& d) {
@@ -196,6 +295,16 @@ std::string job_summary(const json& d) {
   if (kind == "plan") {
     s += " " + d.value("split", std::string("?")) + " maps=" + d.value("maps", json()).dump() +
          " sims=" + d.value("simulations", json()).dump();
+    return s;
+  }
+  if (kind == "bound") {
+    s += " window=" + d.value("window", json()).dump() +
+         " include_final=" + d.value("include_final", json()).dump() +
+         " map_set=" + d.value("map_set", json()).dump();
+    const json point = d.value("point", json::object());
+    if (point.is_object())
+      for (auto it = point.begin(); it != point.end(); ++it)
+        s += " " + it.key() + "=" + short_number(it.value());
     return s;
   }
   static const std::set<std::string> fixed = {

@@ -15,11 +15,13 @@
 
 namespace tom::coord {
 
-enum class JobKind { kPlan, kTrain };
+// kBound: the ideal-observer bound on test datasets (sps::observer_bound), torch-free and
+// cheap; workers with the plan role run it.
+enum class JobKind { kPlan, kTrain, kBound };
 
-// "plan" / "train".
+// "plan" / "train" / "bound".
 const char* kind_name(JobKind k);
-// Parses "plan" / "train"; throws InputError otherwise.
+// Parses "plan" / "train" / "bound"; throws InputError otherwise.
 JobKind parse_kind(const std::string& name);
 
 // One unit of work. Plain value.
@@ -38,15 +40,26 @@ std::string job_id(const nlohmann::json& descriptor);
 // split only, so the 5-map set is the first 5 maps of the 15-map set.
 uint64_t map_set_seed(uint64_t root_seed, sim::Split split);
 
+// Seed of test map set `index` of a campaign (0: the campaign's own test set,
+// map_set_seed(root, test); others derived from it). Pure.
+uint64_t test_map_set_seed(uint64_t root_seed, int index);
+
 // Expands a campaign. Order (deterministic): test-set planner jobs, then
-// train-set planner jobs by map count, then trainer jobs in grid order (maps,
-// extra axes by name, arch, lr, seed; values ascending). Planner jobs shared by
-// several grid points appear once.
+// train-set planner jobs by map count, then bound jobs (campaigns with a
+// [bound] table: per world point of world_points(), map set, then placement
+// seeds in one job), then trainer jobs in grid order (maps, extra axes by
+// name, arch, lr, seed; values ascending). Planner jobs shared by several grid
+// points appear once.
 //
 // Planner descriptor: {"kind":"plan", "split":"train"|"test", "maps", "seed"
 // (map-set seed), "simulations", "trajectories", "planner": {discount, depth,
 // exploration, step_reward, goal_reward, rollout, toward_probability,
 // step_cap, detection, "map": {...}, "view": {...}}}.
+// Bound descriptor: {"kind":"bound", "test_datasets" (planner job ids),
+// "train_simulations" (the actor whose trajectories form the base pool),
+// "window", "include_final", "distractors", "min_history", "seeds" (placement
+// seeds), "conditions" (names, or ["all"]), "map_set" (index), "point" (the
+// world point: setting -> value, {} for the defaults)}; deps = test_datasets.
 // Trainer descriptor: {"kind":"train", "arch", "lr", "seed", "maps",
 // "train_dataset" (planner job id), "test_datasets" (planner job ids, in
 // test_agents order), "training" (the [training] keys the campaign sets),
@@ -66,6 +79,21 @@ sim::DatasetSettings dataset_settings(const nlohmann::json& descriptor);
 // Planner axes (e.g. rollout) are left out: they shaped the datasets, not the
 // training. Throws InputError if `descriptor` is not a trainer descriptor.
 nlohmann::json training_config(const nlohmann::json& descriptor);
+
+// A bound descriptor, checked. Throws InputError naming the first bad field.
+struct BoundJob {
+  std::vector<std::string> test_datasets;
+  uint32_t train_simulations = 0;
+  int window = 5;
+  bool include_final = true;
+  std::string distractors = "any-free";
+  int min_history = 0;
+  std::vector<uint64_t> seeds;
+  std::vector<std::string> conditions;
+  int map_set = 0;
+  nlohmann::json point = nlohmann::json::object();
+};
+BoundJob bound_job(const nlohmann::json& descriptor);
 
 // One-line human summary, e.g. "plan train maps=5 sims=250" or
 // "train maps=5 arch=bel lr=0.0005 seed=1 min_history=2". Thread-safe.

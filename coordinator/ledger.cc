@@ -154,7 +154,7 @@ CREATE TABLE IF NOT EXISTS campaign(
 CREATE TABLE IF NOT EXISTS jobs(
   id TEXT PRIMARY KEY,
   seq INTEGER NOT NULL UNIQUE,
-  kind TEXT NOT NULL CHECK (kind IN ('plan', 'train')),
+  kind TEXT NOT NULL CHECK (kind IN ('plan', 'train', 'bound')),
   descriptor TEXT NOT NULL,
   deps TEXT NOT NULL,
   state TEXT NOT NULL CHECK (state IN ('pending', 'assigned', 'running', 'done', 'failed')),

@@ -16,4 +16,17 @@ std::vector<RunRecord> run_records(const Ledger& ledger) {
   return out;
 }
 
+std::vector<BoundRecord> bound_records(const Ledger& ledger) {
+  std::vector<BoundRecord> out;
+  for (const auto& r : ledger.results(JobKind::kBound)) {
+    try {
+      auto recs = bound_records_from(r.job, r.descriptor, r.payload);
+      out.insert(out.end(), recs.begin(), recs.end());
+    } catch (const sim::InputError& e) {
+      throw sim::InputError(ledger.path() + ": " + e.what());
+    }
+  }
+  return out;
+}
+
 }  // namespace tom::coord

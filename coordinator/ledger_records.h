@@ -4,6 +4,7 @@
 
 #include <vector>
 
+#include "coordinator/bounds.h"
 #include "coordinator/ledger.h"
 #include "coordinator/results.h"
 
@@ -13,5 +14,10 @@ namespace tom::coord {
 // is {"train": <run JSON>, "metrics": <metrics JSON>}; throws InputError
 // naming the job if one is not. Thread-safe as Ledger is.
 std::vector<RunRecord> run_records(const Ledger& ledger);
+
+// Every placement seed of every committed bound job, in job order (empty for a
+// campaign without bound jobs). Throws InputError naming the job if a payload is
+// not a valid bound result. Thread-safe as Ledger is.
+std::vector<BoundRecord> bound_records(const Ledger& ledger);
 
 }  // namespace tom::coord

@@ -70,7 +70,7 @@ std::vector<std::string> conditions_of(const TableSet& set, const std::string& p
   std::set<std::string, bool (*)(const std::string&, const std::string&)> s(&condition_less);
   for (const auto& r : set.runs)
     for (const auto& [c, v] : r.accuracy)
-      if (c.rfind(prefix, 0) == 0) s.insert(c);
+      if (c.rfind(prefix, 0) == 0 && c.find('@') == std::string::npos) s.insert(c);
   return std::vector<std::string>(s.begin(), s.end());
 }
 
@@ -112,7 +112,17 @@ dl.meta dt{font-weight:bold}dl.meta dd{margin:0})";
 
 ReportResult write_report(const std::vector<RunRecord>& records, const ReportOptions& options,
                           const std::string& out_dir) {
-  const std::vector<TableSet> sets = build_tables(records, options.tables);
+  return write_report(records, {}, options, out_dir);
+}
+
+ReportResult write_report(const std::vector<RunRecord>& records,
+                          const std::vector<BoundRecord>& bounds, const ReportOptions& options,
+                          const std::string& out_dir) {
+  if (records.empty() && bounds.empty())
+    throw tom::sim::InputError("no training runs and no bound results to report");
+  const std::vector<WorldRow> world = build_world_table(bounds);
+  const std::vector<TableSet> sets =
+      records.empty() ? std::vector<TableSet>{} : build_tables(records, options.tables);
   const fs::path dir(out_dir);
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -125,15 +135,19 @@ ReportResult write_report(const std::vector<RunRecord>& records, const ReportOpt
     res.files.push_back(name);
   };
 
-  emit("results.csv", [&] {
-    std::ostringstream o;
-    write_results_csv(records, o);
-    return o.str();
-  }());
-  res.markdown = render_markdown(sets, options.tables);
+  if (!records.empty())
+    emit("results.csv", [&] {
+      std::ostringstream o;
+      write_results_csv(records, o);
+      return o.str();
+    }());
+  res.markdown = render_markdown(sets, options.tables) + render_world_markdown(world);
   emit("tables.md", res.markdown);
-  emit("tables.csv", render_tables_csv(sets));
-  emit("tables.tex", render_latex(sets, options.tables));
+  if (!world.empty()) emit("world.csv", render_world_csv(world));
+  if (!records.empty()) {
+    emit("tables.csv", render_tables_csv(sets));
+    emit("tables.tex", render_latex(sets, options.tables));
+  }
 
   std::vector<std::vector<Figure>> figures(sets.size());
   for (size_t i = 0; i < sets.size(); ++i) {
@@ -163,11 +177,12 @@ ReportResult write_report(const std::vector<RunRecord>& records, const ReportOpt
         gain_chart(set, conditions_of(set, "aligned-"), "Gain bel - nobel, aligned",
                    options.tables));
   }
-  const std::vector<RunRecord> curves = curve_runs(records, sets, options);
+  const std::vector<RunRecord> curves =
+      records.empty() ? std::vector<RunRecord>{} : curve_runs(records, sets, options);
   Figure curve_fig;
   bool any_curve = false;
   for (const auto& r : curves) any_curve |= !r.val_curve.empty();
-  if (any_curve) {
+  if (any_curve && !curves.empty()) {
     std::string title = "Learning curves";
     if (options.curve_jobs.empty()) title += ", " + std::to_string(curves.front().maps) + " maps";
     curve_fig = {"learning_curves.svg",
@@ -207,6 +222,9 @@ ReportResult write_report(const std::vector<RunRecord>& records, const ReportOpt
     << kCss << "\n</style>\n</head>\n<body>\n";
   h << "<h1>" << html_escape(options.title) << "</h1>\n<dl class=\"meta\">\n";
   h << "<dt>training runs</dt><dd>" << records.size() << "</dd>\n";
+  if (!bounds.empty())
+    h << "<dt>bound results</dt><dd>" << bounds.size() << " (" << world.size()
+      << " world points)</dd>\n";
   h << "<dt>architectures</dt><dd>" << html_escape(join(archs)) << "</dd>\n";
   h << "<dt>train maps</dt><dd>" << join(maps) << "</dd>\n";
   h << "<dt>seeds</dt><dd>" << seeds.size() << "</dd>\n";
@@ -216,10 +234,16 @@ ReportResult write_report(const std::vector<RunRecord>& records, const ReportOpt
   h << "<dt>test</dt><dd>" << (options.tables.paired ? "paired t-test by seed" : "Welch's t-test")
     << ", two-sided, "
     << "marked when p &lt; " << options.tables.alpha << "</dd>\n</dl>\n";
-  h << "<p>Files: <a href=\"tables.md\">tables.md</a>, <a href=\"tables.tex\">tables.tex</a>, "
-       "<a href=\"tables.csv\">tables.csv</a>, <a href=\"results.csv\">results.csv</a> "
-       "(one row per training run: every number in the tables comes from it).</p>\n";
+  if (!records.empty())
+    h << "<p>Files: <a href=\"tables.md\">tables.md</a>, <a href=\"tables.tex\">tables.tex</a>, "
+         "<a href=\"tables.csv\">tables.csv</a>, <a href=\"results.csv\">results.csv</a> "
+         "(one row per training run: every number in the tables comes from it)"
+      << (world.empty() ? "" : ", <a href=\"world.csv\">world.csv</a>") << ".</p>\n";
+  else
+    h << "<p>Files: <a href=\"tables.md\">tables.md</a>, <a href=\"world.csv\">world.csv</a> "
+         "(every bound of every world point).</p>\n";
   h << render_html_tables(sets, options.tables);
+  h << render_world_html(world);
   for (size_t i = 0; i < sets.size(); ++i) {
     h << "<h2>Figures" << (sets[i].label.empty() ? "" : " for " + html_escape(sets[i].label))
       << "</h2>\n";
@@ -244,7 +268,12 @@ ReportResult write_report(const std::vector<RunRecord>& records, const ReportOpt
 
 int run_report(const std::vector<RunRecord>& records, const std::string& out_dir,
                const ReportOptions& options, std::ostream& out) {
-  const ReportResult res = write_report(records, options, out_dir);
+  return run_report(records, {}, out_dir, options, out);
+}
+
+int run_report(const std::vector<RunRecord>& records, const std::vector<BoundRecord>& bounds,
+               const std::string& out_dir, const ReportOptions& options, std::ostream& out) {
+  const ReportResult res = write_report(records, bounds, options, out_dir);
   out << res.markdown;
   out << "Report: " << (fs::path(out_dir) / "index.html").string() << " (" << res.files.size()
       << " files)\n";

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "coordinator/bounds.h"
 #include "coordinator/results.h"
 #include "coordinator/tables.h"
 
@@ -33,6 +34,13 @@ struct ReportResult {
 // std::runtime_error if a file cannot be written.
 ReportResult write_report(const std::vector<RunRecord>& records, const ReportOptions& options,
                           const std::string& out_dir);
+// The same with the campaign's bound results (coordinator/bounds.h): the world sweep
+// table is added to tables.md and index.html, and world.csv is written. `records` may
+// be empty when `bounds` is not (a world sweep: then only tables.md, world.csv and
+// index.html). Throws InputError if both are empty.
+ReportResult write_report(const std::vector<RunRecord>& records,
+                          const std::vector<BoundRecord>& bounds, const ReportOptions& options,
+                          const std::string& out_dir);
 
 // The CLI's report step: write_report, then print the Markdown tables and the path of
 // index.html to `out`. Returns 0 (the exit code); errors are thrown as write_report does.
@@ -40,5 +48,7 @@ int run_report(const std::vector<RunRecord>& records, const std::string& out_dir
                const ReportOptions& options, std::ostream& out);
 int run_report(const std::vector<RunRecord>& records, const std::string& out_dir,
                const ReportOptions& options = {});  // prints to std::cout
+int run_report(const std::vector<RunRecord>& records, const std::vector<BoundRecord>& bounds,
+               const std::string& out_dir, const ReportOptions& options, std::ostream& out);
 
 }  // namespace tom::coord

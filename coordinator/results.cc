@@ -22,6 +22,8 @@ using tom::sim::InputError;
 
 const char* const kAccPrefix = "accuracy:";
 const char* const kSamplesPrefix = "samples:";
+const char* const kBoundPrefix = "bound:";
+const char* const kHistoryPrefix = "bound_history:";
 
 bool starts_with(const std::string& s, const std::string& prefix) {
   return s.compare(0, prefix.size(), prefix) == 0;
@@ -42,26 +44,42 @@ bool parse_double_text(const std::string& text, double& out) {
   return ec == std::errc() && ptr == end;
 }
 
-// (family, k, unseen, -S, name): family 0 global, 1 hidden, 2 neglected, 3 aligned,
-// 4 agent, 5 anything else.
-std::tuple<int, long, int, long, std::string> condition_key(const std::string& name) {
-  if (name == "global") return {0, 0, 0, 0, ""};
-  if (name == "hidden") return {1, 0, 0, 0, ""};
-  for (int fam = 2; fam <= 3; ++fam) {
-    const std::string prefix = fam == 2 ? "neglected-" : "aligned-";
+// (family, k, unseen, -S, name, phase): family 0 global, 1 hidden, 2 hidden-history,
+// 3 neglected, 4 viewed, 5 aligned, 6 agent, 7 anything else; phase -1 for a plain
+// condition, else its index in phase_names() (4 and the name for an unknown one).
+std::tuple<int, long, int, long, std::string, int, std::string> condition_key(
+    const std::string& key) {
+  const auto at = key.find('@');
+  const std::string name = key.substr(0, at);
+  int phase = -1;
+  std::string phase_text;
+  if (at != std::string::npos) {
+    phase_text = key.substr(at + 1);
+    const auto& ph = phase_names();
+    const auto it = std::find(ph.begin(), ph.end(), phase_text);
+    phase = static_cast<int>(it - ph.begin());
+    if (it != ph.end()) phase_text.clear();
+  }
+  if (name == "global") return {0, 0, 0, 0, "", phase, phase_text};
+  if (name == "hidden") return {1, 0, 0, 0, "", phase, phase_text};
+  if (name == "hidden-history") return {2, 0, 0, 0, "", phase, phase_text};
+  static const char* const families[3] = {"neglected-", "viewed-", "aligned-"};
+  for (int fam = 3; fam <= 5; ++fam) {
+    const std::string prefix = families[fam - 3];
     if (!starts_with(name, prefix)) continue;
     const std::string rest = name.substr(prefix.size());
     const auto dash = rest.find('-');
     long k = 0;
     if (dash == std::string::npos || !parse_int_text(rest.substr(0, dash), k)) break;
     const std::string seen = rest.substr(dash + 1);
-    if (seen == "seen") return {fam, k, 0, 0, ""};
-    if (seen == "unseen") return {fam, k, 1, 0, ""};
+    if (seen == "seen") return {fam, k, 0, 0, "", phase, phase_text};
+    if (seen == "unseen") return {fam, k, 1, 0, "", phase, phase_text};
     break;
   }
   long s = 0;
-  if (starts_with(name, "agent-") && parse_int_text(name.substr(6), s)) return {4, 0, 0, -s, ""};
-  return {5, 0, 0, 0, name};
+  if (starts_with(name, "agent-") && parse_int_text(name.substr(6), s))
+    return {6, 0, 0, -s, "", phase, phase_text};
+  return {7, 0, 0, 0, name, phase, phase_text};
 }
 
 std::string where(const std::string& job_id, const std::string& path) {
@@ -195,6 +213,33 @@ std::vector<CsvRow> split_csv(const std::string& text, const std::string& name) 
   return rows;
 }
 
+// Reads {samples, target_accuracy, bound, bound_history} of one condition or phase into
+// `r` under `key`. target_accuracy is required for a condition; the bounds are optional
+// (older builds wrote none); null is accepted only with zero samples, where a mean is
+// undefined.
+void read_metric(RunRecord& r, const std::string& key, const json& c, const std::string& job_id,
+                 const std::string& path) {
+  const long n = json_integer(member(c, "samples", job_id, path), job_id, path + ".samples");
+  if (n < 0) throw InputError(where(job_id, path + ".samples") + ": negative");
+  r.samples[key] = n;
+  auto take = [&](const char* field, std::map<std::string, double>& dst, bool required) {
+    auto it = c.find(field);
+    if (it == c.end()) {
+      if (required) throw InputError(where(job_id, path + "." + field) + ": missing");
+      return;
+    }
+    // No samples: the mean is undefined, whatever the trainer wrote.
+    if (n == 0) return;
+    if (it->is_null())
+      throw InputError(where(job_id, path + "." + field) + ": null although " +
+                       std::to_string(n) + " samples were evaluated");
+    dst[key] = json_share(*it, job_id, path + "." + field);
+  };
+  take("target_accuracy", r.accuracy, key.find('@') == std::string::npos);
+  take("bound", r.bound, false);
+  take("bound_history", r.bound_history, false);
+}
+
 }  // namespace
 
 const std::vector<std::string>& extra_metric_names() {
@@ -205,6 +250,21 @@ const std::vector<std::string>& extra_metric_names() {
 
 bool condition_less(const std::string& a, const std::string& b) {
   return condition_key(a) < condition_key(b);
+}
+
+const std::vector<std::string>& phase_names() {
+  static const std::vector<std::string> names = {"unseen", "sighting", "later", "final"};
+  return names;
+}
+
+std::string phase_key(const std::string& condition, const std::string& phase) {
+  return condition + "@" + phase;
+}
+
+std::pair<std::string, std::string> split_key(const std::string& key) {
+  const auto at = key.find('@');
+  if (at == std::string::npos) return {key, ""};
+  return {key.substr(0, at), key.substr(at + 1)};
 }
 
 std::string format_double(double v) {
@@ -279,13 +339,19 @@ RunRecord record_from_json(const std::string& job_id, const json& descriptor, co
     if (it.key().empty()) throw InputError(where(job_id, path) + ": empty condition name");
     const json& c = it.value();
     if (!c.is_object()) throw InputError(where(job_id, path) + ": not an object");
-    const long n = json_integer(member(c, "samples", job_id, path), job_id, path + ".samples");
-    if (n < 0) throw InputError(where(job_id, path + ".samples") + ": negative");
-    r.samples[it.key()] = n;
-    const json& acc = member(c, "target_accuracy", job_id, path);
-    // No samples: the accuracy is undefined, whatever the trainer wrote.
-    if (n > 0 && !acc.is_null())
-      r.accuracy[it.key()] = json_share(acc, job_id, path + ".target_accuracy");
+    if (it.key().find('@') != std::string::npos)
+      throw InputError(where(job_id, path) + ": '@' in a condition name");
+    read_metric(r, it.key(), c, job_id, path);
+    auto ph = c.find("phases");
+    if (ph == c.end()) continue;  // written by a build without phases
+    if (!ph->is_object()) throw InputError(where(job_id, path + ".phases") + ": not an object");
+    for (auto p = ph->begin(); p != ph->end(); ++p) {
+      const std::string ppath = path + ".phases." + p.key();
+      if (p.key().empty() || p.key().find('@') != std::string::npos)
+        throw InputError(where(job_id, ppath) + ": bad phase name");
+      if (!p.value().is_object()) throw InputError(where(job_id, ppath) + ": not an object");
+      read_metric(r, phase_key(it.key(), p.key()), p.value(), job_id, ppath);
+    }
   }
   for (const std::string& name : extra_metric_names()) {
     auto it = metrics.find(name);
@@ -301,13 +367,15 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
   for (const auto& r : records) {
     for (const auto& [k, v] : r.params)
       if (k != "arch" && k != "lr" && k != "maps") param_set.insert(k);
-    for (const auto& [k, v] : r.accuracy) cond_set.insert(k);
+    for (const auto* m : {&r.accuracy, &r.bound, &r.bound_history})
+      for (const auto& [k, v] : *m) cond_set.insert(k);
     for (const auto& [k, v] : r.samples) cond_set.insert(k);
   }
   std::set<std::string> reserved = {"job_id", "seed", "epochs_run", "val_accuracy", "val_curve"};
   for (const auto& e : extra_metric_names()) reserved.insert(e);
   for (const auto& p : param_set) {
-    if (reserved.count(p) || starts_with(p, kAccPrefix) || starts_with(p, kSamplesPrefix))
+    if (reserved.count(p) || starts_with(p, kAccPrefix) || starts_with(p, kSamplesPrefix) ||
+        starts_with(p, kBoundPrefix) || starts_with(p, kHistoryPrefix))
       throw std::invalid_argument("write_results_csv: param \"" + p +
                                   "\" collides with a fixed column name");
   }
@@ -317,6 +385,8 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
   for (const auto& c : cond_set) {
     header.push_back(kAccPrefix + c);
     header.push_back(kSamplesPrefix + c);
+    header.push_back(kBoundPrefix + c);
+    header.push_back(kHistoryPrefix + c);
   }
   for (const auto& e : extra_metric_names()) header.push_back(e);
   header.push_back("val_curve");
@@ -337,6 +407,10 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
       f.push_back(a == r.accuracy.end() ? "" : format_double(a->second));
       auto n = r.samples.find(c);
       f.push_back(n == r.samples.end() ? "" : std::to_string(n->second));
+      for (const auto* m : {&r.bound, &r.bound_history}) {
+        auto b = m->find(c);
+        f.push_back(b == m->end() ? "" : format_double(b->second));
+      }
     }
     for (const auto& e : extra_metric_names()) {
       auto it = r.extras.find(e);
@@ -427,6 +501,10 @@ std::vector<RunRecord> read_results_csv(std::istream& in, const std::string& nam
         }
       } else if (starts_with(c, kAccPrefix)) {
         if (!v.empty()) r.accuracy[c.substr(9)] = need_share(c, v);
+      } else if (starts_with(c, kBoundPrefix)) {
+        if (!v.empty()) r.bound[c.substr(6)] = need_share(c, v);
+      } else if (starts_with(c, kHistoryPrefix)) {
+        if (!v.empty()) r.bound_history[c.substr(14)] = need_share(c, v);
       } else if (starts_with(c, kSamplesPrefix)) {
         if (v.empty()) continue;
         const long n = need_long(c, v);

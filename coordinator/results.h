@@ -5,6 +5,7 @@
 
 #include <iosfwd>
 #include <map>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -25,10 +26,16 @@ struct RunRecord {
   int seed = 0;
   int epochs_run = 0;
   double val_accuracy = 0;  // best validation target accuracy (picks the learning rate)
-  // Condition name (SPEC §4: global, hidden, neglected-K-seen|unseen,
-  // aligned-K-seen|unseen, agent-S) -> target accuracy. A condition without samples is absent.
+  // Metric key -> target accuracy. A key is a condition name (SPEC §4: global, hidden,
+  // hidden-history, neglected-K-seen|unseen, viewed-K-*, aligned-K-*, agent-S) or
+  // "<condition>@<phase>" (phase: unseen, sighting, later, final) for that condition's
+  // samples in one phase. A key without samples is absent.
   std::map<std::string, double> accuracy;
-  std::map<std::string, long> samples;  // condition -> evaluated samples
+  std::map<std::string, long> samples;  // key -> evaluated samples
+  // Key -> the ideal-observer bound (SPEC §4, a share) of the same samples: `bound` the
+  // window observer, `bound_history` the whole-history one. Empty for metrics written
+  // by builds without bounds.
+  std::map<std::string, double> bound, bound_history;
   std::vector<double> val_curve;        // validation target accuracy per epoch, in order
   // Other test metrics by name: next_action_accuracy, next_position_accuracy, belief_kl.
   std::map<std::string, double> extras;
@@ -37,15 +44,27 @@ struct RunRecord {
 // The extra metric names record_from_json keeps, in column order.
 const std::vector<std::string>& extra_metric_names();
 
-// Sort key of a condition name: global, hidden, neglected-1-seen, neglected-1-unseen, ...
-// neglected-3-unseen, aligned-1-seen, ..., agent-S by S descending, then any other name
-// alphabetically. Returns true when a sorts before b. Pure; thread-safe.
+// Sort key of a metric key: global, hidden, hidden-history, neglected-1-seen,
+// neglected-1-unseen, ... neglected-3-unseen, viewed-K-*, aligned-K-*, agent-S by S
+// descending, then any other name alphabetically; "<condition>@<phase>" right after its
+// condition, phases in the order unseen, sighting, later, final. Returns true when a
+// sorts before b. Pure; thread-safe.
 bool condition_less(const std::string& a, const std::string& b);
+
+// The phases of SPEC §4 in their order: unseen, sighting, later, final.
+const std::vector<std::string>& phase_names();
+// "<condition>@<phase>"; and the split of a key into its two parts (phase empty for a
+// plain condition). Pure.
+std::string phase_key(const std::string& condition, const std::string& phase);
+std::pair<std::string, std::string> split_key(const std::string& key);
 
 // Builds a record from the trainer's three JSON documents (schemas in docs/analysis.md):
 // the job descriptor (arch, lr, maps, seed and every other scalar grid axis), the
 // train_run summary (epochs_run, best_val_target_accuracy, history[]) and the test
-// metrics (conditions{name: {target_accuracy, samples}}, next_*_accuracy, belief_kl).
+// metrics (conditions{name: {target_accuracy, samples, bound, bound_history,
+// phases{phase: {target_accuracy, samples, bound, bound_history}}}}, next_*_accuracy,
+// belief_kl). bound, bound_history and phases are optional (older builds wrote none);
+// a null mean with zero samples is read as "no value".
 // Throws tom::sim::InputError naming the job and the JSON path of the first bad field.
 RunRecord record_from_json(const std::string& job_id, const nlohmann::json& descriptor,
                            const nlohmann::json& train_run, const nlohmann::json& metrics);
@@ -53,7 +72,8 @@ RunRecord record_from_json(const std::string& job_id, const nlohmann::json& desc
 // Writes one CSV row per record (RFC 4180 quoting, '\n' line ends). Columns, in this
 // stable order: job_id, arch, maps, lr (from the typed fields), every other param name
 // (sorted), seed, epochs_run, val_accuracy,
-// accuracy:<cond> and samples:<cond> for every condition (condition_less order),
+// accuracy:<key>, samples:<key>, bound:<key> and bound_history:<key> for every metric
+// key (condition_less order: each condition, then its phases as <cond>@<phase>),
 // the extra metrics, val_curve (values joined by ';'). Missing values are empty cells.
 // Doubles are written in shortest round-trip form, so reading gives the same bits.
 // Throws std::invalid_argument if a param name collides with a fixed column.

@@ -69,7 +69,28 @@ void build_set_tables(TableSet& set, const TableOptions& opt) {
       set.tables.push_back(std::move(t));
   };
   by_maps(TableKind::kGlobal, "global", "Table 1. Global target accuracy (%)", "global", true);
+
+  Table phases;
+  phases.kind = TableKind::kPhases;
+  phases.id = "phases";
+  phases.title = "Table 1b. Global target accuracy by phase (%)";
+  phases.key_names = {"Train maps", "Phase"};
+  for (int m : maps)
+    for (const std::string& ph : phase_names()) {
+      const std::string key = phase_key("global", ph);
+      if (has_condition(set, m, key))
+        phases.rows.push_back({{std::to_string(m), ph}, compare_condition(set, m, key, opt)});
+    }
+  if (phases.rows.empty())
+    set.omitted.push_back(phases.title +
+                          " left out: no run reports the global condition by phase (metrics "
+                          "of a build without phases).");
+  else
+    set.tables.push_back(std::move(phases));
+
   by_maps(TableKind::kHidden, "hidden", "Table 2. Hidden-target accuracy (%)", "hidden", false);
+  by_maps(TableKind::kHiddenHistory, "hidden-history",
+          "Table 2b. Hidden target, whole-history reading: accuracy (%)", "hidden-history", false);
 
   auto by_k = [&](TableKind kind, const char* id, const char* title, const std::string& family) {
     Table t;
@@ -92,8 +113,12 @@ void build_set_tables(TableSet& set, const TableOptions& opt) {
     else
       set.tables.push_back(std::move(t));
   };
-  by_k(TableKind::kNeglected, "neglected", "Table 3. Neglected distractors: target accuracy (%)",
-       "neglected");
+  by_k(TableKind::kNeglected, "neglected",
+       "Table 3. Neglected (stood-on) distractors: target accuracy (%)", "neglected");
+  by_k(TableKind::kViewed, "viewed",
+       "Table 3b. Viewed distractors (the first release's neglected reading): target "
+       "accuracy (%)",
+       "viewed");
   by_k(TableKind::kAligned, "aligned", "Table 4. Aligned distractors: target accuracy (%)",
        "aligned");
 
@@ -122,11 +147,14 @@ void build_set_tables(TableSet& set, const TableOptions& opt) {
 
 struct Notes {
   bool sig = false, degenerate = false, undefined = false, paired = false;
+  bool bound = false, no_bound = false;
 };
 
 Notes table_notes(const Table& t) {
   Notes n;
   for (const auto& r : t.rows) {
+    n.bound |= r.cell.bound.has_value();
+    n.no_bound |= !r.cell.bound.has_value();
     n.sig |= r.cell.significant;
     n.degenerate |= r.cell.test.degenerate;
     n.undefined |= !r.cell.test.p.has_value();
@@ -145,6 +173,16 @@ std::vector<std::string> note_lines(const Notes& n, double alpha) {
     out.push_back(
         "(z) zero variance in both groups: p is the limit, 1 for equal means, 0 otherwise.");
   if (n.undefined) out.push_back("n/a: fewer than 2 seeds (or pairs) in a group.");
+  if (n.bound)
+    out.push_back(
+        "Bound: the ideal observer's accuracy on the same samples (SPEC §4; it picks "
+        "uniformly among the objects its input cannot rule out and knows the phase), mean "
+        "over the runs' placements; window: it sees the net's input window, history: the "
+        "whole trajectory so far. Read a net as \"mean / bound\".");
+  if (n.no_bound)
+    out.push_back(
+        "Bound n/a: these runs' metrics carry no ideal-observer bound (written by a build "
+        "before bounds; run `tomsweep bound` on the test data for it).");
   return out;
 }
 
@@ -176,7 +214,7 @@ std::vector<std::string> header_cells(const Table& t) {
     h.push_back(std::string(arch) + " mean");
     h.push_back(std::string(arch) + " var");
   }
-  h.insert(h.end(), {"Bel - NoBel", "p", "seeds"});
+  h.insert(h.end(), {"Bound", "Hist. bound", "Bel - NoBel", "p", "seeds"});
   return h;
 }
 
@@ -189,6 +227,8 @@ std::vector<std::string> row_cells(const Table& t, const TableRow& r) {
   if (t.show_lr) v.push_back(lr_text(c.nobel_lr));
   v.push_back(format_percent(mean_of(c.nobel)));
   v.push_back(format_percent(c.nobel.variance));
+  v.push_back(format_percent(c.bound));
+  v.push_back(format_percent(c.bound_history));
   v.push_back(format_diff(c.diff));
   v.push_back(p_cell(c));
   v.push_back(seeds_text(c));
@@ -284,6 +324,7 @@ Cell compare_condition(const TableSet& set, int maps, const std::string& conditi
   c.paired = opt.paired;
   std::vector<double> values[2];
   std::map<int, std::vector<double>> by_seed[2];
+  std::vector<double> bounds, history;
   for (int a = 0; a < 2; ++a) {
     const BestLr* best = find_best_lr(set, maps, kArchs[a]);
     if (!best) continue;
@@ -295,8 +336,13 @@ Cell compare_condition(const TableSet& set, int maps, const std::string& conditi
       values[a].push_back(100.0 * it->second);
       by_seed[a][r.seed].push_back(100.0 * it->second);
       (a == 0 ? c.bel_jobs : c.nobel_jobs).push_back(r.job_id);
+      if (auto b = r.bound.find(condition); b != r.bound.end()) bounds.push_back(100.0 * b->second);
+      if (auto b = r.bound_history.find(condition); b != r.bound_history.end())
+        history.push_back(100.0 * b->second);
     }
   }
+  if (!bounds.empty()) c.bound = mean(bounds);
+  if (!history.empty()) c.bound_history = mean(history);
   c.bel = summarize(values[0]);
   c.nobel = summarize(values[1]);
   if (c.bel.n > 0 && c.nobel.n > 0) c.diff = c.bel.mean - c.nobel.mean;
@@ -443,22 +489,26 @@ std::string render_markdown(const std::vector<TableSet>& sets, const TableOption
 
 std::string render_tables_csv(const std::vector<TableSet>& sets) {
   std::ostringstream out;
-  out << "set,table,condition,maps,k,target,test_actor_sims,bel_lr,bel_n,bel_mean,bel_var,"
-         "nobel_lr,nobel_n,nobel_mean,nobel_var,diff,test,t,df,p,significant,degenerate\n";
+  out << "set,table,condition,phase,maps,k,target,test_actor_sims,bel_lr,bel_n,bel_mean,"
+         "bel_var,nobel_lr,nobel_n,nobel_mean,nobel_var,bound,bound_history,diff,test,t,df,p,"
+         "significant,degenerate\n";
   for (const auto& set : sets)
     for (const auto& t : set.tables)
       for (const auto& r : t.rows) {
         const Cell& c = r.cell;
         std::string k, target, sims;
-        if (t.kind == TableKind::kNeglected || t.kind == TableKind::kAligned) {
+        if (t.kind == TableKind::kNeglected || t.kind == TableKind::kAligned ||
+            t.kind == TableKind::kViewed) {
           k = r.keys[1];
           target = r.keys[2];
         } else if (t.kind == TableKind::kAgents) {
           sims = r.keys[1];
         }
+        const auto [condition, phase] = split_key(c.condition);
         std::vector<std::string> f = {set.label,
                                       t.id,
-                                      c.condition,
+                                      condition,
+                                      phase,
                                       std::to_string(c.maps),
                                       k,
                                       target,
@@ -471,6 +521,8 @@ std::string render_tables_csv(const std::vector<TableSet>& sets) {
                                       std::to_string(c.nobel.n),
                                       opt_num(mean_of(c.nobel)),
                                       opt_num(c.nobel.variance),
+                                      opt_num(c.bound),
+                                      opt_num(c.bound_history),
                                       opt_num(c.diff),
                                       c.paired ? "paired" : "welch",
                                       opt_num(c.test.t),
@@ -495,7 +547,7 @@ std::string render_latex(const std::vector<TableSet>& sets, const TableOptions& 
       const int per_arch = t.show_lr ? 3 : 2;
       const size_t nk = t.key_names.size();
       std::string spec = std::string(nk, 'r');
-      spec += " " + std::string(per_arch, 'r') + " " + std::string(per_arch, 'r') + " rr";
+      spec += " " + std::string(per_arch, 'r') + " " + std::string(per_arch, 'r') + " rr rr";
       const Notes notes = table_notes(t);
       std::string caption = t.title.substr(t.title.find('.') + 2);  // drop "Table N. "
       caption = latex_escape(caption);
@@ -506,18 +558,24 @@ std::string render_latex(const std::vector<TableSet>& sets, const TableOptions& 
                            : "; each architecture at its learning rate of Table~1";
       caption += ". Bold: $p<" + fmt("%g", opt.alpha) + "$.";
       if (notes.degenerate) caption += " $^\\ddagger$zero variance in both groups.";
+      caption += notes.bound
+                     ? " Bound: the ideal observer's accuracy on the same samples (window "
+                       "input; history: the whole trajectory), mean over the runs' placements."
+                     : "";
+      if (notes.no_bound) caption += " --: no bound in these runs' metrics.";
       out << "\n\\begin{table}[ht]\n  \\centering\n  \\caption{" << caption << "}\n";
       out << "  \\label{tab:" << t.id << (sets.size() > 1 ? "-" + std::to_string(set_index) : "")
           << "}\n";
       out << "  \\begin{tabular}{" << spec << "}\n    \\toprule\n    ";
       for (size_t i = 0; i < nk; ++i) out << "& ";
       out << "\\multicolumn{" << per_arch << "}{c}{Bel} & \\multicolumn{" << per_arch
-          << "}{c}{NoBel} & & \\\\\n";
+          << "}{c}{NoBel} & \\multicolumn{2}{c}{Bound} & & \\\\\n";
       out << "    \\cmidrule(lr){" << nk + 1 << "-" << nk + per_arch << "} \\cmidrule(lr){"
-          << nk + per_arch + 1 << "-" << nk + 2 * per_arch << "}\n    ";
+          << nk + per_arch + 1 << "-" << nk + 2 * per_arch << "} \\cmidrule(lr){"
+          << nk + 2 * per_arch + 1 << "-" << nk + 2 * per_arch + 2 << "}\n    ";
       for (size_t i = 0; i < nk; ++i) out << latex_escape(t.key_names[i]) << " & ";
       for (int a = 0; a < 2; ++a) out << (t.show_lr ? "LR & " : "") << "Mean & Var & ";
-      out << "Diff & $p$ \\\\\n    \\midrule\n";
+      out << "Window & History & Diff & $p$ \\\\\n    \\midrule\n";
       std::string prev_maps;
       for (const auto& r : t.rows) {
         const Cell& c = r.cell;
@@ -537,6 +595,8 @@ std::string render_latex(const std::vector<TableSet>& sets, const TableOptions& 
         };
         add(c.bel_lr, c.bel, c.bel.variance);
         add(c.nobel_lr, c.nobel, c.nobel.variance);
+        out << " " << num(format_percent(c.bound)) << " & " << num(format_percent(c.bound_history))
+            << " &";
         std::string d = num(format_diff(c.diff));
         std::string p = format_p(c.test);
         p = p == "n/a" ? "--" : (p == "<0.001" ? "$<$0.001" : p);
@@ -566,11 +626,12 @@ std::string render_html_tables(const std::vector<TableSet>& sets, const TableOpt
       const int per_arch = t.show_lr ? 3 : 2;
       for (const auto& k : t.key_names) out << "<th rowspan=\"2\">" << html_escape(k) << "</th>";
       out << "<th colspan=\"" << per_arch << "\">Bel</th><th colspan=\"" << per_arch
-          << "\">NoBel</th><th rowspan=\"2\">Bel &minus; NoBel</th><th rowspan=\"2\">p</th>"
+          << "\">NoBel</th><th colspan=\"2\">Bound</th><th rowspan=\"2\">Bel &minus; "
+             "NoBel</th><th rowspan=\"2\">p</th>"
           << "<th rowspan=\"2\">seeds</th></tr>\n<tr>";
       for (int a = 0; a < 2; ++a)
         out << (t.show_lr ? "<th>LR</th>" : "") << "<th>mean</th><th>var</th>";
-      out << "</tr>\n</thead>\n<tbody>\n";
+      out << "<th>window</th><th>history</th></tr>\n</thead>\n<tbody>\n";
       for (const auto& r : t.rows) {
         const std::vector<std::string> cells = row_cells(t, r);
         out << "<tr" << (r.cell.significant ? " class=\"sig\"" : "") << ">";

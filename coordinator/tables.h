@@ -56,9 +56,26 @@ struct Cell {
   bool paired = false;                            // which test `test` is
   bool significant = false;                       // test.p < alpha
   std::vector<std::string> bel_jobs, nobel_jobs;  // the job ids behind the numbers
+  // The ideal-observer bound of the same samples (%, SPEC §4): the mean over the runs
+  // behind the numbers (both archs; each run's seed fixes its placement). `bound` is
+  // the window observer, `bound_history` the whole-history one. Unset when no run
+  // reports it (metrics of a build without bounds).
+  std::optional<double> bound, bound_history;
 };
 
-enum class TableKind { kGlobal = 1, kHidden = 2, kNeglected = 3, kAligned = 4, kAgents = 5 };
+// Tables 1-5 are the paper's; the others are ours: the global condition by phase,
+// the hidden condition read over the whole history, and the viewed-K distractors (the
+// first release's reading of "neglected").
+enum class TableKind {
+  kGlobal = 1,
+  kHidden = 2,
+  kNeglected = 3,
+  kAligned = 4,
+  kAgents = 5,
+  kPhases = 6,
+  kHiddenHistory = 7,
+  kViewed = 8
+};
 
 struct TableRow {
   std::vector<std::string> keys;  // one per Table::key_names ("25"; "25","1","seen"; ...)
@@ -67,7 +84,8 @@ struct TableRow {
 
 struct Table {
   TableKind kind = TableKind::kGlobal;
-  std::string id;     // "global", "hidden", "neglected", "aligned", "agents"
+  std::string id;     // "global", "phases", "hidden", "hidden-history", "neglected",
+                      // "viewed", "aligned", "agents"
   std::string title;  // "Table 1. Global target accuracy (%)"
   std::vector<std::string> key_names;
   bool show_lr = false;  // the global table reports the chosen learning rates
@@ -96,7 +114,8 @@ std::vector<int> map_counts(const TableSet& set);
 // The pointer is into `set`.
 const BestLr* find_best_lr(const TableSet& set, int maps, const std::string& arch);
 
-// One cell: condition `condition` at `maps` train maps, runs at the best rates.
+// One cell: metric key `condition` (a condition, or "<condition>@<phase>") at `maps`
+// train maps, runs at the best rates.
 Cell compare_condition(const TableSet& set, int maps, const std::string& condition,
                        const TableOptions& opt = {});
 

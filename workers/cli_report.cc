@@ -1,4 +1,5 @@
 // `tomsweep report`: tables, plots and index.html from a campaign's ledger or results.csv.
+#include <iostream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -51,9 +52,11 @@ void add_report_commands(CLI::App& app) {
       throw sim::InputError("report: give exactly one of --db FILE or --csv FILE");
     coord::ReportOptions options;
     std::vector<coord::RunRecord> records;
+    std::vector<coord::BoundRecord> bounds;
     if (!args->db.empty()) {
       auto ledger = coord::Ledger::open_existing(args->db);
       records = coord::run_records(*ledger);
+      bounds = coord::bound_records(*ledger);
       // The campaign's [analysis] settings, unless given on the command line.
       const coord::Campaign c = coord::campaign_from_spec(ledger->spec());
       if (cmd->count("--paired") == 0) args->paired = c.paired;
@@ -67,7 +70,7 @@ void add_report_commands(CLI::App& app) {
     options.tables.ignore_params.insert(args->ignore.begin(), args->ignore.end());
     options.curve_jobs = args->curves;
     options.title = args->title;
-    coord::run_report(records, args->out, options);
+    coord::run_report(records, bounds, args->out, options, std::cout);
   });
 }
 

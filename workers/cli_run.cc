@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <thread>
@@ -251,12 +252,13 @@ int run_campaign(const RunOptions& o) {
     return 1;
   }
   const auto records = coord::run_records(*ledger);
-  if (!o.no_report && !records.empty()) {
+  const auto bounds = coord::bound_records(*ledger);
+  if (!o.no_report && (!records.empty() || !bounds.empty())) {
     coord::ReportOptions ro;
     ro.title = "tomsweep report: " + campaign.name;
     ro.tables.paired = campaign.paired;
     ro.tables.alpha = campaign.alpha;
-    coord::run_report(records, out + "/report", ro);
+    coord::run_report(records, bounds, out + "/report", ro, std::cout);
   }
   return outcome == CampaignOutcome::kDone ? 0 : 1;
 }

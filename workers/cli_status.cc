@@ -148,14 +148,17 @@ void print_jobs(const std::string& path, bool as_json) {
   }
   std::printf("campaign %s  spec %s  root seed %llu\n", c.name.c_str(), c.hash().c_str(),
               static_cast<unsigned long long>(c.root_seed));
-  int plans = 0, trains = 0;
+  int plans = 0, trains = 0, bounds = 0;
   for (size_t i = 0; i < jobs.size(); ++i) {
     const auto& j = jobs[i];
-    (j.kind == coord::JobKind::kPlan ? plans : trains)++;
+    (j.kind == coord::JobKind::kPlan    ? plans
+     : j.kind == coord::JobKind::kTrain ? trains
+                                        : bounds)++;
     std::printf("%5zu  %s  deps %zu  %s\n", i + 1, j.id.c_str(), j.deps.size(),
                 coord::job_summary(j.descriptor).c_str());
   }
-  std::printf("%zu jobs: %d planner, %d trainer\n", jobs.size(), plans, trains);
+  std::printf("%zu jobs: %d planner, %d trainer, %d bound\n", jobs.size(), plans, trains,
+              bounds);
 }
 
 }  // namespace

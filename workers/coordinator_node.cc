@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "coordinator/bounds.h"
 #include "coordinator/campaign.h"
 #include "coordinator/jobs.h"
 #include "sim/error.h"
@@ -27,8 +28,10 @@ std::string campaign_id_of(const coord::Ledger& ledger) {
 
 namespace {
 
+// The DDS kind is the worker role that runs a job: bound jobs (torch-free, cheap)
+// go to planner workers, which tell them apart by the descriptor's "kind".
 dds::JobKind to_dds(coord::JobKind k) {
-  return k == coord::JobKind::kPlan ? dds::JobKind::kPlanner : dds::JobKind::kTrainer;
+  return k == coord::JobKind::kTrain ? dds::JobKind::kTrainer : dds::JobKind::kPlanner;
 }
 
 dds::JobState to_dds(coord::JobState s) {
@@ -354,6 +357,13 @@ class CoordinatorNode {
         if (!payload.is_object() || payload.value("content_hash", "") != info->content_hash) {
           reject("rejected_result", r.job_id, r.worker_id,
                  "planner result does not match the stored dataset");
+          continue;
+        }
+      } else if (job->kind == coord::JobKind::kBound) {
+        try {
+          coord::check_bound_payload(payload);
+        } catch (const sim::InputError& e) {
+          reject("rejected_result", r.job_id, r.worker_id, e.what());
           continue;
         }
       } else if (!payload.is_object() || !payload.contains("metrics") ||

@@ -15,6 +15,7 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "coordinator/bounds.h"
 #include "coordinator/jobs.h"
 #include "sim/dataset.h"
 #include "sim/error.h"
@@ -262,8 +263,10 @@ class WorkerNode {
     const auto t0 = Clock::now();
     try {
       const json desc = json::parse(r.job.descriptor_json);
-      json payload =
-          r.job.kind == dds::JobKind::kPlanner ? run_planner(r, desc, res) : run_trainer(r, desc);
+      // Planner workers run bound jobs too; the descriptor says which.
+      json payload = r.job.kind == dds::JobKind::kTrainer ? run_trainer(r, desc)
+                     : desc.value("kind", "") == "bound"  ? run_bound(r, desc)
+                                                          : run_planner(r, desc, res);
       if (r.cancel) {
         r.finished = true;
         return;  // taken back: no result
@@ -335,19 +338,48 @@ class WorkerNode {
     w_dataset_.wait_for_acks(std::chrono::seconds(2));
   }
 
+  // Waits for dataset `id` in the cache (it arrives over DDS) and reads it.
+  sim::Dataset fetch_dataset(Running& r, const std::string& id) {
+    send_progress(r, [&](dds::Progress& p) { p.message = "waiting for dataset " + id; });
+    auto path = datasets_.wait(id, o_.dataset_wait_s, [&] { return r.cancel.load(); });
+    if (!path) {
+      if (r.cancel) throw std::runtime_error("cancelled");
+      throw std::runtime_error("dataset " + id + " did not arrive within " +
+                               std::to_string(static_cast<int>(o_.dataset_wait_s)) + " s");
+    }
+    return sim::read_dataset(*path);
+  }
+
+  // The ideal-observer bound (torch-free): one observer_bound per placement seed.
+  json run_bound(Running& r, const json& desc) {
+    const coord::BoundJob b = coord::bound_job(desc);
+    std::vector<sim::Dataset> tests;
+    for (const auto& id : b.test_datasets) tests.push_back(fetch_dataset(r, id));
+    std::vector<const sim::Dataset*> ptrs;
+    for (const auto& t : tests) ptrs.push_back(&t);
+    sps::TrainSettings ts;
+    ts.window = b.window;
+    ts.include_final = b.include_final;
+    ts.min_history = b.min_history;
+    ts.distractors = sps::parse_distractor_rule(b.distractors);
+    std::vector<json> per_seed;
+    for (size_t i = 0; i < b.seeds.size(); ++i) {
+      if (r.cancel) return json::object();
+      send_progress(r, [&](dds::Progress& p) {
+        p.step = i;
+        p.total_steps = b.seeds.size();
+        p.message = "bound";
+      });
+      per_seed.push_back(
+          sps::observer_bound(ptrs, b.conditions, {"all"}, ts, b.seeds[i], b.train_simulations));
+    }
+    return coord::bound_payload(per_seed);
+  }
+
   json run_trainer(Running& r, const json& desc) {
     const std::string train_id = desc.at("train_dataset").get<std::string>();
     std::vector<std::string> test_ids = desc.at("test_datasets").get<std::vector<std::string>>();
-    auto fetch = [&](const std::string& id) {
-      send_progress(r, [&](dds::Progress& p) { p.message = "waiting for dataset " + id; });
-      auto path = datasets_.wait(id, o_.dataset_wait_s, [&] { return r.cancel.load(); });
-      if (!path) {
-        if (r.cancel) throw std::runtime_error("cancelled");
-        throw std::runtime_error("dataset " + id + " did not arrive within " +
-                                 std::to_string(static_cast<int>(o_.dataset_wait_s)) + " s");
-      }
-      return sim::read_dataset(*path);
-    };
+    auto fetch = [&](const std::string& id) { return fetch_dataset(r, id); };
     const sim::Dataset train = fetch(train_id);
     std::vector<sim::Dataset> tests;
     for (const auto& id : test_ids) tests.push_back(fetch(id));

@@ -341,5 +341,95 @@ TEST_F(CampaignFile, TheCheckedInCampaignsLoad) {
   EXPECT_EQ(paper.test_agents, (std::vector<int>{25, 50, 150, 250}));
 }
 
+// A world sweep: planner and bound jobs only (docs/campaigns.md "World sweeps").
+const char* kWorld = R"(name = "world"
+root_seed = 3
+
+[grid]
+min_free_fraction = [0.6, 0.4]
+detection = [0.8]
+
+[bound]
+window = [5, 2]
+include_final = [true, false]
+placements = 2
+map_sets = 3
+vary = "one-at-a-time"
+)";
+
+TEST_F(CampaignFile, AWorldSweepHasNoTrainingAxesAndCarriesItsBoundTable) {
+  const Campaign c = load_campaign(write(kWorld));
+  EXPECT_FALSE(c.trains());
+  EXPECT_TRUE(c.test_agents.empty());
+  EXPECT_TRUE(c.bound.present);
+  EXPECT_EQ(c.bound.window, (std::vector<int>{2, 5}));
+  EXPECT_EQ(c.bound.include_final, (std::vector<bool>{false, true}));
+  EXPECT_EQ(c.bound.placement_seeds, (std::vector<uint64_t>{1, 2}));
+  EXPECT_EQ(c.bound.map_sets, 3);
+  EXPECT_TRUE(c.bound.one_at_a_time);
+  const auto spec = c.canonical();
+  EXPECT_EQ(spec["bound"]["vary"], "one-at-a-time");
+  EXPECT_EQ(campaign_from_spec(spec).canonical(), spec);
+  // Defaults first, then each axis value alone, axes by name.
+  const auto points = world_points(c);
+  ASSERT_EQ(points.size(), 1u + 1 + 2 + 2 + 2);
+  EXPECT_TRUE(points[0].empty());
+  EXPECT_EQ(points[1].at("detection"), 0.8);
+  EXPECT_EQ(points[2].at("min_free_fraction"), 0.4);
+  EXPECT_EQ(points[4].at("window"), 2);
+  EXPECT_EQ(points[7].at("include_final"), true);
+}
+
+TEST_F(CampaignFile, ACampaignWithoutBoundKeepsItsSpecAndHash) {
+  const Campaign c = load_campaign(write(kMinimal));
+  EXPECT_TRUE(c.trains());
+  EXPECT_FALSE(c.canonical().contains("bound"));
+  // All combinations for a training campaign's bound jobs.
+  const Campaign b = load_campaign(
+      write(std::string(kMinimal) + "rollout = [\"random\", \"toward-sample\"]\n[bound]\n"
+                                    "window = [3, 4]\n"));
+  EXPECT_EQ(world_points(b).size(), 4u);
+}
+
+TEST_F(CampaignFile, RejectsACampaignThatAsksForNeitherTrainingNorBounds) {
+  expect_error("name = \"x\"\n\n[grid]\nmin_free_fraction = [0.5]\n", 3, "grid",
+               "asks for neither training (grid.maps, grid.lr, grid.seed, grid.arch) nor bounds");
+  // A [bound] table alone is a world sweep at the defaults.
+  EXPECT_TRUE(load_campaign(write("name = \"x\"\n[bound]\nwindow = 3\n")).bound.present);
+}
+
+TEST_F(CampaignFile, RejectsUnknownAndIllTypedBoundKeysWithTheirLine) {
+  const std::string head = "name = \"w\"\n[bound]\n";
+  expect_error(head + "windows = [3]\n", 3, "bound.windows",
+               "unknown key (known: window, include_final, distractors, min_history, "
+               "placements, map_sets, conditions, vary)");
+  expect_error(head + "window = \"5\"\n", 3, "bound.window", "expected an integer, got a string");
+  expect_error(head + "window = [3, 0]\n", 3, "bound.window", "must be >= 1, got 0");
+  expect_error(head + "window = [3, 3]\n", 3, "bound.window", "duplicate value 3");
+  expect_error(head + "include_final = 1\n", 3, "bound.include_final", "expected true or false");
+  expect_error(head + "distractors = \"near\"\n", 3, "bound.distractors",
+               "unknown value \"near\" (valid: avoid-visited, any-free)");
+  expect_error(head + "conditions = [\"global\", \"neglected-4-seen\"]\n", 3, "bound.conditions",
+               "unknown condition \"neglected-4-seen\"");
+  expect_error(head + "placements = 0\n", 3, "bound.placements", "must be >= 1");
+  expect_error(head + "map_sets = 2.5\n", 3, "bound.map_sets", "expected an integer");
+  expect_error(head + "vary = \"sometimes\"\n", 3, "bound.vary",
+               "unknown value \"sometimes\" (valid: all-combinations, one-at-a-time)");
+  expect_error(head + "window = 70\n", 3, "bound.window", "must be <= planner.step_cap (60)");
+}
+
+TEST_F(CampaignFile, AWorldSweepRefusesWhatOnlyTrainingUses) {
+  expect_error(std::string(kWorld) + "[training]\nl1 = 0.1\n", 14, "training",
+               "a world sweep (no grid.maps, grid.lr, grid.seed, grid.arch) trains nothing");
+  expect_error("name = \"w\"\n[grid]\nwindow = [3, 4]\n[bound]\n", 3, "grid.window",
+               "a world sweep trains nothing");
+  expect_error("name = \"w\"\n[grid]\ntest_agents = [25]\n[bound]\n", 3, "grid.test_agents",
+               "sweep grid.simulations instead");
+  expect_error(std::string(kMinimal) + "[bound]\nvary = \"one-at-a-time\"\n", 10, "bound.vary",
+               "is for world sweeps");
+  expect_error("name = \"w\"\n[grid]\nmax_segments = [1, 4]\n[bound]\nvary = \"one-at-a-time\"\n",
+               3, "map.max_segments", "must be >= min_segments (2), got 1");
+}
+
 }  // namespace
 }  // namespace tom::coord

@@ -202,7 +202,103 @@ TEST(Jobs, SummariesNameTheGridPoint) {
 TEST(Jobs, ParsesKindNames) {
   EXPECT_EQ(parse_kind("plan"), JobKind::kPlan);
   EXPECT_STREQ(kind_name(parse_kind("train")), "train");
+  EXPECT_STREQ(kind_name(parse_kind("bound")), "bound");
   EXPECT_THROW(parse_kind("eval"), sim::InputError);
+}
+
+Campaign world() {
+  return parse_campaign(R"(name = "world"
+root_seed = 5
+[grid]
+detection = [0.8]
+rollout = ["random"]
+[bound]
+window = [3, 5]
+placements = 2
+map_sets = 2
+vary = "one-at-a-time"
+)",
+                        "world.toml");
+}
+
+TEST(Jobs, AOneAtATimeWorldSweepGivesTheDefaultsThenEachValueAloneOnEveryMapSet) {
+  const auto jobs = expand_jobs(world());
+  const auto plans = of_kind(jobs, JobKind::kPlan);
+  const auto bounds = of_kind(jobs, JobKind::kBound);
+  EXPECT_TRUE(of_kind(jobs, JobKind::kTrain).empty());
+  // Datasets: defaults, detection 0.8, random rollout, each on 2 map sets; the window
+  // points reuse the defaults' datasets.
+  ASSERT_EQ(plans.size(), 6u);
+  // Points {}, detection, rollout, window 3, window 5 on 2 map sets.
+  ASSERT_EQ(bounds.size(), 10u);
+  const json& base = bounds[0]->descriptor;
+  EXPECT_EQ(base["point"], json::object());
+  EXPECT_EQ(base["window"], 5);
+  EXPECT_EQ(base["include_final"], true);
+  EXPECT_EQ(base["distractors"], "any-free");
+  EXPECT_EQ(base["seeds"], (json{1, 2}));
+  EXPECT_EQ(base["conditions"], (json{"all"}));
+  EXPECT_EQ(base["train_simulations"], 250);
+  EXPECT_EQ(bounds[0]->deps, base["test_datasets"].get<std::vector<std::string>>());
+  // The defaults' dataset has the default detection and rollout, not the axis values.
+  std::map<std::string, json> plan_desc;
+  for (const Job* p : plans) plan_desc[p->id] = p->descriptor;
+  const json& d0 = plan_desc.at(base["test_datasets"][0]);
+  EXPECT_EQ(d0["planner"]["detection"], 1.0);
+  EXPECT_EQ(d0["planner"]["rollout"], "toward-sample");
+  EXPECT_EQ(d0["split"], "test");
+  EXPECT_EQ(d0["seed"], test_map_set_seed(5, 0));
+  EXPECT_EQ(d0["seed"], map_set_seed(5, sim::Split::kTest));
+  // Map set 1 of the defaults: other maps, same settings.
+  const json& b1 = bounds[1]->descriptor;
+  EXPECT_EQ(b1["map_set"], 1);
+  const json& d1 = plan_desc.at(b1["test_datasets"][0]);
+  EXPECT_EQ(d1["seed"], test_map_set_seed(5, 1));
+  EXPECT_NE(d1["seed"], d0["seed"]);
+  EXPECT_EQ(d1["planner"], d0["planner"]);
+  const json& det = bounds[2]->descriptor;
+  EXPECT_EQ(det["point"], (json{{"detection", 0.8}}));
+  EXPECT_EQ(plan_desc.at(det["test_datasets"][0])["planner"]["detection"], 0.8);
+  EXPECT_EQ(plan_desc.at(det["test_datasets"][0])["planner"]["rollout"], "toward-sample");
+  const json& w3 = bounds[6]->descriptor;
+  EXPECT_EQ(w3["point"], (json{{"window", 3}}));
+  EXPECT_EQ(w3["test_datasets"], base["test_datasets"]);
+  EXPECT_EQ(job_summary(w3), "bound window=3 include_final=true map_set=0 window=3");
+  // Planner jobs come first, so every bound job's deps precede it.
+  std::set<std::string> seen;
+  for (const Job& j : jobs) {
+    for (const auto& d : j.deps) EXPECT_TRUE(seen.count(d)) << j.id;
+    seen.insert(j.id);
+  }
+  EXPECT_EQ(expand_jobs(world())[9].id, jobs[9].id);
+}
+
+TEST(Jobs, ATrainingCampaignWithABoundTableGetsBoundJobsOnItsTestDatasets) {
+  const auto jobs = expand_jobs(campaign("", "[bound]\nwindow = [4, 5]\n"));
+  const auto bounds = of_kind(jobs, JobKind::kBound);
+  ASSERT_EQ(bounds.size(), 2u);
+  EXPECT_EQ(bounds[0]->descriptor["test_datasets"].size(), 2u);  // test_agents 250 and 50
+  EXPECT_EQ(bounds[0]->descriptor["train_simulations"], 250);
+  EXPECT_EQ(of_kind(jobs, JobKind::kTrain).size(), 2u * 2 * 3 * 2);
+  // The trainer jobs and their ids are those of the campaign without [bound].
+  const auto plain = expand_jobs(campaign());
+  EXPECT_EQ(of_kind(plain, JobKind::kTrain)[0]->id, of_kind(jobs, JobKind::kTrain)[0]->id);
+}
+
+TEST(Jobs, BoundDescriptorsAreCheckedFieldByField) {
+  const json d = expand_jobs(world())[6].descriptor;
+  ASSERT_EQ(d["kind"], "bound");
+  const BoundJob b = bound_job(d);
+  EXPECT_EQ(b.window, 5);
+  EXPECT_EQ(b.seeds, (std::vector<uint64_t>{1, 2}));
+  EXPECT_EQ(b.test_datasets.size(), 1u);
+  json bad = d;
+  bad["seeds"] = json::array();
+  EXPECT_THROW(bound_job(bad), sim::InputError);
+  bad = d;
+  bad.erase("window");
+  EXPECT_THROW(bound_job(bad), sim::InputError);
+  EXPECT_THROW(bound_job(json{{"kind", "plan"}}), sim::InputError);
 }
 
 }  // namespace

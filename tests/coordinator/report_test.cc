@@ -70,7 +70,14 @@ std::vector<RunRecord> campaign(uint64_t seed, bool extra = false) {
               }
             for (int sims : {250, 150, 50, 25})
               r.accuracy["agent-" + std::to_string(sims)] = acc(-30.0 / std::sqrt(sims));
+            r.accuracy["global@unseen"] = acc(-8);
+            r.accuracy["global@sighting"] = acc(25);
             for (const auto& [c, v] : r.accuracy) r.samples[c] = 900 + rng.range(0, 200);
+            // The bound depends on the placement seed only (the same for both archs).
+            r.bound["global"] = 0.5 + 0.002 * s;
+            r.bound_history["global"] = 0.6 + 0.002 * s;
+            r.bound["global@unseen"] = 0.42 + 0.001 * s;
+            r.bound["global@sighting"] = 0.85 + 0.001 * s;
             r.extras["next_action_accuracy"] = acc(-10);
             out.push_back(r);
           }
@@ -205,6 +212,98 @@ TEST(Report, GlobalTableCanBeRecomputedFromResultsCsv) {
     ++checked;
   }
   EXPECT_EQ(checked, 3);
+}
+
+// The same for a phase row: Table 1b's unseen row, bound included, from results.csv.
+TEST(Report, PhaseRowCanBeRecomputedFromResultsCsv) {
+  const fs::path dir = fresh_dir("recompute_phase");
+  write_report(campaign(4), kDefaults, dir.string());
+  const auto rows = simple_csv(slurp(dir / "results.csv"));
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < rows[0].size(); ++i) col[rows[0][i]] = i;
+  ASSERT_TRUE(col.count("accuracy:global@unseen"));
+  ASSERT_TRUE(col.count("bound:global@unseen"));
+  // (maps, arch) -> lr -> runs' (val, unseen accuracy %, unseen bound %)
+  struct Run {
+    double val, acc, bound;
+  };
+  std::map<std::pair<int, std::string>, std::map<double, std::vector<Run>>> runs;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    runs[{std::stoi(r[col.at("maps")]), r[col.at("arch")]}][std::stod(r[col.at("lr")])].push_back(
+        {std::stod(r[col.at("val_accuracy")]), 100 * std::stod(r[col.at("accuracy:global@unseen")]),
+         100 * std::stod(r[col.at("bound:global@unseen")])});
+  }
+  auto best = [&](int maps, const std::string& arch) {
+    double best_mean = -1;
+    std::vector<Run> pick;
+    for (const auto& [lr, v] : runs.at({maps, arch})) {
+      double m = 0;
+      for (const auto& x : v) m += x.val / static_cast<double>(v.size());
+      if (m > best_mean + 1e-12) {
+        best_mean = m;
+        pick = v;
+      }
+    }
+    return pick;
+  };
+  const auto table = simple_csv(slurp(dir / "tables.csv"));
+  std::map<std::string, size_t> tc;
+  for (size_t i = 0; i < table[0].size(); ++i) tc[table[0][i]] = i;
+  int checked = 0;
+  for (size_t i = 1; i < table.size(); ++i) {
+    const auto& t = table[i];
+    if (t[tc.at("table")] != "phases" || t[tc.at("phase")] != "unseen") continue;
+    EXPECT_EQ(t[tc.at("condition")], "global");
+    const int maps = std::stoi(t[tc.at("maps")]);
+    const std::vector<Run> bel = best(maps, "bel"), nobel = best(maps, "nobel");
+    std::vector<double> ab, an;
+    double mb = 0, mn = 0, bound = 0;
+    for (const Run& x : bel) {
+      ab.push_back(x.acc);
+      mb += x.acc / static_cast<double>(bel.size());
+      bound += x.bound / static_cast<double>(bel.size() + nobel.size());
+    }
+    for (const Run& x : nobel) {
+      an.push_back(x.acc);
+      mn += x.acc / static_cast<double>(nobel.size());
+      bound += x.bound / static_cast<double>(bel.size() + nobel.size());
+    }
+    EXPECT_NEAR(std::stod(t[tc.at("bel_mean")]), mb, 1e-9);
+    EXPECT_NEAR(std::stod(t[tc.at("nobel_mean")]), mn, 1e-9);
+    EXPECT_NEAR(std::stod(t[tc.at("diff")]), mb - mn, 1e-9);
+    EXPECT_NEAR(std::stod(t[tc.at("p")]), *welch_t_test(ab, an).p, 1e-12);
+    EXPECT_NEAR(std::stod(t[tc.at("bound")]), bound, 1e-9);
+    EXPECT_EQ(t[tc.at("bound_history")], "");  // no history bound per phase in these runs
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
+}
+
+TEST(Report, AWorldSweepAloneGivesTheWorldTableAndNoRunTables) {
+  const fs::path dir = fresh_dir("world_only");
+  std::vector<BoundRecord> bounds;
+  for (int set = 0; set < 3; ++set)
+    for (const char* point : {"{}", "{\"detection\":0.8}"}) {
+      BoundRecord b;
+      b.job_id = std::string("b") + std::to_string(set) + point;
+      b.point = nlohmann::json::parse(point);
+      b.map_set = set;
+      b.bound["global"] = 0.5 + 0.01 * set;
+      b.bound_history["global"] = 0.6;
+      b.samples["global"] = 1000 + set;
+      bounds.push_back(b);
+    }
+  std::ostringstream out;
+  run_report({}, bounds, dir.string(), kDefaults, out);
+  EXPECT_TRUE(fs::exists(dir / "world.csv"));
+  EXPECT_TRUE(fs::exists(dir / "index.html"));
+  EXPECT_FALSE(fs::exists(dir / "results.csv"));
+  EXPECT_NE(out.str().find("| defaults "), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("| detection=0.8 "), std::string::npos);
+  EXPECT_NE(out.str().find("51.00 ± 1.00"), std::string::npos);
+  EXPECT_NE(slurp(dir / "index.html").find("id=\"table-world\""), std::string::npos);
+  EXPECT_THROW(write_report({}, {}, kDefaults, dir.string()), tom::sim::InputError);
 }
 
 TEST(Report, ExtraAxesGiveNumberedPlotsAndLabelledSections) {

@@ -161,6 +161,8 @@ void expect_same(const RunRecord& a, const RunRecord& b) {
   EXPECT_EQ(a.val_accuracy, b.val_accuracy);
   EXPECT_EQ(a.accuracy, b.accuracy);
   EXPECT_EQ(a.samples, b.samples);
+  EXPECT_EQ(a.bound, b.bound);
+  EXPECT_EQ(a.bound_history, b.bound_history);
   EXPECT_EQ(a.val_curve, b.val_curve);
   EXPECT_EQ(a.extras, b.extras);
 }
@@ -180,7 +182,9 @@ TEST(Results, CsvColumnsComeInAStableDocumentedOrder) {
   const std::string header = out.str().substr(0, out.str().find('\n'));
   EXPECT_EQ(header,
             "job_id,arch,maps,lr,note,seed,epochs_run,val_accuracy,accuracy:global,"
-            "samples:global,accuracy:hidden,samples:hidden,accuracy:agent-50,samples:agent-50,"
+            "samples:global,bound:global,bound_history:global,accuracy:hidden,samples:hidden,"
+            "bound:hidden,bound_history:hidden,accuracy:agent-50,samples:agent-50,"
+            "bound:agent-50,bound_history:agent-50,"
             "next_action_accuracy,next_position_accuracy,belief_kl,val_curve");
   std::ostringstream again;
   write_results_csv(synthetic(3), again);
@@ -252,6 +256,86 @@ TEST(Results, ParamNamedLikeAFixedColumnIsRefused) {
   recs[0].params["val_curve"] = "x";
   std::ostringstream out;
   EXPECT_THROW(write_results_csv(recs, out), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace tom::coord
+
+namespace tom::coord {
+namespace {
+
+// Metrics as sps::evaluate writes them since bounds and phases (sps/api.h).
+json phased_metrics() {
+  json m = metrics();
+  m["conditions"]["global"]["bound"] = 0.55;
+  m["conditions"]["global"]["bound_history"] = 0.625;
+  m["conditions"]["global"]["phases"] = {
+      {"unseen",
+       {{"target_accuracy", 0.25}, {"samples", 2000}, {"bound", 0.4}, {"bound_history", 0.5}}},
+      {"sighting",
+       {{"target_accuracy", 0.75}, {"samples", 500}, {"bound", 0.875}, {"bound_history", 0.9}}},
+      {"final",
+       {{"target_accuracy", nullptr}, {"samples", 0}, {"bound", nullptr},
+        {"bound_history", nullptr}}}};
+  return m;
+}
+
+TEST(Results, RecordFromJsonReadsBoundsAndPhasesUnderConditionAtPhaseKeys) {
+  const RunRecord r = record_from_json("j1", descriptor(), train_run(), phased_metrics());
+  EXPECT_EQ(r.accuracy.at("global"), 0.375);
+  EXPECT_EQ(r.bound.at("global"), 0.55);
+  EXPECT_EQ(r.bound_history.at("global"), 0.625);
+  EXPECT_EQ(r.accuracy.at("global@unseen"), 0.25);
+  EXPECT_EQ(r.samples.at("global@sighting"), 500);
+  EXPECT_EQ(r.bound.at("global@sighting"), 0.875);
+  // A phase without samples: counted, but no mean (null is not a number).
+  EXPECT_EQ(r.samples.at("global@final"), 0);
+  EXPECT_EQ(r.accuracy.count("global@final"), 0u);
+  EXPECT_EQ(r.bound.count("global@final"), 0u);
+  // Conditions of an older build carry no bound: absent, not zero.
+  EXPECT_EQ(r.bound.count("hidden"), 0u);
+}
+
+TEST(Results, ANullMeanOverSamplesIsRefusedWithItsPath) {
+  json m = phased_metrics();
+  m["conditions"]["global"]["phases"]["unseen"]["bound"] = nullptr;
+  EXPECT_EQ(error_of([&] { record_from_json("j2", descriptor(), train_run(), m); }),
+            "job j2: metrics.conditions.global.phases.unseen.bound: null although 2000 samples "
+            "were evaluated");
+  json bad = phased_metrics();
+  bad["conditions"]["global"]["bound"] = 1.5;
+  EXPECT_NE(error_of([&] { record_from_json("j3", descriptor(), train_run(), bad); })
+                .find("metrics.conditions.global.bound: accuracy 1.5 is not a share"),
+            std::string::npos);
+}
+
+TEST(Results, PhaseKeysSortRightAfterTheirConditionInPhaseOrder) {
+  std::vector<std::string> names = {"hidden",         "global@final", "global@unseen",
+                                    "viewed-1-seen",  "global",       "hidden-history",
+                                    "global@sighting", "neglected-1-seen@later"};
+  std::sort(names.begin(), names.end(), condition_less);
+  const std::vector<std::string> want = {
+      "global",         "global@unseen",    "global@sighting",        "global@final", "hidden",
+      "hidden-history", "neglected-1-seen@later", "viewed-1-seen"};
+  EXPECT_EQ(names, want);
+  EXPECT_EQ(split_key("aligned-2-seen@sighting"),
+            (std::pair<std::string, std::string>{"aligned-2-seen", "sighting"}));
+  EXPECT_EQ(split_key("global"), (std::pair<std::string, std::string>{"global", ""}));
+}
+
+TEST(Results, BoundsAndPhasesSurviveTheCsvBitForBit) {
+  const RunRecord r = record_from_json("job-1", descriptor(), train_run(), phased_metrics());
+  std::stringstream io;
+  write_results_csv({r}, io);
+  const std::string header = io.str().substr(0, io.str().find('\n'));
+  EXPECT_NE(header.find("accuracy:global,samples:global,bound:global,bound_history:global,"
+                        "accuracy:global@unseen,samples:global@unseen,bound:global@unseen,"
+                        "bound_history:global@unseen,accuracy:global@sighting"),
+            std::string::npos)
+      << header;
+  const auto back = read_results_csv(io, "x.csv");
+  ASSERT_EQ(back.size(), 1u);
+  expect_same(r, back[0]);
 }
 
 }  // namespace

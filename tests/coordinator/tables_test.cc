@@ -121,7 +121,8 @@ TEST(Tables, EveryCellIsTheStatisticsOfTheBestRateRuns) {
   const TableSet& set = sets[0];
   EXPECT_EQ(set.label, "");
   ASSERT_EQ(set.tables.size(), 5u);
-  EXPECT_TRUE(set.omitted.empty());
+  // The runs report no phases, no hidden-history and no viewed-K: those tables say so.
+  EXPECT_EQ(set.omitted.size(), 3u);
   const Table* neg = find_table(set, TableKind::kNeglected);
   ASSERT_NE(neg, nullptr);
   ASSERT_EQ(neg->rows.size(), 3u * 6u);
@@ -196,10 +197,10 @@ TEST(Tables, MissingConditionsLeaveTheirTablesOutWithAReason) {
   s.neglected = s.aligned = s.agents = false;
   const auto sets = build_tables(make_runs(s, 3));
   ASSERT_EQ(sets[0].tables.size(), 2u);
-  ASSERT_EQ(sets[0].omitted.size(), 3u);
-  EXPECT_EQ(sets[0].omitted[0],
-            "Table 3. Neglected distractors: target accuracy (%) left out: no run reports the "
-            "\"neglected-K-seen\" / \"neglected-K-unseen\" conditions.");
+  ASSERT_EQ(sets[0].omitted.size(), 6u);
+  EXPECT_EQ(sets[0].omitted[2],
+            "Table 3. Neglected (stood-on) distractors: target accuracy (%) left out: no run "
+            "reports the \"neglected-K-seen\" / \"neglected-K-unseen\" conditions.");
   const std::string md = render_markdown(sets);
   EXPECT_NE(md.find("### Table 2. Hidden-target accuracy (%)"), std::string::npos);
   EXPECT_EQ(md.find("### Table 3"), std::string::npos);
@@ -336,6 +337,100 @@ TEST(Tables, TableCsvKeepsFullPrecision) {
   EXPECT_NE(csv.find("," + format_double(c.bel.mean) + ","), std::string::npos);
   EXPECT_NE(csv.find("," + format_double(*c.test.p) + ","), std::string::npos);
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 3 + 3 + 18 + 18 + 12);
+}
+
+// Adds what sps::evaluate reports since bounds and phases: the global condition per
+// phase, hidden-history, viewed-K, and the ideal-observer bounds (which depend on the
+// placement seed, not on the arch).
+std::vector<RunRecord> with_bounds(std::vector<RunRecord> runs) {
+  for (auto& r : runs) {
+    const double acc = r.accuracy.at("global");
+    r.accuracy["global@unseen"] = acc * 0.8;
+    r.accuracy["global@sighting"] = std::min(1.0, acc * 1.6);
+    r.accuracy["global@later"] = std::min(1.0, acc * 2.0);
+    r.accuracy["hidden-history"] = r.accuracy.at("hidden") * 0.9;
+    r.accuracy["viewed-2-seen"] = acc;
+    for (const auto& [k, v] : r.accuracy) r.samples[k] = 500;
+    r.bound["global"] = 0.5 + 0.01 * r.seed;
+    r.bound_history["global"] = 0.6 + 0.01 * r.seed;
+    r.bound["global@unseen"] = 0.4 + 0.001 * r.seed;
+    r.bound["global@sighting"] = 0.86;
+    r.bound["global@later"] = 1.0;
+  }
+  return runs;
+}
+
+TEST(Tables, TheBoundOfACellIsTheMeanOverTheRunsBehindIt) {
+  const auto runs = with_bounds(make_runs(Synth{}, 42));
+  const auto sets = build_tables(runs);
+  const Table* global = find_table(sets[0], TableKind::kGlobal);
+  ASSERT_NE(global, nullptr);
+  const Cell& c = global->rows[1].cell;  // 25 maps
+  std::vector<double> b, h;
+  for (const auto& r : runs)
+    if (r.maps == 25 && ((r.arch == "bel" && r.lr == *c.bel_lr) ||
+                         (r.arch == "nobel" && r.lr == *c.nobel_lr))) {
+      b.push_back(100 * r.bound.at("global"));
+      h.push_back(100 * r.bound_history.at("global"));
+    }
+  ASSERT_EQ(b.size(), 12u);
+  EXPECT_DOUBLE_EQ(*c.bound, mean(b));
+  EXPECT_DOUBLE_EQ(*c.bound_history, mean(h));
+  const std::string md = render_markdown(sets);
+  EXPECT_NE(md.find("| Bound | Hist. bound |"), std::string::npos);
+  EXPECT_NE(md.find(format_percent(c.bound)), std::string::npos);
+  EXPECT_NE(md.find("Read a net as \"mean / bound\""), std::string::npos);
+  EXPECT_NE(render_html_tables(sets).find("<th colspan=\"2\">Bound</th>"), std::string::npos);
+}
+
+TEST(Tables, ThePhaseTableHasOneRowPerMapCountAndPhaseWithItsBound) {
+  const auto runs = with_bounds(make_runs(Synth{}, 5));
+  const auto sets = build_tables(runs);
+  const Table* ph = find_table(sets[0], TableKind::kPhases);
+  ASSERT_NE(ph, nullptr);
+  EXPECT_EQ(ph->key_names, (std::vector<std::string>{"Train maps", "Phase"}));
+  ASSERT_EQ(ph->rows.size(), 3u * 3u);  // 3 map counts x (unseen, sighting, later); no final
+  EXPECT_EQ(ph->rows[4].keys, (std::vector<std::string>{"25", "sighting"}));
+  EXPECT_EQ(ph->rows[4].cell.condition, "global@sighting");
+  EXPECT_DOUBLE_EQ(*ph->rows[4].cell.bound, 86.0);
+  EXPECT_FALSE(ph->rows[4].cell.bound_history.has_value());
+  std::vector<double> bel;
+  for (const auto& r : runs)
+    if (r.maps == 25 && r.arch == "bel" && r.lr == *ph->rows[4].cell.bel_lr)
+      bel.push_back(100 * r.accuracy.at("global@sighting"));
+  EXPECT_EQ(ph->rows[4].cell.bel.mean, mean(bel));
+  const std::string csv = render_tables_csv(sets);
+  EXPECT_NE(csv.find("phases,global,sighting,25,"), std::string::npos);
+}
+
+TEST(Tables, ViewedAndHiddenHistoryReadingsGetTablesOfTheirOwn) {
+  const auto sets = build_tables(with_bounds(make_runs(Synth{}, 8)));
+  const Table* hh = find_table(sets[0], TableKind::kHiddenHistory);
+  const Table* viewed = find_table(sets[0], TableKind::kViewed);
+  ASSERT_NE(hh, nullptr);
+  ASSERT_NE(viewed, nullptr);
+  EXPECT_EQ(viewed->rows.size(), 3u);  // viewed-2-seen at 3 map counts
+  EXPECT_EQ(viewed->rows[0].keys, (std::vector<std::string>{"5", "2", "seen"}));
+  EXPECT_TRUE(sets[0].omitted.empty());
+  const std::string md = render_markdown(sets);
+  EXPECT_NE(md.find("Table 3b. Viewed distractors (the first release's neglected reading)"),
+            std::string::npos);
+  EXPECT_NE(md.find("Table 2b. Hidden target, whole-history reading"), std::string::npos);
+}
+
+TEST(Tables, RunsWithoutBoundsRenderWithEmptyBoundCellsAndANote) {
+  const auto sets = build_tables(make_runs(Synth{}, 9));
+  const Cell& c = sets[0].tables[0].rows[0].cell;
+  EXPECT_FALSE(c.bound.has_value());
+  const std::string md = render_markdown(sets);
+  EXPECT_NE(md.find("Bound n/a: these runs' metrics carry no ideal-observer bound"),
+            std::string::npos);
+  EXPECT_NE(render_latex(sets).find("--: no bound in these runs' metrics."), std::string::npos);
+  // The CSV leaves the bound cells empty rather than writing a number.
+  const std::string csv = render_tables_csv(sets);
+  const size_t start = csv.find('\n') + 1;
+  const std::string row = csv.substr(start, csv.find('\n', start) - start);
+  EXPECT_NE(row.find(format_double(c.nobel.variance.value()) + ",,,"), std::string::npos) << row;
 }
 
 }  // namespace
