@@ -121,9 +121,8 @@ std::vector<Column> main_columns(const std::vector<WorldRow>& rows) {
 std::vector<std::string> row_text(const WorldRow& r, const std::vector<Column>& cols) {
   char samples[32];
   std::snprintf(samples, sizeof samples, "%.0f", r.samples);
-  std::vector<std::string> v = {r.label, std::to_string(r.window),
-                                r.include_final ? "yes" : "no", std::to_string(r.map_sets),
-                                samples};
+  std::vector<std::string> v = {r.label, std::to_string(r.window), r.include_final ? "yes" : "no",
+                                std::to_string(r.map_sets), samples};
   for (const Column& c : cols) {
     const auto& m = c.history ? r.bound_history : r.bound;
     auto it = m.find(c.key);
@@ -343,9 +342,9 @@ std::string render_world_csv(const std::vector<WorldRow>& rows) {
         if (it == m.end()) continue;
         const auto [cond, phase] = split_key(k);
         out << quote(r.label) << "," << quote(r.point.dump()) << "," << r.window << ","
-            << (r.include_final ? "true" : "false") << "," << r.distractors << ","
-            << r.min_history << "," << cond << "," << phase << ","
-            << (obs ? "history" : "window") << "," << format_double(it->second.mean) << ","
+            << (r.include_final ? "true" : "false") << "," << r.distractors << "," << r.min_history
+            << "," << cond << "," << phase << "," << (obs ? "history" : "window") << ","
+            << format_double(it->second.mean) << ","
             << (it->second.sd ? format_double(*it->second.sd) : "") << "," << it->second.n << ","
             << format_double(r.samples) << "\n";
       }

@@ -445,8 +445,8 @@ void Parser::parse_bound(const toml::table& root, Campaign& c) {
   Campaign::Bound& b = c.bound;
   b.present = true;
   section_lines_["bound"] = t->source().begin.line;
-  static const std::vector<std::string> known = {"window",     "include_final", "distractors",
-                                                 "min_history", "placements",   "map_sets",
+  static const std::vector<std::string> known = {"window",      "include_final", "distractors",
+                                                 "min_history", "placements",    "map_sets",
                                                  "conditions",  "vary"};
   auto list = [&](const toml::node& v, const std::string& key, Kind kind, double lo, double hi,
                   const std::vector<std::string>& choices) {
@@ -485,7 +485,8 @@ void Parser::parse_bound(const toml::table& root, Campaign& c) {
       b.map_sets = scalar(v, key, Kind::kInt, 1, 1000, false, {}).get<int>();
     } else if (name == "conditions") {
       const toml::array* a = v.as_array();
-      if (!a) fail(v, key, std::string("expected an array of condition names, got ") + type_name(v));
+      if (!a)
+        fail(v, key, std::string("expected an array of condition names, got ") + type_name(v));
       for (const toml::node& e : *a) {
         const std::string cond = scalar(e, key, Kind::kString, 0, 0, false, {}).get<std::string>();
         if (!known_condition(cond))
@@ -627,10 +628,10 @@ void Parser::check_combinations(const Campaign& c) {
     const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
     for (int w : c.bound.window)
       if (w > cap)
-        fail(lines_.count("bound.window") ? lines_.at("bound.window") : line_of("step_cap", axis_lines),
+        fail(lines_.count("bound.window") ? lines_.at("bound.window")
+                                          : line_of("step_cap", axis_lines),
              "bound.window",
-             "must be <= planner.step_cap (" + std::to_string(cap) + "), got " +
-                 std::to_string(w));
+             "must be <= planner.step_cap (" + std::to_string(cap) + "), got " + std::to_string(w));
   }
 }
 
@@ -649,9 +650,9 @@ Campaign Parser::parse(const std::string& text) {
   c.view = section_defaults("view");
   c.training = json::object();
 
-  static const std::vector<std::string> top = {
-      "name",    "description", "root_seed", "grid",  "planner",
-      "map",     "view",        "training",  "bound", "analysis"};
+  static const std::vector<std::string> top = {"name",    "description", "root_seed", "grid",
+                                               "planner", "map",         "view",      "training",
+                                               "bound",   "analysis"};
   for (auto&& [k, v] : root) {
     const std::string name(k.str());
     if (std::find(top.begin(), top.end(), name) == top.end())

@@ -58,7 +58,7 @@ struct Campaign {
     std::vector<std::string> distractors = {"any-free"};
     std::vector<int> min_history = {0};
     std::vector<uint64_t> placement_seeds = {1};  // one bound per seed, averaged in tables
-    int map_sets = 1;                    // test map sets per world point (1: the campaign's own)
+    int map_sets = 1;                     // test map sets per world point (1: the campaign's own)
     std::vector<std::string> conditions;  // empty: every condition
     bool one_at_a_time = false;           // vary = "one-at-a-time" (else "all-combinations")
   };

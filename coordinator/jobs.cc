@@ -173,28 +173,27 @@ std::vector<Job> expand_jobs(const Campaign& c) {
       const json min_history = pick("min_history", json(b.min_history), 0);
       std::vector<int> sims = c.test_agents;
       if (!c.trains()) sims = {planner.at("simulations").get<int>()};
-      const int train_sims =
-          c.trains() ? planner.at("simulations").get<int>() : sims.front();
+      const int train_sims = c.trains() ? planner.at("simulations").get<int>() : sims.front();
       json point_json = json::object();
       for (const auto& [n, v] : point) point_json[n] = v;
       for (int set = 0; set < b.map_sets; ++set) {
         std::vector<std::string> ids;
         for (int s : sims)
-          ids.push_back(add_plan(tests, plan_descriptor(planner, map, view, "test",
-                                                        planner.at("test_maps").get<int>(),
-                                                        test_map_set_seed(c.root_seed, set), s)));
-        json d = {{"kind", "bound"},
-                  {"test_datasets", ids},
-                  {"train_simulations", train_sims},
-                  {"window", window},
-                  {"include_final", include_final},
-                  {"distractors", distractors},
-                  {"min_history", min_history},
-                  {"seeds", b.placement_seeds},
-                  {"conditions", b.conditions.empty() ? std::vector<std::string>{"all"}
-                                                      : b.conditions},
-                  {"map_set", set},
-                  {"point", point_json}};
+          ids.push_back(add_plan(
+              tests, plan_descriptor(planner, map, view, "test", planner.at("test_maps").get<int>(),
+                                     test_map_set_seed(c.root_seed, set), s)));
+        json d = {
+            {"kind", "bound"},
+            {"test_datasets", ids},
+            {"train_simulations", train_sims},
+            {"window", window},
+            {"include_final", include_final},
+            {"distractors", distractors},
+            {"min_history", min_history},
+            {"seeds", b.placement_seeds},
+            {"conditions", b.conditions.empty() ? std::vector<std::string>{"all"} : b.conditions},
+            {"map_set", set},
+            {"point", point_json}};
         Job j;
         j.id = job_id(d);
         j.kind = JobKind::kBound;

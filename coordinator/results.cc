@@ -231,8 +231,8 @@ void read_metric(RunRecord& r, const std::string& key, const json& c, const std:
     // No samples: the mean is undefined, whatever the trainer wrote.
     if (n == 0) return;
     if (it->is_null())
-      throw InputError(where(job_id, path + "." + field) + ": null although " +
-                       std::to_string(n) + " samples were evaluated");
+      throw InputError(where(job_id, path + "." + field) + ": null although " + std::to_string(n) +
+                       " samples were evaluated");
     dst[key] = json_share(*it, job_id, path + "." + field);
   };
   take("target_accuracy", r.accuracy, key.find('@') == std::string::npos);

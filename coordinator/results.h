@@ -5,8 +5,8 @@
 
 #include <iosfwd>
 #include <map>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -36,7 +36,7 @@ struct RunRecord {
   // window observer, `bound_history` the whole-history one. Empty for metrics written
   // by builds without bounds.
   std::map<std::string, double> bound, bound_history;
-  std::vector<double> val_curve;        // validation target accuracy per epoch, in order
+  std::vector<double> val_curve;  // validation target accuracy per epoch, in order
   // Other test metrics by name: next_action_accuracy, next_position_accuracy, belief_kl.
   std::map<std::string, double> extras;
 };

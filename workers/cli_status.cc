@@ -157,8 +157,7 @@ void print_jobs(const std::string& path, bool as_json) {
     std::printf("%5zu  %s  deps %zu  %s\n", i + 1, j.id.c_str(), j.deps.size(),
                 coord::job_summary(j.descriptor).c_str());
   }
-  std::printf("%zu jobs: %d planner, %d trainer, %d bound\n", jobs.size(), plans, trains,
-              bounds);
+  std::printf("%zu jobs: %d planner, %d trainer, %d bound\n", jobs.size(), plans, trains, bounds);
 }
 
 }  // namespace

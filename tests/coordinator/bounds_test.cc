@@ -15,28 +15,27 @@ using nlohmann::json;
 // What sps::observer_bound returns for one seed (sps/api.h), with an empty condition
 // and an empty phase whose means are null.
 json observer_json(uint64_t seed, double global) {
-  return json{
-      {"conditions",
-       {{"global",
-         {{"samples", 100},
-          {"skipped", 0},
-          {"bound", global},
-          {"bound_history", 0.75},
-          {"phases",
-           {{"unseen", {{"samples", 80}, {"bound", 0.5}, {"bound_history", 0.625}}},
-            {"final", {{"samples", 0}, {"bound", nullptr}, {"bound_history", nullptr}}}}}}},
-        {"aligned-3-unseen",
-         {{"samples", 0},
-          {"skipped", 12},
-          {"bound", nullptr},
-          {"bound_history", nullptr},
-          {"phases", json::object()}}}}},
-      {"seed", seed},
-      {"window", 5},
-      {"include_final", true},
-      {"min_history", 0},
-      {"distractors", "any-free"},
-      {"train_simulations", 250}};
+  return json{{"conditions",
+               {{"global",
+                 {{"samples", 100},
+                  {"skipped", 0},
+                  {"bound", global},
+                  {"bound_history", 0.75},
+                  {"phases",
+                   {{"unseen", {{"samples", 80}, {"bound", 0.5}, {"bound_history", 0.625}}},
+                    {"final", {{"samples", 0}, {"bound", nullptr}, {"bound_history", nullptr}}}}}}},
+                {"aligned-3-unseen",
+                 {{"samples", 0},
+                  {"skipped", 12},
+                  {"bound", nullptr},
+                  {"bound_history", nullptr},
+                  {"phases", json::object()}}}}},
+              {"seed", seed},
+              {"window", 5},
+              {"include_final", true},
+              {"min_history", 0},
+              {"distractors", "any-free"},
+              {"train_simulations", 250}};
 }
 
 std::string error_of(const json& payload) {
@@ -87,11 +86,10 @@ TEST(Bounds, CheckNamesThePathOfTheFirstBadValue) {
 }
 
 TEST(Bounds, RecordsCarryEveryConditionAndPhaseOfEverySeed) {
-  const json desc = {{"kind", "bound"},       {"point", {{"detection", 0.8}}},
-                     {"map_set", 2},          {"include_final", true},
-                     {"distractors", "any-free"}, {"min_history", 0}};
-  const auto recs =
-      bound_records_from("job-b", desc, bound_payload({observer_json(1, 0.5), observer_json(2, 0.5)}));
+  const json desc = {{"kind", "bound"},       {"point", {{"detection", 0.8}}}, {"map_set", 2},
+                     {"include_final", true}, {"distractors", "any-free"},     {"min_history", 0}};
+  const auto recs = bound_records_from(
+      "job-b", desc, bound_payload({observer_json(1, 0.5), observer_json(2, 0.5)}));
   ASSERT_EQ(recs.size(), 2u);
   EXPECT_EQ(recs[1].seed, 2u);
   EXPECT_EQ(recs[0].map_set, 2);
@@ -140,7 +138,8 @@ TEST(Bounds, WorldRowsAverageSeedsWithinAMapSetThenSpreadOverMapSets) {
   EXPECT_NE(md.find("phase-oracle"), std::string::npos);
   EXPECT_NE(md.find("exact Bayes optimum only when detection = 1"), std::string::npos);
   const std::string csv = render_world_csv(rows);
-  EXPECT_NE(csv.find("defaults,{},5,true,any-free,0,global,,window,65.625,12.5,3,1010\n"), std::string::npos)
+  EXPECT_NE(csv.find("defaults,{},5,true,any-free,0,global,,window,65.625,12.5,3,1010\n"),
+            std::string::npos)
       << csv;
   EXPECT_NE(csv.find("\"{\"\"window\"\":3}\",3,true,any-free,0,global,,history,90,0,3,1010\n"),
             std::string::npos)

@@ -385,9 +385,9 @@ TEST_F(CampaignFile, ACampaignWithoutBoundKeepsItsSpecAndHash) {
   EXPECT_TRUE(c.trains());
   EXPECT_FALSE(c.canonical().contains("bound"));
   // All combinations for a training campaign's bound jobs.
-  const Campaign b = load_campaign(
-      write(std::string(kMinimal) + "rollout = [\"random\", \"toward-sample\"]\n[bound]\n"
-                                    "window = [3, 4]\n"));
+  const Campaign b = load_campaign(write(std::string(kMinimal) +
+                                         "rollout = [\"random\", \"toward-sample\"]\n[bound]\n"
+                                         "window = [3, 4]\n"));
   EXPECT_EQ(world_points(b).size(), 4u);
 }
 

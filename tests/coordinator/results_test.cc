@@ -275,7 +275,9 @@ json phased_metrics() {
       {"sighting",
        {{"target_accuracy", 0.75}, {"samples", 500}, {"bound", 0.875}, {"bound_history", 0.9}}},
       {"final",
-       {{"target_accuracy", nullptr}, {"samples", 0}, {"bound", nullptr},
+       {{"target_accuracy", nullptr},
+        {"samples", 0},
+        {"bound", nullptr},
         {"bound_history", nullptr}}}};
   return m;
 }
@@ -304,19 +306,20 @@ TEST(Results, ANullMeanOverSamplesIsRefusedWithItsPath) {
             "were evaluated");
   json bad = phased_metrics();
   bad["conditions"]["global"]["bound"] = 1.5;
-  EXPECT_NE(error_of([&] { record_from_json("j3", descriptor(), train_run(), bad); })
-                .find("metrics.conditions.global.bound: accuracy 1.5 is not a share"),
+  EXPECT_NE(error_of([&] {
+              record_from_json("j3", descriptor(), train_run(), bad);
+            }).find("metrics.conditions.global.bound: accuracy 1.5 is not a share"),
             std::string::npos);
 }
 
 TEST(Results, PhaseKeysSortRightAfterTheirConditionInPhaseOrder) {
-  std::vector<std::string> names = {"hidden",         "global@final", "global@unseen",
-                                    "viewed-1-seen",  "global",       "hidden-history",
-                                    "global@sighting", "neglected-1-seen@later"};
+  std::vector<std::string> names = {
+      "hidden", "global@final",   "global@unseen",   "viewed-1-seen",
+      "global", "hidden-history", "global@sighting", "neglected-1-seen@later"};
   std::sort(names.begin(), names.end(), condition_less);
   const std::vector<std::string> want = {
-      "global",         "global@unseen",    "global@sighting",        "global@final", "hidden",
-      "hidden-history", "neglected-1-seen@later", "viewed-1-seen"};
+      "global", "global@unseen",  "global@sighting",        "global@final",
+      "hidden", "hidden-history", "neglected-1-seen@later", "viewed-1-seen"};
   EXPECT_EQ(names, want);
   EXPECT_EQ(split_key("aligned-2-seen@sighting"),
             (std::pair<std::string, std::string>{"aligned-2-seen", "sighting"}));

@@ -368,8 +368,8 @@ TEST(Tables, TheBoundOfACellIsTheMeanOverTheRunsBehindIt) {
   const Cell& c = global->rows[1].cell;  // 25 maps
   std::vector<double> b, h;
   for (const auto& r : runs)
-    if (r.maps == 25 && ((r.arch == "bel" && r.lr == *c.bel_lr) ||
-                         (r.arch == "nobel" && r.lr == *c.nobel_lr))) {
+    if (r.maps == 25 &&
+        ((r.arch == "bel" && r.lr == *c.bel_lr) || (r.arch == "nobel" && r.lr == *c.nobel_lr))) {
       b.push_back(100 * r.bound.at("global"));
       h.push_back(100 * r.bound_history.at("global"));
     }

@@ -21,8 +21,9 @@ const std::string kWorldTiny = std::string(TOM_SOURCE_DIR) + "/tests/data/world_
 
 TEST(WorldSweep, ATinyWorldCampaignRunsPlannerAndBoundJobsAndReportsTheWorldTable) {
   const std::string dir = e2e::fresh_dir("world");
-  Process run({"run", kWorldTiny, "--workers", "2", "--out", dir, "--domain", "23", "--lease", "10"},
-              dir + "/run.log");
+  Process run(
+      {"run", kWorldTiny, "--workers", "2", "--out", dir, "--domain", "23", "--lease", "10"},
+      dir + "/run.log");
   ASSERT_EQ(run.wait(240), 0) << run.log();
   auto ledger = coord::Ledger::open_existing(dir + "/ledger.sqlite");
   std::map<coord::JobKind, int> kinds;
