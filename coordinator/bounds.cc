@@ -19,13 +19,16 @@ namespace {
 using nlohmann::json;
 using sim::InputError;
 
+// The means an observer_bound entry may hold: the SPEC bound of the window and of the
+// history observer (always), the phase-agnostic window observer and the ceiling.
+const char* const kMeans[] = {"bound", "bound_history", "bound_agnostic", "ceiling"};
+
 // Drops the undefined means of an entry without samples and marks it empty.
 void mark_empty(json& e, const std::string& path) {
   if (!e.is_object() || !e.contains("samples") || !e["samples"].is_number_integer())
     throw std::invalid_argument("bound_payload: " + path + " lacks an integer 'samples'");
   if (e["samples"].get<long>() > 0) return;
-  e.erase("bound");
-  e.erase("bound_history");
+  for (const char* k : kMeans) e.erase(k);
   e["empty"] = true;
 }
 
@@ -53,13 +56,16 @@ void check_entry(const json& e, const std::string& path, bool condition) {
   if (!e.is_object()) bad(path, "not an object");
   const long n = count(e, "samples", path);
   if (condition) count(e, "skipped", path);
-  for (const char* k : {"bound", "bound_history"}) {
+  for (const char* k : kMeans) {
     auto it = e.find(k);
     if (n == 0) {
       if (it != e.end()) bad(path + "." + k, "a mean over no samples");
       continue;
     }
-    if (it == e.end()) bad(path + "." + k, "missing");
+    if (it == e.end()) {
+      if (k == kMeans[0] || k == kMeans[1]) bad(path + "." + k, "missing");
+      continue;  // bound_agnostic and ceiling: builds before them wrote none
+    }
     if (!it->is_number() || !(it->get<double>() >= 0.0 && it->get<double>() <= 1.0))
       bad(path + "." + k, "expected a share in [0, 1]");
   }
@@ -91,27 +97,36 @@ Spread spread(const std::vector<double>& v) {
 // The columns of the Markdown table: (key, history observer?, header).
 struct Column {
   std::string key;
-  bool history;
+  int observer;  // 0 window, 1 history, 2 agnostic, 3 ceiling
   std::string header;
 };
 
+const std::map<std::string, Spread>& of(const WorldRow& r, int observer) {
+  return observer == 0   ? r.bound
+         : observer == 1 ? r.bound_history
+         : observer == 2 ? r.bound_agnostic
+                         : r.ceiling;
+}
+
 std::vector<Column> main_columns(const std::vector<WorldRow>& rows) {
   static const std::vector<Column> all = {
-      {"global", false, "global"},
-      {"global", true, "global (history)"},
-      {"global@unseen", false, "unseen"},
-      {"global@unseen", true, "unseen (history)"},
-      {"global@sighting", false, "sighting"},
-      {"global@sighting", true, "sighting (history)"},
-      {"hidden", false, "hidden"},
-      {"neglected-3-unseen", false, "neglected-3 unseen"},
-      {"aligned-3-seen", false, "aligned-3 seen"},
-      {"aligned-3-unseen", false, "aligned-3 unseen"},
+      {"global", 0, "global"},
+      {"global", 1, "global (history)"},
+      {"global", 3, "global ceiling"},
+      {"global@unseen", 0, "unseen"},
+      {"global@unseen", 1, "unseen (history)"},
+      {"global@sighting", 0, "sighting"},
+      {"global@sighting", 1, "sighting (history)"},
+      {"global@sighting", 3, "sighting ceiling"},
+      {"hidden", 0, "hidden"},
+      {"neglected-3-unseen", 0, "neglected-3 unseen"},
+      {"aligned-3-seen", 0, "aligned-3 seen"},
+      {"aligned-3-unseen", 0, "aligned-3 unseen"},
   };
   std::vector<Column> out;
   for (const Column& c : all)
     for (const WorldRow& r : rows)
-      if ((c.history ? r.bound_history : r.bound).count(c.key)) {
+      if (of(r, c.observer).count(c.key)) {
         out.push_back(c);
         break;
       }
@@ -124,7 +139,7 @@ std::vector<std::string> row_text(const WorldRow& r, const std::vector<Column>& 
   std::vector<std::string> v = {r.label, std::to_string(r.window), r.include_final ? "yes" : "no",
                                 std::to_string(r.map_sets), samples};
   for (const Column& c : cols) {
-    const auto& m = c.history ? r.bound_history : r.bound;
+    const auto& m = of(r, c.observer);
     auto it = m.find(c.key);
     v.push_back(it == m.end() ? "n/a" : format_spread(it->second));
   }
@@ -139,12 +154,14 @@ std::vector<std::string> header_text(const std::vector<Column>& cols) {
 
 const char* const kNote =
     "Ideal-observer bound (%, SPEC §4): mean ± s.d. over the test map sets (placement seeds "
-    "averaged within a map set first); samples: global samples per map set. The observer "
-    "knows the phase (phase-oracle) and picks uniformly among the objects its input cannot "
-    "rule out: the window observer sees the last `window` steps, the history observer the "
-    "whole trajectory so far. Before and at the sighting it is the exact Bayes optimum only "
-    "when detection = 1 (with detection < 1 it is the accuracy of that exclusion rule); "
-    "after the sighting the target counts as known (100%).";
+    "averaged within a map set first); samples: global samples per map set. Each observer "
+    "picks uniformly among the objects its input cannot rule out. The window observer (the "
+    "last `window` steps) and the history observer (the whole trajectory so far) are told "
+    "the phase (phase-oracle); the ceiling is the history observer not told the phase, the "
+    "upper bound for any network over global (docs/fidelity.md). Before and at the sighting "
+    "the phase-oracle bound is the exact Bayes optimum only when detection = 1 (with "
+    "detection < 1 it is the accuracy of that exclusion rule); after the sighting the target "
+    "counts as known (100%).";
 
 }  // namespace
 
@@ -217,6 +234,9 @@ std::vector<BoundRecord> bound_records_from(const std::string& job_id, const jso
           if (e.at("samples").get<long>() == 0) return;
           r.bound[key] = e.at("bound").get<double>();
           r.bound_history[key] = e.at("bound_history").get<double>();
+          if (e.contains("bound_agnostic"))
+            r.bound_agnostic[key] = e.at("bound_agnostic").get<double>();
+          if (e.contains("ceiling")) r.ceiling[key] = e.at("ceiling").get<double>();
         };
         take(c.key(), c.value());
         if (c.value().contains("phases"))
@@ -254,11 +274,13 @@ std::vector<WorldRow> build_world_table(const std::vector<BoundRecord>& records)
     row.distractors = first.distractors;
     row.min_history = first.min_history;
     // key -> map set -> values over placement seeds
-    std::map<std::string, std::map<int, std::vector<double>>> b, h;
+    std::map<std::string, std::map<int, std::vector<double>>> b, h, ag, ce;
     std::map<int, std::vector<double>> samples;
     for (const BoundRecord* r : g) {
       for (const auto& [k, v] : r->bound) b[k][r->map_set].push_back(100.0 * v);
       for (const auto& [k, v] : r->bound_history) h[k][r->map_set].push_back(100.0 * v);
+      for (const auto& [k, v] : r->bound_agnostic) ag[k][r->map_set].push_back(100.0 * v);
+      for (const auto& [k, v] : r->ceiling) ce[k][r->map_set].push_back(100.0 * v);
       auto s = r->samples.find("global");
       if (s != r->samples.end()) samples[r->map_set].push_back(static_cast<double>(s->second));
     }
@@ -272,6 +294,8 @@ std::vector<WorldRow> build_world_table(const std::vector<BoundRecord>& records)
     };
     for (const auto& [k, by_set] : b) row.bound[k] = collapse(by_set);
     for (const auto& [k, by_set] : h) row.bound_history[k] = collapse(by_set);
+    for (const auto& [k, by_set] : ag) row.bound_agnostic[k] = collapse(by_set);
+    for (const auto& [k, by_set] : ce) row.ceiling[k] = collapse(by_set);
     if (!samples.empty()) row.samples = collapse(samples).mean;
     rows.push_back(std::move(row));
   }
@@ -317,7 +341,7 @@ std::string render_world_markdown(const std::vector<WorldRow>& rows) {
     out << " " << std::string(width[i] - 1, '-') << (i == 0 ? "-" : ":") << " |";
   out << "\n";
   for (size_t i = 1; i < grid.size(); ++i) line(grid[i]);
-  out << "\n" << kNote << " Every condition and phase of both observers: world.csv.\n\n";
+  out << "\n" << kNote << " Every condition and phase of every observer: world.csv.\n\n";
   return out.str();
 }
 
@@ -336,14 +360,18 @@ std::string render_world_csv(const std::vector<WorldRow>& rows) {
     for (const auto& [k, v] : r.bound) keys.insert(k);
     for (const auto& [k, v] : r.bound_history) keys.insert(k);
     for (const std::string& k : keys)
-      for (int obs = 0; obs < 2; ++obs) {
-        const auto& m = obs ? r.bound_history : r.bound;
+      for (int obs = 0; obs < 4; ++obs) {
+        static const char* const names[4] = {"window", "history", "agnostic", "ceiling"};
+        const auto& m = obs == 0   ? r.bound
+                        : obs == 1 ? r.bound_history
+                        : obs == 2 ? r.bound_agnostic
+                                   : r.ceiling;
         auto it = m.find(k);
         if (it == m.end()) continue;
         const auto [cond, phase] = split_key(k);
         out << quote(r.label) << "," << quote(r.point.dump()) << "," << r.window << ","
             << (r.include_final ? "true" : "false") << "," << r.distractors << "," << r.min_history
-            << "," << cond << "," << phase << "," << (obs ? "history" : "window") << ","
+            << "," << cond << "," << phase << "," << names[obs] << ","
             << format_double(it->second.mean) << ","
             << (it->second.sd ? format_double(*it->second.sd) : "") << "," << it->second.n << ","
             << format_double(r.samples) << "\n";
@@ -369,7 +397,7 @@ std::string render_world_html(const std::vector<WorldRow>& rows) {
     out << "</tr>\n";
   }
   out << "</tbody>\n</table>\n<p class=\"note\">" << html_escape(kNote)
-      << " Every condition and phase of both observers: <a href=\"world.csv\">world.csv</a>."
+      << " Every condition and phase of every observer: <a href=\"world.csv\">world.csv</a>."
       << "</p>\n</section>\n";
   return out.str();
 }

@@ -40,6 +40,9 @@ struct BoundRecord {
   // Metric key (a condition, or "<condition>@<phase>") -> share / samples. Keys
   // without samples are absent from bound and bound_history.
   std::map<std::string, double> bound, bound_history;
+  // The phase-agnostic window observer and the ceiling (sps/api.h), when the
+  // build reports them.
+  std::map<std::string, double> bound_agnostic, ceiling;
   std::map<std::string, long> samples;
 };
 
@@ -67,7 +70,7 @@ struct WorldRow {
   int map_sets = 0;
   double samples = 0;  // global samples per map set, mean
   // key -> spread over map sets (placement seeds averaged within a map set first)
-  std::map<std::string, Spread> bound, bound_history;
+  std::map<std::string, Spread> bound, bound_history, bound_agnostic, ceiling;
 };
 
 // Rows in the order their points first appear in `records` (job order: the defaults

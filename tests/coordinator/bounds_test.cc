@@ -21,6 +21,8 @@ json observer_json(uint64_t seed, double global) {
                   {"skipped", 0},
                   {"bound", global},
                   {"bound_history", 0.75},
+                  {"bound_agnostic", 0.4375},
+                  {"ceiling", 0.875},
                   {"phases",
                    {{"unseen", {{"samples", 80}, {"bound", 0.5}, {"bound_history", 0.625}}},
                     {"final", {{"samples", 0}, {"bound", nullptr}, {"bound_history", nullptr}}}}}}},
@@ -29,6 +31,8 @@ json observer_json(uint64_t seed, double global) {
                   {"skipped", 12},
                   {"bound", nullptr},
                   {"bound_history", nullptr},
+                  {"bound_agnostic", nullptr},
+                  {"ceiling", nullptr},
                   {"phases", json::object()}}}}},
               {"seed", seed},
               {"window", 5},
@@ -96,6 +100,9 @@ TEST(Bounds, RecordsCarryEveryConditionAndPhaseOfEverySeed) {
   EXPECT_EQ(recs[0].point, (json{{"detection", 0.8}}));
   EXPECT_EQ(recs[0].bound.at("global@unseen"), 0.5);
   EXPECT_EQ(recs[0].bound_history.at("global"), 0.75);
+  EXPECT_EQ(recs[0].bound_agnostic.at("global"), 0.4375);
+  EXPECT_EQ(recs[0].ceiling.at("global"), 0.875);
+  EXPECT_EQ(recs[0].ceiling.count("global@unseen"), 0u);  // not reported: absent
   EXPECT_EQ(recs[0].samples.at("aligned-3-unseen"), 0);
   EXPECT_EQ(recs[0].bound.count("aligned-3-unseen"), 0u);
   EXPECT_EQ(recs[0].bound.count("global@final"), 0u);
@@ -136,6 +143,7 @@ TEST(Bounds, WorldRowsAverageSeedsWithinAMapSetThenSpreadOverMapSets) {
   EXPECT_NE(md.find("## World sweep: ideal-observer bound"), std::string::npos);
   EXPECT_NE(md.find("| window=3 "), std::string::npos);
   EXPECT_NE(md.find("phase-oracle"), std::string::npos);
+  EXPECT_NE(md.find("the ceiling is the history observer not told the phase"), std::string::npos);
   EXPECT_NE(md.find("exact Bayes optimum only when detection = 1"), std::string::npos);
   const std::string csv = render_world_csv(rows);
   EXPECT_NE(csv.find("defaults,{},5,true,any-free,0,global,,window,65.625,12.5,3,1010\n"),
