@@ -48,7 +48,9 @@ TEST(WorldSweep, ATinyWorldCampaignRunsPlannerAndBoundJobsAndReportsTheWorldTabl
     EXPECT_GT(b, 0.25);  // better than chance among 4 objects
     // With detection 1, seeing more of the history can only help; with detection < 1 an
     // unseen target may have been in view, and the exclusion rule can then be wrong.
-    if (!r.descriptor["point"].contains("detection")) EXPECT_LE(b, h + 1e-12);
+    if (!r.descriptor["point"].contains("detection")) {
+      EXPECT_LE(b, h + 1e-12);
+    }
     windows.insert(r.payload["bounds"][0]["window"].get<int>());
   }
   EXPECT_EQ(windows, (std::set<int>{2, 5}));
