@@ -33,6 +33,9 @@ foreach(dir sim sps idl coordinator workers)
   endif()
 endforeach()
 
+# A third-party reader of the DDS topics (plain C + Cyclone), built in CI.
+add_subdirectory(examples)
+
 if(TOM_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -380,7 +380,7 @@ void Ledger::load_or_store_spec(const json* spec) {
       throw InputError(path_ + ": ledger schema version " + s.text(0) + ", this tomsweep reads " +
                        std::to_string(kLedgerSchema));
   }
-  Stmt q(db_, "SELECT name, spec, hash FROM campaign WHERE id = 1");
+  Stmt q(db_, "SELECT name, spec, hash, created FROM campaign WHERE id = 1");
   if (q.step()) {
     const std::string name = q.text(0);
     json stored = json::parse(q.text(1));
@@ -400,16 +400,18 @@ void Ledger::load_or_store_spec(const json* spec) {
     }
     spec_ = std::move(stored);
     spec_hash_ = q.text(2);
+    started_ = q.dbl(3);
     created_ = false;
   } else {
     if (!spec) throw InputError(path_ + ": ledger holds no campaign");
     spec_ = *spec;
     spec_hash_ = json_hash(*spec);
+    started_ = now();
     Stmt(db_, "INSERT INTO campaign(id, name, spec, hash, created) VALUES (1, ?, ?, ?, ?)")
         .bind(1, spec->value("name", std::string()))
         .bind(2, canonical_dump(*spec))
         .bind(3, spec_hash_)
-        .bind(4, now())
+        .bind(4, started_)
         .run();
     created_ = true;
   }

@@ -158,6 +158,9 @@ class Ledger {
   const std::string& spec_hash() const { return spec_hash_; }
   // True if open() created the file (a fresh campaign), false on resume.
   bool created() const { return created_; }
+  // When the campaign was first started (ledger clock, Unix seconds); stays
+  // the same across resumes.
+  double started() const { return started_; }
 
   // Inserts jobs not yet present (by id), in order, after the existing ones;
   // present ids are left untouched. Every dep must be a job of the ledger or
@@ -251,6 +254,7 @@ class Ledger {
   nlohmann::json spec_;
   std::string spec_hash_;
   bool created_ = false;
+  double started_ = 0;
   mutable std::mutex mu_;
 };
 

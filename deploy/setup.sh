@@ -13,7 +13,7 @@ PACKAGES=(
   cyclonedds-dev cyclonedds-tools
   python3-torch
   iproute2 openssl nftables
-  chromium
+  chromium libcpp-httplib-dev
   clang-format
 )
 

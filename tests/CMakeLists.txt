@@ -26,3 +26,15 @@ foreach(i RANGE 0 ${last} 2)
       DISCOVERY_TIMEOUT 60)
   endif()
 endforeach()
+
+# End-to-end tests of workers/ run these programs.
+if(TARGET workers_tests)
+  # The dashboard test talks HTTP with cpp-httplib's client.
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  target_link_libraries(workers_tests PRIVATE PkgConfig::CPPHTTPLIB)
+  add_dependencies(workers_tests tomsweep)
+  if(TARGET tomsweep_c_reader)
+    add_dependencies(workers_tests tomsweep_c_reader)
+  endif()
+endif()

@@ -16,6 +16,9 @@ void add_run_commands(CLI::App& app);
 // monitor: a live view of a campaign from DDS.
 void add_monitor_commands(CLI::App& app);
 
+// topics, echo: generic DDS tools for any domain (built-in topics, type lookup).
+void add_topic_commands(CLI::App& app);
+
 // The participant configuration named by a --dds-config value: "auto"
 // (CYCLONEDDS_URI if set, else the loopback configuration), "local" (loopback),
 // "" (CYCLONEDDS_URI / Cyclone's default) or a path to a Cyclone XML file.

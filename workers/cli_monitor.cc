@@ -9,12 +9,14 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 
 #include "sim/error.h"
 #include "workers/cli.h"
 #include "workers/dds.h"
+#include "workers/dashboard.h"
 #include "workers/dds_config.h"
 #include "workers/signals.h"
 
@@ -29,6 +31,8 @@ struct MonitorOptions {
   bool once = false;
   double seconds = 3.0;   // --once: how long to listen before printing
   dds::HostOptions host;  // --peers, --interface, --secure (docs/deploy.md)
+  std::string http;       // --http: serve the web dashboard instead of printing
+  std::string report;     // --report: folder served at /report/
 };
 
 std::string bar(double share, int width) {
@@ -42,7 +46,9 @@ std::string bar(double share, int width) {
 struct View {
   std::map<std::string, dds::Campaign> campaigns;
   std::map<std::string, dds::Worker> workers;
-  std::map<std::string, bool> worker_alive;
+  // "alive", "stopped" (the worker disposed its instance on a clean exit) or
+  // "LOST" (its writer went away without: crash, kill, network).
+  std::map<std::string, std::string> worker_state;
   std::map<std::string, dds::Job> jobs;
   std::map<std::string, dds::Progress> progress;
   std::vector<dds::Result> failures;
@@ -71,8 +77,8 @@ std::string render(const View& v, const MonitorOptions& o) {
       roles +=
           std::string(roles.empty() ? "" : ",") + (r == dds::JobKind::kPlanner ? "plan" : "train");
     std::snprintf(line, sizeof line,
-                  "  %-28s %-5s host %-16s slots %u/%u free  roles %-10s jobs %zu\n", id.c_str(),
-                  v.worker_alive.at(id) ? "alive" : "LOST", w.host.c_str(), w.free_slots,
+                  "  %-28s %-7s host %-16s slots %u/%u free  roles %-10s jobs %zu\n", id.c_str(),
+                  v.worker_state.at(id).c_str(), w.host.c_str(), w.free_slots,
                   w.total_slots, roles.c_str(), w.running_job_ids.size());
     s << line;
   }
@@ -91,8 +97,15 @@ std::string render(const View& v, const MonitorOptions& o) {
       char acc[32] = "-", eta[32] = "?", d[256];
       if (!std::isnan(p.accuracy)) std::snprintf(acc, sizeof acc, "%.1f%%", 100.0 * p.accuracy);
       if (p.eta_seconds >= 0) std::snprintf(eta, sizeof eta, "%.0fs", p.eta_seconds);
-      std::snprintf(d, sizeof d, "%s epoch %u/%u val acc %s eta %s", p.message.c_str(), p.epoch,
-                    p.total_epochs, acc, eta);
+      if (p.total_epochs)
+        std::snprintf(d, sizeof d, "%s epoch %u/%u val acc %s eta %s", p.message.c_str(), p.epoch,
+                      p.total_epochs, acc, eta);
+      else if (p.total_steps)
+        std::snprintf(d, sizeof d, "%s %llu/%llu eta %s", p.message.c_str(),
+                      static_cast<unsigned long long>(p.step),
+                      static_cast<unsigned long long>(p.total_steps), eta);
+      else  // e.g. "waiting for dataset ...": nothing to count yet
+        std::snprintf(d, sizeof d, "%s", p.message.c_str());
       detail = d;
     }
     std::snprintf(line, sizeof line, "  %s %s #%u on %-24s %s %s\n", id.c_str(),
@@ -112,6 +125,11 @@ std::string render(const View& v, const MonitorOptions& o) {
 void run_monitor(const MonitorOptions& o) {
   check_domain(o.domain);
   if (o.seconds <= 0) throw sim::InputError("--seconds must be > 0");
+  std::optional<HttpAddress> http;
+  if (!o.http.empty()) {
+    if (o.once) throw sim::InputError("--http and --once cannot be combined");
+    http = parse_http_address(o.http);
+  }
   install_stop_signals(0);
   const auto start = std::chrono::steady_clock::now();
   // --once ends at --seconds whatever DDS is doing (discovery, a security
@@ -141,6 +159,18 @@ void run_monitor(const MonitorOptions& o) {
   ws.attach_data(rj, 3);
   ws.attach_data(rp, 4);
   ws.attach_data(rr, 5);
+  std::unique_ptr<DashboardState> board;
+  std::unique_ptr<DashboardServer> server;
+  if (http) {
+    board = std::make_unique<DashboardState>(o.domain);
+    server = std::make_unique<DashboardServer>(*http, *board, o.report);
+    if (http->host != "127.0.0.1")
+      std::fprintf(stderr, "tomsweep monitor: the dashboard on %s is readable by every host that "
+                   "can reach it\n", http->host.c_str());
+    std::printf("tomsweep monitor: dashboard at http://%s:%d/ (read-only, DDS domain %ld)\n",
+                http->host.c_str(), server->port(), o.domain);
+    std::fflush(stdout);
+  }
   View v;
   const bool tty = isatty(STDOUT_FILENO) != 0;
   auto last_draw = start - std::chrono::seconds(10);
@@ -151,25 +181,41 @@ void run_monitor(const MonitorOptions& o) {
   while (!stop) {
     ws.wait(std::chrono::milliseconds(100));
     for (auto& s : rc.take())
-      if (s.info.valid && wanted(s.data.campaign_id)) v.campaigns[s.data.campaign_id] = s.data;
+      if (s.info.valid && wanted(s.data.campaign_id)) {
+        v.campaigns[s.data.campaign_id] = s.data;
+        if (board) board->on_campaign(s.data);
+      }
     for (auto& s : rw.take()) {
       if (s.info.valid) {
         if (!s.data.campaign_id.empty() && !wanted(s.data.campaign_id)) continue;
         v.workers[s.data.worker_id] = s.data;
-        v.worker_alive[s.data.worker_id] = true;
+        v.worker_state[s.data.worker_id] = "alive";
+        if (board) board->on_worker(s.data, "alive");
       } else if (v.workers.count(s.data.worker_id)) {
-        v.worker_alive[s.data.worker_id] = false;
+        const bool stopped = s.info.instance_state == dds::InstanceState::kDisposed;
+        v.worker_state[s.data.worker_id] = stopped ? "stopped" : "LOST";
+        if (board) board->on_worker_state(s.data.worker_id, stopped ? "stopped" : "lost");
       }
     }
     for (auto& s : rj.take())
-      if (s.info.valid && wanted(s.data.campaign_id)) v.jobs[s.data.job_id] = s.data;
+      if (s.info.valid && wanted(s.data.campaign_id)) {
+        v.jobs[s.data.job_id] = s.data;
+        if (board) board->on_job(s.data);
+      }
     for (auto& s : rp.take())
-      if (s.info.valid && wanted(s.data.campaign_id)) v.progress[s.data.job_id] = s.data;
-    for (auto& s : rr.take())
-      if (s.info.valid && !s.data.ok && wanted(s.data.campaign_id)) {
+      if (s.info.valid && wanted(s.data.campaign_id)) {
+        v.progress[s.data.job_id] = s.data;
+        if (board) board->on_progress(s.data);
+      }
+    for (auto& s : rr.take()) {
+      if (!s.info.valid || !wanted(s.data.campaign_id)) continue;
+      if (board) board->on_result(s.data);
+      if (!s.data.ok) {
         v.failures.push_back(s.data);
         if (v.failures.size() > 10) v.failures.erase(v.failures.begin());
       }
+    }
+    if (board) continue;  // the page draws; nothing to print
     const auto now = std::chrono::steady_clock::now();
     if (o.once) {
       if (now - start >= std::chrono::duration<double>(o.seconds)) break;
@@ -209,6 +255,10 @@ void add_monitor_commands(CLI::App& app) {
   m->add_option("--interface", o->host.interface, "Network interface or address (with --peers)");
   m->add_option("--secure", o->host.secure,
                 "DDS Security folder made by deploy/security/make-pki.sh");
+  m->add_option("--http", o->http,
+                "Serve the live web dashboard on [HOST:]PORT instead of printing (HOST "
+                "127.0.0.1 unless given; PORT 0: any free port)");
+  m->add_option("--report", o->report, "With --http: a report folder to link and serve at /report/");
   m->callback([o] { run_monitor(*o); });
 }
 

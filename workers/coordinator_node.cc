@@ -208,6 +208,7 @@ class CoordinatorNode {
     m.results_rejected = static_cast<uint32_t>(counts->rejected);
     m.state = state;
     m.coordinator = coordinator_name_;
+    m.started_unix_ms = static_cast<int64_t>(std::llround(ledger_->started() * 1000.0));
     w_campaign_.write(m);
   }
 

@@ -9,16 +9,18 @@
 
 #include "sim/error.h"
 #include "workers/cli.h"
+#include "workers/version.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr: stdout carries results (tables, summaries) only.
   spdlog::set_default_logger(spdlog::stderr_color_mt("tomsweep"));
   CLI::App app{"tomsweep: distributed Theory-of-Mind experiment sweeps over DDS"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "tomsweep 0.1.0");
+  app.set_version_flag("--version", tom::workers::kVersion);
   tom::workers::add_sim_commands(app);
   tom::workers::add_run_commands(app);
   tom::workers::add_monitor_commands(app);
+  tom::workers::add_topic_commands(app);
   tom::workers::add_sps_commands(app);
   tom::workers::add_report_commands(app);
   tom::workers::add_status_commands(app);

@@ -23,6 +23,7 @@
 #include "sps/api.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
+#include "workers/version.h"
 
 namespace tom::workers {
 
@@ -126,6 +127,9 @@ class WorkerNode {
       if (r->thread.joinable()) r->thread.join();
     reap();
     resend_outbox();
+    // A worker that ends with its campaign withdraws too, so readers can
+    // tell a worker that stopped (disposed) from one that was lost.
+    if (!withdrawn_) withdraw();
     // Give reliable writers a moment to deliver what they hold (less after
     // a signal: the command has under a second; the outbox keeps the rest).
     w_result_.wait_for_acks(stop_ ? std::chrono::milliseconds(300) : std::chrono::seconds(2));
@@ -151,7 +155,7 @@ class WorkerNode {
     w.campaign_id = o_.campaign;
     w.domain_id = o_.domain;
     for (const auto& [id, r] : running_) w.running_job_ids.push_back(id);
-    w.version = "0.1.0";
+    w.version = kVersion;
     w_worker_.write(w);
   }
 
@@ -229,6 +233,12 @@ class WorkerNode {
     raw->thread = std::thread([this, raw] { execute(*raw); });
     running_[j.job_id] = std::move(r);
     announce();
+  }
+
+  // Batches of `batch` samples needed for `samples` samples.
+  static uint64_t batches(int64_t samples, int batch) {
+    if (samples <= 0 || batch <= 0) return 0;
+    return static_cast<uint64_t>((samples + batch - 1) / batch);
   }
 
   void send_progress(Running& r, const std::function<void(dds::Progress&)>& edit) {
@@ -397,16 +407,31 @@ class WorkerNode {
           ts, {&train}, run_dir + "/model.pt", ckpt,
           [&](const sps::EpochReport& e) {
             const double el = std::chrono::duration<double>(Clock::now() - t0).count();
+            const uint64_t per_epoch = batches(e.train_samples, ts.batch);
             send_progress(r, [&](dds::Progress& p) {
               p.epoch = static_cast<uint32_t>(e.epoch);
               p.total_epochs = static_cast<uint32_t>(e.max_epochs);
+              p.step = per_epoch * static_cast<uint64_t>(e.epoch);
+              p.total_steps = per_epoch * static_cast<uint64_t>(e.max_epochs);
               p.loss = e.loss.total();
               p.accuracy = e.val_target_accuracy;
               p.eta_seconds = e.epoch > 0 ? el / e.epoch * (e.max_epochs - e.epoch) : -1.0;
               p.message = "training";
             });
           },
-          &r.cancel);
+          &r.cancel,
+          [&](const sps::BatchProgress& b) {
+            // Steps are batches (docs/topics.md): those of finished epochs
+            // plus those of this one so far.
+            const uint64_t per_epoch = batches(b.samples_total, ts.batch);
+            send_progress(r, [&](dds::Progress& p) {
+              p.total_epochs = static_cast<uint32_t>(ts.max_epochs);
+              p.step = per_epoch * static_cast<uint64_t>(b.epoch - 1) +
+                       batches(b.samples_done, ts.batch);
+              p.total_steps = per_epoch * static_cast<uint64_t>(ts.max_epochs);
+              p.message = "training";
+            });
+          });
     };
     json run;
     try {

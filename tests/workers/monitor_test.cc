@@ -1,5 +1,7 @@
-// tomsweep monitor shows a running campaign from DDS alone (domain 215).
+// tomsweep monitor shows a running campaign from DDS alone (domains 215, 52).
 #include <gtest/gtest.h>
+
+#include <thread>
 
 #include "tests/workers/e2e_util.h"
 
@@ -31,6 +33,25 @@ TEST(Monitor, ShowsTheCampaignItsWorkersAndTheirJobs) {
   EXPECT_NE(out.find("slots"), std::string::npos) << out;
   EXPECT_NE(out.find("roles plan,train"), std::string::npos) << out;
   EXPECT_EQ(coord.wait(240), 0) << coord.log();
+}
+
+TEST(Monitor, ShowsAWorkerThatStoppedAsStoppedAndOneThatWasKilledAsLost) {
+  const std::string dir = e2e::fresh_dir("monitor_stopped");
+  Process a({"worker", "--domain", "52", "--dds-config", "local", "--id", "clean",
+             "--cache", dir + "/a"},
+            dir + "/a.log");
+  Process b({"worker", "--domain", "52", "--dds-config", "local", "--id", "killed",
+             "--cache", dir + "/b"},
+            dir + "/b.log");
+  Process mon({"monitor", "--domain", "52", "--once", "--seconds", "14"}, dir + "/monitor.log");
+  std::this_thread::sleep_for(std::chrono::seconds(4));
+  a.terminate();
+  b.kill9();
+  ASSERT_EQ(mon.wait(60), 0) << mon.log();
+  const std::string out = mon.log();
+  EXPECT_NE(out.find("clean                        stopped"), std::string::npos) << out;
+  EXPECT_NE(out.find("killed                       LOST"), std::string::npos) << out;
+  EXPECT_EQ(a.wait(10), 0) << a.log();
 }
 
 TEST(Monitor, BadOptionsExitWithCodeTwo) {

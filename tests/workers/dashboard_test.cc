@@ -1,0 +1,211 @@
+// tomsweep monitor --http: the live web dashboard, during a real tiny
+// campaign, in headless Chromium (DDS domains 50..51).
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <filesystem>
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <thread>
+
+#include "tests/workers/e2e_util.h"
+
+namespace tom {
+namespace {
+
+namespace fs = std::filesystem;
+using e2e::eventually;
+using e2e::Process;
+using json = nlohmann::json;
+
+// The port the monitor printed ("dashboard at http://127.0.0.1:PORT/"), 0 if none yet.
+int dashboard_port(const Process& p) {
+  std::smatch m;
+  const std::string log = p.log();
+  if (std::regex_search(log, m, std::regex("dashboard at http://127\\.0\\.0\\.1:([0-9]+)/")))
+    return std::stoi(m[1]);
+  return 0;
+}
+
+json get_state(int port) {
+  httplib::Client c("127.0.0.1", port);
+  c.set_read_timeout(5, 0);
+  auto r = c.Get("/api/state");
+  if (!r || r->status != 200) return json();
+  return json::parse(r->body);
+}
+
+json status_db(const std::string& db) {
+  std::string out;
+  if (e2e::sh(e2e::kTomsweep + " status --db " + db + " --json 2>/dev/null", &out) != 0)
+    return json();
+  return json::parse(out);
+}
+
+// Runs headless Chromium with a fresh profile; stdout to `out`, stderr to out + ".stderr".
+int chromium(const std::string& args, const std::string& out) {
+  const std::string profile = out + ".profile";
+  fs::remove_all(profile);
+  return e2e::sh("timeout 300 /usr/bin/chromium --headless --no-sandbox --disable-gpu "
+                 "--disable-background-networking --disable-component-update --disable-sync "
+                 "--no-first-run --enable-logging=stderr --v=0 --user-data-dir=" +
+                 profile + " " + args + " > " + out + " 2> " + out + ".stderr");
+}
+
+// The number in <span class="count-NAME">N</span> of the dumped DOM, -1 if none.
+int dom_count(const std::string& dom, const std::string& name) {
+  std::smatch m;
+  if (std::regex_search(dom, m, std::regex("class=\"count-" + name + "\">([0-9]+)<")))
+    return std::stoi(m[1]);
+  return -1;
+}
+
+void expect_no_page_errors(const std::string& dom, const std::string& stderr_text) {
+  EXPECT_NE(dom.find("<div id=\"js-errors\"></div>"), std::string::npos) << "script errors";
+  EXPECT_EQ(stderr_text.find("Uncaught"), std::string::npos) << stderr_text;
+  EXPECT_EQ(stderr_text.find(":ERROR:CONSOLE"), std::string::npos) << stderr_text;
+}
+
+TEST(Dashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
+  if (!fs::exists("/usr/bin/chromium"))
+    GTEST_SKIP() << "/usr/bin/chromium is not installed (deploy/setup.sh installs it)";
+  const std::string dir = e2e::fresh_dir("dashboard");
+  const std::string db = dir + "/ledger.sqlite";
+  Process mon({"monitor", "--http", "127.0.0.1:0", "--domain", "50", "--dds-config", "local"},
+              dir + "/monitor.log");
+  ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
+  const int port = dashboard_port(mon);
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
+  Process coord(
+      {"coordinator", e2e::kTiny, "--db", db, "--domain", "50", "--dds-config", "local"},
+      dir + "/coord.log");
+  Process a({"worker", "--domain", "50", "--dds-config", "local", "--slots", "1", "--cache",
+             dir + "/a"},
+            dir + "/a.log");
+  Process b({"worker", "--domain", "50", "--dds-config", "local", "--slots", "1", "--cache",
+             dir + "/b"},
+            dir + "/b.log");
+
+  // Read-only.
+  {
+    httplib::Client c("127.0.0.1", port);
+    auto r = c.Post("/api/state", "x", "text/plain");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 405);
+  }
+
+  // Mid-campaign: one page session while jobs run; a job that finishes
+  // meanwhile shows in the DOM without a reload.
+  ASSERT_TRUE(eventually(120, [&] {
+    const json s = get_state(port);
+    return !s.is_null() && !s["campaigns"].empty() && s["campaigns"][0]["jobs_done"] > 0;
+  })) << mon.log();
+  bool saw_live_change = false;
+  for (int session = 0; session < 4 && !saw_live_change; ++session) {
+    const json before = status_db(db);
+    const std::string dom_file = dir + "/dom" + std::to_string(session) + ".html";
+    ASSERT_EQ(chromium("--virtual-time-budget=20000 --dump-dom " + url, dom_file), 0)
+        << e2e::slurp(dom_file + ".stderr");
+    const json after = status_db(db);
+    const std::string dom = e2e::slurp(dom_file);
+    expect_no_page_errors(dom, e2e::slurp(dom_file + ".stderr"));
+    ASSERT_FALSE(before.is_null());
+    const int done = dom_count(dom, "done");
+    EXPECT_EQ(dom_count(dom, "total"), before["jobs"].get<int>()) << dom;
+    // The page's counts are the ledger's of the moment it was dumped.
+    EXPECT_GE(done, before["states"]["done"].get<int>() - 1) << dom;
+    EXPECT_LE(done, after["states"]["done"].get<int>()) << dom;
+    saw_live_change = dom.find("class=\"change change-done\"") != std::string::npos;
+    if (after["states"]["done"] == after["jobs"]) break;
+  }
+  EXPECT_TRUE(saw_live_change) << "no job finished while a page was open";
+
+  // Learning curves in a screenshot, once a trainer has two epochs.
+  ASSERT_TRUE(eventually(200, [&] {
+    const json s = get_state(port);
+    if (s.is_null()) return false;
+    for (const auto& c : s["curves"])
+      if (c["points"].size() >= 2) return true;
+    return false;
+  })) << mon.log();
+  const std::string shot = dir + "/dashboard.png";
+  ASSERT_EQ(chromium("--window-size=1200,2400 --virtual-time-budget=3000 --screenshot=" + shot +
+                         " " + url,
+                     dir + "/shot.log"),
+            0)
+      << e2e::slurp(dir + "/shot.log.stderr");
+  EXPECT_GT(fs::file_size(shot), 20000u);
+  ASSERT_EQ(chromium("--virtual-time-budget=3000 --dump-dom " + url, dir + "/curves.html"), 0);
+  const std::string curves = e2e::slurp(dir + "/curves.html");
+  EXPECT_TRUE(std::regex_search(curves, std::regex("<polyline points=\"[0-9.]+,[0-9.]+ [0-9.]+,")))
+      << "a curve with two points or more";
+
+  // At the end: the same counts as the ledger, the tables, no failure.
+  ASSERT_EQ(coord.wait(240), 0) << coord.log();
+  ASSERT_TRUE(eventually(10, [&] {
+    const json s = get_state(port);
+    return !s.is_null() && s["campaigns"][0]["state"] == "CAMPAIGN_DONE";
+  }));
+  const json final_state = get_state(port);
+  const json ledger = status_db(db);
+  EXPECT_EQ(final_state["campaigns"][0]["jobs_done"], ledger["states"]["done"]);
+  EXPECT_EQ(final_state["campaigns"][0]["jobs_total"], ledger["jobs"]);
+  EXPECT_NE(final_state["tables_html"].get<std::string>().find("<table"), std::string::npos)
+      << final_state["tables_note"];
+  ASSERT_EQ(chromium("--virtual-time-budget=3000 --dump-dom " + url, dir + "/final.html"), 0);
+  const std::string dom = e2e::slurp(dir + "/final.html");
+  expect_no_page_errors(dom, e2e::slurp(dir + "/final.html.stderr"));
+  EXPECT_EQ(dom_count(dom, "done"), ledger["states"]["done"].get<int>());
+  EXPECT_NE(dom.find("Table 1"), std::string::npos);
+  EXPECT_NE(dom.find("<li class=\"muted\">none</li>"), std::string::npos) << "no failure";
+
+  mon.terminate();
+  EXPECT_EQ(mon.wait(2.0), 0) << mon.log();
+}
+
+TEST(Dashboard, APortInUseOrAMalformedAddressExitsWithCodeTwo) {
+  const std::string dir = e2e::fresh_dir("dashboard_bad");
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa), 0);
+  ASSERT_EQ(::listen(fd, 1), 0);
+  socklen_t len = sizeof sa;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&sa), &len);
+  const std::string busy = "127.0.0.1:" + std::to_string(ntohs(sa.sin_port));
+  Process in_use({"monitor", "--http", busy, "--domain", "51", "--dds-config", "local"},
+                 dir + "/busy.log");
+  EXPECT_EQ(in_use.wait(30), 2) << in_use.log();
+  EXPECT_NE(in_use.log().find("is already in use"), std::string::npos) << in_use.log();
+  ::close(fd);
+  for (const char* bad : {"127.0.0.1:99999", "nohost:8080", "127.0.0.1:", "1.2.3:80", "8o8o"}) {
+    Process p({"monitor", "--http", bad, "--domain", "51"}, dir + "/bad.log");
+    EXPECT_EQ(p.wait(30), 2) << bad << ": " << p.log();
+  }
+}
+
+TEST(Dashboard, EndsWithinASecondOfSigtermWhileAPageIsWaiting) {
+  const std::string dir = e2e::fresh_dir("dashboard_signal");
+  Process mon({"monitor", "--http", "127.0.0.1:0", "--domain", "51", "--dds-config", "local"},
+              dir + "/monitor.log");
+  ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
+  const int port = dashboard_port(mon);
+  const json s = get_state(port);
+  ASSERT_FALSE(s.is_null());
+  // A long poll that would wait 2 s for a change that never comes.
+  std::thread poll([&] {
+    httplib::Client c("127.0.0.1", port);
+    c.Get(("/api/state?since=" + std::to_string(s["version"].get<uint64_t>())).c_str());
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  mon.terminate();
+  EXPECT_EQ(mon.wait(1.0), 0) << mon.log();
+  poll.join();
+}
+
+}  // namespace
+}  // namespace tom

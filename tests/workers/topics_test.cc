@@ -1,0 +1,191 @@
+// tomsweep topics / tomsweep echo: generic DDS tools, run as real processes
+// against a campaign, against ddsperf and against an empty domain (DDS
+// domains 47..49).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "tests/workers/e2e_util.h"
+
+namespace tom {
+namespace {
+
+using e2e::eventually;
+using e2e::Process;
+using json = nlohmann::json;
+
+// Runs tomsweep with `args`; stdout to *out, stderr to *err; returns the exit code.
+int tomsweep(const std::string& args, std::string* out, std::string* err,
+             const std::string& env = {}) {
+  static int n = 0;
+  const std::string base = std::string(testing::TempDir()) + "/tomsweep_topics_" +
+                           std::to_string(getpid()) + "_" + std::to_string(n++);
+  const int rc = e2e::sh(env + " " + e2e::kTomsweep + " " + args + " > " + base + ".out 2> " +
+                         base + ".err");
+  *out = e2e::slurp(base + ".out");
+  *err = e2e::slurp(base + ".err");
+  return rc;
+}
+
+std::vector<json> json_lines(const std::string& text) {
+  std::vector<json> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) out.push_back(json::parse(line));
+  return out;
+}
+
+const json* find_topic(const json& view, const std::string& name) {
+  for (const auto& t : view["topics"])
+    if (t["name"] == name) return &t;
+  return nullptr;
+}
+
+TEST(Topics, ListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSamples) {
+  const std::string dir = e2e::fresh_dir("topics");
+  Process coord({"coordinator", e2e::kTiny, "--db", dir + "/ledger.sqlite", "--domain", "47",
+                 "--dds-config", "local"},
+                dir + "/coord.log");
+  Process a({"worker", "--domain", "47", "--dds-config", "local", "--slots", "1", "--cache",
+             dir + "/a"},
+            dir + "/a.log");
+  Process b({"worker", "--domain", "47", "--dds-config", "local", "--slots", "1", "--cache",
+             dir + "/b"},
+            dir + "/b.log");
+  ASSERT_TRUE(eventually(60, [&] { return coord.log().find("joined") != std::string::npos; }))
+      << coord.log();
+  std::string out, err;
+  const std::string dom = " --domain 47 --dds-config local";
+
+  // topics: every process, every topic, the QoS of every endpoint.
+  ASSERT_EQ(tomsweep("topics --json --seconds 3" + dom, &out, &err), 0) << err;
+  const json view = json::parse(out);
+  std::set<std::string> pids;
+  for (const auto& p : view["participants"]) pids.insert(p["pid"].get<std::string>());
+  for (pid_t pid : {coord.pid(), a.pid(), b.pid()})
+    EXPECT_TRUE(pids.count(std::to_string(pid))) << "pid " << pid << " in " << out;
+  for (const char* t : {"tomsweep/Campaign", "tomsweep/Job", "tomsweep/Worker",
+                        "tomsweep/Progress", "tomsweep/Result", "tomsweep/Dataset"})
+    EXPECT_NE(find_topic(view, t), nullptr) << t << " in " << out;
+  const json* job = find_topic(view, "tomsweep/Job");
+  ASSERT_NE(job, nullptr);
+  ASSERT_FALSE((*job)["writers"].empty());
+  EXPECT_EQ((*job)["writers"][0]["qos"]["reliability"], "reliable");
+  EXPECT_EQ((*job)["writers"][0]["qos"]["durability"], "transient-local");
+  EXPECT_EQ((*job)["writers"][0]["qos"]["history"], "keep-last 1");
+  EXPECT_EQ((*job)["writers"][0]["pid"], std::to_string(coord.pid()));
+  const json* progress = find_topic(view, "tomsweep/Progress");
+  ASSERT_NE(progress, nullptr);
+  ASSERT_EQ((*progress)["writers"].size(), 2u) << "one per worker";
+  EXPECT_EQ((*progress)["writers"][0]["qos"]["reliability"], "best-effort");
+  const json* worker = find_topic(view, "tomsweep/Worker");
+  ASSERT_NE(worker, nullptr);
+  ASSERT_FALSE((*worker)["writers"].empty());
+  EXPECT_EQ((*worker)["writers"][0]["qos"]["liveliness"], "automatic 5s");
+  ASSERT_EQ(tomsweep("topics --seconds 2" + dom, &out, &err), 0) << err;
+  EXPECT_NE(out.find("tomsweep/Result  type tomsweep::Result"), std::string::npos) << out;
+
+  // echo of the best-effort Progress: 20 JSON lines.
+  ASSERT_EQ(tomsweep("echo tomsweep/Progress --json --count 20 --timeout 120" + dom, &out, &err), 0)
+      << err;
+  const auto lines = json_lines(out);
+  ASSERT_EQ(lines.size(), 20u) << out;
+  for (const auto& p : lines) {
+    EXPECT_EQ(p["job_id"].get<std::string>().size(), 16u) << p;
+    EXPECT_TRUE(p.contains("epoch") && p.contains("message")) << p;
+  }
+  EXPECT_NE(err.find("reading best-effort"), std::string::npos) << err;
+
+  // echo started late on the transient-local Job still prints every job.
+  ASSERT_EQ(tomsweep("echo tomsweep/Campaign --json --count 1 --timeout 30" + dom, &out, &err), 0)
+      << err;
+  const size_t total = json::parse(out)["jobs_total"].get<size_t>();
+  ASSERT_GT(total, 0u);
+  ASSERT_EQ(tomsweep("echo tomsweep/Job --json --count " + std::to_string(total) +
+                         " --timeout 30" + dom,
+                     &out, &err),
+            0)
+      << err;
+  std::set<std::string> ids;
+  for (const auto& j : json_lines(out)) ids.insert(j["job_id"].get<std::string>());
+  EXPECT_EQ(ids.size(), total) << out;
+
+  // An unknown topic: the topics that are there are named, --timeout ends it.
+  EXPECT_EQ(tomsweep("echo tomsweep/Nope --timeout 5" + dom, &out, &err), 1);
+  EXPECT_NE(err.find("no writer yet of 'tomsweep/Nope'"), std::string::npos) << err;
+  EXPECT_NE(err.find("topics with writers on domain 47:"), std::string::npos) << err;
+  EXPECT_NE(err.find("tomsweep/Job"), std::string::npos) << err;
+  EXPECT_EQ(coord.wait(240), 0) << coord.log();
+}
+
+TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
+  if (!std::filesystem::exists("/usr/bin/ddsperf"))
+    GTEST_SKIP() << "ddsperf (Debian cyclonedds-tools) is not installed";
+  const std::string env =
+      "CYCLONEDDS_URI=file://" + std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-local.xml";
+  std::thread perf([&] { e2e::sh(env + " timeout 30 /usr/bin/ddsperf -i 48 -D 25 pub 20Hz"); });
+  std::string out, err;
+  EXPECT_EQ(tomsweep("topics --json --seconds 3 --domain 48", &out, &err, env), 0) << err;
+  const json view = json::parse(out);
+  bool ddsperf = false;
+  for (const auto& p : view["participants"])
+    ddsperf |= p["user_data"].get<std::string>().rfind("DDSPerf:", 0) == 0;
+  EXPECT_TRUE(ddsperf) << out;
+  std::string topic;
+  for (const auto& t : view["topics"])
+    if (!t["writers"].empty() && t["name"].get<std::string>().rfind("DDSPerf", 0) == 0)
+      topic = t["name"];
+  ASSERT_FALSE(topic.empty()) << out;
+  EXPECT_EQ(tomsweep("echo " + topic + " --json --count 3 --timeout 20 --domain 48", &out, &err, env),
+            0)
+      << err;
+  EXPECT_EQ(json_lines(out).size(), 3u) << out;
+  perf.join();
+}
+
+TEST(Echo, OnAnEmptyDomainSaysNoWriterYetAndTimeoutEndsItWithExitOne) {
+  std::string out, err;
+  EXPECT_EQ(tomsweep("echo tomsweep/Progress --timeout 3 --domain 49 --dds-config local", &out,
+                     &err),
+            1);
+  EXPECT_NE(err.find("no writer yet of 'tomsweep/Progress' on DDS domain 49; waiting"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("no writer of 'tomsweep/Progress' on DDS domain 49 within --timeout 3s"),
+            std::string::npos)
+      << err;
+  EXPECT_TRUE(out.empty()) << out;
+}
+
+TEST(Echo, EndsWithinASecondOfSigintOrSigterm) {
+  const std::string dir = e2e::fresh_dir("echo_signal");
+  for (int sig : {SIGINT, SIGTERM}) {
+    Process echo({"echo", "tomsweep/Job", "--domain", "49", "--dds-config", "local"},
+                 dir + "/echo.log");
+    Process topics({"topics", "--watch", "--domain", "49", "--dds-config", "local"},
+                   dir + "/topics.log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+    ::kill(echo.pid(), sig);
+    ::kill(topics.pid(), sig);
+    EXPECT_EQ(echo.wait(1.0), 0) << echo.log();
+    EXPECT_EQ(topics.wait(1.0), 0) << topics.log();
+  }
+}
+
+TEST(TopicsAndEcho, BadInputExitsWithCodeTwo) {
+  std::string out, err;
+  EXPECT_EQ(tomsweep("topics --domain 999", &out, &err), 2);
+  EXPECT_NE(err.find("--domain must be in 0..231"), std::string::npos) << err;
+  EXPECT_EQ(tomsweep("topics --seconds 0", &out, &err), 2);
+  EXPECT_EQ(tomsweep("echo ''", &out, &err), 2);
+  EXPECT_EQ(tomsweep("echo tomsweep/Job --count -1", &out, &err), 2);
+  EXPECT_EQ(tomsweep("echo tomsweep/Job --dds-config /no/such.xml", &out, &err), 2);
+  EXPECT_EQ(tomsweep("echo", &out, &err), 2);
+  EXPECT_EQ(tomsweep("echo tomsweep/Job --interface lo", &out, &err), 2);
+}
+
+}  // namespace
+}  // namespace tom
