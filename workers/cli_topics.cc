@@ -34,7 +34,7 @@ std::atomic<bool> g_topics_stop{false};
 void on_topics_signal(int) {
   g_topics_stop = true;
 }
-// SIGINT and SIGTERM end the command's loop (each wait is at most 200 ms).
+// SIGINT and SIGTERM end the command's loop (each wait is at most 100 ms).
 void catch_stop_signals() {
   struct sigaction sa {};
   sa.sa_handler = on_topics_signal;
@@ -158,10 +158,11 @@ std::string topics_text(const Json& j) {
       for (const auto& e : t[side]) {
         const auto& q = e["qos"];
         std::string parts;
-        for (const auto& p : q["partitions"]) parts += (parts.empty() ? "" : ",") + p.get<std::string>();
-        s << "    " << (side[0] == 'w' ? "writer" : "reader") << " "
-          << e["host"].get<std::string>() << " " << e["process"].get<std::string>() << "["
-          << e["pid"].get<std::string>() << "]: " << q["reliability"].get<std::string>() << ", "
+        for (const auto& p : q["partitions"])
+          parts += (parts.empty() ? "" : ",") + p.get<std::string>();
+        s << "    " << (side[0] == 'w' ? "writer" : "reader") << " " << e["host"].get<std::string>()
+          << " " << e["process"].get<std::string>() << "[" << e["pid"].get<std::string>()
+          << "]: " << q["reliability"].get<std::string>() << ", "
           << q["durability"].get<std::string>() << ", " << q["history"].get<std::string>()
           << ", liveliness " << q["liveliness"].get<std::string>() << ", partition \"" << parts
           << "\"" << (q["ownership"] == "exclusive" ? ", exclusive" : "")
@@ -183,7 +184,7 @@ void run_topics(const TopicsOptions& o) {
   auto last_print = start - std::chrono::seconds(10);
   const bool tty = isatty(STDOUT_FILENO) != 0;
   while (!g_topics_stop) {
-    disc.wait(std::chrono::milliseconds(200));
+    disc.wait(std::chrono::milliseconds(100));
     dirty |= disc.update();
     const auto now = Clock::now();
     if (now - start < settle) continue;
@@ -214,9 +215,9 @@ struct EchoOptions {
   DomainOptions d;
   std::string topic;
   bool json = false;
-  long count = 0;        // 0: no limit
+  long count = 0;  // 0: no limit
   bool since_start = false;
-  double timeout = 0;    // 0: none
+  double timeout = 0;  // 0: none
   long max_elements = 100;
 };
 
@@ -256,17 +257,16 @@ void run_echo(const EchoOptions& o) {
   dds::Participant p = join(o.d);
   dds::Discovery disc(p);
   const auto start = Clock::now();
-  const auto deadline = o.timeout > 0
-                            ? start + std::chrono::duration_cast<Clock::duration>(
-                                          std::chrono::duration<double>(o.timeout))
-                            : Clock::time_point::max();
+  const auto deadline = o.timeout > 0 ? start + std::chrono::duration_cast<Clock::duration>(
+                                                    std::chrono::duration<double>(o.timeout))
+                                      : Clock::time_point::max();
   auto expired = [&] { return Clock::now() >= deadline; };
 
   // 1. Wait for a writer (discovery of one writer comes with its type).
   bool said_waiting = false, said_hint = false;
   std::vector<dds::EndpointInfo> writers;
   while (!g_topics_stop && !expired()) {
-    disc.wait(std::chrono::milliseconds(200));
+    disc.wait(std::chrono::milliseconds(100));
     disc.update();
     for (const auto& w : disc.writers_of(o.topic))
       if (!w.local) writers.push_back(w);
@@ -281,15 +281,16 @@ void run_echo(const EchoOptions& o) {
     if (!said_hint && waited > std::chrono::seconds(3)) {
       const std::string known = known_topics(disc);
       if (!known.empty())
-        std::fprintf(stderr, "tomsweep echo: topics with writers on domain %ld: %s\n",
-                     o.d.domain, known.c_str());
+        std::fprintf(stderr, "tomsweep echo: topics with writers on domain %ld: %s\n", o.d.domain,
+                     known.c_str());
       said_hint = true;
     }
   }
   if (g_topics_stop) return;
   if (writers.empty()) {
     throw std::runtime_error("echo: no writer of '" + o.topic + "' on DDS domain " +
-                             std::to_string(o.d.domain) + " within --timeout " + seconds(o.timeout));
+                             std::to_string(o.d.domain) + " within --timeout " +
+                             seconds(o.timeout));
   }
   // Writers of one process appear together; give the others a moment so the
   // QoS is matched to all of them.
@@ -321,7 +322,7 @@ void run_echo(const EchoOptions& o) {
   // 3. Print.
   long printed = 0;
   while (!g_topics_stop && !expired() && (o.count == 0 || printed < o.count)) {
-    reader.wait_for_data(std::chrono::milliseconds(200));
+    reader.wait_for_data(std::chrono::milliseconds(100));
     for (const auto& line : reader.take_json()) {
       std::fputs((o.json ? line : text_line(line)).c_str(), stdout);
       std::fputc('\n', stdout);
@@ -331,9 +332,9 @@ void run_echo(const EchoOptions& o) {
   }
   std::fflush(stdout);
   if (o.count && printed < o.count && expired()) {
-    throw std::runtime_error("echo: " + std::to_string(printed) + " of " +
-                             std::to_string(o.count) + " samples of '" + o.topic +
-                             "' within --timeout " + seconds(o.timeout));
+    throw std::runtime_error("echo: " + std::to_string(printed) + " of " + std::to_string(o.count) +
+                             " samples of '" + o.topic + "' within --timeout " +
+                             seconds(o.timeout));
   }
 }
 

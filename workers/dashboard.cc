@@ -14,13 +14,14 @@
 #include <map>
 #include <vector>
 
-#include <httplib.h>
 #include <nlohmann/json.hpp>
 
 #include "coordinator/jobs.h"
 #include "coordinator/results.h"
 #include "coordinator/tables.h"
 #include "sim/error.h"
+// Last: its macros (via the OpenSSL and zlib headers) break Eigen's templates.
+#include <httplib.h>
 
 namespace tom::workers {
 
@@ -71,9 +72,8 @@ struct DashboardState::Data {
   void add_record(const dds::Result& r, const JobView& jv) {
     try {
       const Json payload = Json::parse(r.payload_json);
-      coord::RunRecord rec =
-          coord::record_from_json(r.job_id, Json::parse(jv.job.descriptor_json),
-                                  payload.at("train"), payload.at("metrics"));
+      coord::RunRecord rec = coord::record_from_json(r.job_id, Json::parse(jv.job.descriptor_json),
+                                                     payload.at("train"), payload.at("metrics"));
       Curve& c = curves[r.job_id];
       c.label = jv.point;
       c.points.clear();
@@ -92,8 +92,8 @@ struct DashboardState::Data {
       tables_note = std::to_string(all.size()) + " trainer result(s)";
     } catch (const std::exception& e) {
       tables_html.clear();
-      tables_note = std::to_string(all.size()) + " trainer result(s); no table yet (" +
-                    e.what() + ")";
+      tables_note =
+          std::to_string(all.size()) + " trainer result(s); no table yet (" + e.what() + ")";
     }
   }
 };
@@ -202,8 +202,7 @@ void DashboardState::wake_all() {
 
 std::string DashboardState::json(uint64_t since, std::chrono::milliseconds max_wait) const {
   std::unique_lock<std::mutex> lock(mu_);
-  if (since > 0)
-    changed_.wait_for(lock, max_wait, [&] { return closing_ || version_ > since; });
+  if (since > 0) changed_.wait_for(lock, max_wait, [&] { return closing_ || version_ > since; });
   const Data& d = *d_;
   const int64_t now = now_unix_ms();
   Json j;
@@ -354,9 +353,11 @@ DashboardServer::DashboardServer(const HttpAddress& address, DashboardState& sta
     }
   }
   httplib::Server& s = impl_->server;
-  // Short timeouts: idle keep-alive connections must not delay a stop.
+  // No keep-alive and a short read timeout: an idle connection must not
+  // hold a server thread (and so delay a stop) for long.
+  s.set_keep_alive_max_count(1);
   s.set_keep_alive_timeout(1);
-  s.set_read_timeout(1, 0);
+  s.set_read_timeout(0, 500000);
   s.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(dashboard_page(), "text/html; charset=utf-8");
   });

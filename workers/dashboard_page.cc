@@ -110,7 +110,7 @@ function drawCampaigns(s) {
     d.className = "campaign";
     d.dataset.id = c.campaign_id;
     var h = el("h2", "campaign " + c.name + " (" + c.campaign_id + ") ");
-    h.appendChild(el("span", c.state.toLowerCase().replace("campaign_", ""), "state-" + c.state));
+    h.appendChild(el("span", c.state, "state-" + c.state));
     d.appendChild(h);
     var share = c.jobs_total ? c.jobs_done / c.jobs_total : 0;
     var bar = el("span", null, "bar");
@@ -129,7 +129,7 @@ function drawCampaigns(s) {
         if (i) p.appendChild(document.createTextNode(" " + kv[0]));
       });
     d.appendChild(p);
-    var eta = c.state === "CAMPAIGN_RUNNING" ? "ETA " + dur(c.eta_seconds) : "finished";
+    var eta = c.state === "running" ? "ETA " + dur(c.eta_seconds) : "finished";
     var started = c.started_unix_ms ? new Date(c.started_unix_ms).toISOString().replace("T", " ").slice(0, 19) + "Z" : "?";
     d.appendChild(el("p", eta + " - started " + started + " - coordinator " + c.coordinator +
                      (c.results_duplicate ? " - " + c.results_duplicate + " duplicate result(s)" : "") +

@@ -78,12 +78,18 @@ EndpointQos endpoint_qos(const dds_qos_t* q) {
   dds_durability_kind_t dk;
   if (dds_qget_durability(q, &dk)) {
     switch (dk) {
-      case DDS_DURABILITY_VOLATILE: e.durability = EndpointQos::Durability::kVolatile; break;
+      case DDS_DURABILITY_VOLATILE:
+        e.durability = EndpointQos::Durability::kVolatile;
+        break;
       case DDS_DURABILITY_TRANSIENT_LOCAL:
         e.durability = EndpointQos::Durability::kTransientLocal;
         break;
-      case DDS_DURABILITY_TRANSIENT: e.durability = EndpointQos::Durability::kTransient; break;
-      case DDS_DURABILITY_PERSISTENT: e.durability = EndpointQos::Durability::kPersistent; break;
+      case DDS_DURABILITY_TRANSIENT:
+        e.durability = EndpointQos::Durability::kTransient;
+        break;
+      case DDS_DURABILITY_PERSISTENT:
+        e.durability = EndpointQos::Durability::kPersistent;
+        break;
     }
   }
   dds_history_kind_t hk;
@@ -149,8 +155,10 @@ class ShapeBuilder {
         return collection(id._u.array_sdefn.element_identifier);
       case DDS_XTypes_TI_PLAIN_ARRAY_LARGE:
         return collection(id._u.array_ldefn.element_identifier);
-      case DDS_XTypes_EK_COMPLETE: return named(id);
-      default: return std::make_shared<Shape>();
+      case DDS_XTypes_EK_COMPLETE:
+        return named(id);
+      default:
+        return std::make_shared<Shape>();
     }
   }
 
@@ -169,8 +177,8 @@ class ShapeBuilder {
     auto s = std::make_shared<Shape>();
     cache_[key] = s;  // before recursing: recursive types end here
     dds_typeobj_t* obj = nullptr;
-    const dds_return_t rc = dds_get_typeobj(pp_, reinterpret_cast<const dds_typeid_t*>(&id),
-                                            to_dds(timeout_), &obj);
+    const dds_return_t rc =
+        dds_get_typeobj(pp_, reinterpret_cast<const dds_typeid_t*>(&id), to_dds(timeout_), &obj);
     if (rc != DDS_RETCODE_OK || !obj) return s;  // names unknown: fields print as field<i>
     const DDS_XTypes_TypeObject& to = obj->x;
     if (to._d == DDS_XTypes_EK_COMPLETE) {
@@ -208,8 +216,11 @@ class ShapeBuilder {
           s->kind = Shape::Kind::kCollection;
           s->element = of(c._u.array_type.element.common.type);
           break;
-        case DDS_XTypes_TK_UNION: s->kind = Shape::Kind::kUnion; break;
-        default: break;
+        case DDS_XTypes_TK_UNION:
+          s->kind = Shape::Kind::kUnion;
+          break;
+        default:
+          break;
       }
     }
     dds_free_typeobj(obj);
@@ -251,8 +262,11 @@ class Decoder {
     for (const uint32_t* op = ops;;) {
       const uint32_t insn = *op;
       switch (DDS_OP(insn)) {
-        case DDS_OP_RTS: return;
-        case DDS_OP_DLC: ++op; break;
+        case DDS_OP_RTS:
+          return;
+        case DDS_OP_DLC:
+          ++op;
+          break;
         case DDS_OP_JSR:
           members(op + DDS_OP_JUMP(insn), base, shape, obj, index);
           ++op;
@@ -261,8 +275,8 @@ class Decoder {
           if (DDS_OP_TYPE(insn) == DDS_OP_VAL_EXT && (DDS_OP_FLAGS(insn) & DDS_OP_FLAG_BASE)) {
             // The base type's members come first, in the same object.
             std::size_t base_index = 0;
-            members(op + DDS_OP_JUMP(op[2]), base + op[1], shape ? shape->base.get() : nullptr,
-                    obj, base_index);
+            members(op + DDS_OP_JUMP(op[2]), base + op[1], shape ? shape->base.get() : nullptr, obj,
+                    base_index);
             op += next(op, 3);
             break;
           }
@@ -276,7 +290,8 @@ class Decoder {
         case DDS_OP_PLC:
         case DDS_OP_PLM:
           throw std::runtime_error("mutable (parameter-list) types are not supported");
-        default: throw std::runtime_error("unexpected serializer op in topic descriptor");
+        default:
+          throw std::runtime_error("unexpected serializer op in topic descriptor");
       }
     }
   }
@@ -290,14 +305,21 @@ class Decoder {
   static std::size_t simple_size(enum dds_stream_typecode t, uint32_t insn) {
     switch (t) {
       case DDS_OP_VAL_1BY:
-      case DDS_OP_VAL_BLN: return 1;
-      case DDS_OP_VAL_2BY: return 2;
-      case DDS_OP_VAL_4BY: return 4;
-      case DDS_OP_VAL_8BY: return 8;
-      case DDS_OP_VAL_STR: return sizeof(char*);
+      case DDS_OP_VAL_BLN:
+        return 1;
+      case DDS_OP_VAL_2BY:
+        return 2;
+      case DDS_OP_VAL_4BY:
+        return 4;
+      case DDS_OP_VAL_8BY:
+        return 8;
+      case DDS_OP_VAL_STR:
+        return sizeof(char*);
       case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BMK: return DDS_OP_TYPE_SZ(insn);
-      default: return 0;
+      case DDS_OP_VAL_BMK:
+        return DDS_OP_TYPE_SZ(insn);
+      default:
+        return 0;
     }
   }
 
@@ -343,7 +365,8 @@ class Decoder {
         if (sgn) return v;
         return static_cast<uint64_t>(v);
       }
-      case DDS_OP_VAL_BLN: return *reinterpret_cast<const bool*>(p);
+      case DDS_OP_VAL_BLN:
+        return *reinterpret_cast<const bool*>(p);
       case DDS_OP_VAL_STR: {
         const char* str = *reinterpret_cast<const char* const*>(p);
         if (!str) return (f & DDS_OP_FLAG_OPT) ? Json(nullptr) : Json("");
@@ -353,10 +376,18 @@ class Decoder {
       case DDS_OP_VAL_BMK: {
         uint64_t v = 0;
         switch (DDS_OP_TYPE_SZ(insn)) {
-          case 1: v = *reinterpret_cast<const uint8_t*>(p); break;
-          case 2: v = *reinterpret_cast<const uint16_t*>(p); break;
-          case 4: v = *reinterpret_cast<const uint32_t*>(p); break;
-          default: std::memcpy(&v, p, 8); break;
+          case 1:
+            v = *reinterpret_cast<const uint8_t*>(p);
+            break;
+          case 2:
+            v = *reinterpret_cast<const uint16_t*>(p);
+            break;
+          case 4:
+            v = *reinterpret_cast<const uint32_t*>(p);
+            break;
+          default:
+            std::memcpy(&v, p, 8);
+            break;
         }
         if (t == DDS_OP_VAL_ENU && s && s->kind == Shape::Kind::kEnum) {
           auto it = s->literals.find(static_cast<int32_t>(v));
@@ -364,7 +395,8 @@ class Decoder {
         }
         return v;
       }
-      default: return nullptr;
+      default:
+        return nullptr;
     }
   }
 
@@ -401,9 +433,14 @@ class Decoder {
         *len = 2;
         break;
       case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BST: *len = 3; break;
-      case DDS_OP_VAL_BMK: *len = 4; break;
-      default: break;
+      case DDS_OP_VAL_BST:
+        *len = 3;
+        break;
+      case DDS_OP_VAL_BMK:
+        *len = 4;
+        break;
+      default:
+        break;
     }
     if (external && t != DDS_OP_VAL_EXT && t != DDS_OP_VAL_STR) {
       p = *reinterpret_cast<const char* const*>(p);  // optional: absent is null
@@ -422,8 +459,10 @@ class Decoder {
       case DDS_OP_VAL_BLN:
       case DDS_OP_VAL_STR:
       case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BMK: return simple(t, insn, p, s);
-      case DDS_OP_VAL_BST: return std::string(p, strnlen(p, op[2]));
+      case DDS_OP_VAL_BMK:
+        return simple(t, insn, p, s);
+      case DDS_OP_VAL_BST:
+        return std::string(p, strnlen(p, op[2]));
       case DDS_OP_VAL_SEQ:
       case DDS_OP_VAL_BSQ: {
         *len = collection_len(op);
@@ -490,7 +529,8 @@ class Decoder {
         }
         return object(op + DDS_OP_JUMP(op[2]), p, s);
       }
-      default: throw std::runtime_error("unsupported member type in topic descriptor");
+      default:
+        throw std::runtime_error("unsupported member type in topic descriptor");
     }
   }
 
@@ -503,17 +543,23 @@ class Decoder {
     if (t == DDS_OP_VAL_UNI) return next(op, 4);
     if (t == DDS_OP_VAL_ARR) {
       switch (sub) {
-        case DDS_OP_VAL_ENU: return 4;
+        case DDS_OP_VAL_ENU:
+          return 4;
         case DDS_OP_VAL_BMK:
-        case DDS_OP_VAL_BST: return 5;
-        default: return simple_size(sub, insn) ? 3 : next(op, 4);
+        case DDS_OP_VAL_BST:
+          return 5;
+        default:
+          return simple_size(sub, insn) ? 3 : next(op, 4);
       }
     }
     switch (sub) {
       case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BST: return 3 + x;
-      case DDS_OP_VAL_BMK: return 4 + x;
-      default: return simple_size(sub, insn) ? 2 + x : next(op, 4 + x);
+      case DDS_OP_VAL_BST:
+        return 3 + x;
+      case DDS_OP_VAL_BMK:
+        return 4 + x;
+      default:
+        return simple_size(sub, insn) ? 2 + x : next(op, 4 + x);
     }
   }
 
@@ -527,14 +573,19 @@ bool has_variable_key(const uint32_t* ops, int depth = 0) {
   for (const uint32_t* op = ops;;) {
     const uint32_t insn = *op;
     switch (DDS_OP(insn)) {
-      case DDS_OP_RTS: return false;
-      case DDS_OP_DLC: ++op; continue;
+      case DDS_OP_RTS:
+        return false;
+      case DDS_OP_DLC:
+        ++op;
+        continue;
       case DDS_OP_JSR:
         if (has_variable_key(op + DDS_OP_JUMP(insn), depth + 1)) return true;
         ++op;
         continue;
-      case DDS_OP_ADR: break;
-      default: return true;  // mutable types: be safe
+      case DDS_OP_ADR:
+        break;
+      default:
+        return true;  // mutable types: be safe
     }
     const enum dds_stream_typecode t = DDS_OP_TYPE(insn);
     const bool key = DDS_OP_FLAGS(insn) & DDS_OP_FLAG_KEY;
@@ -544,8 +595,8 @@ bool has_variable_key(const uint32_t* ops, int depth = 0) {
       op += n ? n : 3;
       continue;
     }
-    if (key && (t == DDS_OP_VAL_STR || t == DDS_OP_VAL_BST || t == DDS_OP_VAL_SEQ ||
-                t == DDS_OP_VAL_BSQ))
+    if (key &&
+        (t == DDS_OP_VAL_STR || t == DDS_OP_VAL_BST || t == DDS_OP_VAL_SEQ || t == DDS_OP_VAL_BSQ))
       return true;
     if (key && t == DDS_OP_VAL_ARR) {
       const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
@@ -554,8 +605,12 @@ bool has_variable_key(const uint32_t* ops, int depth = 0) {
     // Skip the op: the same lengths as Decoder uses.
     switch (t) {
       case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BST: op += 3; break;
-      case DDS_OP_VAL_BMK: op += 4; break;
+      case DDS_OP_VAL_BST:
+        op += 3;
+        break;
+      case DDS_OP_VAL_BMK:
+        op += 4;
+        break;
       case DDS_OP_VAL_SEQ:
       case DDS_OP_VAL_BSQ:
       case DDS_OP_VAL_ARR:
@@ -585,7 +640,9 @@ bool has_variable_key(const uint32_t* ops, int depth = 0) {
         }
         break;
       }
-      default: op += 2; break;
+      default:
+        op += 2;
+        break;
     }
   }
 }
@@ -601,10 +658,14 @@ std::string reliability_name(const EndpointQos& q) {
 
 std::string durability_name(const EndpointQos& q) {
   switch (q.durability) {
-    case EndpointQos::Durability::kVolatile: return "volatile";
-    case EndpointQos::Durability::kTransientLocal: return "transient-local";
-    case EndpointQos::Durability::kTransient: return "transient";
-    case EndpointQos::Durability::kPersistent: return "persistent";
+    case EndpointQos::Durability::kVolatile:
+      return "volatile";
+    case EndpointQos::Durability::kTransientLocal:
+      return "transient-local";
+    case EndpointQos::Durability::kTransient:
+      return "transient";
+    case EndpointQos::Durability::kPersistent:
+      return "persistent";
   }
   return "?";
 }
@@ -651,7 +712,8 @@ struct Discovery::Impl {
     void* buf[64] = {nullptr};
     dds_sample_info_t info[64];
     for (;;) {
-      const int32_t n = check(dds_take(rd_participant, buf, info, 64, 64), "dds_take(DCPSParticipant)");
+      const int32_t n =
+          check(dds_take(rd_participant, buf, info, 64, 64), "dds_take(DCPSParticipant)");
       for (int32_t i = 0; i < n; ++i) {
         const auto* s = static_cast<const dds_builtintopic_participant_t*>(buf[i]);
         const std::string guid = hex_guid(s->key);
@@ -707,7 +769,9 @@ struct Discovery::Impl {
         e.type = s->type_name ? s->type_name : "";
         e.qos = endpoint_qos(s->qos);
         const dds_typeinfo_t* ti = nullptr;
-        e.has_type_info = dds_builtintopic_get_endpoint_type_info(const_cast<dds_builtintopic_endpoint_t*>(s), &ti) == DDS_RETCODE_OK && ti;
+        e.has_type_info = dds_builtintopic_get_endpoint_type_info(
+                              const_cast<dds_builtintopic_endpoint_t*>(s), &ti) == DDS_RETCODE_OK &&
+                          ti;
         e.local = std::memcmp(s->participant_key.v, own.v, sizeof own.v) == 0;
         changed |= endpoints.count(guid) == 0;
         endpoints[guid] = std::move(e);
@@ -722,16 +786,19 @@ Discovery::Discovery(const Participant& p) : impl_(std::make_unique<Impl>()) {
   Impl& d = *impl_;
   d.pp = p.handle();
   check(dds_get_guid(d.pp, &d.own), "dds_get_guid");
-  d.rd_participant = check(dds_create_reader(d.pp, DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr),
-                           "dds_create_reader(DCPSParticipant)");
-  d.rd_publication = check(dds_create_reader(d.pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
-                           "dds_create_reader(DCPSPublication)");
+  d.rd_participant =
+      check(dds_create_reader(d.pp, DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr),
+            "dds_create_reader(DCPSParticipant)");
+  d.rd_publication =
+      check(dds_create_reader(d.pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
+            "dds_create_reader(DCPSPublication)");
   d.rd_subscription =
       check(dds_create_reader(d.pp, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr),
             "dds_create_reader(DCPSSubscription)");
   d.waitset = check(dds_create_waitset(d.pp), "dds_create_waitset");
   for (Handle rd : {d.rd_participant, d.rd_publication, d.rd_subscription}) {
-    const Handle rc = check(dds_create_readcondition(rd, DDS_ANY_STATE), "dds_create_readcondition");
+    const Handle rc =
+        check(dds_create_readcondition(rd, DDS_ANY_STATE), "dds_create_readcondition");
     check(dds_waitset_attach(d.waitset, rc, 0), "dds_waitset_attach");
   }
 }
@@ -800,8 +867,9 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
 
   // The type information travels in the writers' discovery data; read it
   // from a private DCPSPublication reader (the loaned sample owns it).
-  const Handle rd = check(dds_create_reader(d.pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
-                          "dds_create_reader(DCPSPublication)" + where);
+  const Handle rd =
+      check(dds_create_reader(d.pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
+            "dds_create_reader(DCPSPublication)" + where);
   std::set<std::string> guids;
   for (const auto& w : writers) guids.insert(w.guid);
   ddsi_typeinfo_t* typeinfo = nullptr;
@@ -814,7 +882,9 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
       const auto* s = static_cast<const dds_builtintopic_endpoint_t*>(buf[i]);
       if (!guids.count(hex_guid(s->key))) continue;
       const dds_typeinfo_t* ti = nullptr;
-      if (dds_builtintopic_get_endpoint_type_info(const_cast<dds_builtintopic_endpoint_t*>(s), &ti) == DDS_RETCODE_OK && ti) {
+      if (dds_builtintopic_get_endpoint_type_info(const_cast<dds_builtintopic_endpoint_t*>(s),
+                                                  &ti) == DDS_RETCODE_OK &&
+          ti) {
         typeinfo = ddsi_typeinfo_dup(ti);
         d.type_name = s->type_name ? s->type_name : "";
       }
@@ -840,19 +910,19 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
   // holds a string or sequence: clear the flags then.
   if (!options.keep_fixed_key_flag && has_variable_key(d.descriptor->m_ops))
     // The descriptor is Cyclone's heap copy, ours until dds_delete_topic_descriptor.
-    const_cast<uint32_t&>(d.descriptor->m_flagset) &= ~(DDS_TOPIC_FIXED_KEY | DDS_TOPIC_FIXED_KEY_XCDR2);
+    const_cast<uint32_t&>(d.descriptor->m_flagset) &=
+        ~(DDS_TOPIC_FIXED_KEY | DDS_TOPIC_FIXED_KEY_XCDR2);
 
   ShapeBuilder names(d.pp, timeout);
-  d.shape = names.of(*reinterpret_cast<const DDS_XTypes_TypeIdentifier*>(
-      ddsi_typeinfo_complete_typeid(typeinfo)));
+  d.shape = names.of(
+      *reinterpret_cast<const DDS_XTypes_TypeIdentifier*>(ddsi_typeinfo_complete_typeid(typeinfo)));
   ddsi_typeinfo_fini(typeinfo);
   ddsrt_free(typeinfo);
 
   // A QoS every known writer matches.
   EndpointQos& q = d.qos;
-  q.reliable = std::all_of(writers.begin(), writers.end(), [](const EndpointInfo& w) {
-    return w.qos.reliable;
-  });
+  q.reliable = std::all_of(writers.begin(), writers.end(),
+                           [](const EndpointInfo& w) { return w.qos.reliable; });
   const bool durable = std::all_of(writers.begin(), writers.end(), [](const EndpointInfo& w) {
     return w.qos.durability != EndpointQos::Durability::kVolatile;
   });
@@ -879,7 +949,8 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
                                   : DDS_DURABILITY_VOLATILE);
   dds_qset_history(native, DDS_HISTORY_KEEP_ALL, 0);
   dds_qset_liveliness(native, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
-  dds_qset_ownership(native, q.exclusive_ownership ? DDS_OWNERSHIP_EXCLUSIVE : DDS_OWNERSHIP_SHARED);
+  dds_qset_ownership(native,
+                     q.exclusive_ownership ? DDS_OWNERSHIP_EXCLUSIVE : DDS_OWNERSHIP_SHARED);
   if (!q.partitions.empty()) {
     std::vector<const char*> ps;
     for (const auto& part : q.partitions) ps.push_back(part.c_str());
@@ -898,8 +969,8 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
   dds_delete_qos(native);
   check(d.reader, "dds_create_reader" + where);
   d.waitset = check(dds_create_waitset(d.pp), "dds_create_waitset" + where);
-  const Handle cond = check(dds_create_readcondition(d.reader, DDS_ANY_STATE),
-                            "dds_create_readcondition" + where);
+  const Handle cond =
+      check(dds_create_readcondition(d.reader, DDS_ANY_STATE), "dds_create_readcondition" + where);
   check(dds_waitset_attach(d.waitset, cond, 0), "dds_waitset_attach" + where);
 }
 
@@ -921,8 +992,9 @@ std::vector<std::string> DynamicReader::take_json(std::size_t max) {
   try {
     for (int32_t i = 0; i < n; ++i) {
       if (!info[i].valid_data) continue;
-      out.push_back(decoder.object(d.descriptor->m_ops, static_cast<const char*>(buf[i]), d.shape.get())
-                        .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+      out.push_back(
+          decoder.object(d.descriptor->m_ops, static_cast<const char*>(buf[i]), d.shape.get())
+              .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     }
   } catch (...) {
     if (n > 0) dds_return_loan(d.reader, buf.data(), n);
@@ -942,7 +1014,8 @@ const EndpointQos& DynamicReader::qos() const {
 
 uint32_t DynamicReader::matched_writers() const {
   dds_subscription_matched_status_t st{};
-  check(dds_get_subscription_matched_status(impl_->reader, &st), "dds_get_subscription_matched_status");
+  check(dds_get_subscription_matched_status(impl_->reader, &st),
+        "dds_get_subscription_matched_status");
   return st.current_count;
 }
 

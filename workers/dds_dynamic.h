@@ -61,7 +61,9 @@ struct EndpointInfo {
   std::string topic;
   std::string type;
   EndpointQos qos;
-  bool has_type_info = false;  // XTypes type information was sent
+  // XTypes type information was sent. Always false for endpoints of this
+  // process: Cyclone 0.10 puts none in their built-in samples.
+  bool has_type_info = false;
   bool local = false;          // created by this process
 };
 

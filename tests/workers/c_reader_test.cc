@@ -54,14 +54,15 @@ std::string hostname() {
   return b;
 }
 
-TEST(CReader, SeesEveryTopicOfATinyCampaignWithTheDocumentedMeaningOfEveryField) {
+TEST(SlowCReader, SeesEveryTopicOfATinyCampaignWithTheDocumentedMeaningOfEveryField) {
   const std::string dir = e2e::fresh_dir("c_reader");
   const std::string out = dir + "/samples.jsonl";
   const int64_t t0 = now_ms();
   // The reader first, so it sees the campaign from its start.
   std::thread reader([&] {
-    e2e::sh("CYCLONEDDS_URI=file://" + std::string(TOM_SOURCE_DIR) +
-            "/deploy/cyclonedds-local.xml " + kReader + " 46 280 > " + out);
+    e2e::sh("(CYCLONEDDS_URI=file://" + std::string(TOM_SOURCE_DIR) +
+            "/deploy/cyclonedds-local.xml " + kReader + " 46 280 > " + out + " 2> " + out +
+            ".stderr)");
   });
   std::this_thread::sleep_for(std::chrono::seconds(1));
   e2e::Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "46"},
@@ -77,8 +78,8 @@ TEST(CReader, SeesEveryTopicOfATinyCampaignWithTheDocumentedMeaningOfEveryField)
     const json j = json::parse(line);  // every line is one JSON object
     by_topic[j["topic"]].push_back(j);
   }
-  for (const char* t : {"tomsweep/Campaign", "tomsweep/Job", "tomsweep/Worker",
-                        "tomsweep/Progress", "tomsweep/Result", "tomsweep/Dataset"})
+  for (const char* t : {"tomsweep/Campaign", "tomsweep/Job", "tomsweep/Worker", "tomsweep/Progress",
+                        "tomsweep/Result", "tomsweep/Dataset"})
     ASSERT_FALSE(by_topic[t].empty()) << "no sample of " << t;
 
   // Campaign
@@ -115,7 +116,9 @@ TEST(CReader, SeesEveryTopicOfATinyCampaignWithTheDocumentedMeaningOfEveryField)
     EXPECT_TRUE(json::parse(j["descriptor_json"].get<std::string>()).is_object());
     const int state = j["state"];
     EXPECT_TRUE(state >= 0 && state <= 4) << j;
-    if (state == 0) EXPECT_EQ(j["worker_id"], "") << "pending: no worker";
+    if (state == 0) {
+      EXPECT_EQ(j["worker_id"], "") << "pending: no worker";
+    }
     if (state >= 1 && state <= 3) {
       EXPECT_GE(j["attempt"].get<int>(), 1) << j;
       EXPECT_NE(j["worker_id"], "") << j;
@@ -159,7 +162,9 @@ TEST(CReader, SeesEveryTopicOfATinyCampaignWithTheDocumentedMeaningOfEveryField)
       EXPECT_GE(p["accuracy"].get<double>(), 0.0);
       EXPECT_LE(p["accuracy"].get<double>(), 1.0);
     }
-    if (!p["loss"].is_null()) EXPECT_GE(p["loss"].get<double>(), 0.0);
+    if (!p["loss"].is_null()) {
+      EXPECT_GE(p["loss"].get<double>(), 0.0);
+    }
     EXPECT_NE(p["message"], "");
     if (job["kind"] == 0) {
       EXPECT_EQ(p["total_epochs"], 0) << "planner jobs have no epochs";

@@ -5,8 +5,8 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 
-#include <filesystem>
 #include <httplib.h>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <thread>
@@ -40,7 +40,8 @@ json get_state(int port) {
 
 json status_db(const std::string& db) {
   std::string out;
-  if (e2e::sh(e2e::kTomsweep + " status --db " + db + " --json 2>/dev/null", &out) != 0)
+  // (...) so that e2e::sh's own 2>&1 does not mix the log into the JSON.
+  if (e2e::sh("(" + e2e::kTomsweep + " status --db " + db + " --json 2>/dev/null)", &out) != 0)
     return json();
   return json::parse(out);
 }
@@ -49,10 +50,11 @@ json status_db(const std::string& db) {
 int chromium(const std::string& args, const std::string& out) {
   const std::string profile = out + ".profile";
   fs::remove_all(profile);
-  return e2e::sh("timeout 300 /usr/bin/chromium --headless --no-sandbox --disable-gpu "
-                 "--disable-background-networking --disable-component-update --disable-sync "
-                 "--no-first-run --enable-logging=stderr --v=0 --user-data-dir=" +
-                 profile + " " + args + " > " + out + " 2> " + out + ".stderr");
+  return e2e::sh(
+      "(timeout 300 /usr/bin/chromium --headless --no-sandbox --disable-gpu "
+      "--disable-background-networking --disable-component-update --disable-sync "
+      "--no-first-run --enable-logging=stderr --v=0 --user-data-dir=" +
+      profile + " " + args + " > " + out + " 2> " + out + ".stderr)");
 }
 
 // The number in <span class="count-NAME">N</span> of the dumped DOM, -1 if none.
@@ -69,7 +71,7 @@ void expect_no_page_errors(const std::string& dom, const std::string& stderr_tex
   EXPECT_EQ(stderr_text.find(":ERROR:CONSOLE"), std::string::npos) << stderr_text;
 }
 
-TEST(Dashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
+TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   if (!fs::exists("/usr/bin/chromium"))
     GTEST_SKIP() << "/usr/bin/chromium is not installed (deploy/setup.sh installs it)";
   const std::string dir = e2e::fresh_dir("dashboard");
@@ -79,15 +81,14 @@ TEST(Dashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
   const int port = dashboard_port(mon);
   const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
-  Process coord(
-      {"coordinator", e2e::kTiny, "--db", db, "--domain", "50", "--dds-config", "local"},
-      dir + "/coord.log");
-  Process a({"worker", "--domain", "50", "--dds-config", "local", "--slots", "1", "--cache",
-             dir + "/a"},
-            dir + "/a.log");
-  Process b({"worker", "--domain", "50", "--dds-config", "local", "--slots", "1", "--cache",
-             dir + "/b"},
-            dir + "/b.log");
+  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "50", "--dds-config", "local"},
+                dir + "/coord.log");
+  Process a(
+      {"worker", "--domain", "50", "--dds-config", "local", "--slots", "1", "--cache", dir + "/a"},
+      dir + "/a.log");
+  Process b(
+      {"worker", "--domain", "50", "--dds-config", "local", "--slots", "1", "--cache", dir + "/b"},
+      dir + "/b.log");
 
   // Read-only.
   {
@@ -107,7 +108,7 @@ TEST(Dashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   for (int session = 0; session < 4 && !saw_live_change; ++session) {
     const json before = status_db(db);
     const std::string dom_file = dir + "/dom" + std::to_string(session) + ".html";
-    ASSERT_EQ(chromium("--virtual-time-budget=20000 --dump-dom " + url, dom_file), 0)
+    ASSERT_EQ(chromium("--virtual-time-budget=8000 --dump-dom " + url, dom_file), 0)
         << e2e::slurp(dom_file + ".stderr");
     const json after = status_db(db);
     const std::string dom = e2e::slurp(dom_file);
@@ -138,7 +139,7 @@ TEST(Dashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
             0)
       << e2e::slurp(dir + "/shot.log.stderr");
   EXPECT_GT(fs::file_size(shot), 20000u);
-  ASSERT_EQ(chromium("--virtual-time-budget=3000 --dump-dom " + url, dir + "/curves.html"), 0);
+  ASSERT_EQ(chromium("--virtual-time-budget=1000 --dump-dom " + url, dir + "/curves.html"), 0);
   const std::string curves = e2e::slurp(dir + "/curves.html");
   EXPECT_TRUE(std::regex_search(curves, std::regex("<polyline points=\"[0-9.]+,[0-9.]+ [0-9.]+,")))
       << "a curve with two points or more";
@@ -147,7 +148,7 @@ TEST(Dashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   ASSERT_EQ(coord.wait(240), 0) << coord.log();
   ASSERT_TRUE(eventually(10, [&] {
     const json s = get_state(port);
-    return !s.is_null() && s["campaigns"][0]["state"] == "CAMPAIGN_DONE";
+    return !s.is_null() && s["campaigns"][0]["state"] == "done";
   }));
   const json final_state = get_state(port);
   const json ledger = status_db(db);
@@ -155,7 +156,7 @@ TEST(Dashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   EXPECT_EQ(final_state["campaigns"][0]["jobs_total"], ledger["jobs"]);
   EXPECT_NE(final_state["tables_html"].get<std::string>().find("<table"), std::string::npos)
       << final_state["tables_note"];
-  ASSERT_EQ(chromium("--virtual-time-budget=3000 --dump-dom " + url, dir + "/final.html"), 0);
+  ASSERT_EQ(chromium("--virtual-time-budget=1000 --dump-dom " + url, dir + "/final.html"), 0);
   const std::string dom = e2e::slurp(dir + "/final.html");
   expect_no_page_errors(dom, e2e::slurp(dir + "/final.html.stderr"));
   EXPECT_EQ(dom_count(dom, "done"), ledger["states"]["done"].get<int>());

@@ -3,11 +3,16 @@
 #include "workers/dds_dynamic.h"
 
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "tests/workers/e2e_util.h"
 
@@ -44,24 +49,103 @@ std::vector<std::string> take_n(DynamicReader& r, size_t n, double seconds) {
   return lines;
 }
 
-TEST(DynamicReader, DecodesEveryFieldOfAnotherParticipantsSamplesByName) {
-  Participant pub(40, local_config());
+// Cyclone puts no type information in the built-in samples of endpoints of
+// the same process, so the writers of these tests run in another process:
+// this test program again, running only the helper below.
+class WriterProcess {
+ public:
+  // Starts the helper writing `what` (worker, progress, dataset, job) on `domain`.
+  WriterProcess(const std::string& what, int domain) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      setenv("TOM_DYNAMIC_WRITER", what.c_str(), 1);
+      setenv("TOM_DYNAMIC_DOMAIN", std::to_string(domain).c_str(), 1);
+      const char* argv[] = {"workers_tests", "--gtest_also_run_disabled_tests",
+                            "--gtest_filter=DynamicReaderHelper.DISABLED_WritesForAnotherProcess",
+                            nullptr};
+      execv("/proc/self/exe", const_cast<char**>(argv));
+      _exit(127);
+    }
+  }
+  ~WriterProcess() {
+    ::kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+  }
+  pid_t pid() const { return pid_; }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// Not a test: the writer side of the tests below (see WriterProcess). Writes
+// for at most 60 s.
+TEST(DynamicReaderHelper, DISABLED_WritesForAnotherProcess) {
+  const char* what = std::getenv("TOM_DYNAMIC_WRITER");
+  const char* domain = std::getenv("TOM_DYNAMIC_DOMAIN");
+  if (!what || !domain) GTEST_SKIP() << "started by WriterProcess only";
+  Participant p(static_cast<uint32_t>(std::atoi(domain)), local_config());
+  const std::string w = what;
+  const auto end = std::chrono::steady_clock::now() + 60s;
+  if (w == "worker") {
+    Topic<Worker> t(p);
+    Writer<Worker> wr(p, t, qos::worker());
+    Worker m;
+    m.worker_id = "host-a:12";
+    m.host = "host-a";
+    m.pid = -7;
+    m.roles = {JobKind::kPlanner, JobKind::kTrainer};
+    m.total_slots = 3;
+    m.free_slots = 2;
+    m.domain_id = 40;
+    m.running_job_ids = {"ab", "cd"};
+    m.version = "tomsweep 0.1.0";
+    wr.write(m);
+    while (std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(100ms);
+  } else if (w == "progress") {
+    Topic<Progress> t(p);
+    Writer<Progress> wr(p, t, qos::progress());
+    Progress m;
+    m.job_id = "j1";
+    m.step = 5;
+    m.total_steps = std::numeric_limits<uint64_t>::max();
+    m.loss = std::nan("");
+    m.accuracy = 0.25;
+    while (std::chrono::steady_clock::now() < end) {
+      wr.write(m);
+      std::this_thread::sleep_for(50ms);
+    }
+  } else if (w == "dataset") {
+    Topic<Dataset> t(p);
+    Writer<Dataset> wr(p, t, qos::dataset());
+    Dataset old;
+    old.dataset_id = "old";
+    wr.write(old);
+    Dataset m;
+    m.dataset_id = "new";
+    m.chunk = {1, 2, 3, 4, 5, 6, 7};
+    // "new" only once a reader is there, so that a volatile reader gets it.
+    while (std::chrono::steady_clock::now() < end) {
+      if (wr.wait_for_matched(1, 100ms)) {
+        std::this_thread::sleep_for(500ms);
+        wr.write(m);
+        while (std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(100ms);
+      }
+    }
+  } else if (w == "job") {
+    Topic<Job> t(p);
+    Writer<Job> wr(p, t, qos::job());
+    Topic<Worker> tw(p);
+    Reader<Worker> rw(p, tw, qos::worker_reader());
+    while (std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(100ms);
+  }
+}
+
+TEST(DynamicReader, DecodesEveryFieldOfASampleFromAnotherProcessByName) {
+  WriterProcess writer("worker", 40);
   Participant sub(40, local_config());
-  Topic<Worker> t(pub);
-  Writer<Worker> w(pub, t, qos::worker());
-  Worker m;
-  m.worker_id = "host-a:12";
-  m.host = "host-a";
-  m.pid = -7;
-  m.roles = {JobKind::kPlanner, JobKind::kTrainer};
-  m.total_slots = 3;
-  m.free_slots = 2;
-  m.domain_id = 40;
-  m.running_job_ids = {"ab", "cd"};
-  m.version = "tomsweep 0.1.0";
-  w.write(m);
   Discovery d(sub);
-  ASSERT_TRUE(discover(d, 10, [&] { return !remote_writers(d, kWorkerTopic).empty(); }));
+  ASSERT_TRUE(discover(d, 20, [&] { return !remote_writers(d, kWorkerTopic).empty(); }));
   DynamicReader r(sub, kWorkerTopic, remote_writers(d, kWorkerTopic), 10s);
   EXPECT_EQ(r.type_name(), "tomsweep::Worker");
   // Transient-local writer: the sample written before the reader existed.
@@ -80,32 +164,16 @@ TEST(DynamicReader, DecodesEveryFieldOfAnotherParticipantsSamplesByName) {
 }
 
 TEST(DynamicReader, ReadsABestEffortTopicBestEffortAndNanAsNull) {
-  Participant pub(41, local_config());
+  WriterProcess writer("progress", 41);
   Participant sub(41, local_config());
-  Topic<Progress> t(pub);
-  Writer<Progress> w(pub, t, qos::progress());
   Discovery d(sub);
-  ASSERT_TRUE(discover(d, 10, [&] { return !remote_writers(d, kProgressTopic).empty(); }));
+  ASSERT_TRUE(discover(d, 20, [&] { return !remote_writers(d, kProgressTopic).empty(); }));
   const auto writers = remote_writers(d, kProgressTopic);
   EXPECT_FALSE(writers[0].qos.reliable);
   DynamicReader r(sub, kProgressTopic, writers, 10s);
   EXPECT_FALSE(r.qos().reliable);
   EXPECT_EQ(r.qos().durability, EndpointQos::Durability::kVolatile);
-  ASSERT_TRUE(w.wait_for_matched(1, 10s));
-  Progress p;
-  p.job_id = "j1";
-  p.step = 5;
-  p.total_steps = std::numeric_limits<uint64_t>::max();
-  p.loss = std::nan("");
-  p.accuracy = 0.25;
-  std::vector<std::string> lines;
-  // Best-effort: write until one arrives.
-  e2e::eventually(10, [&] {
-    w.write(p);
-    r.wait_for_data(100ms);
-    for (auto& l : r.take_json()) lines.push_back(l);
-    return !lines.empty();
-  });
+  const auto lines = take_n(r, 1, 10);
   ASSERT_FALSE(lines.empty());
   const json j = json::parse(lines[0]);
   EXPECT_EQ(j["job_id"], "j1");
@@ -116,25 +184,15 @@ TEST(DynamicReader, ReadsABestEffortTopicBestEffortAndNanAsNull) {
 }
 
 TEST(DynamicReader, ShortensLongSequencesAndCanSkipTheHistory) {
-  Participant pub(42, local_config());
+  WriterProcess writer("dataset", 42);
   Participant sub(42, local_config());
-  Topic<Dataset> t(pub);
-  Writer<Dataset> w(pub, t, qos::dataset());
-  Dataset old;
-  old.dataset_id = "old";
-  w.write(old);
   Discovery d(sub);
-  ASSERT_TRUE(discover(d, 10, [&] { return !remote_writers(d, kDatasetTopic).empty(); }));
+  ASSERT_TRUE(discover(d, 20, [&] { return !remote_writers(d, kDatasetTopic).empty(); }));
   DynamicReaderOptions o;
   o.max_elements = 3;
   o.history = false;
   DynamicReader r(sub, kDatasetTopic, remote_writers(d, kDatasetTopic), 10s, o);
   EXPECT_EQ(r.qos().durability, EndpointQos::Durability::kVolatile);
-  ASSERT_TRUE(w.wait_for_matched(1, 10s));
-  Dataset m;
-  m.dataset_id = "new";
-  m.chunk = {1, 2, 3, 4, 5, 6, 7};
-  w.write(m);
   const auto lines = take_n(r, 1, 10);
   ASSERT_EQ(lines.size(), 1u);  // not "old": written before the reader
   const json j = json::parse(lines[0]);
@@ -142,15 +200,11 @@ TEST(DynamicReader, ShortensLongSequencesAndCanSkipTheHistory) {
   EXPECT_EQ(j["chunk"], json::array({1, 2, 3, "...(+4 more)"}));
 }
 
-TEST(Discovery, ListsAnotherParticipantsWritersAndReadersWithTheirQos) {
-  Participant a(43, local_config());
+TEST(Discovery, ListsTheWritersAndReadersOfAnotherProcessWithTheirQos) {
+  WriterProcess writer("job", 43);
   Participant b(43, local_config());
-  Topic<Job> t(a);
-  Writer<Job> w(a, t, qos::job());
-  Topic<Worker> tw(a);
-  Reader<Worker> rw(a, tw, qos::worker_reader());
   Discovery d(b);
-  ASSERT_TRUE(discover(d, 10, [&] {
+  ASSERT_TRUE(discover(d, 20, [&] {
     bool reader = false;
     for (const auto& e : d.endpoints()) reader |= !e.writer && e.topic == kWorkerTopic;
     return reader && !remote_writers(d, kJobTopic).empty();
@@ -162,17 +216,18 @@ TEST(Discovery, ListsAnotherParticipantsWritersAndReadersWithTheirQos) {
   EXPECT_EQ(durability_name(job.qos), "transient-local");
   EXPECT_EQ(history_name(job.qos), "keep-last 1");
   EXPECT_EQ(partition_name(job.qos), "");
-  bool found_a = false, found_b = false;
+  bool found_writer = false, found_self = false;
   for (const auto& p : d.participants()) {
     if (p.guid == job.participant_guid) {
-      found_a = true;
+      found_writer = true;
       EXPECT_FALSE(p.local);
-      EXPECT_EQ(p.pid, std::to_string(getpid()));
+      EXPECT_EQ(p.pid, std::to_string(writer.pid()));
+      EXPECT_EQ(p.process, "workers_tests");
     }
-    found_b |= p.local;
+    found_self |= p.local;
   }
-  EXPECT_TRUE(found_a);
-  EXPECT_TRUE(found_b);
+  EXPECT_TRUE(found_writer);
+  EXPECT_TRUE(found_self);
   for (const auto& e : d.endpoints())
     if (!e.writer && e.topic == kWorkerTopic) {
       EXPECT_EQ(liveliness_name(e.qos), "automatic inf");
@@ -222,9 +277,9 @@ TEST_F(StringKeyFromAnotherProcess, WithTheWorkaroundEveryJobIsDecoded) {
   Discovery d(p);
   ASSERT_TRUE(discover(d, 30, [&] { return !remote_writers(d, kJobTopic).empty(); }));
   DynamicReader r(p, kJobTopic, remote_writers(d, kJobTopic), 10s);
-  // tiny.toml: 2 maps x 2 seeds planner jobs, x 2 archs trainer jobs.
-  const auto lines = take_n(r, 12, 20);
-  ASSERT_GE(lines.size(), 1u);
+  // tiny.toml expands to 11 jobs: 3 planner, 8 trainer.
+  const auto lines = take_n(r, 11, 20);
+  ASSERT_EQ(lines.size(), 11u);
   for (const auto& l : lines) {
     const json j = json::parse(l);
     EXPECT_EQ(j["job_id"].get<std::string>().size(), 16u) << l;

@@ -37,11 +37,11 @@ TEST(Monitor, ShowsTheCampaignItsWorkersAndTheirJobs) {
 
 TEST(Monitor, ShowsAWorkerThatStoppedAsStoppedAndOneThatWasKilledAsLost) {
   const std::string dir = e2e::fresh_dir("monitor_stopped");
-  Process a({"worker", "--domain", "52", "--dds-config", "local", "--id", "clean",
-             "--cache", dir + "/a"},
-            dir + "/a.log");
-  Process b({"worker", "--domain", "52", "--dds-config", "local", "--id", "killed",
-             "--cache", dir + "/b"},
+  Process a(
+      {"worker", "--domain", "52", "--dds-config", "local", "--id", "clean", "--cache", dir + "/a"},
+      dir + "/a.log");
+  Process b({"worker", "--domain", "52", "--dds-config", "local", "--id", "killed", "--cache",
+             dir + "/b"},
             dir + "/b.log");
   Process mon({"monitor", "--domain", "52", "--once", "--seconds", "14"}, dir + "/monitor.log");
   std::this_thread::sleep_for(std::chrono::seconds(4));

@@ -24,8 +24,8 @@ int tomsweep(const std::string& args, std::string* out, std::string* err,
   static int n = 0;
   const std::string base = std::string(testing::TempDir()) + "/tomsweep_topics_" +
                            std::to_string(getpid()) + "_" + std::to_string(n++);
-  const int rc = e2e::sh(env + " " + e2e::kTomsweep + " " + args + " > " + base + ".out 2> " +
-                         base + ".err");
+  const int rc = e2e::sh("(" + env + " " + e2e::kTomsweep + " " + args + " > " + base + ".out 2> " +
+                         base + ".err)");
   *out = e2e::slurp(base + ".out");
   *err = e2e::slurp(base + ".err");
   return rc;
@@ -44,31 +44,54 @@ const json* find_topic(const json& view, const std::string& name) {
   return nullptr;
 }
 
-TEST(Topics, ListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSamples) {
+TEST(SlowTopics, DuringARunListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSamples) {
   const std::string dir = e2e::fresh_dir("topics");
-  Process coord({"coordinator", e2e::kTiny, "--db", dir + "/ledger.sqlite", "--domain", "47",
-                 "--dds-config", "local"},
-                dir + "/coord.log");
-  Process a({"worker", "--domain", "47", "--dds-config", "local", "--slots", "1", "--cache",
-             dir + "/a"},
-            dir + "/a.log");
-  Process b({"worker", "--domain", "47", "--dds-config", "local", "--slots", "1", "--cache",
-             dir + "/b"},
-            dir + "/b.log");
-  ASSERT_TRUE(eventually(60, [&] { return coord.log().find("joined") != std::string::npos; }))
-      << coord.log();
+  Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "47"},
+              dir + "/run.log");
+  ASSERT_TRUE(eventually(60, [&] {
+    const std::string log = run.log();
+    const size_t first = log.find("joined");
+    return first != std::string::npos && log.find("joined", first + 1) != std::string::npos;
+  })) << run.log();
   std::string out, err;
   const std::string dom = " --domain 47 --dds-config local";
+
+  // echo started late on the transient-local Job still prints every job.
+  ASSERT_EQ(tomsweep("echo tomsweep/Campaign --json --count 1 --timeout 30" + dom, &out, &err), 0)
+      << err;
+  const size_t total = json::parse(out)["jobs_total"].get<size_t>();
+  ASSERT_GT(total, 0u);
+  ASSERT_EQ(
+      tomsweep("echo tomsweep/Job --json --count " + std::to_string(total) + " --timeout 30" + dom,
+               &out, &err),
+      0)
+      << err;
+  std::set<std::string> ids;
+  for (const auto& j : json_lines(out)) ids.insert(j["job_id"].get<std::string>());
+  EXPECT_EQ(ids.size(), total) << out;
+  EXPECT_NE(err.find("reading reliable transient-local"), std::string::npos) << err;
+
+  // The text view, and an unknown topic: the topics that are there are
+  // named, --timeout ends it.
+  ASSERT_EQ(tomsweep("topics --seconds 2" + dom, &out, &err), 0) << err;
+  EXPECT_NE(out.find("tomsweep/Result  type tomsweep::Result"), std::string::npos) << out;
+  EXPECT_EQ(tomsweep("echo tomsweep/Nope --timeout 5" + dom, &out, &err), 1);
+  EXPECT_NE(err.find("no writer yet of 'tomsweep/Nope'"), std::string::npos) << err;
+  EXPECT_NE(err.find("topics with writers on domain 47:"), std::string::npos) << err;
 
   // topics: every process, every topic, the QoS of every endpoint.
   ASSERT_EQ(tomsweep("topics --json --seconds 3" + dom, &out, &err), 0) << err;
   const json view = json::parse(out);
-  std::set<std::string> pids;
-  for (const auto& p : view["participants"]) pids.insert(p["pid"].get<std::string>());
-  for (pid_t pid : {coord.pid(), a.pid(), b.pid()})
-    EXPECT_TRUE(pids.count(std::to_string(pid))) << "pid " << pid << " in " << out;
-  for (const char* t : {"tomsweep/Campaign", "tomsweep/Job", "tomsweep/Worker",
-                        "tomsweep/Progress", "tomsweep/Result", "tomsweep/Dataset"})
+  int tomsweeps = 0;
+  bool coordinator = false;
+  for (const auto& p : view["participants"]) {
+    tomsweeps += p["process"] == "tomsweep";
+    coordinator |= p["pid"] == std::to_string(run.pid());
+  }
+  EXPECT_GE(tomsweeps, 3) << "the coordinator and both workers: " << out;
+  EXPECT_TRUE(coordinator) << out;
+  for (const char* t : {"tomsweep/Campaign", "tomsweep/Job", "tomsweep/Worker", "tomsweep/Progress",
+                        "tomsweep/Result", "tomsweep/Dataset"})
     EXPECT_NE(find_topic(view, t), nullptr) << t << " in " << out;
   const json* job = find_topic(view, "tomsweep/Job");
   ASSERT_NE(job, nullptr);
@@ -76,7 +99,7 @@ TEST(Topics, ListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSampl
   EXPECT_EQ((*job)["writers"][0]["qos"]["reliability"], "reliable");
   EXPECT_EQ((*job)["writers"][0]["qos"]["durability"], "transient-local");
   EXPECT_EQ((*job)["writers"][0]["qos"]["history"], "keep-last 1");
-  EXPECT_EQ((*job)["writers"][0]["pid"], std::to_string(coord.pid()));
+  EXPECT_EQ((*job)["writers"][0]["pid"], std::to_string(run.pid()));
   const json* progress = find_topic(view, "tomsweep/Progress");
   ASSERT_NE(progress, nullptr);
   ASSERT_EQ((*progress)["writers"].size(), 2u) << "one per worker";
@@ -85,8 +108,6 @@ TEST(Topics, ListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSampl
   ASSERT_NE(worker, nullptr);
   ASSERT_FALSE((*worker)["writers"].empty());
   EXPECT_EQ((*worker)["writers"][0]["qos"]["liveliness"], "automatic 5s");
-  ASSERT_EQ(tomsweep("topics --seconds 2" + dom, &out, &err), 0) << err;
-  EXPECT_NE(out.find("tomsweep/Result  type tomsweep::Result"), std::string::npos) << out;
 
   // echo of the best-effort Progress: 20 JSON lines.
   ASSERT_EQ(tomsweep("echo tomsweep/Progress --json --count 20 --timeout 120" + dom, &out, &err), 0)
@@ -99,26 +120,7 @@ TEST(Topics, ListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSampl
   }
   EXPECT_NE(err.find("reading best-effort"), std::string::npos) << err;
 
-  // echo started late on the transient-local Job still prints every job.
-  ASSERT_EQ(tomsweep("echo tomsweep/Campaign --json --count 1 --timeout 30" + dom, &out, &err), 0)
-      << err;
-  const size_t total = json::parse(out)["jobs_total"].get<size_t>();
-  ASSERT_GT(total, 0u);
-  ASSERT_EQ(tomsweep("echo tomsweep/Job --json --count " + std::to_string(total) +
-                         " --timeout 30" + dom,
-                     &out, &err),
-            0)
-      << err;
-  std::set<std::string> ids;
-  for (const auto& j : json_lines(out)) ids.insert(j["job_id"].get<std::string>());
-  EXPECT_EQ(ids.size(), total) << out;
-
-  // An unknown topic: the topics that are there are named, --timeout ends it.
-  EXPECT_EQ(tomsweep("echo tomsweep/Nope --timeout 5" + dom, &out, &err), 1);
-  EXPECT_NE(err.find("no writer yet of 'tomsweep/Nope'"), std::string::npos) << err;
-  EXPECT_NE(err.find("topics with writers on domain 47:"), std::string::npos) << err;
-  EXPECT_NE(err.find("tomsweep/Job"), std::string::npos) << err;
-  EXPECT_EQ(coord.wait(240), 0) << coord.log();
+  EXPECT_EQ(run.wait(240), 0) << run.log();
 }
 
 TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
@@ -139,8 +141,8 @@ TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
     if (!t["writers"].empty() && t["name"].get<std::string>().rfind("DDSPerf", 0) == 0)
       topic = t["name"];
   ASSERT_FALSE(topic.empty()) << out;
-  EXPECT_EQ(tomsweep("echo " + topic + " --json --count 3 --timeout 20 --domain 48", &out, &err, env),
-            0)
+  EXPECT_EQ(
+      tomsweep("echo " + topic + " --json --count 3 --timeout 20 --domain 48", &out, &err, env), 0)
       << err;
   EXPECT_EQ(json_lines(out).size(), 3u) << out;
   perf.join();
@@ -148,9 +150,8 @@ TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
 
 TEST(Echo, OnAnEmptyDomainSaysNoWriterYetAndTimeoutEndsItWithExitOne) {
   std::string out, err;
-  EXPECT_EQ(tomsweep("echo tomsweep/Progress --timeout 3 --domain 49 --dds-config local", &out,
-                     &err),
-            1);
+  EXPECT_EQ(
+      tomsweep("echo tomsweep/Progress --timeout 3 --domain 49 --dds-config local", &out, &err), 1);
   EXPECT_NE(err.find("no writer yet of 'tomsweep/Progress' on DDS domain 49; waiting"),
             std::string::npos)
       << err;
@@ -163,11 +164,18 @@ TEST(Echo, OnAnEmptyDomainSaysNoWriterYetAndTimeoutEndsItWithExitOne) {
 TEST(Echo, EndsWithinASecondOfSigintOrSigterm) {
   const std::string dir = e2e::fresh_dir("echo_signal");
   for (int sig : {SIGINT, SIGTERM}) {
+    const std::string n = std::to_string(sig);
     Process echo({"echo", "tomsweep/Job", "--domain", "49", "--dds-config", "local"},
-                 dir + "/echo.log");
+                 dir + "/echo" + n + ".log");
     Process topics({"topics", "--watch", "--domain", "49", "--dds-config", "local"},
-                   dir + "/topics.log");
-    std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+                   dir + "/topics" + n + ".log");
+    // Both are in their loops once they have printed something.
+    ASSERT_TRUE(eventually(60,
+                           [&] {
+                             return echo.log().find("no writer yet") != std::string::npos &&
+                                    topics.log().find("DDS domain 49") != std::string::npos;
+                           }))
+        << echo.log() << topics.log();
     ::kill(echo.pid(), sig);
     ::kill(topics.pid(), sig);
     EXPECT_EQ(echo.wait(1.0), 0) << echo.log();
