@@ -15,8 +15,8 @@
 
 #include "sim/error.h"
 #include "workers/cli.h"
-#include "workers/dds.h"
 #include "workers/dashboard.h"
+#include "workers/dds.h"
 #include "workers/dds_config.h"
 #include "workers/signals.h"
 
@@ -78,8 +78,8 @@ std::string render(const View& v, const MonitorOptions& o) {
           std::string(roles.empty() ? "" : ",") + (r == dds::JobKind::kPlanner ? "plan" : "train");
     std::snprintf(line, sizeof line,
                   "  %-28s %-7s host %-16s slots %u/%u free  roles %-10s jobs %zu\n", id.c_str(),
-                  v.worker_state.at(id).c_str(), w.host.c_str(), w.free_slots,
-                  w.total_slots, roles.c_str(), w.running_job_ids.size());
+                  v.worker_state.at(id).c_str(), w.host.c_str(), w.free_slots, w.total_slots,
+                  roles.c_str(), w.running_job_ids.size());
     s << line;
   }
   s << "\nrunning jobs\n";
@@ -165,8 +165,10 @@ void run_monitor(const MonitorOptions& o) {
     board = std::make_unique<DashboardState>(o.domain);
     server = std::make_unique<DashboardServer>(*http, *board, o.report);
     if (http->host != "127.0.0.1")
-      std::fprintf(stderr, "tomsweep monitor: the dashboard on %s is readable by every host that "
-                   "can reach it\n", http->host.c_str());
+      std::fprintf(stderr,
+                   "tomsweep monitor: the dashboard on %s is readable by every host that "
+                   "can reach it\n",
+                   http->host.c_str());
     std::printf("tomsweep monitor: dashboard at http://%s:%d/ (read-only, DDS domain %ld)\n",
                 http->host.c_str(), server->port(), o.domain);
     std::fflush(stdout);
@@ -258,7 +260,8 @@ void add_monitor_commands(CLI::App& app) {
   m->add_option("--http", o->http,
                 "Serve the live web dashboard on [HOST:]PORT instead of printing (HOST "
                 "127.0.0.1 unless given; PORT 0: any free port)");
-  m->add_option("--report", o->report, "With --http: a report folder to link and serve at /report/");
+  m->add_option("--report", o->report,
+                "With --http: a report folder to link and serve at /report/");
   m->callback([o] { run_monitor(*o); });
 }
 

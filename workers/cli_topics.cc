@@ -3,7 +3,6 @@
 // discovery topics say (participants, topics, every reader and writer with
 // its QoS); `echo` subscribes to one topic with a QoS matched to its writers
 // and a type built from XTypes type lookup, and prints one sample per line.
-#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -22,6 +21,7 @@
 #include "workers/dds.h"
 #include "workers/dds_config.h"
 #include "workers/dds_dynamic.h"
+#include "workers/signals.h"
 
 namespace tom::workers {
 
@@ -29,19 +29,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using Json = nlohmann::ordered_json;
-
-std::atomic<bool> g_topics_stop{false};
-void on_topics_signal(int) {
-  g_topics_stop = true;
-}
-// SIGINT and SIGTERM end the command's loop (each wait is at most 100 ms).
-void catch_stop_signals() {
-  struct sigaction sa {};
-  sa.sa_handler = on_topics_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
 
 struct DomainOptions {
   long domain = 0;
@@ -175,7 +162,7 @@ std::string topics_text(const Json& j) {
 
 void run_topics(const TopicsOptions& o) {
   if (o.seconds <= 0) throw sim::InputError("--seconds must be > 0");
-  catch_stop_signals();
+  install_stop_signals(0);
   dds::Participant p = join(o.d);
   dds::Discovery disc(p);
   const auto start = Clock::now();
@@ -183,7 +170,7 @@ void run_topics(const TopicsOptions& o) {
   bool dirty = true;
   auto last_print = start - std::chrono::seconds(10);
   const bool tty = isatty(STDOUT_FILENO) != 0;
-  while (!g_topics_stop) {
+  while (!stop_requested()) {
     disc.wait(std::chrono::milliseconds(100));
     dirty |= disc.update();
     const auto now = Clock::now();
@@ -253,7 +240,7 @@ void run_echo(const EchoOptions& o) {
   if (o.count < 0) throw sim::InputError("--count must be >= 0");
   if (o.timeout < 0) throw sim::InputError("--timeout must be >= 0");
   if (o.max_elements < 0) throw sim::InputError("--max-elements must be >= 0");
-  catch_stop_signals();
+  install_stop_signals(0);
   dds::Participant p = join(o.d);
   dds::Discovery disc(p);
   const auto start = Clock::now();
@@ -261,11 +248,14 @@ void run_echo(const EchoOptions& o) {
                                                     std::chrono::duration<double>(o.timeout))
                                       : Clock::time_point::max();
   auto expired = [&] { return Clock::now() >= deadline; };
+  // Whatever DDS is blocked in (type lookup, a participant that will not
+  // delete), --timeout ends the command.
+  if (o.timeout > 0) exit_at(deadline + kStopGrace, 1, "echo: still busy after --timeout");
 
   // 1. Wait for a writer (discovery of one writer comes with its type).
   bool said_waiting = false, said_hint = false;
   std::vector<dds::EndpointInfo> writers;
-  while (!g_topics_stop && !expired()) {
+  while (!stop_requested() && !expired()) {
     disc.wait(std::chrono::milliseconds(100));
     disc.update();
     for (const auto& w : disc.writers_of(o.topic))
@@ -286,7 +276,7 @@ void run_echo(const EchoOptions& o) {
       said_hint = true;
     }
   }
-  if (g_topics_stop) return;
+  if (stop_requested()) return;
   if (writers.empty()) {
     throw std::runtime_error("echo: no writer of '" + o.topic + "' on DDS domain " +
                              std::to_string(o.d.domain) + " within --timeout " +
@@ -321,7 +311,7 @@ void run_echo(const EchoOptions& o) {
 
   // 3. Print.
   long printed = 0;
-  while (!g_topics_stop && !expired() && (o.count == 0 || printed < o.count)) {
+  while (!stop_requested() && !expired() && (o.count == 0 || printed < o.count)) {
     reader.wait_for_data(std::chrono::milliseconds(100));
     for (const auto& line : reader.take_json()) {
       std::fputs((o.json ? line : text_line(line)).c_str(), stdout);
