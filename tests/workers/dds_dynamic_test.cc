@@ -1,5 +1,5 @@
 // Discovery and DynamicReader (workers/dds_dynamic.h): built-in topics and
-// readers whose type comes from XTypes type lookup (DDS domains 40..43).
+// readers whose type comes from XTypes type lookup (DDS domains 40..45).
 #include "workers/dds_dynamic.h"
 
 #include <gtest/gtest.h>

@@ -128,7 +128,11 @@ TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
     GTEST_SKIP() << "ddsperf (Debian cyclonedds-tools) is not installed";
   const std::string env =
       "CYCLONEDDS_URI=file://" + std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-local.xml";
-  std::thread perf([&] { e2e::sh(env + " timeout 30 /usr/bin/ddsperf -i 48 -D 25 pub 20Hz"); });
+  // Joined however the test ends (ddsperf stops itself after 25 s).
+  struct Joined {
+    std::thread t;
+    ~Joined() { t.join(); }
+  } perf{std::thread([&] { e2e::sh(env + " timeout 30 /usr/bin/ddsperf -i 48 -D 25 pub 20Hz"); })};
   std::string out, err;
   EXPECT_EQ(tomsweep("topics --json --seconds 3 --domain 48", &out, &err, env), 0) << err;
   const json view = json::parse(out);
@@ -136,16 +140,15 @@ TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
   for (const auto& p : view["participants"])
     ddsperf |= p["user_data"].get<std::string>().rfind("DDSPerf:", 0) == 0;
   EXPECT_TRUE(ddsperf) << out;
-  std::string topic;
-  for (const auto& t : view["topics"])
-    if (!t["writers"].empty() && t["name"].get<std::string>().rfind("DDSPerf", 0) == 0)
-      topic = t["name"];
-  ASSERT_FALSE(topic.empty()) << out;
+  // ddsperf's data topic in "pub" mode (keyed by a number, not a string).
+  const std::string topic = "DDSPerfRDataKS";
+  const json* data = find_topic(view, topic);
+  ASSERT_NE(data, nullptr) << out;
+  ASSERT_FALSE((*data)["writers"].empty()) << out;
   EXPECT_EQ(
       tomsweep("echo " + topic + " --json --count 3 --timeout 20 --domain 48", &out, &err, env), 0)
       << err;
   EXPECT_EQ(json_lines(out).size(), 3u) << out;
-  perf.join();
 }
 
 TEST(Echo, OnAnEmptyDomainSaysNoWriterYetAndTimeoutEndsItWithExitOne) {
