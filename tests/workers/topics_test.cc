@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -48,10 +49,9 @@ TEST(SlowTopics, DuringARunListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPr
   const std::string dir = e2e::fresh_dir("topics");
   Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "47"},
               dir + "/run.log");
+  // Jobs running: the coordinator and both workers are on the domain.
   ASSERT_TRUE(eventually(60, [&] {
-    const std::string log = run.log();
-    const size_t first = log.find("joined");
-    return first != std::string::npos && log.find("joined", first + 1) != std::string::npos;
+    return std::regex_search(run.log(), std::regex("done, [1-9] running"));
   })) << run.log();
   std::string out, err;
   const std::string dom = " --domain 47 --dds-config local";
