@@ -56,6 +56,7 @@ struct Cell {
   bool paired = false;                            // which test `test` is
   bool significant = false;                       // test.p < alpha
   std::vector<std::string> bel_jobs, nobel_jobs;  // the job ids behind the numbers
+  int bel_diverged = 0, nobel_diverged = 0;       // runs at that lr whose training diverged
 };
 
 enum class TableKind { kGlobal = 1, kHidden = 2, kNeglected = 3, kAligned = 4, kAgents = 5 };
@@ -78,7 +79,8 @@ struct Table {
 struct TableSet {
   std::map<std::string, std::string> axes;  // the varying extra axes and their values
   std::string label;                        // "min_history=2" ("" if nothing varies)
-  std::vector<RunRecord> runs;              // the records of this set
+  std::vector<RunRecord> runs;              // the records of this set (none diverged)
+  std::vector<RunRecord> diverged;          // its runs whose training diverged
   std::vector<BestLr> best_lr;              // by (maps, arch)
   std::vector<Table> tables;                // in paper order, present ones only
   std::vector<std::string> omitted;         // one line per table left out, saying why
