@@ -747,6 +747,9 @@ void Ledger::log_dataset_locked(const std::string& id, const std::string& hash, 
 void Ledger::check_integrity() {
   std::lock_guard<std::mutex> g(mu_);
   auto damaged = [&](const std::string& why) -> LedgerDamaged {
+    // Leave the damaged file (and its -wal) as they are for recover: no
+    // checkpoint into it when this connection closes.
+    sqlite3_db_config(db_, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
     return LedgerDamaged(path_ + ": ledger damaged (" + why + ")" + recover_hint(path_));
   };
   std::set<std::string> in_ledger;
@@ -831,6 +834,7 @@ void Ledger::check_integrity() {
 void Ledger::check_alive() {
   std::lock_guard<std::mutex> g(mu_);
   auto damaged = [&](const std::string& why) -> LedgerDamaged {
+    sqlite3_db_config(db_, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
     return LedgerDamaged(path_ + ": ledger damaged while in use (" + why + ")");
   };
   int64_t size = 0;

@@ -131,8 +131,7 @@ void configure_threads(int threads);
 // "unplaceable_samples", "train_simulations", "history": [{"epoch", "lr", "loss": {target, action,
 // position, belief, l1, l2}, "val_target_accuracy", "val_action_accuracy", "samples_per_s"}],
 // "cancelled", "resumed_from_epoch" (the checkpoint's epoch, 0 = a fresh
-// start)}. A non-finite loss sum ends training after that epoch with no model
-// written and "diverged": {"epoch", "loss": target|action|position|belief|l1|l2}. Calls configure_threads(settings.threads). Not reentrant with
+// start)}. Calls configure_threads(settings.threads). Not reentrant with
 // other LibTorch work in the same process that needs other thread counts.
 nlohmann::json train(const TrainSettings& settings, const std::vector<const sim::Dataset*>& data,
                      const std::string& model_out, const std::string& checkpoint_dir = {},

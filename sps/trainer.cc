@@ -533,7 +533,8 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
       ++batches;
     }
     if (cancelled) break;  // the unfinished epoch is dropped
-    // A non-finite loss sum: training diverged; it ends here with no model.
+    // A non-finite loss sum: training diverged. It ends here, writes no model,
+    // and the run JSON gets "diverged": {"epoch", "loss": the first such term}.
     for (const auto& [name, v] : {std::pair<const char*, double>{"target", sum.target},
                                   {"action", sum.action},
                                   {"position", sum.position},

@@ -8,10 +8,14 @@
 #include <fstream>
 #include <sstream>
 
+#include <filesystem>
+
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+namespace fs = std::filesystem;
 
 const std::string kHostile = std::string(TOM_SOURCE_DIR) + "/tests/data/hostile";
 
@@ -78,6 +82,68 @@ TEST(HostileInput, ACampaignFileOverAMebibyteIsRefusedBeforeParsing) {
   std::string out;
   EXPECT_EQ(e2e::sh(e2e::kTomsweep + " jobs " + path, &out), 2) << out;
   EXPECT_NE(out.find(path + ": campaign file is"), std::string::npos) << out;
+}
+
+// A corpus of damaged datasets and models, made from one small real run,
+// each with its expected outcome: exit 2 and a message naming the file.
+TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
+  const std::string dir = e2e::fresh_dir("damaged");
+  const std::string train = dir + "/train.tsds", test = dir + "/test.tsds";
+  std::string out;
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 3 --seed 3 --trajectories 3 --threads 1 -o " +
+                        train,
+                    &out),
+            0)
+      << out;
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 1 --seed 4 --trajectories 3 --threads 1 "
+                                     "--split test -o " + test,
+                    &out),
+            0)
+      << out;
+  const std::string bytes = e2e::slurp(train);
+  ASSERT_GT(bytes.size(), 200u);
+  auto write = [&](const std::string& name, const std::string& content) {
+    std::ofstream(dir + "/" + name, std::ios::binary) << content;
+    return dir + "/" + name;
+  };
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] = static_cast<char>(flipped[bytes.size() / 2] ^ 0x10);
+  const std::vector<std::pair<std::string, std::string>> datasets{
+      {write("empty.tsds", ""), "empty file"},
+      {write("truncated.tsds", bytes.substr(0, bytes.size() / 2)), "cut in half"},
+      {write("header-only.tsds", bytes.substr(0, 16)), "header only"},
+      {write("flipped.tsds", flipped), "one byte flipped"},
+      {write("text.tsds", "name = \"not a dataset\"\n"), "a text file"},
+      {dir, "a folder"},
+      {dir + "/missing.tsds", "missing"},
+  };
+  for (const auto& [path, what] : datasets) {
+    EXPECT_EQ(e2e::sh(e2e::kTomsweep + " inspect " + path, &out), 2) << what << "\n" << out;
+    EXPECT_NE(out.find(path), std::string::npos) << what << "\n" << out;
+  }
+  // Training: a test split or a folder as data, a folder as output.
+  const std::string train_cmd = e2e::kTomsweep + " train --max-epochs 1 --min-epochs 0 --threads 1 --data ";
+  EXPECT_EQ(e2e::sh(train_cmd + test + " -o " + dir + "/r.json", &out), 2) << out;
+  EXPECT_NE(out.find("test-split"), std::string::npos) << out;
+  EXPECT_EQ(e2e::sh(train_cmd + dir + " -o " + dir + "/r.json", &out), 2) << out;
+  EXPECT_EQ(e2e::sh(train_cmd + train + " -o " + dir, &out), 2) << out;
+  EXPECT_NE(out.find("is a folder"), std::string::npos) << out;
+  // A real model, then damaged: eval checks it against the run JSON.
+  ASSERT_EQ(e2e::sh(train_cmd + train + " -o " + dir + "/run.json", &out), 0) << out;
+  const std::string model = dir + "/run.pt";
+  ASSERT_TRUE(fs::exists(model)) << out;
+  const std::string eval = e2e::kTomsweep + " eval --data " + test + " -o " + dir + "/m.json --model ";
+  ASSERT_EQ(e2e::sh(eval + dir + "/run.json", &out), 0) << out;
+  const std::string good = e2e::slurp(model);
+  std::string zeroed = good;
+  for (size_t i = 0; i < 4; ++i) zeroed[zeroed.size() * 3 / 4 + i] = 0;
+  std::ofstream(model, std::ios::binary | std::ios::trunc) << zeroed;
+  for (const std::string& m : {dir + "/run.json", model}) {
+    EXPECT_EQ(e2e::sh(eval + m, &out), 2) << m << "\n" << out;
+    EXPECT_NE(out.find("is damaged"), std::string::npos) << out;
+  }
+  std::ofstream(model, std::ios::binary | std::ios::trunc) << good.substr(0, good.size() / 3);
+  EXPECT_EQ(e2e::sh(eval + dir + "/run.json", &out), 2) << "truncated model\n" << out;
 }
 
 }  // namespace

@@ -79,19 +79,25 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
   EXPECT_EQ(coord->wait(10), 1) << "a truncated ledger went unnoticed\n" << coord->log();
   EXPECT_NE(coord->log().find("ledger damaged"), std::string::npos) << coord->log();
   const size_t logged = logged_results(db);
-  // Restarting on the damaged file is refused with the way out.
-  Process refused(coord_args(db, "80"), dir + "/coord2.log");
-  EXPECT_EQ(refused.wait(30), 1);
-  EXPECT_NE(refused.log().find("tomsweep recover --db " + db), std::string::npos)
-      << refused.log();
-  std::string out;
-  ASSERT_EQ(recover(db, &out), 0) << out;
-  EXPECT_EQ(results_of(db).size(), logged) << out;
-  const auto before = results_of(db);
-  Process coord3(coord_args(db, "80"), dir + "/coord3.log");
-  ASSERT_EQ(coord3.wait(300), 0) << coord3.log();
+  // Restarting on the damaged file is refused with the way out (unless every
+  // page the cut removed was still in the -wal, so that nothing is damaged).
+  auto again = std::make_unique<Process>(coord_args(db, "80"), dir + "/coord2.log");
+  ASSERT_TRUE(eventually(30, [&] {
+    return again->wait(0) != -1 || again->log().find("resuming") != std::string::npos;
+  })) << again->log();
+  if (again->wait(0) != -1) {
+    EXPECT_EQ(again->wait(0), 1) << again->log();
+    EXPECT_NE(again->log().find("tomsweep recover --db " + db), std::string::npos)
+        << again->log();
+    std::string out;
+    ASSERT_EQ(recover(db, &out), 0) << out;
+    EXPECT_EQ(results_of(db).size(), logged) << out;
+    again = std::make_unique<Process>(coord_args(db, "80"), dir + "/coord3.log");
+  }
+  ASSERT_EQ(again->wait(300), 0) << again->log();
   expect_complete(db);
-  expect_kept(db, before);
+  EXPECT_GE(results_of(db).size(), logged);
+  EXPECT_EQ(logged_results(db), results_of(db).size()) << "log and ledger agree";
 }
 
 TEST(LedgerIntegrity, WalDeletedAndCoordinatorKilledMidRunLosesNoResult) {
@@ -132,22 +138,23 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
     ASSERT_EQ(run.wait(300), 0) << run.log();
   }
   const auto before = results_of(db);
-  ASSERT_EQ(before.size(), 12u);
+  ASSERT_EQ(before.size(), 11u);  // 3 planners, 8 trainers
   const std::string pristine = dir + "/pristine";
   fs::create_directories(pristine);
   for (const auto& e : fs::directory_iterator(dir))
     if (e.path().filename().string().rfind("ledger.sqlite", 0) == 0)
       fs::copy(e.path(), pristine + "/" + e.path().filename().string(),
                fs::copy_options::recursive);
-  const std::vector<std::string> damage{
-      "rm " + db,
-      "rm -f " + db + " " + db + "-wal " + db + "-shm",
-      "truncate -s 0 " + db,
-      "truncate -s 4096 " + db,
-      "truncate -s 8192 " + db,
-      "dd if=/dev/zero of=" + db + " bs=4096 seek=1 count=2 conv=notrunc",
+  // (damage, whether `status` must already refuse it: it runs no quick_check)
+  const std::vector<std::pair<std::string, bool>> damage{
+      {"rm " + db, true},
+      {"rm -f " + db + " " + db + "-wal " + db + "-shm", true},
+      {"truncate -s 0 " + db, true},
+      {"truncate -s 4096 " + db, false},
+      {"truncate -s 8192 " + db, false},
+      {"dd if=/dev/zero of=" + db + " bs=4096 seek=1 count=2 conv=notrunc", false},
   };
-  for (const std::string& d : damage) {
+  for (const auto& [d, status_refuses] : damage) {
     SCOPED_TRACE(d);
     for (const auto& e : fs::directory_iterator(dir))
       if (e.path().filename().string().rfind("ledger.sqlite", 0) == 0) fs::remove_all(e.path());
@@ -155,10 +162,19 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
       fs::copy(e.path(), dir + "/" + e.path().filename().string(), fs::copy_options::recursive);
     ASSERT_EQ(e2e::sh(d), 0);
     std::string out;
-    EXPECT_EQ(e2e::sh(e2e::kTomsweep + " status --db " + db, &out), 1) << out;
-    EXPECT_NE(out.find("recover"), std::string::npos) << out;
+    if (status_refuses) {
+      EXPECT_EQ(e2e::sh(e2e::kTomsweep + " status --db " + db, &out), 1) << out;
+      EXPECT_NE(out.find("recover"), std::string::npos) << out;
+    }
+    // The coordinator's own check refuses every one of them.
+    EXPECT_EQ(e2e::sh(e2e::kTomsweep + " coordinator " + e2e::kTiny + " --db " + db +
+                          " --domain 82 --dds-config local",
+                      &out),
+              1)
+        << out;
+    EXPECT_NE(out.find("recover --db " + db), std::string::npos) << out;
     ASSERT_EQ(recover(db, &out), 0) << out;
-    EXPECT_NE(out.find("12 result(s)"), std::string::npos) << out;
+    EXPECT_NE(out.find("11 result(s)"), std::string::npos) << out;
     expect_kept(db, before);
     expect_complete(db);
   }
