@@ -515,7 +515,8 @@ Campaign Parser::parse(const std::string& text) {
     if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_' || ch == '.'))
       fail(*name, "name", "use only letters, digits, '-', '_' and '.'");
   // The name becomes a folder (runs/NAME): never the parent or a hidden one.
-  if (c.name.front() == '.') fail(*name, "name", "must not start with '.' (\"" + c.name.substr(0, 8) + "\")");
+  if (c.name.front() == '.')
+    fail(*name, "name", "must not start with '.' (\"" + c.name.substr(0, 8) + "\")");
   if (c.name.size() > kMaxNameLength)
     fail(*name, "name",
          "must be at most " + std::to_string(kMaxNameLength) + " characters, got " +

@@ -69,8 +69,8 @@ uint64_t job_count_bound(const Campaign& c) {
   auto add = [](uint64_t a, uint64_t b) { return a > UINT64_MAX - b ? UINT64_MAX : a + b; };
   uint64_t points = c.maps.size();  // grid points of the planner: maps x extra axes
   for (const auto& [n, vals] : c.axes) points = mul(points, vals.size());
-  const uint64_t per_point = add(add(c.test_agents.size(), 1),
-                                 mul(mul(c.archs.size(), c.lr.size()), c.seeds.size()));
+  const uint64_t per_point =
+      add(add(c.test_agents.size(), 1), mul(mul(c.archs.size(), c.lr.size()), c.seeds.size()));
   return mul(points, per_point);
 }
 

@@ -1,7 +1,7 @@
 #include "coordinator/ledger.h"
 
-#include <sqlite3.h>
 #include <fcntl.h>
+#include <sqlite3.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -9,8 +9,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -428,8 +428,10 @@ void Ledger::load_or_store_spec(const json* spec) {
 namespace {
 
 std::string recover_hint(const std::string& path) {
-  return "; its results log " + results_log_path(path) + " has every committed result: run "
-         "`tomsweep recover --db " + path + "`";
+  return "; its results log " + results_log_path(path) +
+         " has every committed result: run "
+         "`tomsweep recover --db " +
+         path + "`";
 }
 
 // Opening failed on a file that has a results log beside it: the ledger is
@@ -495,8 +497,8 @@ RecoverReport Ledger::recover(const std::string& path, const json& spec,
   const std::string hash = json_hash(spec);
   if (log.header->value("spec_hash", "") != hash)
     throw InputError(lp + ": the results log is of campaign '" + log.header->value("name", "") +
-                     "' (" + log.header->value("spec_hash", "") +
-                     "), not of the campaign given (" + hash + ")");
+                     "' (" + log.header->value("spec_hash", "") + "), not of the campaign given (" +
+                     hash + ")");
   RecoverReport rep;
   rep.torn_tail = log.torn_tail;
   for (const std::string& d : log.damaged) rep.skipped.push_back("damaged line " + d);
@@ -553,7 +555,8 @@ RecoverReport Ledger::recover(const std::string& path, const json& spec,
     }
     const std::string fpath = dataset_copies_dir(path) + "/" + file;
     std::ifstream in(fpath, std::ios::binary);
-    std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                               std::istreambuf_iterator<char>());
     if (!in.good() && !in.eof()) bytes.clear();
     if (static_cast<int64_t>(bytes.size()) != total ||
         fnv1a64_hex(bytes.data(), bytes.size()) != content_hash || count < 1 || chunk < 1 ||
@@ -620,8 +623,7 @@ RecoverReport Ledger::recover(const std::string& path, const json& spec,
         .bind(5, t)
         .bind(6, t)
         .run();
-    Stmt(db,
-         "INSERT INTO results(job, attempt, worker, payload, committed) VALUES (?, ?, ?, ?, ?)")
+    Stmt(db, "INSERT INTO results(job, attempt, worker, payload, committed) VALUES (?, ?, ?, ?, ?)")
         .bind(1, job)
         .bind(2, attempt)
         .bind(3, worker)
@@ -692,8 +694,8 @@ std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) 
   const std::string lock_path = ledger_path + ".lock";
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0)
-    throw std::runtime_error(lock_path + ": cannot create the ledger lock: " +
-                             std::strerror(errno));
+    throw std::runtime_error(lock_path +
+                             ": cannot create the ledger lock: " + std::strerror(errno));
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     char buf[512] = {};
     const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);
@@ -732,7 +734,8 @@ void Ledger::log_dataset_locked(const std::string& id, const std::string& hash, 
   const std::string dir = dataset_copies_dir(path_);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw std::runtime_error(dir + ": cannot create the dataset copies folder: " + ec.message());
+  if (ec)
+    throw std::runtime_error(dir + ": cannot create the dataset copies folder: " + ec.message());
   const std::string file = id + "-" + hash + ".tsds";
   write_file_atomically(dir + "/" + file, bytes.data(), bytes.size());
   append_log_locked({{"type", "dataset"},
@@ -1117,12 +1120,11 @@ std::vector<std::string> Ledger::expire_locked(const std::string& where, const s
   }
   std::vector<std::string> out;
   for (const Open& o : open) {
-    std::string error = std::string(why == "expired"  ? "lease expired"
-                                    : interrupted     ? "interrupted"
-                                                      : "worker lost") +
+    std::string error = std::string(why == "expired" ? "lease expired"
+                                    : interrupted    ? "interrupted"
+                                                     : "worker lost") +
                         " on attempt " + std::to_string(o.attempt) + " (worker " + o.worker + ")";
-    Stmt(db_,
-         "UPDATE attempts SET outcome = ?, ended = ?, error = ? WHERE job = ? AND attempt = ?")
+    Stmt(db_, "UPDATE attempts SET outcome = ?, ended = ?, error = ? WHERE job = ? AND attempt = ?")
         .bind(1, interrupted ? "released" : reason)
         .bind(2, t)
         .bind(3, error)
@@ -1195,8 +1197,8 @@ RetryReport Ledger::retry(const std::vector<std::string>& jobs) {
     // The message starts with the attempt number: attempts up to it no
     // longer count towards either limit (attempts_since_retry).
     event_locked("retried", id, "",
-                 std::to_string(q.i32(1)) + ": put back by tomsweep retry; it had failed with: " +
-                     q.text(2));
+                 std::to_string(q.i32(1)) +
+                     ": put back by tomsweep retry; it had failed with: " + q.text(2));
     r.retried.push_back(id);
   }
   tx.commit();

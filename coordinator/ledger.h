@@ -74,12 +74,12 @@ struct RetryReport {
 
 // What Ledger::recover rebuilt.
 struct RecoverReport {
-  int results = 0;                    // results restored
-  int datasets = 0;                   // datasets restored from their copies
-  int extra_from_old = 0;             // results found only in the damaged ledger
-  std::vector<std::string> skipped;   // records not restored, each with why
-  std::vector<std::string> moved;     // damaged files moved aside (new names)
-  bool torn_tail = false;             // the log's last line was cut short (never acknowledged)
+  int results = 0;                   // results restored
+  int datasets = 0;                  // datasets restored from their copies
+  int extra_from_old = 0;            // results found only in the damaged ledger
+  std::vector<std::string> skipped;  // records not restored, each with why
+  std::vector<std::string> moved;    // damaged files moved aside (new names)
+  bool torn_tail = false;            // the log's last line was cut short (never acknowledged)
 };
 
 // Version of the ledger schema, stored in its meta table.

@@ -38,12 +38,12 @@ std::optional<nlohmann::json> decode_log_line(const std::string& line, std::stri
 // What a results log holds, in file order.
 struct LogContents {
   bool exists = false;
-  std::optional<nlohmann::json> header;   // the campaign record
-  std::vector<nlohmann::json> results;    // result records (minus dropped jobs')
-  std::vector<nlohmann::json> dropped;    // dropped records
-  std::vector<nlohmann::json> datasets;   // dataset records
-  std::vector<std::string> damaged;       // "PATH:LINE: why" for every bad line but a torn tail
-  bool torn_tail = false;                 // the last line has no newline (a write cut short)
+  std::optional<nlohmann::json> header;  // the campaign record
+  std::vector<nlohmann::json> results;   // result records (minus dropped jobs')
+  std::vector<nlohmann::json> dropped;   // dropped records
+  std::vector<nlohmann::json> datasets;  // dataset records
+  std::vector<std::string> damaged;      // "PATH:LINE: why" for every bad line but a torn tail
+  bool torn_tail = false;                // the last line has no newline (a write cut short)
 };
 // Reads the whole log at `path` (missing file: exists = false). Throws
 // std::runtime_error naming the path if it cannot be read.

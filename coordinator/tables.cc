@@ -374,8 +374,7 @@ std::vector<TableSet> build_tables(const std::vector<RunRecord>& records, const 
     return std::lexicographical_compare(a.begin(), a.end(), b.begin(), b.end(), value_less);
   };
   std::map<std::vector<std::string>, std::vector<RunRecord>, decltype(key_less)> groups(key_less);
-  std::map<std::vector<std::string>, std::vector<RunRecord>, decltype(key_less)> diverged(
-      key_less);
+  std::map<std::vector<std::string>, std::vector<RunRecord>, decltype(key_less)> diverged(key_less);
   for (const auto& r : records) {
     std::vector<std::string> key;
     for (const auto& n : varying) key.push_back(value(r, n));

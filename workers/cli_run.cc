@@ -335,8 +335,9 @@ void add_run_commands(CLI::App& app) {
   coord_cmd->add_option("--lease", cc->lease, "Lease in seconds")->capture_default_str();
   coord_cmd->add_option("--max-attempts", cc->max_attempts, "Failed attempts before a job fails")
       ->capture_default_str();
-  coord_cmd->add_option("--max-lost", cc->max_lost,
-                        "Times a job may be lost with its worker (no attempt used) before it fails")
+  coord_cmd
+      ->add_option("--max-lost", cc->max_lost,
+                   "Times a job may be lost with its worker (no attempt used) before it fails")
       ->capture_default_str();
   coord_cmd->add_option("--max-jobs", cc->max_jobs, "Refuse a campaign of more jobs (0 = no limit)")
       ->capture_default_str();

@@ -227,8 +227,7 @@ void add_status_commands(CLI::App& app) {
   auto max_jobs = std::make_shared<uint64_t>(coord::kDefaultMaxJobs);
   jobs->add_option("--max-jobs", *max_jobs, "Refuse a campaign of more jobs (0 = no limit)")
       ->capture_default_str();
-  jobs->callback(
-      [campaign, jobs_json, max_jobs] { print_jobs(*campaign, *jobs_json, *max_jobs); });
+  jobs->callback([campaign, jobs_json, max_jobs] { print_jobs(*campaign, *jobs_json, *max_jobs); });
 
   auto* recover =
       app.add_subcommand("recover", "Rebuild a damaged or lost ledger from its results log");

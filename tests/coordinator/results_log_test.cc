@@ -296,9 +296,10 @@ TEST_F(ResultsLogTest, RecoverRefusesALogOfAnotherCampaign) {
     auto l = open();
     run_most(*l);
   }
-  const Campaign other = parse_campaign("name = \"other\"\n[grid]\nmaps = [5]\nlr = [0.001]\n"
-                                        "seed = [1]\narch = [\"bel\"]\n",
-                                        "other.toml");
+  const Campaign other = parse_campaign(
+      "name = \"other\"\n[grid]\nmaps = [5]\nlr = [0.001]\n"
+      "seed = [1]\narch = [\"bel\"]\n",
+      "other.toml");
   EXPECT_THROW(Ledger::recover(path_, other.canonical(), expand_jobs(other)), sim::InputError);
   EXPECT_TRUE(fs::exists(path_)) << "nothing moved";
 }

@@ -269,8 +269,9 @@ TEST(Results, ADivergedRunBecomesARecordWithoutMetrics) {
   EXPECT_EQ(r.diverged, "epoch 1, l2 loss");
   EXPECT_TRUE(r.accuracy.empty());
   run["diverged"] = {{"epoch", "one"}, {"loss", "l2"}};
-  EXPECT_NE(error_of([&] { record_from_json("j1", descriptor(), run, json::object()); })
-                .find("train_run.diverged.epoch"),
+  EXPECT_NE(error_of([&] {
+              record_from_json("j1", descriptor(), run, json::object());
+            }).find("train_run.diverged.epoch"),
             std::string::npos);
 }
 

@@ -373,8 +373,7 @@ TEST(Tables, DivergedRunsShowInTheSeedsColumnAndInNoMean) {
   EXPECT_DOUBLE_EQ(c.bel.mean, before.bel.mean) << "a diverged run changed the mean";
   EXPECT_EQ(c.bel_lr, before.bel_lr) << "a diverged run changed the learning rate chosen";
   const std::string md = render_markdown(sets);
-  EXPECT_NE(md.find(std::to_string(c.bel.n) + "/" + std::to_string(c.nobel.n) +
-                    " (+2/0 diverged)"),
+  EXPECT_NE(md.find(std::to_string(c.bel.n) + "/" + std::to_string(c.nobel.n) + " (+2/0 diverged)"),
             std::string::npos)
       << md;
   EXPECT_NE(md.find("left out of every mean and test"), std::string::npos) << md;

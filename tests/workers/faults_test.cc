@@ -24,8 +24,8 @@ std::vector<std::string> worker_args(const std::string& domain, const std::strin
 
 std::vector<std::string> coord_args(const std::string& db, const std::string& domain,
                                     const std::string& lease = "8") {
-  return {"coordinator", e2e::kTiny, "--db", db, "--domain", domain, "--dds-config", "local",
-          "--lease", lease};
+  return {"coordinator", e2e::kTiny,     "--db",  db,        "--domain",
+          domain,        "--dds-config", "local", "--lease", lease};
 }
 
 bool trainer_running_on(const std::string& db, const std::string& worker, std::string* job) {
@@ -51,7 +51,8 @@ void expect_complete_without_failures(const std::string& db) {
     EXPECT_EQ(n[j.id], 1) << j.id;
   }
   EXPECT_EQ(l->counts().by_state.at(coord::JobState::kFailed), 0);
-  EXPECT_TRUE(l->events(100, "attempt_failed").empty()) << l->events(1, "attempt_failed")[0].message;
+  EXPECT_TRUE(l->events(100, "attempt_failed").empty())
+      << l->events(1, "attempt_failed")[0].message;
   EXPECT_TRUE(l->events(100, "job_failed").empty());
 }
 
@@ -81,9 +82,9 @@ TEST(Faults, RestartedWorkerWithTheSameIdReleasesItsJobAtOnce) {
 TEST(Faults, InterruptedRunCostsNoAttemptAndResumes) {
   const std::string dir = e2e::fresh_dir("sigint");
   const std::string db = dir + "/ledger.sqlite";
-  const std::vector<std::string> args{"run",    e2e::kTiny, "--workers", "2",   "--out",
-                                      dir,      "--domain", "91",        "--lease", "10",
-                                      "--no-report", "--max-attempts", "1"};
+  const std::vector<std::string> args{
+      "run", e2e::kTiny, "--workers", "2",           "--out",          dir, "--domain",
+      "91",  "--lease",  "10",        "--no-report", "--max-attempts", "1"};
   {
     Process run(args, dir + "/run1.log");
     std::string job;
@@ -211,9 +212,8 @@ TEST(SlowChaos, RandomWorkerKillsAndTwoCoordinatorKillsEndWithEveryJobDoneOnce) 
   auto coord = std::make_unique<Process>(coord_args(db, "94", "6"), dir + "/coord0.log");
   std::vector<std::unique_ptr<Process>> w;
   for (int i = 0; i < 3; ++i)
-    w.push_back(std::make_unique<Process>(
-        worker_args("94", dir + "/cache-" + std::to_string(i)),
-        dir + "/w" + std::to_string(i) + ".log"));
+    w.push_back(std::make_unique<Process>(worker_args("94", dir + "/cache-" + std::to_string(i)),
+                                          dir + "/w" + std::to_string(i) + ".log"));
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

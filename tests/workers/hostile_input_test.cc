@@ -55,7 +55,8 @@ TEST(HostileInput, AGridAboveMaxJobsIsRefusedWithinASecondUnlessRaised) {
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(e2e::sh(e2e::kTomsweep + " jobs " + path, &out), 2) << out;
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
-  EXPECT_NE(out.find("expands to up to 10000200 jobs, more than --max-jobs 100000"), std::string::npos)
+  EXPECT_NE(out.find("expands to up to 10000200 jobs, more than --max-jobs 100000"),
+            std::string::npos)
       << out;
   EXPECT_EQ(e2e::sh(e2e::kTomsweep + " coordinator " + path + " --db " + dir +
                         "/l.sqlite --domain 88 --dds-config local",
@@ -90,13 +91,15 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
   const std::string dir = e2e::fresh_dir("damaged");
   const std::string train = dir + "/train.tsds", test = dir + "/test.tsds";
   std::string out;
-  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 3 --seed 3 --trajectories 3 --threads 1 -o " +
-                        train,
-                    &out),
-            0)
+  ASSERT_EQ(
+      e2e::sh(e2e::kTomsweep + " plan --maps 3 --seed 3 --trajectories 3 --threads 1 -o " + train,
+              &out),
+      0)
       << out;
-  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 1 --seed 4 --trajectories 3 --threads 1 "
-                                     "--split test -o " + test,
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep +
+                        " plan --maps 1 --seed 4 --trajectories 3 --threads 1 "
+                        "--split test -o " +
+                        test,
                     &out),
             0)
       << out;
@@ -122,7 +125,8 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
     EXPECT_NE(out.find(path), std::string::npos) << what << "\n" << out;
   }
   // Training: a test split or a folder as data, a folder as output.
-  const std::string train_cmd = e2e::kTomsweep + " train --max-epochs 1 --min-epochs 0 --threads 1 --data ";
+  const std::string train_cmd =
+      e2e::kTomsweep + " train --max-epochs 1 --min-epochs 0 --threads 1 --data ";
   EXPECT_EQ(e2e::sh(train_cmd + test + " -o " + dir + "/r.json", &out), 2) << out;
   EXPECT_NE(out.find("test-split"), std::string::npos) << out;
   EXPECT_EQ(e2e::sh(train_cmd + dir + " -o " + dir + "/r.json", &out), 2) << out;
@@ -132,7 +136,8 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
   ASSERT_EQ(e2e::sh(train_cmd + train + " -o " + dir + "/run.json", &out), 0) << out;
   const std::string model = dir + "/run.pt";
   ASSERT_TRUE(fs::exists(model)) << out;
-  const std::string eval = e2e::kTomsweep + " eval --data " + test + " -o " + dir + "/m.json --model ";
+  const std::string eval =
+      e2e::kTomsweep + " eval --data " + test + " -o " + dir + "/m.json --model ";
   ASSERT_EQ(e2e::sh(eval + dir + "/run.json", &out), 0) << out;
   const std::string good = e2e::slurp(model);
   std::string zeroed = good;

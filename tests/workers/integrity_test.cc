@@ -23,8 +23,8 @@ std::vector<std::string> worker_args(const std::string& domain, const std::strin
 
 std::vector<std::string> coord_args(const std::string& db, const std::string& domain,
                                     const std::string& campaign = e2e::kTiny) {
-  return {"coordinator", campaign, "--db", db, "--domain", domain, "--dds-config", "local",
-          "--lease", "8"};
+  return {"coordinator", campaign,       "--db",  db,        "--domain",
+          domain,        "--dds-config", "local", "--lease", "8"};
 }
 
 // job -> (attempt, payload) of every committed result; empty if unreadable.
@@ -87,8 +87,7 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
   })) << again->log();
   if (again->wait(0) != -1) {
     EXPECT_EQ(again->wait(0), 1) << again->log();
-    EXPECT_NE(again->log().find("tomsweep recover --db " + db), std::string::npos)
-        << again->log();
+    EXPECT_NE(again->log().find("tomsweep recover --db " + db), std::string::npos) << again->log();
     std::string out;
     ASSERT_EQ(recover(db, &out), 0) << out;
     EXPECT_EQ(results_of(db).size(), logged) << out;
@@ -113,9 +112,8 @@ TEST(LedgerIntegrity, WalDeletedAndCoordinatorKilledMidRunLosesNoResult) {
   // The restart either finds nothing lost or refuses; recover then gets all back.
   auto again = std::make_unique<Process>(coord_args(db, "81"), dir + "/coord2.log");
   const auto started = std::chrono::steady_clock::now();
-  ASSERT_TRUE(eventually(30, [&] {
-    return again->wait(0) != -1 || results_of(db).size() >= logged;
-  }));
+  ASSERT_TRUE(
+      eventually(30, [&] { return again->wait(0) != -1 || results_of(db).size() >= logged; }));
   if (again->wait(0) == 1) {
     EXPECT_NE(again->log().find("went backwards"), std::string::npos) << again->log();
     std::string out;
@@ -212,9 +210,8 @@ TEST(OneCoordinator, SecondCoordinatorOnTheSameLedgerExitsTwoNamingTheHolder) {
 TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart) {
   const std::string dir = e2e::fresh_dir("owner");
   Process first(coord_args(dir + "/one.sqlite", "86"), dir + "/first.log");
-  ASSERT_TRUE(eventually(30, [&] {
-    return first.log().find("new campaign") != std::string::npos;
-  })) << first.log();
+  ASSERT_TRUE(eventually(30, [&] { return first.log().find("new campaign") != std::string::npos; }))
+      << first.log();
   std::this_thread::sleep_for(std::chrono::seconds(3));  // it owns the campaign on DDS now
   Process second(coord_args(dir + "/two.sqlite", "86"), dir + "/second.log");
   EXPECT_EQ(second.wait(30), 2) << second.log();
