@@ -163,7 +163,7 @@ TEST(Faults, DivergedTrainingIsAnExplicitOutcomeAndNeverANull) {
   {
     std::string text = e2e::slurp(e2e::kTiny);
     text.replace(text.find("name = \"tiny\""), 13, "name = \"diverge\"");
-    text += "l2 = 1e300\n";  // under [training]: an L2 term of infinity
+    text += "l2 = 1e38\n";  // under [training]: float32 overflows, an L2 term of infinity
     std::ofstream(campaign) << text;
   }
   Process run({"run", campaign, "--workers", "2", "--out", dir, "--domain", "93", "--lease", "10"},
