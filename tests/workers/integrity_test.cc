@@ -75,7 +75,9 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
   Process a(worker_args("80", dir + "/cache-a"), dir + "/a.log");
   Process b(worker_args("80", dir + "/cache-b"), dir + "/b.log");
   ASSERT_TRUE(eventually(180, [&] { return logged_results(db) >= 4; })) << coord->log();
-  e2e::sh("truncate -s 4096 " + db);
+  // The cut to 4096 bytes; a file still that small (everything in
+  // its -wal) loses half its first page instead.
+  e2e::sh("truncate -s " + std::string(fs::file_size(db) > 4096 ? "4096 " : "2048 ") + db);
   EXPECT_EQ(coord->wait(10), 1) << "a truncated ledger went unnoticed\n" << coord->log();
   EXPECT_NE(coord->log().find("ledger damaged"), std::string::npos) << coord->log();
   const size_t logged = logged_results(db);
