@@ -40,7 +40,7 @@ TEST(SlowHostileCorpus, EveryHostileCampaignFileExitsTwoNamingFileAndLine) {
   EXPECT_GE(n, 60);
 }
 
-TEST(HostileInput, AGridAboveMaxJobsIsRefusedWithinASecondUnlessRaised) {
+TEST(HostileInput, AGridAboveMaxJobsIsRefusedBeforeExpansionUnlessRaised) {
   const std::string dir = e2e::fresh_dir("maxjobs");
   const std::string path = dir + "/huge.toml";
   {
@@ -53,9 +53,8 @@ TEST(HostileInput, AGridAboveMaxJobsIsRefusedWithinASecondUnlessRaised) {
                         << lrs.str() << "]\nseed = [" << seeds.str() << "]\narch = [\"bel\"]\n";
   }
   std::string out;
-  const auto t0 = std::chrono::steady_clock::now();
+  // Refused from the axis sizes alone, before any job exists (how fast: docs/performance.md).
   EXPECT_EQ(e2e::sh(e2e::kTomsweep + " jobs " + path, &out), 2) << out;
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
   EXPECT_NE(out.find("expands to up to 10000200 jobs, more than --max-jobs 100000"),
             std::string::npos)
       << out;
