@@ -63,7 +63,6 @@ bool has_non_finite(const json& j) {
 struct WorkerInfo {
   std::set<dds::JobKind> roles;
   uint32_t slots = 0;
-  int64_t pid = 0;
   std::string campaign;
   std::string host;
 };
@@ -74,7 +73,6 @@ class CoordinatorNode {
       : o_(o),
         stop_(stop),
         campaign_(coord::load_campaign(o.campaign_path)),
-        lock_(coord::LedgerLock::acquire(o.db)),
         ledger_(coord::Ledger::open(o.db, campaign_.canonical())),
         id_(campaign_id_of(*ledger_)),
         participant_(o.domain, o.dds_config),
@@ -91,13 +89,10 @@ class CoordinatorNode {
         r_progress_(participant_, t_progress_, dds::qos::progress()),
         r_result_(participant_, t_result_, dds::qos::result()),
         r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
         waitset_(participant_) {
     if (o.lease_s <= 0) throw sim::InputError("--lease must be > 0 seconds");
     if (o.max_attempts < 0) throw sim::InputError("--max-attempts must be >= 0");
-    if (o.max_lost < 0) throw sim::InputError("--max-lost must be >= 0");
-    ledger_->check_integrity();  // damaged or gone backwards: exit 1 before any work
-    const int inserted = ledger_->insert_jobs(coord::expand_jobs(campaign_, o.max_jobs));
+    const int inserted = ledger_->insert_jobs(coord::expand_jobs(campaign_));
     char host[256] = {};
     gethostname(host, sizeof host - 1);
     coordinator_name_ = std::string(host) + ":" + std::to_string(getpid());
@@ -118,7 +113,6 @@ class CoordinatorNode {
   }
 
   CampaignOutcome run() {
-    refuse_if_owned_elsewhere();
     for (const auto& j : ledger_->jobs()) publish(j);
     for (const auto& d : ledger_->datasets())
       if (d.complete) serve_dataset(d.id);
@@ -131,7 +125,7 @@ class CoordinatorNode {
       take_workers();
       take_progress();
       take_results();
-      for (const auto& id : ledger_->expire_leases(o_.max_lost)) {
+      for (const auto& id : ledger_->expire_leases(o_.max_attempts)) {
         spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
         publish(id);
       }
@@ -139,7 +133,6 @@ class CoordinatorNode {
       const auto now = Clock::now();
       if (now - last_tick >= std::chrono::seconds(1)) {
         last_tick = now;
-        ledger_->check_alive();  // stop at once on a damaged ledger (exit 1)
         const coord::LedgerCounts c = ledger_->counts();
         publish_campaign(dds::CampaignState::kRunning, &c);
         if (o_.on_tick) o_.on_tick(c);
@@ -177,29 +170,6 @@ class CoordinatorNode {
   coord::Ledger& ledger() { return *ledger_; }
 
  private:
-  // One coordinator per campaign on a domain: another one already running
-  // it (with its own ledger) would hand the same jobs out twice. Listens for
-  // `kOwnerWait` for a live Campaign sample of this campaign from another
-  // writer before publishing anything; throws InputError naming both.
-  void refuse_if_owned_elsewhere() {
-    constexpr auto kOwnerWait = std::chrono::milliseconds(2000);
-    const auto end = Clock::now() + kOwnerWait;
-    while (Clock::now() < end && !stop_) {
-      r_campaign_.wait_for_data(std::chrono::milliseconds(100));
-      for (auto& s : r_campaign_.read(64)) {
-        if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) continue;
-        if (s.info.publication == w_campaign_.instance_handle()) continue;
-        const dds::Campaign& c = s.data;
-        if (c.campaign_id != id_ || c.state != dds::CampaignState::kRunning) continue;
-        throw sim::InputError("campaign '" + campaign_.name + "' (" + id_ +
-                              ") already has a coordinator on DDS domain " +
-                              std::to_string(o_.domain) + ": " + c.coordinator +
-                              "; this coordinator (" + coordinator_name_ + ", ledger " + o_.db +
-                              ") refuses to start");
-      }
-    }
-  }
-
   void publish(const std::string& id) {
     if (auto j = ledger_->job(id)) publish(*j);
   }
@@ -293,8 +263,6 @@ class CoordinatorNode {
       if (!s.data.campaign_id.empty() && s.data.campaign_id != id_)
         continue;  // serves another campaign
       WorkerInfo& w = workers_[id];
-      if (w.pid != 0 && s.data.pid != w.pid) restarted_worker(id, w.pid, s.data.pid);
-      w.pid = s.data.pid;
       if (w.slots == 0)
         spdlog::info("coordinator: worker {} joined ({} slot(s))", id, s.data.total_slots);
       w.roles = std::set<dds::JobKind>(s.data.roles.begin(), s.data.roles.end());
@@ -304,17 +272,9 @@ class CoordinatorNode {
     }
   }
 
-  // The same worker id in a new process: whatever the old one held is gone.
-  void restarted_worker(const std::string& id, int64_t old_pid, int64_t new_pid) {
-    const auto released = ledger_->release_worker(id, o_.max_lost);
-    spdlog::warn("coordinator: worker {} restarted (pid {} -> {}); {} job(s) return to the queue",
-                 id, old_pid, new_pid, released.size());
-    for (const auto& j : released) publish(j);
-  }
-
   void lost_worker(const std::string& id) {
     if (!workers_.erase(id)) return;
-    const auto released = ledger_->release_worker(id, o_.max_lost);
+    const auto released = ledger_->release_worker(id, o_.max_attempts);
     spdlog::warn("coordinator: worker {} lost its liveliness; {} job(s) return to the queue", id,
                  released.size());
     for (const auto& j : released) publish(j);
@@ -465,7 +425,6 @@ class CoordinatorNode {
   CoordinatorOptions o_;
   const std::atomic<bool>& stop_;
   coord::Campaign campaign_;
-  std::shared_ptr<coord::LedgerLock> lock_;
   std::unique_ptr<coord::Ledger> ledger_;
   std::string id_;
   std::string coordinator_name_;
@@ -483,7 +442,6 @@ class CoordinatorNode {
   dds::Reader<dds::Progress> r_progress_;
   dds::Reader<dds::Result> r_result_;
   dds::Reader<dds::Dataset> r_dataset_;
-  dds::Reader<dds::Campaign> r_campaign_;  // other coordinators of this campaign
   dds::WaitSet waitset_;
   std::map<std::string, WorkerInfo> workers_;
   std::set<std::string> served_;

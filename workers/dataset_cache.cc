@@ -1,7 +1,5 @@
 #include "workers/dataset_cache.h"
 
-#include "coordinator/results_log.h"
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -41,7 +39,14 @@ std::optional<std::string> DatasetCache::path(const std::string& id) const {
 
 std::string DatasetCache::put(const std::string& id, const std::vector<uint8_t>& bytes) {
   const std::string path = dir_ + "/" + id + "-" + content_hash(bytes) + ".tsds";
-  coord::write_file_atomically(path, bytes.data(), bytes.size());  // names the path on failure
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
+    if (!out) throw std::runtime_error("cannot write " + tmp);
+  }
+  fs::rename(tmp, path);
   {
     std::lock_guard<std::mutex> lock(mu_);
     done_[id] = path;
