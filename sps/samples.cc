@@ -75,42 +75,42 @@ void check_window(const Corpus& c, int window, const std::string& what) {
   }
 }
 
-double ideal_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
-                      bool history) {
-  if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
+namespace {
+// Expected accuracy of picking uniformly among the objects `possible`
+// admits: 1/|candidates| if the target is one of them, a uniform guess over
+// all objects if none is.
+template <typename Possible>
+double uniform_among(const Objects& objects, int target, Possible possible) {
   int candidates = 0;
   bool target_in = false;
   for (int cell : objects.cells) {
-    const size_t i = static_cast<size_t>(cell);
-    bool possible = false;
-    if (phase == Phase::kUnseen) {
-      possible = !(history ? ctx.viewed[i] : ctx.window_viewed[i]);
-    } else {
-      possible =
-          ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
-    }
-    if (possible) {
-      ++candidates;
-      target_in = target_in || cell == target;
-    }
-  }
-  if (candidates == 0) return 1.0 / kObjects;  // nothing ruled in: a uniform guess
-  return target_in ? 1.0 / candidates : 0.0;
-}
-
-double agnostic_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
-                         bool history) {
-  if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
-  int candidates = 0;
-  bool target_in = false;
-  for (int cell : objects.cells) {
-    const size_t i = static_cast<size_t>(cell);
-    if (history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]) continue;
+    if (!possible(static_cast<size_t>(cell))) continue;
     ++candidates;
     target_in = target_in || cell == target;
   }
   if (candidates == 0) return 1.0 / kObjects;
   return target_in ? 1.0 / candidates : 0.0;
+}
+}  // namespace
+
+double ideal_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                      bool history) {
+  if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
+  if (phase == Phase::kUnseen)
+    return uniform_among(objects, target, [&](size_t i) {
+      return !(history ? ctx.viewed[i] : ctx.window_viewed[i]);
+    });
+  return uniform_among(objects, target, [&](size_t i) {
+    return ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
+  });
+}
+
+double agnostic_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                         bool history) {
+  if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
+  return uniform_among(objects, target, [&](size_t i) {
+    return !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
+  });
 }
 
 PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
