@@ -16,21 +16,15 @@ namespace {
 
 using tom::e2e::slurp;
 
-const std::string kTomsweep = std::string(TOM_BINARY_DIR) + "/workers/tomsweep";
-
 struct CmdResult {
   int code;
   std::string out;
 };
 
 CmdResult tomsweep(const std::string& args) {
-  const std::string cmd = kTomsweep + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int status = p ? pclose(p) : -1;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  CmdResult r;
+  r.code = tom::e2e::sh(tom::e2e::kTomsweep + " " + args, &r.out);
+  return r;
 }
 
 std::string tmp(const std::string& name) {
