@@ -45,13 +45,13 @@ const json* find_topic(const json& view, const std::string& name) {
   return nullptr;
 }
 
-// Disabled: on a loaded 2-core machine the tiny run ends before topics and
-// the Progress echo are checked (issue 11 stays open until a longer-lived
-// fixture makes it pass).
-TEST(SlowTopics, DISABLED_DuringARunListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSamples) {
+// The watched campaign's trainers run for minutes (tests/data/watch.toml), so
+// every check below sees it live however loaded the machine is; the test
+// stops it with SIGTERM at the end.
+TEST(SlowTopics, DuringARunListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSamples) {
   const std::string dir = e2e::fresh_dir("topics");
-  Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "47"},
-              dir + "/run.log");
+  const std::string watch = std::string(TOM_SOURCE_DIR) + "/tests/data/watch.toml";
+  Process run({"run", watch, "--workers", "2", "--out", dir, "--domain", "47"}, dir + "/run.log");
   // Jobs running: the coordinator and both workers are on the domain.
   ASSERT_TRUE(eventually(60, [&] {
     return std::regex_search(run.log(), std::regex("done, [1-9] running"));
@@ -123,7 +123,10 @@ TEST(SlowTopics, DISABLED_DuringARunListTheCoordinatorBothWorkersAndAllSixTopics
   }
   EXPECT_NE(err.find("reading best-effort"), std::string::npos) << err;
 
-  EXPECT_EQ(run.wait(240), 0) << run.log();
+  // Still running when every check is done: what was seen was a live run.
+  EXPECT_EQ(run.wait(0), -1) << "the campaign ended before the checks did: " << run.log();
+  run.terminate();
+  EXPECT_EQ(run.wait(30), 1) << "run ends with exit 1 on SIGTERM: " << run.log();
 }
 
 TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
