@@ -372,8 +372,21 @@ DashboardServer::DashboardServer(const HttpAddress& address, DashboardState& sta
         return;
       }
     }
+    // wait=MS (0..2000, default 2000) bounds the long poll: 0 answers at once,
+    // for clients whose clock stops while a request is open (headless capture).
+    long wait_ms = 2000;
+    if (req.has_param("wait")) {
+      const std::string w = req.get_param_value("wait");
+      char* end = nullptr;
+      wait_ms = std::strtol(w.c_str(), &end, 10);
+      if (w.empty() || *end != '\0' || wait_ms < 0 || wait_ms > 2000) {
+        res.status = 400;
+        res.set_content("wait must be a number of milliseconds in 0..2000\n", "text/plain");
+        return;
+      }
+    }
     res.set_header("Cache-Control", "no-store");
-    res.set_content(state.json(since, std::chrono::milliseconds(2000)), "application/json");
+    res.set_content(state.json(since, std::chrono::milliseconds(wait_ms)), "application/json");
   });
   if (!report_dir.empty()) {
     if (!s.set_mount_point("/report", report_dir))

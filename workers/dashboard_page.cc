@@ -69,6 +69,11 @@ JSON for scripts: <a href="/api/state">/api/state</a>.</p>
 <script>
 "use strict";
 var version = 0;
+// The page's own ?wait=MS is passed on to /api/state (see docs/topics.md).
+var waitParam = (function () {
+  var m = /[?&]wait=([0-9]+)/.exec(window.location.search);
+  return m ? "&wait=" + m[1] : "";
+})();
 var last = null;
 var sortKey = "job_id", sortUp = true;
 var prevState = {};
@@ -293,7 +298,7 @@ function draw(s) {
 }
 
 function poll() {
-  fetch("/api/state?since=" + version, {cache: "no-store"})
+  fetch("/api/state?since=" + version + waitParam, {cache: "no-store"})
     .then(function (r) { if (!r.ok) throw new Error("HTTP " + r.status); return r.json(); })
     .then(function (s) {
       document.getElementById("conn").textContent = "live";

@@ -47,14 +47,22 @@ json status_db(const std::string& db) {
 }
 
 // Runs headless Chromium with a fresh profile; stdout to `out`, stderr to out + ".stderr".
+// A Chromium that has not ended after 120 s is killed and run once more: its
+// first start on a fresh, loaded machine (font cache, first-run services) was
+// seen to hang for minutes while the dashboard itself had answered.
 int chromium(const std::string& args, const std::string& out) {
   const std::string profile = out + ".profile";
-  fs::remove_all(profile);
-  return e2e::sh(
-      "(timeout 300 /usr/bin/chromium --headless --no-sandbox --disable-gpu "
-      "--disable-background-networking --disable-component-update --disable-sync "
-      "--no-first-run --enable-logging=stderr --v=0 --user-data-dir=" +
-      profile + " " + args + " > " + out + " 2> " + out + ".stderr)");
+  int rc = 0;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    fs::remove_all(profile);
+    rc = e2e::sh(
+        "(timeout -k 5 120 /usr/bin/chromium --headless --no-sandbox --disable-gpu "
+        "--disable-background-networking --disable-component-update --disable-sync "
+        "--no-first-run --enable-logging=stderr --v=0 --user-data-dir=" +
+        profile + " " + args + " > " + out + " 2> " + out + ".stderr)");
+    if (rc != 124 && rc != 137) break;
+  }
+  return rc;
 }
 
 // The number in <span class="count-NAME">N</span> of the dumped DOM, -1 if none.
@@ -80,7 +88,8 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
               dir + "/monitor.log");
   ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
   const int port = dashboard_port(mon);
-  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
+  // ?wait=0: no long poll, so Chromium's virtual clock runs (docs/topics.md).
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/?wait=0";
   Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "50", "--dds-config", "local"},
                 dir + "/coord.log");
   Process a(
@@ -206,6 +215,39 @@ TEST(Dashboard, EndsWithinASecondOfSigtermWhileAPageIsWaiting) {
   mon.terminate();
   EXPECT_EQ(mon.wait(1.0), 0) << mon.log();
   poll.join();
+}
+
+TEST(Dashboard, ALongPollWithWaitZeroAnswersAtOnceAndABadWaitIsRefused) {
+  const std::string dir = e2e::fresh_dir("dashboard_wait");
+  Process mon({"monitor", "--http", "127.0.0.1:0", "--domain", "51", "--dds-config", "local"},
+              dir + "/monitor.log");
+  ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
+  const int port = dashboard_port(mon);
+  const json s = get_state(port);
+  ASSERT_FALSE(s.is_null());
+  const std::string since = "/api/state?since=" + std::to_string(s["version"].get<uint64_t>());
+  httplib::Client c("127.0.0.1", port);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = c.Get((since + "&wait=0").c_str());
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_LT(waited, 1.0) << "nothing changed, and wait=0 must not hold the request";
+  const auto t1 = std::chrono::steady_clock::now();
+  r = c.Get(since.c_str());
+  ASSERT_TRUE(r);
+  EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 1.5)
+      << "without wait the long poll holds for 2 s";
+  for (const char* bad : {"-1", "2001", "x", "", "5ms"}) {
+    r = c.Get((since + "&wait=" + bad).c_str());
+    ASSERT_TRUE(r) << bad;
+    EXPECT_EQ(r->status, 400) << bad;
+    EXPECT_NE(r->body.find("wait must be a number of milliseconds in 0..2000"), std::string::npos)
+        << r->body;
+  }
+  mon.terminate();
+  EXPECT_EQ(mon.wait(2.0), 0) << mon.log();
 }
 
 }  // namespace
