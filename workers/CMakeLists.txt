@@ -13,6 +13,9 @@ foreach(lib tom_sps tom_coordinator tom_idl)
   endif()
 endforeach()
 # The dashboard's HTTP server: Debian's libcpp-httplib-dev (deploy/setup.sh).
+# senders.cc reads certificates and CRLs (the coordinator's peers/).
+find_package(OpenSSL REQUIRED)
+target_link_libraries(tom_workers PRIVATE OpenSSL::Crypto)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 target_link_libraries(tom_workers PRIVATE PkgConfig::CPPHTTPLIB)

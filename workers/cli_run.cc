@@ -173,6 +173,7 @@ int run_campaign(const RunOptions& o) {
   co.db = db;
   co.domain = static_cast<uint32_t>(o.domain);
   co.dds_config = config;
+  if (!o.host.secure.empty()) co.security_dir = dds::security_files(o.host.secure).dir;
   co.lease_s = o.lease;
   co.max_attempts = o.max_attempts;
   std::atomic<bool> stop{false};
@@ -316,6 +317,7 @@ void add_run_commands(CLI::App& app) {
     co.db = cc->db;
     co.domain = static_cast<uint32_t>(cc->domain);
     co.dds_config = dds::host_config(dds_config(cc->config), cc->config != "auto", cc->host);
+    if (!cc->host.secure.empty()) co.security_dir = dds::security_files(cc->host.secure).dir;
     co.lease_s = cc->lease;
     co.max_attempts = cc->max_attempts;
     ProgressLine progress(isatty(STDERR_FILENO) != 0);

@@ -16,6 +16,7 @@
 #include "sim/error.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
+#include "workers/senders.h"
 
 namespace tom::workers {
 
@@ -89,7 +90,9 @@ class CoordinatorNode {
         r_progress_(participant_, t_progress_, dds::qos::progress()),
         r_result_(participant_, t_result_, dds::qos::result()),
         r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        waitset_(participant_) {
+        waitset_(participant_),
+        senders_(!o.security_dir.empty(),
+                 o.security_dir.empty() ? Roster() : Roster::load(o.security_dir)) {
     if (o.lease_s <= 0) throw sim::InputError("--lease must be > 0 seconds");
     if (o.max_attempts < 0) throw sim::InputError("--max-attempts must be >= 0");
     const int inserted = ledger_->insert_jobs(coord::expand_jobs(campaign_));
@@ -106,6 +109,9 @@ class CoordinatorNode {
       spdlog::info("coordinator: resuming campaign '{}' ({}) from {}: {} open job(s) re-leased",
                    campaign_.name, id_, o.db, renewed);
     }
+    if (!o.security_dir.empty())
+      spdlog::info("coordinator: DDS Security; {} certificate(s) known from {}/peers",
+                   senders_.known_certificates(), o.security_dir);
     waitset_.attach_data(r_worker_, 1);
     waitset_.attach_data(r_progress_, 2);
     waitset_.attach_data(r_result_, 3);
@@ -184,6 +190,7 @@ class CoordinatorNode {
     m.attempt = static_cast<uint32_t>(j.attempt);
     m.worker_id = j.worker;
     m.lease_seconds = static_cast<uint32_t>(std::ceil(o_.lease_s));
+    if (!j.worker.empty()) asked_[j.id].insert(j.worker);
     w_job_.write(m);
   }
 
@@ -242,6 +249,11 @@ class CoordinatorNode {
         continue;
       }
       if (served_.count(d.dataset_id)) continue;  // already complete and served
+      if (const std::string why = chunk_problem(s.info, d.dataset_id); !why.empty()) {
+        if (senders_.first_time("chunk " + d.dataset_id + " " + why))
+          reject("rejected_chunk", d.dataset_id, "", why);
+        continue;
+      }
       const coord::ChunkOutcome out = ledger_->store_dataset_chunk(
           d.dataset_id, d.content_hash, static_cast<int64_t>(d.total_bytes),
           static_cast<int>(d.total_chunks), static_cast<int>(d.chunk_index), d.chunk.data(),
@@ -256,12 +268,26 @@ class CoordinatorNode {
   void take_workers() {
     for (auto& s : r_worker_.take()) {
       const std::string& id = s.data.worker_id;
+      const auto from = senders_.participant_of(r_worker_, s.info.publication);
       if (!s.info.valid) {
-        if (s.info.instance_state != dds::InstanceState::kAlive) lost_worker(id);
+        // Only the worker's own participant may withdraw it.
+        if (s.info.instance_state == dds::InstanceState::kDisposed && from &&
+            !senders_.check(id, *from).empty())
+          continue;
+        if (s.info.instance_state != dds::InstanceState::kAlive) {
+          senders_.gone(id);
+          lost_worker(id);
+        }
         continue;
       }
       if (!s.data.campaign_id.empty() && s.data.campaign_id != id_)
         continue;  // serves another campaign
+      const std::string why = from ? senders_.announce(id, s.data.host, *from)
+                                   : "announced by a writer that left before it was read";
+      if (!why.empty()) {
+        if (senders_.first_time("worker " + why)) reject("rejected_worker", "", id, why);
+        continue;
+      }
       WorkerInfo& w = workers_[id];
       if (w.slots == 0)
         spdlog::info("coordinator: worker {} joined ({} slot(s))", id, s.data.total_slots);
@@ -285,6 +311,11 @@ class CoordinatorNode {
       if (!s.info.valid) continue;
       const dds::Progress& p = s.data;
       if (p.campaign_id != id_) continue;
+      if (const std::string why = sender_problem(r_progress_, s.info, p.worker_id); !why.empty()) {
+        if (senders_.first_time("progress " + p.job_id + "#" + std::to_string(p.attempt) + why))
+          reject("rejected_progress", p.job_id, p.worker_id, why);
+        continue;
+      }
       const auto j = ledger_->job(p.job_id);
       if (!j) continue;
       if (j->state == coord::JobState::kAssigned) {
@@ -302,10 +333,38 @@ class CoordinatorNode {
     ledger_->log_event(kind, job, worker, why);
   }
 
+  // "" if the writer of a sample may speak for worker_id (senders.h).
+  std::string sender_problem(const dds::ReaderBase& reader, const dds::SampleInfo& info,
+                             const std::string& worker_id) {
+    const auto from = senders_.participant_of(reader, info.publication);
+    if (!from) return "sent by a writer that left before its sample was read";
+    return senders_.check(worker_id, *from);
+  }
+
+  // "" if a chunk of dataset `id` (a planner job's id) comes from the
+  // participant of a worker that was asked to make it.
+  std::string chunk_problem(const dds::SampleInfo& info, const std::string& id) {
+    const auto from = senders_.participant_of(r_dataset_, info.publication);
+    if (!from) return "sent by a writer that left before its chunk was read";
+    std::set<std::string> asked = asked_[id];
+    if (const auto j = ledger_->job(id); j && !j->worker.empty()) asked.insert(j->worker);
+    if (asked.empty())
+      return "chunk of dataset '" + id + "', which no worker was asked to make, sent by " +
+             senders_.describe(*from);
+    std::string why;
+    for (const auto& w : asked)
+      if ((why = senders_.check(w, *from)).empty()) return "";
+    return why;
+  }
+
   void take_results() {
     for (auto& s : r_result_.take()) {
       if (!s.info.valid) continue;
       const dds::Result& r = s.data;
+      if (const std::string why = sender_problem(r_result_, s.info, r.worker_id); !why.empty()) {
+        reject("rejected_result", r.job_id, r.worker_id, why);
+        continue;
+      }
       if (r.campaign_id != id_) {
         reject("rejected_result", r.job_id, r.worker_id,
                "result for campaign '" + r.campaign_id + "'");
@@ -446,6 +505,8 @@ class CoordinatorNode {
   std::map<std::string, WorkerInfo> workers_;
   std::set<std::string> served_;
   std::set<std::string> counted_;  // "job#attempt" of duplicates already counted
+  Senders senders_;                // who may speak for which worker
+  std::map<std::string, std::set<std::string>> asked_;  // job -> workers it was assigned to
 };
 
 }  // namespace

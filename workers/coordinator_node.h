@@ -19,8 +19,11 @@ struct CoordinatorOptions {
   std::string db;             // the ledger file
   uint32_t domain = 0;
   std::string dds_config;  // XML or file URI; empty = CYCLONEDDS_URI
-  double lease_s = 30.0;   // no progress for this long: the job is re-assigned
-  int max_attempts = 3;    // failed attempts before a job is failed for good
+  // The --secure host folder (its peers/ and crl.pem name and refuse
+  // senders, workers/senders.h); empty: an open domain.
+  std::string security_dir;
+  double lease_s = 30.0;  // no progress for this long: the job is re-assigned
+  int max_attempts = 3;   // failed attempts before a job is failed for good
   // Called about once a second from the coordinator's thread.
   std::function<void(const coord::LedgerCounts&)> on_tick;
 };

@@ -381,6 +381,16 @@ std::shared_ptr<DomainRef> acquire_domain(uint32_t id, const std::string& config
 // ---------------------------------------------------------------------------
 // Error, names
 
+std::string to_hex(const Guid& g) {
+  static const char* kDigits = "0123456789abcdef";
+  std::string s;
+  for (uint8_t b : g) {
+    s += kDigits[b >> 4];
+    s += kDigits[b & 15];
+  }
+  return s;
+}
+
 Error::Error(const std::string& call, int32_t code)
     : std::runtime_error(call + ": " + dds_strretcode(code)), code_(code) {}
 
@@ -673,6 +683,14 @@ Participant::Participant(uint32_t domain_id, const std::string& config) : domain
               "dds_create_participant(" + std::to_string(domain_id) + ")"));
 }
 
+Guid Participant::guid() const {
+  dds_guid_t g;
+  check(dds_get_guid(handle(), &g), "dds_get_guid");
+  Guid out;
+  std::memcpy(out.data(), g.v, out.size());
+  return out;
+}
+
 Participant::~Participant() {
   reset();  // before the domain it lives in
 }
@@ -844,6 +862,15 @@ MatchedStatus ReaderBase::matched_status() const {
   check(dds_get_subscription_matched_status(handle(), &st),
         with_topic("dds_get_subscription_matched_status", topic_));
   return MatchedStatus{st.current_count, st.total_count};
+}
+
+std::optional<Guid> ReaderBase::writer_participant(InstanceHandle publication) const {
+  dds_builtintopic_endpoint_t* e = dds_get_matched_publication_data(handle(), publication);
+  if (!e) return std::nullopt;
+  Guid out;
+  std::memcpy(out.data(), e->participant_key.v, out.size());
+  dds_builtintopic_free_endpoint(e);
+  return out;
 }
 
 LivelinessStatus ReaderBase::liveliness_status() const {

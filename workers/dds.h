@@ -28,11 +28,13 @@
 // flags. Construction, move and destruction must not race with any other use.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -45,6 +47,12 @@ namespace tom::dds {
 using Handle = int32_t;           // a dds_entity_t
 using InstanceHandle = uint64_t;  // a dds_instance_handle_t (0: none)
 using Duration = std::chrono::nanoseconds;
+// A participant's GUID: DCPSParticipant's key, 16 bytes. Under DDS Security
+// its first 6 bytes are derived from the certificate subject and checked in
+// the authentication handshake (docs/security.md).
+using Guid = std::array<uint8_t, 16>;
+// 32 lowercase hex digits.
+std::string to_hex(const Guid& g);
 // A Duration that means "no limit" (DDS_INFINITY). Use only where a timeout
 // cannot be meaningful, e.g. a lease; every wait in tomsweep has a timeout.
 inline constexpr Duration kInfinite = Duration::max();
@@ -331,6 +339,9 @@ class Participant : public Entity {
   Participant& operator=(Participant&&) noexcept;
 
   uint32_t domain_id() const noexcept { return domain_id_; }
+  // This participant's GUID (under DDS Security: the one authentication
+  // adjusted to the certificate).
+  Guid guid() const;
 
  private:
   uint32_t domain_id_ = 0;
@@ -441,6 +452,10 @@ class ReaderBase : public Entity {
   MatchedStatus matched_status() const;
   // Current liveliness counts and their changes since the previous call.
   LivelinessStatus liveliness_status() const;
+  // The participant of the matched writer `publication` (a sample's
+  // SampleInfo::publication); nullopt if no such writer is matched (any
+  // more). Under DDS Security the participant is authenticated.
+  std::optional<Guid> writer_participant(InstanceHandle publication) const;
   // Waits until the alive or not-alive writer count changed since the last
   // liveliness_status() call; true if so (then call liveliness_status()),
   // false on timeout. A newly matched writer counts as a change (alive + 1).

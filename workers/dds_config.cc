@@ -182,6 +182,8 @@ SecurityFiles security_files(const std::string& dir, const std::string& host) {
        {&f.ca, &f.certificate, &f.private_key, &f.governance, &f.permissions})
     if (!fs::is_regular_file(*p))
       throw InputError("--secure: missing " + *p + " (made by deploy/security/make-pki.sh)");
+  if (fs::is_regular_file(d / "crl.pem")) f.crl = (d / "crl.pem").string();
+  f.dir = d.string();
   return f;
 }
 
@@ -207,7 +209,7 @@ std::string security_config(const SecurityFiles& f, const std::string& plugin_di
   const std::string dir = plugin_dir.empty() ? security_plugin_dir() : plugin_dir;
   // Cyclone splits a configuration list at commas, so no path may hold one.
   for (const std::string* p :
-       {&dir, &f.ca, &f.certificate, &f.private_key, &f.governance, &f.permissions})
+       {&dir, &f.ca, &f.certificate, &f.private_key, &f.governance, &f.permissions, &f.crl})
     if (p->find(',') != std::string::npos)
       throw InputError("DDS Security: path '" + *p + "' contains a comma");
   auto file = [](const std::string& p) { return "file:" + xml_escape(p); };
@@ -223,8 +225,9 @@ std::string security_config(const SecurityFiles& f, const std::string& plugin_di
     << lib("libdds_security_auth.so", "init_authentication", "finalize_authentication")
     << "<IdentityCA>" << file(f.ca) << "</IdentityCA>"
     << "<IdentityCertificate>" << file(f.certificate) << "</IdentityCertificate>"
-    << "<PrivateKey>" << file(f.private_key) << "</PrivateKey>"
-    << "</Authentication>"
+    << "<PrivateKey>" << file(f.private_key) << "</PrivateKey>";
+  if (!f.crl.empty()) x << "<CRL>" << file(f.crl) << "</CRL>";
+  x << "</Authentication>"
     << "<Cryptographic>" << lib("libdds_security_crypto.so", "init_crypto", "finalize_crypto")
     << "</Cryptographic>"
     << "<AccessControl>"

@@ -68,11 +68,14 @@ struct SecurityFiles {
   std::string private_key;  // key.pem
   std::string governance;   // governance.p7s, signed by the CA
   std::string permissions;  // permissions.p7s, signed by the CA
+  std::string crl;          // crl.pem: certificates the CA revoked; empty if absent
+  std::string dir;          // the host folder holding them
 };
 
 // Finds a host's security files: `dir` itself if it holds cert.pem, else
 // dir/<host>/ (host: this machine's host name if empty). Returns absolute
-// paths. Throws sim::InputError naming the first missing file.
+// paths. Throws sim::InputError naming the first missing file (crl.pem is
+// optional; when there, every handshake checks the peer against it).
 SecurityFiles security_files(const std::string& dir, const std::string& host = {});
 
 // The folder holding Cyclone's security plugins (libdds_security_auth.so,

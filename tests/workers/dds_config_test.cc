@@ -162,8 +162,12 @@ TEST(HostConfig, SecurityConfigNamesThePluginLibrariesByFullPath) {
   const std::string plugins = dds::security_plugin_dir();
   for (const char* lib : {"auth", "ac", "crypto"})
     EXPECT_TRUE(fs::exists(plugins + "/libdds_security_" + std::string(lib) + ".so")) << plugins;
-  dds::SecurityFiles f{"/p/ca.pem", "/p/cert.pem", "/p/key.pem", "/p/g.p7s", "/p/perm.p7s"};
+  dds::SecurityFiles f{"/p/ca.pem", "/p/cert.pem", "/p/key.pem", "/p/g.p7s", "/p/perm.p7s",
+                       "",          "/p"};
+  EXPECT_EQ(dds::security_config(f).find("<CRL>"), std::string::npos);
+  f.crl = "/p/crl.pem";
   const std::string x = dds::security_config(f);
+  EXPECT_NE(x.find("<CRL>file:/p/crl.pem</CRL>"), std::string::npos) << x;
   EXPECT_NE(x.find("path=\"" + plugins + "/libdds_security_auth.so\""), std::string::npos) << x;
   EXPECT_NE(x.find("<IdentityCertificate>file:/p/cert.pem</IdentityCertificate>"),
             std::string::npos);
@@ -184,33 +188,86 @@ TEST(HostConfig, HostConfigCombinesPeersAndSecurityAndRefusesContradictions) {
 }
 
 TEST(HostConfig, MakePkiSignsDocumentsAndCertificatesThatOpensslVerifies) {
-  const std::string dir = e2e::fresh_dir("pki");
-  std::string out;
-  ASSERT_EQ(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + dir + " alpha beta", &out), 0) << out;
+  const std::string dir = e2e::fresh_dir("pki"), ca = dir + "/ca", out = dir + "/hosts";
+  const std::string pki = kSrc + "/deploy/security/make-pki.sh --ca " + ca + " ";
+  std::string text;
+  ASSERT_EQ(e2e::sh(pki + out + " alpha:coordinator beta:worker", &text), 0) << text;
   for (const char* h : {"alpha", "beta"}) {
-    const std::string d = dir + "/" + h;
-    EXPECT_EQ(e2e::sh("openssl verify -CAfile " + d + "/ca.pem " + d + "/cert.pem", &out), 0)
-        << out;
+    const std::string d = out + "/" + h;
+    EXPECT_EQ(e2e::sh("openssl verify -crl_check -CAfile " + d + "/ca.pem -CRLfile " + d +
+                          "/crl.pem " + d + "/cert.pem",
+                      &text),
+              0)
+        << text;
     for (const char* doc : {"governance", "permissions"})
       EXPECT_EQ(e2e::sh("openssl smime -verify -in " + d + "/" + doc + ".p7s -CAfile " + d +
                             "/ca.pem -out /dev/null",
-                        &out),
+                        &text),
                 0)
-          << out;
+          << text;
     EXPECT_EQ(fs::status(d + "/key.pem").permissions() & fs::perms::others_read, fs::perms::none);
     EXPECT_NO_THROW(dds::security_files(d));
+    EXPECT_FALSE(dds::security_files(d).crl.empty());
+    // A host certificate is no CA and says what its key is for.
+    ASSERT_EQ(e2e::sh("openssl x509 -noout -text -in " + d + "/cert.pem", &text), 0);
+    EXPECT_NE(text.find("CA:FALSE"), std::string::npos) << text;
+    EXPECT_NE(text.find("Digital Signature"), std::string::npos) << text;
+    EXPECT_NE(text.find("TLS Web Client Authentication"), std::string::npos) << text;
+    // Only that host's grant, and no key of the CA, travels with its folder.
+    ASSERT_EQ(e2e::sh("openssl smime -verify -in " + d + "/permissions.p7s -CAfile " + d +
+                          "/ca.pem 2>/dev/null",
+                      &text),
+              0);
+    EXPECT_NE(text.find(std::string("<subject_name>CN=") + h + ",O=tomsweep"), std::string::npos);
+    EXPECT_EQ(text.find(std::string("CN=") + (h[0] == 'a' ? "beta" : "alpha")), std::string::npos)
+        << text;
+    for (const auto& e : fs::recursive_directory_iterator(d))
+      EXPECT_EQ(e.path().filename().string().find("ca.key"), std::string::npos) << e.path();
   }
-  const std::string perms = e2e::slurp(dir + "/permissions.xml");
-  EXPECT_NE(perms.find("<subject_name>CN=alpha,O=tomsweep</subject_name>"), std::string::npos);
-  EXPECT_NE(perms.find("<subject_name>CN=beta,O=tomsweep</subject_name>"), std::string::npos);
+  // Grants follow the roles: only coordinators publish Job; the 30-day default.
+  const std::string alpha = e2e::slurp(ca + "/grants/alpha.xml"),
+                    beta = e2e::slurp(ca + "/grants/beta.xml");
+  const auto published = [](const std::string& g) {
+    return g.substr(g.find("<publish>"), g.find("</publish>") - g.find("<publish>"));
+  };
+  EXPECT_NE(published(alpha).find("tomsweep/Job"), std::string::npos) << alpha;
+  EXPECT_EQ(published(beta).find("tomsweep/Job"), std::string::npos) << beta;
+  EXPECT_NE(published(beta).find("tomsweep/Result"), std::string::npos) << beta;
+  EXPECT_TRUE(fs::exists(out + "/alpha/peers/beta.pem"));  // coordinators name senders
+  EXPECT_FALSE(fs::exists(out + "/beta/peers"));
+  EXPECT_NE(e2e::slurp(ca + "/governance.xml").find("<rtps_protection_kind>ENCRYPT"),
+            std::string::npos);
   // A later run adds a host and keeps the CA and the existing identities.
-  const std::string ca = e2e::slurp(dir + "/ca/ca.pem"),
-                    alpha = e2e::slurp(dir + "/alpha/cert.pem");
-  ASSERT_EQ(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + dir + " gamma", &out), 0) << out;
-  EXPECT_EQ(e2e::slurp(dir + "/ca/ca.pem"), ca);
-  EXPECT_EQ(e2e::slurp(dir + "/alpha/cert.pem"), alpha);
-  EXPECT_NE(e2e::slurp(dir + "/alpha/permissions.p7s").find("CN=gamma"), std::string::npos);
-  EXPECT_NE(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + dir + " 'bad name'", &out), 0);
+  const std::string ca_pem = e2e::slurp(ca + "/ca.pem"),
+                    alpha_cert = e2e::slurp(out + "/alpha/cert.pem");
+  ASSERT_EQ(e2e::sh(pki + out + " gamma:monitor", &text), 0) << text;
+  EXPECT_EQ(e2e::slurp(ca + "/ca.pem"), ca_pem);
+  EXPECT_EQ(e2e::slurp(out + "/alpha/cert.pem"), alpha_cert);
+  EXPECT_TRUE(fs::exists(out + "/alpha/peers/gamma.pem"));
+  EXPECT_EQ(e2e::slurp(ca + "/grants/gamma.xml").find("<publish>"), std::string::npos);
+  // Revoking a host: its folder goes, the CRL lists its certificate.
+  const std::string beta_cert = out + "/beta-old.pem";
+  fs::copy_file(out + "/beta/cert.pem", beta_cert);
+  ASSERT_EQ(e2e::sh(pki + "--revoke beta " + out, &text), 0) << text;
+  EXPECT_FALSE(fs::exists(out + "/beta"));
+  EXPECT_NE(e2e::sh("openssl verify -crl_check -CAfile " + out + "/alpha/ca.pem -CRLfile " + out +
+                        "/alpha/crl.pem " + beta_cert,
+                    &text),
+            0)
+      << text;
+  // Refused: a bad name, a host without role, an unknown role, no --ca, the
+  // CA inside the host output.
+  EXPECT_EQ(e2e::sh(pki + out + " 'bad name:worker'", &text), 2) << text;
+  EXPECT_EQ(e2e::sh(pki + out + " delta", &text), 2) << text;
+  EXPECT_EQ(e2e::sh(pki + out + " delta:boss", &text), 2) << text;
+  EXPECT_EQ(e2e::sh(kSrc + "/deploy/security/make-pki.sh " + out + " delta:worker", &text), 2)
+      << text;
+  EXPECT_EQ(
+      e2e::sh(kSrc + "/deploy/security/make-pki.sh --ca " + out + "/ca " + out + " delta:worker",
+              &text),
+      2)
+      << text;
+  EXPECT_FALSE(fs::exists(out + "/delta"));
 }
 
 TEST(Deploy, SystemdUnitsPassSystemdAnalyzeVerify) {

@@ -451,8 +451,12 @@ TEST(SlowDeployGuide, ItsCommandsRunAsWrittenOnFourHosts) {
   EXPECT_NE(status.find("campaign tiny"), std::string::npos) << "ssh hostA tomsweep status";
   EXPECT_TRUE(fs::exists(hosts.home("hostA") + "/quick-report/index.html"));
   EXPECT_FALSE(fs::exists(hosts.home("hostB") + "/tomsweep-ca")) << "the CA stays on hostA";
-  EXPECT_TRUE(fs::exists(hosts.home("hostA") + "/tomsweep-ca/ca/ca.key"));
-  EXPECT_FALSE(fs::exists(hosts.home("hostB") + "/tomsweep-pki/ca.key"));
+  EXPECT_TRUE(fs::exists(hosts.home("hostA") + "/tomsweep-ca/ca.key"));
+  for (const auto& [h, address] : kHosts)
+    for (const auto& e : fs::recursive_directory_iterator(hosts.home(h) + "/tomsweep-pki"))
+      EXPECT_NE(e.path().filename().string(), "ca.key") << e.path();
+  EXPECT_TRUE(fs::exists(hosts.home("hostA") + "/tomsweep-pki/peers/hostB.pem"));
+  EXPECT_FALSE(fs::exists(hosts.home("hostB") + "/tomsweep-pki/peers"));
 
   // The workers are still running; SIGTERM ends each within a second (the
   // shell of the block passes on tomsweep's exit code).

@@ -503,8 +503,8 @@ TEST(SlowNetns, A45MBDatasetMovesBetweenTwoHostsWithItsChecksumIntact) {
   }
   // With DDS Security (every fragment AES-GCM encrypted and authenticated).
   const std::string pki = e2e::fresh_dir("netns_pki") + "/pki";
-  ASSERT_EQ(std::system((std::string(TOM_SOURCE_DIR) + "/deploy/security/make-pki.sh " + pki +
-                         " h0 h1 >/dev/null")
+  ASSERT_EQ(std::system((std::string(TOM_SOURCE_DIR) + "/deploy/security/make-pki.sh --ca " + pki +
+                         "-ca " + pki + " h0:worker h1:worker >/dev/null")
                             .c_str()),
             0);
   const Transfer t = move_dataset(hosts, 183, dds::UnicastConfig{}, size, hash, pki);

@@ -185,8 +185,14 @@ TEST(SlowSecurity, StrangersCannotReadJobsOrInjectResultsButCertifiedHostsCan) {
   if (std::system("command -v openssl >/dev/null") != 0) GTEST_SKIP() << "openssl not installed";
   const std::string dir = e2e::fresh_dir("security");
   const std::string pki = dir + "/pki", foreign = dir + "/foreign";
-  ASSERT_EQ(std::system((kMakePki + " " + pki + " coord worker member >/dev/null").c_str()), 0);
-  ASSERT_EQ(std::system((kMakePki + " " + foreign + " stranger >/dev/null").c_str()), 0);
+  ASSERT_EQ(std::system((kMakePki + " --ca " + dir + "/ca " + pki +
+                         " coord:coordinator worker:worker member:worker >/dev/null")
+                            .c_str()),
+            0);
+  ASSERT_EQ(std::system((kMakePki + " --ca " + dir + "/foreign-ca " + foreign +
+                         " stranger:worker >/dev/null")
+                            .c_str()),
+            0);
   const std::string db = dir + "/ledger.sqlite";
   const std::string domain = std::to_string(kDomain);
 

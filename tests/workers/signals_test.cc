@@ -256,8 +256,12 @@ TEST(SlowSignals, SecureCommandsEndOnASignalDuringAFailingHandshake) {
   if (std::system("command -v openssl >/dev/null") != 0) GTEST_SKIP() << "openssl not installed";
   const std::string dir = e2e::fresh_dir("sig_secure");
   std::string out;
-  ASSERT_EQ(e2e::sh(kMakePki + " " + dir + "/pki me", &out), 0) << out;
-  ASSERT_EQ(e2e::sh(kMakePki + " " + dir + "/other stranger", &out), 0) << out;
+  ASSERT_EQ(e2e::sh(kMakePki + " --ca " + dir + "/ca " + dir + "/pki me:coordinator+worker", &out),
+            0)
+      << out;
+  ASSERT_EQ(
+      e2e::sh(kMakePki + " --ca " + dir + "/other-ca " + dir + "/other stranger:monitor", &out), 0)
+      << out;
   const std::string me = dir + "/pki/me";
   Process stranger(
       {"monitor", "--domain", "67", "--dds-config", "local", "--secure", dir + "/other/stranger"},

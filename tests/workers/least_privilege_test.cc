@@ -1,0 +1,446 @@
+// Least privilege on a campaign domain (docs/security.md): each host's grant
+// allows only its role's topics, a worker's Result, Progress and Dataset
+// chunks count only from the participant that announced that worker, a
+// revoked host is refused, a monitor host only watches. The attacker is a
+// small DDS program built from workers/dds.h: this test binary re-executed
+// with TOM_LP_CHILD set (as in security_test.cc). DDS domains 220, 223-227.
+// Each test takes 10-60 s (key generation, handshakes, a tiny campaign).
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "coordinator/ledger.h"
+#include "tests/workers/e2e_util.h"
+#include "workers/dds.h"
+#include "workers/dds_config.h"
+
+namespace tom {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using e2e::eventually;
+using e2e::Process;
+
+const std::string kMakePki = std::string(TOM_SOURCE_DIR) + "/deploy/security/make-pki.sh";
+
+std::string setting(const char* name) {
+  const char* v = std::getenv((std::string("TOM_LP_") + name).c_str());
+  return v ? v : "";
+}
+
+// A DDS program run as a child: this binary with TOM_LP_* settings. Its
+// stdout goes to output(), its stderr to settings["LOG"].
+class Child {
+ public:
+  explicit Child(const std::map<std::string, std::string>& settings) {
+    std::vector<std::string> env{"TOM_LP_CHILD=1"};
+    for (const auto& [k, v] : settings) env.push_back("TOM_LP_" + k + "=" + v);
+    for (char** e = environ; *e; ++e)
+      if (std::strncmp(*e, "TOM_LP_", 7) != 0) env.emplace_back(*e);
+    std::vector<char*> envp;
+    for (auto& e : env) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    std::string exe = "/proc/self/exe", filter = "--gtest_filter=-*";
+    char* argv[] = {exe.data(), filter.data(), nullptr};
+    int fds[2];
+    if (pipe(fds) != 0) throw std::runtime_error("pipe failed");
+    const auto log = settings.find("LOG");
+    const std::string log_path = log == settings.end() ? "/dev/null" : log->second;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(fds[1], STDOUT_FILENO);
+      const int err = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      if (err >= 0) dup2(err, STDERR_FILENO);
+      execve(exe.c_str(), argv, envp.data());
+      _exit(127);
+    }
+    close(fds[1]);
+    fd_ = fds[0];
+  }
+  ~Child() {
+    if (!reaped_) {
+      ::kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    close(fd_);
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  int wait(double seconds) {
+    int st = 0;
+    if (!eventually(seconds, [&] { return waitpid(pid_, &st, WNOHANG) == pid_; })) return -1;
+    reaped_ = true;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -2;
+  }
+  std::string output() {
+    std::string s;
+    std::array<char, 256> b{};
+    ssize_t n;
+    while ((n = read(fd_, b.data(), b.size())) > 0) s.append(b.data(), static_cast<size_t>(n));
+    return s;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int fd_ = -1;
+  bool reaped_ = false;
+};
+
+// Tries to create a writer and a reader of each tomsweep topic; prints
+// "writer tomsweep/Job refused" or "... allowed" per endpoint.
+template <class T>
+void try_endpoints(const dds::Participant& p, const char* name, const dds::Qos& q) {
+  try {
+    dds::Topic<T> t(p);
+    try {
+      dds::Writer<T> w(p, t, q);
+      std::printf("writer %s allowed\n", name);
+    } catch (const dds::Error&) {
+      std::printf("writer %s refused\n", name);
+    }
+    try {
+      dds::Reader<T> r(p, t, q);
+      std::printf("reader %s allowed\n", name);
+    } catch (const dds::Error&) {
+      std::printf("reader %s refused\n", name);
+    }
+  } catch (const dds::Error&) {
+    std::printf("writer %s refused\nreader %s refused\n", name, name);
+  }
+}
+
+int endpoints(uint32_t domain, const std::string& config) {
+  dds::Participant p(domain, config);
+  try_endpoints<dds::Campaign>(p, dds::kCampaignTopic, dds::qos::campaign());
+  try_endpoints<dds::Job>(p, dds::kJobTopic, dds::qos::job());
+  try_endpoints<dds::Worker>(p, dds::kWorkerTopic, dds::qos::worker());
+  try_endpoints<dds::Progress>(p, dds::kProgressTopic, dds::qos::progress());
+  try_endpoints<dds::Result>(p, dds::kResultTopic, dds::qos::result());
+  try_endpoints<dds::Dataset>(p, dds::kDatasetTopic, dds::qos::dataset());
+  return 0;
+}
+
+// The forger: for `seconds`, every attempt of a job assigned to `victim` gets
+// a forged Progress, Result (claiming the victim's worker_id, with a payload
+// the coordinator would otherwise take) and, for planner jobs, a Dataset
+// chunk. Prints "guid <own GUID> forged <results written>".
+int forge(uint32_t domain, const std::string& config, const std::string& victim, double seconds) {
+  dds::Participant p(domain, config);
+  dds::Topic<dds::Job> tj(p);
+  dds::Topic<dds::Result> tr(p);
+  dds::Topic<dds::Progress> tp(p);
+  dds::Topic<dds::Dataset> td(p);
+  dds::Reader<dds::Job> jobs(p, tj, dds::qos::job());
+  dds::Writer<dds::Result> results(p, tr, dds::qos::result());
+  dds::Writer<dds::Progress> progress(p, tp, dds::qos::progress());
+  dds::Writer<dds::Dataset> chunks(p, td, dds::qos::dataset());
+  std::set<std::string> done;
+  int forged = 0;
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  while (Clock::now() < end) {
+    jobs.wait_for_data(std::chrono::milliseconds(200));
+    for (const auto& j : jobs.take_data()) {
+      if (j.worker_id != victim ||
+          (j.state != dds::JobState::kAssigned && j.state != dds::JobState::kRunning))
+        continue;
+      if (!done.insert(j.job_id + "#" + std::to_string(j.attempt)).second) continue;
+      dds::Progress pr;
+      pr.job_id = j.job_id;
+      pr.attempt = j.attempt;
+      pr.worker_id = victim;
+      pr.campaign_id = j.campaign_id;
+      pr.message = "forged";
+      progress.write(pr);
+      if (j.kind == dds::JobKind::kPlanner) {
+        dds::Dataset c;
+        c.dataset_id = j.job_id;
+        c.campaign_id = j.campaign_id;
+        c.total_chunks = 2;  // never complete, so no worker could use it
+        c.total_bytes = 8;
+        c.content_hash = "0000000000000000";
+        c.chunk = {1, 2, 3, 4};
+        chunks.write(c);
+      }
+      dds::Result r;
+      r.job_id = j.job_id;
+      r.attempt = j.attempt;
+      r.worker_id = victim;
+      r.campaign_id = j.campaign_id;
+      r.ok = true;
+      r.payload_json = R"({"metrics": {}, "train": {"forged": true}})";
+      results.write(r);
+      ++forged;
+    }
+  }
+  results.wait_for_acks(std::chrono::seconds(2));
+  std::printf("guid %s forged %d\n", dds::to_hex(p.guid()).c_str(), forged);
+  return 0;
+}
+
+// Before main: a child started by Child runs its program and exits.
+const int kChildHook = [] {
+  if (std::getenv("TOM_LP_CHILD") == nullptr) return 0;
+  int code = 100;
+  try {
+    const auto domain = static_cast<uint32_t>(std::stoul(setting("DOMAIN")));
+    if (setting("MODE") == "endpoints")
+      code = endpoints(domain, setting("CONFIG"));
+    else
+      code = forge(domain, setting("CONFIG"), setting("VICTIM"), std::stod(setting("SECONDS")));
+  } catch (const std::exception& e) {
+    std::printf("exception %s\n", e.what());
+  }
+  std::fflush(stdout);
+  std::_Exit(code);
+}();
+
+bool have_openssl() {
+  return std::system("command -v openssl >/dev/null") == 0;
+}
+
+// make-pki.sh --ca DIR/ca DIR/hosts HOST:ROLE...
+void make_pki(const std::string& dir, const std::string& hosts) {
+  std::string out;
+  ASSERT_EQ(e2e::sh(kMakePki + " --ca " + dir + "/ca " + dir + "/hosts " + hosts, &out), 0) << out;
+}
+
+std::string secure_config(const std::string& folder) {
+  return dds::join_configs(
+      {dds::local_config(), dds::security_config(dds::security_files(folder))});
+}
+
+std::vector<coord::Event> events(const std::string& db, const std::string& kind) {
+  try {
+    return coord::Ledger::open_existing(db)->events(100000, kind);
+  } catch (const std::exception&) {
+    return {};
+  }
+}
+
+int count_naming(const std::vector<coord::Event>& es, const std::string& who) {
+  int n = 0;
+  for (const auto& e : es)
+    if (e.message.find(who) != std::string::npos) ++n;
+  return n;
+}
+
+// The campaign completed and every committed result is the real worker's.
+void expect_only_real_results(const std::string& db, const std::string& real) {
+  auto ledger = coord::Ledger::open_existing(db);
+  for (const auto& j : ledger->jobs()) EXPECT_EQ(j.state, coord::JobState::kDone) << j.id;
+  const auto results = ledger->results();
+  EXPECT_EQ(results.size(), ledger->jobs().size());
+  for (const auto& r : results) {
+    EXPECT_EQ(r.worker, real) << r.job;
+    EXPECT_EQ(r.payload.dump().find("forged"), std::string::npos) << r.job << r.payload.dump();
+  }
+}
+
+std::vector<std::string> worker_args(const std::string& domain, const std::string& dir,
+                                     const std::string& id, const std::string& secure) {
+  std::vector<std::string> a{
+      "worker", "--domain", domain,    "--dds-config",      "local", "--slots", "1",
+      "--id",   id,         "--cache", dir + "/cache-" + id};
+  if (!secure.empty()) a.insert(a.end(), {"--secure", secure});
+  return a;
+}
+
+// The grants of make-pki.sh, as the access control plugin enforces them
+// locally: the rows of docs/security.md's table.
+TEST(SlowLeastPrivilege, EachRoleMayCreateOnlyTheEndpointsOfItsGrant) {
+  if (!have_openssl()) GTEST_SKIP() << "openssl not installed";
+  const std::string dir = e2e::fresh_dir("lp_roles");
+  make_pki(dir, "c:coordinator w:worker m:monitor");
+  const std::map<std::string, std::string> expected = {
+      {"c",
+       "writer tomsweep/Campaign allowed\nreader tomsweep/Campaign refused\n"
+       "writer tomsweep/Job allowed\nreader tomsweep/Job refused\n"
+       "writer tomsweep/Worker refused\nreader tomsweep/Worker allowed\n"
+       "writer tomsweep/Progress refused\nreader tomsweep/Progress allowed\n"
+       "writer tomsweep/Result refused\nreader tomsweep/Result allowed\n"
+       "writer tomsweep/Dataset allowed\nreader tomsweep/Dataset allowed\n"},
+      {"w",
+       "writer tomsweep/Campaign refused\nreader tomsweep/Campaign allowed\n"
+       "writer tomsweep/Job refused\nreader tomsweep/Job allowed\n"
+       "writer tomsweep/Worker allowed\nreader tomsweep/Worker refused\n"
+       "writer tomsweep/Progress allowed\nreader tomsweep/Progress refused\n"
+       "writer tomsweep/Result allowed\nreader tomsweep/Result refused\n"
+       "writer tomsweep/Dataset allowed\nreader tomsweep/Dataset allowed\n"},
+      {"m",
+       "writer tomsweep/Campaign refused\nreader tomsweep/Campaign allowed\n"
+       "writer tomsweep/Job refused\nreader tomsweep/Job allowed\n"
+       "writer tomsweep/Worker refused\nreader tomsweep/Worker allowed\n"
+       "writer tomsweep/Progress refused\nreader tomsweep/Progress allowed\n"
+       "writer tomsweep/Result refused\nreader tomsweep/Result allowed\n"
+       "writer tomsweep/Dataset refused\nreader tomsweep/Dataset refused\n"}};
+  for (const auto& [host, want] : expected) {
+    Child c({{"MODE", "endpoints"},
+             {"DOMAIN", "220"},
+             {"CONFIG", secure_config(dir + "/hosts/" + host)},
+             {"LOG", dir + "/" + host + ".log"}});
+    ASSERT_EQ(c.wait(30), 0) << host;
+    EXPECT_EQ(c.output(), want) << "role of host " << host;
+  }
+}
+
+TEST(SlowLeastPrivilege, AWorkerCertifiedHostCannotCoordinateAndARealWorkerRunsNothingOfIt) {
+  if (!have_openssl()) GTEST_SKIP() << "openssl not installed";
+  const std::string dir = e2e::fresh_dir("lp_fakecoord");
+  make_pki(dir, "real:worker other:worker");
+  Process worker(worker_args("223", dir, "real-worker", dir + "/hosts/real"), dir + "/w.log");
+  ASSERT_TRUE(eventually(30, [&] {
+    return worker.log().find("worker real-worker:") != std::string::npos;
+  })) << worker.log();
+  // The other worker host tries to run a campaign of its own on the domain.
+  Process fake({"coordinator", e2e::kTiny, "--db", dir + "/fake.sqlite", "--domain", "223",
+                "--dds-config", "local", "--secure", dir + "/hosts/other"},
+               dir + "/fake.log");
+  EXPECT_EQ(fake.wait(30), 1) << fake.log();
+  EXPECT_NE(fake.log().find("dds_create_writer [tomsweep/Campaign]"), std::string::npos)
+      << fake.log();
+  std::this_thread::sleep_for(std::chrono::seconds(5));
+  EXPECT_EQ(worker.log().find("starting"), std::string::npos) << worker.log();
+}
+
+// A host certified as a worker reads the jobs and writes Results, Progress
+// and Dataset chunks as the real worker: the coordinator commits none and
+// logs each forged result with the forger's certificate.
+TEST(SlowLeastPrivilege, ACertifiedForgerGetsNoResultCommittedAndIsLoggedByItsCertificate) {
+  if (!have_openssl()) GTEST_SKIP() << "openssl not installed";
+  const std::string dir = e2e::fresh_dir("lp_forge");
+  make_pki(dir, "coord:coordinator real:worker forger:worker");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "224", "--dds-config", "local",
+                 "--secure", dir + "/hosts/coord", "--lease", "30"},
+                dir + "/coord.log");
+  Child forger({{"MODE", "forge"},
+                {"DOMAIN", "224"},
+                {"CONFIG", secure_config(dir + "/hosts/forger")},
+                {"VICTIM", "real-worker"},
+                {"SECONDS", "60"},
+                {"LOG", dir + "/forger.log"}});
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // the forger is matched first
+  Process worker(worker_args("224", dir, "real-worker", dir + "/hosts/real"), dir + "/w.log");
+  ASSERT_EQ(coord.wait(180), 0) << coord.log() << worker.log();
+  ASSERT_EQ(forger.wait(90), 0);
+  const std::string out = forger.output();
+  int forged = 0;
+  ASSERT_EQ(std::sscanf(out.c_str(), "guid %*s forged %d", &forged), 1) << out;
+  EXPECT_GE(forged, 1) << out;
+  expect_only_real_results(db, "real-worker");
+  const std::string who = "(CN=forger,O=tomsweep)";
+  EXPECT_EQ(count_naming(events(db, "rejected_result"), who), forged) << coord.log();
+  EXPECT_GE(count_naming(events(db, "rejected_progress"), who), 1) << coord.log();
+  EXPECT_GE(count_naming(events(db, "rejected_chunk"), who), 1) << coord.log();
+  EXPECT_NE(coord.log().find(who), std::string::npos);
+  std::string status;
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " status --db " + db + " --json", &status), 0) << status;
+  EXPECT_NE(status.find("\"rejected\""), std::string::npos);
+  EXPECT_GE(coord::Ledger::open_existing(db)->counts().rejected, forged);
+  std::printf(
+      "[ measured ] forged results %d, all rejected; campaign completed by the real worker\n",
+      forged);
+}
+
+// The same forgery on an open domain: judged by the participant GUID.
+TEST(SlowLeastPrivilege, AnUncertifiedForgerOnAnOpenDomainIsRejectedByItsParticipant) {
+  const std::string dir = e2e::fresh_dir("lp_open");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "225", "--dds-config", "local",
+                 "--lease", "30"},
+                dir + "/coord.log");
+  Child forger({{"MODE", "forge"},
+                {"DOMAIN", "225"},
+                {"CONFIG", dds::local_config()},
+                {"VICTIM", "real-worker"},
+                {"SECONDS", "45"},
+                {"LOG", dir + "/forger.log"}});
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  Process worker(worker_args("225", dir, "real-worker", ""), dir + "/w.log");
+  ASSERT_EQ(coord.wait(180), 0) << coord.log() << worker.log();
+  ASSERT_EQ(forger.wait(60), 0);
+  const std::string out = forger.output();
+  char guid[64] = {};
+  int forged = 0;
+  ASSERT_EQ(std::sscanf(out.c_str(), "guid %63s forged %d", guid, &forged), 2) << out;
+  EXPECT_GE(forged, 1) << out;
+  expect_only_real_results(db, "real-worker");
+  EXPECT_EQ(count_naming(events(db, "rejected_result"), std::string("participant ") + guid), forged)
+      << coord.log();
+}
+
+// A host removed with --revoke keeps its old folder (certificate and a grant
+// still within its validity): the coordinator, holding the new crl.pem,
+// refuses it and never gives it a job.
+TEST(SlowLeastPrivilege, ARevokedHostIsRefused) {
+  if (!have_openssl()) GTEST_SKIP() << "openssl not installed";
+  const std::string dir = e2e::fresh_dir("lp_revoked");
+  make_pki(dir, "coord:coordinator real:worker removed:worker");
+  fs::copy(dir + "/hosts/removed", dir + "/saved-removed", fs::copy_options::recursive);
+  std::string out;
+  ASSERT_EQ(e2e::sh(kMakePki + " --ca " + dir + "/ca --revoke removed " + dir + "/hosts", &out), 0)
+      << out;
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "226", "--dds-config", "local",
+                 "--secure", dir + "/hosts/coord", "--lease", "30"},
+                dir + "/coord.log");
+  Process removed(worker_args("226", dir, "removed-worker", dir + "/saved-removed"),
+                  dir + "/removed.log");
+  std::this_thread::sleep_for(std::chrono::seconds(3));  // it would take every job first
+  Process worker(worker_args("226", dir, "real-worker", dir + "/hosts/real"), dir + "/w.log");
+  ASSERT_EQ(coord.wait(180), 0) << coord.log() << worker.log();
+  expect_only_real_results(db, "real-worker");
+  EXPECT_EQ(removed.log().find("starting"), std::string::npos) << removed.log();
+  EXPECT_EQ(coord.log().find("removed-worker"), std::string::npos) << coord.log();
+}
+
+// A monitor-role host sees the campaign and its worker, and its grant lets
+// it create no writer at all.
+TEST(SlowLeastPrivilege, AMonitorHostWatchesButPublishesNothing) {
+  if (!have_openssl()) GTEST_SKIP() << "openssl not installed";
+  const std::string dir = e2e::fresh_dir("lp_monitor");
+  make_pki(dir, "coord:coordinator real:worker watcher:monitor");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "227", "--dds-config", "local",
+                 "--secure", dir + "/hosts/coord", "--lease", "30"},
+                dir + "/coord.log");
+  Process worker(worker_args("227", dir, "real-worker", dir + "/hosts/real"), dir + "/w.log");
+  std::string view;
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep +
+                        " monitor --domain 227 --dds-config local --once --seconds 8 --secure " +
+                        dir + "/hosts/watcher",
+                    &view),
+            0)
+      << view;
+  EXPECT_NE(view.find("campaign tiny"), std::string::npos) << view;
+  EXPECT_NE(view.find("real-worker"), std::string::npos) << view;
+  Child c({{"MODE", "endpoints"},
+           {"DOMAIN", "227"},
+           {"CONFIG", secure_config(dir + "/hosts/watcher")},
+           {"LOG", dir + "/endpoints.log"}});
+  ASSERT_EQ(c.wait(30), 0);
+  const std::string endpoints = c.output();
+  for (const char* t : {dds::kCampaignTopic, dds::kJobTopic, dds::kWorkerTopic, dds::kProgressTopic,
+                        dds::kResultTopic, dds::kDatasetTopic})
+    EXPECT_NE(endpoints.find(std::string("writer ") + t + " refused"), std::string::npos)
+        << endpoints;
+  EXPECT_NE(endpoints.find("reader tomsweep/Campaign allowed"), std::string::npos) << endpoints;
+}
+
+}  // namespace
+}  // namespace tom

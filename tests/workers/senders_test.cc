@@ -1,0 +1,129 @@
+// workers/senders.h: which participant may speak for which worker, and how
+// a certified participant's GUID names its certificate. DDS domains 221-222
+// (participants only, no peers: no handshake).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "sim/error.h"
+#include "tests/workers/e2e_util.h"
+#include "workers/dds.h"
+#include "workers/dds_config.h"
+#include "workers/senders.h"
+
+namespace tom::workers {
+namespace {
+
+namespace fs = std::filesystem;
+
+dds::Guid guid(uint8_t host, uint8_t process) {
+  dds::Guid g{};
+  for (int i = 0; i < 6; ++i) g[i] = host;
+  for (int i = 6; i < 12; ++i) g[i] = process;
+  g[15] = 0xc1;
+  return g;
+}
+
+TEST(Senders, AWorkerIdBelongsToTheParticipantThatAnnouncedItFirst) {
+  Senders s(false, Roster());
+  const dds::Guid a = guid(1, 1), b = guid(2, 2);
+  EXPECT_EQ(s.announce("w1", "hostA", a), "");
+  EXPECT_EQ(s.announce("w1", "hostA", a), "");  // its own updates
+  EXPECT_EQ(s.check("w1", a), "");
+  const std::string why = s.check("w1", b);
+  EXPECT_NE(why.find(dds::to_hex(b)), std::string::npos) << why;  // names the real sender
+  EXPECT_NE(why.find("w1"), std::string::npos) << why;
+  // Another participant cannot take a live worker's id, even claiming its host.
+  EXPECT_NE(s.announce("w1", "hostA", b), "");
+  EXPECT_NE(s.check("w1", b), "");
+  EXPECT_NE(s.check("never-announced", a), "");
+}
+
+TEST(Senders, ADepartedWorkersIdPassesOnlyToALiveParticipantOfTheSameHost) {
+  Senders s(false, Roster());
+  const dds::Guid old = guid(1, 1), restarted = guid(1, 2), stranger = guid(3, 3);
+  ASSERT_EQ(s.announce("hostA:100", "hostA", old), "");
+  s.gone("hostA:100");
+  // Not announced yet: nobody speaks for the departed worker.
+  EXPECT_NE(s.check("hostA:100", restarted), "");
+  // The worker restarted on hostA re-sends its outbox as the old id.
+  ASSERT_EQ(s.announce("hostA:200", "hostA", restarted), "");
+  EXPECT_EQ(s.check("hostA:100", restarted), "");
+  ASSERT_EQ(s.announce("hostC:300", "hostC", stranger), "");
+  EXPECT_NE(s.check("hostA:100", stranger), "");
+  EXPECT_NE(s.announce("hostA:100", "hostC", stranger), "");
+  // A named worker restarted on its host takes its id back.
+  EXPECT_EQ(s.announce("hostA:100", "hostA", restarted), "");
+  EXPECT_NE(s.check("hostA:100", old), "");
+}
+
+TEST(Senders, UnderSecurityAHostIsItsCertificateNotTheNameItClaims) {
+  Senders s(true, Roster());
+  const dds::Guid old = guid(1, 1), same_cert = guid(1, 2), other_cert = guid(2, 3);
+  ASSERT_EQ(s.announce("w", "hostA", old), "");
+  s.gone("w");
+  ASSERT_EQ(s.announce("x", "somewhere", same_cert), "");
+  EXPECT_EQ(s.check("w", same_cert), "");  // same certificate, whatever it claims
+  ASSERT_EQ(s.announce("y", "hostA", other_cert), "");
+  EXPECT_NE(s.check("w", other_cert), "");  // claims hostA, has another certificate
+  EXPECT_NE(s.describe(other_cert).find("not in this coordinator's peers/"), std::string::npos);
+}
+
+TEST(Senders, AGuidPrefixIsOnlyAFlagBitAndTheSubjectHash) {
+  // SHA-256 of the empty string starts e3 b0 c4 42 98 fc: shifted right by
+  // one bit with the top bit set.
+  const auto p = subject_guid_prefix({});
+  const uint8_t want[6] = {0xf1, 0xd8, 0x62, 0x21, 0x4c, 0x7e};
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(p[i], want[i]) << i;
+}
+
+// The GUID Cyclone's authentication gives a certified participant is the one
+// the roster derives from the certificate, so a log names the subject; a
+// revoked certificate is marked. Needs openssl and the security plugins.
+TEST(Senders, ACertifiedParticipantIsNamedByItsCertificateAndARevokedOneIsMarked) {
+  if (std::system("command -v openssl >/dev/null") != 0) GTEST_SKIP() << "openssl not installed";
+  const std::string dir = e2e::fresh_dir("senders");
+  std::string out;
+  const std::string pki =
+      std::string(TOM_SOURCE_DIR) + "/deploy/security/make-pki.sh --ca " + dir + "/ca ";
+  ASSERT_EQ(e2e::sh(pki + dir + "/hosts coord:coordinator gone:worker", &out), 0) << out;
+  fs::copy(dir + "/hosts/gone", dir + "/saved-gone", fs::copy_options::recursive);
+  ASSERT_EQ(e2e::sh(pki + "--revoke gone " + dir + "/hosts", &out), 0) << out;
+
+  const auto config = [](const std::string& folder) {
+    return dds::join_configs(
+        {dds::local_config(), dds::security_config(dds::security_files(folder))});
+  };
+  const Roster roster = Roster::load(dir + "/hosts/coord");
+  EXPECT_EQ(roster.size(), 2u);
+  Senders s(true, roster);
+  {
+    dds::Participant coord(221, config(dir + "/hosts/coord"));
+    const Roster::Entry* e = roster.find(coord.guid());
+    ASSERT_NE(e, nullptr) << dds::to_hex(coord.guid());
+    EXPECT_EQ(e->subject, "CN=coord,O=tomsweep");
+    EXPECT_FALSE(e->revoked);
+    EXPECT_NE(s.describe(coord.guid()).find("(CN=coord,O=tomsweep)"), std::string::npos);
+  }
+  // The revoked host's saved folder still makes a participant (its own old
+  // CRL); the coordinator's roster knows it as revoked and refuses it.
+  dds::Participant gone(222, config(dir + "/saved-gone"));
+  const Roster::Entry* e = roster.find(gone.guid());
+  ASSERT_NE(e, nullptr);
+  EXPECT_EQ(e->subject, "CN=gone,O=tomsweep");
+  EXPECT_TRUE(e->revoked);
+  EXPECT_TRUE(s.revoked(gone.guid()));
+  EXPECT_NE(s.announce("gone:1", "gone", gone.guid()), "");
+  EXPECT_NE(s.check("gone:1", gone.guid()).find("revoked certificate CN=gone"), std::string::npos);
+  EXPECT_THROW(
+      {
+        Roster r;
+        r.add("not a certificate", "", "peers/x.pem");
+      },
+      sim::InputError);
+}
+
+}  // namespace
+}  // namespace tom::workers

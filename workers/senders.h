@@ -1,0 +1,107 @@
+// Who sent a sample. The coordinator binds every tomsweep/Worker id to the
+// DDS participant that announced it and accepts that worker's Result,
+// Progress and Dataset chunks only from that participant, never judging by
+// the worker_id a sample claims (docs/security.md).
+//
+// Under DDS Security the participant is what authentication vouches for:
+// Cyclone's handshake checks that bytes 0..5 of a participant's GUID are the
+// hash of its certificate's subject, so a host cannot take another host's
+// GUID; the coordinator's roster (its folder's peers/*.pem) turns that hash
+// back into the subject for the log and marks revoked certificates
+// (crl.pem). On an open domain the same check runs on the participant GUID.
+//
+// Not thread-safe: one Senders belongs to the coordinator's thread.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "workers/dds.h"
+
+namespace tom::workers {
+
+// Bytes 0..5 of the GUID that Cyclone 0.10's authentication plugin gives a
+// participant whose certificate subject has this DER encoding: bit 0 set,
+// then the first 47 bits of the subject's SHA-256.
+std::array<uint8_t, 6> subject_guid_prefix(const std::vector<uint8_t>& subject_der);
+
+// The certificates a coordinator knows, by the GUID prefix of their subject.
+class Roster {
+ public:
+  struct Entry {
+    std::string subject;  // RFC 2253, e.g. "CN=hostB,O=tomsweep"
+    bool revoked = false;
+  };
+  Roster() = default;
+  // Reads every dir/peers/*.pem and dir/crl.pem (each optional; a missing
+  // peers/ gives an empty roster). Throws sim::InputError naming a file that
+  // is not a certificate or CRL.
+  static Roster load(const std::string& dir);
+  // Adds one PEM certificate; revoked if `crl_pem` (a PEM CRL, may be empty)
+  // lists its serial. Throws sim::InputError naming `what` on bad PEM.
+  void add(const std::string& cert_pem, const std::string& crl_pem, const std::string& what);
+  // The certificate whose subject gives g's first 6 bytes; nullptr if none.
+  const Entry* find(const dds::Guid& g) const;
+  std::size_t size() const { return by_prefix_.size(); }
+
+ private:
+  std::map<std::array<uint8_t, 6>, Entry> by_prefix_;
+};
+
+class Senders {
+ public:
+  // secure: the domain runs DDS Security, so a host is its certificate (GUID
+  // bytes 0..5); otherwise a host is the name its tomsweep/Worker sample
+  // claims (all an open domain has).
+  Senders(bool secure, Roster roster);
+
+  // The participant of the writer of a sample read by `reader`
+  // (SampleInfo::publication); remembered per writer, so it still answers
+  // after the writer left. nullopt if the writer was never seen matched.
+  std::optional<dds::Guid> participant_of(const dds::ReaderBase& reader,
+                                          dds::InstanceHandle publication);
+
+  // A tomsweep/Worker sample for worker_id, claiming `host`, written by p.
+  // Returns "" if p speaks for worker_id from now on; otherwise why not
+  // (the id belongs to another live participant, or to a departed one on
+  // another host, or p's certificate is revoked).
+  std::string announce(const std::string& worker_id, const std::string& host, const dds::Guid& p);
+  // The worker's tomsweep/Worker instance ended (disposed, or no writer left):
+  // its participant no longer holds the id, and a later participant of the
+  // same host may take it over (a restarted worker re-sending its outbox).
+  void gone(const std::string& worker_id);
+  // "" if p may send samples as worker_id: p announced it, or it departed and
+  // p is a live announced participant of the same host. Otherwise why not,
+  // naming p as describe() does.
+  std::string check(const std::string& worker_id, const dds::Guid& p) const;
+  // True if p's certificate is in the roster as revoked.
+  bool revoked(const dds::Guid& p) const;
+  // p in words for the log: "participant <32 hex> (CN=...,O=tomsweep)", or
+  // "(certificate not in this coordinator's peers/)", or "(no DDS Security)".
+  std::string describe(const dds::Guid& p) const;
+  // How many certificates the roster holds.
+  std::size_t known_certificates() const { return roster_.size(); }
+  // True the first time `key` is passed (to log a repeated forgery once).
+  bool first_time(const std::string& key) { return once_.insert(key).second; }
+
+ private:
+  struct Binding {
+    dds::Guid participant{};
+    std::string host;  // what identifies its host: certificate prefix or claimed name
+    bool live = true;
+  };
+  std::string host_of(const dds::Guid& p, const std::string& claimed) const;
+  bool secure_;
+  Roster roster_;
+  std::map<std::string, Binding> workers_;
+  std::map<dds::InstanceHandle, dds::Guid> writers_;
+  std::set<std::string> once_;
+};
+
+}  // namespace tom::workers
