@@ -13,8 +13,9 @@
 #                     expanded with `scontrol show hostnames`. Empty: use
 #                     CYCLONEDDS_URI (e.g. the multicast file).
 #   TOMSWEEP_INTERFACE  interface for --peers (e.g. ib0, eth0)
-#   TOMSWEEP_SECURE   a make-pki.sh folder on a shared file system; each node
-#                     uses FOLDER/$(hostname)
+#   TOMSWEEP_SECURE   a folder on a shared file system holding the nodes'
+#                     make-pki.sh folders (role worker; never the CA or the
+#                     coordinator's folder); each node uses FOLDER/$(hostname)
 #   TOMSWEEP_CACHE    per-node cache (default /tmp/tomsweep-$SLURM_JOB_ID)
 #   TOMSWEEP_BIN      the tomsweep binary (default: tomsweep on PATH)
 #   TOMSWEEP_ROLES    plan,train (default)
