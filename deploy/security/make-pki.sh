@@ -23,7 +23,9 @@
 # Every run re-signs the grants of every host the CA knows (renewal) and the
 # CRL; new HOST:ROLE arguments add hosts or change their role. --revoke HOST
 # revokes its certificate (crl.pem), drops its folder and grant; copy the
-# new crl.pem (and peers/ to coordinators) to every host. See docs/security.md.
+# new crl.pem (and peers/ to coordinators) to every host. With
+# TOMSWEEP_CA_PASSPHRASE set when the CA is made, its key is encrypted and
+# every run needs the variable. See docs/security.md.
 set -euo pipefail
 
 days=30
@@ -38,7 +40,7 @@ while [[ $# -gt 0 ]]; do
     --days) days="${2:-}"; shift 2 || { echo "$usage" >&2; exit 2; } ;;
     --domains) domains="${2:-}"; shift 2 || { echo "$usage" >&2; exit 2; } ;;
     --revoke) revoke="${2:-}"; shift 2 || { echo "$usage" >&2; exit 2; } ;;
-    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,28p' "$0"; exit 0 ;;
     --) shift; break ;;
     -*) echo "make-pki.sh: unknown option $1" >&2; exit 2 ;;
     *) break ;;
@@ -135,9 +137,32 @@ authorityKeyIdentifier = keyid,issuer
 [crl]
 authorityKeyIdentifier = keyid
 EOF
+# Runs an openssl command quietly; on failure prints what it said and exits 1.
+quiet() {
+  local err
+  if ! err="$("$@" 2>&1 >/dev/null)"; then
+    echo "make-pki.sh: openssl $2 failed: $err" >&2
+    exit 1
+  fi
+}
+# The CA key is encrypted (AES-256) if TOMSWEEP_CA_PASSPHRASE is set when the
+# CA is made; every later run then needs the same variable.
+pass=()
+if [[ -n "${TOMSWEEP_CA_PASSPHRASE:-}" ]]; then
+  pass=(-passin env:TOMSWEEP_CA_PASSPHRASE)
+  if [[ -f "$ca_key" ]] && ! openssl pkey -in "$ca_key" "${pass[@]}" -noout 2>/dev/null; then
+    echo "make-pki.sh: TOMSWEEP_CA_PASSPHRASE does not open $ca_key" >&2; exit 2
+  fi
+elif [[ -f "$ca_key" ]] && grep -q ENCRYPTED "$ca_key"; then
+  echo "make-pki.sh: $ca_key is encrypted: set TOMSWEEP_CA_PASSPHRASE" >&2; exit 2
+fi
 if [[ ! -f "$ca_key" ]]; then
-  openssl genrsa -out "$ca_key" 2048 2>/dev/null
-  openssl req -x509 -new -key "$ca_key" -out "$ca_pem" -days 3650 -sha256 \
+  if [[ ${#pass[@]} -gt 0 ]]; then
+    quiet openssl genrsa -aes256 -passout env:TOMSWEEP_CA_PASSPHRASE -out "$ca_key" 2048
+  else
+    quiet openssl genrsa -out "$ca_key" 2048
+  fi
+  openssl req -x509 -new -key "$ca_key" "${pass[@]}" -out "$ca_pem" -days 3650 -sha256 \
     -subj "/O=tomsweep/CN=tomsweep campaign CA $(date -u +%Y%m%dT%H%M%SZ)" \
     -addext "basicConstraints=critical,CA:TRUE,pathlen:0" \
     -addext "keyUsage=critical,digitalSignature,keyCertSign,cRLSign"
@@ -155,7 +180,7 @@ if [[ -n "$revoke" ]]; then
   if [[ -z "$(roles_of "$revoke")" ]]; then
     echo "make-pki.sh: --revoke $revoke: the CA in $ca has no such host" >&2; exit 2
   fi
-  openssl ca -batch -config "$cnf" -revoke "$ca/certs/$revoke.pem" 2>/dev/null
+  quiet openssl ca -batch -config "$cnf" "${pass[@]}" -revoke "$ca/certs/$revoke.pem"
   mv "$ca/certs/$revoke.pem" "$ca/certs/$revoke.revoked-$(date -u +%Y%m%dT%H%M%SZ).pem"
   set_roles "$revoke" ""
   rm -rf "${out:?}/$revoke" "$ca/grants/$revoke.xml"
@@ -170,21 +195,24 @@ while read -r h roles <&3; do
   mkdir -p "$d"
   fresh=0
   if [[ ! -f "$d/key.pem" ]]; then
-    openssl genrsa -out "$d/key.pem" 2048 2>/dev/null
+    quiet openssl genrsa -out "$d/key.pem" 2048
     fresh=1
   fi
   if (( fresh )) || [[ ! -f "$ca/certs/$h.pem" ]]; then
-    [[ -f "$ca/certs/$h.pem" ]] && openssl ca -batch -config "$cnf" -revoke "$ca/certs/$h.pem" \
-      2>/dev/null && mv "$ca/certs/$h.pem" "$ca/certs/$h.replaced-$(date -u +%Y%m%dT%H%M%SZ).pem"
+    if [[ -f "$ca/certs/$h.pem" ]]; then
+      quiet openssl ca -batch -config "$cnf" "${pass[@]}" -revoke "$ca/certs/$h.pem"
+      mv "$ca/certs/$h.pem" "$ca/certs/$h.replaced-$(date -u +%Y%m%dT%H%M%SZ).pem"
+    fi
     openssl req -new -key "$d/key.pem" -out "$ca/$h.csr" -subj "/O=tomsweep/CN=$h"
-    openssl ca -batch -config "$cnf" -extensions host -days "$cert_days" -notext \
-      -in "$ca/$h.csr" -out "$ca/certs/$h.pem" 2>/dev/null
+    quiet openssl ca -batch -config "$cnf" "${pass[@]}" -extensions host -days "$cert_days" \
+      -notext -in "$ca/$h.csr" -out "$ca/certs/$h.pem"
     rm -f "$ca/$h.csr"
   fi
   cp "$ca/certs/$h.pem" "$d/cert.pem"
 done 3<"$ca/hosts"
 
-openssl ca -batch -config "$cnf" -gencrl -crldays "$days" -crlexts crl -out "$ca/crl.pem" 2>/dev/null
+quiet openssl ca -batch -config "$cnf" "${pass[@]}" -gencrl -crldays "$days" -crlexts crl \
+  -out "$ca/crl.pem"
 
 not_before="$(date -u +%Y-%m-%dT%H:%M:%S -d '-1 hour')"
 not_after="$(date -u +%Y-%m-%dT%H:%M:%S -d "+$days days")"
@@ -219,7 +247,7 @@ cat >"$ca/governance.xml" <<EOF
 </dds>
 EOF
 openssl smime -sign -in "$ca/governance.xml" -text -out "$ca/governance.p7s" \
-  -signer "$ca_pem" -inkey "$ca_key"
+  -signer "$ca_pem" -inkey "$ca_key" "${pass[@]}"
 
 # The topic contract (docs/security.md): what each role writes and reads.
 publishes() {
@@ -278,7 +306,7 @@ EOF
 EOF
   } >"$ca/grants/$h.xml"
   openssl smime -sign -in "$ca/grants/$h.xml" -text -out "$d/permissions.p7s" \
-    -signer "$ca_pem" -inkey "$ca_key"
+    -signer "$ca_pem" -inkey "$ca_key" "${pass[@]}"
   cp "$ca_pem" "$d/ca.pem"
   cp "$ca/governance.p7s" "$ca/crl.pem" "$d/"
   rm -rf "$d/peers"

@@ -270,6 +270,24 @@ TEST(HostConfig, MakePkiSignsDocumentsAndCertificatesThatOpensslVerifies) {
   EXPECT_FALSE(fs::exists(out + "/delta"));
 }
 
+TEST(HostConfig, MakePkiEncryptsTheCaKeyWithAPassphraseAndNeedsItAfterwards) {
+  const std::string dir = e2e::fresh_dir("pki_pass"), ca = dir + "/ca", out = dir + "/hosts";
+  const std::string pki = kSrc + "/deploy/security/make-pki.sh --ca " + ca + " " + out;
+  std::string text;
+  ASSERT_EQ(e2e::sh("TOMSWEEP_CA_PASSPHRASE=s3cret " + pki + " a:worker", &text), 0) << text;
+  EXPECT_NE(e2e::slurp(ca + "/ca.key").find("ENCRYPTED"), std::string::npos);
+  EXPECT_EQ(e2e::sh("env -u TOMSWEEP_CA_PASSPHRASE " + pki + " b:worker", &text), 2) << text;
+  EXPECT_NE(text.find("TOMSWEEP_CA_PASSPHRASE"), std::string::npos) << text;
+  EXPECT_EQ(e2e::sh("TOMSWEEP_CA_PASSPHRASE=wrong " + pki + " b:worker", &text), 2) << text;
+  EXPECT_FALSE(fs::exists(out + "/b"));
+  ASSERT_EQ(e2e::sh("TOMSWEEP_CA_PASSPHRASE=s3cret " + pki + " b:worker", &text), 0) << text;
+  EXPECT_EQ(e2e::sh("openssl smime -verify -in " + out + "/b/permissions.p7s -CAfile " + out +
+                        "/b/ca.pem -out /dev/null",
+                    &text),
+            0)
+      << text;
+}
+
 TEST(Deploy, SystemdUnitsPassSystemdAnalyzeVerify) {
   if (e2e::sh("command -v systemd-analyze") != 0) GTEST_SKIP() << "systemd-analyze not installed";
   const std::string dir = e2e::fresh_dir("systemd");
