@@ -127,6 +127,9 @@ class CoordinatorNode {
     CampaignOutcome outcome = CampaignOutcome::kStopped;
     while (!stop_) {
       waitset_.wait(std::chrono::milliseconds(200));
+      for (const dds::ReaderBase* r : std::initializer_list<const dds::ReaderBase*>{
+               &r_worker_, &r_progress_, &r_result_, &r_dataset_})
+        senders_.learn(*r);
       take_datasets();
       take_workers();
       take_progress();

@@ -873,6 +873,19 @@ std::optional<Guid> ReaderBase::writer_participant(InstanceHandle publication) c
   return out;
 }
 
+std::vector<InstanceHandle> ReaderBase::matched_writers() const {
+  std::vector<InstanceHandle> out(64);
+  for (;;) {
+    const int32_t n = check(dds_get_matched_publications(handle(), out.data(), out.size()),
+                            with_topic("dds_get_matched_publications", topic_));
+    if (static_cast<size_t>(n) <= out.size()) {
+      out.resize(static_cast<size_t>(n));
+      return out;
+    }
+    out.resize(static_cast<size_t>(n));  // more matched than room: ask again
+  }
+}
+
 LivelinessStatus ReaderBase::liveliness_status() const {
   refresh_status();
   std::lock_guard<std::mutex> lock(status_->m);

@@ -456,6 +456,8 @@ class ReaderBase : public Entity {
   // SampleInfo::publication); nullopt if no such writer is matched (any
   // more). Under DDS Security the participant is authenticated.
   std::optional<Guid> writer_participant(InstanceHandle publication) const;
+  // The publication handles of every writer matched right now.
+  std::vector<InstanceHandle> matched_writers() const;
   // Waits until the alive or not-alive writer count changed since the last
   // liveliness_status() call; true if so (then call liveliness_status()),
   // false on timeout. A newly matched writer counts as a change (alive + 1).

@@ -130,6 +130,11 @@ std::optional<dds::Guid> Senders::participant_of(const dds::ReaderBase& reader,
   return g;
 }
 
+void Senders::learn(const dds::ReaderBase& reader) {
+  for (const dds::InstanceHandle h : reader.matched_writers())
+    if (!writers_.count(h)) participant_of(reader, h);
+}
+
 std::string Senders::host_of(const dds::Guid& p, const std::string& claimed) const {
   if (!secure_) return claimed;
   return dds::to_hex(p).substr(0, 12);  // the certificate's part of the GUID

@@ -66,6 +66,10 @@ class Senders {
   // after the writer left. nullopt if the writer was never seen matched.
   std::optional<dds::Guid> participant_of(const dds::ReaderBase& reader,
                                           dds::InstanceHandle publication);
+  // Remembers the participant of every writer `reader` is matched with now,
+  // so that a sample still names its sender when its writer left before the
+  // sample was taken. Call it often (the coordinator: every loop).
+  void learn(const dds::ReaderBase& reader);
 
   // A tomsweep/Worker sample for worker_id, claiming `host`, written by p.
   // Returns "" if p speaks for worker_id from now on; otherwise why not

@@ -71,6 +71,41 @@ TEST(Senders, UnderSecurityAHostIsItsCertificateNotTheNameItClaims) {
   EXPECT_NE(s.describe(other_cert).find("not in this coordinator's peers/"), std::string::npos);
 }
 
+// A worker may write its result and exit before the coordinator takes it:
+// learn() remembers every matched writer's participant, so the sample still
+// names its sender. DDS domain 229, in the clear.
+TEST(Senders, ASampleStillNamesItsSenderAfterTheWriterLeftIfItWasLearnt) {
+  const std::string config = dds::local_config();
+  dds::Participant reader_side(229, config);
+  dds::Topic<dds::Result> tr(reader_side);
+  dds::Reader<dds::Result> reader(reader_side, tr, dds::qos::result());
+  Senders s(false, Roster());
+  dds::Guid writer_guid{};
+  {
+    dds::Participant writer_side(229, config);
+    writer_guid = writer_side.guid();
+    dds::Topic<dds::Result> tw(writer_side);
+    dds::Writer<dds::Result> writer(writer_side, tw, dds::qos::result());
+    ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(10)));
+    ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(10)));
+    s.learn(reader);
+    dds::Result r;
+    r.job_id = "j";
+    r.attempt = 1;
+    writer.write(r);
+    ASSERT_TRUE(writer.wait_for_acks(std::chrono::seconds(10)));
+  }  // the writer and its participant are gone
+  ASSERT_TRUE(e2e::eventually(10, [&] { return reader.matched_status().current == 0; }));
+  ASSERT_TRUE(reader.wait_for_data(std::chrono::seconds(5)));
+  auto samples = reader.take();
+  ASSERT_FALSE(samples.empty());
+  EXPECT_FALSE(reader.writer_participant(samples[0].info.publication));  // DDS forgot it
+  const auto from = s.participant_of(reader, samples[0].info.publication);
+  ASSERT_TRUE(from);
+  EXPECT_EQ(*from, writer_guid);
+  EXPECT_NE(*from, reader_side.guid());
+}
+
 TEST(Senders, AGuidPrefixIsOnlyAFlagBitAndTheSubjectHash) {
   // SHA-256 of the empty string starts e3 b0 c4 42 98 fc: shifted right by
   // one bit with the top bit set.
