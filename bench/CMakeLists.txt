@@ -18,3 +18,8 @@ foreach(src ${TOM_BENCH_SOURCES})
     endif()
   endif()
 endforeach()
+
+# Not a benchmark itself: writes the epochs `tomsweep train` feeds its network
+# for the PyTorch loop in sps_reference.py (docs/performance.md).
+add_executable(sps_epoch_dump sps_epoch_dump.cc)
+target_link_libraries(sps_epoch_dump PRIVATE tom_sps tom_warnings)

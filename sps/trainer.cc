@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -17,6 +18,7 @@
 #include "sps/encoding.h"
 #include "sps/loss.h"
 #include "sps/net.h"
+#include "sps/pipeline.h"
 #include "sps/samples.h"
 
 namespace tom::sps {
@@ -27,68 +29,11 @@ namespace fs = std::filesystem;
 namespace {
 
 // Stream indices for derive_seed(settings.seed, ·): each random use has its own.
-constexpr uint64_t kSplitStream = 1;
-constexpr uint64_t kShuffleStream = 2;
-constexpr uint64_t kAugmentStream = 3;
-constexpr uint64_t kValidationStream = 4;
+constexpr uint64_t kShuffleStream = 2;  // 1, 3, 4: sps/pipeline.cc
 constexpr int64_t kEvalChunk = 256;                   // samples per forward pass when not training
 constexpr std::chrono::seconds kProgressInterval{1};  // on_progress at most this often
 constexpr const char* kModelFormat = "tomsweep-sps-model-1";
 constexpr const char* kCheckpointFormat = "tomsweep-sps-checkpoint-1";
-
-// Fills row `row` of `b` with sample `r` and its objects, seen through
-// symmetry `sym` (0: as recorded). `scratch` holds one input.
-void fill_row(const Corpus& c, const SampleRef& r, const Objects& objects, int window, int sym,
-              int64_t row, Batch& b, float* scratch) {
-  const sim::Trajectory& tr = c.traj(r);
-  const int planes = planes_for(window);
-  float* x = b.x.data_ptr<float>() + row * planes * c.cells;
-  encode(c.map(r), tr, r.t, objects, window, x);
-  int target = tr.target, action = action_label(tr, r.t), position = position_label(tr, r.t);
-  if (sym != 0) {
-    transform_input(sym, c.height, c.width, planes, x, scratch);
-    target = transform_cell(sym, c.height, c.width, target);
-    position = transform_cell(sym, c.height, c.width, position);
-    action = transform_action(sym, action);
-  }
-  b.target.data_ptr<int64_t>()[row] = target;
-  b.action.data_ptr<int64_t>()[row] = action;
-  b.position.data_ptr<int64_t>()[row] = position;
-  float* bel = b.belief.data_ptr<float>() + row * c.cells;
-  if (c.has_beliefs(r)) {
-    std::copy(tr.belief(r.t, c.cells), tr.belief(r.t, c.cells) + c.cells, bel);
-    transform_cells(sym, c.height, c.width, bel, scratch);
-    b.belief_mask.data_ptr<float>()[row] = 1.0f;
-  } else {
-    std::fill(bel, bel + c.cells, 0.0f);
-    b.belief_mask.data_ptr<float>()[row] = 0.0f;
-  }
-}
-
-Batch make_batch(int64_t n, const Corpus& c, int window) {
-  Batch b;
-  b.x = torch::empty({n, planes_for(window), c.height, c.width});
-  b.target = torch::empty({n}, torch::kInt64);
-  b.action = torch::empty({n}, torch::kInt64);
-  b.position = torch::empty({n}, torch::kInt64);
-  b.belief = torch::empty({n, static_cast<int64_t>(c.cells)});
-  b.belief_mask = torch::empty({n});
-  return b;
-}
-
-Batch slice(const Batch& b, int64_t from, int64_t to) {
-  return Batch{b.x.slice(0, from, to),      b.target.slice(0, from, to),
-               b.action.slice(0, from, to), b.position.slice(0, from, to),
-               b.belief.slice(0, from, to), b.belief_mask.slice(0, from, to)};
-}
-
-Batch encode_all(const Corpus& c, const PlacedSet& s, int window) {
-  Batch b = make_batch(static_cast<int64_t>(s.refs.size()), c, window);
-  std::vector<float> scratch(static_cast<size_t>(planes_for(window) * c.cells));
-  for (size_t i = 0; i < s.refs.size(); ++i)
-    fill_row(c, s.refs[i], s.objects[i], window, 0, static_cast<int64_t>(i), b, scratch.data());
-  return b;
-}
 
 // Forward passes in eval mode over a whole encoded set.
 SpsOutput predict(SpsNet& net, const Batch& all) {
@@ -220,6 +165,30 @@ nlohmann::json loss_json(const LossParts& l) {
   return {{"target", l.target}, {"action", l.action}, {"position", l.position},
           {"belief", l.belief}, {"l1", l.l1},         {"l2", l.l2}};
 }
+
+// CPU time of the calling thread per part of an epoch (with one intra-op
+// thread, all of LibTorch's work runs there). Reported, never used.
+struct EpochClock {
+  double encode = 0, forward = 0, backward = 0, optimizer = 0, validation = 0, checkpoint = 0,
+         other = 0;
+  double last = now();
+  static double now() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
+  // Adds the time since the previous lap to `*part`.
+  void lap(double* part) {
+    const double t = now();
+    *part += t - last;
+    last = t;
+  }
+  nlohmann::json json() const {
+    return {{"encode", encode},         {"forward", forward},       {"backward", backward},
+            {"optimizer", optimizer},   {"validation", validation}, {"checkpoint", checkpoint},
+            {"other", other}};
+  }
+};
 
 // Everything that changes from epoch to epoch, besides the model and optimiser.
 struct RunState {
@@ -381,8 +350,6 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   validate(settings);
   const Corpus corpus = make_corpus(data, "train");
   check_window(corpus, settings.window, "train");
-  const SampleOptions sample_opt = sample_options(settings);
-  const int n_sym = settings.symmetry ? symmetry_count(corpus.height, corpus.width) : 1;
   if (settings.arch == Arch::kBel && !corpus.any_beliefs) {
     throw InputError(
         "arch bel needs at least one dataset with the actor's beliefs; every given dataset is "
@@ -392,59 +359,10 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   check_writable(model_out, "model output");
   configure_threads(settings.threads);
 
-  // Validation split by map: a seeded shuffle of every (dataset, map) pair.
-  std::vector<std::pair<int, int>> maps;
-  for (size_t i = 0; i < corpus.data.size(); ++i) {
-    for (size_t m = 0; m < corpus.data[i]->maps.size(); ++m)
-      maps.emplace_back(static_cast<int>(i), static_cast<int>(m));
-  }
-  const int total_maps = static_cast<int>(maps.size());
-  const int n_val =
-      settings.validation_maps > 0
-          ? settings.validation_maps
-          : std::max(1, static_cast<int>(std::lround(settings.validation_fraction * total_maps)));
-  if (n_val >= total_maps) {
-    throw InputError("validation split takes " + std::to_string(n_val) + " of " +
-                     std::to_string(total_maps) +
-                     " training maps; at least one must stay for training");
-  }
-  {
-    sim::Rng split_rng(sim::derive_seed(settings.seed, kSplitStream));
-    for (int i = total_maps - 1; i > 0; --i) {
-      std::swap(maps[static_cast<size_t>(i)], maps[split_rng.below(static_cast<uint32_t>(i + 1))]);
-    }
-  }
-  std::set<std::pair<int, int>> val_maps(maps.begin(), maps.begin() + n_val);
-
-  std::vector<SampleRef> all, train_refs, val_refs;
-  for (size_t i = 0; i < corpus.data.size(); ++i) {
-    append_samples(*corpus.data[i], static_cast<int>(i), sample_opt, 0, &all);
-  }
-  const Condition global = parse_condition("global");
-  int unplaceable = 0;
-  for (const SampleRef& r : all) {
-    // A sample whose map leaves no room for three distractors is never usable.
-    sim::Rng probe(0);
-    Objects o;
-    const StepContext ctx =
-        step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t, settings.window);
-    if (!place_objects(global, settings.distractors, corpus.map(r), corpus.traj(r), r.t, ctx, probe,
-                       &o)) {
-      ++unplaceable;
-      continue;
-    }
-    (val_maps.count({r.dataset, static_cast<int>(corpus.traj(r).map)}) ? val_refs : train_refs)
-        .push_back(r);
-  }
-  if (train_refs.empty() || val_refs.empty()) {
-    throw InputError("training data give no samples for " +
-                     std::string(train_refs.empty() ? "training" : "validation") +
-                     " (min_history " + std::to_string(settings.min_history) + ")");
-  }
-  const PlacedSet val_set =
-      place_all(corpus, val_refs, global, settings.distractors, settings.window,
-                sim::derive_seed(settings.seed, kValidationStream), false);
-  const Batch val = encode_all(corpus, val_set, settings.window);
+  const TrainData td = prepare_training(settings, corpus);
+  const std::vector<SampleRef>& train_refs = td.train_refs;
+  const PlacedSet& val_set = td.val_set;
+  const Batch& val = td.val;
 
   torch::manual_seed(settings.seed);
   SpsNet net = make_net(corpus.height, corpus.width, settings);
@@ -472,20 +390,16 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   const int64_t n_train = static_cast<int64_t>(train_refs.size());
   Batch buf = make_batch(settings.batch, corpus, settings.window);
   std::vector<float> scratch(static_cast<size_t>(planes_for(settings.window) * corpus.cells));
-  std::vector<int64_t> order(static_cast<size_t>(n_train));
+  std::vector<int64_t> order;
   bool cancelled = false;
   while (!st.finished) {
     const int epoch = st.epoch + 1;
     const double lr = scheduled_lr(settings, epoch);
     set_lr(opt, lr);
-    std::iota(order.begin(), order.end(), 0);
-    for (int64_t i = n_train - 1; i > 0; --i) {
-      std::swap(order[static_cast<size_t>(i)],
-                order[shuffle_rng.below(static_cast<uint32_t>(i + 1))]);
-    }
-    const uint64_t aug_seed = sim::derive_seed(sim::derive_seed(settings.seed, kAugmentStream),
-                                               static_cast<uint64_t>(epoch));
+    shuffle_order(shuffle_rng, n_train, &order);
+    const uint64_t aug_seed = augment_seed(settings, epoch);
     const auto t0 = std::chrono::steady_clock::now();
+    EpochClock clock;
     net->train();
     LossParts sum;
     int batches = 0;
@@ -503,26 +417,19 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
         }
       }
       const int64_t n = std::min<int64_t>(settings.batch, n_train - from);
-      for (int64_t k = 0; k < n; ++k) {
-        const int64_t idx = order[static_cast<size_t>(from + k)];
-        const SampleRef& r = train_refs[static_cast<size_t>(idx)];
-        const StepContext ctx =
-            step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t, settings.window);
-        sim::Rng rng(sim::derive_seed(aug_seed, static_cast<uint64_t>(idx)));
-        Objects o;
-        place_objects(global, settings.distractors, corpus.map(r), corpus.traj(r), r.t, ctx, rng,
-                      &o);
-        const int sym = n_sym > 1 ? static_cast<int>(rng.below(static_cast<uint32_t>(n_sym))) : 0;
-        fill_row(corpus, r, o, settings.window, sym, k, buf, scratch.data());
-      }
+      fill_train_batch(corpus, td, settings, order, from, n, aug_seed, &buf, scratch.data());
+      clock.lap(&clock.encode);
       const Batch b = n == settings.batch ? buf : slice(buf, 0, n);
       const SpsOutput out = net->forward(b.x);
       const LossTerms lt =
           compute_loss(out, b, weights, settings.l1, settings.l2, settings.reduction, false);
+      clock.lap(&clock.forward);
       opt.zero_grad();
       lt.total.backward();
+      clock.lap(&clock.backward);
       add_penalty_grad(weights, settings.l1, settings.l2, settings.reduction);
       opt.step();
+      clock.lap(&clock.optimizer);
       sum.target += lt.target.item<double>();
       sum.action += lt.action.item<double>();
       sum.position += lt.position.item<double>();
@@ -530,14 +437,17 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
       sum.l1 += lt.l1.item<double>();
       sum.l2 += lt.l2.item<double>();
       ++batches;
+      clock.lap(&clock.other);
     }
     if (cancelled) break;  // the unfinished epoch is dropped
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    clock.lap(&clock.other);
     const SpsOutput vo = predict(net, val);
     net->train();
     const double val_acc = accuracy(vo.target, val.target);
     const double val_action = accuracy(vo.action, val.action);
+    clock.lap(&clock.validation);
     const double nb = std::max(1, batches);
     LossParts mean{sum.target / nb, sum.action / nb, sum.position / nb,
                    sum.belief / nb, sum.l1 / nb,     sum.l2 / nb};
@@ -556,7 +466,15 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
                           {"samples_per_s", sps}});
     st.finished = epoch >= settings.max_epochs ||
                   (epoch >= settings.min_epochs && epoch - st.best_epoch >= settings.patience);
-    if (!ckpt.empty()) save_checkpoint(ckpt, settings_json, fp, st, shuffle_rng, net, opt, best);
+    clock.lap(&clock.other);
+    if (!ckpt.empty()) {
+      // The checkpoint's own write is not in its history entry; the next
+      // epoch's entry (and the run JSON) carries it.
+      st.history.back()["cpu_seconds"] = clock.json();
+      save_checkpoint(ckpt, settings_json, fp, st, shuffle_rng, net, opt, best);
+      clock.lap(&clock.checkpoint);
+    }
+    st.history.back()["cpu_seconds"] = clock.json();
     if (on_epoch) {
       EpochReport rep;
       rep.epoch = epoch;
@@ -587,9 +505,9 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   run["best_val_target_accuracy"] = st.best_acc;
   run["train_samples"] = n_train;
   run["val_samples"] = val_set.refs.size();
-  run["unplaceable_samples"] = unplaceable;
+  run["unplaceable_samples"] = td.unplaceable;
   nlohmann::json vm = nlohmann::json::array();
-  for (const auto& [d, m] : val_maps) vm.push_back({{"dataset", d}, {"map", m}});
+  for (const auto& [d, m] : td.val_maps) vm.push_back({{"dataset", d}, {"map", m}});
   run["val_maps"] = vm;
   run["train_simulations"] = majority_simulations(corpus);
   run["history"] = st.history;

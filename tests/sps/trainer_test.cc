@@ -64,7 +64,10 @@ bool identical(const std::vector<torch::Tensor>& a, const std::vector<torch::Ten
 // The run JSON without what may differ between identical trainings: timing,
 // the model path, and where a run resumed from.
 nlohmann::json without_timing(nlohmann::json run) {
-  for (auto& h : run["history"]) h.erase("samples_per_s");
+  for (auto& h : run["history"]) {
+    h.erase("samples_per_s");
+    h.erase("cpu_seconds");
+  }
   run.erase("model");
   run.erase("resumed_from_epoch");
   return run;

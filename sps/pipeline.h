@@ -1,0 +1,57 @@
+// The trainer's data side: the validation split, the training samples and
+// how one training batch is filled (shuffle order, distractors, symmetry).
+// Private header (torch); shared by train() and the benchmarks in bench/ so
+// that they feed the network exactly what a real run feeds it.
+#pragma once
+
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "sim/rng.h"
+#include "sps/api.h"
+#include "sps/loss.h"
+#include "sps/samples.h"
+
+namespace tom::sps {
+
+// The samples of one training run, fixed by the settings and the corpus.
+struct TrainData {
+  std::vector<SampleRef> train_refs;        // in corpus order; batches index it
+  std::set<std::pair<int, int>> val_maps;   // (dataset, map) pairs held out
+  PlacedSet val_set;                        // validation samples with their objects
+  Batch val;                                // val_set encoded (symmetry 0)
+  int unplaceable = 0;                      // samples with no room for the distractors
+  int symmetries = 1;                       // symmetries drawn from (1: augmentation off)
+};
+
+// Splits the corpus's maps into training and validation by the settings'
+// seed and drops unplaceable samples. Throws InputError if either side is
+// left without samples or the split takes every map. `corpus` must outlive
+// the result.
+TrainData prepare_training(const TrainSettings& s, const Corpus& corpus);
+
+// An uninitialised batch of `n` samples of the corpus's shape.
+Batch make_batch(int64_t n, const Corpus& c, int window);
+
+// Rows [from, to) of `b` (views, no copy).
+Batch slice(const Batch& b, int64_t from, int64_t to);
+
+// Every sample of `s` encoded as recorded (symmetry 0).
+Batch encode_all(const Corpus& c, const PlacedSet& s, int window);
+
+// The seed of epoch `epoch`'s distractors and symmetries.
+uint64_t augment_seed(const TrainSettings& s, int epoch);
+
+// Draws the next epoch's order of train_refs indices from `rng` into `order`
+// (resized to the training sample count).
+void shuffle_order(sim::Rng& rng, int64_t samples, std::vector<int64_t>* order);
+
+// Fills rows 0..n-1 of `buf` with the training samples order[from..from+n):
+// fresh distractors and a symmetry drawn per sample from `aug_seed`.
+// `scratch` holds planes_for(window) * cells floats.
+void fill_train_batch(const Corpus& c, const TrainData& d, const TrainSettings& s,
+                      const std::vector<int64_t>& order, int64_t from, int64_t n,
+                      uint64_t aug_seed, Batch* buf, float* scratch);
+
+}  // namespace tom::sps
