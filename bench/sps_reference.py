@@ -10,7 +10,8 @@ python3-torch and numpy.
 
   python3 sps_reference.py serve BATCH [--warmup N] [--nobel]
       step server for build/bench/sps_step_bench: reads "<steps>" lines on
-      stdin, answers "<cpu seconds> <wall seconds>" after that many steps on
+      stdin, answers "<cpu seconds> <wall seconds> <page faults per step>"
+      after that many steps on
       the batch file; "0" ends it.
   python3 sps_reference.py train DIR [--nobel] [--lr 0.001] [--seed 1]
       a whole training run over the epochs build/bench/sps_epoch_dump wrote
@@ -20,6 +21,7 @@ python3-torch and numpy.
       at the end. Prints one line per epoch and a summary.
 """
 import os
+import resource
 import sys
 import time
 
@@ -132,10 +134,13 @@ def serve(args):
         n = int(line)
         if n <= 0:
             break
+        f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         c0, w0 = time.process_time(), time.perf_counter()
         for _ in range(n):
             tr.step(*batch)
-        print(f"{time.process_time() - c0:.6f} {time.perf_counter() - w0:.6f}", flush=True)
+        c1, w1 = time.process_time(), time.perf_counter()
+        faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0
+        print(f"{c1 - c0:.6f} {w1 - w0:.6f} {faults / n:.1f}", flush=True)
 
 
 def train(args):

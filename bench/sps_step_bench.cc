@@ -8,6 +8,8 @@
 //
 //   sps_step_bench --data train25.tsds [--arch bel|nobel] [--rounds 7] [--steps 20]
 //                  [--warmup 30] [--reference bench/sps_reference.py | none]
+//                  [--glibc-default-allocator]    C++ side without keep_freed_memory()
+//                  [--reference-tuned-allocator]  reference with the same allocator settings
 //
 // Prints one line per round and variant, then per variant the median and the
 // min-max of samples per CPU-second over the rounds and the median of the
@@ -102,11 +104,13 @@ struct Variant {
 };
 
 // The Python reference as a child: it reads "<steps>\n" and answers
-// "<cpu seconds> <wall seconds>\n" after that many steps.
+// "<cpu seconds> <wall seconds> <page faults per step>\n" after that many
+// steps. With `tuned_env` it runs with glibc tunables equal to what
+// keep_freed_memory() sets (the same allocator behaviour as tomsweep).
 class Reference {
  public:
   Reference(const std::string& python, const std::string& script, const std::string& batch_file,
-            bool beliefs, int warmup) {
+            bool beliefs, int warmup, bool tuned_env) {
     int to_child[2], from_child[2];
     if (pipe(to_child) != 0 || pipe(from_child) != 0) throw std::runtime_error("pipe failed");
     pid_ = fork();
@@ -116,6 +120,10 @@ class Reference {
       dup2(from_child[1], 1);
       close(to_child[1]);
       close(from_child[0]);
+      if (tuned_env) {
+        setenv("GLIBC_TUNABLES",
+               "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=1073741824", 1);
+      }
       const std::string warm = std::to_string(warmup);
       std::vector<const char*> argv = {python.c_str(), script.c_str(), "serve", batch_file.c_str(),
                                        "--warmup", warm.c_str()};
@@ -142,7 +150,7 @@ class Reference {
     std::fprintf(in_, "%d\n", steps);
     std::fflush(in_);
     Turn t;
-    if (std::fscanf(out_, "%lf %lf", &t.cpu, &t.wall) != 2)
+    if (std::fscanf(out_, "%lf %lf %lf", &t.cpu, &t.wall, &t.faults_per_step) != 3)
       throw std::runtime_error("the reference stopped answering");
     return t;
   }
@@ -177,7 +185,8 @@ double median(std::vector<double> v) {
 int usage(const char* msg) {
   std::fprintf(stderr,
                "sps_step_bench: %s\nusage: sps_step_bench --data FILE [--arch bel|nobel] "
-               "[--rounds N] [--steps N] [--warmup N] [--reference SCRIPT|none] [--python PATH]\n",
+               "[--rounds N] [--steps N] [--warmup N] [--reference SCRIPT|none] [--python PATH]\n"
+               "       [--glibc-default-allocator] [--reference-tuned-allocator]\n",
                msg);
   return 2;
 }
@@ -186,8 +195,17 @@ int run(int argc, char** argv) {
   std::string data, arch = "bel", python = "/usr/bin/python3";
   std::string reference = std::string(TOM_SOURCE_DIR) + "/bench/sps_reference.py";
   int rounds = 7, steps = 20, warmup = 30;
+  bool glibc_default = false, reference_tuned = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--glibc-default-allocator") {
+      glibc_default = true;
+      continue;
+    }
+    if (a == "--reference-tuned-allocator") {
+      reference_tuned = true;
+      continue;
+    }
     if (i + 1 >= argc) return usage(("missing value after " + a).c_str());
     const std::string v = argv[++i];
     try {
@@ -209,6 +227,7 @@ int run(int argc, char** argv) {
   const bool beliefs = arch == "bel";
 
   configure_threads(1);
+  if (!glibc_default) keep_freed_memory();  // as train() does
   const sim::Dataset d = sim::read_dataset(data);
   const Corpus corpus = make_corpus({&d}, "bench");
   TrainSettings s;
@@ -248,13 +267,15 @@ int run(int argc, char** argv) {
     close(fd);
     batch_file = tmpl;
     write_batch(real, batch_file);
-    ref = std::make_unique<Reference>(python, reference, batch_file, beliefs, warmup);
+    ref = std::make_unique<Reference>(python, reference, batch_file, beliefs, warmup, reference_tuned);
   }
   for (auto& v : variants) v->run(std::max(1, warmup));
 
   std::printf("# arch %s, batch %d, %d rounds x %d steps per turn, %d warm-up steps, input "
-              "planes non-zero %.3f, 1 intra-op thread\n",
-              arch.c_str(), s.batch, rounds, steps, warmup, nonzero);
+              "planes non-zero %.3f, 1 intra-op thread; allocator: C++ %s, reference %s\n",
+              arch.c_str(), s.batch, rounds, steps, warmup, nonzero,
+              glibc_default ? "glibc default" : "keep_freed_memory",
+              reference_tuned ? "same settings (GLIBC_TUNABLES)" : "glibc default");
   const size_t nv = variants.size() + (ref ? 1 : 0);
   std::vector<std::string> names;
   if (ref) names.push_back("reference");
@@ -271,6 +292,7 @@ int run(int argc, char** argv) {
       std::fflush(stdout);
     }
   }
+  const bool has_ref = ref != nullptr;
   ref.reset();
   if (!batch_file.empty()) std::remove(batch_file.c_str());
 
@@ -281,10 +303,10 @@ int run(int argc, char** argv) {
     for (size_t r = 0; r < turns[i].size(); ++r) {
       cpu.push_back(steps * s.batch / turns[i][r].cpu);
       wall.push_back(steps * s.batch / turns[i][r].wall);
-      if (ref) ratio.push_back(turns[0][r].cpu / turns[i][r].cpu);
+      if (has_ref) ratio.push_back(turns[0][r].cpu / turns[i][r].cpu);
     }
     char rs[64] = "-";
-    if (ref) {
+    if (has_ref) {
       std::snprintf(rs, sizeof rs, "%.2f (%.2f-%.2f)", median(ratio),
                     *std::min_element(ratio.begin(), ratio.end()),
                     *std::max_element(ratio.begin(), ratio.end()));

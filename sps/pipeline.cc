@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <malloc.h>
+#include <mutex>
 #include <string>
 
 #include "sim/error.h"
@@ -48,6 +50,14 @@ void fill_row(const Corpus& c, const SampleRef& r, const Objects& objects, int w
 }
 
 }  // namespace
+
+void keep_freed_memory() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest on 64-bit
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  });
+}
 
 Batch make_batch(int64_t n, const Corpus& c, int window) {
   Batch b;

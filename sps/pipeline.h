@@ -15,6 +15,15 @@
 
 namespace tom::sps {
 
+// Tells the C allocator to keep freed memory for reuse instead of giving it
+// back to the kernel (no trimming of the heap's top below 1 GiB, blocks up to
+// 32 MiB from the heap). With glibc's defaults a training step's ~8 MB of
+// temporaries are returned and faulted in again every step: ~2,000 page
+// faults per step, half of the step's time (docs/performance.md). The
+// process then holds its peak heap. Idempotent, thread-safe; no effect on
+// any result.
+void keep_freed_memory();
+
 // The samples of one training run, fixed by the settings and the corpus.
 struct TrainData {
   std::vector<SampleRef> train_refs;        // in corpus order; batches index it

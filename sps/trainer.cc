@@ -358,6 +358,7 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   if (model_out.empty()) throw InputError("no model output path given");
   check_writable(model_out, "model output");
   configure_threads(settings.threads);
+  keep_freed_memory();
 
   const TrainData td = prepare_training(settings, corpus);
   const std::vector<SampleRef>& train_refs = td.train_refs;
@@ -551,6 +552,7 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   const int window = lm.settings.window;
   check_window(corpus, window, "eval");
   configure_threads(threads);
+  keep_freed_memory();
   const EvalPools pools = eval_pools(corpus, sample_options(lm.settings), lm.train_simulations);
 
   nlohmann::json metrics;
