@@ -1,10 +1,10 @@
-// SPS training speed: samples per second at batch 32 with one intra-op
-// thread, the same step as ../shared/bench/ref_sps.py (random batch, CE on
-// target / next position / action, batch-mean KL for bel, summed L1 0.005 +
-// L2 0.001 over the weights, Adam 1e-3). Also the single-thread SGEMM rate
-// as the machine's practical peak, and the network's FLOPs per sample.
+// The single-thread SGEMM rate as the machine's practical peak, the
+// network's FLOPs per sample, and an op-level profile of the training step
+// (a random batch, CE on target / next position / action, batch-mean KL for
+// bel, summed L1 0.005 + L2 0.001 over the weights, Adam 1e-3). Samples per
+// second against the PyTorch reference: sps_step_bench.
 //
-//   ./sps_train_bench                       # all benchmarks
+//   ./sps_train_bench                       # peak and FLOPs
 //   SPS_PROFILE=/tmp/trace.json ./sps_train_bench --benchmark_filter=none
 //       writes a LibTorch profiler trace of 30 bel steps (op-level time)
 #include <benchmark/benchmark.h>
@@ -15,6 +15,7 @@
 #include "sps/api.h"
 #include "sps/loss.h"
 #include "sps/net.h"
+#include "sps/pipeline.h"
 
 namespace tom::sps {
 namespace {
@@ -69,39 +70,17 @@ double forward_flops(bool beliefs) {
   return torso + (beliefs ? 3 : 2) * map_head + action_head;
 }
 
-void BM_TrainStep(benchmark::State& state) {
-  configure_threads(1);
+// The step comparison against the PyTorch reference lives in
+// sps_step_bench (interleaved, on a real batch); this one only gives the
+// FLOP count next to the machine's peak.
+void BM_ForwardFlops(benchmark::State& state) {
   const bool beliefs = state.range(0) != 0;
-  const bool fused = state.range(1) != 0;
-  const int64_t batch = state.range(2);
-  const bool cl = state.range(3) != 0;
-  Step step(beliefs, fused, batch, cl);
-  step.analytic_penalty = state.range(4) != 0;
-  for (int i = 0; i < 10; ++i) step.run();  // warm-up, as the reference does
-  for (auto _ : state) step.run();
-  state.SetLabel(std::string(beliefs ? "bel" : "nobel") +
-                 (fused ? " fused-heads" : " separate-heads") + (cl ? " channels-last" : "") +
-                 (step.analytic_penalty ? "" : " autograd-penalty"));
-  state.counters["samples_per_s"] =
-      benchmark::Counter(static_cast<double>(batch), benchmark::Counter::kIsIterationInvariantRate);
-  // Training ~ 3x the forward pass (forward, input grads, weight grads).
-  state.counters["train_GFLOP_per_s"] = benchmark::Counter(
-      3.0 * forward_flops(beliefs) * batch * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  for (auto _ : state) benchmark::DoNotOptimize(forward_flops(beliefs));
+  state.SetLabel(beliefs ? "bel" : "nobel");
   state.counters["fwd_MFLOP_per_sample"] = forward_flops(beliefs) * 1e-6;
+  state.counters["train_MFLOP_per_sample"] = 3.0 * forward_flops(beliefs) * 1e-6;
 }
-BENCHMARK(BM_TrainStep)
-    ->ArgNames({"bel", "fused", "batch", "cl", "analytic"})
-    ->Args({1, 1, 32, 0, 1})
-    ->Args({0, 1, 32, 0, 1})
-    ->Args({1, 0, 32, 0, 1})
-    ->Args({0, 0, 32, 0, 1})
-    ->Args({1, 1, 32, 1, 1})
-    ->Args({0, 1, 32, 1, 1})
-    ->Args({1, 0, 32, 0, 0})
-    ->Args({0, 0, 32, 0, 0})
-    ->UseRealTime()
-    ->Unit(benchmark::kMillisecond)
-    ->MinTime(3.0);
+BENCHMARK(BM_ForwardFlops)->ArgName("bel")->Arg(1)->Arg(0)->Iterations(1);
 
 // Single-thread SGEMM (512^3) through LibTorch's BLAS: the practical peak.
 void BM_PeakSgemm(benchmark::State& state) {
@@ -119,6 +98,7 @@ BENCHMARK(BM_PeakSgemm)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 void profile(const char* path) {
   configure_threads(1);
+  keep_freed_memory();  // as train() does
   Step step(true, true, 32);
   for (int i = 0; i < 10; ++i) step.run();
   torch::autograd::profiler::RecordProfile guard(path);

@@ -1,0 +1,76 @@
+// The trainer's data side (sps/pipeline.*) and the allocator setting it owns.
+#include "sps/pipeline.h"
+
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include "sps/net.h"
+#include "tests/sps/fixture.h"
+
+namespace tom::sps {
+namespace {
+
+long minor_faults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_minflt;
+}
+
+TEST(Pipeline, TheSameEpochAndSeedFillTheSameBatchAndAnotherEpochDrawsOtherDistractors) {
+  const sim::Dataset d = testing::make_dataset(4, 5, 101);
+  const Corpus c = make_corpus({&d}, "test");
+  TrainSettings s;
+  s.validation_maps = 1;
+  const TrainData td = prepare_training(s, c);
+  ASSERT_GT(td.train_refs.size(), 8u);
+  std::vector<int64_t> order;
+  sim::Rng rng(7);
+  shuffle_order(rng, static_cast<int64_t>(td.train_refs.size()), &order);
+  std::vector<float> scratch(static_cast<size_t>(planes_for(s.window) * c.cells));
+  auto fill = [&](int epoch) {
+    Batch b = make_batch(8, c, s.window);
+    fill_train_batch(c, td, s, order, 0, 8, augment_seed(s, epoch), &b, scratch.data());
+    return b;
+  };
+  const Batch a = fill(1), again = fill(1), other = fill(2);
+  EXPECT_TRUE(torch::equal(a.x, again.x));
+  EXPECT_TRUE(torch::equal(a.target, again.target));
+  EXPECT_FALSE(torch::equal(a.x, other.x));
+  // One-hot planes: every input value is 0 or 1.
+  EXPECT_TRUE(a.x.eq(0).logical_or(a.x.eq(1)).all().item<bool>());
+}
+
+// glibc's defaults hand a step's temporaries back to the kernel, so the
+// next step faults them in again (~2,000 faults per bel step of 32, about
+// half the step's time; docs/performance.md). After keep_freed_memory() the
+// heap keeps them.
+TEST(Pipeline, AfterKeepFreedMemoryATrainingStepNoLongerFaultsItsTemporariesIn) {
+  keep_freed_memory();
+  configure_threads(1);
+  torch::manual_seed(0);
+  SpsNet net(SpsOptions(11, 11).beliefs(true));
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
+  const std::vector<torch::Tensor> weights = penalised_weights(net);
+  Batch b;
+  b.x = torch::randn({32, 20, 11, 11});
+  b.target = torch::randint(0, 121, {32}, torch::kInt64);
+  b.position = b.target;
+  b.action = torch::randint(0, 9, {32}, torch::kInt64);
+  b.belief = torch::softmax(torch::randn({32, 121}), 1);
+  b.belief_mask = torch::ones({32});
+  auto step = [&] {
+    const LossTerms lt =
+        compute_loss(net->forward(b.x), b, weights, 0.005, 0.001, RegReduction::kSum, false);
+    opt.zero_grad();
+    lt.total.backward();
+    add_penalty_grad(weights, 0.005, 0.001, RegReduction::kSum);
+    opt.step();
+  };
+  for (int i = 0; i < 5; ++i) step();
+  const long before = minor_faults();
+  for (int i = 0; i < 10; ++i) step();
+  EXPECT_LT((minor_faults() - before) / 10, 200);
+}
+
+}  // namespace
+}  // namespace tom::sps
