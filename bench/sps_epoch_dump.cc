@@ -39,10 +39,14 @@ int run(int argc, char** argv) {
   int epochs = 3;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--data") data = v;
-    else if (a == "--out") out = v;
-    else if (a == "--arch") arch = v;
-    else if (a == "--epochs") epochs = std::atoi(v.c_str());
+    if (a == "--data")
+      data = v;
+    else if (a == "--out")
+      out = v;
+    else if (a == "--arch")
+      arch = v;
+    else if (a == "--epochs")
+      epochs = std::atoi(v.c_str());
     else {
       std::fprintf(stderr, "sps_epoch_dump: unknown option %s\n", a.c_str());
       return 2;

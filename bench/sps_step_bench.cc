@@ -48,8 +48,7 @@ double cpu_now() {
 }
 
 double wall_now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 long minor_faults() {
@@ -76,9 +75,8 @@ struct Variant {
   Variant(std::string n, bool beliefs, bool fused, bool analytic, Batch b)
       : name(std::move(n)), batch(std::move(b)), analytic_penalty(analytic) {
     torch::manual_seed(0);
-    net = SpsNet(SpsOptions(batch.x.size(2), batch.x.size(3))
-                     .in_planes(batch.x.size(1))
-                     .beliefs(beliefs));
+    net = SpsNet(
+        SpsOptions(batch.x.size(2), batch.x.size(3)).in_planes(batch.x.size(1)).beliefs(beliefs));
     net->fused = fused;
     net->train();
     opt = std::make_unique<torch::optim::Adam>(net->parameters(), torch::optim::AdamOptions(1e-3));
@@ -125,8 +123,8 @@ class Reference {
                "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=1073741824", 1);
       }
       const std::string warm = std::to_string(warmup);
-      std::vector<const char*> argv = {python.c_str(), script.c_str(), "serve", batch_file.c_str(),
-                                       "--warmup", warm.c_str()};
+      std::vector<const char*> argv = {python.c_str(),     script.c_str(), "serve",
+                                       batch_file.c_str(), "--warmup",     warm.c_str()};
       if (!beliefs) argv.push_back("--nobel");
       argv.push_back(nullptr);
       execv(python.c_str(), const_cast<char* const*>(argv.data()));
@@ -167,8 +165,7 @@ void write_batch(const Batch& b, const std::string& path) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
   const int64_t dims[4] = {b.x.size(0), b.x.size(1), b.x.size(2), b.x.size(3)};
   f.write(reinterpret_cast<const char*>(dims), sizeof dims);
-  for (const torch::Tensor& t :
-       {b.x, b.target, b.action, b.position, b.belief, b.belief_mask}) {
+  for (const torch::Tensor& t : {b.x, b.target, b.action, b.position, b.belief, b.belief_mask}) {
     const torch::Tensor c = t.contiguous();
     f.write(static_cast<const char*>(c.data_ptr()),
             static_cast<std::streamsize>(c.numel() * static_cast<int64_t>(c.element_size())));
@@ -209,14 +206,22 @@ int run(int argc, char** argv) {
     if (i + 1 >= argc) return usage(("missing value after " + a).c_str());
     const std::string v = argv[++i];
     try {
-      if (a == "--data") data = v;
-      else if (a == "--arch") arch = v;
-      else if (a == "--rounds") rounds = std::stoi(v);
-      else if (a == "--steps") steps = std::stoi(v);
-      else if (a == "--warmup") warmup = std::stoi(v);
-      else if (a == "--reference") reference = v;
-      else if (a == "--python") python = v;
-      else return usage(("unknown option " + a).c_str());
+      if (a == "--data")
+        data = v;
+      else if (a == "--arch")
+        arch = v;
+      else if (a == "--rounds")
+        rounds = std::stoi(v);
+      else if (a == "--steps")
+        steps = std::stoi(v);
+      else if (a == "--warmup")
+        warmup = std::stoi(v);
+      else if (a == "--reference")
+        reference = v;
+      else if (a == "--python")
+        python = v;
+      else
+        return usage(("unknown option " + a).c_str());
     } catch (const std::exception&) {
       return usage(("bad number for " + a + ": " + v).c_str());
     }
@@ -255,8 +260,10 @@ int run(int argc, char** argv) {
   std::vector<std::unique_ptr<Variant>> variants;
   variants.push_back(std::make_unique<Variant>("fused", beliefs, true, true, real));
   variants.push_back(std::make_unique<Variant>("separate", beliefs, false, true, real));
-  variants.push_back(std::make_unique<Variant>("separate-autograd-penalty", beliefs, false, false, real));
-  variants.push_back(std::make_unique<Variant>("fused-dense-random-input", beliefs, true, true, dense));
+  variants.push_back(
+      std::make_unique<Variant>("separate-autograd-penalty", beliefs, false, false, real));
+  variants.push_back(
+      std::make_unique<Variant>("fused-dense-random-input", beliefs, true, true, dense));
 
   std::unique_ptr<Reference> ref;
   std::string batch_file;
@@ -267,15 +274,17 @@ int run(int argc, char** argv) {
     close(fd);
     batch_file = tmpl;
     write_batch(real, batch_file);
-    ref = std::make_unique<Reference>(python, reference, batch_file, beliefs, warmup, reference_tuned);
+    ref = std::make_unique<Reference>(python, reference, batch_file, beliefs, warmup,
+                                      reference_tuned);
   }
   for (auto& v : variants) v->run(std::max(1, warmup));
 
-  std::printf("# arch %s, batch %d, %d rounds x %d steps per turn, %d warm-up steps, input "
-              "planes non-zero %.3f, 1 intra-op thread; allocator: C++ %s, reference %s\n",
-              arch.c_str(), s.batch, rounds, steps, warmup, nonzero,
-              glibc_default ? "glibc default" : "keep_freed_memory",
-              reference_tuned ? "same settings (GLIBC_TUNABLES)" : "glibc default");
+  std::printf(
+      "# arch %s, batch %d, %d rounds x %d steps per turn, %d warm-up steps, input "
+      "planes non-zero %.3f, 1 intra-op thread; allocator: C++ %s, reference %s\n",
+      arch.c_str(), s.batch, rounds, steps, warmup, nonzero,
+      glibc_default ? "glibc default" : "keep_freed_memory",
+      reference_tuned ? "same settings (GLIBC_TUNABLES)" : "glibc default");
   const size_t nv = variants.size() + (ref ? 1 : 0);
   std::vector<std::string> names;
   if (ref) names.push_back("reference");

@@ -1,8 +1,8 @@
 #include "sps/pipeline.h"
 
+#include <malloc.h>
 #include <algorithm>
 #include <cmath>
-#include <malloc.h>
 #include <mutex>
 #include <string>
 
@@ -128,8 +128,7 @@ TrainData prepare_training(const TrainSettings& settings, const Corpus& corpus) 
       ++d.unplaceable;
       continue;
     }
-    (d.val_maps.count({r.dataset, static_cast<int>(corpus.traj(r).map)}) ? val_refs
-                                                                          : d.train_refs)
+    (d.val_maps.count({r.dataset, static_cast<int>(corpus.traj(r).map)}) ? val_refs : d.train_refs)
         .push_back(r);
   }
   if (d.train_refs.empty() || val_refs.empty()) {
@@ -156,8 +155,8 @@ void shuffle_order(sim::Rng& rng, int64_t samples, std::vector<int64_t>* order) 
 }
 
 void fill_train_batch(const Corpus& c, const TrainData& d, const TrainSettings& s,
-                      const std::vector<int64_t>& order, int64_t from, int64_t n,
-                      uint64_t aug_seed, Batch* buf, float* scratch) {
+                      const std::vector<int64_t>& order, int64_t from, int64_t n, uint64_t aug_seed,
+                      Batch* buf, float* scratch) {
   const Condition global = parse_condition("global");
   for (int64_t k = 0; k < n; ++k) {
     const int64_t idx = order[static_cast<size_t>(from + k)];

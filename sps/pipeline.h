@@ -26,12 +26,12 @@ void keep_freed_memory();
 
 // The samples of one training run, fixed by the settings and the corpus.
 struct TrainData {
-  std::vector<SampleRef> train_refs;        // in corpus order; batches index it
-  std::set<std::pair<int, int>> val_maps;   // (dataset, map) pairs held out
-  PlacedSet val_set;                        // validation samples with their objects
-  Batch val;                                // val_set encoded (symmetry 0)
-  int unplaceable = 0;                      // samples with no room for the distractors
-  int symmetries = 1;                       // symmetries drawn from (1: augmentation off)
+  std::vector<SampleRef> train_refs;       // in corpus order; batches index it
+  std::set<std::pair<int, int>> val_maps;  // (dataset, map) pairs held out
+  PlacedSet val_set;                       // validation samples with their objects
+  Batch val;                               // val_set encoded (symmetry 0)
+  int unplaceable = 0;                     // samples with no room for the distractors
+  int symmetries = 1;                      // symmetries drawn from (1: augmentation off)
 };
 
 // Splits the corpus's maps into training and validation by the settings'
@@ -60,7 +60,7 @@ void shuffle_order(sim::Rng& rng, int64_t samples, std::vector<int64_t>* order);
 // fresh distractors and a symmetry drawn per sample from `aug_seed`.
 // `scratch` holds planes_for(window) * cells floats.
 void fill_train_batch(const Corpus& c, const TrainData& d, const TrainSettings& s,
-                      const std::vector<int64_t>& order, int64_t from, int64_t n,
-                      uint64_t aug_seed, Batch* buf, float* scratch);
+                      const std::vector<int64_t>& order, int64_t from, int64_t n, uint64_t aug_seed,
+                      Batch* buf, float* scratch);
 
 }  // namespace tom::sps

@@ -29,7 +29,7 @@ namespace fs = std::filesystem;
 namespace {
 
 // Stream indices for derive_seed(settings.seed, ·): each random use has its own.
-constexpr uint64_t kShuffleStream = 2;  // 1, 3, 4: sps/pipeline.cc
+constexpr uint64_t kShuffleStream = 2;                // 1, 3, 4: sps/pipeline.cc
 constexpr int64_t kEvalChunk = 256;                   // samples per forward pass when not training
 constexpr std::chrono::seconds kProgressInterval{1};  // on_progress at most this often
 constexpr const char* kModelFormat = "tomsweep-sps-model-1";
@@ -184,8 +184,8 @@ struct EpochClock {
     last = t;
   }
   nlohmann::json json() const {
-    return {{"encode", encode},         {"forward", forward},       {"backward", backward},
-            {"optimizer", optimizer},   {"validation", validation}, {"checkpoint", checkpoint},
+    return {{"encode", encode},       {"forward", forward},       {"backward", backward},
+            {"optimizer", optimizer}, {"validation", validation}, {"checkpoint", checkpoint},
             {"other", other}};
   }
 };
