@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 
+#include <thread>
+
 #include "sps/net.h"
 #include "tests/sps/fixture.h"
 
@@ -66,10 +68,18 @@ TEST(Pipeline, AfterKeepFreedMemoryATrainingStepNoLongerFaultsItsTemporariesIn) 
     add_penalty_grad(weights, 0.005, 0.001, RegReduction::kSum);
     opt.step();
   };
-  for (int i = 0; i < 5; ++i) step();
-  const long before = minor_faults();
-  for (int i = 0; i < 10; ++i) step();
-  EXPECT_LT((minor_faults() - before) / 10, 200);
+  // On the calling thread (tomsweep train) and on another thread, whose
+  // heap is one of glibc's per-thread arenas (a worker's job thread).
+  auto faults_per_step = [&] {
+    for (int i = 0; i < 5; ++i) step();
+    const long before = minor_faults();
+    for (int i = 0; i < 10; ++i) step();
+    return (minor_faults() - before) / 10;
+  };
+  EXPECT_LT(faults_per_step(), 200);
+  long in_thread = -1;
+  std::thread([&] { in_thread = faults_per_step(); }).join();
+  EXPECT_LT(in_thread, 200);
 }
 
 }  // namespace
