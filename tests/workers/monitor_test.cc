@@ -25,7 +25,8 @@ TEST(Monitor, ShowsTheCampaignItsWorkersAndTheirJobs) {
       dir + "/b.log");
   ASSERT_TRUE(eventually(60, [&] { return coord.log().find("joined") != std::string::npos; }))
       << coord.log();
-  Process mon({"monitor", "--domain", "215", "--once", "--seconds", "3"}, dir + "/monitor.log");
+  // 8 s: on a loaded machine discovery alone can take a few seconds.
+  Process mon({"monitor", "--domain", "215", "--once", "--seconds", "8"}, dir + "/monitor.log");
   ASSERT_EQ(mon.wait(60), 0) << mon.log();
   const std::string out = mon.log();
   EXPECT_NE(out.find("campaign tiny"), std::string::npos) << out;
@@ -43,7 +44,15 @@ TEST(Monitor, ShowsAWorkerThatStoppedAsStoppedAndOneThatWasKilledAsLost) {
   Process b({"worker", "--domain", "52", "--dds-config", "local", "--id", "killed", "--cache",
              dir + "/b"},
             dir + "/b.log");
-  Process mon({"monitor", "--domain", "52", "--once", "--seconds", "14"}, dir + "/monitor.log");
+  Process mon({"monitor", "--domain", "52", "--once", "--seconds", "20"}, dir + "/monitor.log");
+  // Both workers up (a loaded machine takes seconds to start a process), then
+  // time for the monitor to discover them before one stops and one dies.
+  ASSERT_TRUE(eventually(30,
+                         [&] {
+                           return a.log().find("worker clean:") != std::string::npos &&
+                                  b.log().find("worker killed:") != std::string::npos;
+                         }))
+      << a.log() << b.log();
   std::this_thread::sleep_for(std::chrono::seconds(4));
   a.terminate();
   b.kill9();
