@@ -40,8 +40,8 @@ const std::vector<Setting>& registry() {
   static const std::vector<Setting> r = {
       // [planner]: the actor (PlannerSettings, EpisodeSettings) and the data sets.
       {"planner", "simulations", Kind::kInt, 1, 1e7},
-      {"planner", "trajectories", Kind::kInt, 1, 1e6},
-      {"planner", "test_maps", Kind::kInt, 1, 1e6},
+      {"planner", "trajectories", Kind::kInt, 1, 1e5},
+      {"planner", "test_maps", Kind::kInt, 1, 1e5},
       {"planner", "discount", Kind::kFloat, 0, 1, true},
       {"planner", "depth", Kind::kInt, 1, 1e5},
       {"planner", "exploration", Kind::kFloat, 0, kInf},
@@ -386,8 +386,13 @@ void Parser::parse_grid(const toml::table& root, Campaign& c) {
       for (auto& [x, line] : values) c.maps.push_back(x.get<int>());
       seen_maps = true;
     } else if (name == "lr") {
-      values = axis(v, key, Kind::kFloat, 0, kInf, true, {});
-      for (auto& [x, line] : values) c.lr.push_back(x.get<double>());
+      // (0, 1], and no rate so small (e.g. subnormal) that it trains nothing.
+      values = axis(v, key, Kind::kFloat, 0, 1, true, {});
+      for (auto& [x, line] : values) {
+        if (x.get<double>() < 1e-12)
+          fail(line, key, "must be >= 1e-12 (a smaller rate trains nothing), got " + x.dump());
+        c.lr.push_back(x.get<double>());
+      }
       seen_lr = true;
     } else if (name == "seed") {
       values = axis(v, key, Kind::kInt, 0, kInf, false, {});
@@ -665,6 +670,13 @@ Campaign Parser::parse(const std::string& text) {
   for (char ch : c.name)
     if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_' || ch == '.'))
       fail(*name, "name", "use only letters, digits, '-', '_' and '.'");
+  // The name becomes a folder (runs/NAME): never the parent or a hidden one.
+  if (c.name.front() == '.')
+    fail(*name, "name", "must not start with '.' (\"" + c.name.substr(0, 8) + "\")");
+  if (c.name.size() > kMaxNameLength)
+    fail(*name, "name",
+         "must be at most " + std::to_string(kMaxNameLength) + " characters, got " +
+             std::to_string(c.name.size()));
   if (const toml::node* d = root.get("description"))
     c.description = scalar(*d, "description", Kind::kString, 0, 0, false, {}).get<std::string>();
   if (const toml::node* s = root.get("root_seed"))
@@ -812,6 +824,11 @@ Campaign load_campaign(const std::string& path) {
     throw InputError(path + ": cannot read campaign file: no such file");
   if (!std::filesystem::is_regular_file(path, ec))
     throw InputError(path + ": cannot read campaign file: not a regular file");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxCampaignFileBytes)
+    throw InputError(path + ": campaign file is " + std::to_string(size) +
+                     " bytes, more than the " + std::to_string(kMaxCampaignFileBytes) +
+                     " a campaign file may have");
   std::ifstream in(path, std::ios::binary);
   std::ostringstream text;
   text << in.rdbuf();

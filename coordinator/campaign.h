@@ -98,6 +98,11 @@ Campaign load_campaign(const std::string& path);
 // messages. Thread-safe.
 Campaign parse_campaign(const std::string& text, const std::string& source);
 
+// Bounds of a campaign file: its size (a real one is a few KB; the bound keeps
+// parsing within a second) and its name (a folder name).
+constexpr size_t kMaxCampaignFileBytes = 1 << 20;
+constexpr size_t kMaxNameLength = 64;
+
 // Rebuilds a campaign from its canonical spec (e.g. the one a ledger holds).
 // Throws InputError if `spec` is not a canonical spec of this format.
 Campaign campaign_from_spec(const nlohmann::json& spec);

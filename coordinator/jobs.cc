@@ -75,7 +75,30 @@ std::string short_number(const json& v) {
 
 }  // namespace
 
-std::vector<Job> expand_jobs(const Campaign& c) {
+uint64_t job_count_bound(const Campaign& c) {
+  auto mul = [](uint64_t a, uint64_t b) {
+    if (a != 0 && b > UINT64_MAX / a) return UINT64_MAX;
+    return a * b;
+  };
+  auto add = [](uint64_t a, uint64_t b) { return a > UINT64_MAX - b ? UINT64_MAX : a + b; };
+  uint64_t points = c.maps.size();  // grid points of the planner: maps x extra axes
+  for (const auto& [n, vals] : c.axes) points = mul(points, vals.size());
+  const uint64_t per_point =
+      add(add(c.test_agents.size(), 1), mul(mul(c.archs.size(), c.lr.size()), c.seeds.size()));
+  return mul(points, per_point);
+}
+
+void check_job_count(const Campaign& c, uint64_t max_jobs) {
+  const uint64_t n = job_count_bound(c);
+  if (max_jobs > 0 && n > max_jobs)
+    throw InputError(c.source + ": campaign '" + c.name + "' expands to up to " +
+                     (n == UINT64_MAX ? std::string("more than 2^64") : std::to_string(n)) +
+                     " jobs, more than --max-jobs " + std::to_string(max_jobs) +
+                     "; shrink the grid or raise --max-jobs");
+}
+
+std::vector<Job> expand_jobs(const Campaign& c, uint64_t max_jobs) {
+  check_job_count(c, max_jobs);
   std::vector<std::string> axis_names;
   for (const auto& [n, vals] : c.axes) axis_names.push_back(n);
 

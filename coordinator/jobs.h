@@ -5,6 +5,7 @@
 // campaigns that need the same dataset name it the same way.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,10 @@ enum class JobKind { kPlan, kTrain, kBound };
 const char* kind_name(JobKind k);
 // Parses "plan" / "train" / "bound"; throws InputError otherwise.
 JobKind parse_kind(const std::string& name);
+
+// Default bound of expand_jobs: far above any real campaign, far below what
+// exhausts memory (a job descriptor is about 1 KB in memory and the ledger).
+constexpr uint64_t kDefaultMaxJobs = 100000;
 
 // One unit of work. Plain value.
 struct Job {
@@ -65,7 +70,17 @@ uint64_t test_map_set_seed(uint64_t root_seed, int index);
 // test_agents order), "training" (the [training] keys the campaign sets),
 // plus one top-level scalar per extra grid axis}. deps = train_dataset
 // followed by test_datasets. Pure; thread-safe.
-std::vector<Job> expand_jobs(const Campaign& campaign);
+// Throws InputError "campaign 'NAME' expands to N jobs, more than --max-jobs
+// M" before allocating anything when the grid is larger than `max_jobs`
+// (0 = no limit).
+std::vector<Job> expand_jobs(const Campaign& campaign, uint64_t max_jobs = kDefaultMaxJobs);
+
+// Upper bound of the number of jobs `campaign` expands to (planner jobs
+// counted once per grid point, before deduplication), saturating at
+// UINT64_MAX. O(number of axes). Pure; thread-safe.
+uint64_t job_count_bound(const Campaign& campaign);
+// Throws the InputError of expand_jobs if job_count_bound > max_jobs (0 = no limit).
+void check_job_count(const Campaign& campaign, uint64_t max_jobs);
 
 // Dataset settings of a planner descriptor, ready for sim::generate_dataset
 // (own = true: the actor's beliefs are stored). Throws InputError if

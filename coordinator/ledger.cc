@@ -1,14 +1,23 @@
 #include "coordinator/ledger.h"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <set>
 #include <stdexcept>
 
+#include "coordinator/results_log.h"
 #include "sim/error.h"
 
 namespace tom::coord {
@@ -418,21 +427,461 @@ void Ledger::load_or_store_spec(const json* spec) {
   tx.commit();
 }
 
+namespace {
+
+std::string recover_hint(const std::string& path) {
+  return "; its results log " + results_log_path(path) +
+         " has every committed result: run "
+         "`tomsweep recover --db " +
+         path + "`";
+}
+
+// Opening failed on a file that has a results log beside it: the ledger is
+// ours and damaged, not some other file given by mistake.
+[[noreturn]] void rethrow_as_damage(const std::string& path, const std::exception& e) {
+  std::string what = e.what();
+  if (what.rfind(path + ": ", 0) == 0) what = what.substr(path.size() + 2);
+  throw LedgerDamaged(path + ": ledger damaged (" + what + ")" + recover_hint(path));
+}
+
+bool has_log(const std::string& path) {
+  std::error_code ec;
+  return std::filesystem::exists(results_log_path(path), ec);
+}
+
+uint64_t inode_of(const std::string& path, int64_t* size = nullptr) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return 0;
+  if (size) *size = st.st_size;
+  return static_cast<uint64_t>(st.st_ino);
+}
+
+}  // namespace
+
 std::unique_ptr<Ledger> Ledger::open(const std::string& path, const json& spec, Clock clock) {
   if (!spec.is_object()) throw InputError(path + ": ledger spec must be a JSON object");
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec) && has_log(path)) {
+    const LogContents log = read_results_log(results_log_path(path));
+    if (!log.results.empty() || !log.datasets.empty())
+      throw LedgerDamaged(path + ": ledger missing, but " + std::to_string(log.results.size()) +
+                          " result(s) were committed to it" + recover_hint(path));
+  }
   std::unique_ptr<Ledger> l(new Ledger(path, std::move(clock)));
+  try {
+    l->open_db(true);
+    l->load_or_store_spec(&spec);
+  } catch (const InputError& e) {
+    if (!has_log(path) || std::string(e.what()).find("different spec") != std::string::npos) throw;
+    rethrow_as_damage(path, e);
+  } catch (const SqlError& e) {
+    if (!has_log(path)) throw;
+    rethrow_as_damage(path, e);
+  }
+  if (l->created_) {
+    l->append_log_locked({{"type", "campaign"},
+                          {"name", spec.value("name", std::string())},
+                          {"spec_hash", l->spec_hash_},
+                          {"spec", spec}});
+    l->results_seen_ = 0;
+  }
+  l->note_files_locked();
+  return l;
+}
+
+RecoverReport Ledger::recover(const std::string& path, const json& spec,
+                              const std::vector<Job>& jobs) {
+  namespace fs = std::filesystem;
+  const std::string lp = results_log_path(path);
+  const LogContents log = read_results_log(lp);
+  if (!log.exists) throw InputError(lp + ": no results log beside the ledger: nothing to recover");
+  if (!log.header) throw InputError(lp + ": the results log has no campaign record");
+  const std::string hash = json_hash(spec);
+  if (log.header->value("spec_hash", "") != hash)
+    throw InputError(lp + ": the results log is of campaign '" + log.header->value("name", "") +
+                     "' (" + log.header->value("spec_hash", "") + "), not of the campaign given (" +
+                     hash + ")");
+  RecoverReport rep;
+  rep.torn_tail = log.torn_tail;
+  for (const std::string& d : log.damaged) rep.skipped.push_back("damaged line " + d);
+  // Whatever the damaged ledger can still give (results only it has).
+  std::vector<json> old_results;
+  std::error_code ec;
+  if (fs::exists(path, ec)) {
+    try {
+      auto old = open_existing(path);
+      for (const ResultRecord& r : old->results())
+        old_results.push_back({{"type", "result"},
+                               {"job", r.job},
+                               {"attempt", r.attempt},
+                               {"worker", r.worker},
+                               {"payload", r.payload},
+                               {"committed", r.committed}});
+    } catch (const std::exception&) {
+      // unreadable: the log is all there is
+    }
+  }
+  int n = 1;
+  while (fs::exists(path + ".damaged-" + std::to_string(n), ec)) ++n;
+  const std::string aside = path + ".damaged-" + std::to_string(n);
+  for (const char* suffix : {"", "-wal", "-shm"}) {
+    const std::string from = path + suffix;
+    if (!fs::exists(from, ec)) continue;
+    fs::rename(from, aside + suffix, ec);
+    if (ec) throw std::runtime_error(from + ": cannot move aside: " + ec.message());
+    rep.moved.push_back(aside + suffix);
+  }
+  std::unique_ptr<Ledger> l(new Ledger(path, {}));
   l->open_db(true);
   l->load_or_store_spec(&spec);
-  return l;
+  l->insert_jobs(jobs);
+  std::lock_guard<std::mutex> g(l->mu_);
+  sqlite3* db = l->db_;
+  Tx tx(db);
+  std::map<std::string, std::string> kinds;  // job -> kind
+  {
+    Stmt s(db, "SELECT id, kind FROM jobs");
+    while (s.step()) kinds[s.text(0)] = s.text(1);
+  }
+  std::set<std::string> datasets;
+  for (const json& d : log.datasets) {
+    const std::string id = d.value("id", ""), file = d.value("file", "");
+    const std::string content_hash = d.value("content_hash", "");
+    const int64_t total = d.value("total_size", int64_t{-1});
+    const int count = d.value("chunk_count", 0);
+    const int64_t chunk = d.value("chunk_size", int64_t{0});
+    if (datasets.count(id)) continue;
+    if (kinds[id] != "plan") {
+      rep.skipped.push_back("dataset " + id + ": no planner job with this id in the campaign");
+      continue;
+    }
+    const std::string fpath = dataset_copies_dir(path) + "/" + file;
+    std::ifstream in(fpath, std::ios::binary);
+    std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                               std::istreambuf_iterator<char>());
+    if (!in.good() && !in.eof()) bytes.clear();
+    if (static_cast<int64_t>(bytes.size()) != total ||
+        fnv1a64_hex(bytes.data(), bytes.size()) != content_hash || count < 1 || chunk < 1 ||
+        (total + chunk - 1) / chunk != count) {
+      rep.skipped.push_back("dataset " + id + ": copy " + fpath +
+                            " missing or does not verify; its planner job runs again");
+      continue;
+    }
+    const double t = l->now();
+    Stmt(db,
+         "INSERT INTO datasets(id, content_hash, total_size, chunk_count, complete, created, "
+         "completed) VALUES (?, ?, ?, ?, 1, ?, ?)")
+        .bind(1, id)
+        .bind(2, content_hash)
+        .bind(3, total)
+        .bind(4, count)
+        .bind(5, t)
+        .bind(6, t)
+        .run();
+    for (int i = 0; i < count; ++i) {
+      const size_t at = static_cast<size_t>(i) * static_cast<size_t>(chunk);
+      const size_t len = std::min(static_cast<size_t>(chunk), bytes.size() - at);
+      Stmt(db, "INSERT INTO dataset_chunks(dataset, idx, data) VALUES (?, ?, ?)")
+          .bind(1, id)
+          .bind(2, i)
+          .bind_blob(3, bytes.data() + at, len)
+          .run();
+    }
+    datasets.insert(id);
+    ++rep.datasets;
+  }
+  std::set<std::string> restored;
+  std::vector<json> dropped;  // results of the log not restored, recorded as such
+  std::set<std::string> in_log;
+  for (const json& r : log.results) in_log.insert(r.value("job", ""));
+  std::vector<const json*> all;
+  for (const json& r : log.results) all.push_back(&r);
+  for (const json& r : old_results)
+    if (!in_log.count(r.value("job", ""))) all.push_back(&r);
+  for (const json* rp : all) {
+    const json& r = *rp;
+    const std::string job = r.value("job", "");
+    if (restored.count(job)) continue;
+    const auto k = kinds.find(job);
+    if (k == kinds.end()) {
+      rep.skipped.push_back("result of " + job + ": no such job in the campaign");
+      continue;
+    }
+    if (k->second == "plan" && !datasets.count(job)) {
+      rep.skipped.push_back("result of " + job + ": its dataset could not be restored");
+      dropped.push_back({{"type", "dropped"}, {"job", job}, {"why", "dataset copy missing"}});
+      continue;
+    }
+    const int attempt = r.value("attempt", 1);
+    const std::string worker = r.value("worker", "");
+    const double t = r.value("committed", 0.0);
+    Stmt(db,
+         "INSERT INTO attempts(job, attempt, worker, assigned, started, ended, outcome) "
+         "VALUES (?, ?, ?, ?, ?, ?, 'done')")
+        .bind(1, job)
+        .bind(2, attempt)
+        .bind(3, worker)
+        .bind(4, t)
+        .bind(5, t)
+        .bind(6, t)
+        .run();
+    Stmt(db, "INSERT INTO results(job, attempt, worker, payload, committed) VALUES (?, ?, ?, ?, ?)")
+        .bind(1, job)
+        .bind(2, attempt)
+        .bind(3, worker)
+        .bind(4, canonical_dump(r.at("payload")))
+        .bind(5, t)
+        .run();
+    Stmt(db,
+         "UPDATE jobs SET state = 'done', attempt = ?, worker = ?, updated = ?, finished = ? "
+         "WHERE id = ?")
+        .bind(1, attempt)
+        .bind(2, worker)
+        .bind(3, t)
+        .bind(4, t)
+        .bind(5, job)
+        .run();
+    restored.insert(job);
+    ++rep.results;
+    if (!in_log.count(job)) ++rep.extra_from_old;
+  }
+  l->event_locked("recovered", "", "",
+                  std::to_string(rep.results) + " result(s) and " + std::to_string(rep.datasets) +
+                      " dataset(s) restored from " + lp);
+  tx.commit();
+  for (const json* rp : all)
+    if (!in_log.count(rp->value("job", "")) && restored.count(rp->value("job", "")))
+      l->append_log_locked(*rp);
+  for (const json& d : dropped)
+    if (in_log.count(d.value("job", ""))) l->append_log_locked(d);
+  return rep;
 }
 
 std::unique_ptr<Ledger> Ledger::open_existing(const std::string& path, Clock clock) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path + ": no such ledger file");
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    if (!std::filesystem::exists(path, ec) && has_log(path))
+      throw LedgerDamaged(path + ": ledger missing" + recover_hint(path));
+    throw InputError(path + ": no such ledger file");
+  }
   std::unique_ptr<Ledger> l(new Ledger(path, std::move(clock)));
-  l->open_db(false);
-  l->load_or_store_spec(nullptr);
+  try {
+    l->open_db(false);
+    l->load_or_store_spec(nullptr);
+  } catch (const InputError& e) {
+    if (!has_log(path)) throw;
+    rethrow_as_damage(path, e);
+  } catch (const SqlError& e) {
+    if (!has_log(path)) throw;
+    rethrow_as_damage(path, e);
+  }
+  l->note_files_locked();
   return l;
+}
+
+std::string LedgerLock::this_holder() {
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  return "host " + std::string(host) + " pid " + std::to_string(getpid());
+}
+
+std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) {
+  static std::mutex mu;
+  static std::map<std::string, std::weak_ptr<LedgerLock>> held;
+  std::error_code ec;
+  std::string key = std::filesystem::weakly_canonical(ledger_path, ec).string();
+  if (ec || key.empty()) key = ledger_path;
+  std::lock_guard<std::mutex> g(mu);
+  if (auto l = held[key].lock()) return l;
+  const std::string lock_path = ledger_path + ".lock";
+  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0)
+    throw std::runtime_error(lock_path +
+                             ": cannot create the ledger lock: " + std::strerror(errno));
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    char buf[512] = {};
+    const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);
+    ::close(fd);
+    std::string who = n > 0 ? std::string(buf, static_cast<size_t>(n)) : "unknown holder";
+    while (!who.empty() && (who.back() == '\n' || who.back() == ' ')) who.pop_back();
+    throw InputError(ledger_path + ": ledger in use by another coordinator (" + who + "; lock " +
+                     lock_path + ")");
+  }
+  const std::string me = this_holder() + "\n";
+  if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, me.data(), me.size(), 0) < 0) {
+    // The lock itself is held; only the holder's name is missing.
+  }
+  std::shared_ptr<LedgerLock> l(new LedgerLock(fd));
+  held[key] = l;
+  return l;
+}
+
+LedgerLock::~LedgerLock() {
+  if (fd_ >= 0) ::close(fd_);  // releases the flock
+}
+
+void Ledger::note_files_locked() {
+  db_ino_ = inode_of(path_, &db_size_);
+  wal_ino_ = inode_of(path_ + "-wal");
+}
+
+void Ledger::append_log_locked(const json& rec) {
+  if (!log_) log_ = std::make_unique<ResultsLog>(results_log_path(path_));
+  log_->append(rec);
+}
+
+void Ledger::log_dataset_locked(const std::string& id, const std::string& hash, int64_t size,
+                                int chunk_count, int64_t chunk_size,
+                                const std::vector<uint8_t>& bytes) {
+  const std::string dir = dataset_copies_dir(path_);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec)
+    throw std::runtime_error(dir + ": cannot create the dataset copies folder: " + ec.message());
+  const std::string file = id + "-" + hash + ".tsds";
+  write_file_atomically(dir + "/" + file, bytes.data(), bytes.size());
+  append_log_locked({{"type", "dataset"},
+                     {"id", id},
+                     {"content_hash", hash},
+                     {"total_size", size},
+                     {"chunk_count", chunk_count},
+                     {"chunk_size", chunk_size},
+                     {"file", file}});
+}
+
+void Ledger::check_integrity() {
+  std::lock_guard<std::mutex> g(mu_);
+  auto damaged = [&](const std::string& why) -> LedgerDamaged {
+    // Leave the damaged file (and its -wal) as they are for recover: no
+    // checkpoint into it when this connection closes.
+    sqlite3_db_config(db_, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
+    return LedgerDamaged(path_ + ": ledger damaged (" + why + ")" + recover_hint(path_));
+  };
+  std::set<std::string> in_ledger;
+  std::vector<json> ledger_results;
+  std::vector<std::string> complete_datasets;
+  try {
+    {
+      Stmt s(db_, "PRAGMA quick_check");
+      std::string first;
+      while (s.step())
+        if (first.empty()) first = s.text(0);
+      if (first != "ok") throw damaged("quick_check: " + first);
+    }
+    {
+      Stmt s(db_, "SELECT value FROM meta WHERE key = 'schema'");
+      if (!s.step() || s.text(0) != std::to_string(kLedgerSchema)) throw damaged("meta row lost");
+    }
+    {
+      Stmt s(db_, "SELECT hash FROM campaign WHERE id = 1");
+      if (!s.step() || s.text(0) != spec_hash_) throw damaged("campaign row lost");
+    }
+    Stmt s(db_, "SELECT job, attempt, worker, payload, committed FROM results ORDER BY rowid");
+    while (s.step()) {
+      in_ledger.insert(s.text(0));
+      ledger_results.push_back({{"type", "result"},
+                                {"job", s.text(0)},
+                                {"attempt", s.i32(1)},
+                                {"worker", s.text(2)},
+                                {"payload", json::parse(s.text(3))},
+                                {"committed", s.dbl(4)}});
+    }
+    Stmt d(db_, "SELECT id FROM datasets WHERE complete = 1 ORDER BY rowid");
+    while (d.step()) complete_datasets.push_back(d.text(0));
+  } catch (const SqlError& e) {
+    throw damaged(e.what());
+  }
+  const LogContents log = read_results_log(results_log_path(path_));
+  if (log.header && log.header->value("spec_hash", "") != spec_hash_)
+    throw InputError(results_log_path(path_) + ": results log of another campaign ('" +
+                     log.header->value("name", "") + "', " + log.header->value("spec_hash", "") +
+                     "); move it away or use another --db");
+  std::set<std::string> in_log;
+  int missing = 0;
+  for (const json& r : log.results) {
+    const std::string job = r.value("job", "");
+    in_log.insert(job);
+    if (!in_ledger.count(job)) ++missing;
+  }
+  if (missing > 0)
+    throw damaged("it went backwards: " + std::to_string(missing) +
+                  " committed result(s) of the results log are missing, " +
+                  std::to_string(in_ledger.size()) + " in the ledger");
+  // Repair the log: the header, and anything committed after its last append.
+  if (!log.header)
+    append_log_locked({{"type", "campaign"},
+                       {"name", spec_.value("name", std::string())},
+                       {"spec_hash", spec_hash_},
+                       {"spec", spec_}});
+  std::set<std::string> logged_datasets;
+  for (const json& d : log.datasets) logged_datasets.insert(d.value("id", ""));
+  for (const std::string& id : complete_datasets) {
+    if (logged_datasets.count(id)) continue;
+    Stmt q(db_, "SELECT content_hash, total_size, chunk_count FROM datasets WHERE id = ?");
+    q.bind(1, id);
+    q.step();
+    std::vector<uint8_t> all;
+    int64_t chunk_size = 0;
+    Stmt c(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? ORDER BY idx");
+    c.bind(1, id);
+    while (c.step()) {
+      const auto b = c.blob(0);
+      if (chunk_size == 0) chunk_size = static_cast<int64_t>(b.size());
+      all.insert(all.end(), b.begin(), b.end());
+    }
+    log_dataset_locked(id, q.text(0), q.i64(1), q.i32(2), chunk_size, all);
+  }
+  for (const json& r : ledger_results)
+    if (!in_log.count(r["job"].get<std::string>())) append_log_locked(r);
+  results_seen_ = static_cast<int64_t>(in_ledger.size());
+}
+
+void Ledger::check_alive() {
+  std::lock_guard<std::mutex> g(mu_);
+  auto damaged = [&](const std::string& why) -> LedgerDamaged {
+    sqlite3_db_config(db_, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
+    return LedgerDamaged(path_ + ": ledger damaged while in use (" + why + ")");
+  };
+  int64_t size = 0;
+  const uint64_t ino = inode_of(path_, &size);
+  if (ino == 0) throw damaged("the file was deleted" + recover_hint(path_));
+  if (ino != db_ino_) throw damaged("the file was replaced" + recover_hint(path_));
+  if (size < db_size_)
+    throw damaged("the file shrank from " + std::to_string(db_size_) + " to " +
+                  std::to_string(size) + " bytes" + recover_hint(path_));
+  db_size_ = size;
+  if (size > 0) {
+    // Extended with zeros, or overwritten from the start: no SQLite header.
+    char magic[16] = {};
+    std::ifstream in(path_, std::ios::binary);
+    in.read(magic, sizeof magic);
+    if (std::memcmp(magic, "SQLite format 3", 16) != 0)
+      throw damaged("its SQLite header is gone" + recover_hint(path_));
+  }
+  const uint64_t wal = inode_of(path_ + "-wal");
+  if (wal_ino_ != 0 && wal != wal_ino_) {
+    // Our connection still holds the unlinked -wal: copy its commits into
+    // the main file before stopping, so that nothing committed is lost.
+    std::string saved = "its commits could not be saved";
+    try {
+      exec(db_, "PRAGMA wal_checkpoint(FULL)");
+      saved = "its commits were copied into the ledger file; start again";
+    } catch (const std::exception& e) {
+      saved += std::string(": ") + e.what();
+    }
+    throw damaged(path_ + "-wal was deleted or replaced; " + saved);
+  }
+  try {
+    Stmt s(db_, "SELECT COUNT(*) FROM results");
+    s.step();
+    const int64_t n = s.i64(0);
+    if (results_seen_ >= 0 && n < results_seen_)
+      throw damaged("it went backwards: " + std::to_string(n) + " results, " +
+                    std::to_string(results_seen_) + " before" + recover_hint(path_));
+    results_seen_ = n;
+  } catch (const SqlError& e) {
+    throw damaged(std::string(e.what()) + recover_hint(path_));
+  }
 }
 
 void Ledger::event_locked(const std::string& kind, const std::string& job,
@@ -627,10 +1076,32 @@ bool Ledger::renew_lease(const std::string& job, int attempt, const std::string&
   return ok;
 }
 
+namespace {
+
+// Attempts of `job` since its last `tomsweep retry` that were job faults
+// (lost = false: outcome failed) or infrastructure faults (lost = true: lease
+// expired or worker lost; an interrupted run counts as neither).
+int attempts_since_retry(sqlite3* db, const std::string& job, bool lost) {
+  const std::string sql =
+      std::string("SELECT COUNT(*) FROM attempts WHERE job = ?1 AND ") +
+      (lost ? "outcome IN ('expired', 'released') AND error NOT LIKE 'interrupted%'"
+            : "outcome = 'failed'") +
+      " AND attempt > (SELECT COALESCE(MAX(CAST(message AS INTEGER)), 0) FROM events"
+      " WHERE kind = 'retried' AND job = ?1)";
+  Stmt s(db, sql.c_str());
+  s.bind(1, job);
+  s.step();
+  return s.i32(0);
+}
+
+}  // namespace
+
 std::vector<std::string> Ledger::expire_locked(const std::string& where, const std::string& worker,
-                                               int max_attempts, const char* reason) {
+                                               int max_lost, const char* reason) {
   Tx tx(db_);
   const double t = now();
+  const std::string why = reason;
+  const bool interrupted = why == "interrupted";
   struct Open {
     std::string id, worker;
     int attempt;
@@ -651,16 +1122,25 @@ std::vector<std::string> Ledger::expire_locked(const std::string& where, const s
   }
   std::vector<std::string> out;
   for (const Open& o : open) {
-    const bool give_up = max_attempts > 0 && o.attempt >= max_attempts;
-    const std::string error =
-        std::string(reason == std::string("expired") ? "lease expired" : "worker lost") +
-        " on attempt " + std::to_string(o.attempt) + " (worker " + o.worker + ")";
-    Stmt(db_, "UPDATE attempts SET outcome = ?, ended = ? WHERE job = ? AND attempt = ?")
-        .bind(1, reason)
+    std::string error = std::string(why == "expired" ? "lease expired"
+                                    : interrupted    ? "interrupted"
+                                                     : "worker lost") +
+                        " on attempt " + std::to_string(o.attempt) + " (worker " + o.worker + ")";
+    Stmt(db_, "UPDATE attempts SET outcome = ?, ended = ?, error = ? WHERE job = ? AND attempt = ?")
+        .bind(1, interrupted ? "released" : reason)
         .bind(2, t)
-        .bind(3, o.id)
-        .bind(4, o.attempt)
+        .bind(3, error)
+        .bind(4, o.id)
+        .bind(5, o.attempt)
         .run();
+    // Infrastructure faults use no attempt; only a job that is lost again
+    // and again (it may be what kills its workers) is failed.
+    const int lost = interrupted ? 0 : attempts_since_retry(db_, o.id, true);
+    const bool give_up = !interrupted && max_lost > 0 && lost >= max_lost;
+    if (give_up)
+      error = "lost " + std::to_string(lost) + " times (last: " + error + ")";
+    else if (!interrupted)
+      error += "; lost " + std::to_string(lost) + " time(s), no attempt used";
     Stmt(db_,
          "UPDATE jobs SET state = ?, lease_deadline = 0, error = ?, updated = ?, finished = ? "
          "WHERE id = ?")
@@ -677,15 +1157,54 @@ std::vector<std::string> Ledger::expire_locked(const std::string& where, const s
   return out;
 }
 
-std::vector<std::string> Ledger::expire_leases(int max_attempts) {
+std::vector<std::string> Ledger::expire_leases(int max_lost) {
   std::lock_guard<std::mutex> g(mu_);
-  return expire_locked("lease_deadline < ?", "", max_attempts, "expired");
+  return expire_locked("lease_deadline < ?", "", max_lost, "expired");
 }
 
-std::vector<std::string> Ledger::release_worker(const std::string& worker, int max_attempts) {
+std::vector<std::string> Ledger::release_worker(const std::string& worker, int max_lost) {
   std::lock_guard<std::mutex> g(mu_);
   if (worker.empty()) return {};
-  return expire_locked("worker = ?", worker, max_attempts, "released");
+  return expire_locked("worker = ?", worker, max_lost, "released");
+}
+
+std::vector<std::string> Ledger::release_interrupted() {
+  std::lock_guard<std::mutex> g(mu_);
+  return expire_locked("1", "", 0, "interrupted");
+}
+
+RetryReport Ledger::retry(const std::vector<std::string>& jobs) {
+  std::lock_guard<std::mutex> g(mu_);
+  Tx tx(db_);
+  std::vector<std::string> ids = jobs;
+  if (ids.empty()) {
+    Stmt s(db_, "SELECT id FROM jobs WHERE state = 'failed' ORDER BY seq");
+    while (s.step()) ids.push_back(s.text(0));
+  }
+  RetryReport r;
+  const double t = now();
+  for (const std::string& id : ids) {
+    Stmt q(db_, "SELECT state, attempt, error FROM jobs WHERE id = ?");
+    q.bind(1, id);
+    if (!q.step()) throw InputError("retry: no job '" + id + "' in " + path_);
+    if (q.text(0) != "failed") {
+      r.not_failed.push_back(id + " (" + q.text(0) + ")");
+      continue;
+    }
+    Stmt(db_,
+         "UPDATE jobs SET state = 'pending', error = '', updated = ?, finished = 0 WHERE id = ?")
+        .bind(1, t)
+        .bind(2, id)
+        .run();
+    // The message starts with the attempt number: attempts up to it no
+    // longer count towards either limit (attempts_since_retry).
+    event_locked("retried", id, "",
+                 std::to_string(q.i32(1)) +
+                     ": put back by tomsweep retry; it had failed with: " + q.text(2));
+    r.retried.push_back(id);
+  }
+  tx.commit();
+  return r;
 }
 
 int Ledger::renew_all_leases(double lease_seconds) {
@@ -763,6 +1282,13 @@ RecordOutcome Ledger::record_result(const std::string& job, int attempt, const s
       .bind(3, attempt)
       .run();
   tx.commit();
+  if (results_seen_ >= 0) ++results_seen_;
+  append_log_locked({{"type", "result"},
+                     {"job", job},
+                     {"attempt", attempt},
+                     {"worker", worker},
+                     {"payload", payload},
+                     {"committed", t}});
   return RecordOutcome::kAccepted;
 }
 
@@ -783,7 +1309,6 @@ FailOutcome Ledger::fail(const std::string& job, int attempt, const std::string&
     }
   }
   const double t = now();
-  const bool give_up = max_attempts > 0 && attempt >= max_attempts;
   Stmt(db_,
        "UPDATE attempts SET outcome = 'failed', ended = ?, error = ? WHERE job = ? AND attempt = ?")
       .bind(1, t)
@@ -791,6 +1316,8 @@ FailOutcome Ledger::fail(const std::string& job, int attempt, const std::string&
       .bind(3, job)
       .bind(4, attempt)
       .run();
+  // Only job faults count: attempt numbers also grow with lost attempts.
+  const bool give_up = max_attempts > 0 && attempts_since_retry(db_, job, false) >= max_attempts;
   Stmt(db_,
        "UPDATE jobs SET state = ?, lease_deadline = 0, error = ?, updated = ?, finished = ? "
        "WHERE id = ?")
@@ -986,7 +1513,14 @@ ChunkOutcome Ledger::store_dataset_chunk(const std::string& dataset,
       .bind(1, t)
       .bind(2, dataset)
       .run();
+  int64_t chunk_size = 0;
+  {
+    Stmt q(db_, "SELECT length(data) FROM dataset_chunks WHERE dataset = ? AND idx = 0");
+    q.bind(1, dataset);
+    if (q.step()) chunk_size = q.i64(0);
+  }
   tx.commit();
+  log_dataset_locked(dataset, content_hash, total_size, chunk_count, chunk_size, all);
   return ChunkOutcome::kComplete;
 }
 

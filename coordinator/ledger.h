@@ -30,10 +30,57 @@
 #include <nlohmann/json.hpp>
 
 #include "coordinator/jobs.h"
+#include "coordinator/results_log.h"
 
 struct sqlite3;
 
 namespace tom::coord {
+
+// The ledger file is damaged, missing, or has lost committed results (it went
+// backwards against its results log). A runtime failure (exit 1): the message
+// names the path and says to run `tomsweep recover --db PATH`.
+class LedgerDamaged : public std::runtime_error {
+ public:
+  explicit LedgerDamaged(const std::string& what) : std::runtime_error(what) {}
+};
+
+// The one-coordinator lock of a ledger: flock() on LEDGER.lock, held while
+// the object lives and dropped by the kernel when the process dies (even by
+// SIGKILL), so a stale lock never blocks a restart. The lock file holds the
+// holder's "host H pid P". Thread-safe; acquiring a path this process already
+// holds returns the same lock.
+class LedgerLock {
+ public:
+  // Throws InputError "LEDGER: ledger in use by another coordinator (host H
+  // pid P; lock LEDGER.lock)" if another process holds it, std::runtime_error
+  // if the lock file cannot be created.
+  static std::shared_ptr<LedgerLock> acquire(const std::string& ledger_path);
+  ~LedgerLock();
+  LedgerLock(const LedgerLock&) = delete;
+  LedgerLock& operator=(const LedgerLock&) = delete;
+  // "host H pid P" of this process.
+  static std::string this_holder();
+
+ private:
+  explicit LedgerLock(int fd) : fd_(fd) {}
+  int fd_;
+};
+
+// What Ledger::retry did.
+struct RetryReport {
+  std::vector<std::string> retried;     // failed -> pending
+  std::vector<std::string> not_failed;  // "ID (state)": left alone
+};
+
+// What Ledger::recover rebuilt.
+struct RecoverReport {
+  int results = 0;                   // results restored
+  int datasets = 0;                  // datasets restored from their copies
+  int extra_from_old = 0;            // results found only in the damaged ledger
+  std::vector<std::string> skipped;  // records not restored, each with why
+  std::vector<std::string> moved;    // damaged files moved aside (new names)
+  bool torn_tail = false;            // the log's last line was cut short (never acknowledged)
+};
 
 // Version of the ledger schema, stored in its meta table.
 constexpr int kLedgerSchema = 1;
@@ -149,6 +196,16 @@ class Ledger {
   // Throws InputError if `path` is missing or not a ledger.
   static std::unique_ptr<Ledger> open_existing(const std::string& path, Clock clock = {});
 
+  // Rebuilds the ledger at `path` from its results log (and the dataset
+  // copies beside it) for the campaign `spec` with its expanded `jobs`: the
+  // damaged file (and its -wal/-shm) is moved to PATH.damaged-N, a fresh
+  // ledger gets every job, every dataset whose copy verifies and every
+  // result (first per job). Results only the damaged ledger still had (if it
+  // can be read at all) are kept too. Throws InputError if the log is
+  // missing, has no campaign record or holds another spec.
+  static RecoverReport recover(const std::string& path, const nlohmann::json& spec,
+                               const std::vector<Job>& jobs);
+
   ~Ledger();
   Ledger(const Ledger&) = delete;
   Ledger& operator=(const Ledger&) = delete;
@@ -194,11 +251,21 @@ class Ledger {
   bool renew_lease(const std::string& job, int attempt, const std::string& worker,
                    double lease_seconds);
   // Every assigned/running job whose lease has passed goes back to pending
-  // (or to failed once `max_attempts` attempts were made; 0 = no limit).
-  // Returns the ids affected, in seq order.
-  std::vector<std::string> expire_leases(int max_attempts);
-  // The same for every open job of `worker` (its liveliness was lost).
-  std::vector<std::string> release_worker(const std::string& worker, int max_attempts);
+  // without using an attempt (an infrastructure fault, not a job fault); a
+  // job lost `max_lost` times since its last retry is failed instead, "lost
+  // N times" (0 = no limit). Returns the ids affected, in seq order.
+  std::vector<std::string> expire_leases(int max_lost);
+  // The same for every open job of `worker` (its liveliness was lost, or it
+  // restarted).
+  std::vector<std::string> release_worker(const std::string& worker, int max_lost);
+  // Every open job back to pending, counting neither as an attempt nor as
+  // lost: for `tomsweep run` stopped by a signal (its workers stop with it).
+  std::vector<std::string> release_interrupted();
+  // Puts failed jobs back to pending (`jobs` empty: every failed job); their
+  // attempts so far no longer count towards either limit, and the attempts
+  // table and an event "retried" keep their story. Throws InputError on an
+  // unknown job id.
+  RetryReport retry(const std::vector<std::string>& jobs);
   // Gives every assigned/running job a fresh lease of `lease_seconds`; for a
   // coordinator restarting on this ledger, so that workers still running
   // their jobs can report before the leases expire. Returns how many.
@@ -209,9 +276,24 @@ class Ledger {
   // See RecordOutcome; every outcome but kAccepted is logged as an event.
   RecordOutcome record_result(const std::string& job, int attempt, const std::string& worker,
                               const nlohmann::json& payload);
-  // Reports a failed attempt with `error`. See FailOutcome.
+  // Reports a failed attempt with `error`: failed for good once
+  // `max_attempts` attempts of this job have failed since its last retry
+  // (lost attempts do not count). See FailOutcome.
   FailOutcome fail(const std::string& job, int attempt, const std::string& worker,
                    const std::string& error, int max_attempts);
+
+  // Full check, for a coordinator starting on this ledger: PRAGMA
+  // quick_check, the meta and campaign rows, the results log's campaign, and
+  // every result of the log present in the ledger. Results the ledger has
+  // but the log lacks (a crash between commit and append) are appended to
+  // the log. Throws LedgerDamaged, or InputError if the log is another
+  // campaign's.
+  void check_integrity();
+  // Cheap check for every coordinator tick: the file and its -wal are the
+  // ones opened (not deleted or replaced), the file did not shrink, and the
+  // results count did not go down. A deleted -wal is first checkpointed into
+  // the file, so that its commits are kept. Throws LedgerDamaged.
+  void check_alive();
 
   LedgerCounts counts() const;
   // Committed results (of `kind` only, if given) in job seq order.
@@ -246,10 +328,19 @@ class Ledger {
   void event_locked(const std::string& kind, const std::string& job, const std::string& worker,
                     const std::string& message);
   std::vector<std::string> expire_locked(const std::string& where, const std::string& worker,
-                                         int max_attempts, const char* reason);
+                                         int max_lost, const char* reason);
+
+  void append_log_locked(const nlohmann::json& rec);
+  void log_dataset_locked(const std::string& id, const std::string& hash, int64_t size,
+                          int chunk_count, int64_t chunk_size, const std::vector<uint8_t>& bytes);
+  void note_files_locked();
 
   std::string path_;
   Clock clock_;
+  std::unique_ptr<ResultsLog> log_;
+  int64_t results_seen_ = -1;  // results count at the last check; -1 = unknown
+  uint64_t db_ino_ = 0, wal_ino_ = 0;
+  int64_t db_size_ = 0;
   sqlite3* db_ = nullptr;
   nlohmann::json spec_;
   std::string spec_hash_;

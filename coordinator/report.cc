@@ -47,6 +47,7 @@ std::vector<RunRecord> curve_runs(const std::vector<RunRecord>& records,
   }
   const TableSet& set = sets.front();
   const std::vector<int> maps = map_counts(set);
+  if (maps.empty()) return out;  // every run of the set diverged: no curve to draw
   for (const char* arch : {"bel", "nobel"}) {
     const BestLr* best = find_best_lr(set, maps.back(), arch);
     if (!best) continue;

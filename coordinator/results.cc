@@ -309,6 +309,18 @@ RunRecord record_from_json(const std::string& job_id, const json& descriptor, co
   r.seed = static_cast<int>(seed.get<long long>());
 
   if (!train_run.is_object()) throw InputError(where(job_id, "train_run") + ": not an object");
+  if (train_run.contains("diverged")) {
+    const json& d = train_run["diverged"];
+    if (!d.is_object()) throw InputError(where(job_id, "train_run.diverged") + ": not an object");
+    const long epoch = json_integer(member(d, "epoch", job_id, "train_run.diverged"), job_id,
+                                    "train_run.diverged.epoch");
+    const json& loss = member(d, "loss", job_id, "train_run.diverged");
+    if (!loss.is_string())
+      throw InputError(where(job_id, "train_run.diverged.loss") + ": expected a string");
+    r.diverged = "epoch " + std::to_string(epoch) + ", " + loss.get<std::string>() + " loss";
+    r.epochs_run = static_cast<int>(epoch);
+    return r;
+  }
   const long epochs = json_integer(member(train_run, "epochs_run", job_id, "train_run"), job_id,
                                    "train_run.epochs_run");
   if (epochs < 0) throw InputError(where(job_id, "train_run.epochs_run") + ": negative");

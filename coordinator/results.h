@@ -39,6 +39,9 @@ struct RunRecord {
   std::vector<double> val_curve;  // validation target accuracy per epoch, in order
   // Other test metrics by name: next_action_accuracy, next_position_accuracy, belief_kl.
   std::map<std::string, double> extras;
+  // "epoch E, LOSS loss" when training diverged (a non-finite loss; no model, no
+  // metrics): the run counts in the seeds column and in no mean. Empty otherwise.
+  std::string diverged;
 };
 
 // The extra metric names record_from_json keeps, in column order.

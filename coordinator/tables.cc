@@ -50,7 +50,23 @@ std::string fmt(const char* f, double v) {
   return buf;
 }
 
+// One line naming the set's diverged runs (at most 10), for set.omitted.
+std::string diverged_line(const TableSet& set) {
+  std::string s = std::to_string(set.diverged.size()) +
+                  " run(s) diverged (non-finite training loss) and are left out of every mean:";
+  const size_t shown = std::min<size_t>(set.diverged.size(), 10);
+  for (size_t i = 0; i < shown; ++i) {
+    const RunRecord& r = set.diverged[i];
+    s += std::string(i ? ";" : "") + " " + r.arch + " maps " + std::to_string(r.maps) + " lr " +
+         format_double(r.lr) + " seed " + std::to_string(r.seed) + " (" + r.diverged + ")";
+  }
+  if (set.diverged.size() > shown)
+    s += "; and " + std::to_string(set.diverged.size() - shown) + " more";
+  return s + ".";
+}
+
 void build_set_tables(TableSet& set, const TableOptions& opt) {
+  if (!set.diverged.empty()) set.omitted.push_back(diverged_line(set));
   const std::vector<int> maps = map_counts(set);
   auto by_maps = [&](TableKind kind, const char* id, const char* title, const char* cond, bool lr) {
     Table t;
@@ -146,7 +162,7 @@ void build_set_tables(TableSet& set, const TableOptions& opt) {
 // --- rendering helpers -------------------------------------------------------------
 
 struct Notes {
-  bool sig = false, degenerate = false, undefined = false, paired = false;
+  bool sig = false, degenerate = false, undefined = false, paired = false, diverged = false;
   bool bound = false, no_bound = false;
 };
 
@@ -159,6 +175,7 @@ Notes table_notes(const Table& t) {
     n.degenerate |= r.cell.test.degenerate;
     n.undefined |= !r.cell.test.p.has_value();
     n.paired |= r.cell.paired;
+    n.diverged |= r.cell.bel_diverged + r.cell.nobel_diverged > 0;
   }
   return n;
 }
@@ -183,11 +200,19 @@ std::vector<std::string> note_lines(const Notes& n, double alpha) {
     out.push_back(
         "Bound n/a: these runs' metrics carry no ideal-observer bound (written by a build "
         "before bounds; run `tomsweep bound` on the test data for it).");
+  if (n.diverged)
+    out.push_back(
+        "diverged: runs whose training loss became non-finite; shown in seeds, left out of "
+        "every mean and test.");
   return out;
 }
 
 std::string seeds_text(const Cell& c) {
-  return std::to_string(c.bel.n) + "/" + std::to_string(c.nobel.n);
+  std::string s = std::to_string(c.bel.n) + "/" + std::to_string(c.nobel.n);
+  if (c.bel_diverged + c.nobel_diverged > 0)
+    s += " (+" + std::to_string(c.bel_diverged) + "/" + std::to_string(c.nobel_diverged) +
+         " diverged)";
+  return s;
 }
 
 std::string lr_text(const std::optional<double>& lr) {
@@ -327,6 +352,10 @@ Cell compare_condition(const TableSet& set, int maps, const std::string& conditi
   std::vector<double> bounds, history;
   for (int a = 0; a < 2; ++a) {
     const BestLr* best = find_best_lr(set, maps, kArchs[a]);
+    // Diverged runs at the chosen rate (at any rate if none converged).
+    for (const auto& r : set.diverged)
+      if (r.maps == maps && r.arch == kArchs[a] && (!best || r.lr == best->lr))
+        ++(a == 0 ? c.bel_diverged : c.nobel_diverged);
     if (!best) continue;
     (a == 0 ? c.bel_lr : c.nobel_lr) = best->lr;
     for (const auto& r : set.runs) {
@@ -391,11 +420,13 @@ std::vector<TableSet> build_tables(const std::vector<RunRecord>& records, const 
     return std::lexicographical_compare(a.begin(), a.end(), b.begin(), b.end(), value_less);
   };
   std::map<std::vector<std::string>, std::vector<RunRecord>, decltype(key_less)> groups(key_less);
+  std::map<std::vector<std::string>, std::vector<RunRecord>, decltype(key_less)> diverged(key_less);
   for (const auto& r : records) {
     std::vector<std::string> key;
     for (const auto& n : varying) key.push_back(value(r, n));
-    groups[key].push_back(r);
+    (r.diverged.empty() ? groups : diverged)[key].push_back(r);
   }
+  for (const auto& [key, runs] : diverged) groups[key];  // a set may hold only diverged runs
 
   std::vector<TableSet> sets;
   for (auto& [key, runs] : groups) {
@@ -405,6 +436,7 @@ std::vector<TableSet> build_tables(const std::vector<RunRecord>& records, const 
       set.label += (i ? ", " : "") + varying[i] + "=" + (key[i].empty() ? "(unset)" : key[i]);
     }
     set.runs = std::move(runs);
+    if (auto d = diverged.find(key); d != diverged.end()) set.diverged = d->second;
     // Best learning rate per (maps, arch): highest mean validation accuracy over seeds.
     std::map<std::pair<int, std::string>, std::map<double, std::vector<double>>> val;
     for (const auto& r : set.runs) val[{r.maps, r.arch}][r.lr].push_back(r.val_accuracy);

@@ -61,6 +61,7 @@ struct Cell {
   // the window observer, `bound_history` the whole-history one. Unset when no run
   // reports it (metrics of a build without bounds).
   std::optional<double> bound, bound_history;
+  int bel_diverged = 0, nobel_diverged = 0;       // runs at that lr whose training diverged
 };
 
 // Tables 1-5 are the paper's; the others are ours: the global condition by phase,
@@ -96,7 +97,8 @@ struct Table {
 struct TableSet {
   std::map<std::string, std::string> axes;  // the varying extra axes and their values
   std::string label;                        // "min_history=2" ("" if nothing varies)
-  std::vector<RunRecord> runs;              // the records of this set
+  std::vector<RunRecord> runs;              // the records of this set (none diverged)
+  std::vector<RunRecord> diverged;          // its runs whose training diverged
   std::vector<BestLr> best_lr;              // by (maps, arch)
   std::vector<Table> tables;                // in paper order, present ones only
   std::vector<std::string> omitted;         // one line per table left out, saying why

@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <set>
@@ -456,6 +457,9 @@ void write_dataset(const Dataset& d, const std::string& path) {
 }
 
 Dataset read_dataset(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError("cannot read dataset '" + path + "': it is a folder, not a dataset file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot read dataset '" + path + "': " + std::strerror(errno));
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),

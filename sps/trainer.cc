@@ -393,6 +393,7 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   std::vector<float> scratch(static_cast<size_t>(planes_for(settings.window) * corpus.cells));
   std::vector<int64_t> order;
   bool cancelled = false;
+  nlohmann::json diverged;  // {epoch, loss} of the first non-finite loss sum
   while (!st.finished) {
     const int epoch = st.epoch + 1;
     const double lr = scheduled_lr(settings, epoch);
@@ -441,6 +442,16 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
       clock.lap(&clock.other);
     }
     if (cancelled) break;  // the unfinished epoch is dropped
+    // A non-finite loss sum: training diverged. It ends here, writes no model,
+    // and the run JSON gets "diverged": {"epoch", "loss": the first such term}.
+    for (const auto& [name, v] : {std::pair<const char*, double>{"target", sum.target},
+                                  {"action", sum.action},
+                                  {"position", sum.position},
+                                  {"belief", sum.belief},
+                                  {"l1", sum.l1},
+                                  {"l2", sum.l2}})
+      if (!std::isfinite(v) && diverged.is_null()) diverged = {{"epoch", epoch}, {"loss", name}};
+    if (!diverged.is_null()) break;
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     clock.lap(&clock.other);
@@ -513,7 +524,8 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   run["train_simulations"] = majority_simulations(corpus);
   run["history"] = st.history;
   run["cancelled"] = cancelled;
-  if (cancelled) return run;
+  if (!diverged.is_null()) run["diverged"] = diverged;
+  if (cancelled || !diverged.is_null()) return run;
 
   restore(net, best);
   nlohmann::json meta = {{"format", kModelFormat},

@@ -16,6 +16,7 @@
 #include <spdlog/spdlog.h>
 
 #include "coordinator/campaign.h"
+#include "coordinator/jobs.h"
 #include "coordinator/ledger.h"
 #include "coordinator/ledger_records.h"
 #include "coordinator/report.h"
@@ -105,6 +106,8 @@ struct RunOptions {
   long domain = 0;
   double lease = 30;
   int max_attempts = 3;
+  int max_lost = 10;
+  uint64_t max_jobs = coord::kDefaultMaxJobs;
   bool no_report = false;
   bool verbose = false;
   dds::HostOptions host;
@@ -129,6 +132,7 @@ int run_campaign(const RunOptions& o) {
   check_domain(o.domain);
   const coord::Campaign campaign =
       coord::load_campaign(o.campaign);  // bad file: exit 2 before anything
+  coord::check_job_count(campaign, o.max_jobs);
   const std::string out = o.out.empty() ? "runs/" + campaign.name : o.out;
   fs::create_directories(out);
   const std::string db = o.db.empty() ? out + "/ledger.sqlite" : o.db;
@@ -145,8 +149,10 @@ int run_campaign(const RunOptions& o) {
   // The ledger decides the campaign id; open it once here to learn it (and to
   // refuse a changed spec before any process starts).
   std::string campaign_id;
+  const auto lock = coord::LedgerLock::acquire(db);  // one coordinator per ledger: exit 2
   {
     auto ledger = coord::Ledger::open(db, campaign.canonical());
+    ledger->check_integrity();
     campaign_id = campaign_id_of(*ledger);
   }
   std::fprintf(
@@ -176,6 +182,8 @@ int run_campaign(const RunOptions& o) {
   if (!o.host.secure.empty()) co.security_dir = dds::security_files(o.host.secure).dir;
   co.lease_s = o.lease;
   co.max_attempts = o.max_attempts;
+  co.max_lost = o.max_lost;
+  co.max_jobs = o.max_jobs;
   std::atomic<bool> stop{false};
   // A signal stops the coordinator and the workers at once (not at the next
   // tick): the workers wind down while the coordinator does.
@@ -207,8 +215,12 @@ int run_campaign(const RunOptions& o) {
   };
   CampaignOutcome outcome = CampaignOutcome::kStopped;
   std::string failure;
+  bool bad_input = false;
   try {
     outcome = run_coordinator(co, stop);
+  } catch (const InputError& e) {
+    failure = e.what();
+    bad_input = true;
   } catch (const std::exception& e) {
     failure = e.what();
   }
@@ -234,9 +246,20 @@ int run_campaign(const RunOptions& o) {
       waitpid(p, nullptr, 0);
     }
   }
-  if (!failure.empty()) throw std::runtime_error(failure);
+  if (!failure.empty()) {
+    if (bad_input) throw InputError(failure);
+    throw std::runtime_error(failure);
+  }
 
   auto ledger = coord::Ledger::open_existing(db);
+  if (outcome == CampaignOutcome::kStopped) {
+    // The workers stopped with us: what they held was interrupted, not
+    // failed, and costs no attempt.
+    const auto released = ledger->release_interrupted();
+    if (!released.empty())
+      std::fprintf(stderr, "tomsweep run: %zu interrupted job(s) back in the queue\n",
+                   released.size());
+  }
   const coord::LedgerCounts c = ledger->counts();
   std::fprintf(
       stderr,
@@ -283,6 +306,11 @@ void add_run_commands(CLI::App& app) {
       ->capture_default_str();
   run->add_option("--max-attempts", ro->max_attempts, "Failed attempts before a job fails for good")
       ->capture_default_str();
+  run->add_option("--max-lost", ro->max_lost,
+                  "Times a job may be lost with its worker (no attempt used) before it fails")
+      ->capture_default_str();
+  run->add_option("--max-jobs", ro->max_jobs, "Refuse a campaign of more jobs (0 = no limit)")
+      ->capture_default_str();
   run->add_flag("--no-report", ro->no_report, "Do not write the report folder");
   run->add_flag("-v,--verbose", ro->verbose, "Log every assignment and result of the coordinator");
   add_host_options(run, ro->host);
@@ -296,6 +324,8 @@ void add_run_commands(CLI::App& app) {
     long domain = 0;
     double lease = 30;
     int max_attempts = 3;
+    int max_lost = 10;
+    uint64_t max_jobs = coord::kDefaultMaxJobs;
     dds::HostOptions host;
   };
   auto cc = std::make_shared<CoordCli>();
@@ -307,6 +337,12 @@ void add_run_commands(CLI::App& app) {
   coord_cmd->add_option("--dds-config", cc->config, kDdsConfigHelp);
   coord_cmd->add_option("--lease", cc->lease, "Lease in seconds")->capture_default_str();
   coord_cmd->add_option("--max-attempts", cc->max_attempts, "Failed attempts before a job fails")
+      ->capture_default_str();
+  coord_cmd
+      ->add_option("--max-lost", cc->max_lost,
+                   "Times a job may be lost with its worker (no attempt used) before it fails")
+      ->capture_default_str();
+  coord_cmd->add_option("--max-jobs", cc->max_jobs, "Refuse a campaign of more jobs (0 = no limit)")
       ->capture_default_str();
   add_host_options(coord_cmd, cc->host);
   coord_cmd->callback([cc] {
@@ -320,6 +356,8 @@ void add_run_commands(CLI::App& app) {
     if (!cc->host.secure.empty()) co.security_dir = dds::security_files(cc->host.secure).dir;
     co.lease_s = cc->lease;
     co.max_attempts = cc->max_attempts;
+    co.max_lost = cc->max_lost;
+    co.max_jobs = cc->max_jobs;
     ProgressLine progress(isatty(STDERR_FILENO) != 0);
     co.on_tick = [&](const coord::LedgerCounts& c) { progress.update(c); };
     const CampaignOutcome out = run_coordinator(co, stop_requested());

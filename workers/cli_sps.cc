@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -69,6 +70,9 @@ void write_json(const nlohmann::json& j, const std::string& path) {
 }
 
 void check_writable(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError("output '" + path + "' is a folder; give a file name");
   const std::string probe = path + ".probe";
   std::FILE* f = std::fopen(probe.c_str(), "wb");
   if (!f) throw InputError("output '" + path + "' is not writable");
@@ -81,6 +85,40 @@ std::vector<sim::Dataset> read_all(const std::vector<std::string>& paths) {
   out.reserve(paths.size());
   for (const std::string& p : paths) out.push_back(sim::read_dataset(p));
   return out;
+}
+
+std::string file_hash(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  return sim::hex64(sim::fnv1a64(bytes.data(), bytes.size()));
+}
+
+// The model a run JSON (or the .pt itself) names, verified against the
+// "model_hash" the run JSON beside it records; InputError if they differ.
+void verify_model(const std::string& model_arg) {
+  const std::string ext = ".json";
+  std::string run_json = model_arg;
+  if (run_json.size() <= ext.size() ||
+      run_json.compare(run_json.size() - ext.size(), ext.size(), ext) != 0) {
+    const std::string pt = ".pt";
+    if (run_json.size() <= pt.size()) return;
+    run_json = run_json.substr(0, run_json.size() - pt.size()) + ext;
+  }
+  std::ifstream in(run_json);
+  if (!in) return;  // a bare model file: nothing recorded to check against
+  nlohmann::json run;
+  try {
+    run = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception&) {
+    return;  // resolve_model_path reports a bad run file
+  }
+  if (!run.is_object() || !run.contains("model_hash") || !run["model_hash"].is_string()) return;
+  const std::string model = sps::model_path_for(run_json);
+  const std::string got = file_hash(model);
+  if (got != run["model_hash"].get<std::string>())
+    throw InputError("model '" + model + "' is damaged: its hash is " + got + ", " + run_json +
+                     " records " + run["model_hash"].get<std::string>());
 }
 
 std::vector<const sim::Dataset*> pointers(const std::vector<sim::Dataset>& d) {
@@ -99,6 +137,11 @@ void run_train(TrainCli& o) {
   check_writable(o.out);
   const std::string model = sps::model_path_for(o.out);
   const std::vector<sim::Dataset> data = read_all(o.data);
+  for (size_t i = 0; i < data.size(); ++i)
+    if (data[i].settings.split == sim::Split::kTest)
+      throw InputError("dataset '" + o.data[i] +
+                       "' is a test-split dataset; train on a train split (tomsweep plan --split "
+                       "train)");
   const bool tty = isatty(STDOUT_FILENO) != 0;
   ProgressBar bar("train", tty);
   std::printf("train: %s, lr %g, seed %llu, %zu dataset(s) -> %s\n", sps::arch_name(o.s.arch),
@@ -118,7 +161,14 @@ void run_train(TrainCli& o) {
         if (tty) bar.update(r.epoch, r.max_epochs);
       });
   bar.finish();
-  write_json(run, o.out);
+  nlohmann::json out = run;
+  if (!run.contains("diverged")) out["model_hash"] = file_hash(model);  // eval verifies it
+  write_json(out, o.out);
+  if (run.contains("diverged")) {
+    std::printf("train: diverged (%s); no model written -> %s\n", run["diverged"].dump().c_str(),
+                o.out.c_str());
+    return;
+  }
   std::printf("train: %d epochs, best validation target accuracy %.3f at epoch %d -> %s\n",
               run["epochs_run"].get<int>(), run["best_val_target_accuracy"].get<double>(),
               run["best_epoch"].get<int>(), o.out.c_str());
@@ -172,6 +222,7 @@ void run_bound(BoundCli& o) {
 
 void run_eval(const EvalCli& o) {
   check_writable(o.out);
+  verify_model(o.model);
   const std::vector<sim::Dataset> data = read_all(o.data);
   const nlohmann::json m =
       sps::evaluate(o.model, pointers(data), o.conditions, o.seed, o.threads, o.phases);

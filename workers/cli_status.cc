@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -11,6 +12,8 @@
 #include "coordinator/campaign.h"
 #include "coordinator/jobs.h"
 #include "coordinator/ledger.h"
+#include "coordinator/results_log.h"
+#include "sim/error.h"
 #include "workers/cli.h"
 
 namespace tom::workers {
@@ -18,6 +21,7 @@ namespace tom::workers {
 namespace {
 
 using nlohmann::json;
+using sim::InputError;
 
 constexpr coord::JobState kStates[] = {coord::JobState::kPending, coord::JobState::kAssigned,
                                        coord::JobState::kRunning, coord::JobState::kDone,
@@ -133,9 +137,9 @@ void print_status(const coord::Ledger& l, size_t events) {
   }
 }
 
-void print_jobs(const std::string& path, bool as_json) {
+void print_jobs(const std::string& path, bool as_json, uint64_t max_jobs) {
   const coord::Campaign c = coord::load_campaign(path);
-  const auto jobs = coord::expand_jobs(c);
+  const auto jobs = coord::expand_jobs(c, max_jobs);
   if (as_json) {
     for (const auto& j : jobs)
       std::printf("%s\n", json({{"id", j.id},
@@ -158,6 +162,43 @@ void print_jobs(const std::string& path, bool as_json) {
                 coord::job_summary(j.descriptor).c_str());
   }
   std::printf("%zu jobs: %d planner, %d trainer, %d bound\n", jobs.size(), plans, trains, bounds);
+}
+
+// tomsweep recover: a healthy ledger is left alone; otherwise it is rebuilt
+// from LEDGER.results.jsonl (see coord::Ledger::recover).
+void recover_ledger(const std::string& db, const std::string& campaign_path) {
+  const std::string log_path = coord::results_log_path(db);
+  const coord::LogContents log = coord::read_results_log(log_path);
+  if (!log.exists) throw InputError(log_path + ": no results log beside the ledger");
+  if (!log.header || !log.header->contains("spec"))
+    throw InputError(log_path + ": the results log has no campaign record");
+  const coord::Campaign campaign = campaign_path.empty()
+                                       ? coord::campaign_from_spec(log.header->at("spec"))
+                                       : coord::load_campaign(campaign_path);
+  const auto lock = coord::LedgerLock::acquire(db);  // never under a running coordinator
+  std::error_code ec;
+  if (std::filesystem::exists(db, ec)) {
+    try {
+      auto l = coord::Ledger::open(db, campaign.canonical());
+      l->check_integrity();
+      std::printf("%s: ledger is healthy (%d result(s), all in the results log); nothing to do\n",
+                  db.c_str(), l->counts().results);
+      return;
+    } catch (const coord::LedgerDamaged& e) {
+      std::fprintf(stderr, "tomsweep recover: %s\n", e.what());
+    }
+  }
+  const coord::RecoverReport r =
+      coord::Ledger::recover(db, campaign.canonical(), coord::expand_jobs(campaign));
+  for (const auto& m : r.moved) std::printf("moved the damaged file to %s\n", m.c_str());
+  for (const auto& s : r.skipped) std::printf("not restored: %s\n", s.c_str());
+  if (r.torn_tail)
+    std::printf("the last line of %s was cut short by a crash (never acknowledged)\n",
+                log_path.c_str());
+  std::printf("%s: rebuilt: %d result(s) and %d dataset(s) restored", db.c_str(), r.results,
+              r.datasets);
+  if (r.extra_from_old) std::printf(" (%d only in the damaged ledger)", r.extra_from_old);
+  std::printf("; start the coordinator again to run the rest\n");
 }
 
 }  // namespace
@@ -185,7 +226,35 @@ void add_status_commands(CLI::App& app) {
   jobs->add_option("campaign", *campaign, "Campaign file (TOML)")->required();
   jobs->add_flag("--json", *jobs_json,
                  "One JSON object per job and line: id, kind, deps, descriptor");
-  jobs->callback([campaign, jobs_json] { print_jobs(*campaign, *jobs_json); });
+  auto max_jobs = std::make_shared<uint64_t>(coord::kDefaultMaxJobs);
+  jobs->add_option("--max-jobs", *max_jobs, "Refuse a campaign of more jobs (0 = no limit)")
+      ->capture_default_str();
+  jobs->callback([campaign, jobs_json, max_jobs] { print_jobs(*campaign, *jobs_json, *max_jobs); });
+
+  auto* recover =
+      app.add_subcommand("recover", "Rebuild a damaged or lost ledger from its results log");
+  auto rdb = std::make_shared<std::string>();
+  auto rcampaign = std::make_shared<std::string>();
+  recover->add_option("--db", *rdb, "The campaign's ledger file")->required();
+  recover->add_option("--campaign", *rcampaign,
+                      "Campaign file (TOML); default: the spec recorded in the results log");
+  recover->callback([rdb, rcampaign] { recover_ledger(*rdb, *rcampaign); });
+
+  auto* retry = app.add_subcommand("retry", "Put failed jobs of a campaign back in the queue");
+  auto tdb = std::make_shared<std::string>();
+  auto failed = std::make_shared<bool>(false);
+  auto ids = std::make_shared<std::vector<std::string>>();
+  retry->add_option("--db", *tdb, "The campaign's ledger file")->required();
+  retry->add_flag("--failed", *failed, "Every failed job");
+  retry->add_option("jobs", *ids, "Job ids to put back");
+  retry->callback([tdb, failed, ids] {
+    if (*failed == !ids->empty()) throw InputError("retry: give either --failed or job ids");
+    const auto l = coord::Ledger::open_existing(*tdb);
+    const coord::RetryReport r = l->retry(*ids);
+    for (const auto& n : r.not_failed) std::printf("not failed, left alone: %s\n", n.c_str());
+    std::printf("%zu job(s) back in the queue; start the coordinator to run them\n",
+                r.retried.size());
+  });
 }
 
 }  // namespace tom::workers

@@ -64,6 +64,7 @@ bool has_non_finite(const json& j) {
 struct WorkerInfo {
   std::set<dds::JobKind> roles;
   uint32_t slots = 0;
+  int64_t pid = 0;
   std::string campaign;
   std::string host;
 };
@@ -74,6 +75,7 @@ class CoordinatorNode {
       : o_(o),
         stop_(stop),
         campaign_(coord::load_campaign(o.campaign_path)),
+        lock_(coord::LedgerLock::acquire(o.db)),
         ledger_(coord::Ledger::open(o.db, campaign_.canonical())),
         id_(campaign_id_of(*ledger_)),
         participant_(o.domain, o.dds_config),
@@ -90,12 +92,15 @@ class CoordinatorNode {
         r_progress_(participant_, t_progress_, dds::qos::progress()),
         r_result_(participant_, t_result_, dds::qos::result()),
         r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
         waitset_(participant_),
         senders_(!o.security_dir.empty(),
                  o.security_dir.empty() ? Roster() : Roster::load(o.security_dir)) {
     if (o.lease_s <= 0) throw sim::InputError("--lease must be > 0 seconds");
     if (o.max_attempts < 0) throw sim::InputError("--max-attempts must be >= 0");
-    const int inserted = ledger_->insert_jobs(coord::expand_jobs(campaign_));
+    if (o.max_lost < 0) throw sim::InputError("--max-lost must be >= 0");
+    ledger_->check_integrity();  // damaged or gone backwards: exit 1 before any work
+    const int inserted = ledger_->insert_jobs(coord::expand_jobs(campaign_, o.max_jobs));
     char host[256] = {};
     gethostname(host, sizeof host - 1);
     coordinator_name_ = std::string(host) + ":" + std::to_string(getpid());
@@ -119,6 +124,7 @@ class CoordinatorNode {
   }
 
   CampaignOutcome run() {
+    refuse_if_owned_elsewhere();
     for (const auto& j : ledger_->jobs()) publish(j);
     for (const auto& d : ledger_->datasets())
       if (d.complete) serve_dataset(d.id);
@@ -134,7 +140,7 @@ class CoordinatorNode {
       take_workers();
       take_progress();
       take_results();
-      for (const auto& id : ledger_->expire_leases(o_.max_attempts)) {
+      for (const auto& id : ledger_->expire_leases(o_.max_lost)) {
         spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
         publish(id);
       }
@@ -142,6 +148,7 @@ class CoordinatorNode {
       const auto now = Clock::now();
       if (now - last_tick >= std::chrono::seconds(1)) {
         last_tick = now;
+        ledger_->check_alive();  // stop at once on a damaged ledger (exit 1)
         const coord::LedgerCounts c = ledger_->counts();
         publish_campaign(dds::CampaignState::kRunning, &c);
         if (o_.on_tick) o_.on_tick(c);
@@ -179,6 +186,29 @@ class CoordinatorNode {
   coord::Ledger& ledger() { return *ledger_; }
 
  private:
+  // One coordinator per campaign on a domain: another one already running
+  // it (with its own ledger) would hand the same jobs out twice. Listens for
+  // `kOwnerWait` for a live Campaign sample of this campaign from another
+  // writer before publishing anything; throws InputError naming both.
+  void refuse_if_owned_elsewhere() {
+    constexpr auto kOwnerWait = std::chrono::milliseconds(2000);
+    const auto end = Clock::now() + kOwnerWait;
+    while (Clock::now() < end && !stop_) {
+      r_campaign_.wait_for_data(std::chrono::milliseconds(100));
+      for (auto& s : r_campaign_.read(64)) {
+        if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) continue;
+        if (s.info.publication == w_campaign_.instance_handle()) continue;
+        const dds::Campaign& c = s.data;
+        if (c.campaign_id != id_ || c.state != dds::CampaignState::kRunning) continue;
+        throw sim::InputError("campaign '" + campaign_.name + "' (" + id_ +
+                              ") already has a coordinator on DDS domain " +
+                              std::to_string(o_.domain) + ": " + c.coordinator +
+                              "; this coordinator (" + coordinator_name_ + ", ledger " + o_.db +
+                              ") refuses to start");
+      }
+    }
+  }
+
   void publish(const std::string& id) {
     if (auto j = ledger_->job(id)) publish(*j);
   }
@@ -292,6 +322,8 @@ class CoordinatorNode {
         continue;
       }
       WorkerInfo& w = workers_[id];
+      if (w.pid != 0 && s.data.pid != w.pid) restarted_worker(id, w.pid, s.data.pid);
+      w.pid = s.data.pid;
       if (w.slots == 0)
         spdlog::info("coordinator: worker {} joined ({} slot(s))", id, s.data.total_slots);
       w.roles = std::set<dds::JobKind>(s.data.roles.begin(), s.data.roles.end());
@@ -301,9 +333,17 @@ class CoordinatorNode {
     }
   }
 
+  // The same worker id in a new process: whatever the old one held is gone.
+  void restarted_worker(const std::string& id, int64_t old_pid, int64_t new_pid) {
+    const auto released = ledger_->release_worker(id, o_.max_lost);
+    spdlog::warn("coordinator: worker {} restarted (pid {} -> {}); {} job(s) return to the queue",
+                 id, old_pid, new_pid, released.size());
+    for (const auto& j : released) publish(j);
+  }
+
   void lost_worker(const std::string& id) {
     if (!workers_.erase(id)) return;
-    const auto released = ledger_->release_worker(id, o_.max_attempts);
+    const auto released = ledger_->release_worker(id, o_.max_lost);
     spdlog::warn("coordinator: worker {} lost its liveliness; {} job(s) return to the queue", id,
                  released.size());
     for (const auto& j : released) publish(j);
@@ -487,6 +527,7 @@ class CoordinatorNode {
   CoordinatorOptions o_;
   const std::atomic<bool>& stop_;
   coord::Campaign campaign_;
+  std::shared_ptr<coord::LedgerLock> lock_;
   std::unique_ptr<coord::Ledger> ledger_;
   std::string id_;
   std::string coordinator_name_;
@@ -504,6 +545,7 @@ class CoordinatorNode {
   dds::Reader<dds::Progress> r_progress_;
   dds::Reader<dds::Result> r_result_;
   dds::Reader<dds::Dataset> r_dataset_;
+  dds::Reader<dds::Campaign> r_campaign_;  // other coordinators of this campaign
   dds::WaitSet waitset_;
   std::map<std::string, WorkerInfo> workers_;
   std::set<std::string> served_;

@@ -23,7 +23,11 @@ struct CoordinatorOptions {
   // senders, workers/senders.h); empty: an open domain.
   std::string security_dir;
   double lease_s = 30.0;  // no progress for this long: the job is re-assigned
-  int max_attempts = 3;   // failed attempts before a job is failed for good
+  int max_attempts = 3;   // failed attempts (job faults) before a job is failed for good
+  // Times a job may be lost (lease expired, worker lost or restarted) before
+  // it is failed as "lost N times"; these cost no attempt. 0 = no limit.
+  int max_lost = 10;
+  uint64_t max_jobs = coord::kDefaultMaxJobs;  // a bigger grid is refused (0 = no limit)
   // Called about once a second from the coordinator's thread.
   std::function<void(const coord::LedgerCounts&)> on_tick;
 };

@@ -1,5 +1,7 @@
 #include "workers/dataset_cache.h"
 
+#include "coordinator/results_log.h"
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -39,14 +41,7 @@ std::optional<std::string> DatasetCache::path(const std::string& id) const {
 
 std::string DatasetCache::put(const std::string& id, const std::vector<uint8_t>& bytes) {
   const std::string path = dir_ + "/" + id + "-" + content_hash(bytes) + ".tsds";
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
-    if (!out) throw std::runtime_error("cannot write " + tmp);
-  }
-  fs::rename(tmp, path);
+  coord::write_file_atomically(path, bytes.data(), bytes.size());  // names the path on failure
   {
     std::lock_guard<std::mutex> lock(mu_);
     done_[id] = path;

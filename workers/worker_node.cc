@@ -1,6 +1,11 @@
 #include "workers/worker_node.h"
 
+#include <fcntl.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cmath>
@@ -17,6 +22,7 @@
 
 #include "coordinator/bounds.h"
 #include "coordinator/jobs.h"
+#include "coordinator/results_log.h"
 #include "sim/dataset.h"
 #include "sim/error.h"
 #include "sim/stats.h"
@@ -32,6 +38,45 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 namespace {
+
+// Free space below which a failed write is blamed on the disk.
+constexpr uint64_t kMinFreeBytes = 64ull << 20;
+
+// Why `dir` cannot take writes ("DIR: no space left (N KiB free)", "DIR: not
+// writable: REASON"), or "" if it can.
+std::string disk_problem(const std::string& dir) {
+  struct statvfs st {};
+  if (::statvfs(dir.c_str(), &st) == 0) {
+    const uint64_t free_bytes = static_cast<uint64_t>(st.f_bavail) * st.f_frsize;
+    if (free_bytes < kMinFreeBytes)
+      return dir + ": no space left (" + std::to_string(free_bytes >> 10) + " KiB free)";
+  }
+  const std::string probe = dir + "/.write-probe";
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return dir + ": not writable: " + std::strerror(errno);
+  const bool ok = ::write(fd, "x", 1) == 1 && ::fsync(fd) == 0;
+  const std::string why = ok ? "" : std::strerror(errno);
+  ::close(fd);
+  ::unlink(probe.c_str());
+  return ok ? "" : dir + ": not writable: " + why;
+}
+
+// Path of the first NaN or infinity in `j` ("" if none), e.g. "metrics.belief_kl".
+std::string non_finite_at(const json& j, const std::string& path = "") {
+  if (j.is_number_float() && !std::isfinite(j.get<double>())) return path.empty() ? "." : path;
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      std::string at = non_finite_at(it.value(), path.empty() ? it.key() : path + "." + it.key());
+      if (!at.empty()) return at;
+    }
+  } else if (j.is_array()) {
+    for (size_t i = 0; i < j.size(); ++i) {
+      std::string at = non_finite_at(j[i], path + "[" + std::to_string(i) + "]");
+      if (!at.empty()) return at;
+    }
+  }
+  return "";
+}
 
 std::string default_cache_dir() {
   const char* home = std::getenv("HOME");
@@ -103,7 +148,7 @@ class WorkerNode {
                  o_.plan ? " plan" : "", o_.train ? " train" : "", o_.domain, cache_dir_);
     announce();
     auto last_beat = Clock::now();
-    while (!stop_ && !campaign_over_) {
+    while (!stop_ && !campaign_over_ && fatal().empty()) {
       waitset_.wait(std::chrono::milliseconds(250));
       take_datasets();
       take_campaign();
@@ -133,6 +178,10 @@ class WorkerNode {
     // Give reliable writers a moment to deliver what they hold (less after
     // a signal: the command has under a second; the outbox keeps the rest).
     w_result_.wait_for_acks(stop_ ? std::chrono::milliseconds(300) : std::chrono::seconds(2));
+    if (const std::string f = fatal(); !f.empty()) {
+      spdlog::error("worker {}: {}; stopping", id_, f);
+      throw std::runtime_error(f);
+    }
     spdlog::info("worker {}: stopped", id_);
     return 0;
   }
@@ -281,11 +330,24 @@ class WorkerNode {
         r.finished = true;
         return;  // taken back: no result
       }
+      // JSON has no NaN: dump() would write null, and a null metric would
+      // pass for "undefined". Refuse it here, as a fault of this job.
+      if (const std::string at = non_finite_at(payload); !at.empty())
+        throw std::runtime_error("result holds a non-finite number at " + at);
       res.ok = true;
       res.payload_json = payload.dump();
     } catch (const std::exception& e) {
       if (r.cancel) {
         r.finished = true;
+        return;
+      }
+      // A full or unwritable cache is this host's fault, not the job's: no
+      // failure is reported (it would use an attempt); the worker stops and
+      // the coordinator re-queues the job when its liveliness is lost.
+      if (const std::string disk = disk_problem(cache_dir_); !disk.empty()) {
+        set_fatal(disk + " (job " + r.job.job_id + ": " + e.what() + ")");
+        r.finished = true;
+        wake_.trigger();
         return;
       }
       res.ok = false;
@@ -446,6 +508,12 @@ class WorkerNode {
       run = train_once();
     }
     if (r.cancel || run.value("cancelled", false)) return json::object();
+    if (run.contains("diverged")) {
+      // A result, not an error: the same settings would diverge again.
+      spdlog::warn("worker {}: job {} diverged ({})", id_, r.job.job_id, run["diverged"].dump());
+      run.erase("settings");
+      return json{{"train", run}, {"metrics", {{"conditions", json::object()}}}};
+    }
     std::vector<const sim::Dataset*> test_ptrs;
     for (const auto& t : tests) test_ptrs.push_back(&t);
     send_progress(r, [&](dds::Progress& p) { p.message = "evaluating"; });
@@ -462,7 +530,11 @@ class WorkerNode {
       done.swap(finished_results_);
     }
     for (auto& res : done) {
-      save_outbox(res);
+      try {
+        save_outbox(res);
+      } catch (const std::exception& e) {
+        set_fatal(e.what());  // sent once more below, then this worker stops
+      }
       // The result is safe on disk: the job's checkpoints (~10 MB) are no
       // longer needed to resume it.
       if (res.ok) {
@@ -500,15 +572,10 @@ class WorkerNode {
                  {"error", r.error},
                  {"dataset_id", r.dataset_id},
                  {"run_seconds", r.run_seconds}};
-    const std::string path = outbox_path(r.job_id, r.attempt), tmp = path + ".tmp";
-    {
-      std::ofstream out(tmp);
-      out << j.dump();
-      out.flush();
-      if (!out) throw std::runtime_error("cannot write " + tmp);
-    }
-    fs::rename(tmp, path);
-    outbox_[r.job_id + "#" + std::to_string(r.attempt)] = r;
+    const std::string path = outbox_path(r.job_id, r.attempt);
+    outbox_[r.job_id + "#" + std::to_string(r.attempt)] = r;  // re-sent even if not on disk
+    const std::string text = j.dump();
+    coord::write_file_atomically(path, text.data(), text.size());
   }
 
   void load_outbox() {
@@ -602,6 +669,16 @@ class WorkerNode {
   std::set<std::string> republished_;
   std::mutex done_mu_;
   std::vector<dds::Result> finished_results_;
+  std::string fatal_;  // why this worker must stop (a disk fault); guarded by done_mu_
+
+  void set_fatal(const std::string& why) {
+    std::lock_guard<std::mutex> lock(done_mu_);
+    if (fatal_.empty()) fatal_ = why;
+  }
+  std::string fatal() {
+    std::lock_guard<std::mutex> lock(done_mu_);
+    return fatal_;
+  }
 };
 
 }  // namespace

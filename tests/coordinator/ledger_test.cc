@@ -210,12 +210,63 @@ TEST_F(LedgerTest, AJobFailsForGoodAtTheAttemptLimit) {
   EXPECT_EQ(l->job(id(0))->state, JobState::kFailed);
   EXPECT_FALSE(l->assign(id(0), "w3", 30));
   EXPECT_TRUE(l->ready_jobs() == std::vector<std::string>{id(1)});
-  // Expiry also counts towards the limit.
-  ASSERT_TRUE(l->assign(id(1), "w1", 30));
-  clock_ = 2000;
-  EXPECT_EQ(l->expire_leases(1), (std::vector<std::string>{id(1)}));
-  EXPECT_EQ(l->job(id(1))->state, JobState::kFailed);
-  EXPECT_EQ(l->counts().by_state.at(JobState::kFailed), 2);
+}
+
+TEST_F(LedgerTest, LostAttemptsUseNoAttemptButAJobLostAgainAndAgainFailsAsLostNTimes) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  // Lost twice, failed once: still one attempt left of two.
+  ASSERT_TRUE(l->assign(id(0), "w1", 30));
+  EXPECT_EQ(l->release_worker("w1", 3).size(), 1u);
+  ASSERT_TRUE(l->assign(id(0), "w2", 30));
+  clock_ += 31;
+  EXPECT_EQ(l->expire_leases(3).size(), 1u);
+  EXPECT_EQ(l->job(id(0))->state, JobState::kPending);
+  EXPECT_NE(l->job(id(0))->error.find("lost 2 time(s), no attempt used"), std::string::npos)
+      << l->job(id(0))->error;
+  auto a = l->assign(id(0), "w3", 30);
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->attempt, 3);
+  EXPECT_EQ(l->fail(id(0), 3, "w3", "bad input", 2), FailOutcome::kRetry)
+      << "two lost attempts and one failure is one failure";
+  // The third loss ends it.
+  ASSERT_TRUE(l->assign(id(0), "w4", 30));
+  EXPECT_EQ(l->release_worker("w4", 3).size(), 1u);
+  EXPECT_EQ(l->job(id(0))->state, JobState::kFailed);
+  EXPECT_EQ(l->job(id(0))->error.rfind("lost 3 times", 0), 0u) << l->job(id(0))->error;
+}
+
+TEST_F(LedgerTest, AnInterruptedJobIsNeitherAnAttemptNorLost) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(l->assign(id(0), "w1", 30));
+    EXPECT_EQ(l->release_interrupted().size(), 1u);
+  }
+  EXPECT_EQ(l->job(id(0))->state, JobState::kPending);
+  ASSERT_TRUE(l->assign(id(0), "w1", 30));
+  EXPECT_EQ(l->release_worker("w1", 1).size(), 1u);
+  EXPECT_EQ(l->job(id(0))->state, JobState::kFailed) << "the first real loss, at a limit of 1";
+}
+
+TEST_F(LedgerTest, RetryPutsFailedJobsBackAndKeepsEveryAttemptsStory) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  auto a = l->assign(id(0), "w1", 30);
+  EXPECT_EQ(l->fail(id(0), a->attempt, "w1", "disk full", 1), FailOutcome::kFailed);
+  EXPECT_THROW(l->retry({"no-such-job"}), sim::InputError);
+  RetryReport r = l->retry({});
+  EXPECT_EQ(r.retried, (std::vector<std::string>{id(0)}));
+  EXPECT_EQ(l->job(id(0))->state, JobState::kPending);
+  a = l->assign(id(0), "w1", 30);
+  EXPECT_EQ(a->attempt, 2) << "attempt numbers go on";
+  EXPECT_EQ(l->fail(id(0), 2, "w1", "disk still full", 2), FailOutcome::kRetry)
+      << "failures before the retry no longer count";
+  r = l->retry({id(0), id(1)});
+  EXPECT_TRUE(r.retried.empty());
+  EXPECT_EQ(r.not_failed.size(), 2u);
+  EXPECT_EQ(l->events(10, "retried").size(), 1u);
+  EXPECT_NE(l->events(10, "retried")[0].message.find("disk full"), std::string::npos);
 }
 
 TEST_F(LedgerTest, TheFirstFinishedAttemptWinsAndLaterResultsAreDroppedAndCounted) {

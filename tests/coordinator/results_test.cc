@@ -341,5 +341,20 @@ TEST(Results, BoundsAndPhasesSurviveTheCsvBitForBit) {
   expect_same(r, back[0]);
 }
 
+TEST(Results, ADivergedRunBecomesARecordWithoutMetrics) {
+  json run = train_run();
+  run["best_val_target_accuracy"] = -1.0;  // diverged in its first epoch
+  run["diverged"] = {{"epoch", 1}, {"loss", "l2"}};
+  const RunRecord r =
+      record_from_json("j1", descriptor(), run, json{{"conditions", json::object()}});
+  EXPECT_EQ(r.diverged, "epoch 1, l2 loss");
+  EXPECT_TRUE(r.accuracy.empty());
+  run["diverged"] = {{"epoch", "one"}, {"loss", "l2"}};
+  EXPECT_NE(error_of([&] {
+              record_from_json("j1", descriptor(), run, json::object());
+            }).find("train_run.diverged.epoch"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace tom::coord

@@ -435,3 +435,46 @@ TEST(Tables, RunsWithoutBoundsRenderWithEmptyBoundCellsAndANote) {
 
 }  // namespace
 }  // namespace tom::coord
+
+namespace tom::coord {
+namespace {
+
+TEST(Tables, DivergedRunsShowInTheSeedsColumnAndInNoMean) {
+  Synth s;
+  s.maps = {5};
+  std::vector<RunRecord> runs = make_runs(s, 3);
+  const TableSet clean = build_tables(runs).front();
+  const Cell before = find_table(clean, TableKind::kGlobal)->rows[0].cell;
+  ASSERT_TRUE(before.bel_lr);
+  // Two more bel seeds at the chosen rate, diverged: no accuracy at all.
+  for (int sd : {7, 8}) {
+    RunRecord r = runs.front();
+    r.lr = *before.bel_lr;
+    r.seed = sd;
+    r.job_id = "diverged-" + std::to_string(sd);
+    r.params["lr"] = format_double(r.lr);
+    r.accuracy.clear();
+    r.samples.clear();
+    r.val_accuracy = 0;
+    r.diverged = "epoch 2, target loss";
+    runs.push_back(r);
+  }
+  const auto sets = build_tables(runs);
+  ASSERT_EQ(sets.size(), 1u);
+  const Cell& c = find_table(sets[0], TableKind::kGlobal)->rows[0].cell;
+  EXPECT_EQ(c.bel_diverged, 2);
+  EXPECT_EQ(c.nobel_diverged, 0);
+  EXPECT_EQ(c.bel.n, before.bel.n);
+  EXPECT_DOUBLE_EQ(c.bel.mean, before.bel.mean) << "a diverged run changed the mean";
+  EXPECT_EQ(c.bel_lr, before.bel_lr) << "a diverged run changed the learning rate chosen";
+  const std::string md = render_markdown(sets);
+  EXPECT_NE(md.find(std::to_string(c.bel.n) + "/" + std::to_string(c.nobel.n) + " (+2/0 diverged)"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("left out of every mean and test"), std::string::npos) << md;
+  EXPECT_NE(md.find("2 run(s) diverged"), std::string::npos) << md;
+  EXPECT_NE(md.find("seed 7 (epoch 2, target loss)"), std::string::npos) << md;
+}
+
+}  // namespace
+}  // namespace tom::coord

@@ -1,0 +1,249 @@
+// End-to-end tests of ledger integrity and of one coordinator per campaign:
+// real coordinator and worker processes on loopback (DDS domains 80..89), the
+// ledger damaged under them in every way of issue 10, every result got back
+// with `tomsweep recover`. Named after the fault each one injects.
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "coordinator/ledger.h"
+#include "coordinator/results_log.h"
+#include "tests/workers/e2e_util.h"
+
+namespace tom {
+namespace {
+
+namespace fs = std::filesystem;
+using e2e::eventually;
+using e2e::Process;
+
+std::vector<std::string> worker_args(const std::string& domain, const std::string& cache) {
+  return {"worker", "--domain", domain, "--dds-config", "local", "--slots", "1", "--cache", cache};
+}
+
+std::vector<std::string> coord_args(const std::string& db, const std::string& domain,
+                                    const std::string& campaign = e2e::kTiny) {
+  return {"coordinator", campaign,       "--db",  db,        "--domain",
+          domain,        "--dds-config", "local", "--lease", "8"};
+}
+
+// job -> (attempt, payload) of every committed result; empty if unreadable.
+std::map<std::string, std::pair<int, nlohmann::json>> results_of(const std::string& db) {
+  std::map<std::string, std::pair<int, nlohmann::json>> m;
+  try {
+    for (const auto& r : coord::Ledger::open_existing(db)->results())
+      m[r.job] = {r.attempt, r.payload};
+  } catch (const std::exception&) {
+  }
+  return m;
+}
+
+size_t logged_results(const std::string& db) {
+  return coord::read_results_log(coord::results_log_path(db)).results.size();
+}
+
+void expect_complete(const std::string& db) {
+  auto l = coord::Ledger::open_existing(db);
+  std::map<std::string, int> n;
+  for (const auto& r : l->results()) ++n[r.job];
+  for (const auto& j : l->jobs()) {
+    EXPECT_EQ(j.state, coord::JobState::kDone) << j.id << " " << coord::state_name(j.state);
+    EXPECT_EQ(n[j.id], 1) << j.id;
+  }
+}
+
+// Every result of `before` is in the ledger unchanged.
+void expect_kept(const std::string& db,
+                 const std::map<std::string, std::pair<int, nlohmann::json>>& before) {
+  const auto now = results_of(db);
+  for (const auto& [job, r] : before) {
+    const auto it = now.find(job);
+    ASSERT_NE(it, now.end()) << job << " was lost";
+    EXPECT_EQ(it->second.first, r.first) << job << " ran again";
+    EXPECT_EQ(it->second.second, r.second) << job;
+  }
+}
+
+int recover(const std::string& db, std::string* out = nullptr) {
+  return e2e::sh(e2e::kTomsweep + " recover --db " + db, out);
+}
+
+TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEveryResultBack) {
+  const std::string dir = e2e::fresh_dir("truncate");
+  const std::string db = dir + "/ledger.sqlite";
+  auto coord = std::make_unique<Process>(coord_args(db, "80"), dir + "/coord1.log");
+  Process a(worker_args("80", dir + "/cache-a"), dir + "/a.log");
+  Process b(worker_args("80", dir + "/cache-b"), dir + "/b.log");
+  ASSERT_TRUE(eventually(180, [&] { return logged_results(db) >= 4; })) << coord->log();
+  // The issue's cut to 4096 bytes; a file still that small (everything in
+  // its -wal) loses half its first page instead.
+  e2e::sh("truncate -s " + std::string(fs::file_size(db) > 4096 ? "4096 " : "2048 ") + db);
+  EXPECT_EQ(coord->wait(10), 1) << "a truncated ledger went unnoticed\n" << coord->log();
+  EXPECT_NE(coord->log().find("ledger damaged"), std::string::npos) << coord->log();
+  const size_t logged = logged_results(db);
+  // Restarting on the damaged file is refused with the way out (unless every
+  // page the cut removed was still in the -wal, so that nothing is damaged).
+  auto again = std::make_unique<Process>(coord_args(db, "80"), dir + "/coord2.log");
+  ASSERT_TRUE(eventually(30, [&] {
+    return again->wait(0) != -1 || again->log().find("resuming") != std::string::npos;
+  })) << again->log();
+  if (again->wait(0) != -1) {
+    EXPECT_EQ(again->wait(0), 1) << again->log();
+    EXPECT_NE(again->log().find("tomsweep recover --db " + db), std::string::npos) << again->log();
+    std::string out;
+    ASSERT_EQ(recover(db, &out), 0) << out;
+    EXPECT_EQ(results_of(db).size(), logged) << out;
+    again = std::make_unique<Process>(coord_args(db, "80"), dir + "/coord3.log");
+  }
+  ASSERT_EQ(again->wait(300), 0) << again->log();
+  expect_complete(db);
+  EXPECT_GE(results_of(db).size(), logged);
+  EXPECT_EQ(logged_results(db), results_of(db).size()) << "log and ledger agree";
+}
+
+TEST(LedgerIntegrity, WalDeletedAndCoordinatorKilledMidRunLosesNoResult) {
+  const std::string dir = e2e::fresh_dir("walkill");
+  const std::string db = dir + "/ledger.sqlite";
+  auto coord = std::make_unique<Process>(coord_args(db, "81"), dir + "/coord1.log");
+  Process a(worker_args("81", dir + "/cache-a"), dir + "/a.log");
+  Process b(worker_args("81", dir + "/cache-b"), dir + "/b.log");
+  ASSERT_TRUE(eventually(180, [&] { return logged_results(db) >= 4; })) << coord->log();
+  fs::remove(db + "-wal");
+  coord->kill9();  // before its next tick can save the WAL
+  const size_t logged = logged_results(db);
+  // The restart either finds nothing lost or refuses; recover then gets all back.
+  auto again = std::make_unique<Process>(coord_args(db, "81"), dir + "/coord2.log");
+  const auto started = std::chrono::steady_clock::now();
+  ASSERT_TRUE(
+      eventually(30, [&] { return again->wait(0) != -1 || results_of(db).size() >= logged; }));
+  if (again->wait(0) == 1) {
+    EXPECT_NE(again->log().find("went backwards"), std::string::npos) << again->log();
+    std::string out;
+    ASSERT_EQ(recover(db, &out), 0) << out;
+    again = std::make_unique<Process>(coord_args(db, "81"), dir + "/coord3.log");
+  }
+  (void)started;
+  ASSERT_EQ(again->wait(300), 0) << again->log();
+  expect_complete(db);
+  EXPECT_GE(results_of(db).size(), logged);
+}
+
+TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
+  const std::string dir = e2e::fresh_dir("lose");
+  const std::string db = dir + "/ledger.sqlite";
+  {
+    Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "82", "--lease",
+                 "10", "--no-report"},
+                dir + "/run.log");
+    ASSERT_EQ(run.wait(300), 0) << run.log();
+  }
+  const auto before = results_of(db);
+  ASSERT_EQ(before.size(), 11u);  // 3 planners, 8 trainers
+  const std::string pristine = dir + "/pristine";
+  fs::create_directories(pristine);
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().rfind("ledger.sqlite", 0) == 0)
+      fs::copy(e.path(), pristine + "/" + e.path().filename().string(),
+               fs::copy_options::recursive);
+  // (damage, whether `status` must already refuse it: it runs no quick_check)
+  const std::vector<std::pair<std::string, bool>> damage{
+      {"rm " + db, true},
+      {"rm -f " + db + " " + db + "-wal " + db + "-shm", true},
+      {"truncate -s 0 " + db, true},
+      {"truncate -s 4096 " + db, false},
+      {"truncate -s 8192 " + db, false},
+      {"dd if=/dev/zero of=" + db + " bs=4096 seek=1 count=2 conv=notrunc", false},
+  };
+  for (const auto& [d, status_refuses] : damage) {
+    SCOPED_TRACE(d);
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.path().filename().string().rfind("ledger.sqlite", 0) == 0) fs::remove_all(e.path());
+    for (const auto& e : fs::directory_iterator(pristine))
+      fs::copy(e.path(), dir + "/" + e.path().filename().string(), fs::copy_options::recursive);
+    ASSERT_EQ(e2e::sh(d), 0);
+    std::string out;
+    if (status_refuses) {
+      EXPECT_EQ(e2e::sh(e2e::kTomsweep + " status --db " + db, &out), 1) << out;
+      EXPECT_NE(out.find("recover"), std::string::npos) << out;
+    }
+    // The coordinator's own check refuses every one of them.
+    EXPECT_EQ(e2e::sh(e2e::kTomsweep + " coordinator " + e2e::kTiny + " --db " + db +
+                          " --domain 82 --dds-config local",
+                      &out),
+              1)
+        << out;
+    EXPECT_NE(out.find("recover --db " + db), std::string::npos) << out;
+    ASSERT_EQ(recover(db, &out), 0) << out;
+    EXPECT_NE(out.find("11 result(s)"), std::string::npos) << out;
+    expect_kept(db, before);
+    expect_complete(db);
+  }
+  std::string out;
+  ASSERT_EQ(recover(db, &out), 0) << out;
+  EXPECT_NE(out.find("healthy"), std::string::npos) << out;
+}
+
+TEST(OneCoordinator, SecondCoordinatorOnTheSameLedgerExitsTwoNamingTheHolder) {
+  const std::string dir = e2e::fresh_dir("lock");
+  const std::string db = dir + "/ledger.sqlite";
+  Process first(coord_args(db, "83"), dir + "/first.log");
+  ASSERT_TRUE(eventually(30, [&] { return fs::exists(db + ".lock"); })) << first.log();
+  const std::string holder = "pid " + std::to_string(first.pid());
+  Process second(coord_args(db, "84"), dir + "/second.log");
+  EXPECT_EQ(second.wait(30), 2);
+  EXPECT_NE(second.log().find("ledger in use by another coordinator"), std::string::npos)
+      << second.log();
+  EXPECT_NE(second.log().find(holder), std::string::npos) << second.log();
+  Process run({"run", e2e::kTiny, "--db", db, "--out", dir + "/out", "--domain", "85"},
+              dir + "/run.log");
+  EXPECT_EQ(run.wait(30), 2);
+  EXPECT_NE(run.log().find(holder), std::string::npos) << run.log();
+  std::string out;
+  EXPECT_EQ(recover(db, &out), 2) << out;
+  EXPECT_EQ(first.wait(0), -1) << "the holder keeps running";
+  // The lock dies with its holder: a restart after SIGKILL is not blocked.
+  first.kill9();
+  Process third(coord_args(db, "83"), dir + "/third.log");
+  EXPECT_TRUE(eventually(30, [&] {
+    return third.log().find("resuming campaign") != std::string::npos;
+  })) << third.log();
+}
+
+TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart) {
+  const std::string dir = e2e::fresh_dir("owner");
+  Process first(coord_args(dir + "/one.sqlite", "86"), dir + "/first.log");
+  ASSERT_TRUE(eventually(30, [&] { return first.log().find("new campaign") != std::string::npos; }))
+      << first.log();
+  std::this_thread::sleep_for(std::chrono::seconds(3));  // it owns the campaign on DDS now
+  Process second(coord_args(dir + "/two.sqlite", "86"), dir + "/second.log");
+  EXPECT_EQ(second.wait(30), 2) << second.log();
+  const std::string log = second.log();
+  EXPECT_NE(log.find("already has a coordinator"), std::string::npos) << log;
+  EXPECT_NE(log.find(":" + std::to_string(first.pid())), std::string::npos) << log;
+  EXPECT_NE(log.find(":" + std::to_string(second.pid())), std::string::npos) << log;
+  EXPECT_EQ(first.wait(0), -1) << "the owner keeps running";
+}
+
+TEST(OneCoordinator, TwoDifferentCampaignsOnOneDomainCompleteSideBySide) {
+  const std::string dir = e2e::fresh_dir("twocampaigns");
+  const std::string other = dir + "/other.toml";
+  {
+    std::string text = e2e::slurp(e2e::kTiny);
+    // Another name and root seed: other jobs (identical job descriptors in
+    // two campaigns would share DDS instances; see docs/orchestration.md).
+    text.replace(text.find("name = \"tiny\""), 13, "name = \"other\"");
+    text.replace(text.find("root_seed = 5"), 13, "root_seed = 6");
+    std::ofstream(other) << text;
+  }
+  Process c1(coord_args(dir + "/one.sqlite", "87"), dir + "/c1.log");
+  Process c2(coord_args(dir + "/two.sqlite", "87", other), dir + "/c2.log");
+  Process a(worker_args("87", dir + "/cache-a"), dir + "/a.log");
+  Process b(worker_args("87", dir + "/cache-b"), dir + "/b.log");
+  EXPECT_EQ(c1.wait(400), 0) << c1.log();
+  EXPECT_EQ(c2.wait(400), 0) << c2.log();
+  expect_complete(dir + "/one.sqlite");
+  expect_complete(dir + "/two.sqlite");
+}
+
+}  // namespace
+}  // namespace tom
