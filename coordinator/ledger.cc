@@ -722,7 +722,6 @@ LedgerLock::~LedgerLock() {
 
 void Ledger::note_files_locked() {
   db_ino_ = inode_of(path_, &db_size_);
-  wal_ino_ = inode_of(path_ + "-wal");
 }
 
 void Ledger::append_log_locked(const json& rec) {
@@ -852,16 +851,22 @@ void Ledger::check_alive() {
   db_size_ = size;
   if (size > 0) {
     // Extended with zeros, or overwritten from the start: no SQLite header.
+    // Read through SQLite's own descriptor: opening and closing the file
+    // here would drop this process's POSIX locks on it, and another
+    // process's connection could then checkpoint and delete the -wal under
+    // us (its commits then invisible to everyone else).
     char magic[16] = {};
-    std::ifstream in(path_, std::ios::binary);
-    in.read(magic, sizeof magic);
-    if (std::memcmp(magic, "SQLite format 3", 16) != 0)
+    sqlite3_file* f = nullptr;
+    if (sqlite3_file_control(db_, "main", SQLITE_FCNTL_FILE_POINTER, &f) == SQLITE_OK && f &&
+        f->pMethods && f->pMethods->xRead(f, magic, sizeof magic, 0) == SQLITE_OK &&
+        std::memcmp(magic, "SQLite format 3", 16) != 0)
       throw damaged("its SQLite header is gone" + recover_hint(path_));
   }
-  const uint64_t wal = inode_of(path_ + "-wal");
-  if (wal_ino_ != 0 && wal != wal_ino_) {
-    // Our connection still holds the unlinked -wal: copy its commits into
-    // the main file before stopping, so that nothing committed is lost.
+  // While this connection is open SQLite never removes the -wal (it holds a
+  // shared lock that the last connection's close needs to take exclusively),
+  // so a missing -wal was deleted behind its back. This connection still has
+  // the unlinked file open: copy its commits into the main file, then stop.
+  if (inode_of(path_ + "-wal") == 0) {
     std::string saved = "its commits could not be saved";
     try {
       exec(db_, "PRAGMA wal_checkpoint(FULL)");
@@ -869,9 +874,14 @@ void Ledger::check_alive() {
     } catch (const std::exception& e) {
       saved += std::string(": ") + e.what();
     }
-    throw damaged(path_ + "-wal was deleted or replaced; " + saved);
+    throw damaged(path_ + "-wal was deleted; " + saved);
   }
   try {
+    {
+      Stmt s(db_, "SELECT value FROM meta WHERE key = 'schema'");
+      if (!s.step() || s.text(0) != std::to_string(kLedgerSchema))
+        throw damaged("meta row lost" + recover_hint(path_));
+    }
     Stmt s(db_, "SELECT COUNT(*) FROM results");
     s.step();
     const int64_t n = s.i64(0);

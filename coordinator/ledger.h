@@ -289,10 +289,13 @@ class Ledger {
   // the log. Throws LedgerDamaged, or InputError if the log is another
   // campaign's.
   void check_integrity();
-  // Cheap check for every coordinator tick: the file and its -wal are the
-  // ones opened (not deleted or replaced), the file did not shrink, and the
-  // results count did not go down. A deleted -wal is first checkpointed into
-  // the file, so that its commits are kept. Throws LedgerDamaged.
+  // Cheap check for every coordinator tick: the file is the one opened (not
+  // deleted or replaced), did not shrink and still has its SQLite header, its
+  // -wal was not deleted (its commits are first checkpointed into the file),
+  // the meta row is there, and the results count is not below the results
+  // this ledger has committed (and appended to the log). Never opens the
+  // file itself (that would drop the process's SQLite locks). Throws
+  // LedgerDamaged.
   void check_alive();
 
   LedgerCounts counts() const;
@@ -339,7 +342,7 @@ class Ledger {
   Clock clock_;
   std::unique_ptr<ResultsLog> log_;
   int64_t results_seen_ = -1;  // results count at the last check; -1 = unknown
-  uint64_t db_ino_ = 0, wal_ino_ = 0;
+  uint64_t db_ino_ = 0;
   int64_t db_size_ = 0;
   sqlite3* db_ = nullptr;
   nlohmann::json spec_;

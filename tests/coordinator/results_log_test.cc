@@ -3,8 +3,10 @@
 // result back.
 #include "coordinator/results_log.h"
 
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -322,6 +324,45 @@ TEST_F(ResultsLogTest, ATickNoticesADeletedTruncatedOrReplacedLedgerFile) {
     run_most(*l);
     fs::remove(path_);
     EXPECT_THROW(l->check_alive(), LedgerDamaged);
+  }
+}
+
+// Run by the test below in a process of its own: opens the ledger, checks
+// that the job given has its result, closes.
+TEST(LedgerReader, DISABLED_OpensReadsAndCloses) {
+  const char* path = std::getenv("TOM_READER_LEDGER");
+  const char* job = std::getenv("TOM_READER_JOB");
+  if (!path || !job) GTEST_SKIP() << "a helper of the test below";
+  auto r = Ledger::open_existing(path);
+  ASSERT_TRUE(r->job(job));
+  EXPECT_EQ(r->job(job)->state, JobState::kDone) << "the reader sees the latest commit";
+}
+
+// Readers in other processes (`status`, a test polling the ledger) come and
+// go while the coordinator runs: their close must never find itself the last
+// connection and delete the -wal, and the tick must never take them for damage.
+TEST_F(ResultsLogTest, TicksWhileOtherProcessesOpenAndCloseTheLedgerSeeNoDamageAndLoseNothing) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  for (size_t i : {0, 1}) store_dataset(*l, i);
+  for (size_t i = 0; i < 5; ++i) {
+    finish(*l, i);
+    l->check_alive();
+    // A fresh process (fork alone would inherit SQLite's lock bookkeeping).
+    const std::string job = id(i);
+    const pid_t pid = fork();
+    if (pid == 0) {
+      setenv("TOM_READER_LEDGER", path_.c_str(), 1);
+      setenv("TOM_READER_JOB", job.c_str(), 1);
+      execl("/proc/self/exe", "reader", "--gtest_filter=LedgerReader.DISABLED_OpensReadsAndCloses",
+            "--gtest_also_run_disabled_tests", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    int status = 0;
+    ASSERT_EQ(waitpid(pid, &status, 0), pid);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "reader after result " << i;
+    EXPECT_TRUE(fs::exists(path_ + "-wal")) << "a reader's close deleted the -wal";
+    EXPECT_NO_THROW(l->check_alive()) << "after result " << i;
   }
 }
 
