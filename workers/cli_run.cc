@@ -184,6 +184,7 @@ int run_campaign(const RunOptions& o) {
   co.max_attempts = o.max_attempts;
   co.max_lost = o.max_lost;
   co.max_jobs = o.max_jobs;
+  co.release_on_stop = true;
   std::atomic<bool> stop{false};
   // A signal stops the coordinator and the workers at once (not at the next
   // tick): the workers wind down while the coordinator does.

@@ -170,6 +170,12 @@ class CoordinatorNode {
         }
       }
     }
+    if (outcome == CampaignOutcome::kStopped && o_.release_on_stop) {
+      // Before anything slow: the stop watchdog may end the process soon.
+      const auto released = ledger_->release_interrupted();
+      if (!released.empty())
+        spdlog::warn("coordinator: {} interrupted job(s) back in the queue", released.size());
+    }
     const coord::LedgerCounts c = ledger_->counts();
     publish_campaign(outcome == CampaignOutcome::kDone     ? dds::CampaignState::kDone
                      : outcome == CampaignOutcome::kFailed ? dds::CampaignState::kFailed

@@ -28,6 +28,9 @@ struct CoordinatorOptions {
   // it is failed as "lost N times"; these cost no attempt. 0 = no limit.
   int max_lost = 10;
   uint64_t max_jobs = coord::kDefaultMaxJobs;  // a bigger grid is refused (0 = no limit)
+  // Stopped: put the jobs still assigned or running back in the queue at
+  // once, at no attempt (`run`, whose workers stop with the coordinator).
+  bool release_on_stop = false;
   // Called about once a second from the coordinator's thread.
   std::function<void(const coord::LedgerCounts&)> on_tick;
 };

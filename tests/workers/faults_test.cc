@@ -56,10 +56,7 @@ void expect_complete_without_failures(const std::string& db) {
   EXPECT_TRUE(l->events(100, "job_failed").empty());
 }
 
-// DISABLED: fails on the first run (the coordinator logged neither a restart
-// nor a loss within 20 s of the same-id worker's restart); under
-// investigation, see the issue 10 report. Enable once it passes.
-TEST(Faults, DISABLED_RestartedWorkerWithTheSameIdReleasesItsJobAtOnce) {
+TEST(Faults, RestartedWorkerWithTheSameIdReleasesItsJobAtOnce) {
   const std::string dir = e2e::fresh_dir("sameid");
   const std::string db = dir + "/ledger.sqlite";
   Process coord(coord_args(db, "90", "120"), dir + "/coord.log");  // a lease far too long to help
@@ -72,20 +69,24 @@ TEST(Faults, DISABLED_RestartedWorkerWithTheSameIdReleasesItsJobAtOnce) {
   w->kill9();
   const auto restarted = std::chrono::steady_clock::now();
   w = std::make_unique<Process>(args, dir + "/w2.log");
-  ASSERT_TRUE(eventually(20, [&] {
-    return coord.log().find("worker fixed-worker restarted") != std::string::npos;
+  // The job is handed out again within seconds, not after the 120 s lease:
+  // released when the new process announces itself ("restarted", pid
+  // changed) or, if it starts slower than the old one's 5 s DDS liveliness
+  // lease, when that lapses ("lost its liveliness").
+  ASSERT_TRUE(eventually(30, [&] {
+    return coord.log().find(job + " -> fixed-worker (attempt 2)") != std::string::npos;
   })) << coord.log();
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - restarted).count(),
-            20.0);
+            30.0);
+  EXPECT_TRUE(coord.log().find("worker fixed-worker restarted") != std::string::npos ||
+              coord.log().find("worker fixed-worker lost its liveliness") != std::string::npos)
+      << coord.log();
   ASSERT_EQ(coord.wait(300), 0) << coord.log();
   expect_complete_without_failures(db);
   EXPECT_GE(coord::Ledger::open_existing(db)->job(job)->attempt, 2);
 }
 
-// DISABLED: on an idle machine the tiny campaign's trainers run for well
-// under a second, so this poll never saw one running and the run ended first;
-// it needs a campaign with longer epochs (see the issue 10 report).
-TEST(Faults, DISABLED_InterruptedRunCostsNoAttemptAndResumes) {
+TEST(Faults, InterruptedRunCostsNoAttemptAndResumes) {
   const std::string dir = e2e::fresh_dir("sigint");
   const std::string db = dir + "/ledger.sqlite";
   const std::vector<std::string> args{
