@@ -210,13 +210,27 @@ TEST(Faults, RetryPutsFailedJobsBackAndRefusesBadArguments) {
   EXPECT_EQ(l->events(10, "retried").size(), 1u);
 }
 
-// Random worker kills every few seconds and two coordinator kills during one
-// campaign: every job ends done with one result, none failed.
+int results_in(const std::string& db) {
+  try {
+    return coord::Ledger::open_existing(db)->counts().results;
+  } catch (const std::exception&) {
+    return 0;
+  }
+}
+
+// Random worker kills every few seconds and two coordinator kills (after 3
+// and after 9 of the 19 results) during one campaign: every job ends done
+// with one result, none failed. The kill schedule is seeded.
 TEST(SlowChaos, RandomWorkerKillsAndTwoCoordinatorKillsEndWithEveryJobDoneOnce) {
   const std::string dir = e2e::fresh_dir("chaos");
   const std::string db = dir + "/ledger.sqlite";
+  const std::string campaign = std::string(TOM_SOURCE_DIR) + "/tests/data/chaos.toml";
+  auto cargs = [&] {
+    return std::vector<std::string>{"coordinator", campaign,       "--db",  db,        "--domain",
+                                    "94",          "--dds-config", "local", "--lease", "6"};
+  };
   std::mt19937 rng(10);  // seeded: the same kill schedule every run
-  auto coord = std::make_unique<Process>(coord_args(db, "94", "6"), dir + "/coord0.log");
+  auto coord = std::make_unique<Process>(cargs(), dir + "/coord0.log");
   std::vector<std::unique_ptr<Process>> w;
   for (int i = 0; i < 3; ++i)
     w.push_back(std::make_unique<Process>(worker_args("94", dir + "/cache-" + std::to_string(i)),
@@ -228,24 +242,28 @@ TEST(SlowChaos, RandomWorkerKillsAndTwoCoordinatorKillsEndWithEveryJobDoneOnce) 
   int coord_kills = 0, worker_kills = 0, generation = 0;
   while (coord->wait(0) == -1 && elapsed() < 600) {
     std::this_thread::sleep_for(std::chrono::milliseconds(3000 + rng() % 3000));
-    if (elapsed() > 120) continue;  // then let it finish
+    const int done = results_in(db);
+    if (done >= 16) continue;  // the last few: let it finish
     const size_t victim = rng() % w.size();
     w[victim]->kill9();
     ++worker_kills;
     w[victim] = std::make_unique<Process>(
         worker_args("94", dir + "/cache-" + std::to_string(victim)),
         dir + "/w" + std::to_string(victim) + "-" + std::to_string(++generation) + ".log");
-    if ((coord_kills == 0 && elapsed() > 25) || (coord_kills == 1 && elapsed() > 60)) {
+    if ((coord_kills == 0 && done >= 3) || (coord_kills == 1 && done >= 9)) {
       coord->kill9();
       ++coord_kills;
-      coord = std::make_unique<Process>(coord_args(db, "94", "6"),
-                                        dir + "/coord" + std::to_string(coord_kills) + ".log");
+      coord =
+          std::make_unique<Process>(cargs(), dir + "/coord" + std::to_string(coord_kills) + ".log");
     }
   }
   ASSERT_EQ(coord->wait(300), 0) << coord->log();
   EXPECT_EQ(coord_kills, 2) << "the campaign ended before both coordinator kills";
   EXPECT_GE(worker_kills, 5);
+  std::printf("chaos: %d worker kills, %d coordinator kills, %.0f s\n", worker_kills, coord_kills,
+              elapsed());
   expect_complete_without_failures(db);
+  EXPECT_EQ(coord::Ledger::open_existing(db)->jobs().size(), 19u);
 }
 
 }  // namespace
