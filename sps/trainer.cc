@@ -12,6 +12,7 @@
 #include <numeric>
 #include <set>
 
+#include "sim/dataset.h"
 #include "sim/error.h"
 #include "sim/rng.h"
 #include "sps/api.h"
@@ -111,6 +112,15 @@ void check_writable(const std::string& path, const std::string& what) {
   }
   std::error_code ec;
   fs::remove(probe, ec);
+}
+
+// FNV-1a 64 of a file's bytes, as hex ("" if it cannot be read).
+std::string file_checksum(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  if (!in.eof() && !in.good()) return "";
+  return sim::hex64(sim::fnv1a64(bytes.data(), bytes.size()));
 }
 
 void save_atomically(torch::serialize::OutputArchive& ar, const std::string& path,
@@ -218,6 +228,17 @@ void save_checkpoint(const std::string& path, const nlohmann::json& settings_jso
   ar.write("best", best_ar);
   ar.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
   save_atomically(ar, path, "checkpoint");
+  // Its checksum beside it (a crash between the two renames leaves a
+  // mismatch: that checkpoint is then not trusted and training starts over).
+  const std::string sum = path + ".sum", tmp = sum + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << file_checksum(path) << "\n";
+    if (!out.flush()) throw InputError("checkpoint checksum '" + sum + "' cannot be written");
+  }
+  std::error_code ec;
+  fs::rename(tmp, sum, ec);
+  if (ec) throw InputError("checkpoint checksum '" + sum + "' cannot be written: " + ec.message());
 }
 
 // Restores a checkpoint; false if there is none. Throws InputError if it
@@ -226,6 +247,24 @@ bool load_checkpoint(const std::string& path, const nlohmann::json& settings_jso
                      const std::string& fp, RunState& st, sim::Rng& rng, SpsNet& net,
                      torch::optim::Adam& opt, std::vector<torch::Tensor>& best) {
   if (!fs::exists(path)) return false;
+  {
+    // A damaged checkpoint (flipped bytes, a torn copy) is never resumed:
+    // it costs the epochs it held, not a wrong model.
+    std::ifstream in(path + ".sum");
+    std::string want;
+    in >> want;
+    const std::string got = file_checksum(path);
+    if (want != got) {
+      std::fprintf(stderr,
+                   "checkpoint '%s' does not match its checksum (%s, recorded %s); training "
+                   "starts over\n",
+                   path.c_str(), got.c_str(), want.empty() ? "none" : want.c_str());
+      std::error_code ec;
+      fs::remove(path, ec);
+      fs::remove(path + ".sum", ec);
+      return false;
+    }
+  }
   try {
     torch::serialize::InputArchive ar;
     ar.load_from(path);

@@ -176,6 +176,33 @@ TEST_F(Trainer, CancelMidEpochDropsThatEpochAndTheResumedRunIsStillIdentical) {
   EXPECT_EQ(without_timing(whole), without_timing(second));
 }
 
+TEST_F(Trainer, ADamagedCheckpointIsNotResumedAndTrainingStartsOver) {
+  const std::string dir = scratch("damaged_ckpt");
+  TrainSettings s = quick(Arch::kBel, 3);
+  s.min_epochs = 0;
+  s.patience = 10;
+  const nlohmann::json whole = train(s, {&own}, dir + "/whole.pt");
+  std::atomic<bool> stop{false};
+  train(
+      s, {&own}, dir + "/parts.pt", dir + "/ckpt",
+      [&](const EpochReport& r) {
+        if (r.epoch == 2) stop = true;
+      },
+      &stop);
+  const std::string ckpt = dir + "/ckpt/checkpoint.pt";
+  ASSERT_TRUE(fs::exists(ckpt + ".sum"));
+  {
+    // Four bytes in the middle zeroed: the archive may still load.
+    std::fstream f(ckpt, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(ckpt) / 2));
+    f.write("\0\0\0\0", 4);
+  }
+  const nlohmann::json again = train(s, {&own}, dir + "/parts.pt", dir + "/ckpt");
+  EXPECT_EQ(again["resumed_from_epoch"], 0) << "the damaged checkpoint was resumed";
+  EXPECT_EQ(again["epochs_run"], 3);
+  EXPECT_TRUE(identical(model_tensors(dir + "/whole.pt"), model_tensors(dir + "/parts.pt")));
+}
+
 TEST_F(Trainer, CheckpointOfOtherSettingsIsRefused) {
   const std::string dir = scratch("other_ckpt");
   train(quick(Arch::kNobel, 1), {&own}, dir + "/a.pt", dir + "/ckpt");
