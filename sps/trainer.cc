@@ -227,18 +227,29 @@ void save_checkpoint(const std::string& path, const nlohmann::json& settings_jso
   ar.write("optimizer", opt_ar);
   ar.write("best", best_ar);
   ar.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
-  save_atomically(ar, path, "checkpoint");
-  // Its checksum beside it (a crash between the two renames leaves a
-  // mismatch: that checkpoint is then not trusted and training starts over).
-  const std::string sum = path + ".sum", tmp = sum + ".tmp";
+  // Its checksum beside it, written before the checkpoint is renamed into
+  // place, with the previous one's kept on a second line: whichever of the
+  // two files a crash leaves current, the checkpoint matches a line.
+  const std::string tmp = path + ".tmp", sum = path + ".sum", sum_tmp = sum + ".tmp";
+  try {
+    ar.save_to(tmp);
+  } catch (const c10::Error&) {
+    throw InputError("checkpoint '" + path + "' cannot be written");
+  }
+  std::string previous;
   {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << file_checksum(path) << "\n";
+    std::ifstream in(sum);
+    in >> previous;
+  }
+  {
+    std::ofstream out(sum_tmp, std::ios::trunc);
+    out << file_checksum(tmp) << "\n" << previous << "\n";
     if (!out.flush()) throw InputError("checkpoint checksum '" + sum + "' cannot be written");
   }
   std::error_code ec;
-  fs::rename(tmp, sum, ec);
-  if (ec) throw InputError("checkpoint checksum '" + sum + "' cannot be written: " + ec.message());
+  fs::rename(sum_tmp, sum, ec);
+  if (!ec) fs::rename(tmp, path, ec);
+  if (ec) throw InputError("checkpoint '" + path + "' cannot be written: " + ec.message());
 }
 
 // Restores a checkpoint; false if there is none. Throws InputError if it
@@ -251,10 +262,10 @@ bool load_checkpoint(const std::string& path, const nlohmann::json& settings_jso
     // A damaged checkpoint (flipped bytes, a torn copy) is never resumed:
     // it costs the epochs it held, not a wrong model.
     std::ifstream in(path + ".sum");
-    std::string want;
-    in >> want;
+    std::string want, previous;
+    in >> want >> previous;
     const std::string got = file_checksum(path);
-    if (want != got) {
+    if (got.empty() || (want != got && previous != got)) {
       std::fprintf(stderr,
                    "checkpoint '%s' does not match its checksum (%s, recorded %s); training "
                    "starts over\n",
