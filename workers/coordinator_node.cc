@@ -137,6 +137,7 @@ class CoordinatorNode {
                &r_worker_, &r_progress_, &r_result_, &r_dataset_})
         senders_.learn(*r);
       take_datasets();
+      senders_.note_announcers(r_worker_);
       take_workers();
       take_progress();
       take_results();

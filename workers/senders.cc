@@ -135,6 +135,13 @@ void Senders::learn(const dds::ReaderBase& reader) {
     if (!writers_.count(h)) participant_of(reader, h);
 }
 
+void Senders::note_announcers(const dds::ReaderBase& worker_reader) {
+  announcers_.clear();
+  for (const dds::InstanceHandle h : worker_reader.matched_writers())
+    if (const auto g = participant_of(worker_reader, h)) announcers_.insert(*g);
+  announcers_known_ = true;
+}
+
 std::string Senders::host_of(const dds::Guid& p, const std::string& claimed) const {
   if (!secure_) return claimed;
   return dds::to_hex(p).substr(0, 12);  // the certificate's part of the GUID
@@ -166,7 +173,8 @@ std::string Senders::announce(const std::string& worker_id, const std::string& h
     b.live = true;
     return "";
   }
-  if (b.live)
+  const bool holder_gone = announcers_known_ && !announcers_.count(b.participant);
+  if (b.live && !(holder_gone && b.host == host_of(p, host)))
     return describe(p) + " announced worker '" + worker_id + "', which belongs to " +
            describe(b.participant);
   if (b.host != host_of(p, host))

@@ -71,10 +71,18 @@ class Senders {
   // sample was taken. Call it often (the coordinator: every loop).
   void learn(const dds::ReaderBase& reader);
 
+  // Notes which participants have a writer matched on `worker_reader` (the
+  // tomsweep/Worker reader) right now. A bound participant that has none
+  // left has died (its lease ran out) even though its instance may still be
+  // alive under a restarted worker's new writer of the same key. Call it
+  // before taking Worker samples.
+  void note_announcers(const dds::ReaderBase& worker_reader);
   // A tomsweep/Worker sample for worker_id, claiming `host`, written by p.
   // Returns "" if p speaks for worker_id from now on; otherwise why not
   // (the id belongs to another live participant, or to a departed one on
-  // another host, or p's certificate is revoked).
+  // another host, or p's certificate is revoked). A participant of the same
+  // host takes over the id of one whose Worker writer is gone (a restarted
+  // worker with a fixed --id), even before its instance ended.
   std::string announce(const std::string& worker_id, const std::string& host, const dds::Guid& p);
   // The worker's tomsweep/Worker instance ended (disposed, or no writer left):
   // its participant no longer holds the id, and a later participant of the
@@ -105,6 +113,8 @@ class Senders {
   Roster roster_;
   std::map<std::string, Binding> workers_;
   std::map<dds::InstanceHandle, dds::Guid> writers_;
+  std::set<dds::Guid> announcers_;  // participants with a Worker writer now
+  bool announcers_known_ = false;   // note_announcers() was called
   std::set<std::string> once_;
 };
 

@@ -56,13 +56,9 @@ void expect_complete_without_failures(const std::string& db) {
   EXPECT_TRUE(l->events(100, "job_failed").empty());
 }
 
-// DISABLED after rebasing onto main's issue 14 sender binding (passed 3/3
-// before it): the restarted worker's new participant is rejected ("announced
-// worker 'fixed-worker', which belongs to participant P") while the killed
-// one's binding lasts, and the instance, kept alive by the new writer of the
-// same key, never reports the old one lost. The binding must let go of a
-// participant that is gone; see the issue 10 report.
-TEST(Faults, DISABLED_RestartedWorkerWithTheSameIdReleasesItsJobAtOnce) {
+// The restarted worker's new participant takes the id over once the killed
+// one's participant is gone (Senders::note_announcers).
+TEST(Faults, RestartedWorkerWithTheSameIdReleasesItsJobAtOnce) {
   const std::string dir = e2e::fresh_dir("sameid");
   const std::string db = dir + "/ledger.sqlite";
   Process coord(coord_args(db, "90", "120"), dir + "/coord.log");  // a lease far too long to help

@@ -106,6 +106,39 @@ TEST(Senders, ASampleStillNamesItsSenderAfterTheWriterLeftIfItWasLearnt) {
   EXPECT_NE(*from, reader_side.guid());
 }
 
+// A worker restarted with the same --id gets a new participant while the
+// killed one's instance may still look alive: once the old participant has
+// no Worker writer left, a participant of the same host takes the id over;
+// one claiming another host does not. DDS domain 228, in the clear.
+TEST(Senders, ARestartedWorkerOfTheSameHostTakesOverItsIdOnceTheOldParticipantIsGone) {
+  const std::string config = dds::local_config();
+  dds::Participant coord(228, config);
+  dds::Topic<dds::Worker> t(coord);
+  dds::Reader<dds::Worker> reader(coord, t, dds::qos::worker_reader());
+  Senders s(false, Roster());
+  dds::Participant restarted(228, config);
+  dds::Topic<dds::Worker> tr(restarted);
+  dds::Writer<dds::Worker> wr(restarted, tr, dds::qos::worker());
+  dds::Guid old_guid{};
+  {
+    dds::Participant old(228, config);
+    old_guid = old.guid();
+    dds::Topic<dds::Worker> to(old);
+    dds::Writer<dds::Worker> wo(old, to, dds::qos::worker());
+    ASSERT_TRUE(reader.wait_for_matched(2, std::chrono::seconds(10)));
+    s.note_announcers(reader);
+    ASSERT_EQ(s.announce("fixed", "hostA", old_guid), "");
+    // While the old participant still has its writer, the id stays its own.
+    EXPECT_NE(s.announce("fixed", "hostA", restarted.guid()), "");
+  }  // the old worker's process is gone
+  ASSERT_TRUE(e2e::eventually(10, [&] { return reader.matched_status().current == 1; }));
+  s.note_announcers(reader);
+  EXPECT_NE(s.announce("fixed", "hostC", restarted.guid()), "") << "another host";
+  EXPECT_EQ(s.announce("fixed", "hostA", restarted.guid()), "");
+  EXPECT_EQ(s.check("fixed", restarted.guid()), "");
+  EXPECT_NE(s.check("fixed", old_guid), "") << "the old participant speaks for it no more";
+}
+
 TEST(Senders, AGuidPrefixIsOnlyAFlagBitAndTheSubjectHash) {
   // SHA-256 of the empty string starts e3 b0 c4 42 98 fc: shifted right by
   // one bit with the top bit set.
