@@ -259,7 +259,9 @@ publishes() {
 }
 subscribes() {
   case "$1" in
-    coordinator) echo "tomsweep/Worker tomsweep/Progress tomsweep/Result tomsweep/Dataset" ;;
+    # Campaign: a coordinator refuses to start beside another coordinator of
+    # the same campaign (docs/orchestration.md), so it reads the topic too.
+    coordinator) echo "tomsweep/Campaign tomsweep/Worker tomsweep/Progress tomsweep/Result tomsweep/Dataset" ;;
     worker) echo "tomsweep/Campaign tomsweep/Job tomsweep/Dataset" ;;
     monitor) echo "tomsweep/Campaign tomsweep/Job tomsweep/Worker tomsweep/Progress tomsweep/Result" ;;
   esac

@@ -88,8 +88,12 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
               dir + "/monitor.log");
   ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
   const int port = dashboard_port(mon);
-  // ?wait=0: no long poll, so Chromium's virtual clock runs (docs/topics.md).
-  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/?wait=0";
+  // ?wait=300: Chromium's virtual clock stops while a poll is open, so with
+  // the default 2 s long poll a dump took 8 s of real time per virtual
+  // second (and timed out under load); with no wait at all a session passed
+  // in about a second of real time, too short to see a job finish. 300 ms
+  // makes --virtual-time-budget=8000 about 10 s of real time.
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/?wait=300";
   Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "50", "--dds-config", "local"},
                 dir + "/coord.log");
   Process a(

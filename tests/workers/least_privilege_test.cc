@@ -268,7 +268,7 @@ TEST(SlowLeastPrivilege, EachRoleMayCreateOnlyTheEndpointsOfItsGrant) {
   make_pki(dir, "c:coordinator w:worker m:monitor");
   const std::map<std::string, std::string> expected = {
       {"c",
-       "writer tomsweep/Campaign allowed\nreader tomsweep/Campaign refused\n"
+       "writer tomsweep/Campaign allowed\nreader tomsweep/Campaign allowed\n"
        "writer tomsweep/Job allowed\nreader tomsweep/Job refused\n"
        "writer tomsweep/Worker refused\nreader tomsweep/Worker allowed\n"
        "writer tomsweep/Progress refused\nreader tomsweep/Progress allowed\n"

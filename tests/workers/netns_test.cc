@@ -559,15 +559,16 @@ TEST(SlowNetns, MulticastFileFindsTheOtherHostWithoutAPeerList) {
 // ---------------------------------------------------------------------------
 // A campaign over three hosts; one worker's cable is pulled mid-job.
 
-// A bigger-than-tiny campaign (16 trainer jobs), so the campaign is still
-// running when the cut worker comes back with its late result.
+// A bigger-than-tiny campaign (16 trainer jobs of 10 epochs), so the campaign
+// is still running when the cut worker comes back with its late result (with
+// 3 epochs an idle machine finished the other 15 jobs within the 8 s cut).
 std::string write_campaign(const std::string& dir) {
   const std::string path = dir + "/netns.toml";
   std::ofstream(path) << "name = \"netns\"\nroot_seed = 5\n\n[grid]\nmaps = [2, 3]\n"
                          "lr = [0.001]\nseed = [1, 2, 3, 4]\narch = [\"bel\", \"nobel\"]\n"
                          "test_agents = [250]\n\n[planner]\ntrajectories = 4\ntest_maps = 2\n\n"
-                         "[training]\nmax_epochs = 3\nmin_epochs = 1\npatience = 3\n"
-                         "milestones = [2]\nval_maps = 1\n";
+                         "[training]\nmax_epochs = 10\nmin_epochs = 10\npatience = 10\n"
+                         "milestones = [5]\nval_maps = 1\n";
   return path;
 }
 
