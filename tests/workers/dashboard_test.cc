@@ -84,6 +84,10 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
     GTEST_SKIP() << "/usr/bin/chromium is not installed (deploy/setup.sh installs it)";
   const std::string dir = e2e::fresh_dir("dashboard");
   const std::string db = dir + "/ledger.sqlite";
+  // Chromium's first start on a fresh machine (font cache, first-run
+  // services) has taken minutes: pay for it before the campaign starts, so
+  // that the page sessions below see it live.
+  chromium("--dump-dom about:blank", dir + "/warmup.html");
   Process mon({"monitor", "--http", "127.0.0.1:0", "--domain", "50", "--dds-config", "local"},
               dir + "/monitor.log");
   ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
