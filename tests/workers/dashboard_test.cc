@@ -7,6 +7,7 @@
 
 #include <httplib.h>
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <thread>
@@ -206,12 +207,22 @@ TEST(Dashboard, APortInUseOrAMalformedAddressExitsWithCodeTwo) {
   }
 }
 
+// A dashboard on DDS domain 51, where nothing publishes; *port is the port it
+// serves on, 0 if it did not start within 20 s.
+std::unique_ptr<Process> idle_dashboard(const std::string& dir, int* port) {
+  auto mon =
+      std::make_unique<Process>(std::vector<std::string>{"monitor", "--http", "127.0.0.1:0",
+                                                         "--domain", "51", "--dds-config", "local"},
+                                dir + "/monitor.log");
+  *port = eventually(20, [&] { return dashboard_port(*mon) > 0; }) ? dashboard_port(*mon) : 0;
+  return mon;
+}
+
 TEST(Dashboard, EndsWithinASecondOfSigtermWhileAPageIsWaiting) {
   const std::string dir = e2e::fresh_dir("dashboard_signal");
-  Process mon({"monitor", "--http", "127.0.0.1:0", "--domain", "51", "--dds-config", "local"},
-              dir + "/monitor.log");
-  ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
-  const int port = dashboard_port(mon);
+  int port = 0;
+  const auto mon = idle_dashboard(dir, &port);
+  ASSERT_GT(port, 0) << mon->log();
   const json s = get_state(port);
   ASSERT_FALSE(s.is_null());
   // A long poll that would wait 2 s for a change that never comes.
@@ -220,17 +231,16 @@ TEST(Dashboard, EndsWithinASecondOfSigtermWhileAPageIsWaiting) {
     c.Get(("/api/state?since=" + std::to_string(s["version"].get<uint64_t>())).c_str());
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  mon.terminate();
-  EXPECT_EQ(mon.wait(1.0), 0) << mon.log();
+  mon->terminate();
+  EXPECT_EQ(mon->wait(1.0), 0) << mon->log();
   poll.join();
 }
 
 TEST(Dashboard, ALongPollWithWaitZeroAnswersAtOnceAndABadWaitIsRefused) {
   const std::string dir = e2e::fresh_dir("dashboard_wait");
-  Process mon({"monitor", "--http", "127.0.0.1:0", "--domain", "51", "--dds-config", "local"},
-              dir + "/monitor.log");
-  ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
-  const int port = dashboard_port(mon);
+  int port = 0;
+  const auto mon = idle_dashboard(dir, &port);
+  ASSERT_GT(port, 0) << mon->log();
   const json s = get_state(port);
   ASSERT_FALSE(s.is_null());
   const std::string since = "/api/state?since=" + std::to_string(s["version"].get<uint64_t>());
@@ -254,8 +264,8 @@ TEST(Dashboard, ALongPollWithWaitZeroAnswersAtOnceAndABadWaitIsRefused) {
     EXPECT_NE(r->body.find("wait must be a number of milliseconds in 0..2000"), std::string::npos)
         << r->body;
   }
-  mon.terminate();
-  EXPECT_EQ(mon.wait(2.0), 0) << mon.log();
+  mon->terminate();
+  EXPECT_EQ(mon->wait(2.0), 0) << mon->log();
 }
 
 }  // namespace

@@ -101,6 +101,12 @@ inline int sh(const std::string& cmd, std::string* out = nullptr) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
+// Arguments of a one-slot `tomsweep worker` on loopback DDS domain `domain`
+// with its dataset cache in `cache`.
+inline std::vector<std::string> worker_args(const std::string& domain, const std::string& cache) {
+  return {"worker", "--domain", domain, "--dds-config", "local", "--slots", "1", "--cache", cache};
+}
+
 // Polls `cond` every 100 ms for up to `seconds`; true once it holds.
 inline bool eventually(double seconds, const std::function<bool()>& cond) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);

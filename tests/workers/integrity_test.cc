@@ -16,10 +16,7 @@ namespace {
 namespace fs = std::filesystem;
 using e2e::eventually;
 using e2e::Process;
-
-std::vector<std::string> worker_args(const std::string& domain, const std::string& cache) {
-  return {"worker", "--domain", domain, "--dds-config", "local", "--slots", "1", "--cache", cache};
-}
+using e2e::worker_args;
 
 std::vector<std::string> coord_args(const std::string& db, const std::string& domain,
                                     const std::string& campaign = e2e::kTiny) {

@@ -14,6 +14,7 @@ namespace {
 
 using e2e::eventually;
 using e2e::Process;
+using e2e::worker_args;
 
 std::unique_ptr<coord::Ledger> open_ledger(const std::string& db) {
   return coord::Ledger::open_existing(db);
@@ -58,10 +59,6 @@ int done_trainers(const std::string& db) {
   } catch (const std::exception&) {
     return 0;
   }
-}
-
-std::vector<std::string> worker_args(const std::string& domain, const std::string& cache) {
-  return {"worker", "--domain", domain, "--dds-config", "local", "--slots", "1", "--cache", cache};
 }
 
 TEST(Orchestrator, TinyCampaignCompletesWithTwoWorkersAndOneResultPerJob) {
