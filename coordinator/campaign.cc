@@ -85,6 +85,7 @@ const std::vector<Setting>& registry() {
       {"training", "include_final", Kind::kBool},
       {"training", "window", Kind::kInt, 1, 100},
       {"training", "symmetry", Kind::kBool},
+      {"training", "dropout", Kind::kFloat, 0, 0.9},
       {"training", "reg_preset", Kind::kString, -kInf, kInf, false, {"paper", "light"}},
       {"training", "val_maps", Kind::kInt, 1, 1e6},
   };

@@ -28,16 +28,20 @@ torch::Tensor ResBlockImpl::forward(const torch::Tensor& x) {
   return leaky(h + x);
 }
 
-MapHeadImpl::MapHeadImpl(int64_t channels, int64_t cells)
+MapHeadImpl::MapHeadImpl(int64_t channels, int64_t cells, double p)
     : a(register_module("a", torch::nn::Conv2d(conv3(channels, channels)))),
       b(register_module("b", torch::nn::Conv2d(conv3(channels, kHeadChannels)))),
       c(register_module("c", torch::nn::Conv2d(conv3(kHeadChannels, kSideChannels)))),
       d(register_module("d", torch::nn::Conv2d(torch::nn::Conv2dOptions(kSideChannels, 1, 1)))),
-      fc(register_module("fc", torch::nn::Linear(kHeadChannels * cells, cells))) {}
+      fc(register_module("fc", torch::nn::Linear(kHeadChannels * cells, cells))),
+      dropout(p) {}
 
 torch::Tensor MapHeadImpl::forward_after_a(const torch::Tensor& a_out) {
   const torch::Tensor h = leaky(b(a_out));
-  return fc(h.flatten(1)) + d(leaky(c(h))).flatten(1);
+  torch::Tensor flat = h.flatten(1);
+  // Draws from the global generator (seeded and checkpointed by the trainer).
+  if (dropout > 0 && is_training()) flat = F::dropout(flat, F::DropoutFuncOptions().p(dropout));
+  return fc(flat) + d(leaky(c(h))).flatten(1);
 }
 
 torch::Tensor MapHeadImpl::forward(const torch::Tensor& x) {
@@ -64,11 +68,11 @@ SpsNetImpl::SpsNetImpl(const SpsOptions& opts)
       stem_bn(register_module("stem_bn", torch::nn::BatchNorm2d(kChannels))),
       block1(register_module("block1", ResBlock(kChannels))),
       block2(register_module("block2", ResBlock(kChannels))),
-      target(register_module("target", MapHead(kChannels, opts.height() * opts.width()))),
-      position(register_module("position", MapHead(kChannels, opts.height() * opts.width()))),
+      target(register_module("target", MapHead(kChannels, opts.height() * opts.width(), opts.dropout()))),
+      position(register_module("position", MapHead(kChannels, opts.height() * opts.width(), opts.dropout()))),
       action(register_module("action", ActionHead(kChannels))) {
   if (opts.beliefs())
-    belief = register_module("belief", MapHead(kChannels, opts.height() * opts.width()));
+    belief = register_module("belief", MapHead(kChannels, opts.height() * opts.width(), opts.dropout()));
 }
 
 SpsOutput SpsNetImpl::forward(const torch::Tensor& x) {

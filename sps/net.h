@@ -18,6 +18,7 @@ struct SpsOptions {
   TORCH_ARG(int64_t, width);
   TORCH_ARG(int64_t, in_planes) = 20;
   TORCH_ARG(bool, beliefs) = true;  // true: `bel` (with the belief head)
+  TORCH_ARG(double, dropout) = 0;   // before each map head's linear layer, in training only
 };
 
 // conv-BN-leakyReLU-conv-BN, plus the input, leaky ReLU.
@@ -34,13 +35,14 @@ TORCH_MODULE(ResBlock);
 // Target, next-position or belief head: 121 logits for an 11x11 map.
 class MapHeadImpl : public torch::nn::Module {
  public:
-  MapHeadImpl(int64_t channels, int64_t cells);
+  MapHeadImpl(int64_t channels, int64_t cells, double dropout = 0);
   torch::Tensor forward(const torch::Tensor& x);
   // The part after the first conv and its activation (for the fused path).
   torch::Tensor forward_after_a(const torch::Tensor& a_out);
 
   torch::nn::Conv2d a{nullptr}, b{nullptr}, c{nullptr}, d{nullptr};
   torch::nn::Linear fc{nullptr};
+  double dropout = 0;
 };
 TORCH_MODULE(MapHead);
 

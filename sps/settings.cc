@@ -78,6 +78,7 @@ void validate(const TrainSettings& s) {
   if (!(s.validation_fraction > 0 && s.validation_fraction < 1))
     bad("validation_fraction must be in (0, 1)");
   if (s.threads <= 0 || s.threads > 256) bad("threads must be in 1..256");
+  if (!(s.dropout >= 0 && s.dropout <= 0.9)) bad("dropout must be in 0..0.9");
 }
 
 void to_json(nlohmann::json& j, const TrainSettings& s) {
@@ -97,6 +98,7 @@ void to_json(nlohmann::json& j, const TrainSettings& s) {
                      {"include_final", s.include_final},
                      {"window", s.window},
                      {"symmetry", s.symmetry},
+                     {"dropout", s.dropout},
                      {"distractors", distractor_rule_name(s.distractors)},
                      {"validation_maps", s.validation_maps},
                      {"validation_fraction", s.validation_fraction},
@@ -152,6 +154,8 @@ void from_json(const nlohmann::json& j, TrainSettings& s) {
         d.window = v.get<int>();
       } else if (k == "symmetry") {
         d.symmetry = v.get<bool>();
+      } else if (k == "dropout") {
+        d.dropout = v.get<double>();
       } else if (k == "reg_preset") {
         // applied above
       } else if (k == "distractors") {

@@ -158,7 +158,9 @@ void restore(SpsNet& net, const std::vector<torch::Tensor>& s) {
 
 SpsNet make_net(int height, int width, const TrainSettings& s) {
   return SpsNet(
-      SpsOptions(height, width).in_planes(planes_for(s.window)).beliefs(s.arch == Arch::kBel));
+      SpsOptions(height, width).in_planes(planes_for(s.window))
+                               .beliefs(s.arch == Arch::kBel)
+                               .dropout(s.dropout));
 }
 
 void set_lr(torch::optim::Adam& opt, double lr) {

@@ -273,6 +273,9 @@ void add_sps_commands(CLI::App& app) {
         "--symmetry,!--no-symmetry", t->s.symmetry,
         "Augment with the map's 8 rotations and reflections (one drawn per sample and epoch)")
       ->capture_default_str();
+  tr->add_option("--dropout", t->s.dropout,
+                 "Dropout before the map heads' linear layers in training (0..0.9)")
+      ->capture_default_str();
   tr->add_option("--reg-preset", t->reg_preset,
                  "L1/L2 preset: paper (summed 5e-3/1e-3, the default) or light (summed 5e-4/1e-4); "
                  "not with --l1/--l2/--reduction")

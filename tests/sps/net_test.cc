@@ -75,5 +75,25 @@ TEST(SpsNet, FusedHeadConvolutionComputesTheSameFunctionAndGradients) {
     EXPECT_TRUE(torch::allclose(fg[i], ug[i], 1e-3, 1e-4)) << i;
 }
 
+TEST(SpsNet, DropoutChangesOnlyTrainingOutputsAndIsSeeded) {
+  torch::manual_seed(5);
+  SpsNet plain(SpsOptions(11, 11).beliefs(true));
+  torch::manual_seed(5);
+  SpsNet dropped(SpsOptions(11, 11).beliefs(true).dropout(0.5));
+  const torch::Tensor x = torch::randn({4, 20, 11, 11});
+  plain->eval();
+  dropped->eval();
+  EXPECT_TRUE(torch::equal(plain->forward(x).target, dropped->forward(x).target))
+      << "evaluation never drops";
+  plain->train();
+  dropped->train();
+  torch::manual_seed(9);
+  const torch::Tensor a = dropped->forward(x).target;
+  torch::manual_seed(9);
+  const torch::Tensor b = dropped->forward(x).target;
+  EXPECT_TRUE(torch::equal(a, b)) << "the same generator state drops the same units";
+  EXPECT_FALSE(torch::equal(a, plain->forward(x).target));
+}
+
 }  // namespace
 }  // namespace tom::sps

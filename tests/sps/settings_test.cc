@@ -25,6 +25,7 @@ TEST(TrainSettings, RoundTripsThroughJsonWithEveryField) {
   s.reduction = RegReduction::kLayerMean;
   s.distractors = DistractorRule::kAnyFree;
   s.validation_maps = 4;
+  s.dropout = 0.25;
   const nlohmann::json j = s;
   EXPECT_EQ(j.at("arch"), "nobel");
   EXPECT_EQ(j.at("reduction"), "layer-mean");
@@ -79,6 +80,8 @@ TEST(TrainSettings, ValidateRefusesOutOfRangeValues) {
   EXPECT_NE(bad([](TrainSettings& s) { s.validation_fraction = 1.0; }).find("validation_fraction"),
             std::string::npos);
   EXPECT_NE(bad([](TrainSettings& s) { s.patience = 0; }).find("patience"), std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.dropout = 0.95; }).find("dropout"), std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.dropout = -0.1; }).find("dropout"), std::string::npos);
 }
 
 TEST(TrainSettings, ThePaperPresetSetsSummedL1AndL2AndExcludesExplicitCoefficients) {
