@@ -117,20 +117,35 @@ class Stmt {
 };
 
 // BEGIN IMMEDIATE ... COMMIT; rolled back if destroyed uncommitted (an
-// exception), so a failed call leaves no partial write.
+// exception), so a failed call leaves no partial write. Inside an open batch
+// (Ledger::begin_batch) it is a SAVEPOINT of the batch's transaction instead:
+// the call stays atomic, and the batch's one COMMIT makes it durable.
 class Tx {
  public:
-  explicit Tx(sqlite3* db) : db_(db) { exec(db, "BEGIN IMMEDIATE"); }
-  ~Tx() {
-    if (!done_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+  // `in_batch`: the ledger has a batch open. SQLite rolls a whole transaction
+  // back on some errors (I/O, full disk); then the batch's writes are gone
+  // and nothing may be written outside it.
+  explicit Tx(sqlite3* db, bool in_batch = false)
+      : db_(db), nested_(sqlite3_get_autocommit(db) == 0) {
+    if (in_batch && !nested_)
+      throw std::runtime_error("ledger: the open batch was rolled back by an earlier error");
+    exec(db, nested_ ? "SAVEPOINT tom_call" : "BEGIN IMMEDIATE");
   }
+  ~Tx() {
+    if (done_) return;
+    sqlite3_exec(db_, nested_ ? "ROLLBACK TO tom_call; RELEASE tom_call" : "ROLLBACK", nullptr,
+                 nullptr, nullptr);
+  }
+  Tx(const Tx&) = delete;
+  Tx& operator=(const Tx&) = delete;
   void commit() {
-    exec(db_, "COMMIT");
+    exec(db_, nested_ ? "RELEASE tom_call" : "COMMIT");
     done_ = true;
   }
 
  private:
   sqlite3* db_;
+  bool nested_;
   bool done_ = false;
 };
 
@@ -139,16 +154,27 @@ class Tx {
 // For lease renewals and running marks, which come with every progress
 // message and which a restarted coordinator redoes anyway (renew_all_leases).
 // The next FULL commit makes them durable too.
+// Inside a batch it does nothing: the batch commits with an fsync anyway.
 class RelaxedSync {
  public:
-  explicit RelaxedSync(sqlite3* db) : db_(db) { exec(db, "PRAGMA synchronous = NORMAL"); }
-  ~RelaxedSync() { sqlite3_exec(db_, "PRAGMA synchronous = FULL", nullptr, nullptr, nullptr); }
+  explicit RelaxedSync(sqlite3* db) : db_(sqlite3_get_autocommit(db) ? db : nullptr) {
+    if (db_) exec(db_, "PRAGMA synchronous = NORMAL");
+  }
+  ~RelaxedSync() {
+    if (db_) sqlite3_exec(db_, "PRAGMA synchronous = FULL", nullptr, nullptr, nullptr);
+  }
   RelaxedSync(const RelaxedSync&) = delete;
   RelaxedSync& operator=(const RelaxedSync&) = delete;
 
  private:
   sqlite3* db_;
 };
+
+// ready_jobs' order (handed-back jobs first, then seq) read straight off an
+// index, so a page of ready jobs costs its size, not the queue's. Added to
+// older ledgers when a coordinator opens them (an index needs no schema bump).
+const char* kReadyIndex =
+    "CREATE INDEX IF NOT EXISTS jobs_ready ON jobs(state, attempt = 0, seq)";
 
 const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(
@@ -347,6 +373,13 @@ void Ledger::open_db(bool create) {
     throw InputError(path_ +
                      ": cannot open ledger: " + (db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc)));
   sqlite3_busy_timeout(db_, 10000);
+  sqlite3_commit_hook(
+      db_,
+      [](void* n) {
+        ++*static_cast<int64_t*>(n);
+        return 0;  // go on with the commit
+      },
+      &commits_);
   sqlite3_extended_result_codes(db_, 0);
   try {
     exec(db_, "PRAGMA foreign_keys = ON");
@@ -364,7 +397,7 @@ void Ledger::open_db(bool create) {
 }
 
 void Ledger::load_or_store_spec(const json* spec) {
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   // A file that has tables but no meta table is some other database.
   bool has_meta = false;
   int tables = 0;
@@ -379,15 +412,19 @@ void Ledger::load_or_store_spec(const json* spec) {
   if (!has_meta) {
     if (!spec) throw InputError(path_ + ": not a tomsweep ledger (empty database)");
     exec(db_, kSchema);
+    exec(db_, kReadyIndex);
     Stmt(db_, "INSERT INTO meta(key, value) VALUES ('schema', ?)")
         .bind(1, std::to_string(kLedgerSchema))
         .run();
   } else {
-    Stmt s(db_, "SELECT value FROM meta WHERE key = 'schema'");
-    if (!s.step()) throw InputError(path_ + ": not a tomsweep ledger (no schema version)");
-    if (s.text(0) != std::to_string(kLedgerSchema))
-      throw InputError(path_ + ": ledger schema version " + s.text(0) + ", this tomsweep reads " +
-                       std::to_string(kLedgerSchema));
+    {
+      Stmt s(db_, "SELECT value FROM meta WHERE key = 'schema'");
+      if (!s.step()) throw InputError(path_ + ": not a tomsweep ledger (no schema version)");
+      if (s.text(0) != std::to_string(kLedgerSchema))
+        throw InputError(path_ + ": ledger schema version " + s.text(0) +
+                         ", this tomsweep reads " + std::to_string(kLedgerSchema));
+    }
+    if (spec) exec(db_, kReadyIndex);
   }
   Stmt q(db_, "SELECT name, spec, hash, created FROM campaign WHERE id = 1");
   if (q.step()) {
@@ -725,8 +762,75 @@ void Ledger::note_files_locked() {
 }
 
 void Ledger::append_log_locked(const json& rec) {
+  if (batch_open_) {
+    batch_log_.push_back(rec);  // appended once the batch is committed
+    return;
+  }
   if (!log_) log_ = std::make_unique<ResultsLog>(results_log_path(path_));
   log_->append(rec);
+}
+
+void Ledger::begin_batch() {
+  std::lock_guard<std::mutex> g(mu_);
+  if (batch_open_) throw std::logic_error("ledger: begin_batch with a batch open");
+  exec(db_, "BEGIN IMMEDIATE");
+  batch_open_ = true;
+}
+
+void Ledger::commit_batch() {
+  std::lock_guard<std::mutex> g(mu_);
+  if (!batch_open_) throw std::logic_error("ledger: commit_batch without a batch");
+  std::vector<json> records;
+  records.swap(batch_log_);
+  const int64_t results = std::exchange(batch_results_, 0);
+  batch_open_ = false;
+  if (sqlite3_get_autocommit(db_))
+    throw std::runtime_error(path_ +
+                             ": ledger: the batch was rolled back by an earlier error; "
+                             "nothing of it was committed");
+  try {
+    exec(db_, "COMMIT");
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+  if (results_seen_ >= 0) results_seen_ += results;
+  if (!records.empty()) {
+    if (!log_) log_ = std::make_unique<ResultsLog>(results_log_path(path_));
+    log_->append(records);
+  }
+}
+
+void Ledger::abort_batch() {
+  std::lock_guard<std::mutex> g(mu_);
+  if (!batch_open_) return;
+  batch_open_ = false;
+  batch_log_.clear();
+  batch_results_ = 0;
+  if (!sqlite3_get_autocommit(db_)) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+}
+
+bool Ledger::in_batch() const {
+  std::lock_guard<std::mutex> g(mu_);
+  return batch_open_;
+}
+
+int64_t Ledger::commits() const {
+  std::lock_guard<std::mutex> g(mu_);
+  return commits_;
+}
+
+LedgerBatch::LedgerBatch(Ledger& ledger) : ledger_(ledger) {
+  ledger_.begin_batch();
+}
+
+LedgerBatch::~LedgerBatch() {
+  if (!done_) ledger_.abort_batch();
+}
+
+void LedgerBatch::commit() {
+  done_ = true;
+  ledger_.commit_batch();
 }
 
 void Ledger::log_dataset_locked(const std::string& id, const std::string& hash, int64_t size,
@@ -908,14 +1012,14 @@ void Ledger::event_locked(const std::string& kind, const std::string& job,
 void Ledger::log_event(const std::string& kind, const std::string& job, const std::string& worker,
                        const std::string& message) {
   std::lock_guard<std::mutex> g(mu_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   event_locked(kind, job, worker, message);
   tx.commit();
 }
 
 int Ledger::insert_jobs(const std::vector<Job>& jobs) {
   std::lock_guard<std::mutex> g(mu_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   std::set<std::string> batch;
   for (const Job& j : jobs) batch.insert(j.id);
   int64_t seq = 0;
@@ -1014,7 +1118,7 @@ std::vector<std::string> Ledger::ready_jobs(size_t limit) const {
 std::optional<Assignment> Ledger::assign(const std::string& job, const std::string& worker,
                                          double lease_seconds) {
   std::lock_guard<std::mutex> g(mu_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   Stmt q(
       db_,
       "SELECT attempt, (SELECT COUNT(*) FROM job_deps d JOIN jobs x ON x.id = d.dep"
@@ -1053,7 +1157,7 @@ bool Ledger::mark_running(const std::string& job, int attempt, const std::string
                           double lease_seconds) {
   std::lock_guard<std::mutex> g(mu_);
   RelaxedSync relaxed(db_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   const double t = now();
   Stmt u(db_,
          "UPDATE jobs SET state = 'running', lease_deadline = ?, updated = ? "
@@ -1075,7 +1179,7 @@ bool Ledger::renew_lease(const std::string& job, int attempt, const std::string&
                          double lease_seconds) {
   std::lock_guard<std::mutex> g(mu_);
   RelaxedSync relaxed(db_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   const double t = now();
   Stmt u(db_,
          "UPDATE jobs SET lease_deadline = ?, updated = ? "
@@ -1108,7 +1212,7 @@ int attempts_since_retry(sqlite3* db, const std::string& job, bool lost) {
 
 std::vector<std::string> Ledger::expire_locked(const std::string& where, const std::string& worker,
                                                int max_lost, const char* reason) {
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   const double t = now();
   const std::string why = reason;
   const bool interrupted = why == "interrupted";
@@ -1185,7 +1289,7 @@ std::vector<std::string> Ledger::release_interrupted() {
 
 RetryReport Ledger::retry(const std::vector<std::string>& jobs) {
   std::lock_guard<std::mutex> g(mu_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   std::vector<std::string> ids = jobs;
   if (ids.empty()) {
     Stmt s(db_, "SELECT id FROM jobs WHERE state = 'failed' ORDER BY seq");
@@ -1219,7 +1323,7 @@ RetryReport Ledger::retry(const std::vector<std::string>& jobs) {
 
 int Ledger::renew_all_leases(double lease_seconds) {
   std::lock_guard<std::mutex> g(mu_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   const double t = now();
   Stmt(db_,
        "UPDATE jobs SET lease_deadline = ?, updated = ? WHERE state IN ('assigned', 'running')")
@@ -1234,7 +1338,7 @@ int Ledger::renew_all_leases(double lease_seconds) {
 RecordOutcome Ledger::record_result(const std::string& job, int attempt, const std::string& worker,
                                     const json& payload) {
   std::lock_guard<std::mutex> g(mu_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   auto reject = [&](RecordOutcome o, const std::string& why) {
     event_locked(
         o == RecordOutcome::kDuplicate ? "duplicate_result" : "rejected_result", job, worker,
@@ -1292,7 +1396,10 @@ RecordOutcome Ledger::record_result(const std::string& job, int attempt, const s
       .bind(3, attempt)
       .run();
   tx.commit();
-  if (results_seen_ >= 0) ++results_seen_;
+  if (batch_open_)
+    ++batch_results_;
+  else if (results_seen_ >= 0)
+    ++results_seen_;
   append_log_locked({{"type", "result"},
                      {"job", job},
                      {"attempt", attempt},
@@ -1305,7 +1412,7 @@ RecordOutcome Ledger::record_result(const std::string& job, int attempt, const s
 FailOutcome Ledger::fail(const std::string& job, int attempt, const std::string& worker,
                          const std::string& error, int max_attempts) {
   std::lock_guard<std::mutex> g(mu_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   {
     Stmt q(db_,
            "SELECT 1 FROM jobs WHERE id = ? AND attempt = ? AND worker = ? "
@@ -1418,7 +1525,7 @@ ChunkOutcome Ledger::store_dataset_chunk(const std::string& dataset,
                                          int chunk_count, int index, const uint8_t* data,
                                          size_t size) {
   std::lock_guard<std::mutex> g(mu_);
-  Tx tx(db_);
+  Tx tx(db_, batch_open_);
   const std::string where = "chunk " + std::to_string(index) + "/" + std::to_string(chunk_count);
   auto reject = [&](ChunkOutcome o, const std::string& why) {
     event_locked(o == ChunkOutcome::kCorrupt ? "dataset_corrupt" : "rejected_chunk", dataset, "",

@@ -7,7 +7,9 @@
 // synchronous=FULL (fsync) except lease renewals and running marks, so a
 // process killed at any instant leaves the file at the last committed call. A result counts once
 // record_result has returned kAccepted. Nothing is renumbered on reopen: job rows keep their seq
-// and attempt numbers.
+// and attempt numbers. Group commit: inside a batch (LedgerBatch) the writes
+// share one transaction and one fsync instead, and count only once the batch
+// is committed (see begin_batch).
 //
 // Threads and processes: one Ledger object per process. Every method locks an
 // internal mutex, so a Ledger may be shared by threads. Other processes may
@@ -317,6 +319,27 @@ class Ledger {
   // The whole content of a complete dataset; nothing if absent or incomplete.
   std::optional<std::vector<uint8_t>> load_dataset(const std::string& dataset) const;
 
+  // Group commit, for the coordinator's loop (one batch per tick). Between
+  // begin_batch() and commit_batch() every write of this Ledger joins one
+  // IMMEDIATE transaction (each call still atomic on its own, as a
+  // SAVEPOINT), and the results-log records of the batch are held back.
+  // commit_batch() commits with one fsync, then appends the held records
+  // with one fsync; only once it has returned is anything of the batch
+  // durable, so a caller must not acknowledge a result (or publish a state
+  // it wrote) before. Reads see the batch's writes; other connections do
+  // not until the commit. Do not call check_alive or check_integrity inside
+  // a batch. begin_batch throws std::logic_error if a batch is open;
+  // commit_batch throws std::logic_error without one, std::runtime_error if
+  // SQLite failed or had rolled the batch back (then nothing of it counts).
+  // abort_batch() rolls back an open batch (no-op without one). Writes of
+  // other threads during a batch join it.
+  void begin_batch();
+  void commit_batch();
+  void abort_batch();
+  bool in_batch() const;
+  // Write transactions this connection committed so far (a batch is one).
+  int64_t commits() const;
+
   // Appends an event (e.g. a rejected sample the coordinator saw on DDS).
   void log_event(const std::string& kind, const std::string& job, const std::string& worker,
                  const std::string& message);
@@ -342,6 +365,10 @@ class Ledger {
   Clock clock_;
   std::unique_ptr<ResultsLog> log_;
   int64_t results_seen_ = -1;  // results count at the last check; -1 = unknown
+  bool batch_open_ = false;
+  std::vector<nlohmann::json> batch_log_;  // results-log records of the open batch
+  int64_t batch_results_ = 0;              // results recorded in the open batch
+  int64_t commits_ = 0;                    // counted by SQLite's commit hook
   uint64_t db_ino_ = 0;
   int64_t db_size_ = 0;
   sqlite3* db_ = nullptr;
@@ -350,6 +377,22 @@ class Ledger {
   bool created_ = false;
   double started_ = 0;
   mutable std::mutex mu_;
+};
+
+// An open batch of `ledger` (Ledger::begin_batch) for one scope: commit()
+// makes it durable; destroyed uncommitted (an exception), it is rolled back.
+// Not thread-safe; the Ledger must outlive it.
+class LedgerBatch {
+ public:
+  explicit LedgerBatch(Ledger& ledger);
+  ~LedgerBatch();
+  LedgerBatch(const LedgerBatch&) = delete;
+  LedgerBatch& operator=(const LedgerBatch&) = delete;
+  void commit();
+
+ private:
+  Ledger& ledger_;
+  bool done_ = false;
 };
 
 }  // namespace tom::coord

@@ -165,8 +165,13 @@ ResultsLog::~ResultsLog() {
 }
 
 void ResultsLog::append(const json& rec) {
-  const std::string line = encode_log_line(rec);
-  if (!write_all(fd_, line.data(), line.size()) || ::fsync(fd_) != 0)
+  append(std::vector<json>{rec});
+}
+
+void ResultsLog::append(const std::vector<json>& recs) {
+  std::string lines;
+  for (const json& rec : recs) lines += encode_log_line(rec);
+  if (!write_all(fd_, lines.data(), lines.size()) || ::fsync(fd_) != 0)
     throw std::runtime_error(path_ + ": cannot append to the results log: " + errno_text());
 }
 

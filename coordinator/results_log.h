@@ -63,6 +63,9 @@ class ResultsLog {
   // Appends `rec` as one line and fsyncs. Throws std::runtime_error
   // "PATH: cannot append to the results log: REASON" (e.g. disk full).
   void append(const nlohmann::json& rec);
+  // Appends every record of `recs` (one write) with a single fsync. Same
+  // errors as append.
+  void append(const std::vector<nlohmann::json>& recs);
   const std::string& path() const { return path_; }
 
  private:

@@ -125,7 +125,7 @@ class CoordinatorNode {
 
   CampaignOutcome run() {
     refuse_if_owned_elsewhere();
-    for (const auto& j : ledger_->jobs()) publish(j);
+    for (const auto& j : ledger_->jobs()) publish_now(j);
     for (const auto& d : ledger_->datasets())
       if (d.complete) serve_dataset(d.id);
     publish_campaign(dds::CampaignState::kRunning);
@@ -136,16 +136,25 @@ class CoordinatorNode {
       for (const dds::ReaderBase* r : std::initializer_list<const dds::ReaderBase*>{
                &r_worker_, &r_progress_, &r_result_, &r_dataset_})
         senders_.learn(*r);
-      take_datasets();
-      senders_.note_announcers(r_worker_);
-      take_workers();
-      take_progress();
-      take_results();
-      for (const auto& id : ledger_->expire_leases(o_.max_lost)) {
-        spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
-        publish(id);
+      {
+        // Group commit: everything this tick takes and decides is one
+        // transaction and one fsync (plus one for the results log). Nothing
+        // of it is published before the commit, so no worker sees a result
+        // acknowledged or a job assigned that a crash could still undo.
+        coord::LedgerBatch batch(*ledger_);
+        take_datasets();
+        senders_.note_announcers(r_worker_);
+        take_workers();
+        take_progress();
+        take_results();
+        for (const auto& id : ledger_->expire_leases(o_.max_lost)) {
+          spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
+          publish(id);
+        }
+        assign();
+        batch.commit();
       }
-      assign();
+      flush_publishes();
       const auto now = Clock::now();
       if (now - last_tick >= std::chrono::seconds(1)) {
         last_tick = now;
@@ -216,11 +225,20 @@ class CoordinatorNode {
     }
   }
 
+  // Queues job `id` to be published with its state once the tick's batch is
+  // committed (flush_publishes).
   void publish(const std::string& id) {
-    if (auto j = ledger_->job(id)) publish(*j);
+    if (queued_.insert(id).second) to_publish_.push_back(id);
   }
 
-  void publish(const coord::JobRecord& j) {
+  void flush_publishes() {
+    for (const std::string& id : to_publish_)
+      if (auto j = ledger_->job(id)) publish_now(*j);
+    to_publish_.clear();
+    queued_.clear();
+  }
+
+  void publish_now(const coord::JobRecord& j) {
     dds::Job m;
     m.job_id = j.id;
     m.campaign_id = id_;
@@ -432,11 +450,11 @@ class CoordinatorNode {
         if (winner && winner->attempt != static_cast<int>(r.attempt) && counted_.insert(key).second)
           ledger_->record_result(r.job_id, static_cast<int>(r.attempt), r.worker_id,
                                  json::object());
-        publish(*job);  // tells the sender the job is settled
+        publish(job->id);  // tells the sender the job is settled
         continue;
       }
       if (job->state == coord::JobState::kFailed && !r.ok) {
-        publish(*job);
+        publish(job->id);
         continue;
       }
       // A valid result still counts for a job that failed on its other
@@ -504,30 +522,45 @@ class CoordinatorNode {
     for (const auto& [wid, w] : workers_)
       free_total += std::max(0, static_cast<int>(w.slots) - busy[wid]);
     if (free_total == 0) return;  // the common case in a big campaign: every slot busy
-    for (const std::string& job_id : ledger_->ready_jobs()) {
-      if (free_total == 0) break;
-      const auto job = ledger_->job(job_id);
-      if (!job) continue;
-      const dds::JobKind kind = to_dds(job->kind);
-      // Fill the least busy worker first, so load spreads over hosts.
-      const std::string* best = nullptr;
-      int best_free = 0;
-      for (const auto& [wid, w] : workers_) {
-        if (!w.roles.count(kind)) continue;
-        const int free = static_cast<int>(w.slots) - busy[wid];
-        if (free > best_free) {
-          best_free = free;
-          best = &wid;
+    // A page of ready jobs at a time, not the whole queue (thousands in a big
+    // campaign): as many as slots are free, plus those no free worker can take.
+    std::set<std::string> untakeable;
+    for (;;) {
+      const size_t limit = static_cast<size_t>(free_total) + untakeable.size();
+      const std::vector<std::string> ready = ledger_->ready_jobs(limit);
+      bool assigned = false;
+      for (const std::string& job_id : ready) {
+        if (free_total == 0) break;
+        if (untakeable.count(job_id)) continue;
+        const auto job = ledger_->job(job_id);
+        if (!job) continue;
+        const dds::JobKind kind = to_dds(job->kind);
+        // Fill the least busy worker first, so load spreads over hosts.
+        const std::string* best = nullptr;
+        int best_free = 0;
+        for (const auto& [wid, w] : workers_) {
+          if (!w.roles.count(kind)) continue;
+          const int free = static_cast<int>(w.slots) - busy[wid];
+          if (free > best_free) {
+            best_free = free;
+            best = &wid;
+          }
+        }
+        if (!best) {
+          untakeable.insert(job_id);
+          continue;
+        }
+        if (auto a = ledger_->assign(job_id, *best, o_.lease_s)) {
+          ++busy[*best];
+          --free_total;
+          assigned = true;
+          spdlog::info("coordinator: {} -> {} (attempt {}): {}", job_id, *best, a->attempt,
+                       coord::job_summary(job->descriptor));
+          publish(job_id);
         }
       }
-      if (!best) continue;
-      if (auto a = ledger_->assign(job_id, *best, o_.lease_s)) {
-        ++busy[*best];
-        --free_total;
-        spdlog::info("coordinator: {} -> {} (attempt {}): {}", job_id, *best, a->attempt,
-                     coord::job_summary(job->descriptor));
-        publish(job_id);
-      }
+      // Done: no slot left, the queue exhausted, or nothing more fits.
+      if (free_total == 0 || !assigned || ready.size() < limit) break;
     }
   }
 
@@ -559,6 +592,8 @@ class CoordinatorNode {
   std::set<std::string> counted_;  // "job#attempt" of duplicates already counted
   Senders senders_;                // who may speak for which worker
   std::map<std::string, std::set<std::string>> asked_;  // job -> workers it was assigned to
+  std::vector<std::string> to_publish_;  // jobs to publish after this tick's commit, in order
+  std::set<std::string> queued_;         // the same, for dedup
 };
 
 }  // namespace

@@ -532,6 +532,130 @@ TEST_F(LedgerTest, SurvivesACrashMidCampaign) {
   EXPECT_EQ(l->counts().results, 4);
 }
 
+// Group commit (the coordinator's tick): many writes, one commit.
+TEST_F(LedgerTest, EveryWriteOfABatchIsOneCommit) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  const int64_t before = l->commits();
+  run(*l, 0);  // unbatched: assign, running mark, result are a commit each
+  EXPECT_EQ(l->commits() - before, 3);
+  const int64_t start = l->commits();
+  {
+    LedgerBatch batch(*l);
+    EXPECT_TRUE(l->in_batch());
+    run(*l, 1);
+    l->log_event("note", id(1), "w1", "in the batch");
+    EXPECT_EQ(l->assign(id(2), "w2", 30)->attempt, 1);
+    l->expire_leases(0);
+    EXPECT_EQ(l->commits(), start) << "nothing is committed before the batch is";
+    batch.commit();
+  }
+  EXPECT_FALSE(l->in_batch());
+  EXPECT_EQ(l->commits() - start, 1);
+  EXPECT_EQ(l->job(id(1))->state, JobState::kDone);
+  EXPECT_EQ(l->job(id(2))->state, JobState::kAssigned);
+  EXPECT_EQ(l->events(10, "note").size(), 1u);
+  l->check_alive();  // the results count it expects is the committed one
+}
+
+TEST_F(LedgerTest, ABatchAppendsItsResultsToTheLogOnlyOnceCommitted) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  auto reader = Ledger::open_existing(path_);
+  LedgerBatch batch(*l);
+  run(*l, 0);
+  run(*l, 1);
+  EXPECT_EQ(l->counts().results, 2) << "the batch reads its own writes";
+  EXPECT_EQ(reader->counts().results, 0) << "another connection sees none before the commit";
+  EXPECT_TRUE(read_results_log(results_log_path(path_)).results.empty());
+  batch.commit();
+  EXPECT_EQ(reader->counts().results, 2);
+  const LogContents log = read_results_log(results_log_path(path_));
+  ASSERT_EQ(log.results.size(), 2u);
+  EXPECT_EQ(log.results[0].value("job", ""), id(0));
+  EXPECT_EQ(log.results[1].value("job", ""), id(1));
+}
+
+TEST_F(LedgerTest, AnAbortedBatchLeavesNoTraceInTheLedgerOrTheLog) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  run(*l, 0);
+  {
+    LedgerBatch batch(*l);
+    run(*l, 1);
+  }  // destroyed uncommitted: an exception in the tick
+  EXPECT_EQ(l->job(id(1))->state, JobState::kPending);
+  EXPECT_EQ(l->job(id(1))->attempt, 0);
+  EXPECT_EQ(l->counts().results, 1);
+  EXPECT_EQ(read_results_log(results_log_path(path_)).results.size(), 1u);
+  l->check_alive();  // the rolled-back result is not expected
+  EXPECT_EQ(run(*l, 1), RecordOutcome::kAccepted) << "the job runs again as attempt 1";
+  EXPECT_EQ(l->result(id(1))->attempt, 1);
+}
+
+TEST_F(LedgerTest, ACallThatFailsInsideABatchUndoesOnlyItself) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  LedgerBatch batch(*l);
+  run(*l, 0);
+  Job bad = jobs_[3];
+  bad.descriptor["seed"] = 99;
+  bad.id = job_id(bad.descriptor);
+  bad.deps = {"0000000000000000"};
+  EXPECT_THROW(l->insert_jobs({bad}), sim::InputError);
+  run(*l, 1);
+  batch.commit();
+  EXPECT_EQ(l->counts().results, 2);
+  EXPECT_EQ(l->jobs().size(), 4u);
+}
+
+TEST_F(LedgerTest, BatchesDoNotNest) {
+  auto l = open();
+  LedgerBatch batch(*l);
+  EXPECT_THROW(l->begin_batch(), std::logic_error);
+  batch.commit();
+  EXPECT_THROW(l->commit_batch(), std::logic_error);
+}
+
+// A coordinator killed inside a tick loses the tick's writes, none of which it
+// acknowledged; everything of a committed batch survives, in the ledger and
+// in its results log.
+TEST_F(LedgerTest, AKilledBatchLosesOnlyWhatWasNeverAcknowledged) {
+  {
+    auto l = open();
+    l->insert_jobs(jobs_);
+  }
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    try {
+      auto l = open();
+      l->begin_batch();
+      for (size_t i : {0, 1})
+        if (run(*l, i) != RecordOutcome::kAccepted) _exit(3);
+      l->commit_batch();  // acknowledged from here on
+      l->begin_batch();
+      if (run(*l, 2) != RecordOutcome::kAccepted) _exit(4);
+      _exit(9);  // killed before this batch's commit
+    } catch (...) {
+      _exit(6);
+    }
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 9);
+  auto l = open();
+  l->check_integrity();  // the ledger and its log agree
+  EXPECT_EQ(l->job(id(0))->state, JobState::kDone);
+  EXPECT_EQ(l->job(id(1))->state, JobState::kDone);
+  EXPECT_EQ(l->job(id(2))->state, JobState::kPending) << "the unacknowledged tick is gone";
+  const LogContents log = read_results_log(results_log_path(path_));
+  ASSERT_EQ(log.results.size(), 2u);
+  EXPECT_FALSE(log.torn_tail);
+  EXPECT_EQ(run(*l, 2), RecordOutcome::kAccepted);
+}
+
 TEST(LedgerNames, StatesAndOutcomesHaveNames) {
   EXPECT_EQ(parse_state("running"), JobState::kRunning);
   EXPECT_STREQ(state_name(JobState::kFailed), "failed");
