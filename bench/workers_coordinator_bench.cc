@@ -313,9 +313,9 @@ class FakeWorker {
     w_dataset_.wait_for_acks(std::chrono::seconds(2));
     const tom::sim::EpisodeStats st = tom::sim::episode_stats(d).front();
     r.dataset_id = j.job_id;
-    return json{{"dataset_id", j.job_id}, {"content_hash", hash},
-                {"bytes", bytes.size()},  {"trajectories", st.trajectories},
-                {"samples", st.samples},  {"mean_steps", st.mean_steps},
+    return json{{"dataset_id", j.job_id},     {"content_hash", hash},
+                {"bytes", bytes.size()},      {"trajectories", st.trajectories},
+                {"samples", st.samples},      {"mean_steps", st.mean_steps},
                 {"reach_rate", st.reach_rate}};
   }
 
@@ -380,10 +380,9 @@ json run_one(const Options& o, int n) {
   if (pid == 0) {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (std::freopen(log.c_str(), "w", stderr)) dup2(STDERR_FILENO, STDOUT_FILENO);
-    const std::vector<std::string> args{o.tomsweep, "coordinator", campaign,      "--db",
-                                        db,         "--domain",    domain,        "--dds-config",
-                                        "local",    "--lease",     "60",          "--max-jobs",
-                                        "0"};
+    const std::vector<std::string> args{
+        o.tomsweep,     "coordinator", campaign,  "--db", db,           "--domain", domain,
+        "--dds-config", "local",       "--lease", "60",   "--max-jobs", "0"};
     std::vector<char*> argv;
     for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
@@ -437,8 +436,9 @@ json run_one(const Options& o, int n) {
   line["turnaround_p99_ms"] = round3(percentile(seen.turnaround_ms, 0.99));
   line["deliver_p50_ms"] = round3(percentile(seen.deliver_ms, 0.5));
   line["deliver_p99_ms"] = round3(percentile(seen.deliver_ms, 0.99));
-  line["coord_cpu_s"] = round3(static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
-                               static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e6);
+  line["coord_cpu_s"] =
+      round3(static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+             static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e6);
   line["coord_peak_rss_mb"] = round3(static_cast<double>(ru.ru_maxrss) / 1024.0);
   line["ledger_mb"] = round3(file_mb(db) + file_mb(db + "-wal"));
   line["log_mb"] = round3(file_mb(db + ".results.jsonl"));

@@ -173,8 +173,7 @@ class RelaxedSync {
 // ready_jobs' order (handed-back jobs first, then seq) read straight off an
 // index, so a page of ready jobs costs its size, not the queue's. Added to
 // older ledgers when a coordinator opens them (an index needs no schema bump).
-const char* kReadyIndex =
-    "CREATE INDEX IF NOT EXISTS jobs_ready ON jobs(state, attempt = 0, seq)";
+const char* kReadyIndex = "CREATE INDEX IF NOT EXISTS jobs_ready ON jobs(state, attempt = 0, seq)";
 
 const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(
@@ -421,8 +420,8 @@ void Ledger::load_or_store_spec(const json* spec) {
       Stmt s(db_, "SELECT value FROM meta WHERE key = 'schema'");
       if (!s.step()) throw InputError(path_ + ": not a tomsweep ledger (no schema version)");
       if (s.text(0) != std::to_string(kLedgerSchema))
-        throw InputError(path_ + ": ledger schema version " + s.text(0) +
-                         ", this tomsweep reads " + std::to_string(kLedgerSchema));
+        throw InputError(path_ + ": ledger schema version " + s.text(0) + ", this tomsweep reads " +
+                         std::to_string(kLedgerSchema));
     }
     if (spec) exec(db_, kReadyIndex);
   }
