@@ -100,7 +100,13 @@ class CoordinatorNode {
     if (o.max_attempts < 0) throw sim::InputError("--max-attempts must be >= 0");
     if (o.max_lost < 0) throw sim::InputError("--max-lost must be >= 0");
     ledger_->check_integrity();  // damaged or gone backwards: exit 1 before any work
-    const int inserted = ledger_->insert_jobs(coord::expand_jobs(campaign_, o.max_jobs));
+    int inserted = 0;
+    {
+      const std::vector<coord::Job> jobs = coord::expand_jobs(campaign_, o.max_jobs);
+      inserted = ledger_->insert_jobs(jobs);
+      // The ledger holds exactly this campaign's jobs (same spec hash).
+      for (const coord::Job& j : jobs) job_ids_.push_back(j.id);
+    }
     char host[256] = {};
     gethostname(host, sizeof host - 1);
     coordinator_name_ = std::string(host) + ":" + std::to_string(getpid());
@@ -125,7 +131,11 @@ class CoordinatorNode {
 
   CampaignOutcome run() {
     refuse_if_owned_elsewhere();
-    for (const auto& j : ledger_->jobs()) publish_now(j);
+    // One job record at a time: all of them at once (20k jobs: ~40 MB) only
+    // raised the peak memory.
+    for (const std::string& id : job_ids_)
+      if (const auto j = ledger_->job(id)) publish_now(*j);
+    job_ids_ = {};
     for (const auto& d : ledger_->datasets())
       if (d.complete) serve_dataset(d.id);
     publish_campaign(dds::CampaignState::kRunning);
@@ -592,6 +602,7 @@ class CoordinatorNode {
   std::set<std::string> counted_;  // "job#attempt" of duplicates already counted
   Senders senders_;                // who may speak for which worker
   std::map<std::string, std::set<std::string>> asked_;  // job -> workers it was assigned to
+  std::vector<std::string> job_ids_;                    // every job, until run() has published them
   std::vector<std::string> to_publish_;  // jobs to publish after this tick's commit, in order
   std::set<std::string> queued_;         // the same, for dedup
 };

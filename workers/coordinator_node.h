@@ -2,7 +2,9 @@
 // and its jobs on DDS, assigns ready jobs to workers with free slots, renews
 // leases from progress, re-assigns on lease expiry or lost liveliness, commits
 // results (first finished attempt wins), stores and re-serves dataset chunks,
-// and resumes from the ledger after being killed.
+// and resumes from the ledger after being killed. Each pass of its loop is one
+// ledger batch (group commit, coordinator/ledger.h); the job states it wrote
+// are published only after the batch is committed.
 #pragma once
 
 #include <atomic>
