@@ -67,6 +67,7 @@ struct WorkerInfo {
   int64_t pid = 0;
   std::string campaign;
   std::string host;
+  bool suspended = false;  // let a lease lapse: no new job until it announces itself again
 };
 
 class CoordinatorNode {
@@ -138,12 +139,16 @@ class CoordinatorNode {
         senders_.learn(*r);
       take_datasets();
       senders_.note_announcers(r_worker_);
+      drop_departed_workers();  // before take_workers binds anyone new
       take_workers();
       take_progress();
       take_results();
       for (const auto& id : ledger_->expire_leases(o_.max_lost)) {
+        const auto j = ledger_->job(id);
+        if (!j) continue;
         spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
-        publish(id);
+        publish(*j);
+        suspend(j->worker, id);
       }
       assign();
       const auto now = Clock::now();
@@ -305,11 +310,40 @@ class CoordinatorNode {
     }
   }
 
+  // Workers whose participant has no Worker writer left: gone (exited or
+  // its DDS lease ran out), even if their instance never showed it.
+  void drop_departed_workers() {
+    std::vector<std::string> gone;
+    for (const auto& [id, w] : workers_)
+      if (senders_.departed(id)) gone.push_back(id);
+    for (const auto& id : gone) {
+      senders_.gone(id);
+      lost_worker(id);
+    }
+  }
+
+  // The worker of a job whose lease lapsed may be dead without its instance
+  // showing it yet: it gets no new job until it announces itself again (a
+  // live worker does so every heartbeat), so no job is handed to it again
+  // and again until the job fails as lost.
+  void suspend(const std::string& worker, const std::string& job) {
+    const auto it = workers_.find(worker);
+    if (it == workers_.end() || it->second.suspended) return;
+    it->second.suspended = true;
+    spdlog::warn("coordinator: worker {} let the lease of {} lapse; no new job for it until it "
+                 "announces itself again",
+                 worker, job);
+  }
+
   void take_workers() {
     for (auto& s : r_worker_.take()) {
       const std::string& id = s.data.worker_id;
       const auto from = senders_.participant_of(r_worker_, s.info.publication);
-      if (!s.info.valid) {
+      // A withdrawal (dispose) or death (no writers) that follows a sample
+      // not yet taken produces no sample of its own: it shows only as the
+      // instance state of that last valid sample (test
+      // Dds.AnInstanceEndingBeforeItsLastSampleIsTakenShowsOnlyOnThatSample).
+      if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) {
         // Only the worker's own participant may withdraw it.
         if (s.info.instance_state == dds::InstanceState::kDisposed && from &&
             !senders_.check(id, *from).empty())
@@ -331,6 +365,7 @@ class CoordinatorNode {
       WorkerInfo& w = workers_[id];
       if (w.pid != 0 && s.data.pid != w.pid) restarted_worker(id, w.pid, s.data.pid);
       w.pid = s.data.pid;
+      w.suspended = false;
       if (w.slots == 0)
         spdlog::info("coordinator: worker {} joined ({} slot(s))", id, s.data.total_slots);
       w.roles = std::set<dds::JobKind>(s.data.roles.begin(), s.data.roles.end());
@@ -502,7 +537,7 @@ class CoordinatorNode {
     for (const auto& j : ledger_->jobs_in_state(coord::JobState::kRunning)) ++busy[j.worker];
     int free_total = 0;
     for (const auto& [wid, w] : workers_)
-      free_total += std::max(0, static_cast<int>(w.slots) - busy[wid]);
+      if (!w.suspended) free_total += std::max(0, static_cast<int>(w.slots) - busy[wid]);
     if (free_total == 0) return;  // the common case in a big campaign: every slot busy
     for (const std::string& job_id : ledger_->ready_jobs()) {
       if (free_total == 0) break;
@@ -513,7 +548,7 @@ class CoordinatorNode {
       const std::string* best = nullptr;
       int best_free = 0;
       for (const auto& [wid, w] : workers_) {
-        if (!w.roles.count(kind)) continue;
+        if (w.suspended || !w.roles.count(kind)) continue;
         const int free = static_cast<int>(w.slots) - busy[wid];
         if (free > best_free) {
           best_free = free;

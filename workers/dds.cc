@@ -626,6 +626,11 @@ Qos campaign() {
 Qos job() {
   return Qos().reliable().transient_local(1).keep_last(1).autodispose(false);
 }
+Qos job_reader() {
+  Qos q = job();
+  q.keep_last(16);
+  return q;
+}
 Qos worker(Duration lease) {
   return Qos().reliable().transient_local(1).keep_last(1).liveliness_automatic(lease).autodispose(
       false);

@@ -278,6 +278,10 @@ inline constexpr Duration kWorkerLease = std::chrono::seconds(5);
 Qos campaign();
 // Reliable, transient-local, keep-last 1 per job id.
 Qos job();
+// A worker's tomsweep/Job reader: as job() but keeping the last 16 samples
+// of each job id, so that an assignment is not replaced by another writer's
+// sample of the same job (a rival coordinator's) before the worker takes it.
+Qos job_reader();
 // Writer side of tomsweep/Worker: reliable, transient-local keep-last 1 (a
 // restarted coordinator sees idle workers at once), liveliness automatic
 // with `lease`.

@@ -142,6 +142,11 @@ void Senders::note_announcers(const dds::ReaderBase& worker_reader) {
   announcers_known_ = true;
 }
 
+bool Senders::departed(const std::string& worker_id) const {
+  const auto it = workers_.find(worker_id);
+  return announcers_known_ && it != workers_.end() && !announcers_.count(it->second.participant);
+}
+
 std::string Senders::host_of(const dds::Guid& p, const std::string& claimed) const {
   if (!secure_) return claimed;
   return dds::to_hex(p).substr(0, 12);  // the certificate's part of the GUID
@@ -202,6 +207,55 @@ std::string Senders::check(const std::string& worker_id, const dds::Guid& p) con
       if (other.live && other.participant == p && other.host == b.host) return "";
   return "sent by " + describe(p) + ", not by worker '" + worker_id + "' (" +
          describe(b.participant) + ")";
+}
+
+
+bool CampaignOwners::announce(const std::string& campaign, const std::string& coordinator,
+                              int64_t started_unix_ms, bool running, const dds::Guid& p) {
+  const Owner next{p, coordinator, started_unix_ms, running};
+  auto it = owners_.find(campaign);
+  if (it == owners_.end()) {
+    owners_.emplace(campaign, next);
+    return true;
+  }
+  Owner& o = it->second;
+  if (o.participant == p) {
+    o = next;
+    return false;
+  }
+  // A running announcement takes over from an owner that said it is done,
+  // or from the owner's own ledger restarted in another process.
+  if (running && (!o.running || o.started_unix_ms == started_unix_ms)) {
+    o = next;
+    return true;
+  }
+  return false;
+}
+
+std::map<std::string, CampaignOwners::Owner> CampaignOwners::keep_present(
+    const std::set<dds::Guid>& present) {
+  std::map<std::string, Owner> dropped;
+  for (auto it = owners_.begin(); it != owners_.end();) {
+    if (present.count(it->second.participant)) {
+      ++it;
+    } else {
+      dropped.insert(*it);
+      it = owners_.erase(it);
+    }
+  }
+  return dropped;
+}
+
+CampaignOwners::Verdict CampaignOwners::judge(const std::string& campaign,
+                                              const dds::Guid& p) const {
+  const auto it = owners_.find(campaign);
+  if (it == owners_.end()) return Verdict::kUnbound;
+  return it->second.participant == p ? Verdict::kOwner : Verdict::kForeign;
+}
+
+const CampaignOwners::Owner* CampaignOwners::owner(const std::string& campaign) const {
+  const auto it = owners_.find(campaign);
+  return it == owners_.end() ? nullptr : &it->second;
 }
 
 }  // namespace tom::workers

@@ -10,6 +10,9 @@
 // back into the subject for the log and marks revoked certificates
 // (crl.pem). On an open domain the same check runs on the participant GUID.
 //
+// CampaignOwners is the workers' side: which coordinator's Job and Campaign
+// samples a worker follows for each campaign.
+//
 // Not thread-safe: one Senders belongs to the coordinator's thread.
 #pragma once
 
@@ -77,6 +80,11 @@ class Senders {
   // alive under a restarted worker's new writer of the same key. Call it
   // before taking Worker samples.
   void note_announcers(const dds::ReaderBase& worker_reader);
+  // True if worker_id is bound to a participant that had no Worker writer
+  // matched at the last note_announcers(): the worker is gone, whatever its
+  // instance state says (a withdrawal or death right after an announcement
+  // not yet taken shows on no sample of its own once that one is taken).
+  bool departed(const std::string& worker_id) const;
   // A tomsweep/Worker sample for worker_id, claiming `host`, written by p.
   // Returns "" if p speaks for worker_id from now on; otherwise why not
   // (the id belongs to another live participant, or to a departed one on
@@ -116,6 +124,50 @@ class Senders {
   std::set<dds::Guid> announcers_;  // participants with a Worker writer now
   bool announcers_known_ = false;   // note_announcers() was called
   std::set<std::string> once_;
+};
+
+
+// Which coordinator a worker follows for each campaign (one coordinator per
+// campaign, docs/orchestration.md). A campaign belongs to the participant
+// whose tomsweep/Campaign announcement of it was heard first, the same rule
+// as the coordinator's own start-up check (a coordinator refuses to start
+// while another one announces the campaign running). Another participant
+// takes a campaign over only when its owner is gone (no Campaign writer left:
+// it stopped, or its DDS lease ran out after a crash), when the owner
+// announced the campaign no longer running, or when it announces the same
+// ledger (the same campaign start: the owner restarted on its ledger, which
+// the ledger lock keeps to one process at a time).
+//
+// Not thread-safe: one CampaignOwners belongs to the worker's loop.
+class CampaignOwners {
+ public:
+  struct Owner {
+    dds::Guid participant{};
+    std::string coordinator;      // as its Campaign samples name it ("host:pid")
+    int64_t started_unix_ms = 0;  // the ledger's campaign start
+    bool running = true;          // its latest announcement said running
+  };
+  enum class Verdict {
+    kOwner,    // p owns the campaign: follow its samples
+    kForeign,  // another participant owns it: ignore p's samples
+    kUnbound,  // nobody announced the campaign yet
+  };
+
+  // A tomsweep/Campaign sample of `campaign` written by participant p.
+  // Returns true if p owns the campaign from this sample on and did not
+  // before (the caller then acts on what p sent so far).
+  bool announce(const std::string& campaign, const std::string& coordinator,
+                int64_t started_unix_ms, bool running, const dds::Guid& p);
+  // Drops every owner whose participant is not in `present` (the participants
+  // with a Campaign writer matched now); returns the owners dropped, by
+  // campaign, so the next announcer of each can take over.
+  std::map<std::string, Owner> keep_present(const std::set<dds::Guid>& present);
+  Verdict judge(const std::string& campaign, const dds::Guid& p) const;
+  // The owner of `campaign`; nullptr while it has none.
+  const Owner* owner(const std::string& campaign) const;
+
+ private:
+  std::map<std::string, Owner> owners_;
 };
 
 }  // namespace tom::workers

@@ -29,6 +29,7 @@
 #include "sps/api.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
+#include "workers/senders.h"
 #include "workers/version.h"
 
 namespace tom::workers {
@@ -118,7 +119,7 @@ class WorkerNode {
         w_progress_(participant_, t_progress_, dds::qos::progress()),
         w_result_(participant_, t_result_, dds::qos::result()),
         w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_job_(participant_, t_job_, dds::qos::job()),
+        r_job_(participant_, t_job_, dds::qos::job_reader()),
         r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
         r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
         waitset_(participant_),
@@ -151,6 +152,7 @@ class WorkerNode {
     while (!stop_ && !campaign_over_ && fatal().empty()) {
       waitset_.wait(std::chrono::milliseconds(250));
       take_datasets();
+      follow_owners();
       take_campaign();
       take_jobs();
       reap();
@@ -218,13 +220,69 @@ class WorkerNode {
     w_worker_.wait_for_acks(std::chrono::milliseconds(200));
   }
 
+  // Forgets campaign owners whose participant is gone (the next announcer
+  // takes over) and what departed participants sent.
+  void follow_owners() {
+    senders_.learn(r_campaign_);
+    senders_.learn(r_job_);
+    std::set<dds::Guid> announcing, assigning;
+    for (const dds::InstanceHandle h : r_campaign_.matched_writers())
+      if (const auto g = senders_.participant_of(r_campaign_, h)) announcing.insert(*g);
+    for (const dds::InstanceHandle h : r_job_.matched_writers())
+      if (const auto g = senders_.participant_of(r_job_, h)) assigning.insert(*g);
+    for (const auto& [campaign, o] : owners_.keep_present(announcing))
+      spdlog::warn("worker {}: coordinator {} of campaign {} is gone; following the next one "
+                   "that announces it",
+                   id_, o.coordinator, campaign);
+    for (auto it = held_.begin(); it != held_.end();)
+      it = assigning.count(it->first) ? std::next(it) : held_.erase(it);
+  }
+
+  // Logs once per participant and campaign that its samples are ignored.
+  void ignore_foreign(const std::string& campaign, const dds::Guid& p, const std::string& name) {
+    if (!foreign_.insert(campaign + " " + dds::to_hex(p)).second) return;
+    const CampaignOwners::Owner* o = owners_.owner(campaign);
+    spdlog::warn("worker {}: ignoring campaign {} samples of participant {}{}: the campaign "
+                 "belongs to coordinator {} (participant {})",
+                 id_, campaign, dds::to_hex(p), name.empty() ? "" : " (coordinator " + name + ")",
+                 o ? o->coordinator : "?", o ? dds::to_hex(o->participant) : "?");
+  }
+
   void take_campaign() {
     for (auto& s : r_campaign_.take()) {
       if (!s.info.valid) continue;
-      if (!o_.campaign.empty() && s.data.campaign_id != o_.campaign) continue;
-      if (o_.exit_when_campaign_ends && s.data.state != dds::CampaignState::kRunning &&
-          outbox_.empty() && running_.empty())
+      const dds::Campaign& c = s.data;
+      if (!o_.campaign.empty() && c.campaign_id != o_.campaign) continue;
+      const auto from = senders_.participant_of(r_campaign_, s.info.publication);
+      if (!from) continue;  // its writer left before we read it: not an owner
+      const bool running = c.state == dds::CampaignState::kRunning;
+      if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, running, *from)) {
+        spdlog::info("worker {}: campaign {} ('{}'): following coordinator {} (participant {})",
+                     id_, c.campaign_id, c.name, c.coordinator, dds::to_hex(*from));
+        replay_held(c.campaign_id, *from);
+      }
+      if (owners_.judge(c.campaign_id, *from) != CampaignOwners::Verdict::kOwner) {
+        ignore_foreign(c.campaign_id, *from, c.coordinator);
+        continue;
+      }
+      if (o_.exit_when_campaign_ends && !running && outbox_.empty() && running_.empty())
         campaign_over_ = true;
+    }
+  }
+
+  // Acts on the Job samples that participant p sent for `campaign` before it
+  // became the campaign's owner.
+  void replay_held(const std::string& campaign, const dds::Guid& p) {
+    auto it = held_.find(p);
+    if (it == held_.end()) return;
+    std::map<std::string, dds::Job>& jobs = it->second;
+    for (auto j = jobs.begin(); j != jobs.end();) {
+      if (j->second.campaign_id == campaign) {
+        on_job(j->second);
+        j = jobs.erase(j);
+      } else {
+        ++j;
+      }
     }
   }
 
@@ -240,30 +298,55 @@ class WorkerNode {
   }
 
   void take_jobs() {
+    // The latest sample of each job from each sender: the reader keeps
+    // several per job (qos::job_reader), but only a sender's last word counts.
+    std::map<std::pair<dds::Guid, std::string>, dds::Job> latest;
     for (auto& s : r_job_.take()) {
       if (!s.info.valid) continue;
-      const dds::Job& j = s.data;
-      if (!o_.campaign.empty() && j.campaign_id != o_.campaign) continue;
-      // The coordinator's word on a job this worker finished: committed (done),
-      // or failed for good, which settles only a failure report; a valid
-      // result is re-sent until the job is done.
-      if (j.state == dds::JobState::kDone) acknowledge(j.job_id, true);
-      if (j.state == dds::JobState::kFailed) acknowledge(j.job_id, false);
-      auto it = running_.find(j.job_id);
-      if (it != running_.end() &&
-          (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
-           j.state == dds::JobState::kDone || j.state == dds::JobState::kFailed ||
-           j.state == dds::JobState::kPending)) {
-        // Re-assigned elsewhere or finished by another attempt: stop ours.
-        if (!it->second->cancel)
-          spdlog::info("worker {}: job {} taken back, cancelling", id_, j.job_id);
-        it->second->cancel = true;
-      }
-      if (j.worker_id != id_ || j.state != dds::JobState::kAssigned || !accepts(j.kind)) continue;
-      if (running_.count(j.job_id) || in_outbox(j.job_id, j.attempt)) continue;
-      if (static_cast<int>(running_.size()) >= slots_) continue;  // the lease will hand it on
-      start(j);
+      if (!o_.campaign.empty() && s.data.campaign_id != o_.campaign) continue;
+      const auto from = senders_.participant_of(r_job_, s.info.publication);
+      if (!from) continue;  // never matched: nobody can vouch for it
+      latest[{*from, s.data.job_id}] = std::move(s.data);
     }
+    for (const auto& [key, j] : latest) {
+      const dds::Guid& from = key.first;
+      switch (owners_.judge(j.campaign_id, from)) {
+        case CampaignOwners::Verdict::kOwner:
+          on_job(j);
+          break;
+        case CampaignOwners::Verdict::kForeign:
+          ignore_foreign(j.campaign_id, from, "");
+          [[fallthrough]];
+        case CampaignOwners::Verdict::kUnbound:
+          // Kept (the latest of each job) until its sender owns the campaign:
+          // a coordinator publishes its jobs before its first announcement.
+          held_[from][j.job_id] = j;
+          break;
+      }
+    }
+  }
+
+  // A Job sample of the campaign's owner.
+  void on_job(const dds::Job& j) {
+    // The coordinator's word on a job this worker finished: committed (done),
+    // or failed for good, which settles only a failure report; a valid
+    // result is re-sent until the job is done.
+    if (j.state == dds::JobState::kDone) acknowledge(j.job_id, true);
+    if (j.state == dds::JobState::kFailed) acknowledge(j.job_id, false);
+    auto it = running_.find(j.job_id);
+    if (it != running_.end() &&
+        (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
+         j.state == dds::JobState::kDone || j.state == dds::JobState::kFailed ||
+         j.state == dds::JobState::kPending)) {
+      // Re-assigned elsewhere or finished by another attempt: stop ours.
+      if (!it->second->cancel)
+        spdlog::info("worker {}: job {} taken back, cancelling", id_, j.job_id);
+      it->second->cancel = true;
+    }
+    if (j.worker_id != id_ || j.state != dds::JobState::kAssigned || !accepts(j.kind)) return;
+    if (running_.count(j.job_id) || in_outbox(j.job_id, j.attempt)) return;
+    if (static_cast<int>(running_.size()) >= slots_) return;  // the lease will hand it on
+    start(j);
   }
 
   void start(const dds::Job& j) {
@@ -664,6 +747,12 @@ class WorkerNode {
   dds::Reader<dds::Campaign> r_campaign_;
   dds::WaitSet waitset_;
   dds::GuardCondition wake_;
+  Senders senders_{false, Roster()};  // the participant of each sample's writer
+  CampaignOwners owners_;             // the coordinator followed per campaign
+  // Job samples of participants that do not own their campaign (yet), the
+  // latest per job id; dropped when the participant's Job writer is gone.
+  std::map<dds::Guid, std::map<std::string, dds::Job>> held_;
+  std::set<std::string> foreign_;  // "campaign participant" already logged
   std::map<std::string, std::unique_ptr<Running>> running_;
   std::map<std::string, dds::Result> outbox_;  // "job#attempt" -> result
   std::set<std::string> republished_;

@@ -511,6 +511,39 @@ TEST(Dds, DisposedJobIsSeenAsDisposedWithItsKey) {
   EXPECT_EQ(got[0].data.job_id, "dead");
 }
 
+// What the coordinator must not miss (issue 10, the full-disk worker): a
+// dispose or a departed writer that follows a sample not yet taken produces
+// no invalid sample of its own; the end of the instance shows only in the
+// instance state of that last valid sample. Domain 96 (issue 10's range).
+TEST(Dds, AnInstanceEndingBeforeItsLastSampleIsTakenShowsOnlyOnThatSample) {
+  Participant coord(96, deploy_config());
+  Topic<Worker> tc(coord);
+  Reader<Worker> r(coord, tc, qos::worker_reader());
+  {
+    Participant worker(96, deploy_config());
+    Topic<Worker> tw(worker);
+    Writer<Worker> w(worker, tw, qos::worker());
+    ASSERT_TRUE(w.wait_for_matched(1, 5s));
+    w.write(sample_worker("w1"));
+    ASSERT_EQ(take_at_least(r, 1, 5s).size(), 1u);
+    w.write(sample_worker("w1"));  // an announcement, then at once the withdrawal
+    w.dispose(sample_worker("w1"));
+    ASSERT_TRUE(w.wait_for_acks(5s));
+    w.write(sample_worker("w2"));  // a worker that dies right after announcing
+    ASSERT_TRUE(w.wait_for_acks(5s));
+  }  // the participant goes
+  std::this_thread::sleep_for(500ms);  // everything has arrived
+  std::map<std::string, std::vector<SampleInfo>> by_worker;
+  for (const auto& s : r.take()) by_worker[s.data.worker_id].push_back(s.info);
+  ASSERT_EQ(by_worker["w1"].size(), 1u);
+  EXPECT_TRUE(by_worker["w1"][0].valid);
+  EXPECT_EQ(by_worker["w1"][0].instance_state, InstanceState::kDisposed);
+  ASSERT_EQ(by_worker["w2"].size(), 1u);
+  EXPECT_TRUE(by_worker["w2"][0].valid);
+  EXPECT_EQ(by_worker["w2"][0].instance_state, InstanceState::kNoWriters);
+  EXPECT_TRUE(r.take().empty()) << "no later sample reports the end";
+}
+
 TEST(Dds, ReadKeepsSamplesAndOnlyNewSkipsThoseAlreadyRead) {
   Participant p(160, deploy_config());
   Topic<Campaign> t(p);

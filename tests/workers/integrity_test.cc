@@ -9,6 +9,7 @@
 #include "coordinator/ledger.h"
 #include "coordinator/results_log.h"
 #include "tests/workers/e2e_util.h"
+#include "workers/dds.h"
 
 namespace tom {
 namespace {
@@ -219,6 +220,68 @@ TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart
   EXPECT_NE(log.find(":" + std::to_string(first.pid())), std::string::npos) << log;
   EXPECT_NE(log.find(":" + std::to_string(second.pid())), std::string::npos) << log;
   EXPECT_EQ(first.wait(0), -1) << "the owner keeps running";
+}
+
+// A rival that announces the campaign after its owner (as a second
+// coordinator would if it got past its start-up check) and assigns every job
+// to the worker, or takes it back, again and again: the worker follows only
+// the owner, says so once, and the campaign completes with one result per
+// job. The rival is this test's own participant.
+TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) {
+  const std::string dir = e2e::fresh_dir("rival");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord(coord_args(db, "89"), dir + "/coord.log");
+  std::vector<std::string> wargs = worker_args("89", dir + "/cache");
+  wargs.insert(wargs.end(), {"--id", "loyal"});
+  Process worker(wargs, dir + "/worker.log");
+  ASSERT_TRUE(eventually(60, [&] {
+    return worker.log().find("following coordinator") != std::string::npos;
+  })) << worker.log();
+
+  dds::Participant rival(89, dds::local_config());
+  dds::Topic<dds::Campaign> tc(rival);
+  dds::Topic<dds::Job> tj(rival);
+  dds::Reader<dds::Campaign> campaigns(rival, tc, dds::qos::campaign());
+  dds::Reader<dds::Job> jobs(rival, tj, dds::qos::job());
+  dds::Writer<dds::Campaign> announce(rival, tc, dds::qos::campaign());
+  dds::Writer<dds::Job> assign(rival, tj, dds::qos::job());
+  dds::Campaign real;
+  ASSERT_TRUE(eventually(30, [&] {
+    for (auto& c : campaigns.take_data()) real = c;
+    return !real.campaign_id.empty();
+  }));
+  dds::Campaign fake = real;
+  fake.coordinator = "rival:1";
+  fake.started_unix_ms = real.started_unix_ms + 1;  // its own ledger
+  std::map<std::string, dds::Job> seen;             // the owner's jobs, by id
+  int round = 0;
+  while (coord.wait(0) == -1 && round < 1500) {  // at most ~300 s
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    for (auto& j : jobs.take())
+      if (j.info.valid && j.info.publication != assign.instance_handle())
+        seen[j.data.job_id] = j.data;
+    fake.state = dds::CampaignState::kRunning;
+    announce.write(fake);
+    for (const auto& [id, j] : seen) {
+      dds::Job forged = j;
+      forged.worker_id = "loyal";
+      forged.attempt = 77;
+      forged.state = round % 2 ? dds::JobState::kAssigned : dds::JobState::kPending;
+      assign.write(forged);
+    }
+    ++round;
+  }
+  ASSERT_EQ(coord.wait(300), 0) << coord.log();
+  expect_complete(db);
+  const std::string log = worker.log();
+  EXPECT_EQ(log.find("attempt 77"), std::string::npos) << log;
+  EXPECT_EQ(log.find("taken back"), std::string::npos) << log;
+  const std::string ignored = "ignoring campaign " + real.campaign_id + " samples of participant " +
+                              dds::to_hex(rival.guid());
+  const size_t at = log.find(ignored);
+  EXPECT_NE(at, std::string::npos) << log;
+  EXPECT_EQ(log.find("ignoring campaign", at + 1), std::string::npos) << "one line, not one a sample";
+  EXPECT_TRUE(coord::Ledger::open_existing(db)->events(10, "rejected_result").empty());
 }
 
 TEST(OneCoordinator, TwoDifferentCampaignsOnOneDomainCompleteSideBySide) {

@@ -128,15 +128,61 @@ TEST(Senders, ARestartedWorkerOfTheSameHostTakesOverItsIdOnceTheOldParticipantIs
     ASSERT_TRUE(reader.wait_for_matched(2, std::chrono::seconds(10)));
     s.note_announcers(reader);
     ASSERT_EQ(s.announce("fixed", "hostA", old_guid), "");
+    EXPECT_FALSE(s.departed("fixed"));
+    EXPECT_FALSE(s.departed("never-announced"));
     // While the old participant still has its writer, the id stays its own.
     EXPECT_NE(s.announce("fixed", "hostA", restarted.guid()), "");
   }  // the old worker's process is gone
   ASSERT_TRUE(e2e::eventually(10, [&] { return reader.matched_status().current == 1; }));
   s.note_announcers(reader);
+  EXPECT_TRUE(s.departed("fixed")) << "gone, although its instance never said so";
   EXPECT_NE(s.announce("fixed", "hostC", restarted.guid()), "") << "another host";
   EXPECT_EQ(s.announce("fixed", "hostA", restarted.guid()), "");
+  EXPECT_FALSE(s.departed("fixed")) << "the restarted participant holds it now";
   EXPECT_EQ(s.check("fixed", restarted.guid()), "");
   EXPECT_NE(s.check("fixed", old_guid), "") << "the old participant speaks for it no more";
+}
+
+TEST(CampaignOwners, ACampaignBelongsToItsFirstAnnouncerAndOthersAreForeign) {
+  CampaignOwners o;
+  const dds::Guid first = guid(1, 1), rival = guid(2, 2);
+  EXPECT_EQ(o.judge("c1", first), CampaignOwners::Verdict::kUnbound);
+  EXPECT_TRUE(o.announce("c1", "hostA:1", 1000, true, first));
+  EXPECT_FALSE(o.announce("c1", "hostA:1", 1000, true, first)) << "its own updates";
+  EXPECT_EQ(o.judge("c1", first), CampaignOwners::Verdict::kOwner);
+  // A rival with its own ledger (another campaign start) takes nothing over.
+  EXPECT_FALSE(o.announce("c1", "hostB:2", 2000, true, rival));
+  EXPECT_EQ(o.judge("c1", rival), CampaignOwners::Verdict::kForeign);
+  EXPECT_EQ(o.owner("c1")->coordinator, "hostA:1");
+  // Another campaign is bound on its own.
+  EXPECT_TRUE(o.announce("c2", "hostB:2", 2000, true, rival));
+  EXPECT_EQ(o.judge("c2", rival), CampaignOwners::Verdict::kOwner);
+  EXPECT_EQ(o.judge("c2", first), CampaignOwners::Verdict::kForeign);
+  EXPECT_EQ(o.owner("c3"), nullptr);
+}
+
+TEST(CampaignOwners, TheOwnerChangesOnlyWhenItIsGoneDoneOrRestartedOnItsLedger) {
+  CampaignOwners o;
+  const dds::Guid owner = guid(1, 1), rival = guid(2, 2), restarted = guid(1, 3);
+  ASSERT_TRUE(o.announce("c", "hostA:1", 1000, true, owner));
+  // The owner restarted on its ledger (same campaign start): at once, before
+  // the killed process's DDS lease runs out.
+  EXPECT_TRUE(o.announce("c", "hostA:3", 1000, true, restarted));
+  EXPECT_EQ(o.judge("c", owner), CampaignOwners::Verdict::kForeign);
+  // Gone: dropped, and the next announcer owns it.
+  const auto dropped = o.keep_present({owner, rival});
+  ASSERT_EQ(dropped.size(), 1u);
+  EXPECT_EQ(dropped.at("c").coordinator, "hostA:3");
+  EXPECT_EQ(o.judge("c", rival), CampaignOwners::Verdict::kUnbound);
+  EXPECT_TRUE(o.announce("c", "hostB:2", 2000, true, rival));
+  EXPECT_TRUE(o.keep_present({rival}).empty());
+  // An owner that announced the campaign over gives way to a running one;
+  // a finishing announcement takes nothing over.
+  EXPECT_FALSE(o.announce("c", "hostA:1", 1000, false, owner));
+  EXPECT_FALSE(o.announce("c", "hostB:2", 2000, false, rival));
+  EXPECT_FALSE(o.announce("c", "hostA:1", 1000, false, owner));
+  EXPECT_TRUE(o.announce("c", "hostA:1", 1000, true, owner));
+  EXPECT_EQ(o.judge("c", owner), CampaignOwners::Verdict::kOwner);
 }
 
 TEST(Senders, AGuidPrefixIsOnlyAFlagBitAndTheSubjectHash) {
