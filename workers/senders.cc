@@ -211,8 +211,8 @@ std::string Senders::check(const std::string& worker_id, const dds::Guid& p) con
 
 
 bool CampaignOwners::announce(const std::string& campaign, const std::string& coordinator,
-                              int64_t started_unix_ms, bool running, const dds::Guid& p) {
-  const Owner next{p, coordinator, started_unix_ms, running};
+                              int64_t started_unix_ms, const dds::Guid& p) {
+  const Owner next{p, coordinator, started_unix_ms};
   auto it = owners_.find(campaign);
   if (it == owners_.end()) {
     owners_.emplace(campaign, next);
@@ -223,9 +223,8 @@ bool CampaignOwners::announce(const std::string& campaign, const std::string& co
     o = next;
     return false;
   }
-  // A running announcement takes over from an owner that said it is done,
-  // or from the owner's own ledger restarted in another process.
-  if (running && (!o.running || o.started_unix_ms == started_unix_ms)) {
+  // The owner's own ledger, restarted in another process.
+  if (o.started_unix_ms == started_unix_ms) {
     o = next;
     return true;
   }

@@ -133,10 +133,9 @@ class Senders {
 // as the coordinator's own start-up check (a coordinator refuses to start
 // while another one announces the campaign running). Another participant
 // takes a campaign over only when its owner is gone (no Campaign writer left:
-// it stopped, or its DDS lease ran out after a crash), when the owner
-// announced the campaign no longer running, or when it announces the same
-// ledger (the same campaign start: the owner restarted on its ledger, which
-// the ledger lock keeps to one process at a time).
+// it stopped, or its DDS lease ran out after a crash), or when it announces
+// the same ledger (the same campaign start: the owner restarted on its
+// ledger, which the ledger lock keeps to one process at a time).
 //
 // Not thread-safe: one CampaignOwners belongs to the worker's loop.
 class CampaignOwners {
@@ -145,7 +144,6 @@ class CampaignOwners {
     dds::Guid participant{};
     std::string coordinator;      // as its Campaign samples name it ("host:pid")
     int64_t started_unix_ms = 0;  // the ledger's campaign start
-    bool running = true;          // its latest announcement said running
   };
   enum class Verdict {
     kOwner,    // p owns the campaign: follow its samples
@@ -157,7 +155,7 @@ class CampaignOwners {
   // Returns true if p owns the campaign from this sample on and did not
   // before (the caller then acts on what p sent so far).
   bool announce(const std::string& campaign, const std::string& coordinator,
-                int64_t started_unix_ms, bool running, const dds::Guid& p);
+                int64_t started_unix_ms, const dds::Guid& p);
   // Drops every owner whose participant is not in `present` (the participants
   // with a Campaign writer matched now); returns the owners dropped, by
   // campaign, so the next announcer of each can take over.

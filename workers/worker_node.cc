@@ -256,7 +256,7 @@ class WorkerNode {
       const auto from = senders_.participant_of(r_campaign_, s.info.publication);
       if (!from) continue;  // its writer left before we read it: not an owner
       const bool running = c.state == dds::CampaignState::kRunning;
-      if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, running, *from)) {
+      if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, *from)) {
         spdlog::info("worker {}: campaign {} ('{}'): following coordinator {} (participant {})",
                      id_, c.campaign_id, c.name, c.coordinator, dds::to_hex(*from));
         replay_held(c.campaign_id, *from);

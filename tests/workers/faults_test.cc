@@ -137,12 +137,11 @@ pid_t worker_on_full_disk(const std::string& domain, const std::string& cache,
   return pid;
 }
 
-// DISABLED: passes alone (4/4) but failed in 3 of 3 loaded runs with other
-// tests: the full-disk worker exits 1 with its one line, yet the coordinator
-// never sees its Worker instance go (no "lost its liveliness"), re-assigns
-// its job to it on every lease expiry and fails it as lost 10 times. Not
-// yet understood; see the issue 10 report.
-TEST(Faults, DISABLED_FullDiskOnAWorkerStopsItWithOneLineAndCostsNoAttempt) {
+// The worker withdraws right after its last announcement; the coordinator
+// must see that end on the announcement itself (it used to miss it under
+// load, hand the job to the dead worker on every lease expiry and fail it as
+// lost 10 times).
+TEST(Faults, FullDiskOnAWorkerStopsItWithOneLineAndCostsNoAttempt) {
   std::string out;
   if (e2e::sh("unshare -m true", &out) != 0) GTEST_SKIP() << "no mount namespaces: " << out;
   const std::string dir = e2e::fresh_dir("fulldisk");

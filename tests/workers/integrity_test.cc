@@ -62,6 +62,16 @@ void expect_kept(const std::string& db,
   }
 }
 
+// True once the ledger holds jobs and every one is done.
+bool all_done(const std::string& db) {
+  try {
+    const coord::LedgerCounts c = coord::Ledger::open_existing(db)->counts();
+    return c.total > 0 && c.by_state.at(coord::JobState::kDone) == c.total;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 int recover(const std::string& db, std::string* out = nullptr) {
   return e2e::sh(e2e::kTomsweep + " recover --db " + db, out);
 }
@@ -238,46 +248,51 @@ TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) 
     return worker.log().find("following coordinator") != std::string::npos;
   })) << worker.log();
 
-  dds::Participant rival(89, dds::local_config());
-  dds::Topic<dds::Campaign> tc(rival);
-  dds::Topic<dds::Job> tj(rival);
-  dds::Reader<dds::Campaign> campaigns(rival, tc, dds::qos::campaign());
-  dds::Reader<dds::Job> jobs(rival, tj, dds::qos::job());
-  dds::Writer<dds::Campaign> announce(rival, tc, dds::qos::campaign());
-  dds::Writer<dds::Job> assign(rival, tj, dds::qos::job());
-  dds::Campaign real;
-  ASSERT_TRUE(eventually(30, [&] {
-    for (auto& c : campaigns.take_data()) real = c;
-    return !real.campaign_id.empty();
-  }));
-  dds::Campaign fake = real;
-  fake.coordinator = "rival:1";
-  fake.started_unix_ms = real.started_unix_ms + 1;  // its own ledger
-  std::map<std::string, dds::Job> seen;             // the owner's jobs, by id
-  int round = 0;
-  while (coord.wait(0) == -1 && round < 1500) {  // at most ~300 s
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    for (auto& j : jobs.take())
-      if (j.info.valid && j.info.publication != assign.instance_handle())
-        seen[j.data.job_id] = j.data;
+  std::string campaign_id, rival_guid;
+  {
+    dds::Participant rival(89, dds::local_config());
+    rival_guid = dds::to_hex(rival.guid());
+    dds::Topic<dds::Campaign> tc(rival);
+    dds::Topic<dds::Job> tj(rival);
+    dds::Reader<dds::Campaign> campaigns(rival, tc, dds::qos::campaign());
+    dds::Reader<dds::Job> jobs(rival, tj, dds::qos::job());
+    dds::Writer<dds::Campaign> announce(rival, tc, dds::qos::campaign());
+    dds::Writer<dds::Job> assign(rival, tj, dds::qos::job());
+    dds::Campaign fake;
+    ASSERT_TRUE(eventually(30, [&] {
+      for (auto& c : campaigns.take_data()) fake = c;
+      return !fake.campaign_id.empty();
+    }));
+    campaign_id = fake.campaign_id;
+    fake.coordinator = "rival:1";
+    fake.started_unix_ms += 1;  // its own ledger
     fake.state = dds::CampaignState::kRunning;
-    announce.write(fake);
-    for (const auto& [id, j] : seen) {
-      dds::Job forged = j;
-      forged.worker_id = "loyal";
-      forged.attempt = 77;
-      forged.state = round % 2 ? dds::JobState::kAssigned : dds::JobState::kPending;
-      assign.write(forged);
+    std::map<std::string, dds::Job> seen;  // the owner's jobs, by id
+    // Until every job is done: the rival leaves before the owner does (once
+    // the owner is gone, the next coordinator to announce the campaign would
+    // rightly be followed).
+    for (int round = 0; !all_done(db) && coord.wait(0) == -1 && round < 1500; ++round) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      for (auto& j : jobs.take())
+        if (j.info.valid && j.info.publication != assign.instance_handle())
+          seen[j.data.job_id] = j.data;
+      announce.write(fake);
+      for (const auto& [id, j] : seen) {
+        dds::Job forged = j;
+        forged.worker_id = "loyal";
+        forged.attempt = 77;
+        forged.state = round % 2 ? dds::JobState::kAssigned : dds::JobState::kPending;
+        assign.write(forged);
+      }
     }
-    ++round;
   }
   ASSERT_EQ(coord.wait(300), 0) << coord.log();
   expect_complete(db);
   const std::string log = worker.log();
   EXPECT_EQ(log.find("attempt 77"), std::string::npos) << log;
   EXPECT_EQ(log.find("taken back"), std::string::npos) << log;
-  const std::string ignored = "ignoring campaign " + real.campaign_id + " samples of participant " +
-                              dds::to_hex(rival.guid());
+  const std::string ignored =
+      "ignoring campaign " + campaign_id + " samples of participant " + rival_guid;
   const size_t at = log.find(ignored);
   EXPECT_NE(at, std::string::npos) << log;
   EXPECT_EQ(log.find("ignoring campaign", at + 1), std::string::npos) << "one line, not one a sample";

@@ -147,42 +147,37 @@ TEST(CampaignOwners, ACampaignBelongsToItsFirstAnnouncerAndOthersAreForeign) {
   CampaignOwners o;
   const dds::Guid first = guid(1, 1), rival = guid(2, 2);
   EXPECT_EQ(o.judge("c1", first), CampaignOwners::Verdict::kUnbound);
-  EXPECT_TRUE(o.announce("c1", "hostA:1", 1000, true, first));
-  EXPECT_FALSE(o.announce("c1", "hostA:1", 1000, true, first)) << "its own updates";
+  EXPECT_TRUE(o.announce("c1", "hostA:1", 1000, first));
+  EXPECT_FALSE(o.announce("c1", "hostA:1", 1000, first)) << "its own updates";
   EXPECT_EQ(o.judge("c1", first), CampaignOwners::Verdict::kOwner);
   // A rival with its own ledger (another campaign start) takes nothing over.
-  EXPECT_FALSE(o.announce("c1", "hostB:2", 2000, true, rival));
+  EXPECT_FALSE(o.announce("c1", "hostB:2", 2000, rival));
   EXPECT_EQ(o.judge("c1", rival), CampaignOwners::Verdict::kForeign);
   EXPECT_EQ(o.owner("c1")->coordinator, "hostA:1");
   // Another campaign is bound on its own.
-  EXPECT_TRUE(o.announce("c2", "hostB:2", 2000, true, rival));
+  EXPECT_TRUE(o.announce("c2", "hostB:2", 2000, rival));
   EXPECT_EQ(o.judge("c2", rival), CampaignOwners::Verdict::kOwner);
   EXPECT_EQ(o.judge("c2", first), CampaignOwners::Verdict::kForeign);
   EXPECT_EQ(o.owner("c3"), nullptr);
 }
 
-TEST(CampaignOwners, TheOwnerChangesOnlyWhenItIsGoneDoneOrRestartedOnItsLedger) {
+TEST(CampaignOwners, TheOwnerChangesOnlyWhenItIsGoneOrRestartedOnItsLedger) {
   CampaignOwners o;
   const dds::Guid owner = guid(1, 1), rival = guid(2, 2), restarted = guid(1, 3);
-  ASSERT_TRUE(o.announce("c", "hostA:1", 1000, true, owner));
+  ASSERT_TRUE(o.announce("c", "hostA:1", 1000, owner));
   // The owner restarted on its ledger (same campaign start): at once, before
   // the killed process's DDS lease runs out.
-  EXPECT_TRUE(o.announce("c", "hostA:3", 1000, true, restarted));
+  EXPECT_TRUE(o.announce("c", "hostA:3", 1000, restarted));
   EXPECT_EQ(o.judge("c", owner), CampaignOwners::Verdict::kForeign);
   // Gone: dropped, and the next announcer owns it.
   const auto dropped = o.keep_present({owner, rival});
   ASSERT_EQ(dropped.size(), 1u);
   EXPECT_EQ(dropped.at("c").coordinator, "hostA:3");
   EXPECT_EQ(o.judge("c", rival), CampaignOwners::Verdict::kUnbound);
-  EXPECT_TRUE(o.announce("c", "hostB:2", 2000, true, rival));
+  EXPECT_TRUE(o.announce("c", "hostB:2", 2000, rival));
   EXPECT_TRUE(o.keep_present({rival}).empty());
-  // An owner that announced the campaign over gives way to a running one;
-  // a finishing announcement takes nothing over.
-  EXPECT_FALSE(o.announce("c", "hostA:1", 1000, false, owner));
-  EXPECT_FALSE(o.announce("c", "hostB:2", 2000, false, rival));
-  EXPECT_FALSE(o.announce("c", "hostA:1", 1000, false, owner));
-  EXPECT_TRUE(o.announce("c", "hostA:1", 1000, true, owner));
-  EXPECT_EQ(o.judge("c", owner), CampaignOwners::Verdict::kOwner);
+  EXPECT_FALSE(o.announce("c", "hostA:1", 1000, owner)) << "the first owner is back: too late";
+  EXPECT_EQ(o.judge("c", rival), CampaignOwners::Verdict::kOwner);
 }
 
 TEST(Senders, AGuidPrefixIsOnlyAFlagBitAndTheSubjectHash) {
