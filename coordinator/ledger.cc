@@ -366,16 +366,21 @@ void Ledger::open_db(bool create) {
 void Ledger::load_or_store_spec(const json* spec) {
   Tx tx(db_);
   // A file that has tables but no meta table is some other database.
-  bool has_meta = false;
-  int tables = 0;
+  std::set<std::string> tables;
   {
     Stmt s(db_, "SELECT name FROM sqlite_master WHERE type = 'table'");
-    while (s.step()) {
-      ++tables;
-      if (s.text(0) == "meta") has_meta = true;
-    }
+    while (s.step()) tables.insert(s.text(0));
   }
-  if (tables > 0 && !has_meta) throw InputError(path_ + ": not a tomsweep ledger (no meta table)");
+  const bool has_meta = tables.count("meta") > 0;
+  if (!tables.empty() && !has_meta)
+    throw InputError(path_ + ": not a tomsweep ledger (no meta table)");
+  // A ledger missing one of its tables (dropped or renamed by hand) would
+  // fail later on some query with a bare SQL error.
+  if (has_meta)
+    for (const char* t : {"campaign", "jobs", "job_deps", "attempts", "results", "datasets",
+                          "dataset_chunks", "events"})
+      if (!tables.count(t))
+        throw InputError(path_ + ": not a tomsweep ledger (no " + t + " table)");
   if (!has_meta) {
     if (!spec) throw InputError(path_ + ": not a tomsweep ledger (empty database)");
     exec(db_, kSchema);

@@ -353,6 +353,7 @@ LoadedModel load_model(const std::string& model_path) {
   LoadedModel lm;
   lm.path = resolve_model_path(model_path);
   if (!fs::exists(lm.path)) throw InputError("model file '" + lm.path + "' does not exist");
+  if (!fs::is_regular_file(lm.path)) throw InputError("model '" + lm.path + "' is not a file");
   try {
     torch::serialize::InputArchive ar;
     ar.load_from(lm.path);

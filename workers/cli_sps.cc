@@ -115,6 +115,11 @@ void verify_model(const std::string& model_arg) {
   }
   if (!run.is_object() || !run.contains("model_hash") || !run["model_hash"].is_string()) return;
   const std::string model = sps::model_path_for(run_json);
+  // A missing model or a folder has no hash to compare: say what it is.
+  if (!std::filesystem::exists(model))
+    throw InputError("model file '" + model + "' does not exist");
+  if (!std::filesystem::is_regular_file(model))
+    throw InputError("model '" + model + "' is not a file (" + run_json + " names it)");
   const std::string got = file_hash(model);
   if (got != run["model_hash"].get<std::string>())
     throw InputError("model '" + model + "' is damaged: its hash is " + got + ", " + run_json +

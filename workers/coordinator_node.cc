@@ -330,9 +330,10 @@ class CoordinatorNode {
     const auto it = workers_.find(worker);
     if (it == workers_.end() || it->second.suspended) return;
     it->second.suspended = true;
-    spdlog::warn("coordinator: worker {} let the lease of {} lapse; no new job for it until it "
-                 "announces itself again",
-                 worker, job);
+    spdlog::warn(
+        "coordinator: worker {} let the lease of {} lapse; no new job for it until it "
+        "announces itself again",
+        worker, job);
   }
 
   void take_workers() {

@@ -209,7 +209,6 @@ std::string Senders::check(const std::string& worker_id, const dds::Guid& p) con
          describe(b.participant) + ")";
 }
 
-
 bool CampaignOwners::announce(const std::string& campaign, const std::string& coordinator,
                               int64_t started_unix_ms, const dds::Guid& p) {
   const Owner next{p, coordinator, started_unix_ms};

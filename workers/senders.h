@@ -126,7 +126,6 @@ class Senders {
   std::set<std::string> once_;
 };
 
-
 // Which coordinator a worker follows for each campaign (one coordinator per
 // campaign, docs/orchestration.md). A campaign belongs to the participant
 // whose tomsweep/Campaign announcement of it was heard first, the same rule

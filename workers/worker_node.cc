@@ -231,9 +231,10 @@ class WorkerNode {
     for (const dds::InstanceHandle h : r_job_.matched_writers())
       if (const auto g = senders_.participant_of(r_job_, h)) assigning.insert(*g);
     for (const auto& [campaign, o] : owners_.keep_present(announcing))
-      spdlog::warn("worker {}: coordinator {} of campaign {} is gone; following the next one "
-                   "that announces it",
-                   id_, o.coordinator, campaign);
+      spdlog::warn(
+          "worker {}: coordinator {} of campaign {} is gone; following the next one "
+          "that announces it",
+          id_, o.coordinator, campaign);
     for (auto it = held_.begin(); it != held_.end();)
       it = assigning.count(it->first) ? std::next(it) : held_.erase(it);
   }
@@ -242,10 +243,11 @@ class WorkerNode {
   void ignore_foreign(const std::string& campaign, const dds::Guid& p, const std::string& name) {
     if (!foreign_.insert(campaign + " " + dds::to_hex(p)).second) return;
     const CampaignOwners::Owner* o = owners_.owner(campaign);
-    spdlog::warn("worker {}: ignoring campaign {} samples of participant {}{}: the campaign "
-                 "belongs to coordinator {} (participant {})",
-                 id_, campaign, dds::to_hex(p), name.empty() ? "" : " (coordinator " + name + ")",
-                 o ? o->coordinator : "?", o ? dds::to_hex(o->participant) : "?");
+    spdlog::warn(
+        "worker {}: ignoring campaign {} samples of participant {}{}: the campaign "
+        "belongs to coordinator {} (participant {})",
+        id_, campaign, dds::to_hex(p), name.empty() ? "" : " (coordinator " + name + ")",
+        o ? o->coordinator : "?", o ? dds::to_hex(o->participant) : "?");
   }
 
   void take_campaign() {

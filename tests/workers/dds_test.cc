@@ -531,7 +531,7 @@ TEST(Dds, AnInstanceEndingBeforeItsLastSampleIsTakenShowsOnlyOnThatSample) {
     ASSERT_TRUE(w.wait_for_acks(5s));
     w.write(sample_worker("w2"));  // a worker that dies right after announcing
     ASSERT_TRUE(w.wait_for_acks(5s));
-  }  // the participant goes
+  }                                    // the participant goes
   std::this_thread::sleep_for(500ms);  // everything has arrived
   std::map<std::string, std::vector<SampleInfo>> by_worker;
   for (const auto& s : r.take()) by_worker[s.data.worker_id].push_back(s.info);

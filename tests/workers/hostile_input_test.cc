@@ -86,7 +86,8 @@ TEST(HostileInput, ACampaignFileOverAMebibyteIsRefusedBeforeParsing) {
 }
 
 // A corpus of damaged datasets and models, made from one small real run,
-// each with its expected outcome: exit 2 and a message naming the file.
+// each with its expected outcome: exit 2 and a message naming the file or
+// saying what is wrong. (Damaged ledgers: integrity_test.cc.)
 TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
   const std::string dir = e2e::fresh_dir("damaged");
   const std::string train = dir + "/train.tsds", test = dir + "/test.tsds";
@@ -109,12 +110,15 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
     std::ofstream(dir + "/" + name, std::ios::binary) << content;
     return dir + "/" + name;
   };
+  std::string magic = bytes;
+  magic.replace(0, 4, "XXXX");
   std::string flipped = bytes;
   flipped[bytes.size() / 2] = static_cast<char>(flipped[bytes.size() / 2] ^ 0x10);
   const std::vector<std::pair<std::string, std::string>> datasets{
       {write("empty.tsds", ""), "empty file"},
       {write("truncated.tsds", bytes.substr(0, bytes.size() / 2)), "cut in half"},
       {write("header-only.tsds", bytes.substr(0, 16)), "header only"},
+      {write("magic.tsds", magic), "wrong magic"},
       {write("flipped.tsds", flipped), "one byte flipped"},
       {write("text.tsds", "name = \"not a dataset\"\n"), "a text file"},
       {dir, "a folder"},
@@ -139,16 +143,60 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
   const std::string eval =
       e2e::kTomsweep + " eval --data " + test + " -o " + dir + "/m.json --model ";
   ASSERT_EQ(e2e::sh(eval + dir + "/run.json", &out), 0) << out;
-  const std::string good = e2e::slurp(model);
+  const std::string good = e2e::slurp(model), good_run = e2e::slurp(dir + "/run.json");
   std::string zeroed = good;
   for (size_t i = 0; i < 4; ++i) zeroed[zeroed.size() * 3 / 4 + i] = 0;
-  std::ofstream(model, std::ios::binary | std::ios::trunc) << zeroed;
-  for (const std::string& m : {dir + "/run.json", model}) {
-    EXPECT_EQ(e2e::sh(eval + m, &out), 2) << m << "\n" << out;
-    EXPECT_NE(out.find("is damaged"), std::string::npos) << out;
+  const std::string run_json = dir + "/run.json";
+  auto model_is = [&](const std::string& content) {
+    std::ofstream(model, std::ios::binary | std::ios::trunc) << content;
+  };
+  auto run_is = [&](const std::string& content) {
+    std::ofstream(run_json, std::ios::binary | std::ios::trunc) << content;
+  };
+  std::string wrong_hash = good_run;
+  const size_t h = wrong_hash.find("\"model_hash\"");
+  ASSERT_NE(h, std::string::npos) << good_run;
+  const size_t digit = wrong_hash.find_first_of("0123456789abcdef", wrong_hash.find(':', h) + 2);
+  wrong_hash[digit] = wrong_hash[digit] == '0' ? '1' : '0';
+  // The corpus of damaged models: (what, damage, the argument of --model,
+  // what the refusal says); every one exits 2.
+  struct Damage {
+    std::string what;
+    std::function<void()> damage;
+    std::string arg, says;
+  };
+  const std::vector<Damage> models{
+      {"four bytes zeroed", [&] { model_is(zeroed); }, run_json, "is damaged"},
+      {"four bytes zeroed, the .pt named", [&] { model_is(zeroed); }, model, "is damaged"},
+      {"cut to a third", [&] { model_is(good.substr(0, good.size() / 3)); }, run_json,
+       "is damaged"},
+      {"empty", [&] { model_is(""); }, run_json, "is damaged"},
+      {"deleted", [&] { fs::remove(model); }, run_json, "does not exist"},
+      {"a folder in its place",
+       [&] {
+         fs::remove(model);
+         fs::create_directories(model);
+       },
+       run_json, "is not a file"},
+      {"a wrong checksum in the run JSON", [&] { run_is(wrong_hash); }, run_json, "is damaged"},
+      {"a run JSON that is not JSON", [&] { run_is("{\"model\": "); }, run_json,
+       "is not valid JSON"},
+      {"a run JSON naming no model", [&] { run_is("{}"); }, run_json, "names no model"},
+      {"a bare model cut short (no run JSON)",
+       [&] {
+         std::ofstream(dir + "/bare.pt", std::ios::binary) << good.substr(0, good.size() / 3);
+       },
+       dir + "/bare.pt", "cannot be read"},
+  };
+  for (const Damage& d : models) {
+    SCOPED_TRACE(d.what);
+    fs::remove_all(model);
+    model_is(good);
+    run_is(good_run);
+    d.damage();
+    EXPECT_EQ(e2e::sh(eval + d.arg, &out), 2) << out;
+    EXPECT_NE(out.find(d.says), std::string::npos) << out;
   }
-  std::ofstream(model, std::ios::binary | std::ios::trunc) << good.substr(0, good.size() / 3);
-  EXPECT_EQ(e2e::sh(eval + dir + "/run.json", &out), 2) << "truncated model\n" << out;
 }
 
 }  // namespace

@@ -153,17 +153,35 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
     if (e.path().filename().string().rfind("ledger.sqlite", 0) == 0)
       fs::copy(e.path(), pristine + "/" + e.path().filename().string(),
                fs::copy_options::recursive);
-  // (damage, whether `status` must already refuse it: it runs no quick_check)
-  const std::vector<std::pair<std::string, bool>> damage{
-      {"rm " + db, true},
-      {"rm -f " + db + " " + db + "-wal " + db + "-shm", true},
-      {"truncate -s 0 " + db, true},
-      {"truncate -s 4096 " + db, false},
-      {"truncate -s 8192 " + db, false},
-      {"dd if=/dev/zero of=" + db + " bs=4096 seek=1 count=2 conv=notrunc", false},
+  // The corpus of damaged ledgers: (damage, whether `status` must already
+  // refuse it: it runs no quick_check, what the refusal must say). Every one
+  // stops the coordinator with exit 1 naming `recover`, which gets every
+  // result back.
+  const bool have_sqlite3 = std::system("command -v sqlite3 >/dev/null") == 0;
+  auto sql = [&](const std::string& statement) { return "sqlite3 " + db + " '" + statement + "'"; };
+  struct Damage {
+    std::string how;
+    bool status_refuses;
+    std::string says;
+    bool needs_sqlite3 = false;
   };
-  for (const auto& [d, status_refuses] : damage) {
+  const std::vector<Damage> damage{
+      {"rm " + db, true, ""},
+      {"rm -f " + db + " " + db + "-wal " + db + "-shm", true, ""},
+      {"truncate -s 0 " + db, true, ""},
+      {"truncate -s 4096 " + db, false, ""},
+      {"truncate -s 8192 " + db, false, ""},
+      {"dd if=/dev/zero of=" + db + " bs=4096 seek=1 count=2 conv=notrunc", false, ""},
+      {"rm -f " + db + "-wal " + db + "-shm && echo 'not a ledger' > " + db, true,
+       "not a tomsweep ledger"},
+      {sql("ALTER TABLE jobs RENAME TO old_jobs"), true, "no jobs table", true},
+      {sql("DROP TABLE results"), true, "no results table", true},
+      {sql("DELETE FROM meta"), true, "no schema version", true},
+      {sql("UPDATE meta SET value = 99 WHERE key = \"schema\""), true, "schema version 99", true},
+  };
+  for (const auto& [d, status_refuses, says, needs_sqlite3] : damage) {
     SCOPED_TRACE(d);
+    if (needs_sqlite3 && !have_sqlite3) continue;  // the sqlite3 shell makes this damage
     for (const auto& e : fs::directory_iterator(dir))
       if (e.path().filename().string().rfind("ledger.sqlite", 0) == 0) fs::remove_all(e.path());
     for (const auto& e : fs::directory_iterator(pristine))
@@ -181,6 +199,7 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
               1)
         << out;
     EXPECT_NE(out.find("recover --db " + db), std::string::npos) << out;
+    EXPECT_NE(out.find(says), std::string::npos) << out;
     ASSERT_EQ(recover(db, &out), 0) << out;
     EXPECT_NE(out.find("11 result(s)"), std::string::npos) << out;
     expect_kept(db, before);
@@ -295,7 +314,8 @@ TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) 
       "ignoring campaign " + campaign_id + " samples of participant " + rival_guid;
   const size_t at = log.find(ignored);
   EXPECT_NE(at, std::string::npos) << log;
-  EXPECT_EQ(log.find("ignoring campaign", at + 1), std::string::npos) << "one line, not one a sample";
+  EXPECT_EQ(log.find("ignoring campaign", at + 1), std::string::npos)
+      << "one line, not one a sample";
   EXPECT_TRUE(coord::Ledger::open_existing(db)->events(10, "rejected_result").empty());
 }
 
