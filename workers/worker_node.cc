@@ -235,8 +235,22 @@ class WorkerNode {
           "worker {}: coordinator {} of campaign {} is gone; following the next one "
           "that announces it",
           id_, o.coordinator, campaign);
-    for (auto it = held_.begin(); it != held_.end();)
-      it = assigning.count(it->first) ? std::next(it) : held_.erase(it);
+    for (auto it = held_.begin(); it != held_.end();) {
+      if (assigning.count(it->first)) {
+        ++it;
+        continue;
+      }
+      held_since_.erase(it->first);
+      it = held_.erase(it);
+    }
+    // A restarted coordinator's jobs come just before its announcement: a
+    // sender is named as ignored only once it stays foreign for a while.
+    const auto now = Clock::now();
+    for (const auto& [p, jobs] : held_)
+      if (now - held_since_[p] > std::chrono::seconds(5) && judged_.insert(p).second)
+        for (const auto& [id, j] : jobs)
+          if (owners_.judge(j.campaign_id, p) == CampaignOwners::Verdict::kForeign)
+            ignore_foreign(j.campaign_id, p, "");
   }
 
   // Logs once per participant and campaign that its samples are ignored.
@@ -316,13 +330,12 @@ class WorkerNode {
         case CampaignOwners::Verdict::kOwner:
           on_job(j);
           break;
-        case CampaignOwners::Verdict::kForeign:
-          ignore_foreign(j.campaign_id, from, "");
-          [[fallthrough]];
+        case CampaignOwners::Verdict::kForeign:  // logged by follow_owners if it stays so
         case CampaignOwners::Verdict::kUnbound:
           // Kept (the latest of each job) until its sender owns the campaign:
           // a coordinator publishes its jobs before its first announcement.
           held_[from][j.job_id] = j;
+          held_since_.emplace(from, Clock::now());
           break;
       }
     }
@@ -754,7 +767,9 @@ class WorkerNode {
   // Job samples of participants that do not own their campaign (yet), the
   // latest per job id; dropped when the participant's Job writer is gone.
   std::map<dds::Guid, std::map<std::string, dds::Job>> held_;
-  std::set<std::string> foreign_;  // "campaign participant" already logged
+  std::map<dds::Guid, Clock::time_point> held_since_;  // first held sample of each
+  std::set<dds::Guid> judged_;                         // held senders already checked for the log
+  std::set<std::string> foreign_;                      // "campaign participant" already logged
   std::map<std::string, std::unique_ptr<Running>> running_;
   std::map<std::string, dds::Result> outbox_;  // "job#attempt" -> result
   std::set<std::string> republished_;
