@@ -9,6 +9,7 @@
 #include "coordinator/ledger.h"
 #include "coordinator/results_log.h"
 #include "tests/workers/e2e_util.h"
+#include "workers/dds.h"
 
 namespace tom {
 namespace {
@@ -58,6 +59,16 @@ void expect_kept(const std::string& db,
     ASSERT_NE(it, now.end()) << job << " was lost";
     EXPECT_EQ(it->second.first, r.first) << job << " ran again";
     EXPECT_EQ(it->second.second, r.second) << job;
+  }
+}
+
+// True once the ledger holds jobs and every one is done.
+bool all_done(const std::string& db) {
+  try {
+    const coord::LedgerCounts c = coord::Ledger::open_existing(db)->counts();
+    return c.total > 0 && c.by_state.at(coord::JobState::kDone) == c.total;
+  } catch (const std::exception&) {
+    return false;
   }
 }
 
@@ -142,17 +153,35 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
     if (e.path().filename().string().rfind("ledger.sqlite", 0) == 0)
       fs::copy(e.path(), pristine + "/" + e.path().filename().string(),
                fs::copy_options::recursive);
-  // (damage, whether `status` must already refuse it: it runs no quick_check)
-  const std::vector<std::pair<std::string, bool>> damage{
-      {"rm " + db, true},
-      {"rm -f " + db + " " + db + "-wal " + db + "-shm", true},
-      {"truncate -s 0 " + db, true},
-      {"truncate -s 4096 " + db, false},
-      {"truncate -s 8192 " + db, false},
-      {"dd if=/dev/zero of=" + db + " bs=4096 seek=1 count=2 conv=notrunc", false},
+  // The corpus of damaged ledgers: (damage, whether `status` must already
+  // refuse it: it runs no quick_check, what the refusal must say). Every one
+  // stops the coordinator with exit 1 naming `recover`, which gets every
+  // result back.
+  const bool have_sqlite3 = std::system("command -v sqlite3 >/dev/null") == 0;
+  auto sql = [&](const std::string& statement) { return "sqlite3 " + db + " '" + statement + "'"; };
+  struct Damage {
+    std::string how;
+    bool status_refuses;
+    std::string says;
+    bool needs_sqlite3 = false;
   };
-  for (const auto& [d, status_refuses] : damage) {
+  const std::vector<Damage> damage{
+      {"rm " + db, true, ""},
+      {"rm -f " + db + " " + db + "-wal " + db + "-shm", true, ""},
+      {"truncate -s 0 " + db, true, ""},
+      {"truncate -s 4096 " + db, false, ""},
+      {"truncate -s 8192 " + db, false, ""},
+      {"dd if=/dev/zero of=" + db + " bs=4096 seek=1 count=2 conv=notrunc", false, ""},
+      {"rm -f " + db + "-wal " + db + "-shm && echo 'not a ledger' > " + db, true,
+       "not a tomsweep ledger"},
+      {sql("ALTER TABLE jobs RENAME TO old_jobs"), true, "no jobs table", true},
+      {sql("DROP TABLE results"), true, "no results table", true},
+      {sql("DELETE FROM meta"), true, "no schema version", true},
+      {sql("UPDATE meta SET value = 99 WHERE key = \"schema\""), true, "schema version 99", true},
+  };
+  for (const auto& [d, status_refuses, says, needs_sqlite3] : damage) {
     SCOPED_TRACE(d);
+    if (needs_sqlite3 && !have_sqlite3) continue;  // the sqlite3 shell makes this damage
     for (const auto& e : fs::directory_iterator(dir))
       if (e.path().filename().string().rfind("ledger.sqlite", 0) == 0) fs::remove_all(e.path());
     for (const auto& e : fs::directory_iterator(pristine))
@@ -170,6 +199,7 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
               1)
         << out;
     EXPECT_NE(out.find("recover --db " + db), std::string::npos) << out;
+    EXPECT_NE(out.find(says), std::string::npos) << out;
     ASSERT_EQ(recover(db, &out), 0) << out;
     EXPECT_NE(out.find("11 result(s)"), std::string::npos) << out;
     expect_kept(db, before);
@@ -219,6 +249,74 @@ TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart
   EXPECT_NE(log.find(":" + std::to_string(first.pid())), std::string::npos) << log;
   EXPECT_NE(log.find(":" + std::to_string(second.pid())), std::string::npos) << log;
   EXPECT_EQ(first.wait(0), -1) << "the owner keeps running";
+}
+
+// A rival that announces the campaign after its owner (as a second
+// coordinator would if it got past its start-up check) and assigns every job
+// to the worker, or takes it back, again and again: the worker follows only
+// the owner, says so once, and the campaign completes with one result per
+// job. The rival is this test's own participant.
+TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) {
+  const std::string dir = e2e::fresh_dir("rival");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord(coord_args(db, "89"), dir + "/coord.log");
+  std::vector<std::string> wargs = worker_args("89", dir + "/cache");
+  wargs.insert(wargs.end(), {"--id", "loyal"});
+  Process worker(wargs, dir + "/worker.log");
+  ASSERT_TRUE(eventually(60, [&] {
+    return worker.log().find("following coordinator") != std::string::npos;
+  })) << worker.log();
+
+  std::string campaign_id, rival_guid;
+  {
+    dds::Participant rival(89, dds::local_config());
+    rival_guid = dds::to_hex(rival.guid());
+    dds::Topic<dds::Campaign> tc(rival);
+    dds::Topic<dds::Job> tj(rival);
+    dds::Reader<dds::Campaign> campaigns(rival, tc, dds::qos::campaign());
+    dds::Reader<dds::Job> jobs(rival, tj, dds::qos::job());
+    dds::Writer<dds::Campaign> announce(rival, tc, dds::qos::campaign());
+    dds::Writer<dds::Job> assign(rival, tj, dds::qos::job());
+    dds::Campaign fake;
+    ASSERT_TRUE(eventually(30, [&] {
+      for (auto& c : campaigns.take_data()) fake = c;
+      return !fake.campaign_id.empty();
+    }));
+    campaign_id = fake.campaign_id;
+    fake.coordinator = "rival:1";
+    fake.started_unix_ms += 1;  // its own ledger
+    fake.state = dds::CampaignState::kRunning;
+    std::map<std::string, dds::Job> seen;  // the owner's jobs, by id
+    // Until every job is done: the rival leaves before the owner does (once
+    // the owner is gone, the next coordinator to announce the campaign would
+    // rightly be followed).
+    for (int round = 0; !all_done(db) && coord.wait(0) == -1 && round < 1500; ++round) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      for (auto& j : jobs.take())
+        if (j.info.valid && j.info.publication != assign.instance_handle())
+          seen[j.data.job_id] = j.data;
+      announce.write(fake);
+      for (const auto& [id, j] : seen) {
+        dds::Job forged = j;
+        forged.worker_id = "loyal";
+        forged.attempt = 77;
+        forged.state = round % 2 ? dds::JobState::kAssigned : dds::JobState::kPending;
+        assign.write(forged);
+      }
+    }
+  }
+  ASSERT_EQ(coord.wait(300), 0) << coord.log();
+  expect_complete(db);
+  const std::string log = worker.log();
+  EXPECT_EQ(log.find("attempt 77"), std::string::npos) << log;
+  EXPECT_EQ(log.find("taken back"), std::string::npos) << log;
+  const std::string ignored =
+      "ignoring campaign " + campaign_id + " samples of participant " + rival_guid;
+  const size_t at = log.find(ignored);
+  EXPECT_NE(at, std::string::npos) << log;
+  EXPECT_EQ(log.find("ignoring campaign", at + 1), std::string::npos)
+      << "one line, not one a sample";
+  EXPECT_TRUE(coord::Ledger::open_existing(db)->events(10, "rejected_result").empty());
 }
 
 TEST(OneCoordinator, TwoDifferentCampaignsOnOneDomainCompleteSideBySide) {
