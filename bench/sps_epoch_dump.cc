@@ -95,7 +95,7 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return tom::sps::run(argc, argv);
-  } catch (const tom::sim::InputError& e) {
+  } catch (const tom::InputError& e) {
     std::fprintf(stderr, "sps_epoch_dump: %s\n", e.what());
     return 2;
   }

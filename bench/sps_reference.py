@@ -1,6 +1,6 @@
 """PyTorch reference of the SPS trainer (SPEC section 5), for speed comparisons.
 
-The same layers as sps/net.cc and ../shared/bench/ref_sps.py: stem conv + 2
+The same layers as sps/net.cc (docs/spec-summary.md, section 5): stem conv + 2
 residual blocks (32 channels, batch norm, leaky ReLU 0.01), target /
 next-position / belief map heads, next-action head. The loss is the paper's:
 cross-entropy on target, next position and action, batch-mean KL for the

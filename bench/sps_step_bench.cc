@@ -333,7 +333,7 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return tom::sps::run(argc, argv);
-  } catch (const tom::sim::InputError& e) {
+  } catch (const tom::InputError& e) {
     std::fprintf(stderr, "sps_step_bench: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {

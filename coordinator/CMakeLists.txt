@@ -6,5 +6,5 @@ file(GLOB TOM_COORD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_library(tom_coordinator ${TOM_COORD_SOURCES})
 target_include_directories(tom_coordinator PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tom_coordinator
-  PUBLIC tom_sim nlohmann_json::nlohmann_json
+  PUBLIC tom_sim tom_sps_settings nlohmann_json::nlohmann_json
   PRIVATE tom_warnings SQLite::SQLite3 tomlplusplus::tomlplusplus Boost::headers spdlog::spdlog)

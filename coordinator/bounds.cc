@@ -17,7 +17,6 @@ namespace tom::coord {
 namespace {
 
 using nlohmann::json;
-using sim::InputError;
 
 // The means an observer_bound entry may hold: the SPEC bound of the window and of the
 // history observer (always), the phase-agnostic window observer and the ceiling.

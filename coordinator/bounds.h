@@ -24,7 +24,7 @@ nlohmann::json bound_payload(const std::vector<nlohmann::json>& per_seed);
 // of objects with an integer "seed" and "window", "conditions" an object of entries
 // {"samples" >= 0, "skipped" >= 0, "bound" and "bound_history" shares in [0, 1] when
 // samples > 0, else "empty": true and neither, "phases" (optional) the same per
-// phase}; no null anywhere. Throws tom::sim::InputError naming the JSON path.
+// phase}; no null anywhere. Throws tom::InputError naming the JSON path.
 void check_bound_payload(const nlohmann::json& payload);
 
 // One placement seed of one bound job.

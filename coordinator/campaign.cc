@@ -14,92 +14,47 @@
 
 #include "sim/dataset.h"
 #include "sim/error.h"
+#include "sim/settings.h"
+#include "sps/api.h"
 
 namespace tom::coord {
 namespace {
 
 using nlohmann::json;
-using sim::InputError;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-enum class Kind { kInt, kFloat, kBool, kString, kIntList };
+// Setting types as the campaign parser names them.
+using Kind = SettingType;
+using Setting = SettingSpec;
 
-// One known setting: where it lives, its type and its admissible values.
-struct Setting {
-  const char* section;
-  const char* name;
-  Kind kind;
-  double lo = -kInf;  // numeric bounds (ints and floats; elements of int lists)
-  double hi = kInf;
-  bool lo_open = false;                   // true: value must be > lo (else >= lo)
-  std::vector<std::string> choices = {};  // admissible strings
-};
-
+// Every setting a campaign may give: the simulator's table ([planner], [map],
+// [view]) and the trainer's ([training]), as sim/ and sps/ define them.
 const std::vector<Setting>& registry() {
-  static const std::vector<Setting> r = {
-      // [planner]: the actor (PlannerSettings, EpisodeSettings) and the data sets.
-      {"planner", "simulations", Kind::kInt, 1, 1e7},
-      {"planner", "trajectories", Kind::kInt, 1, 1e5},
-      {"planner", "test_maps", Kind::kInt, 1, 1e5},
-      {"planner", "discount", Kind::kFloat, 0, 1, true},
-      {"planner", "depth", Kind::kInt, 1, 1e5},
-      {"planner", "exploration", Kind::kFloat, 0, kInf},
-      {"planner", "step_reward", Kind::kFloat},
-      {"planner", "goal_reward", Kind::kFloat},
-      {"planner", "rollout", Kind::kString, -kInf, kInf, false, {"toward-sample", "random"}},
-      {"planner", "toward_probability", Kind::kFloat, 0, 1},
-      {"planner", "step_cap", Kind::kInt, 1, 1e6},
-      {"planner", "detection", Kind::kFloat, 0, 1, true},
-      // [map]: the generator (MapSettings).
-      {"map", "width", Kind::kInt, 3, 1000},
-      {"map", "height", Kind::kInt, 3, 1000},
-      {"map", "min_segments", Kind::kInt, 0, 1000},
-      {"map", "max_segments", Kind::kInt, 0, 1000},
-      {"map", "min_segment_length", Kind::kInt, 1, 1000},
-      {"map", "max_segment_length", Kind::kInt, 1, 1000},
-      {"map", "min_columns", Kind::kInt, 0, 1000},
-      {"map", "max_columns", Kind::kInt, 0, 1000},
-      {"map", "min_free_fraction", Kind::kFloat, 0, 1, true},
-      // [view]: the field of view (ViewSettings).
-      {"view", "radius", Kind::kInt, 0, 1000},
-      {"view", "occlusion", Kind::kBool},
-      // [training]: passed through to the SPS trainer (sps/api.h TrainSettings).
-      {"training", "batch", Kind::kInt, 1, 1e6},
-      {"training", "max_epochs", Kind::kInt, 1, 1e6},
-      {"training", "patience", Kind::kInt, 1, 1e6},
-      {"training", "min_epochs", Kind::kInt, 0, 1e6},
-      {"training", "milestones", Kind::kIntList, 1, 1e6},
-      {"training", "gamma", Kind::kFloat, 0, 1, true},
-      {"training", "l1", Kind::kFloat, 0, kInf},
-      {"training", "l2", Kind::kFloat, 0, kInf},
-      {"training",
-       "reg_reduction",
-       Kind::kString,
-       -kInf,
-       kInf,
-       false,
-       {"sum", "mean", "layer-mean"}},
-      {"training", "min_history", Kind::kInt, 0, 1000},
-      {"training", "distractors", Kind::kString, -kInf, kInf, false, {"avoid-visited", "any-free"}},
-      {"training", "include_final", Kind::kBool},
-      {"training", "window", Kind::kInt, 1, 100},
-      {"training", "symmetry", Kind::kBool},
-      {"training", "reg_preset", Kind::kString, -kInf, kInf, false, {"paper", "light"}},
-      {"training", "val_maps", Kind::kInt, 1, 1e6},
-  };
+  static const std::vector<Setting> r = [] {
+    std::vector<Setting> out;
+    for (const auto* table : {&sim::settings_table(), &sps::settings_table()})
+      for (const Setting& s : *table)
+        if (s.in_campaign) out.push_back(s);
+    return out;
+  }();
   return r;
 }
 
 const Setting* find_setting(const std::string& name) {
-  for (const Setting& s : registry())
-    if (name == s.name) return &s;
-  return nullptr;
+  return tom::find_setting(registry(), name);
 }
 
 const Setting* find_setting(const std::string& section, const std::string& name) {
   const Setting* s = find_setting(name);
   return (s && section == s->section) ? s : nullptr;
+}
+
+// The message for a former spelling of a setting ("" if `name` is none).
+std::string renamed(const std::string& name) {
+  const Setting* s = renamed_setting(registry(), name);
+  if (!s) return "";
+  return std::string("renamed: write ") + s->section + "." + s->name + " (the trainer's name)";
 }
 
 std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
@@ -123,41 +78,13 @@ bool known_condition(const std::string& c) {
   return false;
 }
 
-// Defaults of the sim-side sections, from the sim structs themselves.
+// Defaults of the sim-side sections, from the simulator's table.
 json section_defaults(const std::string& section) {
-  if (section == "planner") {
-    const sim::PlannerSettings p;
-    const sim::EpisodeSettings e;
-    return {{"simulations", p.simulations},
-            {"trajectories", 30},
-            {"test_maps", 10},
-            {"discount", p.discount},
-            {"depth", p.depth},
-            {"exploration", p.exploration},
-            {"step_reward", p.step_reward},
-            {"goal_reward", p.goal_reward},
-            {"rollout", p.rollout == sim::Rollout::kRandom ? "random" : "toward-sample"},
-            {"toward_probability", p.toward_probability},
-            {"step_cap", e.step_cap},
-            {"detection", e.detection}};
-  }
-  if (section == "map") {
-    const sim::MapSettings m;
-    return {{"width", m.width},
-            {"height", m.height},
-            {"min_segments", m.min_segments},
-            {"max_segments", m.max_segments},
-            {"min_segment_length", m.min_segment_length},
-            {"max_segment_length", m.max_segment_length},
-            {"min_columns", m.min_columns},
-            {"max_columns", m.max_columns},
-            {"min_free_fraction", m.min_free_fraction}};
-  }
-  if (section == "view") {
-    const sim::ViewSettings v;
-    return {{"radius", v.radius}, {"occlusion", v.occlusion}};
-  }
-  return json::object();
+  json out = json::object();
+  if (section == "training") return out;  // the trainer's defaults apply unless set
+  for (const Setting& s : registry())
+    if (section == s.section) out[s.name] = s.fallback;
+  return out;
 }
 
 // Index vectors over the campaign's grid axes (by name; -1 = the setting's
@@ -297,7 +224,7 @@ class Parser {
   }
 
   json setting_value(const Setting& s, const toml::node& n, const std::string& key) const {
-    return scalar(n, key, s.kind, s.lo, s.hi, s.lo_open, s.choices);
+    return scalar(n, key, s.type, s.lo, s.hi, s.lo_open, s.choices);
   }
 
   // A grid axis: a non-empty array of distinct scalars. Returns the values
@@ -336,6 +263,10 @@ class Parser {
   void check_world(const toml::table& root, const Campaign& c);
   void parse_analysis(const toml::table& root, Campaign& c);
   void check_combinations(const Campaign& c);
+  void check_point(const Campaign& c, const json (&sec)[4],
+                   const std::map<std::string, uint32_t>& axis_lines) const;
+  void check_sim(const Campaign& c, const json (&sec)[4],
+                 const std::map<std::string, uint32_t>& axis_lines) const;
 
   uint32_t line_of(const std::string& setting,
                    const std::map<std::string, uint32_t>& axis_lines) const {
@@ -361,6 +292,8 @@ void Parser::parse_section(const toml::table& root, const char* name, json& out)
   for (auto&& [k, v] : *t) {
     const std::string key = std::string(name) + "." + std::string(k.str());
     const Setting* s = find_setting(name, std::string(k.str()));
+    if (const std::string now = renamed(std::string(k.str())); !s && !now.empty())
+      fail(k.source().begin.line, key, now);
     if (!s)
       fail(k.source().begin.line, key, "unknown key (known: " + join(setting_names(name)) + ")");
     out[std::string(k.str())] = setting_value(*s, v, key);
@@ -408,11 +341,13 @@ void Parser::parse_grid(const toml::table& root, Campaign& c) {
       for (auto& [x, line] : values) c.test_agents.push_back(x.get<int>());
     } else {
       const Setting* s = find_setting(name);
+      if (const std::string now = renamed(name); !s && !now.empty())
+        fail(k.source().begin.line, key, now);
       if (!s)
         fail(k.source().begin.line, key,
              "unknown grid axis (known: maps, lr, seed, arch, test_agents, or a setting of "
              "[planner], [map], [view] or [training])");
-      if (s->kind == Kind::kIntList)
+      if (s->type == Kind::kIntList)
         fail(k.source().begin.line, key, "an array-valued setting cannot be a grid axis");
       const json& base = s->section == std::string("training")  ? c.training
                          : s->section == std::string("planner") ? c.planner
@@ -422,7 +357,7 @@ void Parser::parse_grid(const toml::table& root, Campaign& c) {
         fail(k.source().begin.line, key,
              std::string("also set in [") + s->section + "] on line " +
                  std::to_string(lines_.at(name)) + "; set it in one place");
-      values = axis(v, key, s->kind, s->lo, s->hi, s->lo_open, s->choices);
+      values = axis(v, key, s->type, s->lo, s->hi, s->lo_open, s->choices);
       auto& dst = c.axes[name];
       for (auto& [x, line] : values) dst.push_back(x);
     }
@@ -571,73 +506,87 @@ void Parser::check_combinations(const Campaign& c) {
         if (s == sec_names[j]) sec[j][n] = v;
       if (idx[i] >= 0) axis_lines[n] = axis_value_lines_.at(n)[static_cast<size_t>(idx[i])];
     }
-    const json& planner = sec[0];
-    const json& map = sec[1];
-    const json& training = sec[3];
-    auto ordered = [&](const json& obj, const char* lo, const char* hi) {
-      if (obj.contains(lo) && obj.contains(hi) && obj[lo].get<double>() > obj[hi].get<double>()) {
-        const std::string section = setting_section(hi);
-        fail(line_of(hi, axis_lines), section + "." + hi,
-             std::string("must be >= ") + lo + " (" + obj[lo].dump() + "), got " + obj[hi].dump());
-      }
-    };
-    ordered(map, "min_segments", "max_segments");
-    ordered(map, "min_segment_length", "max_segment_length");
-    ordered(map, "min_columns", "max_columns");
-    ordered(training, "min_epochs", "max_epochs");
-    if (training.contains("reg_preset")) {
-      for (const char* k : {"l1", "l2", "reg_reduction"}) {
-        if (training.contains(k))
-          fail(line_of(k, axis_lines), std::string("training.") + k,
-               "cannot be combined with training.reg_preset (the preset sets l1, l2 and "
-               "reg_reduction)");
-      }
-    }
-    if (training.contains("window")) {
-      const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
-      if (training["window"].get<int>() > cap)
-        fail(line_of("window", axis_lines), "training.window",
-             "must be <= planner.step_cap (" + std::to_string(cap) + "), got " +
-                 training["window"].dump());
-    }
-    if (training.contains("val_maps")) {
-      const int val = training["val_maps"].get<int>();
-      const int smallest = c.maps.front();
-      if (val >= smallest)
-        fail(line_of("val_maps", axis_lines), "training.val_maps",
-             "must be < the smallest grid.maps (" + std::to_string(smallest) + ") so that " +
-                 "training maps remain, got " + std::to_string(val));
-    }
-    // The simulator's own checks, as the last word on what it accepts.
-    try {
-      sim::validate(map_settings(map));
-    } catch (const InputError& e) {
-      fail(line_of("width", axis_lines), "map", e.what());
-    }
-    try {
-      sim::validate(view_settings(sec[2]));
-    } catch (const InputError& e) {
-      fail(line_of("radius", axis_lines), "view", e.what());
-    }
-    try {
-      sim::validate(planner_settings(planner));
-      sim::validate(episode_settings(planner));
-      for (int s : c.test_agents) {
-        json p = planner;
-        p["simulations"] = s;
-        sim::validate(planner_settings(p));
-      }
-    } catch (const InputError& e) {
-      fail(line_of("simulations", axis_lines), "planner", e.what());
-    }
-    const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
-    for (int w : c.bound.window)
-      if (w > cap)
-        fail(lines_.count("bound.window") ? lines_.at("bound.window")
-                                          : line_of("step_cap", axis_lines),
-             "bound.window",
-             "must be <= planner.step_cap (" + std::to_string(cap) + "), got " + std::to_string(w));
+    check_point(c, sec, axis_lines);
   }
+}
+
+// The checks of one grid point: `sec` holds its planner, map, view and training
+// settings, `axis_lines` the line of each axis value it takes.
+void Parser::check_point(const Campaign& c, const json (&sec)[4],
+                         const std::map<std::string, uint32_t>& axis_lines) const {
+  const json& planner = sec[0];
+  const json& map = sec[1];
+  const json& training = sec[3];
+  auto ordered = [&](const json& obj, const char* lo, const char* hi) {
+    if (obj.contains(lo) && obj.contains(hi) && obj[lo].get<double>() > obj[hi].get<double>()) {
+      const std::string section = setting_section(hi);
+      fail(line_of(hi, axis_lines), section + "." + hi,
+           std::string("must be >= ") + lo + " (" + obj[lo].dump() + "), got " + obj[hi].dump());
+    }
+  };
+  ordered(map, "min_segments", "max_segments");
+  ordered(map, "min_segment_length", "max_segment_length");
+  ordered(map, "min_columns", "max_columns");
+  ordered(training, "min_epochs", "max_epochs");
+  if (training.contains("reg_preset")) {
+    for (const char* k : {"l1", "l2", "reduction"}) {
+      if (training.contains(k))
+        fail(line_of(k, axis_lines), std::string("training.") + k,
+             "cannot be combined with training.reg_preset (the preset sets l1, l2 and "
+             "reduction)");
+    }
+  }
+  if (training.contains("window")) {
+    const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
+    if (training["window"].get<int>() > cap)
+      fail(line_of("window", axis_lines), "training.window",
+           "must be <= planner.step_cap (" + std::to_string(cap) + "), got " +
+               training["window"].dump());
+  }
+  if (training.contains("validation_maps")) {
+    const int val = training["validation_maps"].get<int>();
+    const int smallest = c.maps.front();
+    if (val >= smallest)
+      fail(line_of("validation_maps", axis_lines), "training.validation_maps",
+           "must be < the smallest grid.maps (" + std::to_string(smallest) + ") so that " +
+               "training maps remain, got " + std::to_string(val));
+  }
+  check_sim(c, sec, axis_lines);
+}
+
+// The simulator's own checks, as the last word on what it accepts.
+void Parser::check_sim(const Campaign& c, const json (&sec)[4],
+                       const std::map<std::string, uint32_t>& axis_lines) const {
+  const json& planner = sec[0];
+  const json& map = sec[1];
+  try {
+    sim::validate(map_settings(map));
+  } catch (const InputError& e) {
+    fail(line_of("width", axis_lines), "map", e.what());
+  }
+  try {
+    sim::validate(view_settings(sec[2]));
+  } catch (const InputError& e) {
+    fail(line_of("radius", axis_lines), "view", e.what());
+  }
+  try {
+    sim::validate(planner_settings(planner));
+    sim::validate(episode_settings(planner));
+    for (int s : c.test_agents) {
+      json p = planner;
+      p["simulations"] = s;
+      sim::validate(planner_settings(p));
+    }
+  } catch (const InputError& e) {
+    fail(line_of("simulations", axis_lines), "planner", e.what());
+  }
+  const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
+  for (int w : c.bound.window)
+    if (w > cap)
+      fail(lines_.count("bound.window") ? lines_.at("bound.window")
+                                        : line_of("step_cap", axis_lines),
+           "bound.window",
+           "must be <= planner.step_cap (" + std::to_string(cap) + "), got " + std::to_string(w));
 }
 
 Campaign Parser::parse(const std::string& text) {
@@ -886,57 +835,81 @@ Campaign campaign_from_spec(const json& spec) {
 }
 
 namespace {
-template <typename T>
-T get_or(const json& j, const char* key, T fallback) {
-  if (!j.is_object() || !j.contains(key)) return fallback;
-  try {
-    return j.at(key).get<T>();
-  } catch (const json::exception&) {
-    throw InputError(std::string("setting '") + key + "' has the wrong type: " + j.at(key).dump());
-  }
+// The sim settings of one JSON section (keys of sim::settings_table(); others
+// are skipped), on top of the sim defaults.
+sim::DatasetSettings section_settings(const json& j) {
+  sim::DatasetSettings d;
+  if (j.is_object())
+    for (auto it = j.begin(); it != j.end(); ++it)
+      sim::set_setting(d, it.key(), it.value(), "setting");
+  return d;
 }
 }  // namespace
 
 sim::MapSettings map_settings(const json& m) {
-  sim::MapSettings s;
-  s.width = get_or(m, "width", s.width);
-  s.height = get_or(m, "height", s.height);
-  s.min_segments = get_or(m, "min_segments", s.min_segments);
-  s.max_segments = get_or(m, "max_segments", s.max_segments);
-  s.min_segment_length = get_or(m, "min_segment_length", s.min_segment_length);
-  s.max_segment_length = get_or(m, "max_segment_length", s.max_segment_length);
-  s.min_columns = get_or(m, "min_columns", s.min_columns);
-  s.max_columns = get_or(m, "max_columns", s.max_columns);
-  s.min_free_fraction = get_or(m, "min_free_fraction", s.min_free_fraction);
-  return s;
+  return section_settings(m).map;
 }
 
 sim::ViewSettings view_settings(const json& v) {
-  sim::ViewSettings s;
-  s.radius = get_or(v, "radius", s.radius);
-  s.occlusion = get_or(v, "occlusion", s.occlusion);
-  return s;
+  return section_settings(v).view;
 }
 
 sim::PlannerSettings planner_settings(const json& p) {
-  sim::PlannerSettings s;
-  s.simulations = get_or(p, "simulations", s.simulations);
-  s.discount = get_or(p, "discount", s.discount);
-  s.depth = get_or(p, "depth", s.depth);
-  s.exploration = get_or(p, "exploration", s.exploration);
-  s.step_reward = get_or(p, "step_reward", s.step_reward);
-  s.goal_reward = get_or(p, "goal_reward", s.goal_reward);
-  if (p.is_object() && p.contains("rollout"))
-    s.rollout = sim::parse_rollout(get_or(p, "rollout", std::string()));
-  s.toward_probability = get_or(p, "toward_probability", s.toward_probability);
-  return s;
+  return section_settings(p).planner;
 }
 
 sim::EpisodeSettings episode_settings(const json& p) {
-  sim::EpisodeSettings s;
-  s.step_cap = get_or(p, "step_cap", s.step_cap);
-  s.detection = get_or(p, "detection", s.detection);
-  return s;
+  return section_settings(p).episode;
+}
+
+namespace {
+
+// "integer in [1, 100]", "float ≥ 0", "`\"a\"`, `\"b\"`", ... for the docs.
+std::string type_text(const Setting& s) {
+  auto range = [&](const char* what) {
+    const bool lo = std::isfinite(s.lo), hi = std::isfinite(s.hi);
+    std::string t = what;
+    if (lo && hi)
+      t += std::string(" in ") + (s.lo_open ? "(" : "[") + bound_text(s.lo) + ", " +
+           bound_text(s.hi) + (s.hi_open ? ")" : "]");
+    else if (lo)
+      t += std::string(s.lo_open ? " > " : " ≥ ") + bound_text(s.lo);
+    else if (hi)
+      t += std::string(s.hi_open ? " < " : " ≤ ") + bound_text(s.hi);
+    return t;
+  };
+  switch (s.type) {
+    case Kind::kInt:
+      return range("integer");
+    case Kind::kFloat:
+      return range("float");
+    case Kind::kBool:
+      return "bool";
+    case Kind::kString: {
+      if (s.choices.empty()) return "string";
+      std::string t;
+      for (const auto& c : s.choices) t += (t.empty() ? "`\"" : ", `\"") + c + "\"`";
+      return t;
+    }
+    case Kind::kIntList:
+      return range("array of integers") + ", strictly increasing";
+  }
+  return "";
+}
+
+}  // namespace
+
+std::string settings_markdown(const std::string& section) {
+  std::string out = "| key | type | default | meaning |\n|---|---|---|---|\n";
+  for (const Setting& s : registry()) {
+    if (section != s.section) continue;
+    std::string help = s.help;
+    for (const auto& old : s.old_names) help += " (formerly `" + old + "`, now refused)";
+    out += std::string("| `") + s.name + "` | " + type_text(s) + " | " +
+           (s.fallback.is_null() ? std::string("none") : "`" + s.fallback.dump() + "`") + " | " +
+           help + " |\n";
+  }
+  return out;
 }
 
 std::string canonical_dump(const json& j) {

@@ -86,7 +86,13 @@ std::string setting_section(const std::string& name);
 // documentation order. Thread-safe.
 std::vector<std::string> setting_names(const std::string& section);
 
-// Reads and validates a campaign file. Throws tom::sim::InputError with one
+// The Markdown table of the settings of `section` ("planner", "map", "view",
+// "training"): key, type and range, default, meaning, from the settings tables
+// of sim/ and sps/. docs/campaigns.md holds these tables (a test keeps them
+// equal). Pure; thread-safe.
+std::string settings_markdown(const std::string& section);
+
+// Reads and validates a campaign file. Throws tom::InputError with one
 // line "FILE:LINE: key 'SECTION.KEY': what is wrong" on an unknown key, a
 // wrong type, an empty or duplicated grid axis, an out-of-range value
 // (e.g. a learning rate <= 0), a campaign that asks for neither training nor

@@ -10,26 +10,6 @@
 namespace tom::coord {
 
 using nlohmann::json;
-using sim::InputError;
-
-const char* kind_name(JobKind k) {
-  switch (k) {
-    case JobKind::kPlan:
-      return "plan";
-    case JobKind::kTrain:
-      return "train";
-    case JobKind::kBound:
-      return "bound";
-  }
-  return "plan";
-}
-
-JobKind parse_kind(const std::string& name) {
-  if (name == "plan") return JobKind::kPlan;
-  if (name == "train") return JobKind::kTrain;
-  if (name == "bound") return JobKind::kBound;
-  throw InputError("unknown job kind '" + name + "' (valid: plan, train, bound)");
-}
 
 std::string job_id(const json& descriptor) {
   return json_hash(descriptor);
@@ -55,18 +35,17 @@ bool is_dataset_key(const std::string& k) {
 
 json plan_descriptor(const json& planner, const json& map, const json& view, const char* split,
                      int maps, uint64_t seed, int simulations) {
-  json p = json::object();
+  PlanJob j;
   for (auto it = planner.begin(); it != planner.end(); ++it)
-    if (is_dataset_key(it.key())) p[it.key()] = it.value();
-  p["map"] = map;
-  p["view"] = view;
-  return {{"kind", "plan"},
-          {"split", split},
-          {"maps", maps},
-          {"seed", seed},
-          {"simulations", simulations},
-          {"trajectories", planner.at("trajectories")},
-          {"planner", p}};
+    if (is_dataset_key(it.key())) j.planner[it.key()] = it.value();
+  j.planner["map"] = map;
+  j.planner["view"] = view;
+  j.split = split;
+  j.maps = maps;
+  j.seed = seed;
+  j.simulations = simulations;
+  j.trajectories = planner.at("trajectories").get<int>();
+  return to_json(j);
 }
 
 std::string short_number(const json& v) {
@@ -97,187 +76,168 @@ void check_job_count(const Campaign& c, uint64_t max_jobs) {
                      "; shrink the grid or raise --max-jobs");
 }
 
-std::vector<Job> expand_jobs(const Campaign& c, uint64_t max_jobs) {
-  check_job_count(c, max_jobs);
-  std::vector<std::string> axis_names;
-  for (const auto& [n, vals] : c.axes) axis_names.push_back(n);
+namespace {
 
-  std::vector<Job> tests, trains, trainers;
-  std::set<std::string> seen;
-  auto add_plan = [&](std::vector<Job>& list, json d) {
+// Builds the job lists of one campaign (the order of expand_jobs).
+class Expansion {
+ public:
+  explicit Expansion(const Campaign& c) : c_(c) {}
+
+  std::vector<Job> run() {
+    std::vector<std::string> names;
+    for (const auto& [n, vals] : c_.axes) names.push_back(n);
+    for (int maps : c_.maps) {
+      std::vector<size_t> idx(names.size(), 0);
+      for (;;) {
+        add_grid_point(maps, names, idx);
+        size_t i = 0;
+        for (; i < names.size(); ++i) {
+          if (++idx[i] < c_.axes.at(names[i]).size()) break;
+          idx[i] = 0;
+        }
+        if (i == names.size()) break;
+      }
+    }
+    if (c_.bound.present)
+      for (const auto& point : world_points(c_)) add_world_point(point);
+    std::vector<Job> out;
+    out.reserve(tests_.size() + trains_.size() + bounds_.size() + trainers_.size());
+    for (auto* list : {&tests_, &trains_, &bounds_, &trainers_})
+      for (Job& j : *list) out.push_back(std::move(j));
+    return out;
+  }
+
+ private:
+  // A planner job, once per id; returns the id.
+  std::string add_plan(std::vector<Job>& list, json d) {
     Job j;
     j.id = job_id(d);
     j.kind = JobKind::kPlan;
     j.descriptor = std::move(d);
-    if (seen.insert(j.id).second) list.push_back(j);
+    if (seen_.insert(j.id).second) list.push_back(j);
     return j.id;
-  };
+  }
 
-  const uint64_t train_seed = map_set_seed(c.root_seed, sim::Split::kTrain);
-  const uint64_t test_seed = map_set_seed(c.root_seed, sim::Split::kTest);
+  // The datasets and trainer jobs of one map count at one point of the extra axes.
+  void add_grid_point(int maps, const std::vector<std::string>& names,
+                      const std::vector<size_t>& idx) {
+    json planner = c_.planner, map = c_.map, view = c_.view;
+    json extras = json::object();
+    for (size_t i = 0; i < names.size(); ++i) {
+      const std::string& n = names[i];
+      const json& v = c_.axes.at(n)[idx[i]];
+      extras[n] = v;
+      const std::string s = setting_section(n);
+      if (s == "planner") planner[n] = v;
+      if (s == "map") map[n] = v;
+      if (s == "view") view[n] = v;
+    }
+    std::vector<std::string> test_ids;
+    for (int agents : c_.test_agents)
+      test_ids.push_back(add_plan(
+          tests_, plan_descriptor(planner, map, view, "test", planner.at("test_maps").get<int>(),
+                                  map_set_seed(c_.root_seed, sim::Split::kTest), agents)));
+    const std::string train_id =
+        add_plan(trains_, plan_descriptor(planner, map, view, "train", maps,
+                                          map_set_seed(c_.root_seed, sim::Split::kTrain),
+                                          planner.at("simulations").get<int>()));
+    for (const std::string& arch : c_.archs)
+      for (double lr : c_.lr)
+        for (uint64_t seed : c_.seeds) {
+          TrainJob t;
+          t.arch = arch;
+          t.lr = lr;
+          t.seed = seed;
+          t.maps = maps;
+          t.train_dataset = train_id;
+          t.test_datasets = test_ids;
+          t.training = c_.training;
+          t.axes = extras;
+          Job j;
+          j.descriptor = to_json(t);
+          j.id = job_id(j.descriptor);
+          j.kind = JobKind::kTrain;
+          j.deps.push_back(train_id);
+          for (const std::string& id : test_ids)
+            if (id != train_id) j.deps.push_back(id);
+          trainers_.push_back(std::move(j));
+        }
+  }
 
-  for (int maps : c.maps) {
-    std::vector<size_t> idx(axis_names.size(), 0);
-    for (;;) {
-      // Settings of this point of the extra axes.
-      json planner = c.planner, map = c.map, view = c.view, training = c.training;
-      json extras = json::object();
-      for (size_t i = 0; i < axis_names.size(); ++i) {
-        const std::string& n = axis_names[i];
-        const json& v = c.axes.at(n)[idx[i]];
-        extras[n] = v;
-        const std::string s = setting_section(n);
-        if (s == "planner") planner[n] = v;
-        if (s == "map") map[n] = v;
-        if (s == "view") view[n] = v;
-      }
-      std::vector<std::string> test_ids;
-      for (int agents : c.test_agents)
-        test_ids.push_back(add_plan(
-            tests, plan_descriptor(planner, map, view, "test", planner.at("test_maps").get<int>(),
-                                   test_seed, agents)));
-      const std::string train_id =
-          add_plan(trains, plan_descriptor(planner, map, view, "train", maps, train_seed,
-                                           planner.at("simulations").get<int>()));
-      for (const std::string& arch : c.archs)
-        for (double lr : c.lr)
-          for (uint64_t seed : c.seeds) {
-            json d = {{"kind", "train"},
-                      {"arch", arch},
-                      {"lr", lr},
-                      {"seed", seed},
-                      {"maps", maps},
-                      {"train_dataset", train_id},
-                      {"test_datasets", test_ids},
-                      {"training", training}};
-            for (auto it = extras.begin(); it != extras.end(); ++it) d[it.key()] = it.value();
-            Job j;
-            j.id = job_id(d);
-            j.kind = JobKind::kTrain;
-            j.descriptor = std::move(d);
-            j.deps.push_back(train_id);
-            for (const std::string& t : test_ids)
-              if (t != train_id) j.deps.push_back(t);
-            trainers.push_back(std::move(j));
-          }
-      size_t i = 0;
-      for (; i < axis_names.size(); ++i) {
-        if (++idx[i] < c.axes.at(axis_names[i]).size()) break;
-        idx[i] = 0;
-      }
-      if (i == axis_names.size()) break;
+  // The bound jobs (one per test map set) of one world point.
+  void add_world_point(const std::map<std::string, json>& point) {
+    const Campaign::Bound& b = c_.bound;
+    // Settings at this point: the sections, the defaults of the axes this point
+    // leaves alone (one at a time), then the point's own values.
+    json planner = c_.planner, map = c_.map, view = c_.view;
+    json* sections[3] = {&planner, &map, &view};
+    const char* names[3] = {"planner", "map", "view"};
+    for (const auto& [n, vals] : c_.axes)
+      for (int i = 0; i < 3; ++i)
+        if (setting_section(n) == names[i] && b.one_at_a_time && !c_.trains())
+          (*sections[i])[n] = setting_default(n);
+    auto pick = [&](const char* key, const json& single, const json& fallback) {
+      auto it = point.find(key);
+      if (it != point.end()) return it->second;
+      return single.size() == 1 ? single.front() : fallback;
+    };
+    for (const auto& [n, v] : point)
+      for (int i = 0; i < 3; ++i)
+        if (setting_section(n) == names[i]) (*sections[i])[n] = v;
+    BoundJob bj;
+    bj.window = pick("window", json(b.window), 5).get<int>();
+    bj.include_final = pick("include_final", json(b.include_final), true).get<bool>();
+    bj.distractors = pick("distractors", json(b.distractors), "any-free").get<std::string>();
+    bj.min_history = pick("min_history", json(b.min_history), 0).get<int>();
+    std::vector<int> sims = c_.test_agents;
+    if (!c_.trains()) sims = {planner.at("simulations").get<int>()};
+    bj.train_simulations =
+        static_cast<uint32_t>(c_.trains() ? planner.at("simulations").get<int>() : sims.front());
+    bj.seeds = b.placement_seeds;
+    bj.conditions = b.conditions.empty() ? std::vector<std::string>{"all"} : b.conditions;
+    for (const auto& [n, v] : point) bj.point[n] = v;
+    for (int set = 0; set < b.map_sets; ++set) {
+      bj.test_datasets.clear();
+      for (int s : sims)
+        bj.test_datasets.push_back(add_plan(
+            tests_, plan_descriptor(planner, map, view, "test", planner.at("test_maps").get<int>(),
+                                    test_map_set_seed(c_.root_seed, set), s)));
+      bj.map_set = set;
+      Job j;
+      j.descriptor = to_json(bj);
+      j.id = job_id(j.descriptor);
+      j.kind = JobKind::kBound;
+      j.deps = bj.test_datasets;
+      if (bound_ids_.insert(j.id).second) bounds_.push_back(std::move(j));
     }
   }
-  std::vector<Job> bounds;
-  if (c.bound.present) {
-    const Campaign::Bound& b = c.bound;
-    std::set<std::string> bound_ids;
-    for (const auto& point : world_points(c)) {
-      // Settings at this point: the sections, the defaults of the axes this point
-      // leaves alone (one at a time), then the point's own values.
-      json planner = c.planner, map = c.map, view = c.view;
-      json* sections[3] = {&planner, &map, &view};
-      const char* names[3] = {"planner", "map", "view"};
-      for (const auto& [n, vals] : c.axes)
-        for (int i = 0; i < 3; ++i)
-          if (setting_section(n) == names[i] && b.one_at_a_time && !c.trains())
-            (*sections[i])[n] = setting_default(n);
-      auto pick = [&](const char* key, const json& single, const json& fallback) {
-        auto it = point.find(key);
-        if (it != point.end()) return it->second;
-        return single.size() == 1 ? single.front() : fallback;
-      };
-      for (const auto& [n, v] : point)
-        for (int i = 0; i < 3; ++i)
-          if (setting_section(n) == names[i]) (*sections[i])[n] = v;
-      const json window = pick("window", json(b.window), 5);
-      const json include_final = pick("include_final", json(b.include_final), true);
-      const json distractors = pick("distractors", json(b.distractors), "any-free");
-      const json min_history = pick("min_history", json(b.min_history), 0);
-      std::vector<int> sims = c.test_agents;
-      if (!c.trains()) sims = {planner.at("simulations").get<int>()};
-      const int train_sims = c.trains() ? planner.at("simulations").get<int>() : sims.front();
-      json point_json = json::object();
-      for (const auto& [n, v] : point) point_json[n] = v;
-      for (int set = 0; set < b.map_sets; ++set) {
-        std::vector<std::string> ids;
-        for (int s : sims)
-          ids.push_back(add_plan(
-              tests, plan_descriptor(planner, map, view, "test", planner.at("test_maps").get<int>(),
-                                     test_map_set_seed(c.root_seed, set), s)));
-        json d = {
-            {"kind", "bound"},
-            {"test_datasets", ids},
-            {"train_simulations", train_sims},
-            {"window", window},
-            {"include_final", include_final},
-            {"distractors", distractors},
-            {"min_history", min_history},
-            {"seeds", b.placement_seeds},
-            {"conditions", b.conditions.empty() ? std::vector<std::string>{"all"} : b.conditions},
-            {"map_set", set},
-            {"point", point_json}};
-        Job j;
-        j.id = job_id(d);
-        j.kind = JobKind::kBound;
-        j.descriptor = std::move(d);
-        j.deps = ids;
-        if (bound_ids.insert(j.id).second) bounds.push_back(std::move(j));
-      }
-    }
-  }
-  std::vector<Job> out;
-  out.reserve(tests.size() + trains.size() + bounds.size() + trainers.size());
-  for (auto* list : {&tests, &trains, &bounds, &trainers})
-    for (Job& j : *list) out.push_back(std::move(j));
-  return out;
+
+  const Campaign& c_;
+  std::vector<Job> tests_, trains_, bounds_, trainers_;
+  std::set<std::string> seen_, bound_ids_;
+};
+
+}  // namespace
+
+std::vector<Job> expand_jobs(const Campaign& c, uint64_t max_jobs) {
+  check_job_count(c, max_jobs);
+  return Expansion(c).run();
 }
 
-BoundJob bound_job(const json& d) {
+sim::DatasetSettings dataset_settings(const PlanJob& job) {
   try {
-    if (!d.is_object() || d.value("kind", "") != "bound")
-      throw InputError("not a bound job descriptor");
-    BoundJob b;
-    b.test_datasets = d.at("test_datasets").get<std::vector<std::string>>();
-    if (b.test_datasets.empty()) throw InputError("bound job descriptor: no test_datasets");
-    b.train_simulations = d.at("train_simulations").get<uint32_t>();
-    b.window = d.at("window").get<int>();
-    if (b.window < 1) throw InputError("bound job descriptor: window must be >= 1");
-    b.include_final = d.at("include_final").get<bool>();
-    b.distractors = d.at("distractors").get<std::string>();
-    b.min_history = d.at("min_history").get<int>();
-    if (b.min_history < 0) throw InputError("bound job descriptor: min_history must be >= 0");
-    b.seeds = d.at("seeds").get<std::vector<uint64_t>>();
-    if (b.seeds.empty()) throw InputError("bound job descriptor: no seeds");
-    b.conditions = d.at("conditions").get<std::vector<std::string>>();
-    b.map_set = d.at("map_set").get<int>();
-    b.point = d.at("point");
-    if (!b.point.is_object()) throw InputError("bound job descriptor: point is not an object");
-    return b;
-  } catch (const json::exception& e) {
-    throw InputError(std::string("malformed bound job descriptor: ") + e.what());
-  }
-}
-
-sim::DatasetSettings dataset_settings(const json& d) {
-  try {
-    if (!d.is_object() || d.value("kind", "") != "plan")
-      throw InputError("not a planner job descriptor");
     sim::DatasetSettings s;
-    const json& p = d.at("planner");
+    const json& p = job.planner;
     s.map = map_settings(p.at("map"));
     s.view = view_settings(p.at("view"));
     s.planner = planner_settings(p);
     s.episode = episode_settings(p);
-    s.maps = d.at("maps").get<int>();
-    s.trajectories = d.at("trajectories").get<int>();
-    s.seed = d.at("seed").get<uint64_t>();
-    const std::string split = d.at("split").get<std::string>();
-    if (split != "train" && split != "test") throw InputError("unknown split '" + split + "'");
-    s.split = split == "train" ? sim::Split::kTrain : sim::Split::kTest;
-    const int sims = d.at("simulations").get<int>();
-    s.planner.simulations = sims;
-    s.simulations = {sims};
+    s.maps = job.maps;
+    s.trajectories = job.trajectories;
+    s.seed = job.seed;
+    s.split = job.split == "train" ? sim::Split::kTrain : sim::Split::kTest;
+    s.planner.simulations = job.simulations;
+    s.simulations = {job.simulations};
     s.own = true;
     return s;
   } catch (const json::exception& e) {
@@ -285,29 +245,22 @@ sim::DatasetSettings dataset_settings(const json& d) {
   }
 }
 
+sim::DatasetSettings dataset_settings(const json& d) {
+  return dataset_settings(plan_job(d));
+}
+
+json training_config(const TrainJob& job) {
+  json t = job.training;
+  t["arch"] = job.arch;
+  t["lr"] = job.lr;
+  t["seed"] = job.seed;
+  for (auto it = job.axes.begin(); it != job.axes.end(); ++it)
+    if (setting_section(it.key()) == "training") t[it.key()] = it.value();
+  return t;
+}
+
 json training_config(const json& d) {
-  try {
-    if (!d.is_object() || d.value("kind", "") != "train")
-      throw InputError("not a trainer job descriptor");
-    json t = d.at("training");
-    t["arch"] = d.at("arch");
-    t["lr"] = d.at("lr");
-    t["seed"] = d.at("seed");
-    for (auto it = d.begin(); it != d.end(); ++it)
-      if (setting_section(it.key()) == "training") t[it.key()] = it.value();
-    // Campaign names -> the names tom::sps::from_json reads.
-    for (const auto& [ours, theirs] :
-         {std::pair<const char*, const char*>{"reg_reduction", "reduction"},
-          {"val_maps", "validation_maps"}}) {
-      if (t.contains(ours)) {
-        t[theirs] = t[ours];
-        t.erase(ours);
-      }
-    }
-    return t;
-  } catch (const json::exception& e) {
-    throw InputError(std::string("malformed trainer job descriptor: ") + e.what());
-  }
+  return training_config(train_job(d));
 }
 
 std::string job_summary(const json& d) {

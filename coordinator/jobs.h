@@ -12,18 +12,10 @@
 #include <nlohmann/json.hpp>
 
 #include "coordinator/campaign.h"
+#include "coordinator/job.h"
 #include "sim/dataset.h"
 
 namespace tom::coord {
-
-// kBound: the ideal-observer bound on test datasets (sps::observer_bound), torch-free and
-// cheap; workers with the plan role run it.
-enum class JobKind { kPlan, kTrain, kBound };
-
-// "plan" / "train" / "bound".
-const char* kind_name(JobKind k);
-// Parses "plan" / "train" / "bound"; throws InputError otherwise.
-JobKind parse_kind(const std::string& name);
 
 // Default bound of expand_jobs: far above any real campaign, far below what
 // exhausts memory (a job descriptor is about 1 KB in memory and the ledger).
@@ -56,20 +48,11 @@ uint64_t test_map_set_seed(uint64_t root_seed, int index);
 // name, arch, lr, seed; values ascending). Planner jobs shared by several grid
 // points appear once.
 //
-// Planner descriptor: {"kind":"plan", "split":"train"|"test", "maps", "seed"
-// (map-set seed), "simulations", "trajectories", "planner": {discount, depth,
-// exploration, step_reward, goal_reward, rollout, toward_probability,
-// step_cap, detection, "map": {...}, "view": {...}}}.
-// Bound descriptor: {"kind":"bound", "test_datasets" (planner job ids),
-// "train_simulations" (the actor whose trajectories form the base pool),
-// "window", "include_final", "distractors", "min_history", "seeds" (placement
-// seeds), "conditions" (names, or ["all"]), "map_set" (index), "point" (the
-// world point: setting -> value, {} for the defaults)}; deps = test_datasets.
-// Trainer descriptor: {"kind":"train", "arch", "lr", "seed", "maps",
-// "train_dataset" (planner job id), "test_datasets" (planner job ids, in
-// test_agents order), "training" (the [training] keys the campaign sets),
-// plus one top-level scalar per extra grid axis}. deps = train_dataset
-// followed by test_datasets. Pure; thread-safe.
+// Descriptors: to_json of PlanJob, BoundJob and TrainJob (coordinator/job.h;
+// the planner object holds discount, depth, exploration, step_reward,
+// goal_reward, rollout, toward_probability, step_cap, detection, "map" and
+// "view"). A bound job's deps are its test_datasets; a trainer job's are
+// train_dataset followed by test_datasets. Pure; thread-safe.
 // Throws InputError "campaign 'NAME' expands to N jobs, more than --max-jobs
 // M" before allocating anything when the grid is larger than `max_jobs`
 // (0 = no limit).
@@ -82,33 +65,21 @@ uint64_t job_count_bound(const Campaign& campaign);
 // Throws the InputError of expand_jobs if job_count_bound > max_jobs (0 = no limit).
 void check_job_count(const Campaign& campaign, uint64_t max_jobs);
 
-// Dataset settings of a planner descriptor, ready for sim::generate_dataset
-// (own = true: the actor's beliefs are stored). Throws InputError if
-// `descriptor` is not a well-formed planner descriptor.
+// Dataset settings of a planner job, ready for sim::generate_dataset (own =
+// true: the actor's beliefs are stored). Throws InputError if the planner
+// settings are malformed; the json overload also if `descriptor` is not a
+// well-formed planner descriptor (plan_job).
+sim::DatasetSettings dataset_settings(const PlanJob& job);
 sim::DatasetSettings dataset_settings(const nlohmann::json& descriptor);
 
 // The JSON to hand to the SPS trainer (tom::sps::from_json) for a trainer
 // descriptor: its "training" object plus arch, lr, seed and every extra axis
-// that is a [training] setting, with the two keys whose names differ renamed
-// to the trainer's (reg_reduction -> reduction, val_maps -> validation_maps).
-// Planner axes (e.g. rollout) are left out: they shaped the datasets, not the
-// training. Throws InputError if `descriptor` is not a trainer descriptor.
+// that is a [training] setting (campaigns spell every key as the trainer does:
+// both read sps::settings_table()). Planner axes (e.g. rollout) are left out: they shaped the
+// datasets, not the training. The json overload throws InputError if `descriptor` is not a trainer
+// descriptor (train_job).
+nlohmann::json training_config(const TrainJob& job);
 nlohmann::json training_config(const nlohmann::json& descriptor);
-
-// A bound descriptor, checked. Throws InputError naming the first bad field.
-struct BoundJob {
-  std::vector<std::string> test_datasets;
-  uint32_t train_simulations = 0;
-  int window = 5;
-  bool include_final = true;
-  std::string distractors = "any-free";
-  int min_history = 0;
-  std::vector<uint64_t> seeds;
-  std::vector<std::string> conditions;
-  int map_set = 0;
-  nlohmann::json point = nlohmann::json::object();
-};
-BoundJob bound_job(const nlohmann::json& descriptor);
 
 // One-line human summary, e.g. "plan train maps=5 sims=250" or
 // "train maps=5 arch=bel lr=0.0005 seed=1 min_history=2". Thread-safe.

@@ -23,7 +23,6 @@
 namespace tom::coord {
 
 using nlohmann::json;
-using sim::InputError;
 
 namespace {
 
@@ -269,30 +268,6 @@ const char* kDatasetQuery =
     "(SELECT COUNT(*) FROM dataset_chunks c WHERE c.dataset = d.id) FROM datasets d";
 
 }  // namespace
-
-const char* state_name(JobState s) {
-  switch (s) {
-    case JobState::kPending:
-      return "pending";
-    case JobState::kAssigned:
-      return "assigned";
-    case JobState::kRunning:
-      return "running";
-    case JobState::kDone:
-      return "done";
-    case JobState::kFailed:
-      return "failed";
-  }
-  return "?";
-}
-
-JobState parse_state(const std::string& n) {
-  for (JobState s : {JobState::kPending, JobState::kAssigned, JobState::kRunning, JobState::kDone,
-                     JobState::kFailed})
-    if (n == state_name(s)) return s;
-  throw InputError("unknown job state '" + n +
-                   "' (valid: pending, assigned, running, done, failed)");
-}
 
 const char* outcome_name(RecordOutcome o) {
   switch (o) {

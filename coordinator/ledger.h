@@ -1,4 +1,4 @@
-// The campaign ledger (ARCHITECTURE.md "Ledger", schema in docs/campaigns.md):
+// The campaign ledger (docs/architecture.md, schema in docs/campaigns.md):
 // one SQLite file per campaign in WAL mode holding the spec, every job with
 // its state and attempts, every result, every dataset (as chunks) and a log of
 // events such as rejected samples.
@@ -85,11 +85,7 @@ struct RecoverReport {
 // Version of the ledger schema, stored in its meta table.
 constexpr int kLedgerSchema = 1;
 
-// pending -> assigned -> running -> done; any open state -> pending on lease
-// expiry or a failed attempt below the attempt limit; -> failed at the limit.
-enum class JobState { kPending, kAssigned, kRunning, kDone, kFailed };
-const char* state_name(JobState s);             // "pending", "assigned", ...
-JobState parse_state(const std::string& name);  // throws InputError
+// JobState, state_name and parse_state: coordinator/job.h.
 
 // One row of the jobs table.
 struct JobRecord {

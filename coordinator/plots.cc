@@ -57,176 +57,217 @@ struct Extent {
   }
 };
 
-}  // namespace
+// Draws one LineChart: the frame and the axis ranges are fixed first, then
+// each part of the picture is written in order (grid, bands, lines, legend).
+class SvgChart {
+ public:
+  explicit SvgChart(const LineChart& c)
+      : c_(c),
+        bottom_(56 + 16.0 * static_cast<double>(c.notes.size())),
+        pw_(c.width - kLeft - kRight),
+        ph_(c.height - kTop - bottom_) {}
 
-std::string render_svg(const LineChart& c) {
-  const double left = 70, right = 200, top = 40;
-  const double bottom = 56 + 16.0 * static_cast<double>(c.notes.size());
-  const double w = c.width, h = c.height;
-  const double pw = w - left - right, ph = h - top - bottom;
-
-  Extent ex, ey;
-  for (const auto& s : c.series)
-    for (const auto& p : s.points) {
-      if (c.log_x && !(p.x > 0)) continue;
-      ex.add(p.x);
-      ey.add(p.y);
-      if (p.lo) ey.add(*p.lo);
-      if (p.hi) ey.add(*p.hi);
+  std::string render() {
+    Extent ex, ey;
+    for (const auto& s : c_.series)
+      for (const auto& p : s.points) {
+        if (skipped(p)) continue;
+        ex.add(p.x);
+        ey.add(p.y);
+        if (p.lo) ey.add(*p.lo);
+        if (p.hi) ey.add(*p.hi);
+      }
+    if (c_.y_ref) ey.add(*c_.y_ref);
+    frame();
+    if (!ex.any) {
+      o_ << "<text x=\"" << num(kLeft + pw_ / 2) << "\" y=\"" << num(kTop + ph_ / 2)
+         << "\" text-anchor=\"middle\">no data</text>\n</svg>\n";
+      return o_.str();
     }
-  if (c.y_ref) ey.add(*c.y_ref);
+    ranges(ex, ey);
+    grid();
+    bands();
+    lines();
+    legend();
+    o_ << "</svg>\n";
+    return o_.str();
+  }
 
-  std::ostringstream o;
-  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << c.width << "\" height=\"" << c.height
-    << "\" viewBox=\"0 0 " << c.width << " " << c.height
-    << "\" font-family=\"DejaVu Sans, Arial, sans-serif\" font-size=\"12\">\n";
-  o << "<title>" << html_escape(c.title) << "</title>\n";
-  o << "<rect x=\"0\" y=\"0\" width=\"" << c.width << "\" height=\"" << c.height
-    << "\" fill=\"#ffffff\"/>\n";
-  o << "<text x=\"" << num(left + pw / 2) << "\" y=\"24\" text-anchor=\"middle\" "
-    << "font-size=\"15\" font-weight=\"bold\">" << html_escape(c.title) << "</text>\n";
-  o << "<rect x=\"" << num(left) << "\" y=\"" << num(top) << "\" width=\"" << num(pw)
-    << "\" height=\"" << num(ph) << "\" fill=\"none\" stroke=\"#444444\"/>\n";
-  if (!ex.any) {
-    o << "<text x=\"" << num(left + pw / 2) << "\" y=\"" << num(top + ph / 2)
-      << "\" text-anchor=\"middle\">no data</text>\n</svg>\n";
-    return o.str();
+ private:
+  static constexpr double kLeft = 70, kRight = 200, kTop = 40;
+
+  bool skipped(const PlotPoint& p) const { return c_.log_x && !(p.x > 0); }
+  double X(double x) const {
+    const double v = c_.log_x ? std::log10(x) : x;
+    return kLeft + (v - x0_) / (x1_ - x0_) * pw_;
+  }
+  double Y(double y) const { return kTop + ph_ - (y - y0_) / (y1_ - y0_) * ph_; }
+
+  void frame() {
+    o_ << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << c_.width << "\" height=\""
+       << c_.height << "\" viewBox=\"0 0 " << c_.width << " " << c_.height
+       << "\" font-family=\"DejaVu Sans, Arial, sans-serif\" font-size=\"12\">\n";
+    o_ << "<title>" << html_escape(c_.title) << "</title>\n";
+    o_ << "<rect x=\"0\" y=\"0\" width=\"" << c_.width << "\" height=\"" << c_.height
+       << "\" fill=\"#ffffff\"/>\n";
+    o_ << "<text x=\"" << num(kLeft + pw_ / 2) << "\" y=\"24\" text-anchor=\"middle\" "
+       << "font-size=\"15\" font-weight=\"bold\">" << html_escape(c_.title) << "</text>\n";
+    o_ << "<rect x=\"" << num(kLeft) << "\" y=\"" << num(kTop) << "\" width=\"" << num(pw_)
+       << "\" height=\"" << num(ph_) << "\" fill=\"none\" stroke=\"#444444\"/>\n";
   }
 
   // Axis ranges, padded; a single value gets a window around it.
-  double x0 = ex.lo, x1 = ex.hi;
-  if (c.log_x) {
-    x0 = std::log10(x0);
-    x1 = std::log10(x1);
-    const double pad = x1 > x0 ? 0.06 * (x1 - x0) : 0.3;
-    x0 -= pad;
-    x1 += pad;
-  } else {
-    const double pad = x1 > x0 ? 0.04 * (x1 - x0) : std::max(1.0, std::fabs(x0) * 0.1);
-    x0 -= pad;
-    x1 += pad;
-  }
-  double y0 = ey.lo, y1 = ey.hi;
-  {
-    const double pad = y1 > y0 ? 0.08 * (y1 - y0) : std::max(1.0, std::fabs(y0) * 0.05);
-    y0 -= pad;
-    y1 += pad;
-  }
-  auto X = [&](double x) {
-    const double v = c.log_x ? std::log10(x) : x;
-    return left + (v - x0) / (x1 - x0) * pw;
-  };
-  auto Y = [&](double y) { return top + ph - (y - y0) / (y1 - y0) * ph; };
-
-  // Grid and ticks.
-  std::vector<double> yt = nice_ticks(y0, y1, 6);
-  for (double v : yt) {
-    o << "<line x1=\"" << num(left) << "\" y1=\"" << num(Y(v)) << "\" x2=\"" << num(left + pw)
-      << "\" y2=\"" << num(Y(v)) << "\" stroke=\"#e4e4e4\"/>\n";
-    o << "<text x=\"" << num(left - 6) << "\" y=\"" << num(Y(v) + 4) << "\" text-anchor=\"end\">"
-      << tick_text(v) << "</text>\n";
-  }
-  std::vector<double> xt = c.x_ticks;
-  if (xt.empty()) {
-    if (c.log_x) {
-      for (double d = std::floor(x0); d <= x1; d += 1)
-        for (double m : {1.0, 2.0, 5.0}) {
-          const double v = m * std::pow(10.0, d);
-          if (std::log10(v) >= x0 && std::log10(v) <= x1) xt.push_back(v);
-        }
+  void ranges(const Extent& ex, const Extent& ey) {
+    x0_ = ex.lo;
+    x1_ = ex.hi;
+    if (c_.log_x) {
+      x0_ = std::log10(x0_);
+      x1_ = std::log10(x1_);
+      const double pad = x1_ > x0_ ? 0.06 * (x1_ - x0_) : 0.3;
+      x0_ -= pad;
+      x1_ += pad;
     } else {
-      xt = nice_ticks(x0, x1, 8);
+      const double pad = x1_ > x0_ ? 0.04 * (x1_ - x0_) : std::max(1.0, std::fabs(x0_) * 0.1);
+      x0_ -= pad;
+      x1_ += pad;
     }
+    y0_ = ey.lo;
+    y1_ = ey.hi;
+    const double pad = y1_ > y0_ ? 0.08 * (y1_ - y0_) : std::max(1.0, std::fabs(y0_) * 0.05);
+    y0_ -= pad;
+    y1_ += pad;
   }
-  double last_label = -1e9;
-  for (double v : xt) {
-    if (c.log_x && !(v > 0)) continue;
-    const double px = X(v);
-    if (px < left - 0.5 || px > left + pw + 0.5) continue;
-    o << "<line x1=\"" << num(px) << "\" y1=\"" << num(top) << "\" x2=\"" << num(px) << "\" y2=\""
-      << num(top + ph) << "\" stroke=\"#e4e4e4\"/>\n";
-    const std::string label = tick_text(v);
-    // Skip a label that would touch the previous one (e.g. 20, 25, 30 on a log axis).
-    if (px - last_label < 8.0 * static_cast<double>(label.size()) + 6) continue;
-    o << "<text x=\"" << num(px) << "\" y=\"" << num(top + ph + 16) << "\" text-anchor=\"middle\">"
-      << label << "</text>\n";
-    last_label = px;
-  }
-  if (c.y_ref && *c.y_ref >= y0 && *c.y_ref <= y1)
-    o << "<line x1=\"" << num(left) << "\" y1=\"" << num(Y(*c.y_ref)) << "\" x2=\""
-      << num(left + pw) << "\" y2=\"" << num(Y(*c.y_ref))
-      << "\" stroke=\"#000000\" stroke-width=\"1\"/>\n";
-  o << "<text x=\"" << num(left + pw / 2) << "\" y=\"" << num(top + ph + 36)
-    << "\" text-anchor=\"middle\">" << html_escape(c.x_label) << "</text>\n";
-  o << "<text transform=\"translate(18 " << num(top + ph / 2)
-    << ") rotate(-90)\" text-anchor=\"middle\">" << html_escape(c.y_label) << "</text>\n";
 
-  // Bands first (under the lines), one polygon per run of consecutive points with limits.
-  for (const auto& s : c.series) {
-    std::vector<const PlotPoint*> seg;
-    auto flush = [&] {
-      if (seg.size() >= 2) {
-        o << "<polygon fill=\"" << s.color << "\" fill-opacity=\"0.18\" stroke=\"none\" points=\"";
-        for (const PlotPoint* p : seg) o << num(X(p->x)) << "," << num(Y(*p->hi)) << " ";
-        for (auto it = seg.rbegin(); it != seg.rend(); ++it)
-          o << num(X((*it)->x)) << "," << num(Y(*(*it)->lo)) << " ";
-        o << "\"/>\n";
-      } else if (seg.size() == 1) {  // a lone band point: an error bar
-        const PlotPoint* p = seg[0];
-        o << "<line x1=\"" << num(X(p->x)) << "\" y1=\"" << num(Y(*p->lo)) << "\" x2=\""
-          << num(X(p->x)) << "\" y2=\"" << num(Y(*p->hi)) << "\" stroke=\"" << s.color
-          << "\" stroke-opacity=\"0.5\" stroke-width=\"6\"/>\n";
+  std::vector<double> x_ticks() const {
+    std::vector<double> xt = c_.x_ticks;
+    if (!xt.empty()) return xt;
+    if (!c_.log_x) return nice_ticks(x0_, x1_, 8);
+    for (double d = std::floor(x0_); d <= x1_; d += 1)
+      for (double m : {1.0, 2.0, 5.0}) {
+        const double v = m * std::pow(10.0, d);
+        if (std::log10(v) >= x0_ && std::log10(v) <= x1_) xt.push_back(v);
       }
-      seg.clear();
-    };
-    for (const auto& p : s.points) {
-      if (c.log_x && !(p.x > 0)) continue;
-      if (p.lo && p.hi)
-        seg.push_back(&p);
-      else
-        flush();
-    }
-    flush();
+    return xt;
   }
-  for (const auto& s : c.series) {
-    std::ostringstream pts;
-    int n = 0;
-    for (const auto& p : s.points) {
-      if (c.log_x && !(p.x > 0)) continue;
-      pts << num(X(p.x)) << "," << num(Y(p.y)) << " ";
-      ++n;
+
+  // Grid lines, tick labels, the reference line and the axis labels.
+  void grid() {
+    for (double v : nice_ticks(y0_, y1_, 6)) {
+      o_ << "<line x1=\"" << num(kLeft) << "\" y1=\"" << num(Y(v)) << "\" x2=\"" << num(kLeft + pw_)
+         << "\" y2=\"" << num(Y(v)) << "\" stroke=\"#e4e4e4\"/>\n";
+      o_ << "<text x=\"" << num(kLeft - 6) << "\" y=\"" << num(Y(v) + 4)
+         << "\" text-anchor=\"end\">" << tick_text(v) << "</text>\n";
     }
-    if (n >= 2)
-      o << "<polyline fill=\"none\" stroke=\"" << s.color << "\" stroke-width=\"2\""
-        << (s.dashed ? " stroke-dasharray=\"6 4\"" : "") << " points=\"" << pts.str() << "\"/>\n";
-    if (s.markers || n == 1)
+    double last_label = -1e9;
+    for (double v : x_ticks()) {
+      if (c_.log_x && !(v > 0)) continue;
+      const double px = X(v);
+      if (px < kLeft - 0.5 || px > kLeft + pw_ + 0.5) continue;
+      o_ << "<line x1=\"" << num(px) << "\" y1=\"" << num(kTop) << "\" x2=\"" << num(px)
+         << "\" y2=\"" << num(kTop + ph_) << "\" stroke=\"#e4e4e4\"/>\n";
+      const std::string label = tick_text(v);
+      // Skip a label that would touch the previous one (e.g. 20, 25, 30 on a log axis).
+      if (px - last_label < 8.0 * static_cast<double>(label.size()) + 6) continue;
+      o_ << "<text x=\"" << num(px) << "\" y=\"" << num(kTop + ph_ + 16)
+         << "\" text-anchor=\"middle\">" << label << "</text>\n";
+      last_label = px;
+    }
+    if (c_.y_ref && *c_.y_ref >= y0_ && *c_.y_ref <= y1_)
+      o_ << "<line x1=\"" << num(kLeft) << "\" y1=\"" << num(Y(*c_.y_ref)) << "\" x2=\""
+         << num(kLeft + pw_) << "\" y2=\"" << num(Y(*c_.y_ref))
+         << "\" stroke=\"#000000\" stroke-width=\"1\"/>\n";
+    o_ << "<text x=\"" << num(kLeft + pw_ / 2) << "\" y=\"" << num(kTop + ph_ + 36)
+       << "\" text-anchor=\"middle\">" << html_escape(c_.x_label) << "</text>\n";
+    o_ << "<text transform=\"translate(18 " << num(kTop + ph_ / 2)
+       << ") rotate(-90)\" text-anchor=\"middle\">" << html_escape(c_.y_label) << "</text>\n";
+  }
+
+  // One band polygon for a run of consecutive points with limits, or an error
+  // bar for a lone one.
+  void band(const PlotSeries& s, std::vector<const PlotPoint*>& seg) {
+    if (seg.size() >= 2) {
+      o_ << "<polygon fill=\"" << s.color << "\" fill-opacity=\"0.18\" stroke=\"none\" points=\"";
+      for (const PlotPoint* p : seg) o_ << num(X(p->x)) << "," << num(Y(*p->hi)) << " ";
+      for (auto it = seg.rbegin(); it != seg.rend(); ++it)
+        o_ << num(X((*it)->x)) << "," << num(Y(*(*it)->lo)) << " ";
+      o_ << "\"/>\n";
+    } else if (seg.size() == 1) {
+      const PlotPoint* p = seg[0];
+      o_ << "<line x1=\"" << num(X(p->x)) << "\" y1=\"" << num(Y(*p->lo)) << "\" x2=\""
+         << num(X(p->x)) << "\" y2=\"" << num(Y(*p->hi)) << "\" stroke=\"" << s.color
+         << "\" stroke-opacity=\"0.5\" stroke-width=\"6\"/>\n";
+    }
+    seg.clear();
+  }
+
+  // Bands first, under the lines.
+  void bands() {
+    for (const auto& s : c_.series) {
+      std::vector<const PlotPoint*> seg;
       for (const auto& p : s.points) {
-        if (c.log_x && !(p.x > 0)) continue;
-        o << "<circle cx=\"" << num(X(p.x)) << "\" cy=\"" << num(Y(p.y)) << "\" r=\"4\" fill=\""
-          << (p.filled ? s.color : "#ffffff") << "\" stroke=\"" << s.color
-          << "\" stroke-width=\"1.5\"/>\n";
+        if (skipped(p)) continue;
+        if (p.lo && p.hi)
+          seg.push_back(&p);
+        else
+          band(s, seg);
       }
+      band(s, seg);
+    }
   }
 
-  // Legend to the right of the plot area.
-  double ly = top + 8;
-  const double lx = left + pw + 14;
-  for (const auto& s : c.series) {
-    o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly) << "\" x2=\"" << num(lx + 24)
-      << "\" y2=\"" << num(ly) << "\" stroke=\"" << s.color << "\" stroke-width=\"2\""
-      << (s.dashed ? " stroke-dasharray=\"6 4\"" : "") << "/>\n";
-    o << "<text x=\"" << num(lx + 30) << "\" y=\"" << num(ly + 4) << "\">" << html_escape(s.name)
-      << "</text>\n";
-    ly += 18;
+  void lines() {
+    for (const auto& s : c_.series) {
+      std::ostringstream pts;
+      int n = 0;
+      for (const auto& p : s.points) {
+        if (skipped(p)) continue;
+        pts << num(X(p.x)) << "," << num(Y(p.y)) << " ";
+        ++n;
+      }
+      if (n >= 2)
+        o_ << "<polyline fill=\"none\" stroke=\"" << s.color << "\" stroke-width=\"2\""
+           << (s.dashed ? " stroke-dasharray=\"6 4\"" : "") << " points=\"" << pts.str()
+           << "\"/>\n";
+      if (s.markers || n == 1)
+        for (const auto& p : s.points) {
+          if (skipped(p)) continue;
+          o_ << "<circle cx=\"" << num(X(p.x)) << "\" cy=\"" << num(Y(p.y)) << "\" r=\"4\" fill=\""
+             << (p.filled ? s.color : "#ffffff") << "\" stroke=\"" << s.color
+             << "\" stroke-width=\"1.5\"/>\n";
+        }
+    }
   }
-  double ny = top + ph + 52;
-  for (const auto& n : c.notes) {
-    o << "<text x=\"" << num(left) << "\" y=\"" << num(ny)
-      << "\" font-size=\"11\" fill=\"#555555\">" << html_escape(n) << "</text>\n";
-    ny += 16;
+
+  // The legend to the right of the plot area, the notes below it.
+  void legend() {
+    double ly = kTop + 8;
+    const double lx = kLeft + pw_ + 14;
+    for (const auto& s : c_.series) {
+      o_ << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly) << "\" x2=\"" << num(lx + 24)
+         << "\" y2=\"" << num(ly) << "\" stroke=\"" << s.color << "\" stroke-width=\"2\""
+         << (s.dashed ? " stroke-dasharray=\"6 4\"" : "") << "/>\n";
+      o_ << "<text x=\"" << num(lx + 30) << "\" y=\"" << num(ly + 4) << "\">" << html_escape(s.name)
+         << "</text>\n";
+      ly += 18;
+    }
+    double ny = kTop + ph_ + 52;
+    for (const auto& n : c_.notes) {
+      o_ << "<text x=\"" << num(kLeft) << "\" y=\"" << num(ny)
+         << "\" font-size=\"11\" fill=\"#555555\">" << html_escape(n) << "</text>\n";
+      ny += 16;
+    }
   }
-  o << "</svg>\n";
-  return o.str();
+
+  const LineChart& c_;
+  const double bottom_, pw_, ph_;
+  double x0_ = 0, x1_ = 0, y0_ = 0, y1_ = 0;
+  std::ostringstream o_;
+};
+
+}  // namespace
+
+std::string render_svg(const LineChart& c) {
+  return SvgChart(c).render();
 }
 
 LineChart accuracy_chart(const TableSet& set, const std::string& condition,

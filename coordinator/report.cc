@@ -19,10 +19,10 @@ namespace fs = std::filesystem;
 
 void write_file(const fs::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error("cannot write " + path.string());
+  if (!out) throw IoError("cannot write " + path.string());
   out << text;
   out.flush();
-  if (!out) throw std::runtime_error("error while writing " + path.string());
+  if (!out) throw IoError("error while writing " + path.string());
 }
 
 struct Figure {
@@ -40,7 +40,7 @@ std::vector<RunRecord> curve_runs(const std::vector<RunRecord>& records,
       auto it = std::find_if(records.begin(), records.end(),
                              [&](const RunRecord& r) { return r.job_id == id; });
       if (it == records.end())
-        throw tom::sim::InputError("learning curve: no run has job id \"" + id + "\"");
+        throw tom::InputError("learning curve: no run has job id \"" + id + "\"");
       out.push_back(*it);
     }
     return out;
@@ -109,96 +109,60 @@ figure{margin:16px 0}figcaption{font-size:12px;color:#555}
 dl.meta{display:grid;grid-template-columns:max-content auto;gap:2px 12px;font-size:13px}
 dl.meta dt{font-weight:bold}dl.meta dd{margin:0})";
 
-}  // namespace
-
-ReportResult write_report(const std::vector<RunRecord>& records, const ReportOptions& options,
-                          const std::string& out_dir) {
-  return write_report(records, {}, options, out_dir);
+// The figures of one table set (file names end in `suffix`); charts without
+// points are left out.
+std::vector<Figure> set_figures(const TableSet& set, const std::string& suffix,
+                                const ReportOptions& options) {
+  std::vector<Figure> out;
+  auto add = [&](const std::string& stem, const std::string& caption, const LineChart& c) {
+    bool any = false;
+    for (const auto& s : c.series) any |= !s.points.empty();
+    if (any) out.push_back({stem + suffix + ".svg", caption, render_svg(c)});
+  };
+  for (const char* cond : {"global", "hidden"})
+    if (set_has(set, cond))
+      add(std::string("accuracy_") + cond,
+          std::string("Target accuracy vs train maps, ") + cond +
+              " condition (mean ± 1 s.d. over seeds).",
+          accuracy_chart(set, cond, options.tables));
+  std::vector<std::string> main = {"global", "hidden"};
+  for (const auto& a : conditions_of(set, "agent-")) main.push_back(a);
+  add("gain_main", "Gain bel − nobel vs train maps: global, hidden and test-agent conditions.",
+      gain_chart(set, main, "Gain bel - nobel", options.tables));
+  add("gain_neglected", "Gain bel − nobel vs train maps, neglected-distractor conditions.",
+      gain_chart(set, conditions_of(set, "neglected-"), "Gain bel - nobel, neglected",
+                 options.tables));
+  add("gain_aligned", "Gain bel − nobel vs train maps, aligned-distractor conditions.",
+      gain_chart(set, conditions_of(set, "aligned-"), "Gain bel - nobel, aligned", options.tables));
+  return out;
 }
 
-ReportResult write_report(const std::vector<RunRecord>& records,
-                          const std::vector<BoundRecord>& bounds, const ReportOptions& options,
-                          const std::string& out_dir) {
-  if (records.empty() && bounds.empty())
-    throw tom::sim::InputError("no training runs and no bound results to report");
-  const std::vector<WorldRow> world = build_world_table(bounds);
-  const std::vector<TableSet> sets =
-      records.empty() ? std::vector<TableSet>{} : build_tables(records, options.tables);
-  const fs::path dir(out_dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    throw tom::sim::InputError("--out " + out_dir + ": cannot create the report folder" +
-                               (ec ? ": " + ec.message() : ""));
-  ReportResult res;
-  auto emit = [&](const std::string& name, const std::string& text) {
-    write_file(dir / name, text);
-    res.files.push_back(name);
-  };
-
-  if (!records.empty())
-    emit("results.csv", [&] {
-      std::ostringstream o;
-      write_results_csv(records, o);
-      return o.str();
-    }());
-  res.markdown = render_markdown(sets, options.tables) + render_world_markdown(world);
-  emit("tables.md", res.markdown);
-  if (!world.empty()) emit("world.csv", render_world_csv(world));
-  if (!records.empty()) {
-    emit("tables.csv", render_tables_csv(sets));
-    emit("tables.tex", render_latex(sets, options.tables));
-  }
-
-  std::vector<std::vector<Figure>> figures(sets.size());
-  for (size_t i = 0; i < sets.size(); ++i) {
-    const TableSet& set = sets[i];
-    const std::string suffix = sets.size() > 1 ? "-" + std::to_string(i + 1) : "";
-    auto add = [&](const std::string& stem, const std::string& caption, const LineChart& c) {
-      if (c.series.empty()) return;
-      bool any = false;
-      for (const auto& s : c.series) any |= !s.points.empty();
-      if (!any) return;
-      figures[i].push_back({stem + suffix + ".svg", caption, render_svg(c)});
-    };
-    for (const char* cond : {"global", "hidden"})
-      if (set_has(set, cond))
-        add(std::string("accuracy_") + cond,
-            std::string("Target accuracy vs train maps, ") + cond +
-                " condition (mean ± 1 s.d. over seeds).",
-            accuracy_chart(set, cond, options.tables));
-    std::vector<std::string> main = {"global", "hidden"};
-    for (const auto& a : conditions_of(set, "agent-")) main.push_back(a);
-    add("gain_main", "Gain bel − nobel vs train maps: global, hidden and test-agent conditions.",
-        gain_chart(set, main, "Gain bel - nobel", options.tables));
-    add("gain_neglected", "Gain bel − nobel vs train maps, neglected-distractor conditions.",
-        gain_chart(set, conditions_of(set, "neglected-"), "Gain bel - nobel, neglected",
-                   options.tables));
-    add("gain_aligned", "Gain bel − nobel vs train maps, aligned-distractor conditions.",
-        gain_chart(set, conditions_of(set, "aligned-"), "Gain bel - nobel, aligned",
-                   options.tables));
-  }
+// The learning-curve figure; its file is empty when no run has a curve.
+Figure curve_figure(const std::vector<RunRecord>& records, const std::vector<TableSet>& sets,
+                    const ReportOptions& options) {
   const std::vector<RunRecord> curves =
       records.empty() ? std::vector<RunRecord>{} : curve_runs(records, sets, options);
-  Figure curve_fig;
   bool any_curve = false;
   for (const auto& r : curves) any_curve |= !r.val_curve.empty();
-  if (any_curve && !curves.empty()) {
-    std::string title = "Learning curves";
-    if (options.curve_jobs.empty()) title += ", " + std::to_string(curves.front().maps) + " maps";
-    curve_fig = {"learning_curves.svg",
-                 "Validation target accuracy per epoch" +
-                     std::string(options.curve_jobs.empty()
-                                     ? " of the best run of each architecture at the largest "
-                                       "map count."
-                                     : " of the chosen runs."),
-                 render_svg(learning_curve_chart(curves, title))};
-  }
-  for (const auto& fl : figures)
-    for (const auto& f : fl) emit(f.file, f.svg);
-  if (!curve_fig.file.empty()) emit(curve_fig.file, curve_fig.svg);
+  if (!any_curve || curves.empty()) return {};
+  std::string title = "Learning curves";
+  if (options.curve_jobs.empty()) title += ", " + std::to_string(curves.front().maps) + " maps";
+  return {"learning_curves.svg",
+          "Validation target accuracy per epoch" +
+              std::string(options.curve_jobs.empty()
+                              ? " of the best run of each architecture at the largest map count."
+                              : " of the chosen runs."),
+          render_svg(learning_curve_chart(curves, title))};
+}
 
-  // index.html: everything inline, so the one file reads offline on its own.
+std::string figure_html(const Figure& f) {
+  return "<figure>\n" + f.svg + "<figcaption>" + html_escape(f.caption) + " (<a href=\"" + f.file +
+         "\">" + f.file + "</a>)</figcaption>\n</figure>\n";
+}
+
+// The head of index.html: title, style and what the runs cover.
+std::string html_head(const std::vector<RunRecord>& records, size_t bounds, size_t world_points,
+                      const ReportOptions& options) {
   std::set<std::string> archs, seeds;
   std::set<int> maps;
   std::map<std::string, std::set<std::string>> params;
@@ -223,9 +187,8 @@ ReportResult write_report(const std::vector<RunRecord>& records,
     << kCss << "\n</style>\n</head>\n<body>\n";
   h << "<h1>" << html_escape(options.title) << "</h1>\n<dl class=\"meta\">\n";
   h << "<dt>training runs</dt><dd>" << records.size() << "</dd>\n";
-  if (!bounds.empty())
-    h << "<dt>bound results</dt><dd>" << bounds.size() << " (" << world.size()
-      << " world points)</dd>\n";
+  if (bounds > 0)
+    h << "<dt>bound results</dt><dd>" << bounds << " (" << world_points << " world points)</dd>\n";
   h << "<dt>architectures</dt><dd>" << html_escape(join(archs)) << "</dd>\n";
   h << "<dt>train maps</dt><dd>" << join(maps) << "</dd>\n";
   h << "<dt>seeds</dt><dd>" << seeds.size() << "</dd>\n";
@@ -235,6 +198,16 @@ ReportResult write_report(const std::vector<RunRecord>& records,
   h << "<dt>test</dt><dd>" << (options.tables.paired ? "paired t-test by seed" : "Welch's t-test")
     << ", two-sided, "
     << "marked when p &lt; " << options.tables.alpha << "</dd>\n</dl>\n";
+  return h.str();
+}
+
+// index.html: everything inline, so the one file reads offline on its own.
+std::string index_html(const std::vector<RunRecord>& records, size_t bounds,
+                       const std::vector<WorldRow>& world, const std::vector<TableSet>& sets,
+                       const std::vector<std::vector<Figure>>& figures, const Figure& curve_fig,
+                       const ReportOptions& options) {
+  std::ostringstream h;
+  h << html_head(records, bounds, world.size(), options);
   if (!records.empty())
     h << "<p>Files: <a href=\"tables.md\">tables.md</a>, <a href=\"tables.tex\">tables.tex</a>, "
          "<a href=\"tables.csv\">tables.csv</a>, <a href=\"results.csv\">results.csv</a> "
@@ -248,22 +221,65 @@ ReportResult write_report(const std::vector<RunRecord>& records,
   for (size_t i = 0; i < sets.size(); ++i) {
     h << "<h2>Figures" << (sets[i].label.empty() ? "" : " for " + html_escape(sets[i].label))
       << "</h2>\n";
-    for (const auto& f : figures[i])
-      h << "<figure>\n"
-        << f.svg << "<figcaption>" << html_escape(f.caption) << " (<a href=\"" << f.file << "\">"
-        << f.file << "</a>)</figcaption>\n</figure>\n";
+    for (const auto& f : figures[i]) h << figure_html(f);
     h << "<h3>Learning-rate choice"
       << (sets[i].label.empty() ? "" : ", " + html_escape(sets[i].label))
       << "</h3>\n<p class=\"note\">Per (train maps, arch), the rate with the highest mean "
          "validation accuracy over seeds; every table row at that map count uses it.</p>\n"
       << lr_choice_html(sets[i]);
   }
-  if (!curve_fig.file.empty())
-    h << "<h2>Learning curves</h2>\n<figure>\n"
-      << curve_fig.svg << "<figcaption>" << html_escape(curve_fig.caption) << " (<a href=\""
-      << curve_fig.file << "\">" << curve_fig.file << "</a>)</figcaption>\n</figure>\n";
+  if (!curve_fig.file.empty()) h << "<h2>Learning curves</h2>\n" << figure_html(curve_fig);
   h << "</body>\n</html>\n";
-  emit("index.html", h.str());
+  return h.str();
+}
+
+}  // namespace
+
+ReportResult write_report(const std::vector<RunRecord>& records, const ReportOptions& options,
+                          const std::string& out_dir) {
+  return write_report(records, {}, options, out_dir);
+}
+
+ReportResult write_report(const std::vector<RunRecord>& records,
+                          const std::vector<BoundRecord>& bounds, const ReportOptions& options,
+                          const std::string& out_dir) {
+  if (records.empty() && bounds.empty())
+    throw tom::InputError("no training runs and no bound results to report");
+  const std::vector<WorldRow> world = build_world_table(bounds);
+  const std::vector<TableSet> sets =
+      records.empty() ? std::vector<TableSet>{} : build_tables(records, options.tables);
+  const fs::path dir(out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw tom::InputError("--out " + out_dir + ": cannot create the report folder" +
+                          (ec ? ": " + ec.message() : ""));
+  ReportResult res;
+  auto emit = [&](const std::string& name, const std::string& text) {
+    write_file(dir / name, text);
+    res.files.push_back(name);
+  };
+  if (!records.empty()) {
+    std::ostringstream o;
+    write_results_csv(records, o);
+    emit("results.csv", o.str());
+  }
+  res.markdown = render_markdown(sets, options.tables) + render_world_markdown(world);
+  emit("tables.md", res.markdown);
+  if (!world.empty()) emit("world.csv", render_world_csv(world));
+  if (!records.empty()) {
+    emit("tables.csv", render_tables_csv(sets));
+    emit("tables.tex", render_latex(sets, options.tables));
+  }
+  std::vector<std::vector<Figure>> figures;
+  for (size_t i = 0; i < sets.size(); ++i)
+    figures.push_back(
+        set_figures(sets[i], sets.size() > 1 ? "-" + std::to_string(i + 1) : "", options));
+  const Figure curve_fig = curve_figure(records, sets, options);
+  for (const auto& fl : figures)
+    for (const auto& f : fl) emit(f.file, f.svg);
+  if (!curve_fig.file.empty()) emit(curve_fig.file, curve_fig.svg);
+  emit("index.html", index_html(records, bounds.size(), world, sets, figures, curve_fig, options));
   return res;
 }
 

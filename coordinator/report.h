@@ -29,7 +29,7 @@ struct ReportResult {
 // Writes into out_dir (created if missing; files there of the same names are replaced):
 // results.csv, tables.md, tables.csv, tables.tex, accuracy_<cond>[-N].svg,
 // gain_<family>[-N].svg, learning_curves.svg, index.html ([-N]: table set N when the
-// campaign has more than one). Throws tom::sim::InputError for no records, an unknown
+// campaign has more than one). Throws tom::InputError for no records, an unknown
 // curve job id or an out_dir that cannot be created (e.g. it is a file),
 // std::runtime_error if a file cannot be written.
 ReportResult write_report(const std::vector<RunRecord>& records, const ReportOptions& options,

@@ -12,13 +12,13 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "coordinator/job.h"
 #include "sim/error.h"
 
 namespace tom::coord {
 namespace {
 
 using nlohmann::json;
-using tom::sim::InputError;
 
 const char* const kAccPrefix = "accuracy:";
 const char* const kSamplesPrefix = "samples:";
@@ -126,14 +126,17 @@ void check_arch(const std::string& arch, const std::string& context) {
 
 // --- CSV ------------------------------------------------------------------------
 
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"') out += '"';
-    out += c;
+void write_csv_field(std::ostream& out, const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) {
+    out << s;
+    return;
   }
-  return out + "\"";
+  out << '"';
+  for (char c : s) {
+    if (c == '"') out << '"';
+    out << c;
+  }
+  out << '"';
 }
 
 struct CsvRow {
@@ -278,36 +281,10 @@ std::string format_double(double v) {
   return std::string(sci, a.ptr);
 }
 
-RunRecord record_from_json(const std::string& job_id, const json& descriptor, const json& train_run,
-                           const json& metrics) {
-  RunRecord r;
-  r.job_id = job_id;
-  if (job_id.empty()) throw InputError("record_from_json: empty job id");
-  if (!descriptor.is_object()) throw InputError(where(job_id, "descriptor") + ": not an object");
-  for (auto it = descriptor.begin(); it != descriptor.end(); ++it) {
-    const json& v = it.value();
-    if (it.key() == "seed" || !(v.is_string() || v.is_number() || v.is_boolean())) continue;
-    r.params[it.key()] = scalar_text(v);
-  }
-  const json& arch = member(descriptor, "arch", job_id, "descriptor");
-  if (!arch.is_string()) throw InputError(where(job_id, "descriptor.arch") + ": expected a string");
-  r.arch = arch.get<std::string>();
-  check_arch(r.arch, where(job_id, "descriptor.arch"));
-  r.lr = json_number(member(descriptor, "lr", job_id, "descriptor"), job_id, "descriptor.lr");
-  if (!(r.lr > 0)) throw InputError(where(job_id, "descriptor.lr") + ": must be > 0");
-  const long maps =
-      json_integer(member(descriptor, "maps", job_id, "descriptor"), job_id, "descriptor.maps");
-  if (maps <= 0 || maps > 1000000)
-    throw InputError(where(job_id, "descriptor.maps") + ": must be a positive map count");
-  r.maps = static_cast<int>(maps);
-  const json& seed = member(descriptor, "seed", job_id, "descriptor");
-  if (!seed.is_number_integer() ||
-      (seed.is_number_unsigned() && seed.get<uint64_t>() > 2147483647u) ||
-      (!seed.is_number_unsigned() &&
-       (seed.get<long long>() < -2147483647LL - 1 || seed.get<long long>() > 2147483647LL)))
-    throw InputError(where(job_id, "descriptor.seed") + ": expected an integer that fits 32 bits");
-  r.seed = static_cast<int>(seed.get<long long>());
+namespace {
 
+// The train_run part of record_from_json; false if training diverged (no metrics then).
+bool read_train_run(RunRecord& r, const json& train_run, const std::string& job_id) {
   if (!train_run.is_object()) throw InputError(where(job_id, "train_run") + ": not an object");
   if (train_run.contains("diverged")) {
     const json& d = train_run["diverged"];
@@ -319,7 +296,7 @@ RunRecord record_from_json(const std::string& job_id, const json& descriptor, co
       throw InputError(where(job_id, "train_run.diverged.loss") + ": expected a string");
     r.diverged = "epoch " + std::to_string(epoch) + ", " + loss.get<std::string>() + " loss";
     r.epochs_run = static_cast<int>(epoch);
-    return r;
+    return false;
   }
   const long epochs = json_integer(member(train_run, "epochs_run", job_id, "train_run"), job_id,
                                    "train_run.epochs_run");
@@ -342,7 +319,11 @@ RunRecord record_from_json(const std::string& job_id, const json& descriptor, co
   std::stable_sort(curve.begin(), curve.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& [epoch, acc] : curve) r.val_curve.push_back(acc);
+  return true;
+}
 
+// The metrics part of record_from_json.
+void read_metrics(RunRecord& r, const json& metrics, const std::string& job_id) {
   if (!metrics.is_object()) throw InputError(where(job_id, "metrics") + ": not an object");
   const json& conds = member(metrics, "conditions", job_id, "metrics");
   if (!conds.is_object()) throw InputError(where(job_id, "metrics.conditions") + ": not an object");
@@ -370,6 +351,29 @@ RunRecord record_from_json(const std::string& job_id, const json& descriptor, co
     if (it == metrics.end() || it->is_null()) continue;
     r.extras[name] = json_number(*it, job_id, "metrics." + name);
   }
+}
+
+}  // namespace
+
+RunRecord record_from_json(const std::string& job_id, const json& descriptor, const json& train_run,
+                           const json& metrics) {
+  RunRecord r;
+  r.job_id = job_id;
+  if (job_id.empty()) throw InputError("record_from_json: empty job id");
+  const TrainJob job = train_job(descriptor, where(job_id, "descriptor"));
+  for (auto it = descriptor.begin(); it != descriptor.end(); ++it) {
+    const json& v = it.value();
+    if (it.key() == "seed" || !(v.is_string() || v.is_number() || v.is_boolean())) continue;
+    r.params[it.key()] = scalar_text(v);
+  }
+  r.arch = job.arch;
+  r.lr = job.lr;
+  r.maps = job.maps;
+  if (job.seed > 2147483647u)
+    throw InputError(where(job_id, "descriptor.seed") + ": expected an integer that fits 32 bits");
+  r.seed = static_cast<int>(job.seed);
+
+  if (read_train_run(r, train_run, job_id)) read_metrics(r, metrics, job_id);
   return r;
 }
 
@@ -402,8 +406,7 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
   }
   for (const auto& e : extra_metric_names()) header.push_back(e);
   header.push_back("val_curve");
-  for (size_t i = 0; i < header.size(); ++i) out << (i ? "," : "") << csv_field(header[i]);
-  out << '\n';
+  write_csv_row(out, header);
   for (const auto& r : records) {
     // arch, maps and lr come from the typed fields, which the analysis uses.
     std::vector<std::string> f = {r.job_id, r.arch, std::to_string(r.maps), format_double(r.lr)};
@@ -432,18 +435,128 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
     for (size_t i = 0; i < r.val_curve.size(); ++i)
       curve += (i ? ";" : "") + format_double(r.val_curve[i]);
     f.push_back(curve);
-    for (size_t i = 0; i < f.size(); ++i) out << (i ? "," : "") << csv_field(f[i]);
-    out << '\n';
+    write_csv_row(out, f);
   }
+}
+
+void write_csv_row(std::ostream& out, const std::vector<std::string>& fields) {
+  for (size_t i = 0; i < fields.size(); ++i) {
+    if (i) out << ',';
+    write_csv_field(out, fields[i]);
+  }
+  out << '\n';
 }
 
 void write_results_csv(const std::vector<RunRecord>& records, const std::string& path) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error("cannot write " + path);
+  if (!out) throw IoError("cannot write " + path);
   write_results_csv(records, out);
   out.flush();
-  if (!out) throw std::runtime_error("error while writing " + path);
+  if (!out) throw IoError("error while writing " + path);
 }
+
+namespace {
+
+// The typed cells of one results.csv row; errors name "FILE:LINE: column C".
+class RowReader {
+ public:
+  RowReader(const CsvRow& row, const std::map<std::string, size_t>& col, std::string at)
+      : row_(row), col_(col), at_(std::move(at)) {}
+  const std::string& at() const { return at_; }
+  const std::string& cell(const std::string& c) const { return row_.fields[col_.at(c)]; }
+  double number(const std::string& c, const std::string& s) const {
+    double v = 0;
+    if (!parse_double_text(s, v))
+      throw InputError(at_ + ": column " + c + ": \"" + s + "\" is not a number");
+    return v;
+  }
+  long integer(const std::string& c, const std::string& s) const {
+    long v = 0;
+    if (!parse_int_text(s, v))
+      throw InputError(at_ + ": column " + c + ": \"" + s + "\" is not an integer");
+    return v;
+  }
+  double share(const std::string& c, const std::string& s) const {
+    const double v = number(c, s);
+    if (!(v >= 0.0 && v <= 1.0))
+      throw InputError(at_ + ": column " + c + ": " + s + " is not a share in [0, 1]");
+    return v;
+  }
+
+ private:
+  const CsvRow& row_;
+  const std::map<std::string, size_t>& col_;
+  std::string at_;
+};
+
+// Column name -> index, checked: no empty or duplicate name, every required column.
+std::map<std::string, size_t> csv_columns(const CsvRow& head, const std::string& name) {
+  std::map<std::string, size_t> col;
+  const std::string at = name + ":" + std::to_string(head.line);
+  for (size_t i = 0; i < head.fields.size(); ++i) {
+    const std::string& h = head.fields[i];
+    if (h.empty()) throw InputError(at + ": empty column name in column " + std::to_string(i + 1));
+    if (!col.emplace(h, i).second) throw InputError(at + ": duplicate column \"" + h + "\"");
+  }
+  for (const char* req : {"job_id", "arch", "lr", "maps", "seed", "epochs_run", "val_accuracy"})
+    if (!col.count(req)) throw InputError(at + ": missing column \"" + req + "\"");
+  return col;
+}
+
+// One cell of a column other than the fixed ones into `r` (metric, extra or param).
+void read_cell(RunRecord& r, const std::string& c, const std::string& v, const RowReader& rr,
+               const std::set<std::string>& extras) {
+  if (c == "val_curve") {
+    if (v.empty()) return;
+    size_t start = 0;
+    while (true) {
+      const size_t semi = v.find(';', start);
+      r.val_curve.push_back(rr.share(c, v.substr(start, semi - start)));
+      if (semi == std::string::npos) break;
+      start = semi + 1;
+    }
+  } else if (starts_with(c, kAccPrefix)) {
+    if (!v.empty()) r.accuracy[c.substr(9)] = rr.share(c, v);
+  } else if (starts_with(c, kBoundPrefix)) {
+    if (!v.empty()) r.bound[c.substr(6)] = rr.share(c, v);
+  } else if (starts_with(c, kHistoryPrefix)) {
+    if (!v.empty()) r.bound_history[c.substr(14)] = rr.share(c, v);
+  } else if (starts_with(c, kSamplesPrefix)) {
+    if (v.empty()) return;
+    const long n = rr.integer(c, v);
+    if (n < 0) throw InputError(rr.at() + ": column " + c + ": negative sample count");
+    r.samples[c.substr(8)] = n;
+  } else if (extras.count(c)) {
+    if (!v.empty()) r.extras[c] = rr.number(c, v);
+  } else if (!v.empty()) {
+    r.params[c] = v;  // a grid axis; empty means "not an axis of this run"
+  }
+}
+
+RunRecord read_row(const RowReader& rr, const std::map<std::string, size_t>& col,
+                   const std::set<std::string>& extras) {
+  const std::string& at = rr.at();
+  RunRecord r;
+  r.job_id = rr.cell("job_id");
+  for (const auto& [c, i] : col)
+    if (c != "job_id" && c != "seed" && c != "epochs_run" && c != "val_accuracy")
+      read_cell(r, c, rr.cell(c), rr, extras);
+  r.arch = rr.cell("arch");
+  check_arch(r.arch, at);
+  r.lr = rr.number("lr", rr.cell("lr"));
+  if (!(r.lr > 0)) throw InputError(at + ": column lr: must be > 0");
+  const long maps = rr.integer("maps", rr.cell("maps"));
+  if (maps <= 0 || maps > 1000000) throw InputError(at + ": column maps: not a map count");
+  r.maps = static_cast<int>(maps);
+  r.seed = static_cast<int>(rr.integer("seed", rr.cell("seed")));
+  const long epochs = rr.integer("epochs_run", rr.cell("epochs_run"));
+  if (epochs < 0) throw InputError(at + ": column epochs_run: negative");
+  r.epochs_run = static_cast<int>(epochs);
+  r.val_accuracy = rr.share("val_accuracy", rr.cell("val_accuracy"));
+  return r;
+}
+
+}  // namespace
 
 std::vector<RunRecord> read_results_csv(std::istream& in, const std::string& name) {
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -451,22 +564,10 @@ std::vector<RunRecord> read_results_csv(std::istream& in, const std::string& nam
   const std::vector<CsvRow> rows = split_csv(text, name);
   if (rows.empty()) throw InputError(name + ":1: empty file, expected a header row");
   const CsvRow& head = rows[0];
-  std::map<std::string, size_t> col;
-  for (size_t i = 0; i < head.fields.size(); ++i) {
-    const std::string& h = head.fields[i];
-    if (h.empty())
-      throw InputError(name + ":" + std::to_string(head.line) + ": empty column name in column " +
-                       std::to_string(i + 1));
-    if (!col.emplace(h, i).second)
-      throw InputError(name + ":" + std::to_string(head.line) + ": duplicate column \"" + h + "\"");
-  }
-  for (const char* req : {"job_id", "arch", "lr", "maps", "seed", "epochs_run", "val_accuracy"})
-    if (!col.count(req))
-      throw InputError(name + ":" + std::to_string(head.line) + ": missing column \"" + req + "\"");
+  const std::map<std::string, size_t> col = csv_columns(head, name);
   const std::set<std::string> extras(extra_metric_names().begin(), extra_metric_names().end());
   if (rows.size() < 2)
     throw InputError(name + ":" + std::to_string(head.line + 1) + ": no result rows");
-
   std::vector<RunRecord> out;
   std::set<std::string> ids;
   for (size_t ri = 1; ri < rows.size(); ++ri) {
@@ -475,72 +576,11 @@ std::vector<RunRecord> read_results_csv(std::istream& in, const std::string& nam
     if (row.fields.size() != head.fields.size())
       throw InputError(at + ": " + std::to_string(row.fields.size()) + " fields, the header has " +
                        std::to_string(head.fields.size()));
-    auto cell = [&](const std::string& c) -> const std::string& { return row.fields[col.at(c)]; };
-    auto need_double = [&](const std::string& c, const std::string& s) {
-      double v = 0;
-      if (!parse_double_text(s, v))
-        throw InputError(at + ": column " + c + ": \"" + s + "\" is not a number");
-      return v;
-    };
-    auto need_long = [&](const std::string& c, const std::string& s) {
-      long v = 0;
-      if (!parse_int_text(s, v))
-        throw InputError(at + ": column " + c + ": \"" + s + "\" is not an integer");
-      return v;
-    };
-    auto need_share = [&](const std::string& c, const std::string& s) {
-      const double v = need_double(c, s);
-      if (!(v >= 0.0 && v <= 1.0))
-        throw InputError(at + ": column " + c + ": " + s + " is not a share in [0, 1]");
-      return v;
-    };
-    RunRecord r;
-    r.job_id = cell("job_id");
-    if (r.job_id.empty()) throw InputError(at + ": empty job_id");
-    if (!ids.insert(r.job_id).second)
-      throw InputError(at + ": job_id " + r.job_id + " appears twice");
-    for (const auto& [c, i] : col) {
-      const std::string& v = row.fields[i];
-      if (c == "job_id" || c == "seed" || c == "epochs_run" || c == "val_accuracy") continue;
-      if (c == "val_curve") {
-        if (v.empty()) continue;
-        size_t start = 0;
-        while (true) {
-          const size_t semi = v.find(';', start);
-          r.val_curve.push_back(need_share(c, v.substr(start, semi - start)));
-          if (semi == std::string::npos) break;
-          start = semi + 1;
-        }
-      } else if (starts_with(c, kAccPrefix)) {
-        if (!v.empty()) r.accuracy[c.substr(9)] = need_share(c, v);
-      } else if (starts_with(c, kBoundPrefix)) {
-        if (!v.empty()) r.bound[c.substr(6)] = need_share(c, v);
-      } else if (starts_with(c, kHistoryPrefix)) {
-        if (!v.empty()) r.bound_history[c.substr(14)] = need_share(c, v);
-      } else if (starts_with(c, kSamplesPrefix)) {
-        if (v.empty()) continue;
-        const long n = need_long(c, v);
-        if (n < 0) throw InputError(at + ": column " + c + ": negative sample count");
-        r.samples[c.substr(8)] = n;
-      } else if (extras.count(c)) {
-        if (!v.empty()) r.extras[c] = need_double(c, v);
-      } else if (!v.empty()) {
-        r.params[c] = v;  // a grid axis; empty means "not an axis of this run"
-      }
-    }
-    r.arch = cell("arch");
-    check_arch(r.arch, at);
-    r.lr = need_double("lr", cell("lr"));
-    if (!(r.lr > 0)) throw InputError(at + ": column lr: must be > 0");
-    const long maps = need_long("maps", cell("maps"));
-    if (maps <= 0 || maps > 1000000) throw InputError(at + ": column maps: not a map count");
-    r.maps = static_cast<int>(maps);
-    r.seed = static_cast<int>(need_long("seed", cell("seed")));
-    const long epochs = need_long("epochs_run", cell("epochs_run"));
-    if (epochs < 0) throw InputError(at + ": column epochs_run: negative");
-    r.epochs_run = static_cast<int>(epochs);
-    r.val_accuracy = need_share("val_accuracy", cell("val_accuracy"));
-    out.push_back(std::move(r));
+    const RowReader rr(row, col, at);
+    const std::string& id = rr.cell("job_id");
+    if (id.empty()) throw InputError(at + ": empty job_id");
+    if (!ids.insert(id).second) throw InputError(at + ": job_id " + id + " appears twice");
+    out.push_back(read_row(rr, col, extras));
   }
   return out;
 }

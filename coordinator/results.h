@@ -68,7 +68,7 @@ std::pair<std::string, std::string> split_key(const std::string& key);
 // phases{phase: {target_accuracy, samples, bound, bound_history}}}}, next_*_accuracy,
 // belief_kl). bound, bound_history and phases are optional (older builds wrote none);
 // a null mean with zero samples is read as "no value".
-// Throws tom::sim::InputError naming the job and the JSON path of the first bad field.
+// Throws tom::InputError naming the job and the JSON path of the first bad field.
 RunRecord record_from_json(const std::string& job_id, const nlohmann::json& descriptor,
                            const nlohmann::json& train_run, const nlohmann::json& metrics);
 
@@ -81,15 +81,19 @@ RunRecord record_from_json(const std::string& job_id, const nlohmann::json& desc
 // Doubles are written in shortest round-trip form, so reading gives the same bits.
 // Throws std::invalid_argument if a param name collides with a fixed column.
 void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out);
-// As above, into a file (replaced). Throws std::runtime_error if it cannot be written.
+// As above, into a file (replaced). Throws tom::IoError if it cannot be written.
 void write_results_csv(const std::vector<RunRecord>& records, const std::string& path);
 
 // Reads what write_results_csv wrote (columns in any order; unknown columns are params).
-// `name` is used in messages. Throws tom::sim::InputError "name:line: what" on a
+// `name` is used in messages. Throws tom::InputError "name:line: what" on a
 // malformed row, a missing required column (job_id, arch, lr, maps, seed), a bad number,
 // or a file without rows.
 std::vector<RunRecord> read_results_csv(std::istream& in, const std::string& name);
 std::vector<RunRecord> read_results_csv(const std::string& path);
+
+// Writes `fields` as one CSV row: RFC 4180 quoting (a field holding a comma,
+// quote or line break is quoted, quotes doubled), then '\n'.
+void write_csv_row(std::ostream& out, const std::vector<std::string>& fields);
 
 // Shortest text that reads back as the same double, as a plain decimal unless the
 // exponent form is more than 4 characters shorter ("0.00015", "25", "1e-20").

@@ -65,98 +65,106 @@ std::string diverged_line(const TableSet& set) {
   return s + ".";
 }
 
-void build_set_tables(TableSet& set, const TableOptions& opt) {
-  if (!set.diverged.empty()) set.omitted.push_back(diverged_line(set));
-  const std::vector<int> maps = map_counts(set);
-  auto by_maps = [&](TableKind kind, const char* id, const char* title, const char* cond, bool lr) {
-    Table t;
-    t.kind = kind;
-    t.id = id;
-    t.title = title;
-    t.key_names = {"Train maps"};
-    t.show_lr = lr;
-    for (int m : maps)
-      if (has_condition(set, m, cond))
-        t.rows.push_back({{std::to_string(m)}, compare_condition(set, m, cond, opt)});
-    if (t.rows.empty())
-      set.omitted.push_back(std::string(title) + " left out: no run reports the \"" + cond +
-                            "\" condition.");
-    else
-      set.tables.push_back(std::move(t));
-  };
-  by_maps(TableKind::kGlobal, "global", "Table 1. Global target accuracy (%)", "global", true);
+// Adds `t` to the set, or the line saying why it is left out when it has no rows.
+void keep_or_omit(TableSet& set, Table t, const std::string& why) {
+  if (t.rows.empty())
+    set.omitted.push_back(t.title + " left out: " + why);
+  else
+    set.tables.push_back(std::move(t));
+}
 
-  Table phases;
-  phases.kind = TableKind::kPhases;
-  phases.id = "phases";
-  phases.title = "Table 1b. Global target accuracy by phase (%)";
-  phases.key_names = {"Train maps", "Phase"};
+Table empty_table(TableKind kind, const char* id, const std::string& title,
+                  std::vector<std::string> keys) {
+  Table t;
+  t.kind = kind;
+  t.id = id;
+  t.title = title;
+  t.key_names = std::move(keys);
+  return t;
+}
+
+// A table of one condition by train maps (Tables 1, 2, 2b).
+void add_by_maps(TableSet& set, const std::vector<int>& maps, const TableOptions& opt,
+                 TableKind kind, const char* id, const char* title, const char* cond, bool lr) {
+  Table t = empty_table(kind, id, title, {"Train maps"});
+  t.show_lr = lr;
+  for (int m : maps)
+    if (has_condition(set, m, cond))
+      t.rows.push_back({{std::to_string(m)}, compare_condition(set, m, cond, opt)});
+  keep_or_omit(set, std::move(t), std::string("no run reports the \"") + cond + "\" condition.");
+}
+
+// The global condition by phase (Table 1b).
+void add_phases(TableSet& set, const std::vector<int>& maps, const TableOptions& opt) {
+  Table t = empty_table(TableKind::kPhases, "phases",
+                        "Table 1b. Global target accuracy by phase (%)", {"Train maps", "Phase"});
   for (int m : maps)
     for (const std::string& ph : phase_names()) {
       const std::string key = phase_key("global", ph);
       if (has_condition(set, m, key))
-        phases.rows.push_back({{std::to_string(m), ph}, compare_condition(set, m, key, opt)});
+        t.rows.push_back({{std::to_string(m), ph}, compare_condition(set, m, key, opt)});
     }
-  if (phases.rows.empty())
-    set.omitted.push_back(phases.title +
-                          " left out: no run reports the global condition by phase (metrics "
-                          "of a build without phases).");
-  else
-    set.tables.push_back(std::move(phases));
+  keep_or_omit(set, std::move(t),
+               "no run reports the global condition by phase (metrics of a build without "
+               "phases).");
+}
 
-  by_maps(TableKind::kHidden, "hidden", "Table 2. Hidden-target accuracy (%)", "hidden", false);
-  by_maps(TableKind::kHiddenHistory, "hidden-history",
-          "Table 2b. Hidden target, whole-history reading: accuracy (%)", "hidden-history", false);
+// A family of FAMILY-K-seen / -unseen conditions by maps, k and target (Tables 3, 3b, 4).
+void add_by_k(TableSet& set, const std::vector<int>& maps, const TableOptions& opt, TableKind kind,
+              const char* id, const char* title, const std::string& family) {
+  Table t = empty_table(kind, id, title, {"Train maps", "k", "Target"});
+  for (int m : maps)
+    for (int k = 1; k <= 3; ++k)
+      for (const char* seen : {"seen", "unseen"}) {
+        const std::string cond = family + "-" + std::to_string(k) + "-" + seen;
+        if (!has_condition(set, m, cond)) continue;
+        t.rows.push_back({{std::to_string(m), std::to_string(k),
+                           std::string(seen) == "seen" ? "seen" : "not seen"},
+                          compare_condition(set, m, cond, opt)});
+      }
+  keep_or_omit(
+      set, std::move(t),
+      "no run reports the \"" + family + "-K-seen\" / \"" + family + "-K-unseen\" conditions.");
+}
 
-  auto by_k = [&](TableKind kind, const char* id, const char* title, const std::string& family) {
-    Table t;
-    t.kind = kind;
-    t.id = id;
-    t.title = title;
-    t.key_names = {"Train maps", "k", "Target"};
-    for (int m : maps)
-      for (int k = 1; k <= 3; ++k)
-        for (const char* seen : {"seen", "unseen"}) {
-          const std::string cond = family + "-" + std::to_string(k) + "-" + seen;
-          if (!has_condition(set, m, cond)) continue;
-          t.rows.push_back({{std::to_string(m), std::to_string(k),
-                             std::string(seen) == "seen" ? "seen" : "not seen"},
-                            compare_condition(set, m, cond, opt)});
-        }
-    if (t.rows.empty())
-      set.omitted.push_back(std::string(title) + " left out: no run reports the \"" + family +
-                            "-K-seen\" / \"" + family + "-K-unseen\" conditions.");
-    else
-      set.tables.push_back(std::move(t));
-  };
-  by_k(TableKind::kNeglected, "neglected",
-       "Table 3. Neglected (stood-on) distractors: target accuracy (%)", "neglected");
-  by_k(TableKind::kViewed, "viewed",
-       "Table 3b. Viewed distractors (the first release's neglected reading): target "
-       "accuracy (%)",
-       "viewed");
-  by_k(TableKind::kAligned, "aligned", "Table 4. Aligned distractors: target accuracy (%)",
-       "aligned");
-
-  Table agents;
-  agents.kind = TableKind::kAgents;
-  agents.id = "agents";
-  agents.title = "Table 5. Different test agents: target accuracy (%)";
-  agents.key_names = {"Train maps", "Test actor sims"};
+// The agent-S conditions by maps and test actor (Table 5).
+void add_agents(TableSet& set, const std::vector<int>& maps, const TableOptions& opt) {
+  Table t = empty_table(TableKind::kAgents, "agents",
+                        "Table 5. Different test agents: target accuracy (%)",
+                        {"Train maps", "Test actor sims"});
   const std::vector<long> sims = agent_sims(set);
   for (int m : maps)
     for (long s : sims) {
       const std::string cond = "agent-" + std::to_string(s);
       if (has_condition(set, m, cond))
-        agents.rows.push_back(
+        t.rows.push_back(
             {{std::to_string(m), std::to_string(s)}, compare_condition(set, m, cond, opt)});
     }
-  if (agents.rows.empty())
-    set.omitted.push_back(agents.title +
-                          " left out: no run reports an \"agent-S\" condition (test "
-                          "trajectories from actors with S simulations per step).");
-  else
-    set.tables.push_back(std::move(agents));
+  keep_or_omit(set, std::move(t),
+               "no run reports an \"agent-S\" condition (test trajectories from actors with S "
+               "simulations per step).");
+}
+
+void build_set_tables(TableSet& set, const TableOptions& opt) {
+  if (!set.diverged.empty()) set.omitted.push_back(diverged_line(set));
+  const std::vector<int> maps = map_counts(set);
+  add_by_maps(set, maps, opt, TableKind::kGlobal, "global", "Table 1. Global target accuracy (%)",
+              "global", true);
+  add_phases(set, maps, opt);
+  add_by_maps(set, maps, opt, TableKind::kHidden, "hidden", "Table 2. Hidden-target accuracy (%)",
+              "hidden", false);
+  add_by_maps(set, maps, opt, TableKind::kHiddenHistory, "hidden-history",
+              "Table 2b. Hidden target, whole-history reading: accuracy (%)", "hidden-history",
+              false);
+  add_by_k(set, maps, opt, TableKind::kNeglected, "neglected",
+           "Table 3. Neglected (stood-on) distractors: target accuracy (%)", "neglected");
+  add_by_k(set, maps, opt, TableKind::kViewed, "viewed",
+           "Table 3b. Viewed distractors (the first release's neglected reading): target "
+           "accuracy (%)",
+           "viewed");
+  add_by_k(set, maps, opt, TableKind::kAligned, "aligned",
+           "Table 4. Aligned distractors: target accuracy (%)", "aligned");
+  add_agents(set, maps, opt);
 }
 
 // --- rendering helpers -------------------------------------------------------------
@@ -290,16 +298,6 @@ std::string latex_escape(const std::string& s) {
   return out;
 }
 
-std::string csv_cell(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + "\"";
-}
-
 std::string opt_num(const std::optional<double>& v) {
   return v ? format_double(*v) : "";
 }
@@ -397,7 +395,7 @@ Cell compare_condition(const TableSet& set, int maps, const std::string& conditi
 }
 
 std::vector<TableSet> build_tables(const std::vector<RunRecord>& records, const TableOptions& opt) {
-  if (records.empty()) throw tom::sim::InputError("no training runs to analyse");
+  if (records.empty()) throw tom::InputError("no training runs to analyse");
   std::set<std::string> names;
   for (const auto& r : records)
     for (const auto& [k, v] : r.params)
@@ -562,8 +560,7 @@ std::string render_tables_csv(const std::vector<TableSet>& sets) {
                                       opt_num(c.test.p),
                                       c.significant ? "true" : "false",
                                       c.test.degenerate ? "true" : "false"};
-        for (size_t i = 0; i < f.size(); ++i) out << (i ? "," : "") << csv_cell(f[i]);
-        out << "\n";
+        write_csv_row(out, f);
       }
   return out.str();
 }

@@ -61,7 +61,7 @@ struct Cell {
   // the window observer, `bound_history` the whole-history one. Unset when no run
   // reports it (metrics of a build without bounds).
   std::optional<double> bound, bound_history;
-  int bel_diverged = 0, nobel_diverged = 0;       // runs at that lr whose training diverged
+  int bel_diverged = 0, nobel_diverged = 0;  // runs at that lr whose training diverged
 };
 
 // Tables 1-5 are the paper's; the others are ours: the global condition by phase,
@@ -105,7 +105,7 @@ struct TableSet {
 };
 
 // Splits, chooses learning rates and builds every table. Sets are ordered by their
-// axis values (numbers numerically). Throws tom::sim::InputError for no records.
+// axis values (numbers numerically). Throws tom::InputError for no records.
 std::vector<TableSet> build_tables(const std::vector<RunRecord>& records,
                                    const TableOptions& opt = {});
 

@@ -13,6 +13,7 @@
 
 #include "sim/error.h"
 #include "sim/rng.h"
+#include "sim/settings.h"
 
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "dataset files are little-endian");
 
@@ -58,34 +59,14 @@ void validate(const DatasetSettings& s) {
 }
 
 json settings_to_json(const DatasetSettings& s) {
-  return json{
-      {"map",
-       {{"width", s.map.width},
-        {"height", s.map.height},
-        {"min_segments", s.map.min_segments},
-        {"max_segments", s.map.max_segments},
-        {"min_segment_length", s.map.min_segment_length},
-        {"max_segment_length", s.map.max_segment_length},
-        {"min_columns", s.map.min_columns},
-        {"max_columns", s.map.max_columns},
-        {"min_free_fraction", s.map.min_free_fraction}}},
-      {"view", {{"radius", s.view.radius}, {"occlusion", s.view.occlusion}}},
-      {"planner",
-       {{"discount", s.planner.discount},
-        {"depth", s.planner.depth},
-        {"exploration", s.planner.exploration},
-        {"step_reward", s.planner.step_reward},
-        {"goal_reward", s.planner.goal_reward},
-        {"rollout", rollout_name(s.planner.rollout)},
-        {"toward_probability", s.planner.toward_probability}}},
-      {"episode", {{"step_cap", s.episode.step_cap}, {"detection", s.episode.detection}}},
-      {"maps", s.maps},
-      {"trajectories", s.trajectories},
-      {"seed", s.seed},
-      {"split", split_name(s.split)},
-      {"simulations", s.simulations},
-      {"own", s.own},
-  };
+  json j = header_sections(s);
+  j["maps"] = s.maps;
+  j["trajectories"] = s.trajectories;
+  j["seed"] = s.seed;
+  j["split"] = split_name(s.split);
+  j["simulations"] = s.simulations;
+  j["own"] = s.own;
+  return j;
 }
 
 namespace {
@@ -141,44 +122,9 @@ class Fields {
 DatasetSettings settings_from_json(const json& j, const std::string& where) {
   DatasetSettings s;
   Fields top(j, where);
-  if (const json* m = top.sub("map")) {
-    Fields f(*m, where + ": map");
-    f.get("width", s.map.width);
-    f.get("height", s.map.height);
-    f.get("min_segments", s.map.min_segments);
-    f.get("max_segments", s.map.max_segments);
-    f.get("min_segment_length", s.map.min_segment_length);
-    f.get("max_segment_length", s.map.max_segment_length);
-    f.get("min_columns", s.map.min_columns);
-    f.get("max_columns", s.map.max_columns);
-    f.get("min_free_fraction", s.map.min_free_fraction);
-    f.finish();
-  }
-  if (const json* v = top.sub("view")) {
-    Fields f(*v, where + ": view");
-    f.get("radius", s.view.radius);
-    f.get("occlusion", s.view.occlusion);
-    f.finish();
-  }
-  if (const json* p = top.sub("planner")) {
-    Fields f(*p, where + ": planner");
-    f.get("discount", s.planner.discount);
-    f.get("depth", s.planner.depth);
-    f.get("exploration", s.planner.exploration);
-    f.get("step_reward", s.planner.step_reward);
-    f.get("goal_reward", s.planner.goal_reward);
-    std::string rollout = rollout_name(s.planner.rollout);
-    f.get("rollout", rollout);
-    s.planner.rollout = parse_rollout(rollout);
-    f.get("toward_probability", s.planner.toward_probability);
-    f.finish();
-  }
-  if (const json* e = top.sub("episode")) {
-    Fields f(*e, where + ": episode");
-    f.get("step_cap", s.episode.step_cap);
-    f.get("detection", s.episode.detection);
-    f.finish();
-  }
+  for (const char* section : {"map", "view", "planner", "episode"})
+    if (const json* sub = top.sub(section))
+      read_header_section(s, section, *sub, where + ": " + section);
   top.get("maps", s.maps);
   top.get("trajectories", s.trajectories);
   top.get("seed", s.seed);
@@ -355,6 +301,37 @@ std::vector<uint8_t> encode_dataset(const Dataset& d) {
   return std::move(w.out);
 }
 
+namespace {
+
+// Trajectory `i` of the body into `t`, checked against the maps.
+void read_trajectory(Reader& body, const Dataset& d, uint32_t i, Trajectory& t) {
+  t.map = body.get<uint32_t>("a map index");
+  if (t.map >= d.maps.size())
+    body.fail("trajectory " + std::to_string(i) + " names map " + std::to_string(t.map));
+  const int cells = d.maps[t.map].cells();
+  t.simulations = body.get<uint32_t>("a simulation count");
+  t.target = body.get<int32_t>("a target");
+  t.reached = body.get<uint8_t>("a reached flag") != 0;
+  const uint16_t steps = body.get<uint16_t>("a step count");
+  body.get_array(t.positions, steps + 1u, "positions");
+  body.get_array(t.actions, steps, "actions");
+  body.get_array(t.seen, steps + 1u, "seen flags");
+  const bool beliefs = body.get<uint8_t>("a belief flag") != 0;
+  if (beliefs != d.has_beliefs())
+    body.fail("belief flag of trajectory " + std::to_string(i) + " differs from the header");
+  if (beliefs) body.get_array(t.beliefs, static_cast<size_t>(steps + 1u) * cells, "beliefs");
+  const Map& m = d.maps[t.map];
+  if (t.target < 0 || t.target >= cells || m.wall(t.target))
+    body.fail("trajectory " + std::to_string(i) + " has an invalid target");
+  for (int16_t p : t.positions)
+    if (p < 0 || p >= cells || m.wall(p))
+      body.fail("trajectory " + std::to_string(i) + " has an invalid position");
+  for (uint8_t a : t.actions)
+    if (a >= kNumActions) body.fail("trajectory " + std::to_string(i) + " has an invalid action");
+}
+
+}  // namespace
+
 Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& where) {
   Reader r(data, size, where);
   r.need(sizeof kMagic, "the magic number");
@@ -409,32 +386,7 @@ Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& wher
   }
   const uint32_t ntraj = body.get<uint32_t>("the trajectory count");
   d.trajectories.resize(ntraj);
-  for (uint32_t i = 0; i < ntraj; ++i) {
-    Trajectory& t = d.trajectories[i];
-    t.map = body.get<uint32_t>("a map index");
-    if (t.map >= nmaps)
-      body.fail("trajectory " + std::to_string(i) + " names map " + std::to_string(t.map));
-    const int cells = d.maps[t.map].cells();
-    t.simulations = body.get<uint32_t>("a simulation count");
-    t.target = body.get<int32_t>("a target");
-    t.reached = body.get<uint8_t>("a reached flag") != 0;
-    const uint16_t steps = body.get<uint16_t>("a step count");
-    body.get_array(t.positions, steps + 1u, "positions");
-    body.get_array(t.actions, steps, "actions");
-    body.get_array(t.seen, steps + 1u, "seen flags");
-    const bool beliefs = body.get<uint8_t>("a belief flag") != 0;
-    if (beliefs != d.has_beliefs())
-      body.fail("belief flag of trajectory " + std::to_string(i) + " differs from the header");
-    if (beliefs) body.get_array(t.beliefs, static_cast<size_t>(steps + 1u) * cells, "beliefs");
-    const Map& m = d.maps[t.map];
-    if (t.target < 0 || t.target >= cells || m.wall(t.target))
-      body.fail("trajectory " + std::to_string(i) + " has an invalid target");
-    for (int16_t p : t.positions)
-      if (p < 0 || p >= cells || m.wall(p))
-        body.fail("trajectory " + std::to_string(i) + " has an invalid position");
-    for (uint8_t a : t.actions)
-      if (a >= kNumActions) body.fail("trajectory " + std::to_string(i) + " has an invalid action");
-  }
+  for (uint32_t i = 0; i < ntraj; ++i) read_trajectory(body, d, i, d.trajectories[i]);
   if (!body.done()) body.fail("trailing bytes after the last trajectory");
   return d;
 }
@@ -448,11 +400,11 @@ void write_dataset(const Dataset& d, const std::string& path) {
   const bool closed = std::fclose(f) == 0;
   if (!ok || !closed) {
     std::remove(tmp.c_str());
-    throw InputError("cannot write '" + path + "': short write");
+    throw IoError("cannot write '" + path + "': short write");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     std::remove(tmp.c_str());
-    throw InputError("cannot write '" + path + "': " + std::strerror(errno));
+    throw IoError("cannot write '" + path + "': " + std::strerror(errno));
   }
 }
 

@@ -1,9 +1,9 @@
 // Public API of the Social Perception System (SPEC §4–5): training and
 // evaluation of the observer network. Torch-free on purpose: the trainer
 // worker, the CLI and the coordinator include this header without pulling in
-// LibTorch. Everything here throws tom::sim::InputError on bad user input
-// (the message names the setting or file) and other exceptions on runtime
-// failures.
+// LibTorch. Everything here throws tom::InputError on bad user input
+// (the message names the setting or file), tom::IoError when a checkpoint or
+// model cannot be written, and other exceptions on runtime failures.
 #pragma once
 
 #include <atomic>
@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/dataset.h"
+#include "sim/settings_table.h"
 
 namespace tom::sps {
 
@@ -65,7 +66,14 @@ struct TrainSettings {
   int threads = 1;                    // LibTorch intra-op threads
 };
 
-// Throws InputError naming the first bad setting.
+// The trainer's settings table (sim/settings_table.h): every field of
+// TrainSettings, with its range and default, plus "reg_preset". Entries with
+// in_campaign set are the keys of a campaign's [training] table; arch, lr and
+// seed come from the grid, validation_fraction and threads from the worker.
+// to_json, from_json and validate are driven by it. Torch-free (tom_sps_settings).
+const std::vector<SettingSpec>& settings_table();
+
+// Throws InputError naming the first bad setting (its range in settings_table()).
 void validate(const TrainSettings& s);
 // Named L1/L2 presets: "paper" (summed L1 5e-3 + L2 1e-3, the paper's values
 // and the default; it drives the action head to a constant, docs/sps.md) and
@@ -74,8 +82,9 @@ void validate(const TrainSettings& s);
 void apply_reg_preset(const std::string& name, TrainSettings* s);
 // JSON with every field (enums as names). from_json starts from the defaults,
 // accepts a subset of keys and throws InputError naming an unknown or
-// ill-typed key. The key "reg_preset" applies apply_reg_preset() and may not
-// be combined with l1, l2 or reduction.
+// ill-typed key, or the new spelling of a renamed one (reg_reduction ->
+// reduction, val_maps -> validation_maps). The key "reg_preset" applies apply_reg_preset() and may
+// not be combined with l1, l2 or reduction.
 void to_json(nlohmann::json& j, const TrainSettings& s);
 void from_json(const nlohmann::json& j, TrainSettings& s);
 
@@ -107,6 +116,20 @@ struct BatchProgress {
   int64_t samples_total = 0;  // training samples per epoch
 };
 
+// How a caller follows and stops train(). Every member may be empty.
+struct TrainHooks {
+  // Called after each epoch on the calling thread.
+  std::function<void(const EpochReport&)> on_epoch;
+  // Checked before every batch: once true, training stops at once, drops the
+  // unfinished epoch (the checkpoint keeps the last finished one, so a resumed
+  // run is still bit-identical), writes no model and returns the run JSON
+  // with "cancelled": true. Not owned; must outlive the call.
+  const std::atomic<bool>* cancel = nullptr;
+  // Called on the calling thread before the first batch of every epoch and
+  // then at most once a second, so a caller can send heartbeats.
+  std::function<void(const BatchProgress&)> on_progress;
+};
+
 // Sets LibTorch to `threads` intra-op threads and one inter-op thread. The
 // inter-op count can be set only once per process, so this does it once
 // (std::call_once) and later calls change only the intra-op count.
@@ -118,14 +141,7 @@ void configure_threads(int threads);
 // (best-validation) model to `model_out` atomically. If `checkpoint_dir` is
 // non-empty, a checkpoint is written there after every epoch and a run with
 // the same settings and data resumes from it, ending bit-identical to an
-// uninterrupted run. `on_epoch` (may be empty) is called after each epoch on
-// the calling thread. `on_progress` (may be empty) is called on the calling
-// thread before the first batch of every epoch and then at most once a
-// second, so a caller can send heartbeats during long epochs. `cancel` (may be
-// null) is checked before every batch: once true, training stops at once,
-// drops the unfinished epoch (the checkpoint keeps the last finished one, so a
-// resumed run is still bit-identical), does not write the model and returns
-// the run JSON with "cancelled": true.
+// uninterrupted run. `hooks` (TrainHooks) report progress and take a cancel.
 // Returns the run JSON: {"settings", "model", "epochs_run", "best_epoch",
 // "best_val_target_accuracy", "train_samples", "val_samples", "val_maps",
 // "unplaceable_samples", "train_simulations", "history": [{"epoch", "lr", "loss": {target, action,
@@ -135,9 +151,7 @@ void configure_threads(int threads);
 // other LibTorch work in the same process that needs other thread counts.
 nlohmann::json train(const TrainSettings& settings, const std::vector<const sim::Dataset*>& data,
                      const std::string& model_out, const std::string& checkpoint_dir = {},
-                     const std::function<void(const EpochReport&)>& on_epoch = {},
-                     const std::atomic<bool>* cancel = nullptr,
-                     const std::function<void(const BatchProgress&)>& on_progress = {});
+                     const TrainHooks& hooks = {});
 
 // Names of every condition evaluate() knows for `test` (global, hidden,
 // hidden-history, neglected-, viewed- and aligned-K-seen/unseen for K = 1..3,

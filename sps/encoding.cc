@@ -50,7 +50,7 @@ Phase parse_phase(const std::string& name) {
   for (int i = 0; i < kPhases; ++i) {
     if (name == phase_name(static_cast<Phase>(i))) return static_cast<Phase>(i);
   }
-  throw sim::InputError("unknown phase '" + name + "' (expected unseen, sighting, later or final)");
+  throw InputError("unknown phase '" + name + "' (expected unseen, sighting, later or final)");
 }
 
 namespace {
@@ -130,8 +130,8 @@ Condition parse_condition(const std::string& name) {
     const int k = parse_k(name, prefix.size());
     const std::string rest = k ? name.substr(prefix.size() + 1) : std::string();
     if (k == 0 || (rest != "-seen" && rest != "-unseen")) {
-      throw sim::InputError("unknown condition '" + name + "' (expected " + prefix + "K-seen or " +
-                            prefix + "K-unseen with K = 1..3)");
+      throw InputError("unknown condition '" + name + "' (expected " + prefix + "K-seen or " +
+                       prefix + "K-unseen with K = 1..3)");
     }
     c.kind = kind;
     c.k = k;
@@ -152,9 +152,9 @@ Condition parse_condition(const std::string& name) {
     c.kind = Condition::kAgent;
     c.simulations = static_cast<uint32_t>(std::stoul(name.substr(6)));
     if (c.simulations == 0)
-      throw sim::InputError("unknown condition '" + name + "' (agent-S needs S > 0)");
+      throw InputError("unknown condition '" + name + "' (agent-S needs S > 0)");
   } else {
-    throw sim::InputError(
+    throw InputError(
         "unknown condition '" + name +
         "' (known: global, hidden, hidden-history, neglected-K-seen, neglected-K-unseen, "
         "viewed-K-seen, viewed-K-unseen, aligned-K-seen, aligned-K-unseen for K = 1..3, "

@@ -11,8 +11,6 @@
 
 namespace tom::sps {
 
-using sim::InputError;
-
 namespace {
 
 // Stream indices for derive_seed(settings.seed, ·): each random use has its own.

@@ -10,8 +10,6 @@
 
 namespace tom::sps {
 
-using sim::InputError;
-
 Corpus make_corpus(const std::vector<const sim::Dataset*>& data, const std::string& what) {
   if (data.empty()) throw InputError(what + ": no dataset given");
   Corpus c;

@@ -1,5 +1,6 @@
 // TrainSettings: names, validation and JSON (torch-free).
 #include <cmath>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <string>
@@ -8,8 +9,6 @@
 #include "sps/api.h"
 
 namespace tom::sps {
-
-using sim::InputError;
 
 const char* arch_name(Arch a) {
   return a == Arch::kBel ? "bel" : "nobel";
@@ -51,56 +50,143 @@ DistractorRule parse_distractor_rule(const std::string& name) {
   throw InputError("unknown distractor rule '" + name + "' (expected avoid-visited or any-free)");
 }
 
-void validate(const TrainSettings& s) {
-  auto bad = [](const std::string& what) { throw InputError("train settings: " + what); };
-  if (!(s.lr > 0) || !std::isfinite(s.lr)) {
-    std::ostringstream got;
-    got << s.lr;
-    bad("lr must be > 0 (got " + got.str() + ")");
-  }
-  if (s.batch <= 0) bad("batch must be > 0 (got " + std::to_string(s.batch) + ")");
-  if (s.max_epochs <= 0) bad("max_epochs must be > 0");
-  if (s.patience <= 0) bad("patience must be > 0");
-  if (s.min_epochs < 0) bad("min_epochs must be >= 0");
-  for (size_t i = 0; i < s.milestones.size(); ++i) {
-    if (s.milestones[i] <= 0 || (i > 0 && s.milestones[i] <= s.milestones[i - 1])) {
-      bad("milestones must be positive and increasing");
+namespace {
+
+using nlohmann::json;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// One key of TrainSettings: its entry of the table and its accessors.
+struct Key {
+  SettingSpec spec;
+  json (*get)(const TrainSettings&);         // nullptr: not a field (reg_preset)
+  void (*set)(TrainSettings&, const json&);  // throws InputError on a bad name
+};
+
+#define TOM_FIELD(member)                                \
+  [](const TrainSettings& t) { return json(t.member); }, \
+      [](TrainSettings& t, const json& v) { v.get_to(t.member); }
+
+const std::vector<Key>& keys() {
+  using T = SettingType;
+  static const std::vector<Key> k = {
+      {setting("training", "arch", T::kString, "network heads: bel adds the belief head to nobel")
+           .one_of({"bel", "nobel"})
+           .outside_campaigns(),
+       [](const TrainSettings& t) { return json(arch_name(t.arch)); },
+       [](TrainSettings& t, const json& v) { t.arch = parse_arch(v.get<std::string>()); }},
+      {setting("training", "lr", T::kFloat, "Adam learning rate")
+           .range(0, kInf, true)
+           .outside_campaigns(),
+       TOM_FIELD(lr)},
+      {setting("training", "seed", T::kInt,
+               "weights, shuffling, distractor draws, validation split")
+           .range(0, kInf)
+           .outside_campaigns(),
+       TOM_FIELD(seed)},
+      {setting("training", "batch", T::kInt, "batch size").range(1, 1e6), TOM_FIELD(batch)},
+      {setting("training", "max_epochs", T::kInt, "epoch cap").range(1, 1e6),
+       TOM_FIELD(max_epochs)},
+      {setting("training", "patience", T::kInt,
+               "epochs without a better validation accuracy before stopping")
+           .range(1, 1e6),
+       TOM_FIELD(patience)},
+      {setting("training", "min_epochs", T::kInt,
+               "never stop early before this epoch (at most max_epochs)")
+           .range(0, 1e6),
+       TOM_FIELD(min_epochs)},
+      {setting("training", "milestones", T::kIntList,
+               "epochs after which the learning rate is multiplied by gamma")
+           .range(1, 1e6),
+       TOM_FIELD(milestones)},
+      {setting("training", "gamma", T::kFloat, "learning-rate factor at each milestone")
+           .range(0, 1, true),
+       TOM_FIELD(gamma)},
+      {setting("training", "l1", T::kFloat, "L1 coefficient").range(0, kInf), TOM_FIELD(l1)},
+      {setting("training", "l2", T::kFloat, "L2 coefficient").range(0, kInf), TOM_FIELD(l2)},
+      {setting("training", "reduction", T::kString, "how L1/L2 are normalised over the weights")
+           .one_of({"sum", "mean", "layer-mean"})
+           .formerly("reg_reduction"),
+       [](const TrainSettings& t) { return json(reduction_name(t.reduction)); },
+       [](TrainSettings& t, const json& v) {
+         t.reduction = parse_reduction(v.get<std::string>());
+       }},
+      {setting("training", "reg_preset", T::kString,
+               "named l1, l2 and reduction (not combined with them): paper 5e-3/1e-3, light "
+               "5e-4/1e-4, both summed")
+           .one_of({"paper", "light"}),
+       nullptr, nullptr},
+      {setting("training", "min_history", T::kInt, "keep samples with t >= min_history")
+           .range(0, 1000),
+       TOM_FIELD(min_history)},
+      {setting("training", "include_final", T::kBool,
+               "also the step t = T, the actor on the target"),
+       TOM_FIELD(include_final)},
+      {setting("training", "window", T::kInt, "past steps in the input (at most planner.step_cap)")
+           .range(1, kMaxWindow),
+       TOM_FIELD(window)},
+      {setting("training", "symmetry", T::kBool,
+               "draw one of the map's 8 symmetries per sample and epoch"),
+       TOM_FIELD(symmetry)},
+      {setting("training", "distractors", T::kString, "where distractors may be placed")
+           .one_of({"avoid-visited", "any-free"}),
+       [](const TrainSettings& t) { return json(distractor_rule_name(t.distractors)); },
+       [](TrainSettings& t, const json& v) {
+         t.distractors = parse_distractor_rule(v.get<std::string>());
+       }},
+      {setting("training", "validation_maps", T::kInt,
+               "validation maps taken from the training maps, fewer than the smallest grid.maps "
+               "(0: validation_fraction of them)")
+           .range(0, 1e6)
+           .formerly("val_maps"),
+       TOM_FIELD(validation_maps)},
+      {setting("training", "validation_fraction", T::kFloat,
+               "share of the training maps held out when validation_maps is 0")
+           .range(0, 1, true, true)
+           .outside_campaigns(),
+       TOM_FIELD(validation_fraction)},
+      {setting("training", "threads", T::kInt, "LibTorch intra-op threads (a worker uses 1)")
+           .range(1, 256)
+           .outside_campaigns(),
+       TOM_FIELD(threads)},
+  };
+  return k;
+}
+
+#undef TOM_FIELD
+
+const Key* find_key(const std::string& name) {
+  for (const Key& k : keys())
+    if (name == k.spec.name) return &k;
+  return nullptr;
+}
+
+}  // namespace
+
+const std::vector<SettingSpec>& settings_table() {
+  static const std::vector<SettingSpec> t = [] {
+    std::vector<SettingSpec> out;
+    const TrainSettings defaults;
+    for (const Key& k : keys()) {
+      out.push_back(k.spec);
+      if (k.get) out.back().fallback = k.get(defaults);
     }
+    return out;
+  }();
+  return t;
+}
+
+void validate(const TrainSettings& s) {
+  for (const Key& k : keys()) {
+    if (!k.get) continue;
+    const std::string why = check_setting(k.spec, k.get(s));
+    if (!why.empty()) throw InputError("train settings: " + std::string(k.spec.name) + " " + why);
   }
-  if (!(s.gamma > 0) || !std::isfinite(s.gamma)) bad("gamma must be > 0");
-  if (!(s.l1 >= 0) || !std::isfinite(s.l1)) bad("l1 must be >= 0");
-  if (!(s.l2 >= 0) || !std::isfinite(s.l2)) bad("l2 must be >= 0");
-  if (s.min_history < 0 || s.min_history > 1000) bad("min_history must be in 0..1000");
-  if (s.window < 1 || s.window > kMaxWindow)
-    bad("window must be in 1.." + std::to_string(kMaxWindow) + " (got " + std::to_string(s.window) +
-        ")");
-  if (s.validation_maps < 0) bad("validation_maps must be >= 0");
-  if (!(s.validation_fraction > 0 && s.validation_fraction < 1))
-    bad("validation_fraction must be in (0, 1)");
-  if (s.threads <= 0 || s.threads > 256) bad("threads must be in 1..256");
 }
 
 void to_json(nlohmann::json& j, const TrainSettings& s) {
-  j = nlohmann::json{{"arch", arch_name(s.arch)},
-                     {"lr", s.lr},
-                     {"seed", s.seed},
-                     {"batch", s.batch},
-                     {"max_epochs", s.max_epochs},
-                     {"patience", s.patience},
-                     {"min_epochs", s.min_epochs},
-                     {"milestones", s.milestones},
-                     {"gamma", s.gamma},
-                     {"l1", s.l1},
-                     {"l2", s.l2},
-                     {"reduction", reduction_name(s.reduction)},
-                     {"min_history", s.min_history},
-                     {"include_final", s.include_final},
-                     {"window", s.window},
-                     {"symmetry", s.symmetry},
-                     {"distractors", distractor_rule_name(s.distractors)},
-                     {"validation_maps", s.validation_maps},
-                     {"validation_fraction", s.validation_fraction},
-                     {"threads", s.threads}};
+  j = json::object();
+  for (const Key& k : keys())
+    if (k.get) j[k.spec.name] = k.get(s);
 }
 
 void from_json(const nlohmann::json& j, TrainSettings& s) {
@@ -119,54 +205,17 @@ void from_json(const nlohmann::json& j, TrainSettings& s) {
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string& k = it.key();
     const nlohmann::json& v = it.value();
-    try {
-      if (k == "arch") {
-        d.arch = parse_arch(v.get<std::string>());
-      } else if (k == "lr") {
-        d.lr = v.get<double>();
-      } else if (k == "seed") {
-        d.seed = v.get<uint64_t>();
-      } else if (k == "batch") {
-        d.batch = v.get<int>();
-      } else if (k == "max_epochs") {
-        d.max_epochs = v.get<int>();
-      } else if (k == "patience") {
-        d.patience = v.get<int>();
-      } else if (k == "min_epochs") {
-        d.min_epochs = v.get<int>();
-      } else if (k == "milestones") {
-        d.milestones = v.get<std::vector<int>>();
-      } else if (k == "gamma") {
-        d.gamma = v.get<double>();
-      } else if (k == "l1") {
-        d.l1 = v.get<double>();
-      } else if (k == "l2") {
-        d.l2 = v.get<double>();
-      } else if (k == "reduction") {
-        d.reduction = parse_reduction(v.get<std::string>());
-      } else if (k == "min_history") {
-        d.min_history = v.get<int>();
-      } else if (k == "include_final") {
-        d.include_final = v.get<bool>();
-      } else if (k == "window") {
-        d.window = v.get<int>();
-      } else if (k == "symmetry") {
-        d.symmetry = v.get<bool>();
-      } else if (k == "reg_preset") {
-        // applied above
-      } else if (k == "distractors") {
-        d.distractors = parse_distractor_rule(v.get<std::string>());
-      } else if (k == "validation_maps") {
-        d.validation_maps = v.get<int>();
-      } else if (k == "validation_fraction") {
-        d.validation_fraction = v.get<double>();
-      } else if (k == "threads") {
-        d.threads = v.get<int>();
-      } else {
-        throw InputError("train settings: unknown key '" + k + "'");
-      }
-    } catch (const nlohmann::json::exception& e) {
+    const Key* key = find_key(k);
+    if (!key) {
+      if (const SettingSpec* now = renamed_setting(settings_table(), k))
+        throw InputError("train settings: key '" + k + "' is now spelled '" + now->name + "'");
+      throw InputError("train settings: unknown key '" + k + "'");
+    }
+    if (!key->set) continue;  // reg_preset: applied above
+    if (!setting_type_ok(key->spec, v))
       throw InputError("train settings: bad value for '" + k + "': " + v.dump());
+    try {
+      key->set(d, v);
     } catch (const InputError& e) {
       const std::string msg = e.what();
       if (msg.find("'" + k + "'") != std::string::npos) throw;

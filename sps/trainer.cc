@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <numeric>
 #include <set>
@@ -24,7 +25,6 @@
 
 namespace tom::sps {
 
-using sim::InputError;
 namespace fs = std::filesystem;
 
 namespace {
@@ -103,7 +103,9 @@ std::string fingerprint(const Corpus& c) {
   return sim::hex64(h);
 }
 
-// Throws InputError if `path` cannot be created or written.
+// Throws InputError if `path` cannot be created or written: checked before
+// training, so a wrong output path is bad input; a write that fails later
+// (a full disk) is an IoError.
 void check_writable(const std::string& path, const std::string& what) {
   const std::string probe = path + ".probe";
   {
@@ -129,11 +131,11 @@ void save_atomically(torch::serialize::OutputArchive& ar, const std::string& pat
   try {
     ar.save_to(tmp);
   } catch (const c10::Error& e) {
-    throw InputError(what + " '" + path + "' cannot be written");
+    throw IoError(what + " '" + path + "' cannot be written");
   }
   std::error_code ec;
   fs::rename(tmp, path, ec);
-  if (ec) throw InputError(what + " '" + path + "' cannot be written: " + ec.message());
+  if (ec) throw IoError(what + " '" + path + "' cannot be written: " + ec.message());
 }
 
 std::vector<std::pair<std::string, torch::Tensor>> state_tensors(SpsNet& net) {
@@ -234,7 +236,7 @@ void save_checkpoint(const std::string& path, const nlohmann::json& settings_jso
   try {
     ar.save_to(tmp);
   } catch (const c10::Error&) {
-    throw InputError("checkpoint '" + path + "' cannot be written");
+    throw IoError("checkpoint '" + path + "' cannot be written");
   }
   std::string previous;
   {
@@ -244,12 +246,12 @@ void save_checkpoint(const std::string& path, const nlohmann::json& settings_jso
   {
     std::ofstream out(sum_tmp, std::ios::trunc);
     out << file_checksum(tmp) << "\n" << previous << "\n";
-    if (!out.flush()) throw InputError("checkpoint checksum '" + sum + "' cannot be written");
+    if (!out.flush()) throw IoError("checkpoint checksum '" + sum + "' cannot be written");
   }
   std::error_code ec;
   fs::rename(sum_tmp, sum, ec);
   if (!ec) fs::rename(tmp, path, ec);
-  if (ec) throw InputError("checkpoint '" + path + "' cannot be written: " + ec.message());
+  if (ec) throw IoError("checkpoint '" + path + "' cannot be written: " + ec.message());
 }
 
 // Restores a checkpoint; false if there is none. Throws InputError if it
@@ -392,11 +394,256 @@ void configure_threads(int threads) {
   if (at::get_num_threads() != threads) at::set_num_threads(threads);
 }
 
+namespace {
+
+// The loss sums of one epoch, over its batches.
+LossParts add(const LossParts& sum, const LossTerms& lt) {
+  return {sum.target + lt.target.item<double>(),
+          sum.action + lt.action.item<double>(),
+          sum.position + lt.position.item<double>(),
+          sum.belief + lt.belief.item<double>(),
+          sum.l1 + lt.l1.item<double>(),
+          sum.l2 + lt.l2.item<double>()};
+}
+
+// {epoch, loss: the first non-finite term} if a loss sum is NaN or infinite
+// (training diverged), else null.
+nlohmann::json divergence(const LossParts& sum, int epoch) {
+  for (const auto& [name, v] : {std::pair<const char*, double>{"target", sum.target},
+                                {"action", sum.action},
+                                {"position", sum.position},
+                                {"belief", sum.belief},
+                                {"l1", sum.l1},
+                                {"l2", sum.l2}})
+    if (!std::isfinite(v)) return {{"epoch", epoch}, {"loss", name}};
+  return nullptr;
+}
+
+// One training run: the network, the optimiser, the run state and the
+// buffers. The constructor draws the random streams in a fixed order (torch
+// seed, the weights, the shuffle RNG), so a run, resumed or not, is
+// bit-identical to itself.
+class Training {
+ public:
+  Training(const TrainSettings& s, const Corpus& corpus, const TrainData& td,
+           const std::string& checkpoint_dir, const TrainHooks& hooks)
+      : s_(s), corpus_(corpus), td_(td), hooks_(hooks) {
+    torch::manual_seed(s.seed);
+    net_ = make_net(corpus.height, corpus.width, s);
+    opt_ =
+        std::make_unique<torch::optim::Adam>(net_->parameters(), torch::optim::AdamOptions(s.lr));
+    weights_ = penalised_weights(net_);
+    best_ = snapshot(net_);
+    settings_json_ = s;
+    fp_ = fingerprint(corpus);
+    open_checkpoint(checkpoint_dir);
+    resumed_from_ = st_.epoch;
+    n_train_ = static_cast<int64_t>(td.train_refs.size());
+    buf_ = make_batch(s.batch, corpus, s.window);
+    scratch_.resize(static_cast<size_t>(planes_for(s.window) * corpus.cells));
+  }
+
+  // Trains until early stopping or max_epochs, a cancel or a divergence.
+  void run() {
+    while (!st_.finished) {
+      const int epoch = st_.epoch + 1;
+      const double lr = scheduled_lr(s_, epoch);
+      set_lr(*opt_, lr);
+      shuffle_order(shuffle_rng_, n_train_, &order_);
+      const auto t0 = std::chrono::steady_clock::now();
+      EpochClock clock;
+      LossParts sum;
+      int batches = 0;
+      if (!train_epoch(epoch, t0, clock, &sum, &batches)) {
+        cancelled_ = true;
+        break;  // the unfinished epoch is dropped
+      }
+      // Diverged: training ends here, writes no model, and the run JSON says
+      // "diverged": {"epoch", "loss": the first non-finite term}.
+      diverged_ = divergence(sum, epoch);
+      if (!diverged_.is_null()) break;
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      clock.lap(&clock.other);
+      end_epoch(epoch, lr, sum, batches, secs, clock);
+      if (!st_.finished && cancel_asked()) {
+        cancelled_ = true;
+        break;
+      }
+    }
+  }
+
+  // The run JSON (see train() in sps/api.h); writes the best model to
+  // `model_out` unless the run was cancelled or diverged.
+  nlohmann::json finish(const std::string& model_out) {
+    nlohmann::json run;
+    run["settings"] = settings_json_;
+    run["model"] = model_out;
+    run["epochs_run"] = st_.epoch;
+    run["resumed_from_epoch"] = resumed_from_;
+    run["best_epoch"] = st_.best_epoch;
+    run["best_val_target_accuracy"] = st_.best_acc;
+    run["train_samples"] = n_train_;
+    run["val_samples"] = td_.val_set.refs.size();
+    run["unplaceable_samples"] = td_.unplaceable;
+    nlohmann::json vm = nlohmann::json::array();
+    for (const auto& [d, m] : td_.val_maps) vm.push_back({{"dataset", d}, {"map", m}});
+    run["val_maps"] = vm;
+    run["train_simulations"] = majority_simulations(corpus_);
+    run["history"] = st_.history;
+    run["cancelled"] = cancelled_;
+    if (!diverged_.is_null()) run["diverged"] = diverged_;
+    if (cancelled_ || !diverged_.is_null()) return run;
+    write_model(model_out);
+    return run;
+  }
+
+ private:
+  bool cancel_asked() const { return hooks_.cancel != nullptr && hooks_.cancel->load(); }
+
+  void open_checkpoint(const std::string& dir) {
+    if (dir.empty()) return;
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec || !fs::is_directory(dir))
+      throw InputError("checkpoint directory '" + dir + "' cannot be created");
+    ckpt_ = (fs::path(dir) / "checkpoint.pt").string();
+    check_writable(ckpt_, "checkpoint");
+    load_checkpoint(ckpt_, settings_json_, fp_, st_, shuffle_rng_, net_, *opt_, best_);
+  }
+
+  // One pass over the shuffled training samples; false if cancelled.
+  bool train_epoch(int epoch, std::chrono::steady_clock::time_point t0, EpochClock& clock,
+                   LossParts* sum, int* batches) {
+    const uint64_t aug_seed = augment_seed(s_, epoch);
+    net_->train();
+    auto last_progress = t0;
+    for (int64_t from = 0; from < n_train_; from += s_.batch) {
+      if (cancel_asked()) return false;
+      if (hooks_.on_progress) {
+        const auto now = std::chrono::steady_clock::now();
+        if (from == 0 || now - last_progress >= kProgressInterval) {
+          last_progress = now;
+          hooks_.on_progress(BatchProgress{epoch, from, n_train_});
+        }
+      }
+      const int64_t n = std::min<int64_t>(s_.batch, n_train_ - from);
+      fill_train_batch(corpus_, td_, s_, order_, from, n, aug_seed, &buf_, scratch_.data());
+      clock.lap(&clock.encode);
+      const Batch b = n == s_.batch ? buf_ : slice(buf_, 0, n);
+      const SpsOutput out = net_->forward(b.x);
+      const LossTerms lt = compute_loss(out, b, weights_, s_.l1, s_.l2, s_.reduction, false);
+      clock.lap(&clock.forward);
+      opt_->zero_grad();
+      lt.total.backward();
+      clock.lap(&clock.backward);
+      add_penalty_grad(weights_, s_.l1, s_.l2, s_.reduction);
+      opt_->step();
+      clock.lap(&clock.optimizer);
+      *sum = add(*sum, lt);
+      ++*batches;
+      clock.lap(&clock.other);
+    }
+    return true;
+  }
+
+  // Validation, the best weights, the history entry, the checkpoint and the
+  // on_epoch report of a finished epoch.
+  void end_epoch(int epoch, double lr, const LossParts& sum, int batches, double secs,
+                 EpochClock& clock) {
+    const Batch& val = td_.val;
+    const SpsOutput vo = predict(net_, val);
+    net_->train();
+    const double val_acc = accuracy(vo.target, val.target);
+    const double val_action = accuracy(vo.action, val.action);
+    clock.lap(&clock.validation);
+    const double nb = std::max(1, batches);
+    const LossParts mean{sum.target / nb, sum.action / nb, sum.position / nb,
+                         sum.belief / nb, sum.l1 / nb,     sum.l2 / nb};
+    st_.epoch = epoch;
+    if (val_acc > st_.best_acc) {
+      st_.best_acc = val_acc;
+      st_.best_epoch = epoch;
+      best_ = snapshot(net_);
+    }
+    const double sps = secs > 0 ? static_cast<double>(n_train_) / secs : 0.0;
+    st_.history.push_back({{"epoch", epoch},
+                           {"lr", lr},
+                           {"loss", loss_json(mean)},
+                           {"val_target_accuracy", val_acc},
+                           {"val_action_accuracy", val_action},
+                           {"samples_per_s", sps}});
+    st_.finished =
+        epoch >= s_.max_epochs || (epoch >= s_.min_epochs && epoch - st_.best_epoch >= s_.patience);
+    clock.lap(&clock.other);
+    if (!ckpt_.empty()) {
+      // The checkpoint's own write is not in its history entry; the next
+      // epoch's entry (and the run JSON) carries it.
+      st_.history.back()["cpu_seconds"] = clock.json();
+      save_checkpoint(ckpt_, settings_json_, fp_, st_, shuffle_rng_, net_, *opt_, best_);
+      clock.lap(&clock.checkpoint);
+    }
+    st_.history.back()["cpu_seconds"] = clock.json();
+    if (hooks_.on_epoch) {
+      EpochReport rep;
+      rep.epoch = epoch;
+      rep.max_epochs = s_.max_epochs;
+      rep.lr = lr;
+      rep.loss = mean;
+      rep.val_target_accuracy = val_acc;
+      rep.val_action_accuracy = val_action;
+      rep.samples_per_s = sps;
+      rep.best_epoch = st_.best_epoch;
+      rep.best_val_target_accuracy = st_.best_acc;
+      rep.train_samples = static_cast<int>(n_train_);
+      rep.val_samples = static_cast<int>(td_.val_set.refs.size());
+      hooks_.on_epoch(rep);
+    }
+  }
+
+  // The best-validation weights, atomically, with the metadata eval needs.
+  void write_model(const std::string& model_out) {
+    restore(net_, best_);
+    nlohmann::json meta = {{"format", kModelFormat},
+                           {"settings", settings_json_},
+                           {"train_simulations", majority_simulations(corpus_)},
+                           {"height", corpus_.height},
+                           {"width", corpus_.width},
+                           {"best_epoch", st_.best_epoch},
+                           {"best_val_target_accuracy", st_.best_acc}};
+    torch::serialize::OutputArchive ar, model_ar;
+    ar.write("meta", c10::IValue(meta.dump()));
+    net_->save(model_ar);
+    ar.write("model", model_ar);
+    save_atomically(ar, model_out, "model output");
+  }
+
+  const TrainSettings& s_;
+  const Corpus& corpus_;
+  const TrainData& td_;
+  const TrainHooks& hooks_;
+  SpsNet net_{nullptr};
+  std::unique_ptr<torch::optim::Adam> opt_;
+  std::vector<torch::Tensor> weights_;
+  sim::Rng shuffle_rng_{sim::derive_seed(s_.seed, kShuffleStream)};
+  RunState st_;
+  std::vector<torch::Tensor> best_;
+  nlohmann::json settings_json_;
+  std::string fp_, ckpt_;
+  int resumed_from_ = 0;  // the checkpoint's epoch, 0: a fresh start
+  int64_t n_train_ = 0;
+  Batch buf_;
+  std::vector<float> scratch_;
+  std::vector<int64_t> order_;
+  bool cancelled_ = false;
+  nlohmann::json diverged_;
+};
+
+}  // namespace
+
 nlohmann::json train(const TrainSettings& settings, const std::vector<const sim::Dataset*>& data,
                      const std::string& model_out, const std::string& checkpoint_dir,
-                     const std::function<void(const EpochReport&)>& on_epoch,
-                     const std::atomic<bool>* cancel,
-                     const std::function<void(const BatchProgress&)>& on_progress) {
+                     const TrainHooks& hooks) {
   validate(settings);
   const Corpus corpus = make_corpus(data, "train");
   check_window(corpus, settings.window, "train");
@@ -409,188 +656,10 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   check_writable(model_out, "model output");
   configure_threads(settings.threads);
   keep_freed_memory();
-
   const TrainData td = prepare_training(settings, corpus);
-  const std::vector<SampleRef>& train_refs = td.train_refs;
-  const PlacedSet& val_set = td.val_set;
-  const Batch& val = td.val;
-
-  torch::manual_seed(settings.seed);
-  SpsNet net = make_net(corpus.height, corpus.width, settings);
-  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(settings.lr));
-  const std::vector<torch::Tensor> weights = penalised_weights(net);
-  sim::Rng shuffle_rng(sim::derive_seed(settings.seed, kShuffleStream));
-  RunState st;
-  std::vector<torch::Tensor> best = snapshot(net);
-  nlohmann::json settings_json = settings;
-  const std::string fp = fingerprint(corpus);
-
-  std::string ckpt;
-  if (!checkpoint_dir.empty()) {
-    std::error_code ec;
-    fs::create_directories(checkpoint_dir, ec);
-    if (ec || !fs::is_directory(checkpoint_dir)) {
-      throw InputError("checkpoint directory '" + checkpoint_dir + "' cannot be created");
-    }
-    ckpt = (fs::path(checkpoint_dir) / "checkpoint.pt").string();
-    check_writable(ckpt, "checkpoint");
-    load_checkpoint(ckpt, settings_json, fp, st, shuffle_rng, net, opt, best);
-  }
-  const int resumed_from = st.epoch;  // 0: a fresh start
-
-  const int64_t n_train = static_cast<int64_t>(train_refs.size());
-  Batch buf = make_batch(settings.batch, corpus, settings.window);
-  std::vector<float> scratch(static_cast<size_t>(planes_for(settings.window) * corpus.cells));
-  std::vector<int64_t> order;
-  bool cancelled = false;
-  nlohmann::json diverged;  // {epoch, loss} of the first non-finite loss sum
-  while (!st.finished) {
-    const int epoch = st.epoch + 1;
-    const double lr = scheduled_lr(settings, epoch);
-    set_lr(opt, lr);
-    shuffle_order(shuffle_rng, n_train, &order);
-    const uint64_t aug_seed = augment_seed(settings, epoch);
-    const auto t0 = std::chrono::steady_clock::now();
-    EpochClock clock;
-    net->train();
-    LossParts sum;
-    int batches = 0;
-    auto last_progress = t0;
-    for (int64_t from = 0; from < n_train; from += settings.batch) {
-      if (cancel != nullptr && cancel->load()) {
-        cancelled = true;
-        break;
-      }
-      if (on_progress) {
-        const auto now = std::chrono::steady_clock::now();
-        if (from == 0 || now - last_progress >= kProgressInterval) {
-          last_progress = now;
-          on_progress(BatchProgress{epoch, from, n_train});
-        }
-      }
-      const int64_t n = std::min<int64_t>(settings.batch, n_train - from);
-      fill_train_batch(corpus, td, settings, order, from, n, aug_seed, &buf, scratch.data());
-      clock.lap(&clock.encode);
-      const Batch b = n == settings.batch ? buf : slice(buf, 0, n);
-      const SpsOutput out = net->forward(b.x);
-      const LossTerms lt =
-          compute_loss(out, b, weights, settings.l1, settings.l2, settings.reduction, false);
-      clock.lap(&clock.forward);
-      opt.zero_grad();
-      lt.total.backward();
-      clock.lap(&clock.backward);
-      add_penalty_grad(weights, settings.l1, settings.l2, settings.reduction);
-      opt.step();
-      clock.lap(&clock.optimizer);
-      sum.target += lt.target.item<double>();
-      sum.action += lt.action.item<double>();
-      sum.position += lt.position.item<double>();
-      sum.belief += lt.belief.item<double>();
-      sum.l1 += lt.l1.item<double>();
-      sum.l2 += lt.l2.item<double>();
-      ++batches;
-      clock.lap(&clock.other);
-    }
-    if (cancelled) break;  // the unfinished epoch is dropped
-    // A non-finite loss sum: training diverged. It ends here, writes no model,
-    // and the run JSON gets "diverged": {"epoch", "loss": the first such term}.
-    for (const auto& [name, v] : {std::pair<const char*, double>{"target", sum.target},
-                                  {"action", sum.action},
-                                  {"position", sum.position},
-                                  {"belief", sum.belief},
-                                  {"l1", sum.l1},
-                                  {"l2", sum.l2}})
-      if (!std::isfinite(v) && diverged.is_null()) diverged = {{"epoch", epoch}, {"loss", name}};
-    if (!diverged.is_null()) break;
-    const double secs =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    clock.lap(&clock.other);
-    const SpsOutput vo = predict(net, val);
-    net->train();
-    const double val_acc = accuracy(vo.target, val.target);
-    const double val_action = accuracy(vo.action, val.action);
-    clock.lap(&clock.validation);
-    const double nb = std::max(1, batches);
-    LossParts mean{sum.target / nb, sum.action / nb, sum.position / nb,
-                   sum.belief / nb, sum.l1 / nb,     sum.l2 / nb};
-    st.epoch = epoch;
-    if (val_acc > st.best_acc) {
-      st.best_acc = val_acc;
-      st.best_epoch = epoch;
-      best = snapshot(net);
-    }
-    const double sps = secs > 0 ? static_cast<double>(n_train) / secs : 0.0;
-    st.history.push_back({{"epoch", epoch},
-                          {"lr", lr},
-                          {"loss", loss_json(mean)},
-                          {"val_target_accuracy", val_acc},
-                          {"val_action_accuracy", val_action},
-                          {"samples_per_s", sps}});
-    st.finished = epoch >= settings.max_epochs ||
-                  (epoch >= settings.min_epochs && epoch - st.best_epoch >= settings.patience);
-    clock.lap(&clock.other);
-    if (!ckpt.empty()) {
-      // The checkpoint's own write is not in its history entry; the next
-      // epoch's entry (and the run JSON) carries it.
-      st.history.back()["cpu_seconds"] = clock.json();
-      save_checkpoint(ckpt, settings_json, fp, st, shuffle_rng, net, opt, best);
-      clock.lap(&clock.checkpoint);
-    }
-    st.history.back()["cpu_seconds"] = clock.json();
-    if (on_epoch) {
-      EpochReport rep;
-      rep.epoch = epoch;
-      rep.max_epochs = settings.max_epochs;
-      rep.lr = lr;
-      rep.loss = mean;
-      rep.val_target_accuracy = val_acc;
-      rep.val_action_accuracy = val_action;
-      rep.samples_per_s = sps;
-      rep.best_epoch = st.best_epoch;
-      rep.best_val_target_accuracy = st.best_acc;
-      rep.train_samples = static_cast<int>(n_train);
-      rep.val_samples = static_cast<int>(val_set.refs.size());
-      on_epoch(rep);
-    }
-    if (!st.finished && cancel != nullptr && cancel->load()) {
-      cancelled = true;
-      break;
-    }
-  }
-
-  nlohmann::json run;
-  run["settings"] = settings_json;
-  run["model"] = model_out;
-  run["epochs_run"] = st.epoch;
-  run["resumed_from_epoch"] = resumed_from;
-  run["best_epoch"] = st.best_epoch;
-  run["best_val_target_accuracy"] = st.best_acc;
-  run["train_samples"] = n_train;
-  run["val_samples"] = val_set.refs.size();
-  run["unplaceable_samples"] = td.unplaceable;
-  nlohmann::json vm = nlohmann::json::array();
-  for (const auto& [d, m] : td.val_maps) vm.push_back({{"dataset", d}, {"map", m}});
-  run["val_maps"] = vm;
-  run["train_simulations"] = majority_simulations(corpus);
-  run["history"] = st.history;
-  run["cancelled"] = cancelled;
-  if (!diverged.is_null()) run["diverged"] = diverged;
-  if (cancelled || !diverged.is_null()) return run;
-
-  restore(net, best);
-  nlohmann::json meta = {{"format", kModelFormat},
-                         {"settings", settings_json},
-                         {"train_simulations", majority_simulations(corpus)},
-                         {"height", corpus.height},
-                         {"width", corpus.width},
-                         {"best_epoch", st.best_epoch},
-                         {"best_val_target_accuracy", st.best_acc}};
-  torch::serialize::OutputArchive ar, model_ar;
-  ar.write("meta", c10::IValue(meta.dump()));
-  net->save(model_ar);
-  ar.write("model", model_ar);
-  save_atomically(ar, model_out, "model output");
-  return run;
+  Training t(settings, corpus, td, checkpoint_dir, hooks);
+  t.run();
+  return t.finish(model_out);
 }
 
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,

@@ -1,6 +1,6 @@
 // Subcommand registration for the tomsweep CLI. Each add_*_commands() adds its
 // subcommands to `app`; their callbacks run the command inside App::parse and
-// report bad input by throwing tom::sim::InputError (exit 2 in main).
+// report bad input by throwing tom::InputError (exit 2 in main).
 #pragma once
 
 #include <CLI/CLI.hpp>

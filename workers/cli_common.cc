@@ -13,13 +13,13 @@ std::string dds_config(const std::string& choice) {
   if (choice.empty()) return {};
   if (choice == "local") return dds::local_config();
   if (!std::filesystem::exists(choice))
-    throw sim::InputError("--dds-config: no such file '" + choice + "'");
+    throw InputError("--dds-config: no such file '" + choice + "'");
   return dds::config_file(choice);
 }
 
 void check_domain(long domain) {
   if (domain < 0 || domain > 231)
-    throw sim::InputError("--domain must be in 0..231 (got " + std::to_string(domain) + ")");
+    throw InputError("--domain must be in 0..231 (got " + std::to_string(domain) + ")");
 }
 
 }  // namespace tom::workers

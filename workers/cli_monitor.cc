@@ -73,9 +73,7 @@ std::string render(const View& v, const MonitorOptions& o) {
   s << "\nworkers\n";
   for (const auto& [id, w] : v.workers) {
     std::string roles;
-    for (auto r : w.roles)
-      roles +=
-          std::string(roles.empty() ? "" : ",") + (r == dds::JobKind::kPlanner ? "plan" : "train");
+    for (auto r : w.roles) roles += std::string(roles.empty() ? "" : ",") + dds::to_string(r);
     std::snprintf(line, sizeof line,
                   "  %-28s %-7s host %-16s slots %u/%u free  roles %-10s jobs %zu\n", id.c_str(),
                   v.worker_state.at(id).c_str(), w.host.c_str(), w.free_slots, w.total_slots,
@@ -108,9 +106,9 @@ std::string render(const View& v, const MonitorOptions& o) {
         std::snprintf(d, sizeof d, "%s", p.message.c_str());
       detail = d;
     }
-    std::snprintf(line, sizeof line, "  %s %s #%u on %-24s %s %s\n", id.c_str(),
-                  j.kind == dds::JobKind::kPlanner ? "plan " : "train", j.attempt,
-                  j.worker_id.c_str(), bar(share, 20).c_str(), detail.c_str());
+    std::snprintf(line, sizeof line, "  %s %-5s #%u on %-24s %s %s\n", id.c_str(),
+                  dds::to_string(j.kind), j.attempt, j.worker_id.c_str(), bar(share, 20).c_str(),
+                  detail.c_str());
     s << line;
   }
   if (!v.failures.empty()) {
@@ -124,10 +122,10 @@ std::string render(const View& v, const MonitorOptions& o) {
 
 void run_monitor(const MonitorOptions& o) {
   check_domain(o.domain);
-  if (o.seconds <= 0) throw sim::InputError("--seconds must be > 0");
+  if (o.seconds <= 0) throw InputError("--seconds must be > 0");
   std::optional<HttpAddress> http;
   if (!o.http.empty()) {
-    if (o.once) throw sim::InputError("--http and --once cannot be combined");
+    if (o.once) throw InputError("--http and --once cannot be combined");
     http = parse_http_address(o.http);
   }
   install_stop_signals(0);

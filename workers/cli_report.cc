@@ -49,7 +49,7 @@ void add_report_commands(CLI::App& app) {
   cmd->add_option("--title", args->title, "Report title");
   cmd->callback([args, cmd] {
     if (args->csv.empty() == args->db.empty())
-      throw sim::InputError("report: give exactly one of --db FILE or --csv FILE");
+      throw InputError("report: give exactly one of --db FILE or --csv FILE");
     coord::ReportOptions options;
     std::vector<coord::RunRecord> records;
     std::vector<coord::BoundRecord> bounds;

@@ -32,7 +32,6 @@
 namespace tom::workers {
 
 namespace fs = std::filesystem;
-using sim::InputError;
 
 namespace {
 

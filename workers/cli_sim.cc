@@ -21,8 +21,6 @@ namespace tom::workers {
 
 namespace {
 
-using sim::InputError;
-
 // Fails early, before hours of work, if `path` cannot be created.
 void check_writable(const std::string& path) {
   const std::string probe = path + ".tmp";
@@ -152,7 +150,7 @@ void run_render(const RenderCli& o) {
   check_writable(o.out);
   std::ofstream out(o.out);
   out << svg;
-  if (!out) throw InputError("cannot write '" + o.out + "'");
+  if (!out) throw IoError("cannot write '" + o.out + "'");
   std::printf("render: map %d%s -> %s\n", o.map,
               t ? (", trajectory " + std::to_string(o.trajectory)).c_str() : "", o.out.c_str());
 }

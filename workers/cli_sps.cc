@@ -19,8 +19,6 @@ namespace tom::workers {
 
 namespace {
 
-using sim::InputError;
-
 struct TrainCli {
   std::vector<std::string> data;
   std::string arch = "bel";
@@ -60,13 +58,13 @@ void write_json(const nlohmann::json& j, const std::string& path) {
   const std::string tmp = path + ".tmp";
   {
     std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw InputError("output '" + path + "' cannot be written");
+    if (!f) throw IoError("output '" + path + "' cannot be written");
     f << j.dump(2) << "\n";
-    if (!f) throw InputError("output '" + path + "' cannot be written");
+    if (!f) throw IoError("output '" + path + "' cannot be written");
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
-  if (ec) throw InputError("output '" + path + "' cannot be written: " + ec.message());
+  if (ec) throw IoError("output '" + path + "' cannot be written: " + ec.message());
 }
 
 void check_writable(const std::string& path) {
@@ -147,8 +145,8 @@ void run_train(TrainCli& o) {
   std::printf("train: %s, lr %g, seed %llu, %zu dataset(s) -> %s\n", sps::arch_name(o.s.arch),
               o.s.lr, static_cast<unsigned long long>(o.s.seed), data.size(), model.c_str());
   std::fflush(stdout);
-  const nlohmann::json run =
-      sps::train(o.s, pointers(data), model, o.checkpoint, [&](const sps::EpochReport& r) {
+  const nlohmann::json run = sps::train(
+      o.s, pointers(data), model, o.checkpoint, {[&](const sps::EpochReport& r) {
         if (tty) bar.finish();
         std::printf(
             "epoch %3d/%d lr %.2e  loss target %.3f action %.3f position %.3f belief %.3f l1 %.3f "
@@ -159,7 +157,7 @@ void run_train(TrainCli& o) {
             r.samples_per_s, r.best_val_target_accuracy, r.best_epoch);
         std::fflush(stdout);
         if (tty) bar.update(r.epoch, r.max_epochs);
-      });
+      }});
   bar.finish();
   nlohmann::json out = run;
   if (!run.contains("diverged")) out["model_hash"] = file_hash(model);  // eval verifies it

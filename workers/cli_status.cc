@@ -21,7 +21,6 @@ namespace tom::workers {
 namespace {
 
 using nlohmann::json;
-using sim::InputError;
 
 constexpr coord::JobState kStates[] = {coord::JobState::kPending, coord::JobState::kAssigned,
                                        coord::JobState::kRunning, coord::JobState::kDone,

@@ -161,7 +161,7 @@ std::string topics_text(const Json& j) {
 }
 
 void run_topics(const TopicsOptions& o) {
-  if (o.seconds <= 0) throw sim::InputError("--seconds must be > 0");
+  if (o.seconds <= 0) throw InputError("--seconds must be > 0");
   install_stop_signals(0);
   dds::Participant p = join(o.d);
   dds::Discovery disc(p);
@@ -236,10 +236,10 @@ std::string known_topics(const dds::Discovery& disc) {
 }
 
 void run_echo(const EchoOptions& o) {
-  if (o.topic.empty()) throw sim::InputError("echo: TOPIC must not be empty");
-  if (o.count < 0) throw sim::InputError("--count must be >= 0");
-  if (o.timeout < 0) throw sim::InputError("--timeout must be >= 0");
-  if (o.max_elements < 0) throw sim::InputError("--max-elements must be >= 0");
+  if (o.topic.empty()) throw InputError("echo: TOPIC must not be empty");
+  if (o.count < 0) throw InputError("--count must be >= 0");
+  if (o.timeout < 0) throw InputError("--timeout must be >= 0");
+  if (o.max_elements < 0) throw InputError("--max-elements must be >= 0");
   install_stop_signals(0);
   dds::Participant p = join(o.d);
   dds::Discovery disc(p);

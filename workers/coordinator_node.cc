@@ -32,7 +32,7 @@ namespace {
 // The DDS kind is the worker role that runs a job: bound jobs (torch-free, cheap)
 // go to planner workers, which tell them apart by the descriptor's "kind".
 dds::JobKind to_dds(coord::JobKind k) {
-  return k == coord::JobKind::kTrain ? dds::JobKind::kTrainer : dds::JobKind::kPlanner;
+  return k == coord::JobKind::kTrain ? dds::JobKind::kTrain : dds::JobKind::kPlan;
 }
 
 dds::JobState to_dds(coord::JobState s) {
@@ -49,16 +49,6 @@ dds::JobState to_dds(coord::JobState s) {
       return dds::JobState::kFailed;
   }
   return dds::JobState::kPending;
-}
-
-// True if any number in `j` is NaN or infinite (JSON has no such numbers, but
-// a parser may turn an overflowing literal into one).
-bool has_non_finite(const json& j) {
-  if (j.is_number_float()) return !std::isfinite(j.get<double>());
-  if (j.is_structured())
-    for (const auto& v : j)
-      if (has_non_finite(v)) return true;
-  return false;
 }
 
 struct WorkerInfo {
@@ -96,9 +86,9 @@ class CoordinatorNode {
         waitset_(participant_),
         senders_(!o.security_dir.empty(),
                  o.security_dir.empty() ? Roster() : Roster::load(o.security_dir)) {
-    if (o.lease_s <= 0) throw sim::InputError("--lease must be > 0 seconds");
-    if (o.max_attempts < 0) throw sim::InputError("--max-attempts must be >= 0");
-    if (o.max_lost < 0) throw sim::InputError("--max-lost must be >= 0");
+    if (o.lease_s <= 0) throw InputError("--lease must be > 0 seconds");
+    if (o.max_attempts < 0) throw InputError("--max-attempts must be >= 0");
+    if (o.max_lost < 0) throw InputError("--max-lost must be >= 0");
     ledger_->check_integrity();  // damaged or gone backwards: exit 1 before any work
     const int inserted = ledger_->insert_jobs(coord::expand_jobs(campaign_, o.max_jobs));
     char host[256] = {};
@@ -207,7 +197,7 @@ class CoordinatorNode {
         if (s.info.publication == w_campaign_.instance_handle()) continue;
         const dds::Campaign& c = s.data;
         if (c.campaign_id != id_ || c.state != dds::CampaignState::kRunning) continue;
-        throw sim::InputError("campaign '" + campaign_.name + "' (" + id_ +
+        throw InputError("campaign '" + campaign_.name + "' (" + id_ +
                               ") already has a coordinator on DDS domain " +
                               std::to_string(o_.domain) + ": " + c.coordinator +
                               "; this coordinator (" + coordinator_name_ + ", ledger " + o_.db +
@@ -472,7 +462,7 @@ class CoordinatorNode {
       } else if (job->kind == coord::JobKind::kBound) {
         try {
           coord::check_bound_payload(payload);
-        } catch (const sim::InputError& e) {
+        } catch (const InputError& e) {
           reject("rejected_result", r.job_id, r.worker_id, e.what());
           continue;
         }

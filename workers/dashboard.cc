@@ -71,9 +71,9 @@ struct DashboardState::Data {
 
   void add_record(const dds::Result& r, const JobView& jv) {
     try {
-      const Json payload = Json::parse(r.payload_json);
+      const coord::TrainResult res = coord::train_result(Json::parse(r.payload_json));
       coord::RunRecord rec = coord::record_from_json(r.job_id, Json::parse(jv.job.descriptor_json),
-                                                     payload.at("train"), payload.at("metrics"));
+                                                     res.run, res.metrics);
       Curve& c = curves[r.job_id];
       c.label = jv.point;
       c.points.clear();
@@ -153,7 +153,7 @@ void DashboardState::on_progress(const dds::Progress& p) {
   if (it == d_->jobs.end() || p.attempt != it->second.job.attempt) return;  // stale attempt
   it->second.progress = p;
   it->second.has_progress = true;
-  if (it->second.job.kind == dds::JobKind::kTrainer && p.epoch > 0 && !std::isnan(p.accuracy)) {
+  if (it->second.job.kind == dds::JobKind::kTrain && p.epoch > 0 && !std::isnan(p.accuracy)) {
     Curve& c = d_->curves[p.job_id];
     if (!c.final) {
       if (c.attempt != p.attempt) c.points.clear();  // a new attempt starts over
@@ -175,7 +175,7 @@ void DashboardState::on_result(const dds::Result& r) {
     auto it = d_->jobs.find(r.job_id);
     if (it == d_->jobs.end())
       d_->unmatched_results[r.job_id] = r;
-    else if (it->second.job.kind == dds::JobKind::kTrainer)
+    else if (it->second.job.kind == dds::JobKind::kTrain)
       d_->add_record(r, it->second);
   }
   ++version_;
@@ -243,7 +243,7 @@ std::string DashboardState::json(uint64_t since, std::chrono::milliseconds max_w
   for (const auto& [id, ws_] : d.workers) {
     const dds::Worker& w = ws_.first;
     Json roles = Json::array();
-    for (auto r : w.roles) roles.push_back(r == dds::JobKind::kPlanner ? "plan" : "train");
+    for (auto r : w.roles) roles.push_back(dds::to_string(r));
     ws.push_back({{"worker_id", id},
                   {"host", w.host},
                   {"pid", w.pid},
@@ -261,7 +261,7 @@ std::string DashboardState::json(uint64_t since, std::chrono::milliseconds max_w
     Json x;
     x["job_id"] = id;
     x["campaign_id"] = v.job.campaign_id;
-    x["kind"] = v.job.kind == dds::JobKind::kPlanner ? "plan" : "train";
+    x["kind"] = dds::to_string(v.job.kind);
     x["point"] = v.point;
     x["state"] = dds::to_string(v.job.state);
     x["attempt"] = v.job.attempt;
@@ -315,11 +315,11 @@ HttpAddress parse_http_address(const std::string& value) {
   if (host == "localhost") host = "127.0.0.1";
   in_addr a{};
   if (inet_pton(AF_INET, host.c_str(), &a) != 1)
-    throw sim::InputError(what + ": host must be an IPv4 address or localhost, as HOST:PORT");
+    throw InputError(what + ": host must be an IPv4 address or localhost, as HOST:PORT");
   if (port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos)
-    throw sim::InputError(what + ": port must be a number 0..65535, as HOST:PORT");
+    throw InputError(what + ": port must be a number 0..65535, as HOST:PORT");
   const int p = std::stoi(port);
-  if (p > 65535) throw sim::InputError(what + ": port must be 0..65535");
+  if (p > 65535) throw InputError(what + ": port must be 0..65535");
   return {host, p};
 }
 
@@ -346,9 +346,9 @@ DashboardServer::DashboardServer(const HttpAddress& address, DashboardState& sta
       ::close(fd);
       if (rc != 0) {
         if (err == EADDRINUSE)
-          throw sim::InputError(where + ": port " + std::to_string(address.port) +
-                                " is already in use (pick another, or 0 for any free port)");
-        throw sim::InputError(where + ": cannot listen there: " + std::strerror(err));
+          throw InputError(where + ": port " + std::to_string(address.port) +
+                           " is already in use (pick another, or 0 for any free port)");
+        throw InputError(where + ": cannot listen there: " + std::strerror(err));
       }
     }
   }
@@ -390,7 +390,7 @@ DashboardServer::DashboardServer(const HttpAddress& address, DashboardState& sta
   });
   if (!report_dir.empty()) {
     if (!s.set_mount_point("/report", report_dir))
-      throw sim::InputError("--report: no such folder '" + report_dir + "'");
+      throw InputError("--report: no such folder '" + report_dir + "'");
     state.set_report_link("/report/index.html");
   }
   // Read-only: nothing but GET (and HEAD) is served.
@@ -408,7 +408,7 @@ DashboardServer::DashboardServer(const HttpAddress& address, DashboardState& sta
   } else {
     port_ = s.bind_to_port(address.host, address.port) ? address.port : -1;
   }
-  if (port_ <= 0) throw sim::InputError(where + ": cannot listen there");
+  if (port_ <= 0) throw InputError(where + ": cannot listen there");
   thread_ = std::thread([this] { impl_->server.listen_after_bind(); });
   state_ = &state;
 }

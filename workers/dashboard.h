@@ -53,7 +53,7 @@ class DashboardState {
 
 // Parses an --http value: "PORT" (127.0.0.1:PORT) or "HOST:PORT" with HOST an
 // IPv4 address or "localhost"; PORT 0..65535 (0: any free port). Throws
-// sim::InputError naming the value otherwise.
+// InputError naming the value otherwise.
 struct HttpAddress {
   std::string host;
   int port = 0;
@@ -63,7 +63,7 @@ HttpAddress parse_http_address(const std::string& value);
 // An HTTP server of the dashboard on its own threads: GET / (the page),
 // GET /api/state (JSON), GET /report/... (files of `report_dir` if given);
 // every other method gets 405. Construction binds the socket: throws
-// sim::InputError if the address is in use or cannot be bound (exit 2).
+// InputError if the address is in use or cannot be bound (exit 2).
 // Destruction stops the server and joins its threads.
 class DashboardServer {
  public:

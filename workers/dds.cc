@@ -13,6 +13,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "coordinator/job.h"
 #include "tomsweep.h"
 
 namespace tom::dds {
@@ -90,9 +91,21 @@ static_assert(static_cast<int>(JobState::kPending) == tomsweep_JOB_PENDING &&
                   static_cast<int>(JobState::kDone) == tomsweep_JOB_DONE &&
                   static_cast<int>(JobState::kFailed) == tomsweep_JOB_FAILED,
               "JobState must mirror tomsweep_JobState");
-static_assert(static_cast<int>(JobKind::kPlanner) == tomsweep_JOB_PLANNER &&
-                  static_cast<int>(JobKind::kTrainer) == tomsweep_JOB_TRAINER,
+static_assert(static_cast<int>(JobKind::kPlan) == tomsweep_JOB_PLANNER &&
+                  static_cast<int>(JobKind::kTrain) == tomsweep_JOB_TRAINER,
               "JobKind must mirror tomsweep_JobKind");
+// The names come from coordinator/job.h, so the enums must agree there too.
+static_assert(static_cast<int>(JobState::kPending) == static_cast<int>(coord::JobState::kPending) &&
+                  static_cast<int>(JobState::kAssigned) ==
+                      static_cast<int>(coord::JobState::kAssigned) &&
+                  static_cast<int>(JobState::kRunning) ==
+                      static_cast<int>(coord::JobState::kRunning) &&
+                  static_cast<int>(JobState::kDone) == static_cast<int>(coord::JobState::kDone) &&
+                  static_cast<int>(JobState::kFailed) == static_cast<int>(coord::JobState::kFailed),
+              "JobState must mirror coord::JobState");
+static_assert(static_cast<int>(JobKind::kPlan) == static_cast<int>(coord::JobKind::kPlan) &&
+                  static_cast<int>(JobKind::kTrain) == static_cast<int>(coord::JobKind::kTrain),
+              "JobKind must mirror coord::JobKind");
 static_assert(static_cast<int>(CampaignState::kRunning) == tomsweep_CAMPAIGN_RUNNING &&
                   static_cast<int>(CampaignState::kDone) == tomsweep_CAMPAIGN_DONE &&
                   static_cast<int>(CampaignState::kFailed) == tomsweep_CAMPAIGN_FAILED &&
@@ -395,29 +408,11 @@ Error::Error(const std::string& call, int32_t code)
     : std::runtime_error(call + ": " + dds_strretcode(code)), code_(code) {}
 
 const char* to_string(JobState s) {
-  switch (s) {
-    case JobState::kPending:
-      return "pending";
-    case JobState::kAssigned:
-      return "assigned";
-    case JobState::kRunning:
-      return "running";
-    case JobState::kDone:
-      return "done";
-    case JobState::kFailed:
-      return "failed";
-  }
-  return "invalid";
+  return coord::state_name(static_cast<coord::JobState>(s));
 }
 
 const char* to_string(JobKind k) {
-  switch (k) {
-    case JobKind::kPlanner:
-      return "planner";
-    case JobKind::kTrainer:
-      return "trainer";
-  }
-  return "invalid";
+  return coord::kind_name(static_cast<coord::JobKind>(k));
 }
 
 const char* to_string(CampaignState s) {

@@ -73,10 +73,11 @@ class Error : public std::runtime_error {
 // is documented in docs/topics.md. Keys are marked.
 
 enum class JobState : int32_t { kPending, kAssigned, kRunning, kDone, kFailed };
-enum class JobKind : int32_t { kPlanner, kTrainer };
+enum class JobKind : int32_t { kPlan, kTrain };  // the roles of coord::JobKind
 enum class CampaignState : int32_t { kRunning, kDone, kFailed, kStopped };
 
-// Lowercase names as used in docs/topics.md and logs: "pending", "planner", ...
+// Lowercase names as used in docs/topics.md and logs: "pending", "plan", ...
+// (job states and kinds spelled by coordinator/job.h).
 const char* to_string(JobState s);
 const char* to_string(JobKind k);
 const char* to_string(CampaignState s);
@@ -102,7 +103,7 @@ struct Campaign {
 struct Job {
   std::string job_id;  // key
   std::string campaign_id;
-  JobKind kind = JobKind::kPlanner;
+  JobKind kind = JobKind::kPlan;
   std::string descriptor_json;
   JobState state = JobState::kPending;
   uint32_t attempt = 0;
@@ -269,7 +270,7 @@ class Qos {
   void* q_;
 };
 
-// The QoS of every tomsweep topic, as ARCHITECTURE.md fixes it; writers and
+// The QoS of every tomsweep topic, as docs/topics.md lists it; writers and
 // readers on both sides use the same function, so they always match.
 namespace qos {
 // Default lease of worker liveliness (the job lease is a ledger setting).

@@ -13,7 +13,6 @@
 namespace tom::dds {
 
 namespace fs = std::filesystem;
-using sim::InputError;
 
 namespace {
 

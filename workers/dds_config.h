@@ -39,13 +39,13 @@ struct UnicastConfig {
 // The Cyclone XML for one host of a multi-host campaign: multicast off,
 // discovery by unicast to every peer's ports of participant indices
 // 0..max_participant_index-1, buffers for 1 MiB dataset chunks. Valid for any
-// domain id. Throws sim::InputError on an empty peer list, a peer or
+// domain id. Throws InputError on an empty peer list, a peer or
 // interface with characters that cannot be in a host name or address, or
 // out-of-range settings.
 std::string unicast_config(const UnicastConfig& settings);
 
 // Parses "host1,host2,..." (spaces around names ignored); throws
-// sim::InputError naming the bad entry on an empty name.
+// InputError naming the bad entry on an empty name.
 std::vector<std::string> parse_peers(const std::string& list);
 
 // The UDP ports a host's tomsweep processes use on `domain` with participant
@@ -57,7 +57,7 @@ struct PortRange {
   uint32_t unicast_first = 0;        // 7410 + 250 d  (index 0, discovery)
   uint32_t unicast_last = 0;         // 7411 + 250 d + 2 (max-1)  (last index, data)
 };
-// Throws sim::InputError if a port would pass 65535.
+// Throws InputError if a port would pass 65535.
 PortRange ports(uint32_t domain, uint32_t max_participant_index);
 
 // The files of one host's DDS Security identity, as deploy/security/make-pki.sh
@@ -74,7 +74,7 @@ struct SecurityFiles {
 
 // Finds a host's security files: `dir` itself if it holds cert.pem, else
 // dir/<host>/ (host: this machine's host name if empty). Returns absolute
-// paths. Throws sim::InputError naming the first missing file (crl.pem is
+// paths. Throws InputError naming the first missing file (crl.pem is
 // optional; when there, every handshake checks the peer against it).
 SecurityFiles security_files(const std::string& dir, const std::string& host = {});
 
@@ -86,7 +86,7 @@ std::string security_plugin_dir();
 // The <Security> configuration for these files (plugins named by full path
 // in plugin_dir; empty: security_plugin_dir()). Valid for any domain id.
 // Every participant of the campaign must use the same CA and governance.
-// Throws sim::InputError if a path holds a comma (Cyclone splits lists there).
+// Throws InputError if a path holds a comma (Cyclone splits lists there).
 std::string security_config(const SecurityFiles& files, const std::string& plugin_dir = {});
 
 // Joins configuration strings the way Cyclone reads a list (comma-separated,
@@ -106,7 +106,7 @@ struct HostOptions {
 // `base_given` whether the user chose it. --peers replaces the base by
 // unicast_config(peers, interface); --secure appends security_config() to
 // the result (to $CYCLONEDDS_URI when the base is empty). Throws
-// sim::InputError on --peers together with --dds-config, --interface without
+// InputError on --peers together with --dds-config, --interface without
 // --peers, or a bad peer list or security folder.
 std::string host_config(const std::string& base, bool base_given, const HostOptions& options);
 

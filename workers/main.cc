@@ -29,9 +29,12 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);  // prints help or the parse error
     return rc == 0 ? 0 : 2;
-  } catch (const tom::sim::InputError& e) {
+  } catch (const tom::InputError& e) {
     std::fprintf(stderr, "tomsweep: error: %s\n", e.what());
     return 2;
+  } catch (const tom::IoError& e) {
+    std::fprintf(stderr, "tomsweep: I/O failure: %s\n", e.what());
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tomsweep: failure: %s\n", e.what());
     return 1;

@@ -16,7 +16,6 @@
 namespace tom::workers {
 
 namespace fs = std::filesystem;
-using sim::InputError;
 
 namespace {
 

@@ -40,11 +40,11 @@ class Roster {
   };
   Roster() = default;
   // Reads every dir/peers/*.pem and dir/crl.pem (each optional; a missing
-  // peers/ gives an empty roster). Throws sim::InputError naming a file that
+  // peers/ gives an empty roster). Throws InputError naming a file that
   // is not a certificate or CRL.
   static Roster load(const std::string& dir);
   // Adds one PEM certificate; revoked if `crl_pem` (a PEM CRL, may be empty)
-  // lists its serial. Throws sim::InputError naming `what` on bad PEM.
+  // lists its serial. Throws InputError naming `what` on bad PEM.
   void add(const std::string& cert_pem, const std::string& crl_pem, const std::string& what);
   // The certificate whose subject gives g's first 6 bytes; nullptr if none.
   const Entry* find(const dds::Guid& g) const;

@@ -188,7 +188,7 @@ class WorkerNode {
 
  private:
   bool accepts(dds::JobKind k) const {
-    return (k == dds::JobKind::kPlanner && o_.plan) || (k == dds::JobKind::kTrainer && o_.train);
+    return (k == dds::JobKind::kPlan && o_.plan) || (k == dds::JobKind::kTrain && o_.train);
   }
 
   void announce() {
@@ -197,8 +197,8 @@ class WorkerNode {
     w.worker_id = id_;
     w.host = hostname();
     w.pid = getpid();
-    if (o_.plan) w.roles.push_back(dds::JobKind::kPlanner);
-    if (o_.train) w.roles.push_back(dds::JobKind::kTrainer);
+    if (o_.plan) w.roles.push_back(dds::JobKind::kPlan);
+    if (o_.train) w.roles.push_back(dds::JobKind::kTrain);
     w.total_slots = static_cast<uint32_t>(slots_);
     w.free_slots = static_cast<uint32_t>(std::max(0, slots_ - static_cast<int>(running_.size())));
     w.campaign_id = o_.campaign;
@@ -323,7 +323,7 @@ class WorkerNode {
     try {
       const json desc = json::parse(r.job.descriptor_json);
       // Planner workers run bound jobs too; the descriptor says which.
-      json payload = r.job.kind == dds::JobKind::kTrainer ? run_trainer(r, desc)
+      json payload = r.job.kind == dds::JobKind::kTrain ? run_trainer(r, desc)
                      : desc.value("kind", "") == "bound"  ? run_bound(r, desc)
                                                           : run_planner(r, desc, res);
       if (r.cancel) {
@@ -379,10 +379,8 @@ class WorkerNode {
     publish_dataset(r.job.campaign_id, r.job.job_id, bytes, hash);
     const sim::EpisodeStats st = sim::episode_stats(d).front();
     res.dataset_id = r.job.job_id;
-    return json{{"dataset_id", r.job.job_id}, {"content_hash", hash},
-                {"bytes", bytes.size()},      {"trajectories", st.trajectories},
-                {"samples", st.samples},      {"mean_steps", st.mean_steps},
-                {"reach_rate", st.reach_rate}};
+    return coord::to_json(coord::PlanResult{r.job.job_id, hash, bytes.size(), st.trajectories,
+                                            st.samples, st.mean_steps, st.reach_rate});
   }
 
   void publish_dataset(const std::string& campaign, const std::string& id,
@@ -449,14 +447,13 @@ class WorkerNode {
   }
 
   json run_trainer(Running& r, const json& desc) {
-    const std::string train_id = desc.at("train_dataset").get<std::string>();
-    std::vector<std::string> test_ids = desc.at("test_datasets").get<std::vector<std::string>>();
+    const coord::TrainJob job = coord::train_job(desc);
     auto fetch = [&](const std::string& id) { return fetch_dataset(r, id); };
-    const sim::Dataset train = fetch(train_id);
+    const sim::Dataset train = fetch(job.train_dataset);
     std::vector<sim::Dataset> tests;
-    for (const auto& id : test_ids) tests.push_back(fetch(id));
+    for (const auto& id : job.test_datasets) tests.push_back(fetch(id));
     sps::TrainSettings ts;
-    sps::from_json(coord::training_config(desc), ts);
+    sps::from_json(coord::training_config(job), ts);
     ts.threads = 1;  // one intra-op thread per trainer, one trainer per slot
     sps::validate(ts);
     const std::string run_dir = cache_dir_ + "/runs/" + r.job.job_id;
@@ -467,7 +464,7 @@ class WorkerNode {
     auto train_once = [&] {
       return sps::train(
           ts, {&train}, run_dir + "/model.pt", ckpt,
-          [&](const sps::EpochReport& e) {
+          {[&](const sps::EpochReport& e) {
             const double el = std::chrono::duration<double>(Clock::now() - t0).count();
             const uint64_t per_epoch = batches(e.train_samples, ts.batch);
             send_progress(r, [&](dds::Progress& p) {
@@ -493,12 +490,12 @@ class WorkerNode {
               p.total_steps = per_epoch * static_cast<uint64_t>(ts.max_epochs);
               p.message = "training";
             });
-          });
+          }});
     };
     json run;
     try {
       run = train_once();
-    } catch (const sim::InputError& e) {
+    } catch (const InputError& e) {
       // A checkpoint that cannot be used (another build's format, a damaged
       // file) must not fail the job on every attempt: drop it, start over.
       if (!fs::exists(ckpt)) throw;
@@ -512,14 +509,14 @@ class WorkerNode {
       // A result, not an error: the same settings would diverge again.
       spdlog::warn("worker {}: job {} diverged ({})", id_, r.job.job_id, run["diverged"].dump());
       run.erase("settings");
-      return json{{"train", run}, {"metrics", {{"conditions", json::object()}}}};
+      return coord::to_json(coord::TrainResult{run, {{"conditions", json::object()}}});
     }
     std::vector<const sim::Dataset*> test_ptrs;
     for (const auto& t : tests) test_ptrs.push_back(&t);
     send_progress(r, [&](dds::Progress& p) { p.message = "evaluating"; });
     json metrics = sps::evaluate(run_dir + "/model.pt", test_ptrs, {"all"}, ts.seed, 1);
     run.erase("settings");  // the descriptor already holds them
-    return json{{"train", run}, {"metrics", metrics}};
+    return coord::to_json(coord::TrainResult{run, metrics});
   }
 
   // Moves finished jobs' results into the outbox (disk first, then DDS).
@@ -685,9 +682,9 @@ class WorkerNode {
 
 int run_worker(const WorkerOptions& options, const std::atomic<bool>& stop) {
   if (options.slots < 0)
-    throw sim::InputError("--slots must be >= 0 (got " + std::to_string(options.slots) + ")");
+    throw InputError("--slots must be >= 0 (got " + std::to_string(options.slots) + ")");
   if (!options.plan && !options.train)
-    throw sim::InputError("--roles: give at least one of plan, train");
+    throw InputError("--roles: give at least one of plan, train");
   WorkerNode node(options, stop);
   return node.run();
 }

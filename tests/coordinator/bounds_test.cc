@@ -45,7 +45,7 @@ json observer_json(uint64_t seed, double global) {
 std::string error_of(const json& payload) {
   try {
     check_bound_payload(payload);
-  } catch (const tom::sim::InputError& e) {
+  } catch (const tom::InputError& e) {
     return e.what();
   }
   return "(accepted)";
@@ -108,7 +108,7 @@ TEST(Bounds, RecordsCarryEveryConditionAndPhaseOfEverySeed) {
   EXPECT_EQ(recs[0].bound.count("global@final"), 0u);
   json bad = bound_payload({observer_json(1, 0.5)});
   bad["bounds"][0]["seed"] = "one";
-  EXPECT_THROW(bound_records_from("job-c", desc, bad), tom::sim::InputError);
+  EXPECT_THROW(bound_records_from("job-c", desc, bad), tom::InputError);
 }
 
 TEST(Bounds, WorldRowsAverageSeedsWithinAMapSetThenSpreadOverMapSets) {

@@ -49,7 +49,7 @@ class CampaignFile : public ::testing::Test {
     const std::string path = write(text);
     try {
       load_campaign(path);
-    } catch (const sim::InputError& e) {
+    } catch (const InputError& e) {
       const std::string msg = e.what();
       EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
       return msg;
@@ -111,7 +111,7 @@ occlusion = true
 max_epochs = 12
 milestones = [4, 8]
 l1 = 0
-reg_reduction = "layer-mean"
+reduction = "layer-mean"
 
 [analysis]
 paired = false
@@ -155,13 +155,13 @@ TEST_F(CampaignFile, CanonicalSpecRebuildsTheSameCampaign) {
   const Campaign b = campaign_from_spec(a.canonical());
   EXPECT_EQ(a.hash(), b.hash());
   EXPECT_EQ(b.axes.at("min_history").size(), 2u);
-  EXPECT_THROW(campaign_from_spec(nlohmann::json{{"format", 99}}), sim::InputError);
+  EXPECT_THROW(campaign_from_spec(nlohmann::json{{"format", 99}}), InputError);
 }
 
 TEST_F(CampaignFile, AcceptsAnyPlannerOrTrainingSettingAsAGridAxis) {
   const Campaign c = load_campaign(write(std::string(kMinimal) + R"(min_history = [2, 0]
 rollout = ["toward-sample", "random"]
-reg_reduction = ["sum", "mean"]
+reduction = ["sum", "mean"]
 radius = [1, 2]
 )"));
   EXPECT_EQ(c.axes.size(), 4u);
@@ -178,7 +178,7 @@ TEST_F(CampaignFile, RejectsAMissingFileNamingIt) {
   try {
     load_campaign(path);
     FAIL() << "no error";
-  } catch (const sim::InputError& e) {
+  } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()), path + ": cannot read campaign file: no such file");
   }
 }
@@ -306,8 +306,17 @@ TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
                "must be >= min_columns (2), got 1");
   expect_error(std::string(kMinimal) + "[training]\nmin_epochs = 9\nmax_epochs = 5\n", 11,
                "training.max_epochs", "must be >= min_epochs");
-  expect_error(std::string(kMinimal) + "[training]\nval_maps = 5\n", 10, "training.val_maps",
-               "smallest grid.maps (5)");
+  expect_error(std::string(kMinimal) + "[training]\nvalidation_maps = 5\n", 10,
+               "training.validation_maps", "smallest grid.maps (5)");
+}
+
+TEST_F(CampaignFile, AnOldKeySpellingIsRefusedNamingTheNewKey) {
+  expect_error(std::string(kMinimal) + "[training]\nreg_reduction = \"sum\"\n", 10,
+               "training.reg_reduction", "renamed: write training.reduction");
+  expect_error(std::string(kMinimal) + "[training]\nval_maps = 1\n", 10, "training.val_maps",
+               "renamed: write training.validation_maps");
+  expect_error(std::string(kMinimal) + "val_maps = [1, 2]\n", 9, "grid.val_maps",
+               "renamed: write training.validation_maps");
 }
 
 TEST_F(CampaignFile, RejectsABadCampaignName) {
@@ -429,6 +438,19 @@ TEST_F(CampaignFile, AWorldSweepRefusesWhatOnlyTrainingUses) {
                "is for world sweeps");
   expect_error("name = \"w\"\n[grid]\nmax_segments = [1, 4]\n[bound]\nvary = \"one-at-a-time\"\n",
                3, "map.max_segments", "must be >= min_segments (2), got 1");
+}
+
+TEST(CampaignDocs, DocsCampaignsMdHoldsTheGeneratedTableOfEverySection) {
+  std::ifstream f(std::string(TOM_SOURCE_DIR) + "/docs/campaigns.md");
+  ASSERT_TRUE(f);
+  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  for (const char* section : {"planner", "map", "view", "training"}) {
+    const std::string table = settings_markdown(section);
+    EXPECT_NE(table.find("| `"), std::string::npos) << section << " has no keys";
+    EXPECT_NE(text.find(table), std::string::npos)
+        << "docs/campaigns.md: replace the [" << section << "] key table with\n"
+        << table;
+  }
 }
 
 }  // namespace

@@ -138,8 +138,8 @@ TEST(Jobs, DatasetSettingsFollowTheDescriptor) {
   EXPECT_EQ(train.map.width, 9);
   EXPECT_TRUE(train.view.occlusion);
   EXPECT_TRUE(train.own);
-  EXPECT_THROW(dataset_settings(jobs.back().descriptor), sim::InputError);
-  EXPECT_THROW(dataset_settings(json{{"kind", "plan"}}), sim::InputError);
+  EXPECT_THROW(dataset_settings(jobs.back().descriptor), InputError);
+  EXPECT_THROW(dataset_settings(json{{"kind", "plan"}}), InputError);
 }
 
 TEST(Jobs, APlannerAxisMultipliesDatasetsAndATrainingAxisDoesNot) {
@@ -165,12 +165,13 @@ TEST(Jobs, APlannerAxisMultipliesDatasetsAndATrainingAxisDoesNot) {
 TEST(Jobs, TrainingConfigMergesTrainingKeysAndTrainingAxesOnly) {
   const auto jobs = expand_jobs(campaign("min_history = [2]\nrollout = [\"random\"]\n",
                                          "[training]\nmax_epochs = 7\nl1 = 0.0005\n"
-                                         "reg_reduction = \"mean\"\nval_maps = 2\n"));
+                                         "reduction = \"mean\"\nvalidation_maps = 2\n"));
   const Job& t = jobs.back();
   EXPECT_EQ(t.descriptor.at("min_history"), 2);
   EXPECT_EQ(t.descriptor.at("rollout"), "random");
-  EXPECT_EQ(t.descriptor.at("training"),
-            json({{"max_epochs", 7}, {"l1", 0.0005}, {"reg_reduction", "mean"}, {"val_maps", 2}}));
+  EXPECT_EQ(
+      t.descriptor.at("training"),
+      json({{"max_epochs", 7}, {"l1", 0.0005}, {"reduction", "mean"}, {"validation_maps", 2}}));
   const json cfg = training_config(t.descriptor);
   EXPECT_EQ(cfg, json({{"arch", "nobel"},
                        {"lr", 0.001},
@@ -180,7 +181,7 @@ TEST(Jobs, TrainingConfigMergesTrainingKeysAndTrainingAxesOnly) {
                        {"min_history", 2},
                        {"reduction", "mean"},
                        {"validation_maps", 2}}));
-  EXPECT_THROW(training_config(jobs.front().descriptor), sim::InputError);
+  EXPECT_THROW(training_config(jobs.front().descriptor), InputError);
 }
 
 TEST(Jobs, TheRootSeedChangesDatasetsAndSoEveryId) {
@@ -203,7 +204,7 @@ TEST(Jobs, ParsesKindNames) {
   EXPECT_EQ(parse_kind("plan"), JobKind::kPlan);
   EXPECT_STREQ(kind_name(parse_kind("train")), "train");
   EXPECT_STREQ(kind_name(parse_kind("bound")), "bound");
-  EXPECT_THROW(parse_kind("eval"), sim::InputError);
+  EXPECT_THROW(parse_kind("eval"), InputError);
 }
 
 Campaign world() {
@@ -294,11 +295,11 @@ TEST(Jobs, BoundDescriptorsAreCheckedFieldByField) {
   EXPECT_EQ(b.test_datasets.size(), 1u);
   json bad = d;
   bad["seeds"] = json::array();
-  EXPECT_THROW(bound_job(bad), sim::InputError);
+  EXPECT_THROW(bound_job(bad), InputError);
   bad = d;
   bad.erase("window");
-  EXPECT_THROW(bound_job(bad), sim::InputError);
-  EXPECT_THROW(bound_job(json{{"kind", "plan"}}), sim::InputError);
+  EXPECT_THROW(bound_job(bad), InputError);
+  EXPECT_THROW(bound_job(json{{"kind", "plan"}}), InputError);
 }
 
 }  // namespace

@@ -89,7 +89,7 @@ TEST_F(LedgerTest, RefusesAChangedSpecAndNamesTheChange) {
   try {
     Ledger::open(path_, changed.canonical());
     FAIL() << "a changed spec was accepted";
-  } catch (const sim::InputError& e) {
+  } catch (const InputError& e) {
     const std::string msg = e.what();
     EXPECT_EQ(msg.find('\n'), std::string::npos);
     EXPECT_NE(msg.find(path_ + ": ledger holds campaign 'tiny' with a different spec; changed: "),
@@ -102,8 +102,8 @@ TEST_F(LedgerTest, RefusesAChangedSpecAndNamesTheChange) {
 
 TEST_F(LedgerTest, RefusesAFileThatIsNotALedger) {
   std::ofstream(path_) << "this is not a database, just some text that is long enough to read";
-  EXPECT_THROW(Ledger::open(path_, campaign_.canonical()), sim::InputError);
-  EXPECT_THROW(Ledger::open_existing((dir_ / "absent.db").string()), sim::InputError);
+  EXPECT_THROW(Ledger::open(path_, campaign_.canonical()), InputError);
+  EXPECT_THROW(Ledger::open_existing((dir_ / "absent.db").string()), InputError);
 }
 
 TEST_F(LedgerTest, InsertsJobsIdempotentlyWithoutRenumbering) {
@@ -125,10 +125,10 @@ TEST_F(LedgerTest, InsertsJobsIdempotentlyWithoutRenumbering) {
 
 TEST_F(LedgerTest, RejectsJobsWithUnknownDepsOrAMismatchedId) {
   auto l = open();
-  EXPECT_THROW(l->insert_jobs({jobs_[2]}), sim::InputError);  // its datasets are not in
+  EXPECT_THROW(l->insert_jobs({jobs_[2]}), InputError);  // its datasets are not in
   Job bad = jobs_[0];
   bad.descriptor["maps"] = 99;  // id no longer matches
-  EXPECT_THROW(l->insert_jobs({bad}), sim::InputError);
+  EXPECT_THROW(l->insert_jobs({bad}), InputError);
   EXPECT_EQ(l->jobs().size(), 0u) << "a failed insert leaves nothing behind";
 }
 
@@ -254,7 +254,7 @@ TEST_F(LedgerTest, RetryPutsFailedJobsBackAndKeepsEveryAttemptsStory) {
   l->insert_jobs(jobs_);
   auto a = l->assign(id(0), "w1", 30);
   EXPECT_EQ(l->fail(id(0), a->attempt, "w1", "disk full", 1), FailOutcome::kFailed);
-  EXPECT_THROW(l->retry({"no-such-job"}), sim::InputError);
+  EXPECT_THROW(l->retry({"no-such-job"}), InputError);
   RetryReport r = l->retry({});
   EXPECT_EQ(r.retried, (std::vector<std::string>{id(0)}));
   EXPECT_EQ(l->job(id(0))->state, JobState::kPending);
@@ -535,7 +535,7 @@ TEST_F(LedgerTest, SurvivesACrashMidCampaign) {
 TEST(LedgerNames, StatesAndOutcomesHaveNames) {
   EXPECT_EQ(parse_state("running"), JobState::kRunning);
   EXPECT_STREQ(state_name(JobState::kFailed), "failed");
-  EXPECT_THROW(parse_state("lost"), sim::InputError);
+  EXPECT_THROW(parse_state("lost"), InputError);
   EXPECT_STREQ(outcome_name(RecordOutcome::kUnknownJob), "unknown_job");
   EXPECT_STREQ(outcome_name(ChunkOutcome::kComplete), "complete");
 }

@@ -303,7 +303,7 @@ TEST(Report, AWorldSweepAloneGivesTheWorldTableAndNoRunTables) {
   EXPECT_NE(out.str().find("| detection=0.8 "), std::string::npos);
   EXPECT_NE(out.str().find("51.00 ± 1.00"), std::string::npos);
   EXPECT_NE(slurp(dir / "index.html").find("id=\"table-world\""), std::string::npos);
-  EXPECT_THROW(write_report({}, {}, kDefaults, dir.string()), tom::sim::InputError);
+  EXPECT_THROW(write_report({}, {}, kDefaults, dir.string()), tom::InputError);
 }
 
 TEST(Report, ExtraAxesGiveNumberedPlotsAndLabelledSections) {
@@ -326,7 +326,7 @@ TEST(Report, NamedRunsGiveTheLearningCurvesAndUnknownOnesAreRefused) {
                      std::to_string(recs[3].seed)),
             std::string::npos);
   opt.curve_jobs = {"no-such-job"};
-  EXPECT_THROW(write_report(recs, opt, dir.string()), tom::sim::InputError);
+  EXPECT_THROW(write_report(recs, opt, dir.string()), tom::InputError);
 }
 
 TEST(Report, RunReportPrintsTheTablesAndWhereTheReportIs) {
@@ -335,10 +335,10 @@ TEST(Report, RunReportPrintsTheTablesAndWhereTheReportIs) {
   EXPECT_EQ(run_report(campaign(6), dir.string(), kDefaults, out), 0);
   EXPECT_NE(out.str().find("### Table 1. Global target accuracy (%)"), std::string::npos);
   EXPECT_NE(out.str().find("Report: " + (dir / "index.html").string()), std::string::npos);
-  EXPECT_THROW(run_report({}, dir.string(), kDefaults, out), tom::sim::InputError);
+  EXPECT_THROW(run_report({}, dir.string(), kDefaults, out), tom::InputError);
   // A file where the folder should go is bad input, not a crash.
   EXPECT_THROW(run_report(campaign(6), (dir / "tables.md").string(), kDefaults, out),
-               tom::sim::InputError);
+               tom::InputError);
 }
 
 // The real trainer descriptors of campaigns/quick.toml (coordinator/jobs.h) become

@@ -302,7 +302,7 @@ TEST_F(ResultsLogTest, RecoverRefusesALogOfAnotherCampaign) {
       "name = \"other\"\n[grid]\nmaps = [5]\nlr = [0.001]\n"
       "seed = [1]\narch = [\"bel\"]\n",
       "other.toml");
-  EXPECT_THROW(Ledger::recover(path_, other.canonical(), expand_jobs(other)), sim::InputError);
+  EXPECT_THROW(Ledger::recover(path_, other.canonical(), expand_jobs(other)), InputError);
   EXPECT_TRUE(fs::exists(path_)) << "nothing moved";
 }
 

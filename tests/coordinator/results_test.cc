@@ -14,7 +14,11 @@ namespace {
 using nlohmann::json;
 
 json descriptor() {
-  return json{{"arch", "bel"},
+  return json{{"kind", "train"},
+              {"train_dataset", "d5"},
+              {"test_datasets", {"t1"}},
+              {"training", json::object()},
+              {"arch", "bel"},
               {"lr", 0.0005},
               {"maps", 25},
               {"seed", 7},
@@ -49,7 +53,7 @@ json metrics() {
 std::string error_of(const std::function<void()>& f) {
   try {
     f();
-  } catch (const tom::sim::InputError& e) {
+  } catch (const tom::InputError& e) {
     return e.what();
   }
   return "(no InputError)";
@@ -63,8 +67,9 @@ TEST(Results, RecordFromJsonKeepsEveryScalarAxisExceptSeed) {
   EXPECT_EQ(r.maps, 25);
   EXPECT_EQ(r.seed, 7);
   const std::map<std::string, std::string> want = {
-      {"agent", "250"}, {"arch", "bel"},      {"augment", "true"},         {"lr", "0.0005"},
-      {"maps", "25"},   {"min_history", "2"}, {"rollout", "toward-sample"}};
+      {"agent", "250"},       {"arch", "bel"},      {"augment", "true"},          {"lr", "0.0005"},
+      {"maps", "25"},         {"min_history", "2"}, {"rollout", "toward-sample"}, {"kind", "train"},
+      {"train_dataset", "d5"}};
   EXPECT_EQ(r.params, want);  // no seed, no array, no object
   EXPECT_EQ(r.epochs_run, 3);
   EXPECT_DOUBLE_EQ(r.val_accuracy, 0.41);

@@ -294,7 +294,7 @@ TEST(Tables, OnlyOneArchitectureGivesRowsWithoutADifference) {
 }
 
 TEST(Tables, NoRecordsIsAnInputError) {
-  EXPECT_THROW(build_tables({}), tom::sim::InputError);
+  EXPECT_THROW(build_tables({}), tom::InputError);
 }
 
 TEST(Tables, LatexRowsHaveAsManyCellsAsTheColumnSpec) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 
@@ -124,6 +125,18 @@ TEST(Dataset, MissingAndUnwritableFilesGiveInputErrors) {
   std::ofstream(junk) << "hello";
   EXPECT_THROW(read_dataset(junk), InputError);
   std::remove(junk.c_str());
+}
+
+TEST(Dataset, AWriteThatFailsAfterTheFileIsOpenIsAnIoErrorNotBadInput) {
+  // A folder (not empty) where the file should go: the temporary file is
+  // written, its rename fails, as after a full disk.
+  const std::string path = temp_path("occupied.tsds");
+  std::remove((path + "/x").c_str());
+  std::remove(path.c_str());
+  ASSERT_EQ(std::system(("mkdir -p '" + path + "' && touch '" + path + "/x'").c_str()), 0);
+  EXPECT_THROW(write_dataset(generate_dataset(small(), 1), path), IoError);
+  std::remove((path + "/x").c_str());
+  std::remove(path.c_str());
 }
 
 TEST(Dataset, SettingsJsonRejectsUnknownKeysAndWrongTypes) {

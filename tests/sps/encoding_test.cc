@@ -173,7 +173,7 @@ TEST(Phases, NamesRoundTripAndUnknownOnesAreRefused) {
   try {
     parse_phase("before");
     ADD_FAILURE() << "accepted 'before'";
-  } catch (const sim::InputError& e) {
+  } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("'before'"), std::string::npos);
   }
 }
@@ -468,7 +468,7 @@ TEST(Conditions, UnknownNamesAreRefusedWithTheName) {
     try {
       parse_condition(bad);
       ADD_FAILURE() << "accepted '" << bad << "'";
-    } catch (const sim::InputError& e) {
+    } catch (const InputError& e) {
       EXPECT_NE(std::string(e.what()).find(std::string("'") + bad + "'"), std::string::npos)
           << e.what();
     }

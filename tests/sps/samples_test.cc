@@ -182,12 +182,12 @@ TEST(IdealObserver, PhaseEntriesAddUpToTheCondition) {
 TEST(IdealObserver, BadNamesAndWindowsAreRefused) {
   const sim::Dataset d = testing::make_dataset(2, 3, 5, true, 9);
   TrainSettings s;
-  EXPECT_THROW(observer_bound({&d}, {"hidden-2"}, {}, s, 1), sim::InputError);
-  EXPECT_THROW(observer_bound({&d}, {"global"}, {"before"}, s, 1), sim::InputError);
+  EXPECT_THROW(observer_bound({&d}, {"hidden-2"}, {}, s, 1), InputError);
+  EXPECT_THROW(observer_bound({&d}, {"global"}, {"before"}, s, 1), InputError);
   s.window = 0;
-  EXPECT_THROW(observer_bound({&d}, {"global"}, {}, s, 1), sim::InputError);
+  EXPECT_THROW(observer_bound({&d}, {"global"}, {}, s, 1), InputError);
   s.window = d.settings.episode.step_cap + 1;
-  EXPECT_THROW(observer_bound({&d}, {"global"}, {}, s, 1), sim::InputError);
+  EXPECT_THROW(observer_bound({&d}, {"global"}, {}, s, 1), InputError);
   s.window = 12;
   EXPECT_NO_THROW(observer_bound({&d}, {"global"}, {}, s, 1));
 }

@@ -10,7 +10,7 @@ namespace {
 std::string error_of(const std::function<void()>& f) {
   try {
     f();
-  } catch (const sim::InputError& e) {
+  } catch (const InputError& e) {
     return e.what();
   }
   return "";

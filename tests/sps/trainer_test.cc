@@ -116,7 +116,7 @@ TEST_F(Trainer, ALongerWindowAndSymmetryAugmentationTrainDeterministicallyAndEva
   EXPECT_TRUE(m["conditions"]["hidden"]["bound"].is_number());
   // The window must fit the data: 100 steps exceed the data's step cap (60).
   s.window = 61;
-  EXPECT_THROW(train(s, {&own}, dir + "/d.pt"), sim::InputError);
+  EXPECT_THROW(train(s, {&own}, dir + "/d.pt"), InputError);
 }
 
 TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
@@ -127,12 +127,11 @@ TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
   const nlohmann::json whole = train(s, {&own, &other}, dir + "/whole.pt");
 
   std::atomic<bool> stop{false};
-  const nlohmann::json first = train(
-      s, {&own, &other}, dir + "/parts.pt", dir + "/ckpt",
-      [&](const EpochReport& r) {
-        if (r.epoch == 2) stop = true;
-      },
-      &stop);
+  const nlohmann::json first = train(s, {&own, &other}, dir + "/parts.pt", dir + "/ckpt",
+                                     {[&](const EpochReport& r) {
+                                        if (r.epoch == 2) stop = true;
+                                      },
+                                      &stop});
   EXPECT_TRUE(first["cancelled"].get<bool>());
   EXPECT_EQ(first["epochs_run"], 2);
   EXPECT_FALSE(fs::exists(dir + "/parts.pt"));
@@ -140,7 +139,7 @@ TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
   std::vector<int> resumed_epochs;
   const nlohmann::json second =
       train(s, {&own, &other}, dir + "/parts.pt", dir + "/ckpt",
-            [&](const EpochReport& r) { resumed_epochs.push_back(r.epoch); });
+            {[&](const EpochReport& r) { resumed_epochs.push_back(r.epoch); }});
   EXPECT_EQ(resumed_epochs, (std::vector<int>{3, 4}));
   EXPECT_EQ(whole["resumed_from_epoch"], 0);
   EXPECT_EQ(second["resumed_from_epoch"], 2);
@@ -157,11 +156,12 @@ TEST_F(Trainer, CancelMidEpochDropsThatEpochAndTheResumedRunIsStillIdentical) {
 
   std::atomic<bool> stop{false};
   std::vector<BatchProgress> beats;
-  const nlohmann::json first =
-      train(s, {&own}, dir + "/parts.pt", dir + "/ckpt", {}, &stop, [&](const BatchProgress& p) {
-        beats.push_back(p);
-        if (p.epoch == 2) stop = true;  // epoch 2 stops after its first batch
-      });
+  const nlohmann::json first = train(s, {&own}, dir + "/parts.pt", dir + "/ckpt",
+                                     {{}, &stop, [&](const BatchProgress& p) {
+                                        beats.push_back(p);
+                                        if (p.epoch == 2)
+                                          stop = true;  // epoch 2 stops after its first batch
+                                      }});
   EXPECT_TRUE(first["cancelled"].get<bool>());
   EXPECT_EQ(first["epochs_run"], 1);
   ASSERT_EQ(beats.size(), 2u);
@@ -183,12 +183,11 @@ TEST_F(Trainer, ADamagedCheckpointIsNotResumedAndTrainingStartsOver) {
   s.patience = 10;
   const nlohmann::json whole = train(s, {&own}, dir + "/whole.pt");
   std::atomic<bool> stop{false};
-  train(
-      s, {&own}, dir + "/parts.pt", dir + "/ckpt",
-      [&](const EpochReport& r) {
-        if (r.epoch == 2) stop = true;
-      },
-      &stop);
+  train(s, {&own}, dir + "/parts.pt", dir + "/ckpt",
+        {[&](const EpochReport& r) {
+           if (r.epoch == 2) stop = true;
+         },
+         &stop});
   const std::string ckpt = dir + "/ckpt/checkpoint.pt";
   ASSERT_TRUE(fs::exists(ckpt + ".sum"));
   {
@@ -208,7 +207,7 @@ TEST_F(Trainer, CheckpointOfOtherSettingsIsRefused) {
   train(quick(Arch::kNobel, 1), {&own}, dir + "/a.pt", dir + "/ckpt");
   TrainSettings s = quick(Arch::kNobel, 1);
   s.lr = 0.0005;
-  EXPECT_THROW(train(s, {&own}, dir + "/b.pt", dir + "/ckpt"), sim::InputError);
+  EXPECT_THROW(train(s, {&own}, dir + "/b.pt", dir + "/ckpt"), InputError);
 }
 
 TEST(BeliefMask, OtherAgentSamplesGiveNoBeliefLossAndNoBeliefGradient) {
@@ -307,13 +306,20 @@ TEST(Regulariser, AnalyticPenaltyGradientEqualsAutograd) {
   }
 }
 
+TEST_F(Trainer, AModelThatCannotBeWrittenAfterTrainingIsAnIoErrorNotBadInput) {
+  const std::string dir = scratch("unwritable_model");
+  const std::string out = dir + "/m.pt";
+  fs::create_directories(out + "/occupied");  // a folder where the model file goes
+  EXPECT_THROW(train(quick(Arch::kNobel, 1), {&own}, out), IoError);
+}
+
 TEST_F(Trainer, BadInputIsRefusedWithAnInputError) {
   const std::string dir = scratch("bad");
   auto message = [&](const TrainSettings& s, const std::vector<const sim::Dataset*>& d,
                      const std::string& out) {
     try {
       train(s, d, out);
-    } catch (const sim::InputError& e) {
+    } catch (const InputError& e) {
       return std::string(e.what());
     }
     return std::string("(no error)");
@@ -334,7 +340,7 @@ TEST_F(Trainer, BadInputIsRefusedWithAnInputError) {
   s = quick(Arch::kNobel, 1);
   s.validation_maps = 4;
   EXPECT_NE(message(s, {&own}, dir + "/x.pt").find("validation"), std::string::npos);
-  EXPECT_THROW(parse_arch("resnet"), sim::InputError);
+  EXPECT_THROW(parse_arch("resnet"), InputError);
   // nobel trains on other-agent data alone.
   EXPECT_EQ(message(quick(Arch::kNobel, 1), {&other}, dir + "/x.pt"), "(no error)");
 }
@@ -402,17 +408,17 @@ TEST_F(Trainer, EvaluateReportsEveryConditionWithSamplesAndSkips) {
   ASSERT_EQ(one["conditions"]["global"]["phases"].size(), 1u);
   EXPECT_EQ(one["conditions"]["global"]["phases"]["final"]["target_accuracy"].is_number(),
             one["conditions"]["global"]["phases"]["final"]["samples"].get<int>() > 0);
-  EXPECT_THROW(evaluate(dir + "/m.pt", {&test}, {"global"}, 9, 1, {"finale"}), sim::InputError);
+  EXPECT_THROW(evaluate(dir + "/m.pt", {&test}, {"global"}, 9, 1, {"finale"}), InputError);
 }
 
 TEST_F(Trainer, EvaluateRefusesAMissingOrCorruptModelAndUnknownConditions) {
   const std::string dir = scratch("eval_bad");
   sim::Dataset test = testing::make_dataset(2, 3, 505);
-  EXPECT_THROW(evaluate(dir + "/missing.pt", {&test}, {"all"}, 1), sim::InputError);
+  EXPECT_THROW(evaluate(dir + "/missing.pt", {&test}, {"all"}, 1), InputError);
   std::ofstream(dir + "/junk.pt") << "not a model";
-  EXPECT_THROW(evaluate(dir + "/junk.pt", {&test}, {"all"}, 1), sim::InputError);
+  EXPECT_THROW(evaluate(dir + "/junk.pt", {&test}, {"all"}, 1), InputError);
   train(quick(Arch::kNobel, 1), {&own}, dir + "/m.pt");
-  EXPECT_THROW(evaluate(dir + "/m.pt", {&test}, {"neglected-9-seen"}, 1), sim::InputError);
+  EXPECT_THROW(evaluate(dir + "/m.pt", {&test}, {"neglected-9-seen"}, 1), InputError);
   const nlohmann::json m = evaluate(dir + "/m.pt", {&test}, {"hidden"}, 1);
   EXPECT_EQ(m["conditions"].size(), 1u);
   EXPECT_TRUE(m["belief_kl"].is_null());

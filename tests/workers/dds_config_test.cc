@@ -30,7 +30,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using e2e::eventually;
-using sim::InputError;
 
 const std::string kSrc = TOM_SOURCE_DIR;
 

@@ -94,7 +94,7 @@ TEST(DynamicReaderHelper, DISABLED_WritesForAnotherProcess) {
     m.worker_id = "host-a:12";
     m.host = "host-a";
     m.pid = -7;
-    m.roles = {JobKind::kPlanner, JobKind::kTrainer};
+    m.roles = {JobKind::kPlan, JobKind::kTrain};
     m.total_slots = 3;
     m.free_slots = 2;
     m.domain_id = 40;

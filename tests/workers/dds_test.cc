@@ -42,7 +42,7 @@ Job sample_job(const std::string& id, JobState state) {
   Job j;
   j.job_id = id;
   j.campaign_id = "c0ffee";
-  j.kind = JobKind::kTrainer;
+  j.kind = JobKind::kTrain;
   j.descriptor_json = R"({"arch":"sps","lr":0.001,"seed":3})";
   j.state = state;
   j.attempt = 2;
@@ -86,7 +86,7 @@ Worker sample_worker(const std::string& id) {
   w.worker_id = id;
   w.host = "host-a";
   w.pid = 4242;
-  w.roles = {JobKind::kPlanner, JobKind::kTrainer};
+  w.roles = {JobKind::kPlan, JobKind::kTrain};
   w.total_slots = 4;
   w.free_slots = 3;
   w.campaign_id = "c0ffee";
@@ -369,7 +369,7 @@ TEST(Dds, ReaderSeesNoWritersWhenTheWritersParticipantIsDeleted) {
     w.write(sample_worker("w1"));
     const auto got = take_at_least(r, 1, 5s);
     ASSERT_EQ(got.size(), 1u);
-    EXPECT_EQ(got[0].data.roles, (std::vector<JobKind>{JobKind::kPlanner, JobKind::kTrainer}));
+    EXPECT_EQ(got[0].data.roles, (std::vector<JobKind>{JobKind::kPlan, JobKind::kTrain}));
     EXPECT_EQ(got[0].data.running_job_ids, (std::vector<std::string>{"j1", "j2"}));
     EXPECT_EQ(r.liveliness_status().alive, 1u);
   }  // the worker's participant (and its writer) is deleted here

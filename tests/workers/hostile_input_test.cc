@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 const std::string kHostile = std::string(TOM_SOURCE_DIR) + "/tests/data/hostile";
 
-// Slow: 92 tomsweep processes (each loads LibTorch), about a minute on an idle machine.
+// Slow: 94 tomsweep processes (each loads LibTorch), about a minute on an idle machine.
 TEST(SlowHostileCorpus, EveryHostileCampaignFileExitsTwoNamingFileAndLine) {
   std::ifstream manifest(kHostile + "/expected.tsv");
   ASSERT_TRUE(manifest) << kHostile;

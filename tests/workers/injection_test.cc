@@ -33,7 +33,7 @@ TEST(ResultInjection, MalformedAndForeignResultsAreRejectedAndLogged) {
   me.worker_id = "intruder:1";
   me.host = "intruder";
   me.pid = 1;
-  me.roles = {dds::JobKind::kPlanner};
+  me.roles = {dds::JobKind::kPlan};
   me.total_slots = me.free_slots = 1;
   dds::Job mine;
   ASSERT_TRUE(eventually(60, [&] {

@@ -166,7 +166,7 @@ int forge(uint32_t domain, const std::string& config, const std::string& victim,
       pr.campaign_id = j.campaign_id;
       pr.message = "forged";
       progress.write(pr);
-      if (j.kind == dds::JobKind::kPlanner) {
+      if (j.kind == dds::JobKind::kPlan) {
         dds::Dataset c;
         c.dataset_id = j.job_id;
         c.campaign_id = j.campaign_id;

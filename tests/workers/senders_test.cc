@@ -190,7 +190,7 @@ TEST(Senders, ACertifiedParticipantIsNamedByItsCertificateAndARevokedOneIsMarked
         Roster r;
         r.add("not a certificate", "", "peers/x.pem");
       },
-      sim::InputError);
+      InputError);
 }
 
 }  // namespace

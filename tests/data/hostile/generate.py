@@ -75,7 +75,7 @@ add('range-width-two', g(['[map]', 'width = 2']), 8, 'width >= 3')
 add('range-segments-inverted', g(['[map]', 'min_segments = 5', 'max_segments = 2']), 9, 'max < min')
 add('range-epochs-inverted', g(['[training]', 'min_epochs = 5', 'max_epochs = 3']), 9, 'max < min')
 add('range-alpha-one', g(['[analysis]', 'alpha = 1']), 8, 'alpha < 1')
-add('range-val-maps-all', g(['[training]', 'val_maps = 5']), 8, 'val_maps < smallest maps')
+add('range-val-maps-all', g(['[training]', 'validation_maps = 5']), 8, 'validation_maps < smallest maps')
 add('range-milestones-decreasing', g(['[training]', 'milestones = [3, 2]']), 8, 'strictly increasing')
 add('range-simulations-zero', base(maps='maps = [5]') + ['test_agents = [0]'], 7, 'test_agents >= 1')
 # --- sizes
@@ -103,10 +103,12 @@ add('key-unknown-analysis', g(['[analysis]', 'bogus = 1']), 8, 'unknown key')
 add('key-missing-name', BASE[1:], 0, 'name missing (reported at line 1)')
 add('key-missing-grid', ['name = "h"'], 0, '[grid] missing (reported at line 1)')
 add('key-missing-lr', [BASE[0], BASE[1], BASE[2], BASE[4], BASE[5]], 2, 'grid.lr missing')
-add('key-set-twice', BASE + ['val_maps = [1]', '[training]', 'val_maps = 1'], 7, 'set in [grid] and [training]')
+add('key-set-twice', BASE + ['validation_maps = [1]', '[training]', 'validation_maps = 1'], 7, 'set in [grid] and [training]')
 add('key-list-setting-as-axis', BASE + ['milestones = [2]'], 7, 'array setting as axis')
 add('key-rollout-unknown', g(['[planner]', 'rollout = "bogus"']), 8, 'unknown choice')
 add('key-arch-unknown', base(arch='arch = ["cnn"]'), 6, 'unknown arch')
+add('key-old-spelling-reg-reduction', g(['[training]', 'reg_reduction = "sum"']), 8, 'renamed: training.reduction')
+add('key-old-spelling-val-maps-axis', BASE + ['val_maps = [1]'], 7, 'renamed: training.validation_maps')
 
 out = 'tests/data/hostile'
 for f in os.listdir(out):
