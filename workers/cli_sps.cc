@@ -145,19 +145,20 @@ void run_train(TrainCli& o) {
   std::printf("train: %s, lr %g, seed %llu, %zu dataset(s) -> %s\n", sps::arch_name(o.s.arch),
               o.s.lr, static_cast<unsigned long long>(o.s.seed), data.size(), model.c_str());
   std::fflush(stdout);
-  const nlohmann::json run = sps::train(
-      o.s, pointers(data), model, o.checkpoint, {[&](const sps::EpochReport& r) {
-        if (tty) bar.finish();
-        std::printf(
-            "epoch %3d/%d lr %.2e  loss target %.3f action %.3f position %.3f belief %.3f l1 %.3f "
-            "l2 %.3f  "
-            "val target %.3f action %.3f  %.0f samples/s  best %.3f@%d\n",
-            r.epoch, r.max_epochs, r.lr, r.loss.target, r.loss.action, r.loss.position,
-            r.loss.belief, r.loss.l1, r.loss.l2, r.val_target_accuracy, r.val_action_accuracy,
-            r.samples_per_s, r.best_val_target_accuracy, r.best_epoch);
-        std::fflush(stdout);
-        if (tty) bar.update(r.epoch, r.max_epochs);
-      }});
+  sps::TrainHooks hooks;
+  hooks.on_epoch = [&](const sps::EpochReport& r) {
+    if (tty) bar.finish();
+    std::printf(
+        "epoch %3d/%d lr %.2e  loss target %.3f action %.3f position %.3f belief %.3f l1 %.3f "
+        "l2 %.3f  "
+        "val target %.3f action %.3f  %.0f samples/s  best %.3f@%d\n",
+        r.epoch, r.max_epochs, r.lr, r.loss.target, r.loss.action, r.loss.position, r.loss.belief,
+        r.loss.l1, r.loss.l2, r.val_target_accuracy, r.val_action_accuracy, r.samples_per_s,
+        r.best_val_target_accuracy, r.best_epoch);
+    std::fflush(stdout);
+    if (tty) bar.update(r.epoch, r.max_epochs);
+  };
+  const nlohmann::json run = sps::train(o.s, pointers(data), model, o.checkpoint, hooks);
   bar.finish();
   nlohmann::json out = run;
   if (!run.contains("diverged")) out["model_hash"] = file_hash(model);  // eval verifies it

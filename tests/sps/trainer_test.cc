@@ -73,6 +73,16 @@ nlohmann::json without_timing(nlohmann::json run) {
   return run;
 }
 
+TrainHooks hooks(std::function<void(const EpochReport&)> on_epoch,
+                 const std::atomic<bool>* cancel = nullptr,
+                 std::function<void(const BatchProgress&)> on_progress = {}) {
+  TrainHooks h;
+  h.on_epoch = std::move(on_epoch);
+  h.cancel = cancel;
+  h.on_progress = std::move(on_progress);
+  return h;
+}
+
 class Trainer : public ::testing::Test {
  protected:
   sim::Dataset own = testing::make_dataset(4, 5, 101);
@@ -128,10 +138,11 @@ TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
 
   std::atomic<bool> stop{false};
   const nlohmann::json first = train(s, {&own, &other}, dir + "/parts.pt", dir + "/ckpt",
-                                     {[&](const EpochReport& r) {
-                                        if (r.epoch == 2) stop = true;
-                                      },
-                                      &stop});
+                                     hooks(
+                                         [&](const EpochReport& r) {
+                                           if (r.epoch == 2) stop = true;
+                                         },
+                                         &stop));
   EXPECT_TRUE(first["cancelled"].get<bool>());
   EXPECT_EQ(first["epochs_run"], 2);
   EXPECT_FALSE(fs::exists(dir + "/parts.pt"));
@@ -139,7 +150,7 @@ TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
   std::vector<int> resumed_epochs;
   const nlohmann::json second =
       train(s, {&own, &other}, dir + "/parts.pt", dir + "/ckpt",
-            {[&](const EpochReport& r) { resumed_epochs.push_back(r.epoch); }});
+            hooks([&](const EpochReport& r) { resumed_epochs.push_back(r.epoch); }));
   EXPECT_EQ(resumed_epochs, (std::vector<int>{3, 4}));
   EXPECT_EQ(whole["resumed_from_epoch"], 0);
   EXPECT_EQ(second["resumed_from_epoch"], 2);
@@ -157,11 +168,11 @@ TEST_F(Trainer, CancelMidEpochDropsThatEpochAndTheResumedRunIsStillIdentical) {
   std::atomic<bool> stop{false};
   std::vector<BatchProgress> beats;
   const nlohmann::json first = train(s, {&own}, dir + "/parts.pt", dir + "/ckpt",
-                                     {{}, &stop, [&](const BatchProgress& p) {
-                                        beats.push_back(p);
-                                        if (p.epoch == 2)
-                                          stop = true;  // epoch 2 stops after its first batch
-                                      }});
+                                     hooks({}, &stop, [&](const BatchProgress& p) {
+                                       beats.push_back(p);
+                                       if (p.epoch == 2)
+                                         stop = true;  // epoch 2 stops after its first batch
+                                     }));
   EXPECT_TRUE(first["cancelled"].get<bool>());
   EXPECT_EQ(first["epochs_run"], 1);
   ASSERT_EQ(beats.size(), 2u);
@@ -184,10 +195,11 @@ TEST_F(Trainer, ADamagedCheckpointIsNotResumedAndTrainingStartsOver) {
   const nlohmann::json whole = train(s, {&own}, dir + "/whole.pt");
   std::atomic<bool> stop{false};
   train(s, {&own}, dir + "/parts.pt", dir + "/ckpt",
-        {[&](const EpochReport& r) {
-           if (r.epoch == 2) stop = true;
-         },
-         &stop});
+        hooks(
+            [&](const EpochReport& r) {
+              if (r.epoch == 2) stop = true;
+            },
+            &stop));
   const std::string ckpt = dir + "/ckpt/checkpoint.pt";
   ASSERT_TRUE(fs::exists(ckpt + ".sum"));
   {

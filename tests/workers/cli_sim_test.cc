@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -105,6 +106,16 @@ TEST(CliRender, DrawsTheTrajectoryInThePapersColours) {
   EXPECT_EQ(tomsweep("render " + tmp("r.tsds") + " --map 7 -o " + tmp("x.svg")).code, 2);
   EXPECT_EQ(tomsweep("render " + tmp("r.tsds") + " --map 0 --trajectory 9 -o " + tmp("x.svg")).code,
             2);
+}
+
+TEST(CliRender, AnOutputThatCannotBeWrittenAfterTheWorkExitsOneNotTwo) {
+  ASSERT_EQ(tomsweep("plan --maps 1 --seed 5 --trajectories 2 -o " + tmp("w.tsds")).code, 0);
+  // A folder where the SVG should go: the early check (a sibling probe file)
+  // passes, the write itself fails, as on a full disk.
+  ASSERT_EQ(std::system(("mkdir -p '" + tmp("occupied.svg") + "'").c_str()), 0);
+  CmdResult r = tomsweep("render " + tmp("w.tsds") + " --map 0 -o " + tmp("occupied.svg"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("I/O failure"), std::string::npos) << r.out;
 }
 
 TEST(Cli, UnknownCommandsAndHelpBehave) {

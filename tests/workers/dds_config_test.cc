@@ -355,7 +355,7 @@ TEST(SlowDeploy, SlurmWorkerStopsCleanlyOnSigtermAndItsJobIsHandedBack) {
                              "lr = [0.001]\nseed = [1, 2]\narch = [\"bel\"]\n"
                              "test_agents = [250]\n\n[planner]\ntrajectories = 4\ntest_maps = 2\n\n"
                              "[training]\nmax_epochs = 15\nmin_epochs = 15\npatience = 15\n"
-                             "milestones = [10]\nval_maps = 1\n";
+                             "milestones = [10]\nvalidation_maps = 1\n";
   // srun stand-in: drops its options and runs the task (one node).
   std::ofstream(dir + "/srun") << "#!/bin/sh\nwhile [ \"${1#-}\" != \"$1\" ]; do shift; done\n"
                                   "exec \"$@\"\n";

@@ -568,7 +568,7 @@ std::string write_campaign(const std::string& dir) {
                          "lr = [0.001]\nseed = [1, 2, 3, 4]\narch = [\"bel\", \"nobel\"]\n"
                          "test_agents = [250]\n\n[planner]\ntrajectories = 4\ntest_maps = 2\n\n"
                          "[training]\nmax_epochs = 10\nmin_epochs = 10\npatience = 10\n"
-                         "milestones = [5]\nval_maps = 1\n";
+                         "milestones = [5]\nvalidation_maps = 1\n";
   return path;
 }
 
