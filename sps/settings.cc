@@ -66,9 +66,10 @@ struct Key {
   [](const TrainSettings& t) { return json(t.member); }, \
       [](TrainSettings& t, const json& v) { v.get_to(t.member); }
 
-const std::vector<Key>& keys() {
+// The network and optimiser keys, then (sample_keys) the data and run keys.
+std::vector<Key> optimiser_keys() {
   using T = SettingType;
-  static const std::vector<Key> k = {
+  return {
       {setting("training", "arch", T::kString, "network heads: bel adds the belief head to nobel")
            .one_of({"bel", "nobel"})
            .outside_campaigns(),
@@ -115,6 +116,12 @@ const std::vector<Key>& keys() {
                "5e-4/1e-4, both summed")
            .one_of({"paper", "light"}),
        nullptr, nullptr},
+  };
+}
+
+std::vector<Key> sample_keys() {
+  using T = SettingType;
+  return {
       {setting("training", "min_history", T::kInt, "keep samples with t >= min_history")
            .range(0, 1000),
        TOM_FIELD(min_history)},
@@ -149,6 +156,14 @@ const std::vector<Key>& keys() {
            .outside_campaigns(),
        TOM_FIELD(threads)},
   };
+}
+
+const std::vector<Key>& keys() {
+  static const std::vector<Key> k = [] {
+    std::vector<Key> all = optimiser_keys();
+    for (Key& key : sample_keys()) all.push_back(std::move(key));
+    return all;
+  }();
   return k;
 }
 
