@@ -198,7 +198,7 @@ class FakeWorker {
     w.worker_id = id_;
     w.host = "bench";
     w.pid = getpid();
-    w.roles = {dds::JobKind::kPlanner, dds::JobKind::kTrainer};
+    w.roles = {dds::JobKind::kPlan, dds::JobKind::kTrain};
     w.total_slots = 1;
     w.free_slots = busy ? 0 : 1;
     w.version = "bench";
@@ -242,7 +242,7 @@ class FakeWorker {
     if (j.worker_id != id_ || j.state != dds::JobState::kAssigned) return;
     const std::string key = j.job_id + "#" + std::to_string(j.attempt);
     if (!ran_.insert(key).second) return;  // this attempt ran already
-    const bool trainer = j.kind == dds::JobKind::kTrainer;
+    const bool trainer = j.kind == dds::JobKind::kTrain;
     {
       std::lock_guard<std::mutex> g(seen_.mu);
       if (trainer && last_was_trainer_)

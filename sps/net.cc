@@ -68,11 +68,14 @@ SpsNetImpl::SpsNetImpl(const SpsOptions& opts)
       stem_bn(register_module("stem_bn", torch::nn::BatchNorm2d(kChannels))),
       block1(register_module("block1", ResBlock(kChannels))),
       block2(register_module("block2", ResBlock(kChannels))),
-      target(register_module("target", MapHead(kChannels, opts.height() * opts.width(), opts.dropout()))),
-      position(register_module("position", MapHead(kChannels, opts.height() * opts.width(), opts.dropout()))),
+      target(register_module("target",
+                             MapHead(kChannels, opts.height() * opts.width(), opts.dropout()))),
+      position(register_module("position",
+                               MapHead(kChannels, opts.height() * opts.width(), opts.dropout()))),
       action(register_module("action", ActionHead(kChannels))) {
   if (opts.beliefs())
-    belief = register_module("belief", MapHead(kChannels, opts.height() * opts.width(), opts.dropout()));
+    belief =
+        register_module("belief", MapHead(kChannels, opts.height() * opts.width(), opts.dropout()));
 }
 
 SpsOutput SpsNetImpl::forward(const torch::Tensor& x) {
