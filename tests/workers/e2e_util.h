@@ -2,6 +2,7 @@
 // timeouts, read the ledger. Every wait is bounded; no test can hang.
 #pragma once
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -10,9 +11,11 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -107,6 +110,15 @@ inline std::vector<std::string> worker_args(const std::string& domain, const std
   return {"worker", "--domain", domain, "--dds-config", "local", "--slots", "1", "--cache", cache};
 }
 
+// `tomsweep coordinator` of `campaign` on ledger `db`, loopback DDS domain
+// `domain`, with a lease of `lease` seconds.
+inline std::vector<std::string> coordinator_args(const std::string& db, const std::string& domain,
+                                                 const std::string& campaign = kTiny,
+                                                 const std::string& lease = "8") {
+  return {"coordinator", campaign,       "--db",  db,        "--domain",
+          domain,        "--dds-config", "local", "--lease", lease};
+}
+
 // Polls `cond` every 100 ms for up to `seconds`; true once it holds.
 inline bool eventually(double seconds, const std::function<bool()>& cond) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
@@ -125,5 +137,83 @@ inline std::string fresh_dir(const std::string& name) {
   std::filesystem::create_directories(d);
   return d;
 }
+
+// `first`, then `prefix` + key + "=" + value for every setting: the
+// environment a SelfChild reads its role and settings from.
+inline std::vector<std::string> prefixed_env(const std::string& prefix,
+                                             const std::map<std::string, std::string>& settings,
+                                             std::vector<std::string> first = {}) {
+  std::vector<std::string> env = std::move(first);
+  for (const auto& [k, v] : settings) env.push_back(prefix + k + "=" + v);
+  return env;
+}
+
+// This test binary re-executed with `vars` added to the environment (and
+// every inherited variable starting with `drop_prefix` removed) and
+// GoogleTest filtered to nothing, so a hook that runs before main plays the
+// child's role and exits. A fresh exec, not a bare fork: LibTorch and OpenMP
+// run threads in this binary. Its stdout goes to output(); its stderr is
+// appended to `stderr_path` ("" keeps the parent's). SIGKILLed and reaped on
+// destruction. Not thread-safe.
+class SelfChild {
+ public:
+  SelfChild(const std::vector<std::string>& vars, const std::string& drop_prefix,
+            const std::string& stderr_path = "") {
+    // Everything exec needs is prepared before fork.
+    std::vector<std::string> env = vars;
+    for (char** e = environ; *e; ++e)
+      if (std::strncmp(*e, drop_prefix.c_str(), drop_prefix.size()) != 0) env.emplace_back(*e);
+    std::vector<char*> envp;
+    for (auto& e : env) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    std::string exe = "/proc/self/exe", filter = "--gtest_filter=-*";
+    char* argv[] = {exe.data(), filter.data(), nullptr};
+    int fds[2];
+    if (pipe(fds) != 0) throw std::runtime_error("pipe failed");
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(fds[1], STDOUT_FILENO);
+      if (!stderr_path.empty()) {
+        const int err = open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (err >= 0) dup2(err, STDERR_FILENO);
+      }
+      execve(exe.c_str(), argv, envp.data());
+      _exit(127);
+    }
+    close(fds[1]);
+    fd_ = fds[0];
+  }
+  ~SelfChild() {
+    if (pid_ > 0 && !reaped_) {
+      ::kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (fd_ >= 0) close(fd_);
+  }
+  SelfChild(const SelfChild&) = delete;
+  SelfChild& operator=(const SelfChild&) = delete;
+
+  // Waits up to `seconds` for exit; returns the exit code, -1 on timeout
+  // (the child keeps running), -2 if a signal ended it.
+  int wait(double seconds) {
+    int st = 0;
+    if (!eventually(seconds, [&] { return waitpid(pid_, &st, WNOHANG) == pid_; })) return -1;
+    reaped_ = true;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -2;
+  }
+  // Everything the child printed on stdout (call after wait()).
+  std::string output() {
+    std::string s;
+    std::array<char, 256> b{};
+    ssize_t n;
+    while ((n = read(fd_, b.data(), b.size())) > 0) s.append(b.data(), static_cast<size_t>(n));
+    return s;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int fd_ = -1;
+  bool reaped_ = false;
+};
 
 }  // namespace tom::e2e

@@ -19,12 +19,6 @@ using e2e::eventually;
 using e2e::Process;
 using e2e::worker_args;
 
-std::vector<std::string> coord_args(const std::string& db, const std::string& domain,
-                                    const std::string& lease = "8") {
-  return {"coordinator", e2e::kTiny,     "--db",  db,        "--domain",
-          domain,        "--dds-config", "local", "--lease", lease};
-}
-
 bool trainer_running_on(const std::string& db, const std::string& worker, std::string* job) {
   try {
     for (const auto& j : coord::Ledger::open_existing(db)->jobs_in_state(coord::JobState::kRunning))
@@ -58,7 +52,8 @@ void expect_complete_without_failures(const std::string& db) {
 TEST(Faults, RestartedWorkerWithTheSameIdReleasesItsJobAtOnce) {
   const std::string dir = e2e::fresh_dir("sameid");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord(coord_args(db, "90", "120"), dir + "/coord.log");  // a lease far too long to help
+  Process coord(e2e::coordinator_args(db, "90", e2e::kTiny, "120"),
+                dir + "/coord.log");  // a lease far too long to help
   std::vector<std::string> args = worker_args("90", dir + "/cache");
   args.insert(args.end(), {"--id", "fixed-worker"});
   auto w = std::make_unique<Process>(args, dir + "/w1.log");
@@ -146,7 +141,7 @@ TEST(Faults, FullDiskOnAWorkerStopsItWithOneLineAndCostsNoAttempt) {
   if (e2e::sh("unshare -m true", &out) != 0) GTEST_SKIP() << "no mount namespaces: " << out;
   const std::string dir = e2e::fresh_dir("fulldisk");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord(coord_args(db, "92", "10"), dir + "/coord.log");
+  Process coord(e2e::coordinator_args(db, "92", e2e::kTiny, "10"), dir + "/coord.log");
   const std::string full_log = dir + "/full.log";
   const pid_t full = worker_on_full_disk("92", dir + "/full-cache", full_log);
   int status = 0;
@@ -228,12 +223,9 @@ TEST(SlowChaos, RandomWorkerKillsAndTwoCoordinatorKillsEndWithEveryJobDoneOnce) 
   const std::string dir = e2e::fresh_dir("chaos");
   const std::string db = dir + "/ledger.sqlite";
   const std::string campaign = std::string(TOM_SOURCE_DIR) + "/tests/data/chaos.toml";
-  auto cargs = [&] {
-    return std::vector<std::string>{"coordinator", campaign,       "--db",  db,        "--domain",
-                                    "94",          "--dds-config", "local", "--lease", "6"};
-  };
+  const std::vector<std::string> cargs = e2e::coordinator_args(db, "94", campaign, "6");
   std::mt19937 rng(10);  // seeded: the same kill schedule every run
-  auto coord = std::make_unique<Process>(cargs(), dir + "/coord0.log");
+  auto coord = std::make_unique<Process>(cargs, dir + "/coord0.log");
   std::vector<std::unique_ptr<Process>> w;
   for (int i = 0; i < 3; ++i)
     w.push_back(std::make_unique<Process>(worker_args("94", dir + "/cache-" + std::to_string(i)),
@@ -257,7 +249,7 @@ TEST(SlowChaos, RandomWorkerKillsAndTwoCoordinatorKillsEndWithEveryJobDoneOnce) 
       coord->kill9();
       ++coord_kills;
       coord =
-          std::make_unique<Process>(cargs(), dir + "/coord" + std::to_string(coord_kills) + ".log");
+          std::make_unique<Process>(cargs, dir + "/coord" + std::to_string(coord_kills) + ".log");
     }
   }
   ASSERT_EQ(coord->wait(300), 0) << coord->log();

@@ -19,12 +19,6 @@ using e2e::eventually;
 using e2e::Process;
 using e2e::worker_args;
 
-std::vector<std::string> coord_args(const std::string& db, const std::string& domain,
-                                    const std::string& campaign = e2e::kTiny) {
-  return {"coordinator", campaign,       "--db",  db,        "--domain",
-          domain,        "--dds-config", "local", "--lease", "8"};
-}
-
 // job -> (attempt, payload) of every committed result; empty if unreadable.
 std::map<std::string, std::pair<int, nlohmann::json>> results_of(const std::string& db) {
   std::map<std::string, std::pair<int, nlohmann::json>> m;
@@ -79,7 +73,7 @@ int recover(const std::string& db, std::string* out = nullptr) {
 TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEveryResultBack) {
   const std::string dir = e2e::fresh_dir("truncate");
   const std::string db = dir + "/ledger.sqlite";
-  auto coord = std::make_unique<Process>(coord_args(db, "80"), dir + "/coord1.log");
+  auto coord = std::make_unique<Process>(e2e::coordinator_args(db, "80"), dir + "/coord1.log");
   Process a(worker_args("80", dir + "/cache-a"), dir + "/a.log");
   Process b(worker_args("80", dir + "/cache-b"), dir + "/b.log");
   ASSERT_TRUE(eventually(180, [&] { return logged_results(db) >= 4; })) << coord->log();
@@ -91,7 +85,7 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
   const size_t logged = logged_results(db);
   // Restarting on the damaged file is refused with the way out (unless every
   // page the cut removed was still in the -wal, so that nothing is damaged).
-  auto again = std::make_unique<Process>(coord_args(db, "80"), dir + "/coord2.log");
+  auto again = std::make_unique<Process>(e2e::coordinator_args(db, "80"), dir + "/coord2.log");
   ASSERT_TRUE(eventually(30, [&] {
     return again->wait(0) != -1 || again->log().find("resuming") != std::string::npos;
   })) << again->log();
@@ -101,7 +95,7 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
     std::string out;
     ASSERT_EQ(recover(db, &out), 0) << out;
     EXPECT_EQ(results_of(db).size(), logged) << out;
-    again = std::make_unique<Process>(coord_args(db, "80"), dir + "/coord3.log");
+    again = std::make_unique<Process>(e2e::coordinator_args(db, "80"), dir + "/coord3.log");
   }
   ASSERT_EQ(again->wait(300), 0) << again->log();
   expect_complete(db);
@@ -112,7 +106,7 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
 TEST(LedgerIntegrity, WalDeletedAndCoordinatorKilledMidRunLosesNoResult) {
   const std::string dir = e2e::fresh_dir("walkill");
   const std::string db = dir + "/ledger.sqlite";
-  auto coord = std::make_unique<Process>(coord_args(db, "81"), dir + "/coord1.log");
+  auto coord = std::make_unique<Process>(e2e::coordinator_args(db, "81"), dir + "/coord1.log");
   Process a(worker_args("81", dir + "/cache-a"), dir + "/a.log");
   Process b(worker_args("81", dir + "/cache-b"), dir + "/b.log");
   ASSERT_TRUE(eventually(180, [&] { return logged_results(db) >= 4; })) << coord->log();
@@ -120,7 +114,7 @@ TEST(LedgerIntegrity, WalDeletedAndCoordinatorKilledMidRunLosesNoResult) {
   coord->kill9();  // before its next tick can save the WAL
   const size_t logged = logged_results(db);
   // The restart either finds nothing lost or refuses; recover then gets all back.
-  auto again = std::make_unique<Process>(coord_args(db, "81"), dir + "/coord2.log");
+  auto again = std::make_unique<Process>(e2e::coordinator_args(db, "81"), dir + "/coord2.log");
   const auto started = std::chrono::steady_clock::now();
   ASSERT_TRUE(
       eventually(30, [&] { return again->wait(0) != -1 || results_of(db).size() >= logged; }));
@@ -128,7 +122,7 @@ TEST(LedgerIntegrity, WalDeletedAndCoordinatorKilledMidRunLosesNoResult) {
     EXPECT_NE(again->log().find("went backwards"), std::string::npos) << again->log();
     std::string out;
     ASSERT_EQ(recover(db, &out), 0) << out;
-    again = std::make_unique<Process>(coord_args(db, "81"), dir + "/coord3.log");
+    again = std::make_unique<Process>(e2e::coordinator_args(db, "81"), dir + "/coord3.log");
   }
   (void)started;
   ASSERT_EQ(again->wait(300), 0) << again->log();
@@ -213,10 +207,10 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
 TEST(OneCoordinator, SecondCoordinatorOnTheSameLedgerExitsTwoNamingTheHolder) {
   const std::string dir = e2e::fresh_dir("lock");
   const std::string db = dir + "/ledger.sqlite";
-  Process first(coord_args(db, "83"), dir + "/first.log");
+  Process first(e2e::coordinator_args(db, "83"), dir + "/first.log");
   ASSERT_TRUE(eventually(30, [&] { return fs::exists(db + ".lock"); })) << first.log();
   const std::string holder = "pid " + std::to_string(first.pid());
-  Process second(coord_args(db, "84"), dir + "/second.log");
+  Process second(e2e::coordinator_args(db, "84"), dir + "/second.log");
   EXPECT_EQ(second.wait(30), 2);
   EXPECT_NE(second.log().find("ledger in use by another coordinator"), std::string::npos)
       << second.log();
@@ -230,7 +224,7 @@ TEST(OneCoordinator, SecondCoordinatorOnTheSameLedgerExitsTwoNamingTheHolder) {
   EXPECT_EQ(first.wait(0), -1) << "the holder keeps running";
   // The lock dies with its holder: a restart after SIGKILL is not blocked.
   first.kill9();
-  Process third(coord_args(db, "83"), dir + "/third.log");
+  Process third(e2e::coordinator_args(db, "83"), dir + "/third.log");
   EXPECT_TRUE(eventually(30, [&] {
     return third.log().find("resuming campaign") != std::string::npos;
   })) << third.log();
@@ -238,11 +232,11 @@ TEST(OneCoordinator, SecondCoordinatorOnTheSameLedgerExitsTwoNamingTheHolder) {
 
 TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart) {
   const std::string dir = e2e::fresh_dir("owner");
-  Process first(coord_args(dir + "/one.sqlite", "86"), dir + "/first.log");
+  Process first(e2e::coordinator_args(dir + "/one.sqlite", "86"), dir + "/first.log");
   ASSERT_TRUE(eventually(30, [&] { return first.log().find("new campaign") != std::string::npos; }))
       << first.log();
   std::this_thread::sleep_for(std::chrono::seconds(3));  // it owns the campaign on DDS now
-  Process second(coord_args(dir + "/two.sqlite", "86"), dir + "/second.log");
+  Process second(e2e::coordinator_args(dir + "/two.sqlite", "86"), dir + "/second.log");
   EXPECT_EQ(second.wait(30), 2) << second.log();
   const std::string log = second.log();
   EXPECT_NE(log.find("already has a coordinator"), std::string::npos) << log;
@@ -259,7 +253,7 @@ TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart
 TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) {
   const std::string dir = e2e::fresh_dir("rival");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord(coord_args(db, "89"), dir + "/coord.log");
+  Process coord(e2e::coordinator_args(db, "89"), dir + "/coord.log");
   std::vector<std::string> wargs = worker_args("89", dir + "/cache");
   wargs.insert(wargs.end(), {"--id", "loyal"});
   Process worker(wargs, dir + "/worker.log");
@@ -330,8 +324,8 @@ TEST(OneCoordinator, TwoDifferentCampaignsOnOneDomainCompleteSideBySide) {
     text.replace(text.find("root_seed = 5"), 13, "root_seed = 6");
     std::ofstream(other) << text;
   }
-  Process c1(coord_args(dir + "/one.sqlite", "87"), dir + "/c1.log");
-  Process c2(coord_args(dir + "/two.sqlite", "87", other), dir + "/c2.log");
+  Process c1(e2e::coordinator_args(dir + "/one.sqlite", "87"), dir + "/c1.log");
+  Process c2(e2e::coordinator_args(dir + "/two.sqlite", "87", other), dir + "/c2.log");
   Process a(worker_args("87", dir + "/cache-a"), dir + "/a.log");
   Process b(worker_args("87", dir + "/cache-b"), dir + "/b.log");
   EXPECT_EQ(c1.wait(400), 0) << c1.log();

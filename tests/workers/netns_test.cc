@@ -197,65 +197,16 @@ class NsProcess {
 };
 
 // A DDS program inside namespace `ns`: this test binary re-executed with
-// TOM_NETNS_CHILD=role (and the role's TOM_NETNS_* settings), which runs the
-// role before GoogleTest starts (see kChildHook) and exits with its code. A
-// fresh exec, not a bare fork: LibTorch and OpenMP run threads in this binary.
-// Its stdout goes to output(). SIGKILLed on destruction.
-class NsChild {
+// TOM_NETNS_CHILD=role (and the role's TOM_NETNS_* settings, e2e::SelfChild),
+// which runs the role before GoogleTest starts (see kChildHook) and exits
+// with its code. Its stdout goes to output().
+class NsChild : public e2e::SelfChild {
  public:
   NsChild(const std::string& ns, const std::string& role,
-          const std::map<std::string, std::string>& settings) {
-    std::vector<std::string> env{"TOM_NETNS_CHILD=" + role, "TOM_NETNS_NS=" + ns};
-    for (const auto& [k, v] : settings) env.push_back("TOM_NETNS_" + k + "=" + v);
-    for (char** e = environ; *e; ++e)
-      if (std::strncmp(*e, "TOM_NETNS_", 10) != 0) env.emplace_back(*e);
-    std::vector<char*> envp;
-    for (auto& e : env) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    std::string exe = "/proc/self/exe", filter = "--gtest_filter=-*";
-    char* argv[] = {exe.data(), filter.data(), nullptr};
-    int fds[2];
-    if (pipe(fds) != 0) throw std::runtime_error("pipe failed");
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fds[1], STDOUT_FILENO);
-      execve(exe.c_str(), argv, envp.data());
-      _exit(127);
-    }
-    close(fds[1]);
-    fd_ = fds[0];
-  }
-  ~NsChild() {
-    if (pid_ > 0 && !reaped_) {
-      ::kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    if (fd_ >= 0) close(fd_);
-  }
-  NsChild(const NsChild&) = delete;
-  NsChild& operator=(const NsChild&) = delete;
-  // Waits up to `seconds` for exit; returns the exit code, -1 on timeout.
-  int wait(double seconds) {
-    int st = 0;
-    const bool ok = eventually(seconds, [&] { return waitpid(pid_, &st, WNOHANG) == pid_; });
-    if (!ok) return -1;
-    reaped_ = true;
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -2;
-  }
-  // Everything the child printed (call after wait()).
-  std::string output() {
-    std::string s;
-    std::array<char, 256> buf{};
-    ssize_t n;
-    while ((n = read(fd_, buf.data(), buf.size())) > 0)
-      s.append(buf.data(), static_cast<size_t>(n));
-    return s;
-  }
-
- private:
-  pid_t pid_ = -1;
-  int fd_ = -1;
-  bool reaped_ = false;
+          const std::map<std::string, std::string>& settings)
+      : SelfChild(e2e::prefixed_env("TOM_NETNS_", settings,
+                                    {"TOM_NETNS_CHILD=" + role, "TOM_NETNS_NS=" + ns}),
+                  "TOM_NETNS_") {}
 };
 
 std::vector<uint8_t> synthetic_dataset(size_t bytes, uint64_t seed) {

@@ -40,65 +40,15 @@ using e2e::Process;
 const std::string kMakePki = std::string(TOM_SOURCE_DIR) + "/deploy/security/make-pki.sh";
 constexpr uint32_t kDomain = 186;
 
-// A DDS program: this test binary re-executed with TOM_SECURITY_CHILD set,
-// which runs probe_campaign before GoogleTest starts (see kChildHook) and
-// exits. A fresh exec, not a bare fork: LibTorch and OpenMP run threads in
-// this binary. Its stdout goes to output(). SIGKILLed on destruction.
-class Child {
+// A DDS program: this test binary re-executed with TOM_SECURITY_CHILD set
+// (e2e::SelfChild), which runs probe_campaign before GoogleTest starts (see
+// kChildHook) and exits. Its stdout goes to output(); its stderr (Cyclone's
+// own messages, e.g. "handshake failed: ... local issuer") to settings["LOG"].
+class Child : public e2e::SelfChild {
  public:
-  explicit Child(const std::map<std::string, std::string>& settings) {
-    std::vector<std::string> env{"TOM_SECURITY_CHILD=1"};
-    for (const auto& [k, v] : settings) env.push_back("TOM_SECURITY_" + k + "=" + v);
-    for (char** e = environ; *e; ++e)
-      if (std::strncmp(*e, "TOM_SECURITY_", 13) != 0) env.emplace_back(*e);
-    std::vector<char*> envp;
-    for (auto& e : env) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    std::string exe = "/proc/self/exe", filter = "--gtest_filter=-*";
-    char* argv[] = {exe.data(), filter.data(), nullptr};
-    int fds[2];
-    if (pipe(fds) != 0) throw std::runtime_error("pipe failed");
-    const auto log = settings.find("LOG");
-    const std::string log_path = log == settings.end() ? "/dev/null" : log->second;
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fds[1], STDOUT_FILENO);
-      // Cyclone's own messages (e.g. "handshake failed: ... local issuer").
-      const int err = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      if (err >= 0) dup2(err, STDERR_FILENO);
-      execve(exe.c_str(), argv, envp.data());
-      _exit(127);
-    }
-    close(fds[1]);
-    fd_ = fds[0];
-  }
-  ~Child() {
-    if (!reaped_) {
-      ::kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    close(fd_);
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  int wait(double seconds) {
-    int st = 0;
-    if (!eventually(seconds, [&] { return waitpid(pid_, &st, WNOHANG) == pid_; })) return -1;
-    reaped_ = true;
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -2;
-  }
-  std::string output() {
-    std::string s;
-    std::array<char, 256> b{};
-    ssize_t n;
-    while ((n = read(fd_, b.data(), b.size())) > 0) s.append(b.data(), static_cast<size_t>(n));
-    return s;
-  }
-
- private:
-  pid_t pid_ = -1;
-  int fd_ = -1;
-  bool reaped_ = false;
+  explicit Child(const std::map<std::string, std::string>& settings)
+      : SelfChild(e2e::prefixed_env("TOM_SECURITY_", settings, {"TOM_SECURITY_CHILD=1"}),
+                  "TOM_SECURITY_", settings.count("LOG") ? settings.at("LOG") : "/dev/null") {}
 };
 
 std::string setting(const char* name) {
