@@ -79,6 +79,28 @@ const char* setting_type_text(SettingType t);
 // number is expected.
 std::string check_setting(const SettingSpec& s, const nlohmann::json& v);
 
+// A library's table from its keys (structs with a `spec` and a getter `get`
+// of its settings struct, null for a key that is no field): each spec in
+// order, its fallback read from `defaults` where the spec has none.
+template <class Key, class Settings>
+std::vector<SettingSpec> specs_with_defaults(const std::vector<Key>& keys,
+                                             const Settings& defaults) {
+  std::vector<SettingSpec> out;
+  for (const Key& k : keys) {
+    out.push_back(k.spec);
+    if (out.back().fallback.is_null() && k.get) out.back().fallback = k.get(defaults);
+  }
+  return out;
+}
+
+// The key of `keys` whose spec is named `name`, or nullptr.
+template <class Key>
+const Key* find_named(const std::vector<Key>& keys, const std::string& name) {
+  for (const Key& k : keys)
+    if (name == k.spec.name) return &k;
+  return nullptr;
+}
+
 // The entry named `name` (nullptr if none); the entry that `name` is a former
 // spelling of (nullptr if none).
 const SettingSpec* find_setting(const std::vector<SettingSpec>& table, const std::string& name);

@@ -174,23 +174,13 @@ const std::vector<Key>& keys() {
 #undef TOM_FIELD
 
 const Key* find_key(const std::string& name) {
-  for (const Key& k : keys())
-    if (name == k.spec.name) return &k;
-  return nullptr;
+  return find_named(keys(), name);
 }
 
 }  // namespace
 
 const std::vector<SettingSpec>& settings_table() {
-  static const std::vector<SettingSpec> t = [] {
-    std::vector<SettingSpec> out;
-    const TrainSettings defaults;
-    for (const Key& k : keys()) {
-      out.push_back(k.spec);
-      if (k.get) out.back().fallback = k.get(defaults);
-    }
-    return out;
-  }();
+  static const std::vector<SettingSpec> t = specs_with_defaults(keys(), TrainSettings{});
   return t;
 }
 
