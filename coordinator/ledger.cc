@@ -292,6 +292,26 @@ const char* kDatasetQuery =
     "SELECT id, content_hash, total_size, chunk_count, complete, created, completed, "
     "(SELECT COUNT(*) FROM dataset_chunks c WHERE c.dataset = d.id) FROM datasets d";
 
+// The chunks of `dataset` joined in order (whatever is stored).
+std::vector<uint8_t> joined_chunks(sqlite3* db, const std::string& dataset, size_t reserve = 0) {
+  std::vector<uint8_t> all;
+  all.reserve(reserve);
+  Stmt q(db, "SELECT data FROM dataset_chunks WHERE dataset = ? ORDER BY idx");
+  q.bind(1, dataset);
+  while (q.step()) {
+    const auto b = q.blob(0);
+    all.insert(all.end(), b.begin(), b.end());
+  }
+  return all;
+}
+
+// Size of chunk 0 of `dataset`, the chunk size of the dataset; 0 if absent.
+int64_t first_chunk_size(sqlite3* db, const std::string& dataset) {
+  Stmt q(db, "SELECT length(data) FROM dataset_chunks WHERE dataset = ? AND idx = 0");
+  q.bind(1, dataset);
+  return q.step() ? q.i64(0) : 0;
+}
+
 }  // namespace
 
 const char* outcome_name(RecordOutcome o) {
@@ -505,11 +525,12 @@ std::unique_ptr<Ledger> Ledger::open(const std::string& path, const json& spec, 
   return l;
 }
 
-RecoverReport Ledger::recover(const std::string& path, const json& spec,
-                              const std::vector<Job>& jobs) {
-  namespace fs = std::filesystem;
+namespace {
+
+// The results log beside ledger `path`, checked to be of campaign `spec`.
+LogContents read_log_to_recover(const std::string& path, const json& spec) {
   const std::string lp = results_log_path(path);
-  const LogContents log = read_results_log(lp);
+  LogContents log = read_results_log(lp);
   if (!log.exists) throw InputError(lp + ": no results log beside the ledger: nothing to recover");
   if (!log.header) throw InputError(lp + ": the results log has no campaign record");
   const std::string hash = json_hash(spec);
@@ -517,26 +538,14 @@ RecoverReport Ledger::recover(const std::string& path, const json& spec,
     throw InputError(lp + ": the results log is of campaign '" + log.header->value("name", "") +
                      "' (" + log.header->value("spec_hash", "") + "), not of the campaign given (" +
                      hash + ")");
-  RecoverReport rep;
-  rep.torn_tail = log.torn_tail;
-  for (const std::string& d : log.damaged) rep.skipped.push_back("damaged line " + d);
-  // Whatever the damaged ledger can still give (results only it has).
-  std::vector<json> old_results;
+  return log;
+}
+
+// Moves the damaged ledger and its -wal/-shm to PATH.damaged-N (the first
+// free N), naming each in `rep`.
+void move_damaged_aside(const std::string& path, RecoverReport& rep) {
+  namespace fs = std::filesystem;
   std::error_code ec;
-  if (fs::exists(path, ec)) {
-    try {
-      auto old = open_existing(path);
-      for (const ResultRecord& r : old->results())
-        old_results.push_back({{"type", "result"},
-                               {"job", r.job},
-                               {"attempt", r.attempt},
-                               {"worker", r.worker},
-                               {"payload", r.payload},
-                               {"committed", r.committed}});
-    } catch (const std::exception&) {
-      // unreadable: the log is all there is
-    }
-  }
   int n = 1;
   while (fs::exists(path + ".damaged-" + std::to_string(n), ec)) ++n;
   const std::string aside = path + ".damaged-" + std::to_string(n);
@@ -547,6 +556,182 @@ RecoverReport Ledger::recover(const std::string& path, const json& spec,
     if (ec) throw std::runtime_error(from + ": cannot move aside: " + ec.message());
     rep.moved.push_back(aside + suffix);
   }
+}
+
+// The bytes of a dataset copy that matches its log record `d`; empty if the
+// copy is missing or does not verify.
+std::vector<uint8_t> verified_copy(const std::string& fpath, const json& d) {
+  const std::string content_hash = d.value("content_hash", "");
+  const int64_t total = d.value("total_size", int64_t{-1});
+  const int count = d.value("chunk_count", 0);
+  const int64_t chunk = d.value("chunk_size", int64_t{0});
+  std::ifstream in(fpath, std::ios::binary);
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) bytes.clear();
+  if (static_cast<int64_t>(bytes.size()) != total ||
+      fnv1a64_hex(bytes.data(), bytes.size()) != content_hash || count < 1 || chunk < 1 ||
+      (total + chunk - 1) / chunk != count)
+    return {};
+  return bytes;
+}
+
+// Inserts a complete dataset (its row and its chunks) at time `t`.
+void insert_dataset(sqlite3* db, const json& d, const std::vector<uint8_t>& bytes, double t) {
+  const std::string id = d.value("id", "");
+  const int count = d.value("chunk_count", 0);
+  const int64_t chunk = d.value("chunk_size", int64_t{0});
+  Stmt(db,
+       "INSERT INTO datasets(id, content_hash, total_size, chunk_count, complete, created, "
+       "completed) VALUES (?, ?, ?, ?, 1, ?, ?)")
+      .bind(1, id)
+      .bind(2, d.value("content_hash", ""))
+      .bind(3, d.value("total_size", int64_t{-1}))
+      .bind(4, count)
+      .bind(5, t)
+      .bind(6, t)
+      .run();
+  for (int i = 0; i < count; ++i) {
+    const size_t at = static_cast<size_t>(i) * static_cast<size_t>(chunk);
+    const size_t len = std::min(static_cast<size_t>(chunk), bytes.size() - at);
+    Stmt(db, "INSERT INTO dataset_chunks(dataset, idx, data) VALUES (?, ?, ?)")
+        .bind(1, id)
+        .bind(2, i)
+        .bind_blob(3, bytes.data() + at, len)
+        .run();
+  }
+}
+
+// Restores every dataset of the log whose copy verifies and that belongs to
+// a planner job (`kinds`: job -> kind); returns their ids.
+std::set<std::string> restore_datasets(sqlite3* db, const std::string& path, const LogContents& log,
+                                       const std::map<std::string, std::string>& kinds,
+                                       const std::function<double()>& now, RecoverReport& rep) {
+  std::set<std::string> datasets;
+  for (const json& d : log.datasets) {
+    const std::string id = d.value("id", "");
+    if (datasets.count(id)) continue;
+    const auto k = kinds.find(id);
+    if (k == kinds.end() || k->second != "plan") {
+      rep.skipped.push_back("dataset " + id + ": no planner job with this id in the campaign");
+      continue;
+    }
+    const std::string fpath = dataset_copies_dir(path) + "/" + d.value("file", "");
+    const std::vector<uint8_t> bytes = verified_copy(fpath, d);
+    if (bytes.empty()) {
+      rep.skipped.push_back("dataset " + id + ": copy " + fpath +
+                            " missing or does not verify; its planner job runs again");
+      continue;
+    }
+    insert_dataset(db, d, bytes, now());
+    datasets.insert(id);
+    ++rep.datasets;
+  }
+  return datasets;
+}
+
+// Inserts result record `r` (a results-log line) as the job's winning
+// attempt and marks the job done.
+void insert_result(sqlite3* db, const json& r) {
+  const std::string job = r.value("job", "");
+  const int attempt = r.value("attempt", 1);
+  const std::string worker = r.value("worker", "");
+  const double t = r.value("committed", 0.0);
+  Stmt(db,
+       "INSERT INTO attempts(job, attempt, worker, assigned, started, ended, outcome) "
+       "VALUES (?, ?, ?, ?, ?, ?, 'done')")
+      .bind(1, job)
+      .bind(2, attempt)
+      .bind(3, worker)
+      .bind(4, t)
+      .bind(5, t)
+      .bind(6, t)
+      .run();
+  Stmt(db, "INSERT INTO results(job, attempt, worker, payload, committed) VALUES (?, ?, ?, ?, ?)")
+      .bind(1, job)
+      .bind(2, attempt)
+      .bind(3, worker)
+      .bind(4, canonical_dump(r.at("payload")))
+      .bind(5, t)
+      .run();
+  Stmt(db,
+       "UPDATE jobs SET state = 'done', attempt = ?, worker = ?, updated = ?, finished = ? "
+       "WHERE id = ?")
+      .bind(1, attempt)
+      .bind(2, worker)
+      .bind(3, t)
+      .bind(4, t)
+      .bind(5, job)
+      .run();
+}
+
+// What restore_results did.
+struct RestoredResults {
+  std::set<std::string> jobs;  // jobs whose result was restored
+  std::vector<json> dropped;   // "dropped" log records of results not restored
+};
+
+// Restores the first result of each job among `all` (the log's, then those
+// only the damaged ledger had): skipped for a job not in the campaign, or a
+// planner job whose dataset was not restored.
+RestoredResults restore_results(sqlite3* db, const std::vector<const json*>& all,
+                                const std::set<std::string>& in_log,
+                                const std::map<std::string, std::string>& kinds,
+                                const std::set<std::string>& datasets, RecoverReport& rep) {
+  RestoredResults out;
+  for (const json* rp : all) {
+    const json& r = *rp;
+    const std::string job = r.value("job", "");
+    if (out.jobs.count(job)) continue;
+    const auto k = kinds.find(job);
+    if (k == kinds.end()) {
+      rep.skipped.push_back("result of " + job + ": no such job in the campaign");
+      continue;
+    }
+    if (k->second == "plan" && !datasets.count(job)) {
+      rep.skipped.push_back("result of " + job + ": its dataset could not be restored");
+      out.dropped.push_back({{"type", "dropped"}, {"job", job}, {"why", "dataset copy missing"}});
+      continue;
+    }
+    insert_result(db, r);
+    out.jobs.insert(job);
+    ++rep.results;
+    if (!in_log.count(job)) ++rep.extra_from_old;
+  }
+  return out;
+}
+
+// Whatever the damaged ledger at `path` can still give, as results-log
+// records; nothing if it is gone or unreadable (the log is all there is).
+std::vector<json> readable_results(const std::string& path) {
+  std::vector<json> out;
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return out;
+  try {
+    auto old = Ledger::open_existing(path);
+    for (const ResultRecord& r : old->results())
+      out.push_back({{"type", "result"},
+                     {"job", r.job},
+                     {"attempt", r.attempt},
+                     {"worker", r.worker},
+                     {"payload", r.payload},
+                     {"committed", r.committed}});
+  } catch (const std::exception&) {
+    // unreadable: the log is all there is
+  }
+  return out;
+}
+
+}  // namespace
+
+RecoverReport Ledger::recover(const std::string& path, const json& spec,
+                              const std::vector<Job>& jobs) {
+  const LogContents log = read_log_to_recover(path, spec);
+  RecoverReport rep;
+  rep.torn_tail = log.torn_tail;
+  for (const std::string& d : log.damaged) rep.skipped.push_back("damaged line " + d);
+  const std::vector<json> old_results = readable_results(path);  // results only it may have
+  move_damaged_aside(path, rep);
   std::unique_ptr<Ledger> l(new Ledger(path, {}));
   l->open_db(true);
   l->load_or_store_spec(&spec);
@@ -559,116 +744,23 @@ RecoverReport Ledger::recover(const std::string& path, const json& spec,
     Stmt s(db, "SELECT id, kind FROM jobs");
     while (s.step()) kinds[s.text(0)] = s.text(1);
   }
-  std::set<std::string> datasets;
-  for (const json& d : log.datasets) {
-    const std::string id = d.value("id", ""), file = d.value("file", "");
-    const std::string content_hash = d.value("content_hash", "");
-    const int64_t total = d.value("total_size", int64_t{-1});
-    const int count = d.value("chunk_count", 0);
-    const int64_t chunk = d.value("chunk_size", int64_t{0});
-    if (datasets.count(id)) continue;
-    if (kinds[id] != "plan") {
-      rep.skipped.push_back("dataset " + id + ": no planner job with this id in the campaign");
-      continue;
-    }
-    const std::string fpath = dataset_copies_dir(path) + "/" + file;
-    std::ifstream in(fpath, std::ios::binary);
-    std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                               std::istreambuf_iterator<char>());
-    if (!in.good() && !in.eof()) bytes.clear();
-    if (static_cast<int64_t>(bytes.size()) != total ||
-        fnv1a64_hex(bytes.data(), bytes.size()) != content_hash || count < 1 || chunk < 1 ||
-        (total + chunk - 1) / chunk != count) {
-      rep.skipped.push_back("dataset " + id + ": copy " + fpath +
-                            " missing or does not verify; its planner job runs again");
-      continue;
-    }
-    const double t = l->now();
-    Stmt(db,
-         "INSERT INTO datasets(id, content_hash, total_size, chunk_count, complete, created, "
-         "completed) VALUES (?, ?, ?, ?, 1, ?, ?)")
-        .bind(1, id)
-        .bind(2, content_hash)
-        .bind(3, total)
-        .bind(4, count)
-        .bind(5, t)
-        .bind(6, t)
-        .run();
-    for (int i = 0; i < count; ++i) {
-      const size_t at = static_cast<size_t>(i) * static_cast<size_t>(chunk);
-      const size_t len = std::min(static_cast<size_t>(chunk), bytes.size() - at);
-      Stmt(db, "INSERT INTO dataset_chunks(dataset, idx, data) VALUES (?, ?, ?)")
-          .bind(1, id)
-          .bind(2, i)
-          .bind_blob(3, bytes.data() + at, len)
-          .run();
-    }
-    datasets.insert(id);
-    ++rep.datasets;
-  }
-  std::set<std::string> restored;
-  std::vector<json> dropped;  // results of the log not restored, recorded as such
+  const std::set<std::string> datasets = restore_datasets(
+      db, path, log, kinds, [&] { return l->now(); }, rep);
   std::set<std::string> in_log;
   for (const json& r : log.results) in_log.insert(r.value("job", ""));
   std::vector<const json*> all;
   for (const json& r : log.results) all.push_back(&r);
   for (const json& r : old_results)
     if (!in_log.count(r.value("job", ""))) all.push_back(&r);
-  for (const json* rp : all) {
-    const json& r = *rp;
-    const std::string job = r.value("job", "");
-    if (restored.count(job)) continue;
-    const auto k = kinds.find(job);
-    if (k == kinds.end()) {
-      rep.skipped.push_back("result of " + job + ": no such job in the campaign");
-      continue;
-    }
-    if (k->second == "plan" && !datasets.count(job)) {
-      rep.skipped.push_back("result of " + job + ": its dataset could not be restored");
-      dropped.push_back({{"type", "dropped"}, {"job", job}, {"why", "dataset copy missing"}});
-      continue;
-    }
-    const int attempt = r.value("attempt", 1);
-    const std::string worker = r.value("worker", "");
-    const double t = r.value("committed", 0.0);
-    Stmt(db,
-         "INSERT INTO attempts(job, attempt, worker, assigned, started, ended, outcome) "
-         "VALUES (?, ?, ?, ?, ?, ?, 'done')")
-        .bind(1, job)
-        .bind(2, attempt)
-        .bind(3, worker)
-        .bind(4, t)
-        .bind(5, t)
-        .bind(6, t)
-        .run();
-    Stmt(db, "INSERT INTO results(job, attempt, worker, payload, committed) VALUES (?, ?, ?, ?, ?)")
-        .bind(1, job)
-        .bind(2, attempt)
-        .bind(3, worker)
-        .bind(4, canonical_dump(r.at("payload")))
-        .bind(5, t)
-        .run();
-    Stmt(db,
-         "UPDATE jobs SET state = 'done', attempt = ?, worker = ?, updated = ?, finished = ? "
-         "WHERE id = ?")
-        .bind(1, attempt)
-        .bind(2, worker)
-        .bind(3, t)
-        .bind(4, t)
-        .bind(5, job)
-        .run();
-    restored.insert(job);
-    ++rep.results;
-    if (!in_log.count(job)) ++rep.extra_from_old;
-  }
+  const RestoredResults restored = restore_results(db, all, in_log, kinds, datasets, rep);
   l->event_locked("recovered", "", "",
                   std::to_string(rep.results) + " result(s) and " + std::to_string(rep.datasets) +
-                      " dataset(s) restored from " + lp);
+                      " dataset(s) restored from " + results_log_path(path));
   tx.commit();
   for (const json* rp : all)
-    if (!in_log.count(rp->value("job", "")) && restored.count(rp->value("job", "")))
+    if (!in_log.count(rp->value("job", "")) && restored.jobs.count(rp->value("job", "")))
       l->append_log_locked(*rp);
-  for (const json& d : dropped)
+  for (const json& d : restored.dropped)
     if (in_log.count(d.value("job", ""))) l->append_log_locked(d);
   return rep;
 }
@@ -831,6 +923,75 @@ void Ledger::log_dataset_locked(const std::string& id, const std::string& hash, 
                      {"file", file}});
 }
 
+namespace {
+
+// Why the ledger's structure is damaged: PRAGMA quick_check, the meta row
+// and the campaign row of `spec_hash`; "" if it is not.
+std::string structure_problem(sqlite3* db, const std::string& spec_hash) {
+  {
+    Stmt s(db, "PRAGMA quick_check");
+    std::string first;
+    while (s.step())
+      if (first.empty()) first = s.text(0);
+    if (first != "ok") return "quick_check: " + first;
+  }
+  {
+    Stmt s(db, "SELECT value FROM meta WHERE key = 'schema'");
+    if (!s.step() || s.text(0) != std::to_string(kLedgerSchema)) return "meta row lost";
+  }
+  Stmt s(db, "SELECT hash FROM campaign WHERE id = 1");
+  if (!s.step() || s.text(0) != spec_hash) return "campaign row lost";
+  return "";
+}
+
+// What a ledger has committed, as the results log would hold it.
+struct Committed {
+  std::set<std::string> jobs;                  // jobs with a result
+  std::vector<json> results;                   // results-log records, in commit order
+  std::vector<std::string> complete_datasets;  // in order of creation
+};
+
+Committed committed_of(sqlite3* db) {
+  Committed c;
+  Stmt s(db, "SELECT job, attempt, worker, payload, committed FROM results ORDER BY rowid");
+  while (s.step()) {
+    c.jobs.insert(s.text(0));
+    c.results.push_back({{"type", "result"},
+                         {"job", s.text(0)},
+                         {"attempt", s.i32(1)},
+                         {"worker", s.text(2)},
+                         {"payload", json::parse(s.text(3))},
+                         {"committed", s.dbl(4)}});
+  }
+  Stmt d(db, "SELECT id FROM datasets WHERE complete = 1 ORDER BY rowid");
+  while (d.step()) c.complete_datasets.push_back(d.text(0));
+  return c;
+}
+
+// A complete dataset of the ledger, whole, with its metadata.
+struct StoredDataset {
+  std::string content_hash;
+  int64_t total_size = 0;
+  int chunk_count = 0;
+  int64_t chunk_size = 0;  // of chunk 0
+  std::vector<uint8_t> bytes;
+};
+
+StoredDataset stored_dataset(sqlite3* db, const std::string& id) {
+  StoredDataset d;
+  Stmt q(db, "SELECT content_hash, total_size, chunk_count FROM datasets WHERE id = ?");
+  q.bind(1, id);
+  q.step();
+  d.content_hash = q.text(0);
+  d.total_size = q.i64(1);
+  d.chunk_count = q.i32(2);
+  d.chunk_size = first_chunk_size(db, id);
+  d.bytes = joined_chunks(db, id);
+  return d;
+}
+
+}  // namespace
+
 void Ledger::check_integrity() {
   std::lock_guard<std::mutex> g(mu_);
   auto damaged = [&](const std::string& why) -> LedgerDamaged {
@@ -839,37 +1000,11 @@ void Ledger::check_integrity() {
     sqlite3_db_config(db_, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
     return LedgerDamaged(path_ + ": ledger damaged (" + why + ")" + recover_hint(path_));
   };
-  std::set<std::string> in_ledger;
-  std::vector<json> ledger_results;
-  std::vector<std::string> complete_datasets;
+  Committed have;
   try {
-    {
-      Stmt s(db_, "PRAGMA quick_check");
-      std::string first;
-      while (s.step())
-        if (first.empty()) first = s.text(0);
-      if (first != "ok") throw damaged("quick_check: " + first);
-    }
-    {
-      Stmt s(db_, "SELECT value FROM meta WHERE key = 'schema'");
-      if (!s.step() || s.text(0) != std::to_string(kLedgerSchema)) throw damaged("meta row lost");
-    }
-    {
-      Stmt s(db_, "SELECT hash FROM campaign WHERE id = 1");
-      if (!s.step() || s.text(0) != spec_hash_) throw damaged("campaign row lost");
-    }
-    Stmt s(db_, "SELECT job, attempt, worker, payload, committed FROM results ORDER BY rowid");
-    while (s.step()) {
-      in_ledger.insert(s.text(0));
-      ledger_results.push_back({{"type", "result"},
-                                {"job", s.text(0)},
-                                {"attempt", s.i32(1)},
-                                {"worker", s.text(2)},
-                                {"payload", json::parse(s.text(3))},
-                                {"committed", s.dbl(4)}});
-    }
-    Stmt d(db_, "SELECT id FROM datasets WHERE complete = 1 ORDER BY rowid");
-    while (d.step()) complete_datasets.push_back(d.text(0));
+    if (const std::string why = structure_problem(db_, spec_hash_); !why.empty())
+      throw damaged(why);
+    have = committed_of(db_);
   } catch (const SqlError& e) {
     throw damaged(e.what());
   }
@@ -883,13 +1018,21 @@ void Ledger::check_integrity() {
   for (const json& r : log.results) {
     const std::string job = r.value("job", "");
     in_log.insert(job);
-    if (!in_ledger.count(job)) ++missing;
+    if (!have.jobs.count(job)) ++missing;
   }
   if (missing > 0)
     throw damaged("it went backwards: " + std::to_string(missing) +
                   " committed result(s) of the results log are missing, " +
-                  std::to_string(in_ledger.size()) + " in the ledger");
-  // Repair the log: the header, and anything committed after its last append.
+                  std::to_string(have.jobs.size()) + " in the ledger");
+  repair_log_locked(log, in_log, have.complete_datasets, have.results);
+  results_seen_ = static_cast<int64_t>(have.jobs.size());
+}
+
+// Appends to the results log what it lacks: its header, and the datasets and
+// results committed after its last append (a crash between the two).
+void Ledger::repair_log_locked(const LogContents& log, const std::set<std::string>& logged_results,
+                               const std::vector<std::string>& complete_datasets,
+                               const std::vector<json>& results) {
   if (!log.header)
     append_log_locked({{"type", "campaign"},
                        {"name", spec_.value("name", std::string())},
@@ -899,23 +1042,11 @@ void Ledger::check_integrity() {
   for (const json& d : log.datasets) logged_datasets.insert(d.value("id", ""));
   for (const std::string& id : complete_datasets) {
     if (logged_datasets.count(id)) continue;
-    Stmt q(db_, "SELECT content_hash, total_size, chunk_count FROM datasets WHERE id = ?");
-    q.bind(1, id);
-    q.step();
-    std::vector<uint8_t> all;
-    int64_t chunk_size = 0;
-    Stmt c(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? ORDER BY idx");
-    c.bind(1, id);
-    while (c.step()) {
-      const auto b = c.blob(0);
-      if (chunk_size == 0) chunk_size = static_cast<int64_t>(b.size());
-      all.insert(all.end(), b.begin(), b.end());
-    }
-    log_dataset_locked(id, q.text(0), q.i64(1), q.i32(2), chunk_size, all);
+    const StoredDataset d = stored_dataset(db_, id);
+    log_dataset_locked(id, d.content_hash, d.total_size, d.chunk_count, d.chunk_size, d.bytes);
   }
-  for (const json& r : ledger_results)
-    if (!in_log.count(r["job"].get<std::string>())) append_log_locked(r);
-  results_seen_ = static_cast<int64_t>(in_ledger.size());
+  for (const json& r : results)
+    if (!logged_results.count(r["job"].get<std::string>())) append_log_locked(r);
 }
 
 void Ledger::check_alive() {
@@ -1499,6 +1630,74 @@ std::optional<ResultRecord> Ledger::result(const std::string& job) const {
   return r;
 }
 
+namespace {
+
+// What one step of storing a chunk decided: nothing (go on), or the outcome,
+// with why for a rejection.
+struct ChunkStep {
+  std::optional<ChunkOutcome> outcome;
+  std::string why;
+};
+
+// Checks a chunk's metadata against the dataset's row: creates the row for
+// a first chunk, replaces metadata that no stored chunk has used yet.
+ChunkStep check_dataset_row(sqlite3* db, const std::string& dataset,
+                            const std::string& content_hash, int64_t total_size, int chunk_count,
+                            double t) {
+  Stmt q(db,
+         "SELECT content_hash, total_size, chunk_count, complete, "
+         "(SELECT COUNT(*) FROM dataset_chunks WHERE dataset = d.id) FROM datasets d WHERE id = ?");
+  q.bind(1, dataset);
+  if (!q.step()) {
+    Stmt(db,
+         "INSERT INTO datasets(id, content_hash, total_size, chunk_count, created) VALUES (?, ?, "
+         "?, ?, ?)")
+        .bind(1, dataset)
+        .bind(2, content_hash)
+        .bind(3, total_size)
+        .bind(4, chunk_count)
+        .bind(5, t)
+        .run();
+    return {};
+  }
+  const bool same = q.text(0) == content_hash && q.i64(1) == total_size && q.i32(2) == chunk_count;
+  if (q.i32(3) != 0) {
+    if (!same) return {ChunkOutcome::kConflict, "differs from the complete dataset stored"};
+    return {ChunkOutcome::kDuplicate, ""};
+  }
+  if (same) return {};
+  if (q.i32(4) > 0) return {ChunkOutcome::kConflict, "metadata differs from stored chunks"};
+  Stmt(db, "UPDATE datasets SET content_hash = ?, total_size = ?, chunk_count = ? WHERE id = ?")
+      .bind(1, content_hash)
+      .bind(2, total_size)
+      .bind(3, chunk_count)
+      .bind(4, dataset)
+      .run();
+  return {};
+}
+
+// A chunk stored before with the same index: a duplicate if the bytes are
+// the same, a conflict if not.
+ChunkStep check_stored_chunk(sqlite3* db, const std::string& dataset, int index,
+                             const uint8_t* data, size_t size) {
+  Stmt q(db, "SELECT data FROM dataset_chunks WHERE dataset = ? AND idx = ?");
+  q.bind(1, dataset).bind(2, index);
+  if (!q.step()) return {};
+  const auto stored = q.blob(0);
+  if (stored.size() == size && std::equal(stored.begin(), stored.end(), data))
+    return {ChunkOutcome::kDuplicate, ""};
+  return {ChunkOutcome::kConflict, "bytes differ from the chunk stored"};
+}
+
+int chunks_stored(sqlite3* db, const std::string& dataset) {
+  Stmt q(db, "SELECT COUNT(*) FROM dataset_chunks WHERE dataset = ?");
+  q.bind(1, dataset);
+  q.step();
+  return q.i32(0);
+}
+
+}  // namespace
+
 ChunkOutcome Ledger::store_dataset_chunk(const std::string& dataset,
                                          const std::string& content_hash, int64_t total_size,
                                          int chunk_count, int index, const uint8_t* data,
@@ -1512,6 +1711,11 @@ ChunkOutcome Ledger::store_dataset_chunk(const std::string& dataset,
     tx.commit();
     return o;
   };
+  auto settle = [&](const ChunkStep& step) {
+    if (!step.why.empty()) return reject(*step.outcome, step.why);
+    tx.commit();
+    return *step.outcome;
+  };
   {
     Stmt q(db_, "SELECT 1 FROM jobs WHERE id = ? AND kind = 'plan'");
     q.bind(1, dataset);
@@ -1521,82 +1725,22 @@ ChunkOutcome Ledger::store_dataset_chunk(const std::string& dataset,
       static_cast<int64_t>(size) > total_size || content_hash.empty())
     return reject(ChunkOutcome::kConflict, "malformed chunk header");
   const double t = now();
-  {
-    Stmt q(
-        db_,
-        "SELECT content_hash, total_size, chunk_count, complete, "
-        "(SELECT COUNT(*) FROM dataset_chunks WHERE dataset = d.id) FROM datasets d WHERE id = ?");
-    q.bind(1, dataset);
-    if (q.step()) {
-      const bool same =
-          q.text(0) == content_hash && q.i64(1) == total_size && q.i32(2) == chunk_count;
-      if (q.i32(3) != 0) {
-        if (!same)
-          return reject(ChunkOutcome::kConflict, "differs from the complete dataset stored");
-        tx.commit();
-        return ChunkOutcome::kDuplicate;
-      }
-      if (!same) {
-        if (q.i32(4) > 0)
-          return reject(ChunkOutcome::kConflict, "metadata differs from stored chunks");
-        Stmt(db_,
-             "UPDATE datasets SET content_hash = ?, total_size = ?, chunk_count = ? WHERE id = ?")
-            .bind(1, content_hash)
-            .bind(2, total_size)
-            .bind(3, chunk_count)
-            .bind(4, dataset)
-            .run();
-      }
-    } else {
-      Stmt(db_,
-           "INSERT INTO datasets(id, content_hash, total_size, chunk_count, created) VALUES (?, ?, "
-           "?, ?, ?)")
-          .bind(1, dataset)
-          .bind(2, content_hash)
-          .bind(3, total_size)
-          .bind(4, chunk_count)
-          .bind(5, t)
-          .run();
-    }
-  }
-  {
-    Stmt q(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? AND idx = ?");
-    q.bind(1, dataset).bind(2, index);
-    if (q.step()) {
-      const auto stored = q.blob(0);
-      if (stored.size() == size && std::equal(stored.begin(), stored.end(), data)) {
-        tx.commit();
-        return ChunkOutcome::kDuplicate;
-      }
-      return reject(ChunkOutcome::kConflict, "bytes differ from the chunk stored");
-    }
-  }
+  if (const ChunkStep step =
+          check_dataset_row(db_, dataset, content_hash, total_size, chunk_count, t);
+      step.outcome)
+    return settle(step);
+  if (const ChunkStep step = check_stored_chunk(db_, dataset, index, data, size); step.outcome)
+    return settle(step);
   Stmt(db_, "INSERT INTO dataset_chunks(dataset, idx, data) VALUES (?, ?, ?)")
       .bind(1, dataset)
       .bind(2, index)
       .bind_blob(3, data, size)
       .run();
-  int stored = 0;
-  {
-    Stmt q(db_, "SELECT COUNT(*) FROM dataset_chunks WHERE dataset = ?");
-    q.bind(1, dataset);
-    q.step();
-    stored = q.i32(0);
-  }
-  if (stored < chunk_count) {
+  if (chunks_stored(db_, dataset) < chunk_count) {
     tx.commit();
     return ChunkOutcome::kStored;
   }
-  std::vector<uint8_t> all;
-  all.reserve(static_cast<size_t>(total_size));
-  {
-    Stmt q(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? ORDER BY idx");
-    q.bind(1, dataset);
-    while (q.step()) {
-      const auto b = q.blob(0);
-      all.insert(all.end(), b.begin(), b.end());
-    }
-  }
+  const std::vector<uint8_t> all = joined_chunks(db_, dataset, static_cast<size_t>(total_size));
   const std::string got = fnv1a64_hex(all.data(), all.size());
   if (static_cast<int64_t>(all.size()) != total_size || got != content_hash) {
     Stmt(db_, "DELETE FROM dataset_chunks WHERE dataset = ?").bind(1, dataset).run();
@@ -1609,12 +1753,7 @@ ChunkOutcome Ledger::store_dataset_chunk(const std::string& dataset,
       .bind(1, t)
       .bind(2, dataset)
       .run();
-  int64_t chunk_size = 0;
-  {
-    Stmt q(db_, "SELECT length(data) FROM dataset_chunks WHERE dataset = ? AND idx = 0");
-    q.bind(1, dataset);
-    if (q.step()) chunk_size = q.i64(0);
-  }
+  const int64_t chunk_size = first_chunk_size(db_, dataset);
   tx.commit();
   log_dataset_locked(dataset, content_hash, total_size, chunk_count, chunk_size, all);
   return ChunkOutcome::kComplete;
@@ -1653,14 +1792,7 @@ std::optional<std::vector<uint8_t>> Ledger::load_dataset(const std::string& data
     q.bind(1, dataset);
     if (!q.step() || q.i32(0) == 0) return std::nullopt;
   }
-  Stmt s(db_, "SELECT data FROM dataset_chunks WHERE dataset = ? ORDER BY idx");
-  s.bind(1, dataset);
-  std::vector<uint8_t> all;
-  while (s.step()) {
-    const auto b = s.blob(0);
-    all.insert(all.end(), b.begin(), b.end());
-  }
-  return all;
+  return joined_chunks(db_, dataset);
 }
 
 std::vector<Event> Ledger::events(size_t limit, const std::string& kind) const {

@@ -26,6 +26,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -356,6 +357,9 @@ class Ledger {
   void log_dataset_locked(const std::string& id, const std::string& hash, int64_t size,
                           int chunk_count, int64_t chunk_size, const std::vector<uint8_t>& bytes);
   void note_files_locked();
+  void repair_log_locked(const LogContents& log, const std::set<std::string>& logged_results,
+                         const std::vector<std::string>& complete_datasets,
+                         const std::vector<nlohmann::json>& results);
 
   std::string path_;
   Clock clock_;
