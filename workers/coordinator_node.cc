@@ -10,8 +10,8 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
-#include "coordinator/bounds.h"
 #include "coordinator/campaign.h"
+#include "coordinator/dispatch.h"
 #include "coordinator/jobs.h"
 #include "sim/error.h"
 #include "workers/dataset_cache.h"
@@ -29,10 +29,14 @@ std::string campaign_id_of(const coord::Ledger& ledger) {
 
 namespace {
 
-// The DDS kind is the worker role that runs a job: bound jobs (torch-free, cheap)
-// go to planner workers, which tell them apart by the descriptor's "kind".
-dds::JobKind to_dds(coord::JobKind k) {
-  return k == coord::JobKind::kTrain ? dds::JobKind::kTrain : dds::JobKind::kPlan;
+// The DDS kind of a job is the role of the worker that runs it
+// (coord::role_for).
+dds::JobKind to_dds(coord::Role r) {
+  return r == coord::Role::kTrain ? dds::JobKind::kTrain : dds::JobKind::kPlan;
+}
+
+coord::Role to_role(dds::JobKind k) {
+  return k == dds::JobKind::kTrain ? coord::Role::kTrain : coord::Role::kPlan;
 }
 
 dds::JobState to_dds(coord::JobState s) {
@@ -51,14 +55,27 @@ dds::JobState to_dds(coord::JobState s) {
   return dds::JobState::kPending;
 }
 
-struct WorkerInfo {
-  std::set<dds::JobKind> roles;
-  uint32_t slots = 0;
-  int64_t pid = 0;
-  std::string campaign;
-  std::string host;
-  bool suspended = false;  // let a lease lapse: no new job until it announces itself again
-};
+coord::WorkerAnnouncement announcement(const dds::Worker& w) {
+  coord::WorkerAnnouncement a;
+  for (const dds::JobKind k : w.roles) a.roles.insert(to_role(k));
+  a.slots = w.total_slots;
+  a.pid = w.pid;
+  a.campaign = w.campaign_id;
+  a.host = w.host;
+  return a;
+}
+
+coord::ResultMessage result_message(const dds::Result& r) {
+  coord::ResultMessage m;
+  m.job = r.job_id;
+  m.campaign = r.campaign_id;
+  m.worker = r.worker_id;
+  m.attempt = static_cast<int>(r.attempt);
+  m.ok = r.ok;
+  m.error = r.error;
+  m.payload_json = r.payload_json;
+  return m;
+}
 
 class CoordinatorNode {
  public:
@@ -122,13 +139,7 @@ class CoordinatorNode {
 
   CampaignOutcome run() {
     refuse_if_owned_elsewhere();
-    // One job record at a time: all of them at once (20k jobs: ~40 MB) only
-    // raised the peak memory.
-    for (const std::string& id : job_ids_)
-      if (const auto j = ledger_->job(id)) publish_now(*j);
-    job_ids_ = {};
-    for (const auto& d : ledger_->datasets())
-      if (d.complete) serve_dataset(d.id);
+    publish_ledger();
     publish_campaign(dds::CampaignState::kRunning);
     auto last_tick = Clock::now() - std::chrono::seconds(10);
     CampaignOutcome outcome = CampaignOutcome::kStopped;
@@ -137,54 +148,75 @@ class CoordinatorNode {
       for (const dds::ReaderBase* r : std::initializer_list<const dds::ReaderBase*>{
                &r_worker_, &r_progress_, &r_result_, &r_dataset_})
         senders_.learn(*r);
-      {
-        // Group commit: everything this tick takes and decides is one
-        // transaction and one fsync (plus one for the results log). Nothing
-        // of it is published before the commit, so no worker sees a result
-        // acknowledged or a job assigned that a crash could still undo.
-        coord::LedgerBatch batch(*ledger_);
-        take_datasets();
-        senders_.note_announcers(r_worker_);
-        drop_departed_workers();  // before take_workers binds anyone new
-        take_workers();
-        take_progress();
-        take_results();
-        for (const auto& id : ledger_->expire_leases(o_.max_lost)) {
-          const auto j = ledger_->job(id);
-          if (!j) continue;
-          spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
-          publish(id);
-          suspend(j->worker, id);
-        }
-        assign();
-        batch.commit();
-      }
+      tick();
       flush_publishes();
       const auto now = Clock::now();
       if (now - last_tick >= std::chrono::seconds(1)) {
         last_tick = now;
-        ledger_->check_alive();  // stop at once on a damaged ledger (exit 1)
-        const coord::LedgerCounts c = ledger_->counts();
-        publish_campaign(dds::CampaignState::kRunning, &c);
-        if (o_.on_tick) o_.on_tick(c);
-        const int open = c.by_state.at(coord::JobState::kPending) +
-                         c.by_state.at(coord::JobState::kAssigned) +
-                         c.by_state.at(coord::JobState::kRunning);
-        if (open == 0) {
-          outcome = c.by_state.at(coord::JobState::kFailed) ? CampaignOutcome::kFailed
-                                                            : CampaignOutcome::kDone;
-          break;
-        }
-        // Pending jobs that can never become ready (a dependency failed) end
-        // the campaign too.
-        if (c.by_state.at(coord::JobState::kAssigned) + c.by_state.at(coord::JobState::kRunning) ==
-                0 &&
-            ledger_->ready_jobs(1).empty() && c.by_state.at(coord::JobState::kFailed) > 0) {
-          outcome = CampaignOutcome::kFailed;
+        if (const auto end = once_a_second()) {
+          outcome =
+              *end == coord::CampaignEnd::kDone ? CampaignOutcome::kDone : CampaignOutcome::kFailed;
           break;
         }
       }
     }
+    finish(outcome);
+    return outcome;
+  }
+
+  coord::Ledger& ledger() { return *ledger_; }
+
+ private:
+  // Every job and every complete dataset of the ledger, for workers (and a
+  // coordinator resuming) to start from.
+  void publish_ledger() {
+    // One job record at a time: all of them at once (20k jobs: ~40 MB) only
+    // raised the peak memory.
+    for (const std::string& id : job_ids_)
+      if (const auto j = ledger_->job(id)) publish_now(*j);
+    job_ids_ = {};
+    for (const auto& d : ledger_->datasets())
+      if (d.complete) serve_dataset(d.id);
+  }
+
+  // Group commit: everything one pass of the loop takes and decides is one
+  // transaction and one fsync (plus one for the results log). Nothing of it
+  // is published before the commit, so no worker sees a result acknowledged
+  // or a job assigned that a crash could still undo.
+  void tick() {
+    coord::LedgerBatch batch(*ledger_);
+    take_datasets();
+    senders_.note_announcers(r_worker_);
+    drop_departed_workers();  // before take_workers binds anyone new
+    take_workers();
+    take_progress();
+    take_results();
+    expire_leases();
+    assign();
+    batch.commit();
+  }
+
+  void expire_leases() {
+    for (const auto& id : ledger_->expire_leases(o_.max_lost)) {
+      const auto j = ledger_->job(id);
+      if (!j) continue;
+      spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
+      publish(id);
+      suspend(j->worker, id);
+    }
+  }
+
+  // Checks the ledger file, publishes the counts; how the campaign ended,
+  // if it did.
+  std::optional<coord::CampaignEnd> once_a_second() {
+    ledger_->check_alive();  // stop at once on a damaged ledger (exit 1)
+    const coord::LedgerCounts c = ledger_->counts();
+    publish_campaign(dds::CampaignState::kRunning, &c);
+    if (o_.on_tick) o_.on_tick(c);
+    return coord::campaign_end(c, [&] { return !ledger_->ready_jobs(1).empty(); });
+  }
+
+  void finish(CampaignOutcome outcome) {
     if (outcome == CampaignOutcome::kStopped && o_.release_on_stop) {
       // Before anything slow: the stop watchdog may end the process soon.
       const auto released = ledger_->release_interrupted();
@@ -201,12 +233,8 @@ class CoordinatorNode {
     const auto acks = stop_ ? std::chrono::milliseconds(200) : std::chrono::milliseconds(2000);
     w_job_.wait_for_acks(acks);
     w_campaign_.wait_for_acks(acks);
-    return outcome;
   }
 
-  coord::Ledger& ledger() { return *ledger_; }
-
- private:
   // One coordinator per campaign on a domain: another one already running
   // it (with its own ledger) would hand the same jobs out twice. Listens for
   // `kOwnerWait` for a live Campaign sample of this campaign from another
@@ -222,10 +250,9 @@ class CoordinatorNode {
         const dds::Campaign& c = s.data;
         if (c.campaign_id != id_ || c.state != dds::CampaignState::kRunning) continue;
         throw InputError("campaign '" + campaign_.name + "' (" + id_ +
-                              ") already has a coordinator on DDS domain " +
-                              std::to_string(o_.domain) + ": " + c.coordinator +
-                              "; this coordinator (" + coordinator_name_ + ", ledger " + o_.db +
-                              ") refuses to start");
+                         ") already has a coordinator on DDS domain " + std::to_string(o_.domain) +
+                         ": " + c.coordinator + "; this coordinator (" + coordinator_name_ +
+                         ", ledger " + o_.db + ") refuses to start");
       }
     }
   }
@@ -247,13 +274,13 @@ class CoordinatorNode {
     dds::Job m;
     m.job_id = j.id;
     m.campaign_id = id_;
-    m.kind = to_dds(j.kind);
+    m.kind = to_dds(coord::role_for(j.kind));
     m.descriptor_json = j.descriptor.dump();
     m.state = to_dds(j.state);
     m.attempt = static_cast<uint32_t>(j.attempt);
     m.worker_id = j.worker;
     m.lease_seconds = static_cast<uint32_t>(std::ceil(o_.lease_s));
-    if (!j.worker.empty()) asked_[j.id].insert(j.worker);
+    makers_.asked(j.id, j.worker);
     w_job_.write(m);
   }
 
@@ -331,23 +358,17 @@ class CoordinatorNode {
   // Workers whose participant has no Worker writer left: gone (exited or
   // its DDS lease ran out), even if their instance never showed it.
   void drop_departed_workers() {
-    std::vector<std::string> gone;
-    for (const auto& [id, w] : workers_)
-      if (senders_.departed(id)) gone.push_back(id);
-    for (const auto& id : gone) {
+    for (const auto& id : workers_.ids()) {
+      if (!senders_.departed(id)) continue;
       senders_.gone(id);
       lost_worker(id);
     }
   }
 
-  // The worker of a job whose lease lapsed may be dead without its instance
-  // showing it yet: it gets no new job until it announces itself again (a
-  // live worker does so every heartbeat), so no job is handed to it again
-  // and again until the job fails as lost.
+  // No new job for the worker of a lapsed lease (WorkerTable::suspend); a
+  // live worker announces itself again with its next heartbeat.
   void suspend(const std::string& worker, const std::string& job) {
-    const auto it = workers_.find(worker);
-    if (it == workers_.end() || it->second.suspended) return;
-    it->second.suspended = true;
+    if (!workers_.suspend(worker)) return;
     spdlog::warn(
         "coordinator: worker {} let the lease of {} lapse; no new job for it until it "
         "announces itself again",
@@ -381,16 +402,10 @@ class CoordinatorNode {
         if (senders_.first_time("worker " + why)) reject("rejected_worker", "", id, why);
         continue;
       }
-      WorkerInfo& w = workers_[id];
-      if (w.pid != 0 && s.data.pid != w.pid) restarted_worker(id, w.pid, s.data.pid);
-      w.pid = s.data.pid;
-      w.suspended = false;
-      if (w.slots == 0)
+      const coord::AnnounceOutcome out = workers_.announce(id, announcement(s.data));
+      if (out.restarted_from) restarted_worker(id, *out.restarted_from, s.data.pid);
+      if (out.joined)
         spdlog::info("coordinator: worker {} joined ({} slot(s))", id, s.data.total_slots);
-      w.roles = std::set<dds::JobKind>(s.data.roles.begin(), s.data.roles.end());
-      w.slots = s.data.total_slots;
-      w.campaign = s.data.campaign_id;
-      w.host = s.data.host;
     }
   }
 
@@ -403,7 +418,7 @@ class CoordinatorNode {
   }
 
   void lost_worker(const std::string& id) {
-    if (!workers_.erase(id)) return;
+    if (!workers_.remove(id)) return;
     const auto released = ledger_->release_worker(id, o_.max_lost);
     spdlog::warn("coordinator: worker {} lost its liveliness; {} job(s) return to the queue", id,
                  released.size());
@@ -422,11 +437,16 @@ class CoordinatorNode {
       }
       const auto j = ledger_->job(p.job_id);
       if (!j) continue;
-      if (j->state == coord::JobState::kAssigned) {
-        if (ledger_->mark_running(p.job_id, static_cast<int>(p.attempt), p.worker_id, o_.lease_s))
-          publish(p.job_id);
-      } else if (j->state == coord::JobState::kRunning) {
-        ledger_->renew_lease(p.job_id, static_cast<int>(p.attempt), p.worker_id, o_.lease_s);
+      const int attempt = static_cast<int>(p.attempt);
+      switch (coord::progress_action(j->state)) {
+        case coord::ProgressAction::kMarkRunning:
+          if (ledger_->mark_running(p.job_id, attempt, p.worker_id, o_.lease_s)) publish(p.job_id);
+          break;
+        case coord::ProgressAction::kRenewLease:
+          ledger_->renew_lease(p.job_id, attempt, p.worker_id, o_.lease_s);
+          break;
+        case coord::ProgressAction::kIgnore:
+          break;
       }
     }
   }
@@ -450,8 +470,8 @@ class CoordinatorNode {
   std::string chunk_problem(const dds::SampleInfo& info, const std::string& id) {
     const auto from = senders_.participant_of(r_dataset_, info.publication);
     if (!from) return "sent by a writer that left before its chunk was read";
-    std::set<std::string> asked = asked_[id];
-    if (const auto j = ledger_->job(id); j && !j->worker.empty()) asked.insert(j->worker);
+    const auto j = ledger_->job(id);
+    const std::set<std::string> asked = makers_.of(id, j ? j->worker : "");
     if (asked.empty())
       return "chunk of dataset '" + id + "', which no worker was asked to make, sent by " +
              senders_.describe(*from);
@@ -464,140 +484,89 @@ class CoordinatorNode {
   void take_results() {
     for (auto& s : r_result_.take()) {
       if (!s.info.valid) continue;
-      const dds::Result& r = s.data;
-      if (const std::string why = sender_problem(r_result_, s.info, r.worker_id); !why.empty()) {
-        reject("rejected_result", r.job_id, r.worker_id, why);
-        continue;
-      }
-      if (r.campaign_id != id_) {
-        reject("rejected_result", r.job_id, r.worker_id,
-               "result for campaign '" + r.campaign_id + "'");
-        continue;
-      }
-      const auto job = ledger_->job(r.job_id);
-      if (!job) {
-        reject("rejected_result", r.job_id, r.worker_id, "unknown job");
-        continue;
-      }
-      if (job->state == coord::JobState::kDone) {
-        // A late result of another attempt: dropped, counted once per attempt.
-        const std::string key = r.job_id + "#" + std::to_string(r.attempt);
-        const auto winner = ledger_->result(r.job_id);
-        if (winner && winner->attempt != static_cast<int>(r.attempt) && counted_.insert(key).second)
-          ledger_->record_result(r.job_id, static_cast<int>(r.attempt), r.worker_id,
-                                 json::object());
-        publish(job->id);  // tells the sender the job is settled
-        continue;
-      }
-      if (job->state == coord::JobState::kFailed && !r.ok) {
-        publish(job->id);
-        continue;
-      }
-      // A valid result still counts for a job that failed on its other
-      // attempts: a finished result is never thrown away.
-      if (!r.ok) {
-        const coord::FailOutcome f = ledger_->fail(r.job_id, static_cast<int>(r.attempt),
-                                                   r.worker_id, r.error, o_.max_attempts);
-        if (f != coord::FailOutcome::kIgnored) {
-          spdlog::warn("coordinator: job {} attempt {} failed on {}: {}", r.job_id, r.attempt,
-                       r.worker_id, r.error);
-          publish(r.job_id);
-        }
-        continue;
-      }
-      json payload;
-      try {
-        payload = json::parse(r.payload_json);
-      } catch (const json::exception& e) {
-        reject("rejected_result", r.job_id, r.worker_id,
-               std::string("payload is not JSON: ") + e.what());
-        continue;
-      }
-      if (job->kind == coord::JobKind::kPlan) {
-        // The result counts only once the dataset itself is in the ledger;
-        // the worker re-sends both until it sees the job done.
-        const auto info = ledger_->dataset_info(r.job_id);
-        if (!info || !info->complete) continue;
-        if (!payload.is_object() || payload.value("content_hash", "") != info->content_hash) {
-          reject("rejected_result", r.job_id, r.worker_id,
-                 "planner result does not match the stored dataset");
-          continue;
-        }
-      } else if (job->kind == coord::JobKind::kBound) {
-        try {
-          coord::check_bound_payload(payload);
-        } catch (const InputError& e) {
-          reject("rejected_result", r.job_id, r.worker_id, e.what());
-          continue;
-        }
-      } else if (!payload.is_object() || !payload.contains("metrics") ||
-                 !payload.contains("train")) {
-        reject("rejected_result", r.job_id, r.worker_id,
-               "trainer result lacks 'metrics' or 'train'");
-        continue;
-      }
-      const coord::RecordOutcome out =
-          ledger_->record_result(r.job_id, static_cast<int>(r.attempt), r.worker_id, payload);
-      if (out == coord::RecordOutcome::kAccepted) {
-        spdlog::info("coordinator: job {} done (attempt {}, {}, {:.1f} s)", r.job_id, r.attempt,
-                     r.worker_id, r.run_seconds);
-      } else {
-        spdlog::warn("coordinator: result of {} attempt {} from {}: {}", r.job_id, r.attempt,
-                     r.worker_id, coord::outcome_name(out));
-      }
-      publish(r.job_id);
+      const coord::ResultMessage r = result_message(s.data);
+      coord::ResultFacts facts;
+      facts.campaign = id_;
+      facts.sender_problem = sender_problem(r_result_, s.info, r.worker);
+      facts.job = ledger_->job(r.job);
+      if (facts.job && facts.job->state == coord::JobState::kDone)
+        if (const auto winner = ledger_->result(r.job)) facts.winner_attempt = winner->attempt;
+      if (facts.job && facts.job->kind == coord::JobKind::kPlan)
+        facts.dataset = ledger_->dataset_info(r.job);
+      carry_out(judge_.judge(r, facts), r, s.data.run_seconds);
     }
   }
 
+  // Applies the verdict on result `r` to the ledger and queues what changed.
+  void carry_out(const coord::ResultVerdict& v, const coord::ResultMessage& r, double run_s) {
+    switch (v.action) {
+      case coord::ResultAction::kReject:
+        reject("rejected_result", r.job, r.worker, v.why);
+        return;
+      case coord::ResultAction::kWait:
+        return;
+      case coord::ResultAction::kCountDuplicate:
+        ledger_->record_result(r.job, r.attempt, r.worker, json::object());
+        publish(r.job);
+        return;
+      case coord::ResultAction::kSettled:
+        publish(r.job);  // tells the sender the job is settled
+        return;
+      case coord::ResultAction::kFail:
+        if (ledger_->fail(r.job, r.attempt, r.worker, r.error, o_.max_attempts) !=
+            coord::FailOutcome::kIgnored) {
+          spdlog::warn("coordinator: job {} attempt {} failed on {}: {}", r.job, r.attempt,
+                       r.worker, r.error);
+          publish(r.job);
+        }
+        return;
+      case coord::ResultAction::kRecord:
+        break;
+    }
+    const coord::RecordOutcome out = ledger_->record_result(r.job, r.attempt, r.worker, v.payload);
+    if (out == coord::RecordOutcome::kAccepted) {
+      spdlog::info("coordinator: job {} done (attempt {}, {}, {:.1f} s)", r.job, r.attempt,
+                   r.worker, run_s);
+    } else {
+      spdlog::warn("coordinator: result of {} attempt {} from {}: {}", r.job, r.attempt, r.worker,
+                   coord::outcome_name(out));
+    }
+    publish(r.job);
+  }
+
+  // The ledger as the queue of coord::assign_ready; assigning publishes.
+  class LedgerQueue : public coord::JobQueue {
+   public:
+    explicit LedgerQueue(CoordinatorNode& node) : node_(node) {}
+    std::vector<std::string> ready(size_t limit) override {
+      return node_.ledger_->ready_jobs(limit);
+    }
+    std::optional<coord::JobKind> kind(const std::string& id) override {
+      job_ = node_.ledger_->job(id);
+      if (!job_) return std::nullopt;
+      return job_->kind;
+    }
+    bool assign(const std::string& id, const std::string& worker) override {
+      const auto a = node_.ledger_->assign(id, worker, node_.o_.lease_s);
+      if (!a) return false;
+      spdlog::info("coordinator: {} -> {} (attempt {}): {}", id, worker, a->attempt,
+                   job_ && job_->id == id ? coord::job_summary(job_->descriptor) : "");
+      node_.publish(id);
+      return true;
+    }
+
+   private:
+    CoordinatorNode& node_;
+    std::optional<coord::JobRecord> job_;  // the job kind() read last
+  };
+
   void assign() {
     if (workers_.empty()) return;
-    std::map<std::string, int> busy;
+    coord::BusyCount busy;
     for (const auto& j : ledger_->jobs_in_state(coord::JobState::kAssigned)) ++busy[j.worker];
     for (const auto& j : ledger_->jobs_in_state(coord::JobState::kRunning)) ++busy[j.worker];
-    int free_total = 0;
-    for (const auto& [wid, w] : workers_)
-      if (!w.suspended) free_total += std::max(0, static_cast<int>(w.slots) - busy[wid]);
-    if (free_total == 0) return;  // the common case in a big campaign: every slot busy
-    // A page of ready jobs at a time, not the whole queue (thousands in a big
-    // campaign): as many as slots are free, plus those no free worker can take.
-    std::set<std::string> untakeable;
-    for (;;) {
-      const size_t limit = static_cast<size_t>(free_total) + untakeable.size();
-      const std::vector<std::string> ready = ledger_->ready_jobs(limit);
-      bool assigned = false;
-      for (const std::string& job_id : ready) {
-        if (free_total == 0) break;
-        if (untakeable.count(job_id)) continue;
-        const auto job = ledger_->job(job_id);
-        if (!job) continue;
-        const dds::JobKind kind = to_dds(job->kind);
-        // Fill the least busy worker first, so load spreads over hosts.
-        const std::string* best = nullptr;
-        int best_free = 0;
-        for (const auto& [wid, w] : workers_) {
-          if (w.suspended || !w.roles.count(kind)) continue;
-          const int free = static_cast<int>(w.slots) - busy[wid];
-          if (free > best_free) {
-            best_free = free;
-            best = &wid;
-          }
-        }
-        if (!best) {
-          untakeable.insert(job_id);
-          continue;
-        }
-        if (auto a = ledger_->assign(job_id, *best, o_.lease_s)) {
-          ++busy[*best];
-          --free_total;
-          assigned = true;
-          spdlog::info("coordinator: {} -> {} (attempt {}): {}", job_id, *best, a->attempt,
-                       coord::job_summary(job->descriptor));
-          publish(job_id);
-        }
-      }
-      // Done: no slot left, the queue exhausted, or nothing more fits.
-      if (free_total == 0 || !assigned || ready.size() < limit) break;
-    }
+    LedgerQueue queue(*this);
+    coord::assign_ready(workers_, busy, queue);
   }
 
   CoordinatorOptions o_;
@@ -623,12 +592,12 @@ class CoordinatorNode {
   dds::Reader<dds::Dataset> r_dataset_;
   dds::Reader<dds::Campaign> r_campaign_;  // other coordinators of this campaign
   dds::WaitSet waitset_;
-  std::map<std::string, WorkerInfo> workers_;
+  coord::WorkerTable workers_;
   std::set<std::string> served_;
-  std::set<std::string> counted_;  // "job#attempt" of duplicates already counted
-  Senders senders_;                // who may speak for which worker
-  std::map<std::string, std::set<std::string>> asked_;  // job -> workers it was assigned to
-  std::vector<std::string> job_ids_;                    // every job, until run() has published them
+  coord::ResultJudge judge_;
+  Senders senders_;                      // who may speak for which worker
+  coord::DatasetMakers makers_;          // who may send a planner job's dataset
+  std::vector<std::string> job_ids_;     // every job, until run() has published them
   std::vector<std::string> to_publish_;  // jobs to publish after this tick's commit, in order
   std::set<std::string> queued_;         // the same, for dedup
 };
