@@ -13,6 +13,13 @@ Role role_for(JobKind k) {
   return k == JobKind::kTrain ? Role::kTrain : Role::kPlan;
 }
 
+std::vector<JobKind> kinds_for(const std::set<Role>& roles) {
+  std::vector<JobKind> out;
+  for (const JobKind k : {JobKind::kPlan, JobKind::kTrain, JobKind::kBound})
+    if (roles.count(role_for(k))) out.push_back(k);
+  return out;
+}
+
 AnnounceOutcome WorkerTable::announce(const std::string& id, const WorkerAnnouncement& a) {
   WorkerState& w = workers_[id];
   AnnounceOutcome out;
@@ -85,30 +92,31 @@ int assign_ready(const WorkerTable& workers, BusyCount& busy, JobQueue& queue) {
   if (workers.empty()) return 0;
   int free_total = free_slots(workers, busy);
   int handed_out = 0;
-  std::set<std::string> untakeable;  // ready, but no worker has the role and a slot
-  while (free_total > 0) {           // the common case in a big campaign: every slot busy
-    const size_t limit = static_cast<size_t>(free_total) + untakeable.size();
-    const std::vector<std::string> ready = queue.ready(limit);
-    bool assigned = false;
+  // Roles some worker may still take a job of (busy only grows here).
+  std::set<Role> open{Role::kPlan, Role::kTrain};
+  while (free_total > 0) {  // the common case in a big campaign: every slot busy
+    const size_t limit = static_cast<size_t>(free_total);
+    const std::vector<std::string> ready = queue.ready(limit, open);
+    bool progress = false;  // a job handed out, or a role closed
     for (const std::string& job : ready) {
       if (free_total == 0) break;
-      if (untakeable.count(job)) continue;
       const auto kind = queue.kind(job);
-      if (!kind) continue;
+      if (!kind || !open.count(role_for(*kind))) continue;
       const auto worker = pick_worker(workers, busy, role_for(*kind));
       if (!worker) {
-        untakeable.insert(job);
+        open.erase(role_for(*kind));
+        progress = true;
         continue;
       }
       if (queue.assign(job, *worker)) {
         ++busy[*worker];
         --free_total;
         ++handed_out;
-        assigned = true;
+        progress = true;
       }
     }
-    // Done: the queue exhausted, or nothing more fits.
-    if (!assigned || ready.size() < limit) break;
+    // Done: the queue exhausted, nothing more fits, or no role left open.
+    if (!progress || ready.size() < limit || open.empty()) break;
   }
   return handed_out;
 }

@@ -27,6 +27,8 @@ namespace tom::coord {
 // Same values as the DDS JobKind (static_assert in workers/coordinator_node.cc).
 enum class Role { kPlan, kTrain };
 Role role_for(JobKind k);
+// The kinds of job workers of `roles` run, in JobKind order.
+std::vector<JobKind> kinds_for(const std::set<Role>& roles);
 
 // What a worker announces about itself (tomsweep/Worker).
 struct WorkerAnnouncement {
@@ -94,8 +96,9 @@ std::optional<std::string> pick_worker(const WorkerTable& workers, const BusyCou
 class JobQueue {
  public:
   virtual ~JobQueue() = default;
-  // Ids of at most `limit` ready jobs, in the order they should be handed out.
-  virtual std::vector<std::string> ready(size_t limit) = 0;
+  // Ids of at most `limit` ready jobs run by workers of `roles` (never
+  // empty), in the order they should be handed out.
+  virtual std::vector<std::string> ready(size_t limit, const std::set<Role>& roles) = 0;
   // The kind of job `id`; nothing if it is gone.
   virtual std::optional<JobKind> kind(const std::string& id) = 0;
   // Hands `job` to `worker`; false if it could not be handed out after all.
@@ -105,10 +108,11 @@ class JobQueue {
 // Hands ready jobs to workers with free slots (pick_worker) until no slot is
 // left, the queue is exhausted or nothing more fits. Reads the queue a page
 // at a time, not all of it (thousands of jobs in a big campaign): as many
-// jobs as slots are free plus those no worker can take, which are skipped so
-// they do not hold back the jobs behind them. Asks nothing of the queue when
-// no slot is free. `busy` is updated with every job handed out. Returns the
-// number handed out.
+// jobs as slots are free. Once no worker can take a job of some role, later
+// pages leave that role out, so jobs no one can take (planner jobs while
+// every planner worker is busy) never hold back the jobs behind them. Asks
+// nothing of the queue when no slot is free. `busy` is updated with every
+// job handed out. Returns the number handed out.
 int assign_ready(const WorkerTable& workers, BusyCount& busy, JobQueue& queue);
 
 // A tomsweep/Result sample, translated.

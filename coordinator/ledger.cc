@@ -1212,13 +1212,19 @@ std::vector<JobRecord> Ledger::jobs_in_state(JobState st) const {
   return out;
 }
 
-std::vector<std::string> Ledger::ready_jobs(size_t limit) const {
+std::vector<std::string> Ledger::ready_jobs(size_t limit, const std::vector<JobKind>& kinds) const {
+  std::string of_kinds;  // "" = every kind
+  for (const JobKind k : kinds)
+    of_kinds += std::string(of_kinds.empty() ? " AND kind IN (" : ", ") + "'" + kind_name(k) + "'";
+  if (!of_kinds.empty()) of_kinds += ")";
   std::lock_guard<std::mutex> g(mu_);
   Stmt s(db_,
-         "SELECT id FROM jobs j WHERE state = 'pending' AND NOT EXISTS ("
-         "  SELECT 1 FROM job_deps d JOIN jobs x ON x.id = d.dep"
-         "  WHERE d.job = j.id AND x.state != 'done') "
-         "ORDER BY attempt = 0, seq LIMIT ?");  // handed-back jobs first
+         ("SELECT id FROM jobs j WHERE state = 'pending'" + of_kinds +
+          " AND NOT EXISTS ("
+          "  SELECT 1 FROM job_deps d JOIN jobs x ON x.id = d.dep"
+          "  WHERE d.job = j.id AND x.state != 'done') "
+          "ORDER BY attempt = 0, seq LIMIT ?")  // handed-back jobs first
+             .c_str());
   s.bind(1, limit > static_cast<size_t>(INT64_MAX) ? INT64_MAX : static_cast<int64_t>(limit));
   std::vector<std::string> out;
   while (s.step()) out.push_back(s.text(0));

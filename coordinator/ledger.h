@@ -231,8 +231,10 @@ class Ledger {
   // Ids of pending jobs whose deps are all done, at most `limit`: first the
   // jobs handed back (started before: a lost worker, an expired lease, a
   // failed attempt), then those never started, each group in seq order, so a
-  // freed slot goes to the oldest unfinished work.
-  std::vector<std::string> ready_jobs(size_t limit = SIZE_MAX) const;
+  // freed slot goes to the oldest unfinished work. Only jobs of `kinds`, if
+  // any are given.
+  std::vector<std::string> ready_jobs(size_t limit = SIZE_MAX,
+                                      const std::vector<JobKind>& kinds = {}) const;
 
   // Hands a ready pending job to `worker` with a lease of `lease_seconds`:
   // attempt + 1, state assigned. Returns nothing if the job is not pending or

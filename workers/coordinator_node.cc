@@ -538,8 +538,8 @@ class CoordinatorNode {
   class LedgerQueue : public coord::JobQueue {
    public:
     explicit LedgerQueue(CoordinatorNode& node) : node_(node) {}
-    std::vector<std::string> ready(size_t limit) override {
-      return node_.ledger_->ready_jobs(limit);
+    std::vector<std::string> ready(size_t limit, const std::set<coord::Role>& roles) override {
+      return node_.ledger_->ready_jobs(limit, coord::kinds_for(roles));
     }
     std::optional<coord::JobKind> kind(const std::string& id) override {
       job_ = node_.ledger_->job(id);

@@ -92,6 +92,13 @@ TEST(Dispatch, BoundAndPlannerJobsGoToPlannerWorkersAndTrainerJobsToTrainers) {
   EXPECT_EQ(role_for(JobKind::kTrain), Role::kTrain);
 }
 
+TEST(Dispatch, PlannerWorkersAreAskedForPlanAndBoundJobsAndTrainersForTrainJobs) {
+  EXPECT_EQ(kinds_for({Role::kPlan}), (std::vector<JobKind>{JobKind::kPlan, JobKind::kBound}));
+  EXPECT_EQ(kinds_for({Role::kTrain}), std::vector<JobKind>{JobKind::kTrain});
+  EXPECT_EQ(kinds_for(kBoth),
+            (std::vector<JobKind>{JobKind::kPlan, JobKind::kTrain, JobKind::kBound}));
+}
+
 TEST(Dispatch, FreeSlotsAreSlotsMinusJobsHeldAndNeverNegative) {
   WorkerTable t;
   t.announce("a", worker(kBoth, 2));
@@ -108,34 +115,33 @@ TEST(Dispatch, ASuspendedWorkerHasNoFreeSlots) {
   EXPECT_EQ(free_slots(t, {}), 2);
 }
 
-TEST(Dispatch, AJobGoesToTheWorkerWithTheMostFreeSlots) {
+// A table of the workers `named`, each announced once, in order.
+WorkerTable table_of(const std::vector<std::pair<std::string, WorkerAnnouncement>>& named) {
   WorkerTable t;
-  t.announce("a", worker(kBoth, 4));
-  t.announce("b", worker(kBoth, 2));
+  for (const auto& [id, a] : named) t.announce(id, a);
+  return t;
+}
+
+TEST(Dispatch, AJobGoesToTheWorkerWithTheMostFreeSlots) {
+  const WorkerTable t = table_of({{"a", worker(kBoth, 4)}, {"b", worker(kBoth, 2)}});
   EXPECT_EQ(pick_worker(t, {{"a", 3}}, Role::kTrain), "b");
   EXPECT_EQ(pick_worker(t, {{"a", 1}}, Role::kTrain), "a");
 }
 
 TEST(Dispatch, ATieOfFreeSlotsGoesToTheLowestWorkerId) {
-  WorkerTable t;
-  t.announce("b", worker(kBoth, 2));
-  t.announce("a", worker(kBoth, 2));
+  const WorkerTable t = table_of({{"b", worker(kBoth, 2)}, {"a", worker(kBoth, 2)}});
   EXPECT_EQ(pick_worker(t, {}, Role::kPlan), "a");
 }
 
 TEST(Dispatch, AWorkerWithoutTheRoleGetsNoJob) {
-  WorkerTable t;
-  t.announce("a", worker({Role::kPlan}, 4));
-  t.announce("b", worker({Role::kTrain}, 1));
+  WorkerTable t = table_of({{"a", worker({Role::kPlan}, 4)}, {"b", worker({Role::kTrain}, 1)}});
   EXPECT_EQ(pick_worker(t, {}, Role::kTrain), "b");
   t.remove("b");
   EXPECT_EQ(pick_worker(t, {}, Role::kTrain), std::nullopt);
 }
 
 TEST(Dispatch, ASuspendedWorkerGetsNoJob) {
-  WorkerTable t;
-  t.announce("a", worker(kBoth, 4));
-  t.announce("b", worker(kBoth, 1));
+  WorkerTable t = table_of({{"a", worker(kBoth, 4)}, {"b", worker(kBoth, 1)}});
   t.suspend("a");
   EXPECT_EQ(pick_worker(t, {}, Role::kPlan), "b");
   t.suspend("b");
@@ -143,8 +149,7 @@ TEST(Dispatch, ASuspendedWorkerGetsNoJob) {
 }
 
 TEST(Dispatch, AWorkerWithEverySlotBusyGetsNoJob) {
-  WorkerTable t;
-  t.announce("a", worker(kBoth, 2));
+  const WorkerTable t = table_of({{"a", worker(kBoth, 2)}});
   EXPECT_EQ(pick_worker(t, {{"a", 2}}, Role::kPlan), std::nullopt);
 }
 
@@ -157,13 +162,15 @@ class FakeQueue : public JobQueue {
   std::set<std::string> gone;                               // kind() finds nothing
   std::set<std::string> refused;                            // assign() fails
   std::vector<size_t> limits;                               // every ready(limit) asked
+  std::vector<std::set<Role>> roles_asked;                  // and its roles
   std::vector<std::pair<std::string, std::string>> handed;  // (job, worker)
 
-  std::vector<std::string> ready(size_t limit) override {
+  std::vector<std::string> ready(size_t limit, const std::set<Role>& roles) override {
     limits.push_back(limit);
+    roles_asked.push_back(roles);
     std::vector<std::string> out;
     for (const auto& [id, k] : jobs)
-      if (out.size() < limit) out.push_back(id);
+      if (out.size() < limit && roles.count(role_for(k))) out.push_back(id);
     return out;
   }
   std::optional<JobKind> kind(const std::string& id) override {
@@ -188,21 +195,15 @@ FakeQueue queue_of(int train_jobs) {
   return q;
 }
 
-TEST(AssignReady, NothingIsAskedOfTheQueueWithoutWorkers) {
+TEST(AssignReady, NothingIsAskedOfTheQueueWithoutWorkersOrWhenEverySlotIsBusy) {
   WorkerTable t;
-  BusyCount busy;
-  FakeQueue q = queue_of(3);
-  EXPECT_EQ(assign_ready(t, busy, q), 0);
-  EXPECT_TRUE(q.limits.empty());
-}
-
-TEST(AssignReady, NothingIsAskedOfTheQueueWhenEverySlotIsBusy) {
-  WorkerTable t;
-  t.announce("a", worker(kBoth, 2));
   BusyCount busy{{"a", 2}};
   FakeQueue q = queue_of(3);
-  EXPECT_EQ(assign_ready(t, busy, q), 0);
+  EXPECT_EQ(assign_ready(t, busy, q), 0);  // no worker
+  t.announce("a", worker(kBoth, 2));
+  EXPECT_EQ(assign_ready(t, busy, q), 0);  // a's slots are busy
   EXPECT_TRUE(q.limits.empty());
+  EXPECT_TRUE(q.handed.empty());
 }
 
 TEST(AssignReady, TheQueueIsReadOnlyAsFarAsSlotsAreFree) {
@@ -227,22 +228,43 @@ TEST(AssignReady, JobsSpreadOverWorkersByFreeSlots) {
                           {"t0", "a"}, {"t1", "b"}, {"t2", "a"}}));
 }
 
-TEST(AssignReady, AJobNoWorkerCanTakeDoesNotUseUpARowOfTheNextPage) {
-  // One trainer slot left after the first page: the planner job no one can
-  // take is read again, so the next page is one longer.
+TEST(AssignReady, JobsNoWorkerCanTakeDoNotHoldBackTheJobsBehindThem) {
+  // The planner worker is busy, the trainer free: the planner jobs at the
+  // head of the queue must not keep the trainer job behind them waiting.
+  WorkerTable t;
+  t.announce("p", worker({Role::kPlan}, 1));
+  t.announce("t", worker({Role::kTrain}, 1));
+  BusyCount busy{{"p", 1}};
+  FakeQueue q;
+  q.jobs = {{"b0", JobKind::kBound}, {"p0", JobKind::kPlan}, {"t0", JobKind::kTrain}};
+  EXPECT_EQ(assign_ready(t, busy, q), 1);
+  EXPECT_EQ(q.handed, (std::vector<std::pair<std::string, std::string>>{{"t0", "t"}}));
+}
+
+TEST(AssignReady, ARoleNoWorkerCanTakeIsLeftOutOfLaterPages) {
   WorkerTable t;
   t.announce("a", worker({Role::kTrain}, 2));
   BusyCount busy;
   FakeQueue q;
   q.jobs = {{"p0", JobKind::kPlan}, {"t0", JobKind::kTrain}, {"t1", JobKind::kTrain}};
   EXPECT_EQ(assign_ready(t, busy, q), 2);
-  EXPECT_EQ(q.limits, (std::vector<size_t>{2, 2}));
+  EXPECT_EQ(q.limits, (std::vector<size_t>{2, 1}));
+  EXPECT_EQ(q.roles_asked, (std::vector<std::set<Role>>{kBoth, {Role::kTrain}}));
   EXPECT_EQ(q.handed, (std::vector<std::pair<std::string, std::string>>{{"t0", "a"}, {"t1", "a"}}));
 }
 
+TEST(AssignReady, PagingEndsOnceNoRoleIsLeftOpenAndNeverAsksForNoRole) {
+  // A free slot on a worker of no role: each page closes a role.
+  const WorkerTable t = table_of({{"n", worker({}, 1)}});
+  BusyCount busy;
+  FakeQueue q;
+  q.jobs = {{"p0", JobKind::kPlan}, {"t0", JobKind::kTrain}};
+  EXPECT_EQ(assign_ready(t, busy, q), 0);
+  EXPECT_EQ(q.roles_asked, (std::vector<std::set<Role>>{kBoth, {Role::kTrain}}));
+}
+
 TEST(AssignReady, AJobThatVanishedIsSkippedAndItsSlotStaysFree) {
-  WorkerTable t;
-  t.announce("a", worker(kBoth, 1));
+  const WorkerTable t = table_of({{"a", worker(kBoth, 1)}});
   BusyCount busy;
   FakeQueue q = queue_of(2);
   q.gone = {"t0"};
@@ -252,19 +274,17 @@ TEST(AssignReady, AJobThatVanishedIsSkippedAndItsSlotStaysFree) {
 }
 
 TEST(AssignReady, AJobTheQueueRefusesLeavesTheSlotForTheNextJob) {
-  WorkerTable t;
-  t.announce("a", worker(kBoth, 1));
+  // Two slots: one page of t0, t1.
+  const WorkerTable t = table_of({{"a", worker(kBoth, 1)}, {"b", worker(kBoth, 1)}});
   BusyCount busy;
   FakeQueue q = queue_of(2);
   q.refused = {"t0"};
-  t.announce("b", worker(kBoth, 1));  // two slots: one page of t0, t1
   EXPECT_EQ(assign_ready(t, busy, q), 1);
   EXPECT_EQ(q.handed, (std::vector<std::pair<std::string, std::string>>{{"t1", "a"}}));
 }
 
 TEST(AssignReady, StopsWhenTheQueueIsExhausted) {
-  WorkerTable t;
-  t.announce("a", worker(kBoth, 5));
+  const WorkerTable t = table_of({{"a", worker(kBoth, 5)}});
   BusyCount busy;
   FakeQueue q = queue_of(2);
   EXPECT_EQ(assign_ready(t, busy, q), 2);

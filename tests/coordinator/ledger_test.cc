@@ -144,6 +144,19 @@ TEST_F(LedgerTest, ReadyJobsWaitForTheirDependenciesInSeqOrder) {
   EXPECT_EQ(l->ready_jobs(), (std::vector<std::string>{id(2), id(3)}));
 }
 
+TEST_F(LedgerTest, ReadyJobsCanBeAskedForGivenKindsOnly) {
+  auto l = open();
+  l->insert_jobs(jobs_);
+  EXPECT_TRUE(l->ready_jobs(SIZE_MAX, {JobKind::kTrain}).empty());
+  EXPECT_EQ(l->ready_jobs(SIZE_MAX, {JobKind::kPlan, JobKind::kBound}),
+            (std::vector<std::string>{id(0), id(1)}));
+  EXPECT_EQ(l->ready_jobs(1, {JobKind::kPlan}), (std::vector<std::string>{id(0)}));
+  EXPECT_EQ(run(*l, 0), RecordOutcome::kAccepted);
+  EXPECT_EQ(run(*l, 1), RecordOutcome::kAccepted);
+  EXPECT_TRUE(l->ready_jobs(SIZE_MAX, {JobKind::kPlan, JobKind::kBound}).empty());
+  EXPECT_EQ(l->ready_jobs(SIZE_MAX, {JobKind::kTrain}), (std::vector<std::string>{id(2), id(3)}));
+}
+
 TEST_F(LedgerTest, AssignRunAndRecordMakeAJobDone) {
   auto l = open();
   l->insert_jobs(jobs_);
