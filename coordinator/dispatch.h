@@ -24,7 +24,7 @@ namespace tom::coord {
 
 // The worker role that runs a job. Bound jobs (torch-free, cheap) go to
 // planner workers, which tell the two apart by the descriptor's "kind".
-// Same values as the DDS JobKind (static_assert in workers/coordinator_node.cc).
+// workers/coordinator_node.cc translates it to and from the DDS JobKind.
 enum class Role { kPlan, kTrain };
 Role role_for(JobKind k);
 // The kinds of job workers of `roles` run, in JobKind order.
