@@ -138,7 +138,7 @@ std::string campaign_toml(int n, uint64_t root_seed) {
     << "maps = [2]\nlr = [0.001]\narch = [\"nobel\"]\ntest_agents = [1]\nseed = [";
   for (int i = 1; i <= n; ++i) t << (i > 1 ? "," : "") << i;
   t << "]\n\n[planner]\ntrajectories = 1\ntest_maps = 1\n\n[training]\n"
-    << "max_epochs = 1\nmin_epochs = 1\npatience = 1\nmilestones = [2]\nval_maps = 1\n";
+    << "max_epochs = 1\nmin_epochs = 1\npatience = 1\nmilestones = [2]\nvalidation_maps = 1\n";
   return t.str();
 }
 

@@ -118,6 +118,10 @@ class CoordinatorNode {
     waitset_.attach_data(r_progress_, 2);
     waitset_.attach_data(r_result_, 3);
     waitset_.attach_data(r_dataset_, 4);
+    // One 1 KiB record per job for the whole campaign, not 4 KiB
+    // (docs/performance.md, "Coordinator memory"). A secure domain's
+    // permissions do not let the coordinator read tomsweep/Job.
+    if (o.security_dir.empty()) w_job_.keep_exact_size_history();
   }
 
   CampaignOutcome run() {

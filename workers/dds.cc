@@ -2,6 +2,7 @@
 #include "workers/dds.h"
 
 #include <dds/dds.h>
+#include <dds/ddsi/ddsi_serdata.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -728,10 +729,69 @@ WriterBase::WriterBase(const Participant& p, const TopicBase& t, const Qos& q)
         with_topic("dds_set_status_mask", topic_));
 }
 
+// The local reader that shows the writer's serialised type, then the type.
+// The type belongs to the topic, which the writer keeps alive.
+struct WriterBase::ExactSize {
+  Handle probe = 0;
+  const ddsi_sertype* type = nullptr;
+  ~ExactSize() {
+    if (probe > 0) dds_delete(probe);
+  }
+};
+
+bool WriterBase::keep_exact_size_history() {
+  if (exact_) return true;
+  dds_qos_t* q = dds_create_qos();
+  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
+  const Handle probe = dds_create_reader(dds_get_participant(handle()), dds_get_topic(handle()), q, nullptr);
+  dds_delete_qos(q);
+  if (probe < 0) return false;
+  exact_ = std::make_shared<ExactSize>();
+  exact_->probe = probe;
+  return true;
+}
+
+namespace {
+
+// One exact-size copy of the sample, written with dds_writecdr (which
+// takes the copy's reference).
+dds_return_t write_exact_size(Handle w, const ddsi_sertype* type, const void* c) {
+  ddsi_serdata* rounded = ddsi_serdata_from_sample(type, SDK_DATA, c);
+  if (rounded == nullptr) return DDS_RETCODE_BAD_PARAMETER;
+  const uint32_t size = ddsi_serdata_size(rounded);
+  ddsrt_iovec_t iov{};
+  ddsi_serdata* ref = ddsi_serdata_to_ser_ref(rounded, 0, size, &iov);
+  ddsi_serdata* exact = ddsi_serdata_from_ser_iov(type, SDK_DATA, 1, &iov, size);
+  ddsi_serdata_to_ser_unref(ref, &iov);
+  ddsi_serdata_unref(rounded);
+  if (exact == nullptr) return DDS_RETCODE_ERROR;
+  return dds_writecdr(w, exact);
+}
+
+}  // namespace
+
 void WriterBase::write_msg(const void* msg) const {
   const Handle w = handle();
+  if (exact_ && exact_->type != nullptr) {
+    const ddsi_sertype* type = exact_->type;
+    check(ops_->with_c(msg, [w, type](const void* c) { return write_exact_size(w, type, c); }),
+          with_topic("dds_writecdr", topic_));
+    return;
+  }
   check(ops_->with_c(msg, [w](const void* c) { return dds_write(w, c); }),
         with_topic("dds_write", topic_));
+  if (exact_ && exact_->probe > 0) {
+    // Local delivery is synchronous: the probe holds this sample now.
+    ddsi_serdata* sd = nullptr;
+    dds_sample_info_t info{};
+    if (dds_takecdr(exact_->probe, &sd, 1, &info, 0) == 1 && sd != nullptr) {
+      exact_->type = sd->type;
+      ddsi_serdata_unref(sd);
+    }
+    dds_delete(exact_->probe);
+    exact_->probe = 0;
+  }
 }
 
 void WriterBase::dispose_msg(const void* msg) const {

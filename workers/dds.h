@@ -401,6 +401,19 @@ class WriterBase : public Entity {
   bool wait_for_acks(Duration timeout) const;
   const std::string& topic_name() const noexcept { return topic_; }
 
+  // Keeps every sample this writer writes from now on in a buffer of its own
+  // size. Cyclone 0.10 serialises a written sample into a buffer rounded up
+  // to 4 KiB, and a transient-local writer keeps one per instance: a 1 KiB
+  // job record held 4 KiB for the whole campaign. The writer learns the
+  // topic's serialised type from a short-lived local reader that sees its
+  // next write (Cyclone 0.10 has no call to ask a writer for it), then
+  // writes copies of the exact size with dds_writecdr; what readers receive
+  // does not change. Returns false and changes nothing if the local reader
+  // cannot be made (a secure domain whose permissions do not let this
+  // participant read the topic). Call before the first write; not
+  // thread-safe with write().
+  bool keep_exact_size_history();
+
  protected:
   WriterBase(const Participant& p, const TopicBase& t, const Qos& q);
   void write_msg(const void* msg) const;
@@ -408,8 +421,10 @@ class WriterBase : public Entity {
   void unregister_msg(const void* msg) const;
 
  private:
+  struct ExactSize;
   const detail::TypeOps* ops_;
   std::string topic_;
+  std::shared_ptr<ExactSize> exact_;  // set by keep_exact_size_history()
 };
 
 // Writes T samples. write() copies the sample into DDS before returning.

@@ -9,6 +9,7 @@
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <malloc.h>
 
 #include <cstdlib>
 #include <cstring>
@@ -625,6 +626,72 @@ TEST(Dds, ErrorsNameTheCallAndTheReturnCode) {
   }
   // A second, different configuration for a domain this process already uses.
   EXPECT_THROW(Participant(162, local_config()), Error);
+}
+
+// A job with a descriptor of n bytes.
+Job job_with_descriptor(const std::string& id, size_t n) {
+  Job j = sample_job(id, JobState::kPending);
+  j.descriptor_json = "\"" + std::string(n > 2 ? n - 2 : 0, 'x') + "\"";
+  return j;
+}
+
+TEST(Dds, AnExactSizeWriterGivesLiveAndLateReadersTheSameSamples) {
+  Participant pub(165, deploy_config());
+  Topic<Job> tw(pub);
+  Writer<Job> w(pub, tw, qos::job());
+  ASSERT_TRUE(w.keep_exact_size_history());
+  Participant sub(165, deploy_config());
+  Topic<Job> tl(sub);
+  Reader<Job> live(sub, tl, qos::job_reader());
+  ASSERT_TRUE(live.wait_for_matched(1, 5s));
+
+  std::vector<Job> sent = {sample_job("aaaa", JobState::kPending),  // learns the type
+                           sample_job("aaaa", JobState::kRunning),
+                           job_with_descriptor("bbbb", 10000), job_with_descriptor("cccc", 5000)};
+  sent[3].campaign_id.clear();
+  sent[3].worker_id.clear();
+  for (const Job& j : sent) w.write(j);
+
+  const auto got = take_at_least(live, sent.size(), 5s);
+  ASSERT_EQ(got.size(), sent.size());
+  for (size_t i = 0; i < sent.size(); ++i) expect_same_job(got[i].data, sent[i]);
+
+  Reader<Job> late(sub, tl, qos::job());
+  auto history = take_at_least(late, 3, 5s);
+  ASSERT_EQ(history.size(), 3u);
+  std::map<std::string, Job> last;
+  for (const auto& s : history) last[s.data.job_id] = s.data;
+  expect_same_job(last["aaaa"], sent[1]);
+  expect_same_job(last["bbbb"], sent[2]);
+  expect_same_job(last["cccc"], sent[3]);
+}
+
+// Heap in use by this process (glibc), in bytes.
+size_t heap_in_use() {
+  return mallinfo2().uordblks;
+}
+
+TEST(Dds, AnExactSizeWriterKeepsAKibibyteJobInAboutItsOwnSize) {
+  Participant p(166, deploy_config());
+  Topic<Job> plain_topic(p, "test/PlainJob");
+  Topic<Job> exact_topic(p, "test/ExactJob");
+  Writer<Job> plain(p, plain_topic, qos::job());
+  Writer<Job> exact(p, exact_topic, qos::job());
+  ASSERT_TRUE(exact.keep_exact_size_history());
+  exact.write(job_with_descriptor("first", 1000));
+  const int n = 2000;
+  const auto per_job = [&](const Writer<Job>& w) {
+    const size_t before = heap_in_use();
+    for (int i = 0; i < n; ++i) w.write(job_with_descriptor("job-" + std::to_string(i), 1000));
+    return (static_cast<double>(heap_in_use()) - static_cast<double>(before)) / n;
+  };
+  const double rounded = per_job(plain);
+  const double own_size = per_job(exact);
+  std::printf("[ measured ] heap per 1 KiB job in a transient-local history: %.0f B plain, %.0f B exact size\n",
+              rounded, own_size);
+  // Cyclone 0.10 rounds the plain sample up to 4 KiB.
+  EXPECT_GT(rounded, 4096.0);
+  EXPECT_LT(own_size, 2500.0);
 }
 
 }  // namespace
