@@ -60,6 +60,7 @@
 #include "sim/stats.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 
 namespace {
 

@@ -17,6 +17,7 @@
 #include "workers/cli.h"
 #include "workers/dashboard.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 #include "workers/dds_config.h"
 #include "workers/signals.h"
 

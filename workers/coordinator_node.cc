@@ -16,6 +16,7 @@
 #include "sim/error.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 #include "workers/senders.h"
 
 namespace tom::workers {

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "workers/dds.h"
+#include "workers/protocol.h"
 
 namespace tom::workers {
 

@@ -1,10 +1,13 @@
-// tom::dds — the one thin RAII layer over the Cyclone DDS C API (0.10). Nothing
-// else in tomsweep calls dds_*; this header does not even include the C API.
+// tom::dds — the one thin RAII layer over the Cyclone DDS C API (0.10): errors,
+// QoS, participant, topic, writer, reader, waitset and guard condition. It
+// knows no tomsweep message: those, their topic names and QoS presets are in
+// workers/protocol.h. Nothing else in tomsweep calls dds_* (dds_dynamic.cc and
+// dds_config.cc belong to this layer); this header does not even include the
+// C API.
 //
-// Model: C++ message structs (Campaign, Job, Worker, Progress, Result, Dataset)
-// mirror the IDL types of idl/tomsweep.idl field by field; Topic<T>, Writer<T>
-// and Reader<T> convert between them and the idlc-generated C structs
-// (tomsweep_Job with its descriptor tomsweep_Job_desc, ...) inside dds.cc.
+// Model: Topic<T>, Writer<T> and Reader<T> are templated over plain C++
+// message structs; detail::type_ops<T>() (one specialisation per message type,
+// workers/protocol.h) converts between them and the idlc-generated C structs.
 // Writes borrow the message's memory for the duration of the call; reads copy
 // every sample into a fresh message and free the C sample before returning, so
 // no loan or C pointer ever escapes.
@@ -69,113 +72,16 @@ class Error : public std::runtime_error {
 };
 
 // ---------------------------------------------------------------------------
-// Messages: one struct per IDL type, same field names and order. Field meaning
-// is documented in docs/topics.md. Keys are marked.
-
-enum class JobState : int32_t { kPending, kAssigned, kRunning, kDone, kFailed };
-enum class JobKind : int32_t { kPlan, kTrain };  // the roles of coord::JobKind
-enum class CampaignState : int32_t { kRunning, kDone, kFailed, kStopped };
-
-// Lowercase names as used in docs/topics.md and logs: "pending", "plan", ...
-// (job states and kinds spelled by coordinator/job.h).
-const char* to_string(JobState s);
-const char* to_string(JobKind k);
-const char* to_string(CampaignState s);
-
-struct Campaign {
-  std::string campaign_id;  // key
-  std::string name;
-  std::string spec_hash;
-  std::string spec_json;
-  uint32_t jobs_total = 0;
-  uint32_t jobs_pending = 0;
-  uint32_t jobs_assigned = 0;
-  uint32_t jobs_running = 0;
-  uint32_t jobs_done = 0;
-  uint32_t jobs_failed = 0;
-  uint32_t results_duplicate = 0;
-  uint32_t results_rejected = 0;
-  CampaignState state = CampaignState::kRunning;
-  std::string coordinator;
-  int64_t started_unix_ms = 0;
-};
-
-struct Job {
-  std::string job_id;  // key
-  std::string campaign_id;
-  JobKind kind = JobKind::kPlan;
-  std::string descriptor_json;
-  JobState state = JobState::kPending;
-  uint32_t attempt = 0;
-  std::string worker_id;
-  uint32_t lease_seconds = 0;
-};
-
-struct Worker {
-  std::string worker_id;  // key
-  std::string host;
-  int32_t pid = 0;
-  std::vector<JobKind> roles;
-  uint32_t total_slots = 0;
-  uint32_t free_slots = 0;
-  std::string campaign_id;
-  uint32_t domain_id = 0;
-  std::vector<std::string> running_job_ids;
-  std::string version;
-};
-
-struct Progress {
-  std::string job_id;  // key
-  uint32_t attempt = 0;
-  std::string worker_id;
-  std::string campaign_id;
-  uint32_t epoch = 0;
-  uint32_t total_epochs = 0;
-  uint64_t step = 0;
-  uint64_t total_steps = 0;
-  double loss = 0.0;
-  double accuracy = 0.0;
-  double eta_seconds = -1.0;
-  std::string message;
-};
-
-struct Result {
-  std::string job_id;    // key
-  uint32_t attempt = 0;  // key
-  std::string worker_id;
-  std::string campaign_id;
-  bool ok = false;
-  std::string payload_json;
-  std::string error;
-  std::string dataset_id;
-  double run_seconds = 0.0;
-};
-
-struct Dataset {
-  std::string dataset_id;    // key
-  uint32_t chunk_index = 0;  // key
-  std::string campaign_id;
-  uint32_t total_chunks = 0;
-  uint64_t total_bytes = 0;
-  std::string content_hash;
-  std::vector<uint8_t> chunk;
-};
-
-// Topic names (stable; any DDS tool on the domain can subscribe to them).
-inline constexpr const char* kCampaignTopic = "tomsweep/Campaign";
-inline constexpr const char* kJobTopic = "tomsweep/Job";
-inline constexpr const char* kWorkerTopic = "tomsweep/Worker";
-inline constexpr const char* kProgressTopic = "tomsweep/Progress";
-inline constexpr const char* kResultTopic = "tomsweep/Result";
-inline constexpr const char* kDatasetTopic = "tomsweep/Dataset";
+// Message types
 
 namespace detail {
-// How one message type maps to its idlc type; defined in dds.cc for the six
-// messages above and nothing else.
+// How one C++ message type maps to its idlc-generated C type. Specialised for
+// tomsweep's messages by workers/protocol.h (defined in protocol.cc); a type
+// without a specialisation cannot form a Topic (link error).
 struct TypeOps {
   const void* descriptor;  // const dds_topic_descriptor_t*
-  const char* topic_name;
-  std::size_t c_size;  // sizeof the generated C struct
+  const char* topic_name;  // the default topic name
+  std::size_t c_size;      // sizeof the generated C struct
   // Calls fn with a C sample that borrows msg's memory; returns fn's result.
   int32_t (*with_c)(const void* msg, const std::function<int32_t(const void* c)>& fn);
   // Fills msg (a default-constructed message) from a C sample.
@@ -183,18 +89,6 @@ struct TypeOps {
 };
 template <class T>
 const TypeOps& type_ops();
-template <>
-const TypeOps& type_ops<Campaign>();
-template <>
-const TypeOps& type_ops<Job>();
-template <>
-const TypeOps& type_ops<Worker>();
-template <>
-const TypeOps& type_ops<Progress>();
-template <>
-const TypeOps& type_ops<Result>();
-template <>
-const TypeOps& type_ops<Dataset>();
 }  // namespace detail
 
 // ---------------------------------------------------------------------------
@@ -270,35 +164,6 @@ class Qos {
   void* q_;
 };
 
-// The QoS of every tomsweep topic, as docs/topics.md lists it; writers and
-// readers on both sides use the same function, so they always match.
-namespace qos {
-// Default lease of worker liveliness (the job lease is a ledger setting).
-inline constexpr Duration kWorkerLease = std::chrono::seconds(5);
-// Reliable, transient-local, keep-last 1.
-Qos campaign();
-// Reliable, transient-local, keep-last 1 per job id.
-Qos job();
-// A worker's tomsweep/Job reader: as job() but keeping the last 16 samples
-// of each job id, so that an assignment is not replaced by another writer's
-// sample of the same job (a rival coordinator's) before the worker takes it.
-Qos job_reader();
-// Writer side of tomsweep/Worker: reliable, transient-local keep-last 1 (a
-// restarted coordinator sees idle workers at once), liveliness automatic
-// with `lease`.
-Qos worker(Duration lease = kWorkerLease);
-// Reader side of tomsweep/Worker: as worker() but requesting an infinite
-// lease, so it matches workers whatever lease they offer.
-Qos worker_reader();
-// Best-effort, volatile, keep-last 1 per job id.
-Qos progress();
-// Reliable, volatile, keep-all.
-Qos result();
-// Reliable, keep-all, transient-local (keep-last 1 per chunk, i.e. every
-// chunk of every registered dataset), writes may block for up to 10 s.
-Qos dataset();
-}  // namespace qos
-
 // ---------------------------------------------------------------------------
 // Entities
 
@@ -366,8 +231,9 @@ class TopicBase : public Entity {
   const detail::TypeOps* ops_;
 };
 
-// A topic of message type T on a participant, named kXxxTopic unless `name`
-// is given (tests may use a private name).
+// A topic of message type T on a participant, named by type_ops<T>() (the
+// kXxxTopic of protocol.h) unless `name` is given (tests may use a private
+// name).
 template <class T>
 class Topic : public TopicBase {
  public:

@@ -29,6 +29,7 @@
 #include "sps/api.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 #include "workers/senders.h"
 #include "workers/version.h"
 

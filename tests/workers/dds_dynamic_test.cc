@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "tests/workers/e2e_util.h"
+#include "workers/protocol.h"
 
 namespace tom::dds {
 namespace {

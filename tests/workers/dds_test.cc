@@ -3,6 +3,7 @@
 // so tests cannot hear each other, and every wait has a timeout. Multi-process
 // tests re-execute this binary as the other process (see Child).
 #include "workers/dds.h"
+#include "workers/protocol.h"
 
 #include <gtest/gtest.h>
 #include <signal.h>

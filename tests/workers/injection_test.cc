@@ -6,6 +6,7 @@
 #include "coordinator/ledger.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 
 namespace tom {
 namespace {

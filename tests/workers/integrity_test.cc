@@ -10,6 +10,7 @@
 #include "coordinator/results_log.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 
 namespace tom {
 namespace {

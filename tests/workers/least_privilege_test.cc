@@ -26,6 +26,7 @@
 #include "coordinator/ledger.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 #include "workers/dds_config.h"
 
 namespace tom {

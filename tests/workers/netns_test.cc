@@ -37,6 +37,7 @@
 #include "tests/workers/e2e_util.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 #include "workers/dds_config.h"
 
 namespace tom {

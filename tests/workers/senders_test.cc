@@ -10,6 +10,7 @@
 #include "sim/error.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 #include "workers/dds_config.h"
 #include "workers/senders.h"
 
