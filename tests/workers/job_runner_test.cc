@@ -1,0 +1,232 @@
+// Tests of the job bodies (workers/job_runner.h) with a fake context: no DDS,
+// no worker process, tiny planner settings so each test takes well under a
+// second.
+#include "workers/job_runner.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "coordinator/job.h"
+#include "sim/dataset.h"
+#include "sim/error.h"
+#include "tests/workers/e2e_util.h"
+#include "workers/dataset_cache.h"
+
+namespace tom::workers {
+namespace {
+
+using nlohmann::json;
+
+// Records what a job body does; datasets it awaits come from `files`.
+class FakeContext : public JobContext {
+ public:
+  void report(const std::function<void(dds::Progress&)>& edit) override {
+    edit(latest);
+    reports.push_back(latest);
+    if (on_report) on_report(latest);
+  }
+  const std::atomic<bool>& cancel() const override { return cancelled; }
+  void publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
+                       const std::string& hash) override {
+    published[id] = bytes;
+    hashes[id] = hash;
+  }
+  std::optional<std::string> await_dataset(const std::string& id, double timeout_s) override {
+    awaited_timeout = timeout_s;
+    const auto it = files.find(id);
+    if (it == files.end() || cancelled) return std::nullopt;
+    return it->second;
+  }
+  void warn(const std::string& message) override { warnings.push_back(message); }
+
+  // How many reports carried `message`.
+  int reports_saying(const std::string& message) const {
+    int n = 0;
+    for (const auto& p : reports) n += p.message == message;
+    return n;
+  }
+
+  std::atomic<bool> cancelled{false};
+  std::function<void(const dds::Progress&)> on_report;  // e.g. cancel midway
+  dds::Progress latest;
+  std::vector<dds::Progress> reports;
+  std::map<std::string, std::vector<uint8_t>> published;
+  std::map<std::string, std::string> hashes;
+  std::map<std::string, std::string> files;  // dataset id -> file
+  std::vector<std::string> warnings;
+  double awaited_timeout = -1;
+};
+
+dds::Job job(const std::string& id, dds::JobKind kind, const json& descriptor) {
+  dds::Job j;
+  j.job_id = id;
+  j.campaign_id = "c1";
+  j.kind = kind;
+  j.descriptor_json = descriptor.dump();
+  j.state = dds::JobState::kAssigned;
+  j.attempt = 1;
+  j.worker_id = "w1";
+  return j;
+}
+
+// One small map, two trajectories with a shallow search: a few milliseconds.
+coord::PlanJob tiny_plan(const std::string& split = "train") {
+  coord::PlanJob p;
+  p.split = split;
+  p.maps = 1;
+  p.seed = 7;
+  p.simulations = 8;
+  p.trajectories = 2;
+  p.planner = {{"map", json::object()}, {"view", json::object()}};
+  return p;
+}
+
+coord::BoundJob bound_over(const std::string& dataset, std::vector<uint64_t> seeds) {
+  coord::BoundJob b;
+  b.test_datasets = {dataset};
+  b.seeds = std::move(seeds);
+  b.conditions = {"all"};
+  return b;
+}
+
+// Runs a tiny test-split planner job and makes its dataset available to `ctx`
+// as dataset `id`.
+void provide_dataset(FakeContext& ctx, const std::string& id, const RunnerOptions& o) {
+  FakeContext maker;
+  run_job(job(id, dds::JobKind::kPlan, coord::to_json(tiny_plan("test"))), o, maker);
+  const std::string path = o.cache_dir + "/" + id + ".tsd";
+  sim::write_dataset(
+      sim::decode_dataset(maker.published.at(id).data(), maker.published.at(id).size(), id), path);
+  ctx.files[id] = path;
+}
+
+RunnerOptions options(const std::string& name) {
+  return RunnerOptions{e2e::fresh_dir("job_runner_" + name), 7};
+}
+
+TEST(JobRunner, APlannerJobPublishesItsDatasetAndReportsItsEpisodes) {
+  FakeContext ctx;
+  const JobOutput out =
+      run_job(job("p1", dds::JobKind::kPlan, coord::to_json(tiny_plan())), options("plan"), ctx);
+
+  EXPECT_EQ(out.dataset_id, "p1");
+  ASSERT_EQ(ctx.published.count("p1"), 1u);
+  const std::vector<uint8_t>& bytes = ctx.published["p1"];
+  EXPECT_EQ(ctx.hashes["p1"], content_hash(bytes));
+  const sim::Dataset d = sim::decode_dataset(bytes.data(), bytes.size(), "published");
+  EXPECT_EQ(d.trajectories.size(), 2u);
+
+  const coord::PlanResult r = coord::plan_result(json::parse(out.payload_json));
+  EXPECT_EQ(r.dataset_id, "p1");
+  EXPECT_EQ(r.content_hash, ctx.hashes["p1"]);
+  EXPECT_EQ(r.bytes, bytes.size());
+  EXPECT_EQ(r.trajectories, 2);
+
+  ASSERT_FALSE(ctx.reports.empty());
+  EXPECT_EQ(ctx.latest.message, "episodes");
+  EXPECT_EQ(ctx.latest.step, 2u);
+  EXPECT_EQ(ctx.latest.total_steps, 2u);
+}
+
+TEST(JobRunner, ABoundJobComputesOneBoundPerSeedFromTheAwaitedDataset) {
+  const RunnerOptions o = options("bound");
+  FakeContext ctx;
+  provide_dataset(ctx, "t1", o);
+  const JobOutput out =
+      run_job(job("b1", dds::JobKind::kPlan, coord::to_json(bound_over("t1", {1, 2}))), o, ctx);
+
+  EXPECT_TRUE(out.dataset_id.empty());
+  EXPECT_EQ(json::parse(out.payload_json).at("bounds").size(), 2u);
+  EXPECT_EQ(ctx.reports_saying("waiting for dataset t1"), 1);
+  EXPECT_EQ(ctx.reports_saying("bound"), 2);
+  EXPECT_DOUBLE_EQ(ctx.awaited_timeout, 7);
+  EXPECT_TRUE(ctx.published.empty());
+}
+
+TEST(JobRunner, CancellingABoundJobStopsItBeforeTheNextSeed) {
+  const RunnerOptions o = options("bound_cancel");
+  FakeContext ctx;
+  provide_dataset(ctx, "t1", o);
+  ctx.on_report = [&](const dds::Progress& p) {
+    if (p.message == "bound") ctx.cancelled = true;
+  };
+  EXPECT_THROW(
+      run_job(job("b1", dds::JobKind::kPlan, coord::to_json(bound_over("t1", {1, 2, 3}))), o, ctx),
+      JobCancelled);
+  EXPECT_EQ(ctx.reports_saying("bound"), 1);
+}
+
+TEST(JobRunner, ATrainerCancelledWhileWaitingForItsDatasetStopsWithoutTraining) {
+  coord::TrainJob t;
+  t.train_dataset = "never";
+  FakeContext ctx;
+  ctx.cancelled = true;
+  EXPECT_THROW(run_job(job("t1", dds::JobKind::kTrain, coord::to_json(t)), options("cancel"), ctx),
+               JobCancelled);
+  EXPECT_EQ(ctx.reports_saying("waiting for dataset never"), 1);
+  EXPECT_EQ(ctx.reports_saying("training"), 0);
+}
+
+TEST(JobRunner, ADatasetThatNeverArrivesFailsTheJobNamingItAndTheWait) {
+  coord::TrainJob t;
+  t.train_dataset = "lost";
+  FakeContext ctx;
+  try {
+    run_job(job("t1", dds::JobKind::kTrain, coord::to_json(t)), options("lost"), ctx);
+    FAIL() << "no error";
+  } catch (const JobCancelled&) {
+    FAIL() << "not cancelled";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), "dataset lost did not arrive within 7 s");
+  }
+}
+
+TEST(JobRunner, ACancelledPlannerFinishesItsEpisodesButReturnsNoResult) {
+  FakeContext ctx;
+  ctx.cancelled = true;
+  EXPECT_THROW(run_job(job("p1", dds::JobKind::kPlan, coord::to_json(tiny_plan())),
+                       options("plan_cancel"), ctx),
+               JobCancelled);
+  EXPECT_EQ(ctx.latest.message, "episodes");
+}
+
+// The InputError message of run_job for `descriptor` ("" if none).
+std::string input_error(dds::JobKind kind, const std::string& descriptor) {
+  dds::Job j = job("x1", kind, json::object());
+  j.descriptor_json = descriptor;
+  FakeContext ctx;
+  try {
+    run_job(j, options("bad"), ctx);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(JobRunner, ABadDescriptorIsAnInputErrorThatSaysWhatIsWrong) {
+  EXPECT_NE(input_error(dds::JobKind::kPlan, "{not json").find("x1: descriptor is not JSON"),
+            std::string::npos);
+  EXPECT_NE(input_error(dds::JobKind::kPlan, "[1, 2]").find("x1: descriptor is not an object"),
+            std::string::npos);
+  json plan = coord::to_json(tiny_plan());
+  plan["maps"] = 0;
+  EXPECT_NE(input_error(dds::JobKind::kPlan, plan.dump()).find("maps"), std::string::npos)
+      << input_error(dds::JobKind::kPlan, plan.dump());
+  json train = coord::to_json(coord::TrainJob{});
+  train["arch"] = "mlp";
+  EXPECT_NE(input_error(dds::JobKind::kTrain, train.dump()).find("arch"), std::string::npos);
+  EXPECT_NE(input_error(dds::JobKind::kTrain, coord::to_json(tiny_plan()).dump()).find("kind"),
+            std::string::npos)
+      << "a planner descriptor on a trainer job";
+}
+
+}  // namespace
+}  // namespace tom::workers
