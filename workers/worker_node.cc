@@ -18,17 +18,12 @@
 #include <thread>
 
 #include <spdlog/spdlog.h>
-#include <nlohmann/json.hpp>
 
-#include "coordinator/bounds.h"
-#include "coordinator/jobs.h"
-#include "coordinator/results_log.h"
-#include "sim/dataset.h"
 #include "sim/error.h"
-#include "sim/stats.h"
-#include "sps/api.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
+#include "workers/job_runner.h"
+#include "workers/outbox.h"
 #include "workers/protocol.h"
 #include "workers/senders.h"
 #include "workers/version.h"
@@ -36,7 +31,6 @@
 namespace tom::workers {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 namespace {
@@ -63,23 +57,6 @@ std::string disk_problem(const std::string& dir) {
   return ok ? "" : dir + ": not writable: " + why;
 }
 
-// Path of the first NaN or infinity in `j` ("" if none), e.g. "metrics.belief_kl".
-std::string non_finite_at(const json& j, const std::string& path = "") {
-  if (j.is_number_float() && !std::isfinite(j.get<double>())) return path.empty() ? "." : path;
-  if (j.is_object()) {
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      std::string at = non_finite_at(it.value(), path.empty() ? it.key() : path + "." + it.key());
-      if (!at.empty()) return at;
-    }
-  } else if (j.is_array()) {
-    for (size_t i = 0; i < j.size(); ++i) {
-      std::string at = non_finite_at(j[i], path + "[" + std::to_string(i) + "]");
-      if (!at.empty()) return at;
-    }
-  }
-  return "";
-}
-
 std::string default_cache_dir() {
   const char* home = std::getenv("HOME");
   return std::string(home && *home ? home : "/tmp") + "/.cache/tomsweep";
@@ -91,17 +68,30 @@ std::string hostname() {
   return buf;
 }
 
-// One job running on a slot.
-struct Running {
+class WorkerNode;
+
+// One job running on a slot, and the context its body runs in.
+struct Running final : JobContext {
+  Running(WorkerNode& n, const dds::Job& j) : node(n), job(j) {}
+  WorkerNode& node;
   dds::Job job;
-  std::atomic<bool> cancel{false};
+  std::atomic<bool> cancelled{false};
   std::atomic<bool> finished{false};
   std::thread thread;
   std::mutex mu;
   dds::Progress progress;  // latest, re-sent as the heartbeat
+
+  void report(const std::function<void(dds::Progress&)>& edit) override;
+  const std::atomic<bool>& cancel() const override { return cancelled; }
+  void publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
+                       const std::string& hash) override;
+  std::optional<std::string> await_dataset(const std::string& id, double timeout_s) override;
+  void warn(const std::string& message) override;
 };
 
 class WorkerNode {
+  friend struct Running;  // a job's context publishes through the node
+
  public:
   WorkerNode(const WorkerOptions& o, const std::atomic<bool>& stop)
       : o_(o),
@@ -109,6 +99,7 @@ class WorkerNode {
         id_(o.id.empty() ? hostname() + ":" + std::to_string(getpid()) : o.id),
         cache_dir_(o.cache_dir.empty() ? default_cache_dir() : o.cache_dir),
         datasets_(cache_dir_ + "/datasets"),
+        outbox_(cache_dir_ + "/outbox"),
         participant_(o.domain, o.dds_config),
         t_job_(participant_),
         t_worker_(participant_),
@@ -127,7 +118,6 @@ class WorkerNode {
         wake_(participant_) {
     slots_ =
         o.slots > 0 ? o.slots : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    fs::create_directories(cache_dir_ + "/outbox");
     fs::create_directories(cache_dir_ + "/checkpoints");
     fs::create_directories(cache_dir_ + "/runs");
     waitset_.attach_data(r_job_, 1);
@@ -139,8 +129,10 @@ class WorkerNode {
     load_outbox();
   }
 
+  const std::string& id() const { return id_; }
+
   ~WorkerNode() {
-    for (auto& [id, r] : running_) r->cancel = true;
+    for (auto& [id, r] : running_) r->cancelled = true;
     for (auto& [id, r] : running_)
       if (r->thread.joinable()) r->thread.join();
   }
@@ -168,7 +160,7 @@ class WorkerNode {
     // Stopped: withdraw first, so the coordinator hands our jobs on now
     // rather than when our liveliness lease runs out.
     if (stop_) withdraw();
-    for (auto& [id, r] : running_) r->cancel = true;
+    for (auto& [id, r] : running_) r->cancelled = true;
     // A trainer stops at its next batch; a planner cannot be interrupted
     // mid-episode, and the stop watchdog (signals.h) ends the process then.
     for (auto& [id, r] : running_)
@@ -347,27 +339,26 @@ class WorkerNode {
     // The coordinator's word on a job this worker finished: committed (done),
     // or failed for good, which settles only a failure report; a valid
     // result is re-sent until the job is done.
-    if (j.state == dds::JobState::kDone) acknowledge(j.job_id, true);
-    if (j.state == dds::JobState::kFailed) acknowledge(j.job_id, false);
+    if (j.state == dds::JobState::kDone) outbox_.acknowledge_done(j.job_id);
+    if (j.state == dds::JobState::kFailed) outbox_.acknowledge_failed(j.job_id);
     auto it = running_.find(j.job_id);
     if (it != running_.end() &&
         (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
          j.state == dds::JobState::kDone || j.state == dds::JobState::kFailed ||
          j.state == dds::JobState::kPending)) {
       // Re-assigned elsewhere or finished by another attempt: stop ours.
-      if (!it->second->cancel)
+      if (!it->second->cancelled)
         spdlog::info("worker {}: job {} taken back, cancelling", id_, j.job_id);
-      it->second->cancel = true;
+      it->second->cancelled = true;
     }
     if (j.worker_id != id_ || j.state != dds::JobState::kAssigned || !accepts(j.kind)) return;
-    if (running_.count(j.job_id) || in_outbox(j.job_id, j.attempt)) return;
+    if (running_.count(j.job_id) || outbox_.contains(j.job_id, j.attempt)) return;
     if (static_cast<int>(running_.size()) >= slots_) return;  // the lease will hand it on
     start(j);
   }
 
   void start(const dds::Job& j) {
-    auto r = std::make_unique<Running>();
-    r->job = j;
+    auto r = std::make_unique<Running>(*this, j);
     r->progress.job_id = j.job_id;
     r->progress.attempt = j.attempt;
     r->progress.worker_id = id_;
@@ -381,22 +372,6 @@ class WorkerNode {
     raw->thread = std::thread([this, raw] { execute(*raw); });
     running_[j.job_id] = std::move(r);
     announce();
-  }
-
-  // Batches of `batch` samples needed for `samples` samples.
-  static uint64_t batches(int64_t samples, int batch) {
-    if (samples <= 0 || batch <= 0) return 0;
-    return static_cast<uint64_t>((samples + batch - 1) / batch);
-  }
-
-  void send_progress(Running& r, const std::function<void(dds::Progress&)>& edit) {
-    dds::Progress p;
-    {
-      std::lock_guard<std::mutex> lock(r.mu);
-      edit(r.progress);
-      p = r.progress;
-    }
-    w_progress_.write(p);
   }
 
   void heartbeat() {
@@ -420,23 +395,12 @@ class WorkerNode {
     res.campaign_id = r.job.campaign_id;
     const auto t0 = Clock::now();
     try {
-      const json desc = json::parse(r.job.descriptor_json);
-      // Planner workers run bound jobs too; the descriptor says which.
-      json payload = r.job.kind == dds::JobKind::kTrain ? run_trainer(r, desc)
-                     : desc.value("kind", "") == "bound"  ? run_bound(r, desc)
-                                                          : run_planner(r, desc, res);
-      if (r.cancel) {
-        r.finished = true;
-        return;  // taken back: no result
-      }
-      // JSON has no NaN: dump() would write null, and a null metric would
-      // pass for "undefined". Refuse it here, as a fault of this job.
-      if (const std::string at = non_finite_at(payload); !at.empty())
-        throw std::runtime_error("result holds a non-finite number at " + at);
+      const JobOutput out = run_job(r.job, runner_, r);
       res.ok = true;
-      res.payload_json = payload.dump();
+      res.payload_json = out.payload_json;
+      res.dataset_id = out.dataset_id;
     } catch (const std::exception& e) {
-      if (r.cancel) {
+      if (r.cancelled) {  // taken back: no result
         r.finished = true;
         return;
       }
@@ -460,26 +424,6 @@ class WorkerNode {
     }
     r.finished = true;
     wake_.trigger();
-  }
-
-  json run_planner(Running& r, const json& desc, dds::Result& res) {
-    const sim::DatasetSettings settings = coord::dataset_settings(desc);
-    const sim::Dataset d = sim::generate_dataset(settings, 1, [&](int done, int total) {
-      if (done % 10 != 0 && done != total) return;
-      send_progress(r, [&](dds::Progress& p) {
-        p.step = static_cast<uint64_t>(done);
-        p.total_steps = static_cast<uint64_t>(total);
-        p.message = "episodes";
-      });
-    });
-    const std::vector<uint8_t> bytes = sim::encode_dataset(d);
-    const std::string hash = content_hash(bytes);
-    datasets_.put(r.job.job_id, bytes);
-    publish_dataset(r.job.campaign_id, r.job.job_id, bytes, hash);
-    const sim::EpisodeStats st = sim::episode_stats(d).front();
-    res.dataset_id = r.job.job_id;
-    return coord::to_json(coord::PlanResult{r.job.job_id, hash, bytes.size(), st.trajectories,
-                                            st.samples, st.mean_steps, st.reach_rate});
   }
 
   void publish_dataset(const std::string& campaign, const std::string& id,
@@ -507,117 +451,6 @@ class WorkerNode {
     w_dataset_.wait_for_acks(std::chrono::seconds(2));
   }
 
-  // Waits for dataset `id` in the cache (it arrives over DDS) and reads it.
-  sim::Dataset fetch_dataset(Running& r, const std::string& id) {
-    send_progress(r, [&](dds::Progress& p) { p.message = "waiting for dataset " + id; });
-    auto path = datasets_.wait(id, o_.dataset_wait_s, [&] { return r.cancel.load(); });
-    if (!path) {
-      if (r.cancel) throw std::runtime_error("cancelled");
-      throw std::runtime_error("dataset " + id + " did not arrive within " +
-                               std::to_string(static_cast<int>(o_.dataset_wait_s)) + " s");
-    }
-    return sim::read_dataset(*path);
-  }
-
-  // The ideal-observer bound (torch-free): one observer_bound per placement seed.
-  json run_bound(Running& r, const json& desc) {
-    const coord::BoundJob b = coord::bound_job(desc);
-    std::vector<sim::Dataset> tests;
-    for (const auto& id : b.test_datasets) tests.push_back(fetch_dataset(r, id));
-    std::vector<const sim::Dataset*> ptrs;
-    for (const auto& t : tests) ptrs.push_back(&t);
-    sps::TrainSettings ts;
-    ts.window = b.window;
-    ts.include_final = b.include_final;
-    ts.min_history = b.min_history;
-    ts.distractors = sps::parse_distractor_rule(b.distractors);
-    std::vector<json> per_seed;
-    for (size_t i = 0; i < b.seeds.size(); ++i) {
-      if (r.cancel) return json::object();
-      send_progress(r, [&](dds::Progress& p) {
-        p.step = i;
-        p.total_steps = b.seeds.size();
-        p.message = "bound";
-      });
-      per_seed.push_back(
-          sps::observer_bound(ptrs, b.conditions, {"all"}, ts, b.seeds[i], b.train_simulations));
-    }
-    return coord::bound_payload(per_seed);
-  }
-
-  json run_trainer(Running& r, const json& desc) {
-    const coord::TrainJob job = coord::train_job(desc);
-    auto fetch = [&](const std::string& id) { return fetch_dataset(r, id); };
-    const sim::Dataset train = fetch(job.train_dataset);
-    std::vector<sim::Dataset> tests;
-    for (const auto& id : job.test_datasets) tests.push_back(fetch(id));
-    sps::TrainSettings ts;
-    sps::from_json(coord::training_config(job), ts);
-    ts.threads = 1;  // one intra-op thread per trainer, one trainer per slot
-    sps::validate(ts);
-    const std::string run_dir = cache_dir_ + "/runs/" + r.job.job_id;
-    fs::create_directories(run_dir);
-    // Checkpoints by job id: a re-assigned attempt on this host resumes.
-    const std::string ckpt = cache_dir_ + "/checkpoints/" + r.job.job_id;
-    const auto t0 = Clock::now();
-    auto train_once = [&] {
-      return sps::train(
-          ts, {&train}, run_dir + "/model.pt", ckpt,
-          {[&](const sps::EpochReport& e) {
-            const double el = std::chrono::duration<double>(Clock::now() - t0).count();
-            const uint64_t per_epoch = batches(e.train_samples, ts.batch);
-            send_progress(r, [&](dds::Progress& p) {
-              p.epoch = static_cast<uint32_t>(e.epoch);
-              p.total_epochs = static_cast<uint32_t>(e.max_epochs);
-              p.step = per_epoch * static_cast<uint64_t>(e.epoch);
-              p.total_steps = per_epoch * static_cast<uint64_t>(e.max_epochs);
-              p.loss = e.loss.total();
-              p.accuracy = e.val_target_accuracy;
-              p.eta_seconds = e.epoch > 0 ? el / e.epoch * (e.max_epochs - e.epoch) : -1.0;
-              p.message = "training";
-            });
-          },
-          &r.cancel,
-          [&](const sps::BatchProgress& b) {
-            // Steps are batches (docs/topics.md): those of finished epochs
-            // plus those of this one so far.
-            const uint64_t per_epoch = batches(b.samples_total, ts.batch);
-            send_progress(r, [&](dds::Progress& p) {
-              p.total_epochs = static_cast<uint32_t>(ts.max_epochs);
-              p.step = per_epoch * static_cast<uint64_t>(b.epoch - 1) +
-                       batches(b.samples_done, ts.batch);
-              p.total_steps = per_epoch * static_cast<uint64_t>(ts.max_epochs);
-              p.message = "training";
-            });
-          }});
-    };
-    json run;
-    try {
-      run = train_once();
-    } catch (const InputError& e) {
-      // A checkpoint that cannot be used (another build's format, a damaged
-      // file) must not fail the job on every attempt: drop it, start over.
-      if (!fs::exists(ckpt)) throw;
-      spdlog::warn("worker {}: job {}: discarding checkpoint ({}); training from scratch", id_,
-                   r.job.job_id, e.what());
-      fs::remove_all(ckpt);
-      run = train_once();
-    }
-    if (r.cancel || run.value("cancelled", false)) return json::object();
-    if (run.contains("diverged")) {
-      // A result, not an error: the same settings would diverge again.
-      spdlog::warn("worker {}: job {} diverged ({})", id_, r.job.job_id, run["diverged"].dump());
-      run.erase("settings");
-      return coord::to_json(coord::TrainResult{run, {{"conditions", json::object()}}});
-    }
-    std::vector<const sim::Dataset*> test_ptrs;
-    for (const auto& t : tests) test_ptrs.push_back(&t);
-    send_progress(r, [&](dds::Progress& p) { p.message = "evaluating"; });
-    json metrics = sps::evaluate(run_dir + "/model.pt", test_ptrs, {"all"}, ts.seed, 1);
-    run.erase("settings");  // the descriptor already holds them
-    return coord::to_json(coord::TrainResult{run, metrics});
-  }
-
   // Moves finished jobs' results into the outbox (disk first, then DDS).
   void reap() {
     std::vector<dds::Result> done;
@@ -627,7 +460,7 @@ class WorkerNode {
     }
     for (auto& res : done) {
       try {
-        save_outbox(res);
+        outbox_.add(res);
       } catch (const std::exception& e) {
         set_fatal(e.what());  // sent once more below, then this worker stops
       }
@@ -654,71 +487,17 @@ class WorkerNode {
     if (changed) announce();
   }
 
-  std::string outbox_path(const std::string& job, uint32_t attempt) const {
-    return cache_dir_ + "/outbox/" + job + "-" + std::to_string(attempt) + ".json";
-  }
-
-  void save_outbox(const dds::Result& r) {
-    const json j{{"job_id", r.job_id},
-                 {"attempt", r.attempt},
-                 {"worker_id", r.worker_id},
-                 {"campaign_id", r.campaign_id},
-                 {"ok", r.ok},
-                 {"payload_json", r.payload_json},
-                 {"error", r.error},
-                 {"dataset_id", r.dataset_id},
-                 {"run_seconds", r.run_seconds}};
-    const std::string path = outbox_path(r.job_id, r.attempt);
-    outbox_[r.job_id + "#" + std::to_string(r.attempt)] = r;  // re-sent even if not on disk
-    const std::string text = j.dump();
-    coord::write_file_atomically(path, text.data(), text.size());
-  }
-
   void load_outbox() {
-    for (const auto& e : fs::directory_iterator(cache_dir_ + "/outbox")) {
-      if (e.path().extension() != ".json") continue;
-      try {
-        std::ifstream in(e.path());
-        const json j = json::parse(in);
-        dds::Result r;
-        r.job_id = j.at("job_id");
-        r.attempt = j.at("attempt");
-        r.worker_id = j.at("worker_id");
-        r.campaign_id = j.at("campaign_id");
-        r.ok = j.at("ok");
-        r.payload_json = j.at("payload_json");
-        r.error = j.at("error");
-        r.dataset_id = j.at("dataset_id");
-        r.run_seconds = j.at("run_seconds");
-        if (!o_.campaign.empty() && r.campaign_id != o_.campaign) continue;
-        outbox_[r.job_id + "#" + std::to_string(r.attempt)] = r;
-        spdlog::info("worker {}: outbox holds an unacknowledged result of {} (attempt {})", id_,
-                     r.job_id, r.attempt);
-      } catch (const std::exception& ex) {
-        spdlog::warn("worker {}: unreadable outbox file {}: {}", id_, e.path().string(), ex.what());
-      }
-    }
-  }
-
-  bool in_outbox(const std::string& job, uint32_t attempt) const {
-    return outbox_.count(job + "#" + std::to_string(attempt)) > 0;
-  }
-
-  // Drops the outbox entries of `job` (all of them, or only failure reports).
-  void acknowledge(const std::string& job, bool all) {
-    for (auto it = outbox_.begin(); it != outbox_.end();) {
-      if (it->second.job_id == job && (all || !it->second.ok)) {
-        std::error_code ec;
-        fs::remove(outbox_path(it->second.job_id, it->second.attempt), ec);
-        it = outbox_.erase(it);
-      } else {
-        ++it;
-      }
-    }
+    for (const std::string& problem : outbox_.load(o_.campaign))
+      spdlog::warn("worker {}: unreadable outbox file {}", id_, problem);
+    outbox_.for_each([&](const dds::Result& r) {
+      spdlog::info("worker {}: outbox holds an unacknowledged result of {} (attempt {})", id_,
+                   r.job_id, r.attempt);
+    });
   }
 
   void resend_outbox() {
-    for (const auto& [key, r] : outbox_) {
+    outbox_.for_each([&](const dds::Result& r) {
       // A planner result needs its dataset on the wire too (the coordinator
       // may have restarted before it stored every chunk).
       if (!r.dataset_id.empty()) {
@@ -733,7 +512,7 @@ class WorkerNode {
         }
       }
       w_result_.write(r);
-    }
+    });
   }
 
   WorkerOptions o_;
@@ -741,6 +520,8 @@ class WorkerNode {
   std::string id_;
   std::string cache_dir_;
   DatasetCache datasets_;
+  Outbox outbox_;  // results until the coordinator acknowledges them
+  RunnerOptions runner_{cache_dir_, o_.dataset_wait_s};
   int slots_ = 1;
   bool campaign_over_ = false;
   bool withdrawn_ = false;  // stopping: our Worker instance is disposed
@@ -769,7 +550,6 @@ class WorkerNode {
   std::set<dds::Guid> judged_;                         // held senders already checked for the log
   std::set<std::string> foreign_;                      // "campaign participant" already logged
   std::map<std::string, std::unique_ptr<Running>> running_;
-  std::map<std::string, dds::Result> outbox_;  // "job#attempt" -> result
   std::set<std::string> republished_;
   std::mutex done_mu_;
   std::vector<dds::Result> finished_results_;
@@ -784,6 +564,30 @@ class WorkerNode {
     return fatal_;
   }
 };
+
+void Running::report(const std::function<void(dds::Progress&)>& edit) {
+  dds::Progress p;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    edit(progress);
+    p = progress;
+  }
+  node.w_progress_.write(p);
+}
+
+void Running::publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
+                              const std::string& hash) {
+  node.datasets_.put(id, bytes);
+  node.publish_dataset(job.campaign_id, id, bytes, hash);
+}
+
+std::optional<std::string> Running::await_dataset(const std::string& id, double timeout_s) {
+  return node.datasets_.wait(id, timeout_s, [this] { return cancelled.load(); });
+}
+
+void Running::warn(const std::string& message) {
+  spdlog::warn("worker {}: {}", node.id(), message);
+}
 
 }  // namespace
 
