@@ -862,50 +862,13 @@ sim::EpisodeSettings episode_settings(const json& p) {
   return section_settings(p).episode;
 }
 
-namespace {
-
-// "integer in [1, 100]", "float ≥ 0", "`\"a\"`, `\"b\"`", ... for the docs.
-std::string type_text(const Setting& s) {
-  auto range = [&](const char* what) {
-    const bool lo = std::isfinite(s.lo), hi = std::isfinite(s.hi);
-    std::string t = what;
-    if (lo && hi)
-      t += std::string(" in ") + (s.lo_open ? "(" : "[") + bound_text(s.lo) + ", " +
-           bound_text(s.hi) + (s.hi_open ? ")" : "]");
-    else if (lo)
-      t += std::string(s.lo_open ? " > " : " ≥ ") + bound_text(s.lo);
-    else if (hi)
-      t += std::string(s.hi_open ? " < " : " ≤ ") + bound_text(s.hi);
-    return t;
-  };
-  switch (s.type) {
-    case Kind::kInt:
-      return range("integer");
-    case Kind::kFloat:
-      return range("float");
-    case Kind::kBool:
-      return "bool";
-    case Kind::kString: {
-      if (s.choices.empty()) return "string";
-      std::string t;
-      for (const auto& c : s.choices) t += (t.empty() ? "`\"" : ", `\"") + c + "\"`";
-      return t;
-    }
-    case Kind::kIntList:
-      return range("array of integers") + ", strictly increasing";
-  }
-  return "";
-}
-
-}  // namespace
-
 std::string settings_markdown(const std::string& section) {
   std::string out = "| key | type | default | meaning |\n|---|---|---|---|\n";
   for (const Setting& s : registry()) {
     if (section != s.section) continue;
     std::string help = s.help;
     for (const auto& old : s.old_names) help += " (formerly `" + old + "`, now refused)";
-    out += std::string("| `") + s.name + "` | " + type_text(s) + " | " +
+    out += std::string("| `") + s.name + "` | " + setting_domain_text(s, true) + " | " +
            (s.fallback.is_null() ? std::string("none") : "`" + s.fallback.dump() + "`") + " | " +
            help + " |\n";
   }

@@ -29,6 +29,40 @@ std::string bound_text(double b) {
                                                   : json(b).dump();
 }
 
+std::string setting_domain_text(const SettingSpec& s, bool markdown) {
+  auto range = [&](const char* what) {
+    const bool lo = std::isfinite(s.lo), hi = std::isfinite(s.hi);
+    std::string t = what;
+    if (lo && hi)
+      t += std::string(" in ") + (s.lo_open ? "(" : "[") + bound_text(s.lo) + ", " +
+           bound_text(s.hi) + (s.hi_open ? ")" : "]");
+    else if (lo)
+      t += std::string(s.lo_open ? " > " : " ≥ ") + bound_text(s.lo);
+    else if (hi)
+      t += std::string(s.hi_open ? " < " : " ≤ ") + bound_text(s.hi);
+    return t;
+  };
+  switch (s.type) {
+    case SettingType::kInt:
+      return range("integer");
+    case SettingType::kFloat:
+      return range("float");
+    case SettingType::kBool:
+      return "bool";
+    case SettingType::kString: {
+      if (s.choices.empty()) return "string";
+      const char* open = markdown ? "`\"" : "";
+      const char* close = markdown ? "\"`" : "";
+      std::string t;
+      for (const auto& c : s.choices) t += (t.empty() ? "" : ", ") + (open + c) + close;
+      return markdown ? t : "one of " + t;
+    }
+    case SettingType::kIntList:
+      return range("array of integers") + ", strictly increasing";
+  }
+  return "";
+}
+
 namespace {
 
 std::string check_number(const SettingSpec& s, double v, const std::string& shown) {

@@ -106,6 +106,12 @@ const Key* find_named(const std::vector<Key>& keys, const std::string& name) {
 const SettingSpec* find_setting(const std::vector<SettingSpec>& table, const std::string& name);
 const SettingSpec* renamed_setting(const std::vector<SettingSpec>& table, const std::string& name);
 
+// The values `s` admits, as docs/campaigns.md and --help show them: "integer
+// in [1, 100]", "float ≥ 0", "bool", "array of integers in [1, 1000000],
+// strictly increasing", and the choices (`"a"`, `"b"` in markdown, else "one
+// of a, b").
+std::string setting_domain_text(const SettingSpec& s, bool markdown);
+
 // A bound as a reader expects it: whole numbers without a fraction ("0", "1e+06"
 // stays as nlohmann prints other values).
 std::string bound_text(double b);

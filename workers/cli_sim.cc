@@ -13,8 +13,10 @@
 #include "sim/error.h"
 #include "sim/render.h"
 #include "sim/rng.h"
+#include "sim/settings.h"
 #include "sim/stats.h"
 #include "workers/cli.h"
+#include "workers/cli_settings.h"
 #include "workers/progress.h"
 
 namespace tom::workers {
@@ -33,35 +35,33 @@ void check_writable(const std::string& path) {
 struct PlanOptions {
   int maps = 0;
   uint64_t seed = 0;
-  std::vector<int> sims{250};
-  int trajectories = 30;
   int threads = 0;
   std::string split = "train";
-  std::string rollout = "toward-sample";
-  double detection = 1.0;
-  int step_cap = 60;
-  int size = 11;
-  int radius = 2;
-  bool occlusion = false;
   bool other = false;
+  SettingOptions settings;  // the keys of sim::settings_table() plan can set
   std::string out;
 };
 
-void run_plan(const PlanOptions& o) {
+// The dataset settings of `o`: its options over the sim defaults.
+sim::DatasetSettings plan_settings(const PlanOptions& o) {
   sim::DatasetSettings s;
   s.maps = o.maps;
   s.seed = o.seed;
-  s.simulations = o.sims;
-  s.trajectories = o.trajectories;
   s.split = sim::parse_split(o.split);
-  s.planner.rollout = sim::parse_rollout(o.rollout);
-  s.episode.detection = o.detection;
-  s.episode.step_cap = o.step_cap;
-  s.map.width = s.map.height = o.size;
-  s.view.radius = o.radius;
-  s.view.occlusion = o.occlusion;
   s.own = !o.other;
+  const nlohmann::json given = o.settings.given();
+  for (auto it = given.begin(); it != given.end(); ++it) {
+    if (it.key() == "simulations")  // a list here: one block of trajectories per count
+      it.value().get_to(s.simulations);
+    else
+      sim::set_setting(s, it.key(), it.value(), option_name(it.key()));
+  }
   sim::validate(s);
+  return s;
+}
+
+void run_plan(const PlanOptions& o) {
+  const sim::DatasetSettings s = plan_settings(o);
   if (o.threads < 0)
     throw InputError("--threads must be >= 0 (got " + std::to_string(o.threads) + ")");
   check_writable(o.out);
@@ -155,6 +155,21 @@ void run_render(const RenderCli& o) {
               t ? (", trajectory " + std::to_string(o.trajectory)).c_str() : "", o.out.c_str());
 }
 
+// Every key of sim::settings_table() that is a field of the dataset's
+// settings, as an option of `plan`, and the spellings plan had before.
+void add_plan_settings(CLI::App* p, SettingOptions& settings) {
+  for (const SettingSpec& spec : sim::settings_table()) {
+    sim::DatasetSettings probe;
+    if (!sim::set_setting(probe, spec.name, spec.fallback, spec.name)) continue;  // test_maps
+    const bool list = std::string(spec.name) == "simulations";
+    settings.add(p, sim::settings_table(), spec.name,
+                 list ? "a comma list: one block of trajectories per count" : "", list);
+  }
+  retire_option(p, "--sims", "--simulations", true);
+  retire_option(p, "--size", "--width and --height", true);
+  retire_option(p, "--view-radius", "--radius", true);
+}
+
 }  // namespace
 
 void add_sim_commands(CLI::App& app) {
@@ -162,24 +177,10 @@ void add_sim_commands(CLI::App& app) {
   CLI::App* p = app.add_subcommand("plan", "Generate a trajectory dataset with the POMCP actor");
   p->add_option("--maps", plan->maps, "Number of maps in the set")->required();
   p->add_option("--seed", plan->seed, "Seed of the map set")->required();
-  p->add_option("--sims", plan->sims,
-                "Simulations per step (a list: one block of trajectories each)")
-      ->delimiter(',')
-      ->capture_default_str();
-  p->add_option("--trajectories", plan->trajectories, "Trajectories per map and simulation count")
-      ->capture_default_str();
   p->add_option("--threads", plan->threads, "OpenMP threads (0 = one per core)")
       ->capture_default_str();
   p->add_option("--split", plan->split, "Seed range: train or test")->capture_default_str();
-  p->add_option("--rollout", plan->rollout, "Rollout policy: toward-sample or random")
-      ->capture_default_str();
-  p->add_option("--detection", plan->detection, "Detection probability inside the view")
-      ->capture_default_str();
-  p->add_option("--step-cap", plan->step_cap, "Step cap per episode")->capture_default_str();
-  p->add_option("--size", plan->size, "Map width and height")->capture_default_str();
-  p->add_option("--view-radius", plan->radius, "Field-of-view radius (2 = 5x5)")
-      ->capture_default_str();
-  p->add_flag("--occlusion", plan->occlusion, "Walls block the line of sight");
+  add_plan_settings(p, plan->settings);
   p->add_flag("--other", plan->other, "Mark as observed from another agent (beliefs not stored)");
   p->add_option("-o,--output", plan->out, "Output dataset file")->required();
   p->callback([plan] { run_plan(*plan); });

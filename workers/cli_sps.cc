@@ -13,20 +13,17 @@
 #include "sim/error.h"
 #include "sps/api.h"
 #include "workers/cli.h"
+#include "workers/cli_settings.h"
 #include "workers/progress.h"
 
 namespace tom::workers {
 
 namespace {
 
+// Each command's keys of sps::settings_table() are in `settings`.
 struct TrainCli {
   std::vector<std::string> data;
-  std::string arch = "bel";
-  std::string reduction;
-  std::string distractors;
-  std::string reg_preset;
-  bool no_final = false;
-  sps::TrainSettings s;
+  SettingOptions settings;
   std::string checkpoint;
   std::string out;
 };
@@ -36,8 +33,7 @@ struct EvalCli {
   std::vector<std::string> data;
   std::vector<std::string> conditions{"all"};
   std::vector<std::string> phases{"all"};
-  uint64_t seed = 1;
-  int threads = 1;
+  SettingOptions settings;
   std::string out;
 };
 
@@ -45,13 +41,19 @@ struct BoundCli {
   std::vector<std::string> data;
   std::vector<std::string> conditions{"all"};
   std::vector<std::string> phases{"all"};
-  std::string distractors;
-  bool no_final = false;
-  sps::TrainSettings s;
-  uint64_t seed = 1;
+  SettingOptions settings;
   uint32_t simulations = 0;
   std::string out;
 };
+
+// The training settings `o` gives over the defaults (reg_preset applied as
+// campaigns apply it); InputError naming the first bad one.
+sps::TrainSettings train_settings(const SettingOptions& o) {
+  sps::TrainSettings s;
+  sps::from_json(o.given(), s);
+  sps::validate(s);
+  return s;
+}
 
 // Writes `j` to `path` atomically (temporary file + rename).
 void write_json(const nlohmann::json& j, const std::string& path) {
@@ -130,13 +132,8 @@ std::vector<const sim::Dataset*> pointers(const std::vector<sim::Dataset>& d) {
   return p;
 }
 
-void run_train(TrainCli& o) {
-  o.s.arch = sps::parse_arch(o.arch);
-  if (!o.reg_preset.empty()) sps::apply_reg_preset(o.reg_preset, &o.s);
-  if (!o.reduction.empty()) o.s.reduction = sps::parse_reduction(o.reduction);
-  if (o.no_final) o.s.include_final = false;
-  if (!o.distractors.empty()) o.s.distractors = sps::parse_distractor_rule(o.distractors);
-  sps::validate(o.s);
+void run_train(const TrainCli& o) {
+  const sps::TrainSettings s = train_settings(o.settings);
   check_writable(o.out);
   const std::string model = sps::model_path_for(o.out);
   const std::vector<sim::Dataset> data = read_all(o.data);
@@ -147,8 +144,8 @@ void run_train(TrainCli& o) {
                        "train)");
   const bool tty = isatty(STDOUT_FILENO) != 0;
   ProgressBar bar("train", tty);
-  std::printf("train: %s, lr %g, seed %llu, %zu dataset(s) -> %s\n", sps::arch_name(o.s.arch),
-              o.s.lr, static_cast<unsigned long long>(o.s.seed), data.size(), model.c_str());
+  std::printf("train: %s, lr %g, seed %llu, %zu dataset(s) -> %s\n", sps::arch_name(s.arch), s.lr,
+              static_cast<unsigned long long>(s.seed), data.size(), model.c_str());
   std::fflush(stdout);
   sps::TrainHooks hooks;
   hooks.on_epoch = [&](const sps::EpochReport& r) {
@@ -163,7 +160,7 @@ void run_train(TrainCli& o) {
     std::fflush(stdout);
     if (tty) bar.update(r.epoch, r.max_epochs);
   };
-  const nlohmann::json run = sps::train(o.s, pointers(data), model, o.checkpoint, hooks);
+  const nlohmann::json run = sps::train(s, pointers(data), model, o.checkpoint, hooks);
   bar.finish();
   nlohmann::json out = run;
   if (!run.contains("diverged")) out["model_hash"] = file_hash(model);  // eval verifies it
@@ -210,26 +207,25 @@ void print_condition_table(const nlohmann::json& m, bool with_accuracy) {
   }
 }
 
-void run_bound(BoundCli& o) {
-  if (!o.distractors.empty()) o.s.distractors = sps::parse_distractor_rule(o.distractors);
-  if (o.no_final) o.s.include_final = false;
-  sps::validate(o.s);
+void run_bound(const BoundCli& o) {
+  const sps::TrainSettings s = train_settings(o.settings);
   check_writable(o.out);
   const std::vector<sim::Dataset> data = read_all(o.data);
   const nlohmann::json m =
-      sps::observer_bound(pointers(data), o.conditions, o.phases, o.s, o.seed, o.simulations);
+      sps::observer_bound(pointers(data), o.conditions, o.phases, s, s.seed, o.simulations);
   write_json(m, o.out);
   print_condition_table(m, false);
-  std::printf("ideal-observer bound (window %d, %s) -> %s\n", o.s.window,
-              o.s.include_final ? "with the final step" : "without the final step", o.out.c_str());
+  std::printf("ideal-observer bound (window %d, %s) -> %s\n", s.window,
+              s.include_final ? "with the final step" : "without the final step", o.out.c_str());
 }
 
 void run_eval(const EvalCli& o) {
+  const sps::TrainSettings s = train_settings(o.settings);  // seed and threads
   check_writable(o.out);
   verify_model(o.model);
   const std::vector<sim::Dataset> data = read_all(o.data);
   const nlohmann::json m =
-      sps::evaluate(o.model, pointers(data), o.conditions, o.seed, o.threads, o.phases);
+      sps::evaluate(o.model, pointers(data), o.conditions, s.seed, s.threads, o.phases);
   write_json(m, o.out);
   print_condition_table(m, true);
   auto num = [&](const char* k) {
@@ -240,105 +236,71 @@ void run_eval(const EvalCli& o) {
               num("belief_kl").c_str(), o.out.c_str());
 }
 
-}  // namespace
+// --conditions and --phases of eval and bound.
+void add_condition_options(CLI::App* cmd, std::vector<std::string>& conditions,
+                           std::vector<std::string>& phases) {
+  cmd->add_option("--conditions", conditions, "Conditions (comma list) or all")
+      ->delimiter(',')
+      ->capture_default_str();
+  cmd->add_option("--phases", phases, "Phases (comma list: unseen, sighting, later, final) or all")
+      ->delimiter(',')
+      ->capture_default_str();
+}
 
-void add_sps_commands(CLI::App& app) {
+void add_train_command(CLI::App& app) {
   auto t = std::make_shared<TrainCli>();
   CLI::App* tr =
       app.add_subcommand("train", "Train the Social Perception System on trajectory datasets");
   tr->add_option("--data", t->data,
                  "Training dataset file (repeat for more; other-agent files train no belief head)")
       ->required();
-  tr->add_option("--arch", t->arch, "bel or nobel")->capture_default_str();
-  tr->add_option("--lr", t->s.lr, "Adam learning rate")->capture_default_str();
-  tr->add_option("--seed", t->s.seed, "Seed: weights, shuffling, distractors, validation split")
-      ->capture_default_str();
-  tr->add_option("--max-epochs", t->s.max_epochs, "Epoch cap")->capture_default_str();
-  tr->add_option("--patience", t->s.patience,
-                 "Epochs without a better validation accuracy before stopping")
-      ->capture_default_str();
-  tr->add_option("--min-epochs", t->s.min_epochs, "Never stop early before this epoch")
-      ->capture_default_str();
-  tr->add_option("--batch", t->s.batch, "Batch size")->capture_default_str();
-  CLI::Option* l1 = tr->add_option("--l1", t->s.l1, "L1 coefficient")->capture_default_str();
-  CLI::Option* l2 = tr->add_option("--l2", t->s.l2, "L2 coefficient")->capture_default_str();
-  CLI::Option* red = tr->add_option("--reduction", t->reduction,
-                                    "L1/L2 normalisation: sum, mean or layer-mean (default sum)");
-  tr->add_option("--min-history", t->s.min_history,
-                 "Keep samples with at least this many past steps")
-      ->capture_default_str();
-  tr->add_option("--distractors", t->distractors,
-                 "Distractor cells: any-free (default) or avoid-visited");
-  tr->add_option("--window", t->s.window, "Past steps in the input (1..step cap)")
-      ->capture_default_str();
-  tr->add_flag("--no-final", t->no_final,
-               "Leave out the sample at t = T (the actor on the target)");
-  tr->add_flag(
-        "--symmetry,!--no-symmetry", t->s.symmetry,
-        "Augment with the map's 8 rotations and reflections (one drawn per sample and epoch)")
-      ->capture_default_str();
-  tr->add_option("--dropout", t->s.dropout,
-                 "Dropout before the map heads' linear layers in training (0..0.9)")
-      ->capture_default_str();
-  tr->add_option("--reg-preset", t->reg_preset,
-                 "L1/L2 preset: paper (summed 5e-3/1e-3, the default) or light (summed 5e-4/1e-4); "
-                 "not with --l1/--l2/--reduction")
-      ->excludes(l1)
-      ->excludes(l2)
-      ->excludes(red);
-  tr->add_option("--val-maps", t->s.validation_maps, "Validation maps (0: use --val-fraction)")
-      ->capture_default_str();
-  tr->add_option("--val-fraction", t->s.validation_fraction,
-                 "Share of training maps used for validation")
-      ->capture_default_str();
-  tr->add_option("--threads", t->s.threads, "LibTorch intra-op threads")->capture_default_str();
+  for (const SettingSpec& spec : sps::settings_table())
+    t->settings.add(tr, sps::settings_table(), spec.name);
+  retire_option(tr, "--val-maps", "--validation-maps", true);
+  retire_option(tr, "--val-fraction", "--validation-fraction", true);
+  retire_option(tr, "--no-final", "--no-include-final", false);
   tr->add_option("--checkpoint", t->checkpoint,
                  "Checkpoint directory (resume if it holds this run's checkpoint)");
   tr->add_option("-o,--output", t->out, "Run JSON; the model goes next to it (.pt)")->required();
   tr->callback([t] { run_train(*t); });
+}
 
+void add_eval_command(CLI::App& app) {
   auto e = std::make_shared<EvalCli>();
   CLI::App* ev = app.add_subcommand("eval", "Evaluate a trained SPS per test condition");
   ev->add_option("--model", e->model, "Run JSON written by train, or its .pt model")->required();
   ev->add_option("--data", e->data, "Test dataset file (repeat for more)")->required();
-  ev->add_option("--conditions", e->conditions, "Conditions (comma list) or all")
-      ->delimiter(',')
-      ->capture_default_str();
-  ev->add_option("--phases", e->phases,
-                 "Phases (comma list: unseen, sighting, later, final) or all")
-      ->delimiter(',')
-      ->capture_default_str();
-  ev->add_option("--seed", e->seed, "Seed of the distractor placement")->capture_default_str();
-  ev->add_option("--threads", e->threads, "LibTorch intra-op threads")->capture_default_str();
+  add_condition_options(ev, e->conditions, e->phases);
+  e->settings.add(ev, sps::settings_table(), "seed", "here only the distractor placement");
+  e->settings.add(ev, sps::settings_table(), "threads");
   ev->add_option("-o,--output", e->out, "Metrics JSON")->required();
   ev->callback([e] { run_eval(*e); });
+}
 
+void add_bound_command(CLI::App& app) {
   auto b = std::make_shared<BoundCli>();
   CLI::App* bo = app.add_subcommand(
       "bound", "Ideal-observer bound per test condition and phase (no network needed)");
   bo->add_option("--data", b->data, "Test dataset file (repeat for more)")->required();
-  bo->add_option("--conditions", b->conditions, "Conditions (comma list) or all")
-      ->delimiter(',')
-      ->capture_default_str();
-  bo->add_option("--phases", b->phases,
-                 "Phases (comma list: unseen, sighting, later, final) or all")
-      ->delimiter(',')
-      ->capture_default_str();
-  bo->add_option("--window", b->s.window, "Past steps the observer sees (1..step cap)")
-      ->capture_default_str();
-  bo->add_flag("--no-final", b->no_final, "Leave out the sample at t = T");
-  bo->add_option("--min-history", b->s.min_history,
-                 "Keep samples with at least this many past steps")
-      ->capture_default_str();
-  bo->add_option("--distractors", b->distractors,
-                 "Distractor cells: any-free (default) or avoid-visited");
-  bo->add_option("--seed", b->seed, "Seed of the distractor placement (as eval --seed)")
-      ->capture_default_str();
+  add_condition_options(bo, b->conditions, b->phases);
+  for (const char* key : {"window", "include_final", "min_history", "distractors"})
+    b->settings.add(bo, sps::settings_table(), key);
+  b->settings.add(bo, sps::settings_table(), "seed",
+                  "here only the distractor placement, as eval --seed");
+  retire_option(bo, "--no-final", "--no-include-final", false);
   bo->add_option("--simulations", b->simulations,
                  "The training actor's simulations (base trajectories; 0: the data's first count)")
       ->capture_default_str();
   bo->add_option("-o,--output", b->out, "Bound JSON")->required();
   bo->callback([b] { run_bound(*b); });
+}
+
+}  // namespace
+
+void add_sps_commands(CLI::App& app) {
+  add_train_command(app);
+  add_eval_command(app);
+  add_bound_command(app);
 }
 
 }  // namespace tom::workers

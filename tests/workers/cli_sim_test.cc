@@ -51,9 +51,9 @@ TEST(CliPlan, BadSettingsExitWithCodeTwoAndSayWhat) {
   struct Case {
     std::string args, says;
   } cases[] = {
-      {"--maps 2 --seed 1 --size 4", "width"},
-      {"--maps 2 --seed 1 --view-radius -1", "radius"},
-      {"--maps 2 --seed 1 --sims 0", "simulations"},
+      {"--maps 2 --seed 1 --width 4 --height 4", "width"},
+      {"--maps 2 --seed 1 --radius -1", "radius"},
+      {"--maps 2 --seed 1 --simulations 0", "simulations"},
       {"--maps 2 --seed 1 --rollout greedy", "rollout"},
       {"--maps 0 --seed 1", "maps"},
       {"--maps 2 --seed 1 --detection 0", "detection"},
@@ -72,7 +72,8 @@ TEST(CliPlan, BadSettingsExitWithCodeTwoAndSayWhat) {
 
 TEST(CliInspect, PrintsSettingsAndStatisticsPerSimulationCount) {
   ASSERT_EQ(
-      tomsweep("plan --maps 2 --seed 4 --trajectories 3 --sims 250,25 -o " + tmp("i.tsds")).code,
+      tomsweep("plan --maps 2 --seed 4 --trajectories 3 --simulations 250,25 -o " + tmp("i.tsds"))
+          .code,
       0);
   CmdResult r = tomsweep("inspect " + tmp("i.tsds"));
   ASSERT_EQ(r.code, 0) << r.out;

@@ -95,8 +95,9 @@ TEST(CliTrainEval, WindowPresetAndPhaseOptionsAreCheckedUpFront) {
       tomsweep("train --data " + train + " --reg-preset paper --l1 0.1 -o " + run);
   EXPECT_EQ(both.code, 2) << both.out;
   expect_refused("train --data " + train + " --reg-preset strong -o " + run, "'strong'");
-  const CmdResult ok = tomsweep("train --data " + train +
-                                " --max-epochs 1 --min-epochs 1 --val-maps 1 --window 3 -o " + run);
+  const CmdResult ok =
+      tomsweep("train --data " + train +
+               " --max-epochs 1 --min-epochs 1 --validation-maps 1 --window 3 -o " + run);
   ASSERT_EQ(ok.code, 0) << ok.out;
   const std::string metrics = tmp("metrics.json");
   expect_refused("eval --model " + run + " --data " + test_set() + " --phases finale -o " + metrics,
