@@ -120,6 +120,112 @@ std::string render(const View& v, const MonitorOptions& o) {
   return s.str();
 }
 
+// The monitor's readers of the five campaign topics, woken by one wait set.
+struct Feed {
+  Feed(uint32_t domain, const std::string& config)
+      : p(domain, config),
+        tc(p),
+        tw(p),
+        tj(p),
+        tp(p),
+        tr(p),
+        rc(p, tc, dds::qos::campaign()),
+        rw(p, tw, dds::qos::worker_reader()),
+        rj(p, tj, dds::qos::job()),
+        rp(p, tp, dds::qos::progress()),
+        rr(p, tr, dds::qos::result()),
+        ws(p) {
+    ws.attach_data(rc, 1);
+    ws.attach_data(rw, 2);
+    ws.attach_data(rj, 3);
+    ws.attach_data(rp, 4);
+    ws.attach_data(rr, 5);
+  }
+  dds::Participant p;
+  dds::Topic<dds::Campaign> tc;
+  dds::Topic<dds::Worker> tw;
+  dds::Topic<dds::Job> tj;
+  dds::Topic<dds::Progress> tp;
+  dds::Topic<dds::Result> tr;
+  dds::Reader<dds::Campaign> rc;
+  dds::Reader<dds::Worker> rw;
+  dds::Reader<dds::Job> rj;
+  dds::Reader<dds::Progress> rp;
+  dds::Reader<dds::Result> rr;
+  dds::WaitSet ws;
+};
+
+// Takes every new sample of `f` of the campaigns `o` watches into `v` and,
+// if there is one, the dashboard's state.
+void take_samples(Feed& f, const MonitorOptions& o, View& v, DashboardState* board) {
+  auto wanted = [&](const std::string& campaign) {
+    return o.campaign.empty() || campaign == o.campaign;
+  };
+  for (auto& s : f.rc.take())
+    if (s.info.valid && wanted(s.data.campaign_id)) {
+      v.campaigns[s.data.campaign_id] = s.data;
+      if (board) board->on_campaign(s.data);
+    }
+  for (auto& s : f.rw.take()) {
+    if (s.info.valid) {
+      if (!s.data.campaign_id.empty() && !wanted(s.data.campaign_id)) continue;
+      v.workers[s.data.worker_id] = s.data;
+      v.worker_state[s.data.worker_id] = "alive";
+      if (board) board->on_worker(s.data, "alive");
+    } else if (v.workers.count(s.data.worker_id)) {
+      const bool stopped = s.info.instance_state == dds::InstanceState::kDisposed;
+      v.worker_state[s.data.worker_id] = stopped ? "stopped" : "LOST";
+      if (board) board->on_worker_state(s.data.worker_id, stopped ? "stopped" : "lost");
+    }
+  }
+  for (auto& s : f.rj.take())
+    if (s.info.valid && wanted(s.data.campaign_id)) {
+      v.jobs[s.data.job_id] = s.data;
+      if (board) board->on_job(s.data);
+    }
+  for (auto& s : f.rp.take())
+    if (s.info.valid && wanted(s.data.campaign_id)) {
+      v.progress[s.data.job_id] = s.data;
+      if (board) board->on_progress(s.data);
+    }
+  for (auto& s : f.rr.take()) {
+    if (!s.info.valid || !wanted(s.data.campaign_id)) continue;
+    if (board) board->on_result(s.data);
+    if (!s.data.ok) {
+      v.failures.push_back(s.data);
+      if (v.failures.size() > 10) v.failures.erase(v.failures.begin());
+    }
+  }
+}
+
+// The dashboard of --http: its state and its server, already listening.
+struct Dashboard {
+  std::unique_ptr<DashboardState> board;
+  std::unique_ptr<DashboardServer> server;
+};
+
+Dashboard start_dashboard(const HttpAddress& http, const MonitorOptions& o) {
+  Dashboard d;
+  d.board = std::make_unique<DashboardState>(o.domain);
+  d.server = std::make_unique<DashboardServer>(http, *d.board, o.report);
+  if (http.host != "127.0.0.1")
+    std::fprintf(stderr,
+                 "tomsweep monitor: the dashboard on %s is readable by every host that "
+                 "can reach it\n",
+                 http.host.c_str());
+  std::printf("tomsweep monitor: dashboard at http://%s:%d/ (read-only, DDS domain %ld)\n",
+              http.host.c_str(), d.server->port(), o.domain);
+  std::fflush(stdout);
+  return d;
+}
+
+void draw(const View& v, const MonitorOptions& o, bool tty) {
+  if (tty) std::fputs("\x1b[H\x1b[2J", stdout);
+  std::fputs(render(v, o).c_str(), stdout);
+  if (!tty) std::fputs("\n", stdout);
+  std::fflush(stdout);
+}
+
 void run_monitor(const MonitorOptions& o) {
   check_domain(o.domain);
   if (o.seconds <= 0) throw InputError("--seconds must be > 0");
@@ -139,83 +245,17 @@ void run_monitor(const MonitorOptions& o) {
                     std::chrono::duration<double>(o.seconds)) +
                 kStopGrace,
             1, "monitor --once: DDS did not let go within --seconds plus 0.8 s");
-  dds::Participant p(static_cast<uint32_t>(o.domain),
-                     dds::host_config(dds_config(o.config), o.config != "auto", o.host));
-  dds::Topic<dds::Campaign> tc(p);
-  dds::Topic<dds::Worker> tw(p);
-  dds::Topic<dds::Job> tj(p);
-  dds::Topic<dds::Progress> tp(p);
-  dds::Topic<dds::Result> tr(p);
-  dds::Reader<dds::Campaign> rc(p, tc, dds::qos::campaign());
-  dds::Reader<dds::Worker> rw(p, tw, dds::qos::worker_reader());
-  dds::Reader<dds::Job> rj(p, tj, dds::qos::job());
-  dds::Reader<dds::Progress> rp(p, tp, dds::qos::progress());
-  dds::Reader<dds::Result> rr(p, tr, dds::qos::result());
-  dds::WaitSet ws(p);
-  ws.attach_data(rc, 1);
-  ws.attach_data(rw, 2);
-  ws.attach_data(rj, 3);
-  ws.attach_data(rp, 4);
-  ws.attach_data(rr, 5);
-  std::unique_ptr<DashboardState> board;
-  std::unique_ptr<DashboardServer> server;
-  if (http) {
-    board = std::make_unique<DashboardState>(o.domain);
-    server = std::make_unique<DashboardServer>(*http, *board, o.report);
-    if (http->host != "127.0.0.1")
-      std::fprintf(stderr,
-                   "tomsweep monitor: the dashboard on %s is readable by every host that "
-                   "can reach it\n",
-                   http->host.c_str());
-    std::printf("tomsweep monitor: dashboard at http://%s:%d/ (read-only, DDS domain %ld)\n",
-                http->host.c_str(), server->port(), o.domain);
-    std::fflush(stdout);
-  }
+  Feed feed(static_cast<uint32_t>(o.domain),
+            dds::host_config(dds_config(o.config), o.config != "auto", o.host));
+  const Dashboard dash = http ? start_dashboard(*http, o) : Dashboard{};
   View v;
   const bool tty = isatty(STDOUT_FILENO) != 0;
   auto last_draw = start - std::chrono::seconds(10);
-  auto wanted = [&](const std::string& campaign) {
-    return o.campaign.empty() || campaign == o.campaign;
-  };
   const auto& stop = stop_requested();
   while (!stop) {
-    ws.wait(std::chrono::milliseconds(100));
-    for (auto& s : rc.take())
-      if (s.info.valid && wanted(s.data.campaign_id)) {
-        v.campaigns[s.data.campaign_id] = s.data;
-        if (board) board->on_campaign(s.data);
-      }
-    for (auto& s : rw.take()) {
-      if (s.info.valid) {
-        if (!s.data.campaign_id.empty() && !wanted(s.data.campaign_id)) continue;
-        v.workers[s.data.worker_id] = s.data;
-        v.worker_state[s.data.worker_id] = "alive";
-        if (board) board->on_worker(s.data, "alive");
-      } else if (v.workers.count(s.data.worker_id)) {
-        const bool stopped = s.info.instance_state == dds::InstanceState::kDisposed;
-        v.worker_state[s.data.worker_id] = stopped ? "stopped" : "LOST";
-        if (board) board->on_worker_state(s.data.worker_id, stopped ? "stopped" : "lost");
-      }
-    }
-    for (auto& s : rj.take())
-      if (s.info.valid && wanted(s.data.campaign_id)) {
-        v.jobs[s.data.job_id] = s.data;
-        if (board) board->on_job(s.data);
-      }
-    for (auto& s : rp.take())
-      if (s.info.valid && wanted(s.data.campaign_id)) {
-        v.progress[s.data.job_id] = s.data;
-        if (board) board->on_progress(s.data);
-      }
-    for (auto& s : rr.take()) {
-      if (!s.info.valid || !wanted(s.data.campaign_id)) continue;
-      if (board) board->on_result(s.data);
-      if (!s.data.ok) {
-        v.failures.push_back(s.data);
-        if (v.failures.size() > 10) v.failures.erase(v.failures.begin());
-      }
-    }
-    if (board) continue;  // the page draws; nothing to print
+    feed.ws.wait(std::chrono::milliseconds(100));
+    take_samples(feed, o, v, dash.board.get());
+    if (dash.board) continue;  // the page draws; nothing to print
     const auto now = std::chrono::steady_clock::now();
     if (o.once) {
       if (now - start >= std::chrono::duration<double>(o.seconds)) break;
@@ -223,10 +263,7 @@ void run_monitor(const MonitorOptions& o) {
     }
     if (now - last_draw >= std::chrono::seconds(1)) {
       last_draw = now;
-      if (tty) std::fputs("\x1b[H\x1b[2J", stdout);
-      std::fputs(render(v, o).c_str(), stdout);
-      if (!tty) std::fputs("\n", stdout);
-      std::fflush(stdout);
+      draw(v, o, tty);
     }
   }
   if (o.once) std::fputs(render(v, o).c_str(), stdout);

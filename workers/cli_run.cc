@@ -127,66 +127,99 @@ pid_t spawn_worker(const std::vector<std::string>& args) {
   return pid;
 }
 
-int run_campaign(const RunOptions& o) {
+// What `run` settled before any process starts.
+struct RunPlan {
+  coord::Campaign campaign;
+  std::string out, db, campaign_id;
+  int workers = 0;
+};
+
+// Checks the options and the campaign file (exit 2 before anything runs),
+// creates the output folder and learns the campaign id from the ledger
+// (refusing a changed spec). The caller holds the ledger lock.
+RunPlan plan_run(const RunOptions& o) {
   check_domain(o.domain);
-  const coord::Campaign campaign =
-      coord::load_campaign(o.campaign);  // bad file: exit 2 before anything
-  coord::check_job_count(campaign, o.max_jobs);
-  const std::string out = o.out.empty() ? "runs/" + campaign.name : o.out;
-  fs::create_directories(out);
-  const std::string db = o.db.empty() ? out + "/ledger.sqlite" : o.db;
+  RunPlan p{coord::load_campaign(o.campaign), "", "", "", 0};
+  coord::check_job_count(p.campaign, o.max_jobs);
+  p.out = o.out.empty() ? "runs/" + p.campaign.name : o.out;
+  fs::create_directories(p.out);
+  p.db = o.db.empty() ? p.out + "/ledger.sqlite" : o.db;
   if (o.workers < 0)
     throw InputError("--workers must be >= 0 (got " + std::to_string(o.workers) + ")");
-  const int nworkers = o.workers > 0
-                           ? o.workers
-                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  install_stop_signals(1);
-  // The progress line is the interface; per-job log lines only on request
-  // (warnings, such as expired leases, always show).
-  if (!o.verbose) spdlog::set_level(spdlog::level::warn);
+  p.workers = o.workers > 0 ? o.workers
+                            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return p;
+}
 
-  // The ledger decides the campaign id; open it once here to learn it (and to
-  // refuse a changed spec before any process starts).
-  std::string campaign_id;
-  const auto lock = coord::LedgerLock::acquire(db);  // one coordinator per ledger: exit 2
-  {
-    auto ledger = coord::Ledger::open(db, campaign.canonical());
-    ledger->check_integrity();
-    campaign_id = campaign_id_of(*ledger);
-  }
-  std::fprintf(
-      stderr,
-      "tomsweep run: campaign '%s' (%s), %d worker(s), DDS domain %ld on loopback, ledger %s\n",
-      campaign.name.c_str(), campaign_id.c_str(), nworkers, o.domain, db.c_str());
+std::string open_ledger_for_id(const RunPlan& p) {
+  auto ledger = coord::Ledger::open(p.db, p.campaign.canonical());
+  ledger->check_integrity();
+  return campaign_id_of(*ledger);
+}
 
-  const std::string config = dds::host_config(dds::local_config(), false, o.host);
+// One `tomsweep worker` process per local worker, on `run`'s domain and network.
+std::vector<pid_t> start_local_workers(const RunOptions& o, const RunPlan& p) {
   std::vector<std::string> net{"--dds-config", "local"};
   if (!o.host.peers.empty()) net = {"--peers", o.host.peers};
   if (!o.host.interface.empty()) net.insert(net.end(), {"--interface", o.host.interface});
   if (!o.host.secure.empty()) net.insert(net.end(), {"--secure", o.host.secure});
   std::vector<pid_t> children;
-  for (int i = 0; i < nworkers; ++i) {
+  for (int i = 0; i < p.workers; ++i) {
     std::vector<std::string> args{"tomsweep", "worker", "--domain", std::to_string(o.domain)};
     args.insert(args.end(), net.begin(), net.end());
-    args.insert(args.end(), {"--slots", "1", "--campaign", campaign_id, "--cache", out + "/cache",
-                             "--log-file", out + "/worker-" + std::to_string(i) + ".log"});
+    args.insert(args.end(),
+                {"--slots", "1", "--campaign", p.campaign_id, "--cache", p.out + "/cache",
+                 "--log-file", p.out + "/worker-" + std::to_string(i) + ".log"});
     children.push_back(spawn_worker(args));
   }
-  ProgressLine progress(isatty(STDERR_FILENO) != 0);
+  return children;
+}
+
+CoordinatorOptions run_coordinator_options(const RunOptions& o, const RunPlan& p) {
   CoordinatorOptions co;
   co.campaign_path = o.campaign;
-  co.db = db;
+  co.db = p.db;
   co.domain = static_cast<uint32_t>(o.domain);
-  co.dds_config = config;
+  co.dds_config = dds::host_config(dds::local_config(), false, o.host);
   if (!o.host.secure.empty()) co.security_dir = dds::security_files(o.host.secure).dir;
   co.lease_s = o.lease;
   co.max_attempts = o.max_attempts;
   co.max_lost = o.max_lost;
   co.max_jobs = o.max_jobs;
   co.release_on_stop = true;
+  return co;
+}
+
+// Reaps the local workers that have exited (their pid becomes -1); returns
+// how many are still alive.
+int reap_workers(std::vector<pid_t>& children) {
+  int alive = 0;
+  for (pid_t& p : children) {
+    if (p <= 0) continue;
+    int status = 0;
+    if (waitpid(p, &status, WNOHANG) == p) {
+      spdlog::warn("run: worker process {} exited (status {})", p, status);
+      p = -1;
+    } else {
+      ++alive;
+    }
+  }
+  return alive;
+}
+
+// The coordinator's outcome, or the error that ended it.
+struct CoordinatorEnd {
+  CampaignOutcome outcome = CampaignOutcome::kStopped;
+  std::string failure;
+  bool bad_input = false;
+};
+
+// Runs the coordinator in this process until the campaign ends, a signal
+// arrives (it stops the coordinator and the workers at once, not at the next
+// tick) or every local worker has exited.
+CoordinatorEnd coordinate(CoordinatorOptions co, std::vector<pid_t>& children) {
+  ProgressLine progress(isatty(STDERR_FILENO) != 0);
   std::atomic<bool> stop{false};
-  // A signal stops the coordinator and the workers at once (not at the next
-  // tick): the workers wind down while the coordinator does.
   std::atomic<bool> done{false};
   std::thread relay([&, pids = children] {
     while (!done && !stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -196,43 +229,34 @@ int run_campaign(const RunOptions& o) {
   });
   co.on_tick = [&](const coord::LedgerCounts& c) {
     progress.update(c);
-    // Every local worker gone: nothing can finish.
-    int alive = 0;
-    for (pid_t& p : children) {
-      if (p <= 0) continue;
-      int status = 0;
-      if (waitpid(p, &status, WNOHANG) == p) {
-        spdlog::warn("run: worker process {} exited (status {})", p, status);
-        p = -1;
-      } else {
-        ++alive;
-      }
-    }
-    if (alive == 0) {
+    if (reap_workers(children) == 0) {  // nothing can finish
       spdlog::error("run: every worker process has exited; stopping");
       stop = true;
     }
   };
-  CampaignOutcome outcome = CampaignOutcome::kStopped;
-  std::string failure;
-  bool bad_input = false;
+  CoordinatorEnd end;
   try {
-    outcome = run_coordinator(co, stop);
+    end.outcome = run_coordinator(co, stop);
   } catch (const InputError& e) {
-    failure = e.what();
-    bad_input = true;
+    end.failure = e.what();
+    end.bad_input = true;
   } catch (const std::exception& e) {
-    failure = e.what();
+    end.failure = e.what();
   }
   done = true;
   relay.join();
   progress.finish();
+  return end;
+}
+
+// Stops the local workers: SIGTERM, then SIGKILL for one that outlasts its
+// grace. After a signal the whole command has kStopGrace; a worker that needs
+// longer loses nothing (its results wait in its outbox).
+void stop_local_workers(std::vector<pid_t>& children) {
   for (pid_t p : children)
     if (p > 0) kill(p, SIGTERM);
-  // After a signal the whole command has kStopGrace; a worker that needs
-  // longer loses nothing (its results wait in its outbox).
   const int polls = stop_requested() ? 8 : 100;
-  for (pid_t p : children) {
+  for (pid_t& p : children) {
     if (p <= 0) continue;
     for (int i = 0; i < polls; ++i) {
       if (waitpid(p, nullptr, WNOHANG) == p) {
@@ -246,12 +270,11 @@ int run_campaign(const RunOptions& o) {
       waitpid(p, nullptr, 0);
     }
   }
-  if (!failure.empty()) {
-    if (bad_input) throw InputError(failure);
-    throw std::runtime_error(failure);
-  }
+}
 
-  auto ledger = coord::Ledger::open_existing(db);
+// The closing lines of `run` and its report; returns the exit code.
+int finish_run(const RunOptions& o, const RunPlan& p, CampaignOutcome outcome) {
+  auto ledger = coord::Ledger::open_existing(p.db);
   if (outcome == CampaignOutcome::kStopped) {
     // The workers stopped with us: what they held was interrupted, not
     // failed, and costs no attempt.
@@ -272,27 +295,51 @@ int run_campaign(const RunOptions& o) {
   if (stop_requested()) {
     std::fprintf(stderr,
                  "tomsweep run: no report after a signal; `tomsweep report --db %s` makes it\n",
-                 db.c_str());
+                 p.db.c_str());
     return 1;
   }
   const auto records = coord::run_records(*ledger);
   const auto bounds = coord::bound_records(*ledger);
   if (!o.no_report && (!records.empty() || !bounds.empty())) {
     coord::ReportOptions ro;
-    ro.title = "tomsweep report: " + campaign.name;
-    ro.tables.paired = campaign.paired;
-    ro.tables.alpha = campaign.alpha;
-    coord::run_report(records, bounds, out + "/report", ro, std::cout);
+    ro.title = "tomsweep report: " + p.campaign.name;
+    ro.tables.paired = p.campaign.paired;
+    ro.tables.alpha = p.campaign.alpha;
+    coord::run_report(records, bounds, p.out + "/report", ro, std::cout);
   }
   return outcome == CampaignOutcome::kDone ? 0 : 1;
 }
 
-}  // namespace
+int run_campaign(const RunOptions& o) {
+  RunPlan p = plan_run(o);  // bad input: exit 2 before anything
+  install_stop_signals(1);
+  // The progress line is the interface; per-job log lines only on request
+  // (warnings, such as expired leases, always show).
+  if (!o.verbose) spdlog::set_level(spdlog::level::warn);
+  const auto lock = coord::LedgerLock::acquire(p.db);  // one coordinator per ledger: exit 2
+  // The ledger decides the campaign id; open it once here to learn it (and to
+  // refuse a changed spec before any process starts).
+  p.campaign_id = open_ledger_for_id(p);
+  std::fprintf(
+      stderr,
+      "tomsweep run: campaign '%s' (%s), %d worker(s), DDS domain %ld on loopback, ledger %s\n",
+      p.campaign.name.c_str(), p.campaign_id.c_str(), p.workers, o.domain, p.db.c_str());
+  const CoordinatorOptions co = run_coordinator_options(o, p);  // bad --secure: exit 2 here
+  std::vector<pid_t> children = start_local_workers(o, p);
+  const CoordinatorEnd end = coordinate(co, children);
+  stop_local_workers(children);
+  if (!end.failure.empty()) {
+    if (end.bad_input) throw InputError(end.failure);
+    throw std::runtime_error(end.failure);
+  }
+  return finish_run(o, p, end.outcome);
+}
 
-void add_run_commands(CLI::App& app) {
-  static const char* kDdsConfigHelp =
-      "auto (CYCLONEDDS_URI if set, else loopback), local (loopback), '' (CYCLONEDDS_URI), or a "
-      "Cyclone XML file";
+constexpr const char* kDdsConfigHelp =
+    "auto (CYCLONEDDS_URI if set, else loopback), local (loopback), '' (CYCLONEDDS_URI), or a "
+    "Cyclone XML file";
+
+void add_run_command(CLI::App& app) {
   auto ro = std::make_shared<RunOptions>();
   CLI::App* run =
       app.add_subcommand("run", "Run a campaign: coordinator + local workers over DDS on loopback");
@@ -318,16 +365,39 @@ void add_run_commands(CLI::App& app) {
     const int rc = run_campaign(*ro);
     if (rc != 0) throw std::runtime_error("the campaign did not complete");
   });
+}
 
-  struct CoordCli {
-    std::string campaign, db, config = "auto";
-    long domain = 0;
-    double lease = 30;
-    int max_attempts = 3;
-    int max_lost = 10;
-    uint64_t max_jobs = coord::kDefaultMaxJobs;
-    dds::HostOptions host;
-  };
+struct CoordCli {
+  std::string campaign, db, config = "auto";
+  long domain = 0;
+  double lease = 30;
+  int max_attempts = 3;
+  int max_lost = 10;
+  uint64_t max_jobs = coord::kDefaultMaxJobs;
+  dds::HostOptions host;
+};
+
+void run_coordinator_cli(const CoordCli& cc) {
+  check_domain(cc.domain);
+  install_stop_signals(1);
+  CoordinatorOptions co;
+  co.campaign_path = cc.campaign;
+  co.db = cc.db;
+  co.domain = static_cast<uint32_t>(cc.domain);
+  co.dds_config = dds::host_config(dds_config(cc.config), cc.config != "auto", cc.host);
+  if (!cc.host.secure.empty()) co.security_dir = dds::security_files(cc.host.secure).dir;
+  co.lease_s = cc.lease;
+  co.max_attempts = cc.max_attempts;
+  co.max_lost = cc.max_lost;
+  co.max_jobs = cc.max_jobs;
+  ProgressLine progress(isatty(STDERR_FILENO) != 0);
+  co.on_tick = [&](const coord::LedgerCounts& c) { progress.update(c); };
+  const CampaignOutcome out = run_coordinator(co, stop_requested());
+  progress.finish();
+  if (out != CampaignOutcome::kDone) throw std::runtime_error("the campaign did not complete");
+}
+
+void add_coordinator_command(CLI::App& app) {
   auto cc = std::make_shared<CoordCli>();
   CLI::App* coord_cmd =
       app.add_subcommand("coordinator", "Run the coordinator of a campaign (one DDS domain)");
@@ -345,33 +415,39 @@ void add_run_commands(CLI::App& app) {
   coord_cmd->add_option("--max-jobs", cc->max_jobs, "Refuse a campaign of more jobs (0 = no limit)")
       ->capture_default_str();
   add_host_options(coord_cmd, cc->host);
-  coord_cmd->callback([cc] {
-    check_domain(cc->domain);
-    install_stop_signals(1);
-    CoordinatorOptions co;
-    co.campaign_path = cc->campaign;
-    co.db = cc->db;
-    co.domain = static_cast<uint32_t>(cc->domain);
-    co.dds_config = dds::host_config(dds_config(cc->config), cc->config != "auto", cc->host);
-    if (!cc->host.secure.empty()) co.security_dir = dds::security_files(cc->host.secure).dir;
-    co.lease_s = cc->lease;
-    co.max_attempts = cc->max_attempts;
-    co.max_lost = cc->max_lost;
-    co.max_jobs = cc->max_jobs;
-    ProgressLine progress(isatty(STDERR_FILENO) != 0);
-    co.on_tick = [&](const coord::LedgerCounts& c) { progress.update(c); };
-    const CampaignOutcome out = run_coordinator(co, stop_requested());
-    progress.finish();
-    if (out != CampaignOutcome::kDone) throw std::runtime_error("the campaign did not complete");
-  });
+  coord_cmd->callback([cc] { run_coordinator_cli(*cc); });
+}
 
-  struct WorkerCli {
-    std::vector<std::string> roles{"plan", "train"};
-    WorkerOptions o;
-    long domain = 0;
-    std::string config = "auto", log_file;
-    dds::HostOptions host;
-  };
+struct WorkerCli {
+  std::vector<std::string> roles{"plan", "train"};
+  WorkerOptions o;
+  long domain = 0;
+  std::string config = "auto", log_file;
+  dds::HostOptions host;
+};
+
+void run_worker_cli(WorkerCli& wc) {
+  check_domain(wc.domain);
+  wc.o.plan = wc.o.train = false;
+  for (const auto& r : wc.roles) {
+    if (r == "plan")
+      wc.o.plan = true;
+    else if (r == "train")
+      wc.o.train = true;
+    else
+      throw InputError("--roles: unknown role '" + r + "' (valid: plan, train)");
+  }
+  if (!wc.log_file.empty()) {
+    std::FILE* f = std::freopen(wc.log_file.c_str(), "a", stderr);
+    if (!f) throw InputError("--log-file: cannot write '" + wc.log_file + "'");
+  }
+  wc.o.domain = static_cast<uint32_t>(wc.domain);
+  wc.o.dds_config = dds::host_config(dds_config(wc.config), wc.config != "auto", wc.host);
+  install_stop_signals(0);
+  run_worker(wc.o, stop_requested());
+}
+
+void add_worker_command(CLI::App& app) {
   auto wc = std::make_shared<WorkerCli>();
   CLI::App* worker =
       app.add_subcommand("worker", "Run a worker that takes planner and trainer jobs from DDS");
@@ -385,26 +461,15 @@ void add_run_commands(CLI::App& app) {
   worker->add_option("--id", wc->o.id, "Worker id (default host:pid)");
   worker->add_option("--log-file", wc->log_file, "Append the log to this file instead of stderr");
   add_host_options(worker, wc->host);
-  worker->callback([wc] {
-    check_domain(wc->domain);
-    wc->o.plan = wc->o.train = false;
-    for (const auto& r : wc->roles) {
-      if (r == "plan")
-        wc->o.plan = true;
-      else if (r == "train")
-        wc->o.train = true;
-      else
-        throw InputError("--roles: unknown role '" + r + "' (valid: plan, train)");
-    }
-    if (!wc->log_file.empty()) {
-      std::FILE* f = std::freopen(wc->log_file.c_str(), "a", stderr);
-      if (!f) throw InputError("--log-file: cannot write '" + wc->log_file + "'");
-    }
-    wc->o.domain = static_cast<uint32_t>(wc->domain);
-    wc->o.dds_config = dds::host_config(dds_config(wc->config), wc->config != "auto", wc->host);
-    install_stop_signals(0);
-    run_worker(wc->o, stop_requested());
-  });
+  worker->callback([wc] { run_worker_cli(*wc); });
+}
+
+}  // namespace
+
+void add_run_commands(CLI::App& app) {
+  add_run_command(app);
+  add_coordinator_command(app);
+  add_worker_command(app);
 }
 
 }  // namespace tom::workers

@@ -235,32 +235,26 @@ std::string known_topics(const dds::Discovery& disc) {
   return s;
 }
 
-void run_echo(const EchoOptions& o) {
-  if (o.topic.empty()) throw InputError("echo: TOPIC must not be empty");
-  if (o.count < 0) throw InputError("--count must be >= 0");
-  if (o.timeout < 0) throw InputError("--timeout must be >= 0");
-  if (o.max_elements < 0) throw InputError("--max-elements must be >= 0");
-  install_stop_signals(0);
-  dds::Participant p = join(o.d);
-  dds::Discovery disc(p);
-  const auto start = Clock::now();
-  const auto deadline = o.timeout > 0 ? start + std::chrono::duration_cast<Clock::duration>(
-                                                    std::chrono::duration<double>(o.timeout))
-                                      : Clock::time_point::max();
-  auto expired = [&] { return Clock::now() >= deadline; };
-  // Whatever DDS is blocked in (type lookup, a participant that will not
-  // delete), --timeout ends the command.
-  if (o.timeout > 0) exit_at(deadline + kStopGrace, 1, "echo: still busy after --timeout");
-
-  // 1. Wait for a writer (discovery of one writer comes with its type).
-  bool said_waiting = false, said_hint = false;
+// The remote writers of `o.topic` that discovery knows now.
+std::vector<dds::EndpointInfo> remote_writers(const dds::Discovery& disc,
+                                              const std::string& topic) {
   std::vector<dds::EndpointInfo> writers;
-  while (!stop_requested() && !expired()) {
+  for (const auto& w : disc.writers_of(topic))
+    if (!w.local) writers.push_back(w);
+  return writers;
+}
+
+// Step 1 of echo: waits for a writer of the topic (discovery of one writer
+// comes with its type), saying once that it waits and once which topics do
+// have writers. Empty if a signal or `deadline` came first.
+std::vector<dds::EndpointInfo> wait_for_writers(const EchoOptions& o, dds::Discovery& disc,
+                                                Clock::time_point deadline) {
+  const auto start = Clock::now();
+  bool said_waiting = false, said_hint = false;
+  while (!stop_requested() && Clock::now() < deadline) {
     disc.wait(std::chrono::milliseconds(100));
     disc.update();
-    for (const auto& w : disc.writers_of(o.topic))
-      if (!w.local) writers.push_back(w);
-    if (!writers.empty()) break;
+    if (auto writers = remote_writers(disc, o.topic); !writers.empty()) return writers;
     const auto waited = Clock::now() - start;
     if (!said_waiting && waited > std::chrono::milliseconds(1000)) {
       std::fprintf(stderr, "tomsweep echo: no writer yet of '%s' on DDS domain %ld; waiting%s\n",
@@ -276,40 +270,29 @@ void run_echo(const EchoOptions& o) {
       said_hint = true;
     }
   }
-  if (stop_requested()) return;
-  if (writers.empty()) {
-    throw std::runtime_error("echo: no writer of '" + o.topic + "' on DDS domain " +
-                             std::to_string(o.d.domain) + " within --timeout " +
-                             seconds(o.timeout));
-  }
-  // Writers of one process appear together; give the others a moment so the
-  // QoS is matched to all of them.
+  return {};
+}
+
+// Writers of one process appear together: gives the others a moment so the
+// QoS is matched to all of them, and checks that one sent its type.
+std::vector<dds::EndpointInfo> settle_writers(const EchoOptions& o, dds::Discovery& disc) {
   for (int i = 0; i < 3; ++i) {
     disc.wait(std::chrono::milliseconds(100));
     disc.update();
   }
-  writers.clear();
-  for (const auto& w : disc.writers_of(o.topic))
-    if (!w.local) writers.push_back(w);
-  std::vector<dds::EndpointInfo> typed;
-  for (const auto& w : writers)
-    if (w.has_type_info) typed.push_back(w);
-  if (typed.empty()) {
+  std::vector<dds::EndpointInfo> writers = remote_writers(disc, o.topic);
+  bool typed = false;
+  for (const auto& w : writers) typed = typed || w.has_type_info;
+  if (!typed) {
     throw std::runtime_error("echo: the writers of '" + o.topic +
                              "' sent no XTypes type information, so its type cannot be looked up");
   }
+  return writers;
+}
 
-  // 2. Subscribe.
-  dds::DynamicReaderOptions ro;
-  ro.history = !o.since_start;
-  ro.max_elements = static_cast<std::size_t>(o.max_elements);
-  dds::DynamicReader reader(p, o.topic, writers, std::chrono::seconds(10), ro);
-  std::fprintf(stderr, "tomsweep echo: %s (type %s) from %zu writer(s), reading %s %s\n",
-               o.topic.c_str(), reader.type_name().c_str(), writers.size(),
-               dds::reliability_name(reader.qos()).c_str(),
-               dds::durability_name(reader.qos()).c_str());
-
-  // 3. Print.
+// Step 3 of echo: prints samples until --count, --timeout or a signal.
+void print_samples(const EchoOptions& o, dds::DynamicReader& reader, Clock::time_point deadline) {
+  auto expired = [&] { return Clock::now() >= deadline; };
   long printed = 0;
   while (!stop_requested() && !expired() && (o.count == 0 || printed < o.count)) {
     reader.wait_for_data(std::chrono::milliseconds(100));
@@ -326,6 +309,42 @@ void run_echo(const EchoOptions& o) {
                              " samples of '" + o.topic + "' within --timeout " +
                              seconds(o.timeout));
   }
+}
+
+void run_echo(const EchoOptions& o) {
+  if (o.topic.empty()) throw InputError("echo: TOPIC must not be empty");
+  if (o.count < 0) throw InputError("--count must be >= 0");
+  if (o.timeout < 0) throw InputError("--timeout must be >= 0");
+  if (o.max_elements < 0) throw InputError("--max-elements must be >= 0");
+  install_stop_signals(0);
+  dds::Participant p = join(o.d);
+  dds::Discovery disc(p);
+  const auto deadline = o.timeout > 0 ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                           std::chrono::duration<double>(o.timeout))
+                                      : Clock::time_point::max();
+  // Whatever DDS is blocked in (type lookup, a participant that will not
+  // delete), --timeout ends the command.
+  if (o.timeout > 0) exit_at(deadline + kStopGrace, 1, "echo: still busy after --timeout");
+
+  const bool found = !wait_for_writers(o, disc, deadline).empty();
+  if (stop_requested()) return;
+  if (!found) {
+    throw std::runtime_error("echo: no writer of '" + o.topic + "' on DDS domain " +
+                             std::to_string(o.d.domain) + " within --timeout " +
+                             seconds(o.timeout));
+  }
+  const std::vector<dds::EndpointInfo> writers = settle_writers(o, disc);
+
+  // 2. Subscribe.
+  dds::DynamicReaderOptions ro;
+  ro.history = !o.since_start;
+  ro.max_elements = static_cast<std::size_t>(o.max_elements);
+  dds::DynamicReader reader(p, o.topic, writers, std::chrono::seconds(10), ro);
+  std::fprintf(stderr, "tomsweep echo: %s (type %s) from %zu writer(s), reading %s %s\n",
+               o.topic.c_str(), reader.type_name().c_str(), writers.size(),
+               dds::reliability_name(reader.qos()).c_str(),
+               dds::durability_name(reader.qos()).c_str());
+  print_samples(o, reader, deadline);
 }
 
 }  // namespace

@@ -200,6 +200,88 @@ void DashboardState::wake_all() {
   changed_.notify_all();
 }
 
+namespace {
+
+// One campaign of /api/state, with its ETA: linear in finished jobs since the
+// first start, unknown (-1) before one finished, 0 once it is not running.
+Json campaign_json(const std::string& id, const dds::Campaign& c, int64_t now) {
+  Json x;
+  x["campaign_id"] = id;
+  x["name"] = c.name;
+  x["state"] = dds::to_string(c.state);
+  x["jobs_total"] = c.jobs_total;
+  x["jobs_pending"] = c.jobs_pending;
+  x["jobs_assigned"] = c.jobs_assigned;
+  x["jobs_running"] = c.jobs_running;
+  x["jobs_done"] = c.jobs_done;
+  x["jobs_failed"] = c.jobs_failed;
+  x["results_duplicate"] = c.results_duplicate;
+  x["results_rejected"] = c.results_rejected;
+  x["coordinator"] = c.coordinator;
+  x["started_unix_ms"] = c.started_unix_ms;
+  double eta = -1;
+  const uint32_t finished = c.jobs_done + c.jobs_failed;
+  if (c.state == dds::CampaignState::kRunning && finished > 0 && c.started_unix_ms > 0 &&
+      c.jobs_total >= finished) {
+    const double elapsed = static_cast<double>(now - c.started_unix_ms) / 1000.0;
+    eta = elapsed / finished * (c.jobs_total - finished);
+  } else if (c.state != dds::CampaignState::kRunning) {
+    eta = 0;
+  }
+  x["eta_seconds"] = eta;
+  return x;
+}
+
+Json worker_json(const std::string& id, const dds::Worker& w, const std::string& state) {
+  Json roles = Json::array();
+  for (auto r : w.roles) roles.push_back(dds::to_string(r));
+  return {{"worker_id", id},
+          {"host", w.host},
+          {"pid", w.pid},
+          {"state", state},
+          {"roles", roles},
+          {"total_slots", w.total_slots},
+          {"free_slots", w.free_slots},
+          {"running_job_ids", w.running_job_ids},
+          {"campaign_id", w.campaign_id},
+          {"version", w.version}};
+}
+
+// One job with its latest progress; a trainer's recorded result (`record`,
+// may be null) gives the accuracy.
+Json job_json(const std::string& id, const JobView& v, const coord::RunRecord* record) {
+  Json x;
+  x["job_id"] = id;
+  x["campaign_id"] = v.job.campaign_id;
+  x["kind"] = dds::to_string(v.job.kind);
+  x["point"] = v.point;
+  x["state"] = dds::to_string(v.job.state);
+  x["attempt"] = v.job.attempt;
+  x["worker_id"] = v.job.worker_id;
+  const bool p = v.has_progress;
+  x["epoch"] = p ? v.progress.epoch : 0;
+  x["total_epochs"] = p ? v.progress.total_epochs : 0;
+  x["step"] = p ? v.progress.step : 0;
+  x["total_steps"] = p ? v.progress.total_steps : 0;
+  x["accuracy"] = p ? number_or_null(v.progress.accuracy) : Json(nullptr);
+  x["loss"] = p ? number_or_null(v.progress.loss) : Json(nullptr);
+  x["eta_seconds"] = p ? number_or_null(v.progress.eta_seconds) : Json(nullptr);
+  x["message"] = p ? v.progress.message : "";
+  if (record) x["accuracy"] = number_or_null(record->val_accuracy);
+  return x;
+}
+
+Json curve_json(const std::string& id, const Curve& c, const std::map<std::string, JobView>& jobs) {
+  Json pts = Json::array();
+  for (const auto& [e, a] : c.points) pts.push_back({e, a});
+  auto jt = jobs.find(id);
+  const bool running = jt != jobs.end() && (jt->second.job.state == dds::JobState::kRunning ||
+                                            jt->second.job.state == dds::JobState::kAssigned);
+  return {{"job_id", id}, {"label", c.label}, {"running", running}, {"points", pts}};
+}
+
+}  // namespace
+
 std::string DashboardState::json(uint64_t since, std::chrono::milliseconds max_wait) const {
   std::unique_lock<std::mutex> lock(mu_);
   if (since > 0) changed_.wait_for(lock, max_wait, [&] { return closing_ || version_ > since; });
@@ -209,94 +291,23 @@ std::string DashboardState::json(uint64_t since, std::chrono::milliseconds max_w
   j["domain"] = d.domain;
   j["version"] = version_;
   j["now_unix_ms"] = now;
-  Json cs = Json::array();
-  for (const auto& [id, c] : d.campaigns) {
-    Json x;
-    x["campaign_id"] = id;
-    x["name"] = c.name;
-    x["state"] = dds::to_string(c.state);
-    x["jobs_total"] = c.jobs_total;
-    x["jobs_pending"] = c.jobs_pending;
-    x["jobs_assigned"] = c.jobs_assigned;
-    x["jobs_running"] = c.jobs_running;
-    x["jobs_done"] = c.jobs_done;
-    x["jobs_failed"] = c.jobs_failed;
-    x["results_duplicate"] = c.results_duplicate;
-    x["results_rejected"] = c.results_rejected;
-    x["coordinator"] = c.coordinator;
-    x["started_unix_ms"] = c.started_unix_ms;
-    // Linear in finished jobs since the first start; unknown before one finished.
-    double eta = -1;
-    const uint32_t finished = c.jobs_done + c.jobs_failed;
-    if (c.state == dds::CampaignState::kRunning && finished > 0 && c.started_unix_ms > 0 &&
-        c.jobs_total >= finished) {
-      const double elapsed = static_cast<double>(now - c.started_unix_ms) / 1000.0;
-      eta = elapsed / finished * (c.jobs_total - finished);
-    } else if (c.state != dds::CampaignState::kRunning) {
-      eta = 0;
-    }
-    x["eta_seconds"] = eta;
-    cs.push_back(x);
-  }
-  j["campaigns"] = cs;
-  Json ws = Json::array();
-  for (const auto& [id, ws_] : d.workers) {
-    const dds::Worker& w = ws_.first;
-    Json roles = Json::array();
-    for (auto r : w.roles) roles.push_back(dds::to_string(r));
-    ws.push_back({{"worker_id", id},
-                  {"host", w.host},
-                  {"pid", w.pid},
-                  {"state", ws_.second},
-                  {"roles", roles},
-                  {"total_slots", w.total_slots},
-                  {"free_slots", w.free_slots},
-                  {"running_job_ids", w.running_job_ids},
-                  {"campaign_id", w.campaign_id},
-                  {"version", w.version}});
-  }
-  j["workers"] = ws;
-  Json js = Json::array();
+  j["campaigns"] = Json::array();
+  for (const auto& [id, c] : d.campaigns) j["campaigns"].push_back(campaign_json(id, c, now));
+  j["workers"] = Json::array();
+  for (const auto& [id, w] : d.workers) j["workers"].push_back(worker_json(id, w.first, w.second));
+  j["jobs"] = Json::array();
   for (const auto& [id, v] : d.jobs) {
-    Json x;
-    x["job_id"] = id;
-    x["campaign_id"] = v.job.campaign_id;
-    x["kind"] = dds::to_string(v.job.kind);
-    x["point"] = v.point;
-    x["state"] = dds::to_string(v.job.state);
-    x["attempt"] = v.job.attempt;
-    x["worker_id"] = v.job.worker_id;
-    const bool p = v.has_progress;
-    x["epoch"] = p ? v.progress.epoch : 0;
-    x["total_epochs"] = p ? v.progress.total_epochs : 0;
-    x["step"] = p ? v.progress.step : 0;
-    x["total_steps"] = p ? v.progress.total_steps : 0;
-    x["accuracy"] = p ? number_or_null(v.progress.accuracy) : Json(nullptr);
-    x["loss"] = p ? number_or_null(v.progress.loss) : Json(nullptr);
-    x["eta_seconds"] = p ? number_or_null(v.progress.eta_seconds) : Json(nullptr);
-    x["message"] = p ? v.progress.message : "";
-    if (auto r = d.records.find(id); r != d.records.end())
-      x["accuracy"] = number_or_null(r->second.val_accuracy);
-    js.push_back(x);
+    const auto r = d.records.find(id);
+    j["jobs"].push_back(job_json(id, v, r == d.records.end() ? nullptr : &r->second));
   }
-  j["jobs"] = js;
-  Json fs = Json::array();
+  j["failures"] = Json::array();
   for (const auto& r : d.failures)
-    fs.push_back({{"job_id", r.job_id},
-                  {"attempt", r.attempt},
-                  {"worker_id", r.worker_id},
-                  {"error", r.error}});
-  j["failures"] = fs;
-  Json curves = Json::array();
-  for (const auto& [id, c] : d.curves) {
-    Json pts = Json::array();
-    for (const auto& [e, a] : c.points) pts.push_back({e, a});
-    auto jt = d.jobs.find(id);
-    const bool running = jt != d.jobs.end() && (jt->second.job.state == dds::JobState::kRunning ||
-                                                jt->second.job.state == dds::JobState::kAssigned);
-    curves.push_back({{"job_id", id}, {"label", c.label}, {"running", running}, {"points", pts}});
-  }
-  j["curves"] = curves;
+    j["failures"].push_back({{"job_id", r.job_id},
+                             {"attempt", r.attempt},
+                             {"worker_id", r.worker_id},
+                             {"error", r.error}});
+  j["curves"] = Json::array();
+  for (const auto& [id, c] : d.curves) j["curves"].push_back(curve_json(id, c, d.jobs));
   j["results"] = d.records.size();
   j["tables_html"] = d.tables_html;
   j["tables_note"] = d.tables_note;
@@ -327,31 +338,79 @@ struct DashboardServer::Impl {
   httplib::Server server;
 };
 
+namespace {
+
+// Binds a probe socket to `address` first: httplib only says "false", the
+// errno says why (a port in use, an address not of this host).
+void probe_port(const HttpAddress& address, const std::string& where) {
+  if (address.port == 0) return;
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return;
+  int one = 1;
+  setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(static_cast<uint16_t>(address.port));
+  inet_pton(AF_INET, address.host.c_str(), &sa.sin_addr);
+  const int rc = ::bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa);
+  const int err = errno;
+  ::close(fd);
+  if (rc == 0) return;
+  if (err == EADDRINUSE)
+    throw InputError(where + ": port " + std::to_string(address.port) +
+                     " is already in use (pick another, or 0 for any free port)");
+  throw InputError(where + ": cannot listen there: " + std::strerror(err));
+}
+
+// GET /api/state?since=V&wait=MS: the state's JSON, long-polled.
+void serve_state(const DashboardState& state, const httplib::Request& req, httplib::Response& res) {
+  uint64_t since = 0;
+  if (req.has_param("since")) {
+    try {
+      since = std::stoull(req.get_param_value("since"));
+    } catch (const std::exception&) {
+      res.status = 400;
+      res.set_content("since must be a number\n", "text/plain");
+      return;
+    }
+  }
+  // wait=MS (0..2000, default 2000) bounds the long poll: 0 answers at once,
+  // for clients whose clock stops while a request is open (headless capture).
+  long wait_ms = 2000;
+  if (req.has_param("wait")) {
+    const std::string w = req.get_param_value("wait");
+    char* end = nullptr;
+    wait_ms = std::strtol(w.c_str(), &end, 10);
+    if (w.empty() || *end != '\0' || wait_ms < 0 || wait_ms > 2000) {
+      res.status = 400;
+      res.set_content("wait must be a number of milliseconds in 0..2000\n", "text/plain");
+      return;
+    }
+  }
+  res.set_header("Cache-Control", "no-store");
+  res.set_content(state.json(since, std::chrono::milliseconds(wait_ms)), "application/json");
+}
+
+// Read-only: nothing but GET (and HEAD) is served.
+void refuse_writes(httplib::Server& s) {
+  auto refuse = [](const httplib::Request&, httplib::Response& res) {
+    res.status = 405;
+    res.set_header("Allow", "GET, HEAD");
+    res.set_content("the dashboard is read-only\n", "text/plain");
+  };
+  s.Post(R"(.*)", refuse);
+  s.Put(R"(.*)", refuse);
+  s.Patch(R"(.*)", refuse);
+  s.Delete(R"(.*)", refuse);
+}
+
+}  // namespace
+
 DashboardServer::DashboardServer(const HttpAddress& address, DashboardState& state,
                                  const std::string& report_dir)
     : impl_(std::make_unique<Impl>()) {
   const std::string where = "--http " + address.host + ":" + std::to_string(address.port);
-  // Probe first: httplib only says "false", the errno says why.
-  if (address.port != 0) {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    if (fd >= 0) {
-      int one = 1;
-      setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-      sockaddr_in sa{};
-      sa.sin_family = AF_INET;
-      sa.sin_port = htons(static_cast<uint16_t>(address.port));
-      inet_pton(AF_INET, address.host.c_str(), &sa.sin_addr);
-      const int rc = ::bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa);
-      const int err = errno;
-      ::close(fd);
-      if (rc != 0) {
-        if (err == EADDRINUSE)
-          throw InputError(where + ": port " + std::to_string(address.port) +
-                           " is already in use (pick another, or 0 for any free port)");
-        throw InputError(where + ": cannot listen there: " + std::strerror(err));
-      }
-    }
-  }
+  probe_port(address, where);
   httplib::Server& s = impl_->server;
   // No keep-alive and a short read timeout: an idle connection must not
   // hold a server thread (and so delay a stop) for long.
@@ -362,47 +421,14 @@ DashboardServer::DashboardServer(const HttpAddress& address, DashboardState& sta
     res.set_content(dashboard_page(), "text/html; charset=utf-8");
   });
   s.Get("/api/state", [&state](const httplib::Request& req, httplib::Response& res) {
-    uint64_t since = 0;
-    if (req.has_param("since")) {
-      try {
-        since = std::stoull(req.get_param_value("since"));
-      } catch (const std::exception&) {
-        res.status = 400;
-        res.set_content("since must be a number\n", "text/plain");
-        return;
-      }
-    }
-    // wait=MS (0..2000, default 2000) bounds the long poll: 0 answers at once,
-    // for clients whose clock stops while a request is open (headless capture).
-    long wait_ms = 2000;
-    if (req.has_param("wait")) {
-      const std::string w = req.get_param_value("wait");
-      char* end = nullptr;
-      wait_ms = std::strtol(w.c_str(), &end, 10);
-      if (w.empty() || *end != '\0' || wait_ms < 0 || wait_ms > 2000) {
-        res.status = 400;
-        res.set_content("wait must be a number of milliseconds in 0..2000\n", "text/plain");
-        return;
-      }
-    }
-    res.set_header("Cache-Control", "no-store");
-    res.set_content(state.json(since, std::chrono::milliseconds(wait_ms)), "application/json");
+    serve_state(state, req, res);
   });
   if (!report_dir.empty()) {
     if (!s.set_mount_point("/report", report_dir))
       throw InputError("--report: no such folder '" + report_dir + "'");
     state.set_report_link("/report/index.html");
   }
-  // Read-only: nothing but GET (and HEAD) is served.
-  auto refuse = [](const httplib::Request&, httplib::Response& res) {
-    res.status = 405;
-    res.set_header("Allow", "GET, HEAD");
-    res.set_content("the dashboard is read-only\n", "text/plain");
-  };
-  s.Post(R"(.*)", refuse);
-  s.Put(R"(.*)", refuse);
-  s.Patch(R"(.*)", refuse);
-  s.Delete(R"(.*)", refuse);
+  refuse_writes(s);
   if (address.port == 0) {
     port_ = s.bind_to_any_port(address.host);
   } else {

@@ -418,11 +418,8 @@ class Decoder {
     return value(elem_ops, p, s, &len);
   }
 
-  Json value(const uint32_t* op, const char* base, const Shape* s, std::size_t* len) const {
-    const uint32_t insn = op[0];
-    const enum dds_stream_typecode t = DDS_OP_TYPE(insn);
-    const char* p = base + op[1];
-    const bool external = DDS_OP_TYPE_FLAGS(insn) & DDS_OP_FLAG_EXT;
+  // Words of an op of simple type t (0: not a simple type, the op says).
+  static std::size_t simple_op_len(enum dds_stream_typecode t) {
     switch (t) {
       case DDS_OP_VAL_1BY:
       case DDS_OP_VAL_2BY:
@@ -430,18 +427,48 @@ class Decoder {
       case DDS_OP_VAL_8BY:
       case DDS_OP_VAL_BLN:
       case DDS_OP_VAL_STR:
-        *len = 2;
-        break;
+        return 2;
       case DDS_OP_VAL_ENU:
       case DDS_OP_VAL_BST:
-        *len = 3;
-        break;
+        return 3;
       case DDS_OP_VAL_BMK:
-        *len = 4;
-        break;
+        return 4;
       default:
-        break;
+        return 0;
     }
+  }
+
+  // Elements [0, n) at buf of the SEQ/BSQ/ARR op: bounded strings, simple
+  // values, or complex elements of size op[size_at] whose ops op[jump_at]
+  // points to.
+  Json collection_items(const uint32_t* op, const char* buf, uint32_t n, std::size_t size_at,
+                        std::size_t jump_at, const Shape* s) const {
+    const uint32_t insn = op[0];
+    const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
+    const Shape* es = element_shape(s);
+    if (sub == DDS_OP_VAL_BST) {
+      const uint32_t size = op[size_at];
+      return elements(n, [&](uint32_t i) {
+        const char* e = buf + std::size_t{i} * size;
+        return Json(std::string(e, strnlen(e, size)));
+      });
+    }
+    if (const std::size_t size = simple_size(sub, insn)) {
+      return elements(
+          n, [&](uint32_t i) { return simple(sub, insn, buf + std::size_t{i} * size, es); });
+    }
+    const uint32_t size = op[size_at];
+    const uint32_t* eops = op + DDS_OP_JUMP(op[jump_at]);
+    return elements(
+        n, [&](uint32_t i) { return complex_element(sub, eops, buf + std::size_t{i} * size, es); });
+  }
+
+  Json value(const uint32_t* op, const char* base, const Shape* s, std::size_t* len) const {
+    const uint32_t insn = op[0];
+    const enum dds_stream_typecode t = DDS_OP_TYPE(insn);
+    const char* p = base + op[1];
+    const bool external = DDS_OP_TYPE_FLAGS(insn) & DDS_OP_FLAG_EXT;
+    if (const std::size_t words = simple_op_len(t)) *len = words;
     if (external && t != DDS_OP_VAL_EXT && t != DDS_OP_VAL_STR) {
       p = *reinterpret_cast<const char* const*>(p);  // optional: absent is null
       if (!p) {
@@ -468,50 +495,13 @@ class Decoder {
         *len = collection_len(op);
         const auto* seq = reinterpret_cast<const dds_sequence_t*>(p);
         const char* buf = reinterpret_cast<const char*>(seq->_buffer);
-        const std::size_t x = t == DDS_OP_VAL_BSQ ? 1 : 0;
-        const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
-        const Shape* es = element_shape(s);
         if (!buf) return Json::array();
-        if (sub == DDS_OP_VAL_BST) {
-          const uint32_t size = op[2 + x];
-          return elements(seq->_length, [&](uint32_t i) {
-            const char* e = buf + std::size_t{i} * size;
-            return Json(std::string(e, strnlen(e, size)));
-          });
-        }
-        if (const std::size_t size = simple_size(sub, insn)) {
-          return elements(seq->_length, [&](uint32_t i) {
-            return simple(sub, insn, buf + std::size_t{i} * size, es);
-          });
-        }
-        const uint32_t size = op[2 + x];
-        const uint32_t* eops = op + DDS_OP_JUMP(op[3 + x]);
-        return elements(seq->_length, [&](uint32_t i) {
-          return complex_element(sub, eops, buf + std::size_t{i} * size, es);
-        });
+        const std::size_t x = t == DDS_OP_VAL_BSQ ? 1 : 0;  // a BSQ has its bound first
+        return collection_items(op, buf, seq->_length, 2 + x, 3 + x, s);
       }
-      case DDS_OP_VAL_ARR: {
+      case DDS_OP_VAL_ARR:
         *len = collection_len(op);
-        const uint32_t n = op[2];
-        const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
-        const Shape* es = element_shape(s);
-        if (sub == DDS_OP_VAL_BST) {
-          const uint32_t size = op[4];
-          return elements(n, [&](uint32_t i) {
-            const char* e = p + std::size_t{i} * size;
-            return Json(std::string(e, strnlen(e, size)));
-          });
-        }
-        if (const std::size_t size = simple_size(sub, insn)) {
-          return elements(
-              n, [&](uint32_t i) { return simple(sub, insn, p + std::size_t{i} * size, es); });
-        }
-        const uint32_t size = op[4];
-        const uint32_t* eops = op + DDS_OP_JUMP(op[3]);
-        return elements(n, [&](uint32_t i) {
-          return complex_element(sub, eops, p + std::size_t{i} * size, es);
-        });
-      }
+        return collection_items(op, p, op[2], 4, 3, s);
       case DDS_OP_VAL_UNI: {
         *len = collection_len(op);
         // Only the discriminator is decoded (no tomsweep type has a union).
@@ -855,6 +845,95 @@ struct DynamicReader::Impl {
   }
 };
 
+namespace {
+
+// The XTypes type information one of `writers` sent with its discovery data
+// (read from a private DCPSPublication reader: the loaned sample owns it), as
+// a copy the caller frees with ddsi_typeinfo_fini and ddsrt_free; sets
+// *type_name. Throws Error if no writer sent any.
+ddsi_typeinfo_t* writers_type_info(Handle pp, const std::vector<EndpointInfo>& writers,
+                                   const std::string& where, std::string* type_name) {
+  const Handle rd =
+      check(dds_create_reader(pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
+            "dds_create_reader(DCPSPublication)" + where);
+  std::set<std::string> guids;
+  for (const auto& w : writers) guids.insert(w.guid);
+  ddsi_typeinfo_t* typeinfo = nullptr;
+  void* buf[64] = {nullptr};
+  dds_sample_info_t info[64];
+  const int32_t n = dds_read(rd, buf, info, 64, 64);
+  for (int32_t i = 0; i < n && !typeinfo; ++i) {
+    if (!info[i].valid_data) continue;
+    const auto* s = static_cast<const dds_builtintopic_endpoint_t*>(buf[i]);
+    if (!guids.count(hex_guid(s->key))) continue;
+    const dds_typeinfo_t* ti = nullptr;
+    if (dds_builtintopic_get_endpoint_type_info(const_cast<dds_builtintopic_endpoint_t*>(s), &ti) ==
+            DDS_RETCODE_OK &&
+        ti) {
+      typeinfo = ddsi_typeinfo_dup(ti);
+      *type_name = s->type_name ? s->type_name : "";
+    }
+  }
+  if (n > 0) dds_return_loan(rd, buf, n);
+  dds_delete(rd);
+  if (!typeinfo)
+    throw Error("dds_builtintopic_get_endpoint_type_info" + where +
+                    " (no writer sent XTypes type information)",
+                DDS_RETCODE_PRECONDITION_NOT_MET);
+  return typeinfo;
+}
+
+// A reader QoS every one of `writers` matches; transient-local only if they
+// all keep history and `history` asks for it.
+EndpointQos matching_qos(const std::vector<EndpointInfo>& writers, bool history) {
+  EndpointQos q;
+  q.reliable = std::all_of(writers.begin(), writers.end(),
+                           [](const EndpointInfo& w) { return w.qos.reliable; });
+  const bool durable = std::all_of(writers.begin(), writers.end(), [](const EndpointInfo& w) {
+    return w.qos.durability != EndpointQos::Durability::kVolatile;
+  });
+  q.durability = durable && history ? EndpointQos::Durability::kTransientLocal
+                                    : EndpointQos::Durability::kVolatile;
+  q.keep_all = true;
+  q.lease = kInfinite;
+  q.exclusive_ownership = writers.front().qos.exclusive_ownership;
+  std::set<std::string> parts;
+  for (const auto& w : writers) {
+    if (w.qos.partitions.empty()) parts.insert("");
+    for (const auto& part : w.qos.partitions) parts.insert(part);
+  }
+  if (!(parts.size() == 1 && parts.count(""))) q.partitions.assign(parts.begin(), parts.end());
+  q.data_representation = {DDS_DATA_REPRESENTATION_XCDR1, DDS_DATA_REPRESENTATION_XCDR2};
+  return q;
+}
+
+// `q` as Cyclone's QoS; the caller deletes it with dds_delete_qos.
+dds_qos_t* native_qos(const EndpointQos& q) {
+  dds_qos_t* native = dds_create_qos();
+  if (q.reliable)
+    dds_qset_reliability(native, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  else
+    dds_qset_reliability(native, DDS_RELIABILITY_BEST_EFFORT, 0);
+  dds_qset_durability(native, q.durability == EndpointQos::Durability::kTransientLocal
+                                  ? DDS_DURABILITY_TRANSIENT_LOCAL
+                                  : DDS_DURABILITY_VOLATILE);
+  dds_qset_history(native, DDS_HISTORY_KEEP_ALL, 0);
+  dds_qset_liveliness(native, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
+  dds_qset_ownership(native,
+                     q.exclusive_ownership ? DDS_OWNERSHIP_EXCLUSIVE : DDS_OWNERSHIP_SHARED);
+  if (!q.partitions.empty()) {
+    std::vector<const char*> ps;
+    for (const auto& part : q.partitions) ps.push_back(part.c_str());
+    dds_qset_partition(native, static_cast<uint32_t>(ps.size()), ps.data());
+  }
+  const dds_data_representation_id_t reps[2] = {DDS_DATA_REPRESENTATION_XCDR1,
+                                                DDS_DATA_REPRESENTATION_XCDR2};
+  dds_qset_data_representation(native, 2, reps);
+  return native;
+}
+
+}  // namespace
+
 DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
                              const std::vector<EndpointInfo>& writers, Duration timeout,
                              const DynamicReaderOptions& options)
@@ -864,38 +943,7 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
   d.options = options;
   if (writers.empty()) throw std::invalid_argument("DynamicReader: no writer of " + topic);
   const std::string where = " [" + topic + "]";
-
-  // The type information travels in the writers' discovery data; read it
-  // from a private DCPSPublication reader (the loaned sample owns it).
-  const Handle rd =
-      check(dds_create_reader(d.pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
-            "dds_create_reader(DCPSPublication)" + where);
-  std::set<std::string> guids;
-  for (const auto& w : writers) guids.insert(w.guid);
-  ddsi_typeinfo_t* typeinfo = nullptr;
-  {
-    void* buf[64] = {nullptr};
-    dds_sample_info_t info[64];
-    int32_t n = dds_read(rd, buf, info, 64, 64);
-    for (int32_t i = 0; i < n && !typeinfo; ++i) {
-      if (!info[i].valid_data) continue;
-      const auto* s = static_cast<const dds_builtintopic_endpoint_t*>(buf[i]);
-      if (!guids.count(hex_guid(s->key))) continue;
-      const dds_typeinfo_t* ti = nullptr;
-      if (dds_builtintopic_get_endpoint_type_info(const_cast<dds_builtintopic_endpoint_t*>(s),
-                                                  &ti) == DDS_RETCODE_OK &&
-          ti) {
-        typeinfo = ddsi_typeinfo_dup(ti);
-        d.type_name = s->type_name ? s->type_name : "";
-      }
-    }
-    if (n > 0) dds_return_loan(rd, buf, n);
-  }
-  dds_delete(rd);
-  if (!typeinfo)
-    throw Error("dds_builtintopic_get_endpoint_type_info" + where +
-                    " (no writer sent XTypes type information)",
-                DDS_RETCODE_PRECONDITION_NOT_MET);
+  ddsi_typeinfo_t* typeinfo = writers_type_info(d.pp, writers, where, &d.type_name);
   const dds_return_t rc = dds_create_topic_descriptor(DDS_FIND_SCOPE_GLOBAL, d.pp, typeinfo,
                                                       to_dds(timeout), &d.descriptor);
   if (rc != DDS_RETCODE_OK) {
@@ -919,47 +967,8 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
   ddsi_typeinfo_fini(typeinfo);
   ddsrt_free(typeinfo);
 
-  // A QoS every known writer matches.
-  EndpointQos& q = d.qos;
-  q.reliable = std::all_of(writers.begin(), writers.end(),
-                           [](const EndpointInfo& w) { return w.qos.reliable; });
-  const bool durable = std::all_of(writers.begin(), writers.end(), [](const EndpointInfo& w) {
-    return w.qos.durability != EndpointQos::Durability::kVolatile;
-  });
-  q.durability = durable && options.history ? EndpointQos::Durability::kTransientLocal
-                                            : EndpointQos::Durability::kVolatile;
-  q.keep_all = true;
-  q.lease = kInfinite;
-  q.exclusive_ownership = writers.front().qos.exclusive_ownership;
-  std::set<std::string> parts;
-  for (const auto& w : writers) {
-    if (w.qos.partitions.empty()) parts.insert("");
-    for (const auto& part : w.qos.partitions) parts.insert(part);
-  }
-  if (!(parts.size() == 1 && parts.count(""))) q.partitions.assign(parts.begin(), parts.end());
-  q.data_representation = {DDS_DATA_REPRESENTATION_XCDR1, DDS_DATA_REPRESENTATION_XCDR2};
-
-  dds_qos_t* native = dds_create_qos();
-  if (q.reliable)
-    dds_qset_reliability(native, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
-  else
-    dds_qset_reliability(native, DDS_RELIABILITY_BEST_EFFORT, 0);
-  dds_qset_durability(native, q.durability == EndpointQos::Durability::kTransientLocal
-                                  ? DDS_DURABILITY_TRANSIENT_LOCAL
-                                  : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(native, DDS_HISTORY_KEEP_ALL, 0);
-  dds_qset_liveliness(native, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
-  dds_qset_ownership(native,
-                     q.exclusive_ownership ? DDS_OWNERSHIP_EXCLUSIVE : DDS_OWNERSHIP_SHARED);
-  if (!q.partitions.empty()) {
-    std::vector<const char*> ps;
-    for (const auto& part : q.partitions) ps.push_back(part.c_str());
-    dds_qset_partition(native, static_cast<uint32_t>(ps.size()), ps.data());
-  }
-  const dds_data_representation_id_t reps[2] = {DDS_DATA_REPRESENTATION_XCDR1,
-                                                DDS_DATA_REPRESENTATION_XCDR2};
-  dds_qset_data_representation(native, 2, reps);
-
+  d.qos = matching_qos(writers, options.history);
+  dds_qos_t* native = native_qos(d.qos);
   d.topic = dds_create_topic(d.pp, d.descriptor, topic.c_str(), nullptr, nullptr);
   if (d.topic < 0) {
     dds_delete_qos(native);
