@@ -58,6 +58,7 @@
 #include "coordinator/jobs.h"
 #include "sim/dataset.h"
 #include "sim/stats.h"
+#include "tests/workers/domains.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
 
@@ -73,7 +74,7 @@ struct Options {
   std::vector<int> jobs{1000, 5000, 20000};
   int workers = 32;
   uint64_t seed = 1;
-  int domain = 120;
+  int domain = tom::test_domains::kCoordinatorBench[0];  // 120
   double timeout_s = 900;
   std::string out = "/tmp/tomsweep_coord_bench";
   std::string label;

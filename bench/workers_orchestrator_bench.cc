@@ -16,7 +16,12 @@
 #include <string>
 #include <vector>
 
+#include "tests/workers/domains.h"
+
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kOrchestratorBench;
 
 const std::string kTomsweep = std::string(TOM_BINARY_DIR) + "/workers/tomsweep";
 
@@ -53,7 +58,7 @@ void BM_HundredTinyJobs(benchmark::State& state) {
   const std::string out = "/tmp/tomsweep_bench100_" + std::to_string(getpid());
   for (auto _ : state) {
     const double wall =
-        run_campaign(std::string(TOM_SOURCE_DIR) + "/bench/data/hundred.toml", out, 220);
+        run_campaign(std::string(TOM_SOURCE_DIR) + "/bench/data/hundred.toml", out, kDomains[0]);
     if (wall < 0) {
       state.SkipWithError("campaign failed; see the .log next to the output folder");
       return;
@@ -82,7 +87,7 @@ void BM_TinyCampaignUsefulShare(benchmark::State& state) {
   const std::string out = "/tmp/tomsweep_benchtiny_" + std::to_string(getpid());
   for (auto _ : state) {
     const double wall =
-        run_campaign(std::string(TOM_SOURCE_DIR) + "/tests/data/tiny.toml", out, 221);
+        run_campaign(std::string(TOM_SOURCE_DIR) + "/tests/data/tiny.toml", out, kDomains[1]);
     if (wall < 0) {
       state.SkipWithError("campaign failed");
       return;

@@ -1,6 +1,6 @@
 // The third-party C reader (examples/c_reader, plain Cyclone + idlc) follows
 // the recipe of docs/topics.md through a whole tiny campaign, and every field
-// of every topic means what docs/topics.md says (DDS domain 46).
+// of every topic means what docs/topics.md says (DDS domain: kCReader).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -11,10 +11,14 @@
 #include <sstream>
 #include <thread>
 
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kCReader;
 
 using json = nlohmann::json;
 
@@ -65,7 +69,7 @@ TEST(SlowCReader, SeesEveryTopicOfATinyCampaignWithTheDocumentedMeaningOfEveryFi
             ".stderr)");
   });
   std::this_thread::sleep_for(std::chrono::seconds(1));
-  e2e::Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "46"},
+  e2e::Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", kDomains.arg(0)},
                    dir + "/run.log");
   const int rc = run.wait(280);
   reader.join();
@@ -143,7 +147,7 @@ TEST(SlowCReader, SeesEveryTopicOfATinyCampaignWithTheDocumentedMeaningOfEveryFi
         << w;
     for (const auto& r : w["running_job_ids"]) EXPECT_TRUE(jobs.count(r)) << w;
     EXPECT_TRUE(w["campaign_id"] == "" || w["campaign_id"] == campaign) << w;
-    EXPECT_EQ(w["domain_id"], 46);
+    EXPECT_EQ(w["domain_id"], kDomains[0]);
     EXPECT_EQ(w["version"], "tomsweep 0.1.0");
   }
   EXPECT_EQ(workers.size(), 2u);

@@ -1,5 +1,5 @@
 // tomsweep monitor --http: the live web dashboard, during a real tiny
-// campaign, in headless Chromium (DDS domains 50..51).
+// campaign, in headless Chromium (DDS domains: kDashboard).
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
@@ -12,10 +12,14 @@
 #include <regex>
 #include <thread>
 
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kDashboard;
 
 namespace fs = std::filesystem;
 using e2e::eventually;
@@ -89,8 +93,9 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   // services) has taken minutes: pay for it before the campaign starts, so
   // that the page sessions below see it live.
   chromium("--dump-dom about:blank", dir + "/warmup.html");
-  Process mon({"monitor", "--http", "127.0.0.1:0", "--domain", "50", "--dds-config", "local"},
-              dir + "/monitor.log");
+  Process mon(
+      {"monitor", "--http", "127.0.0.1:0", "--domain", kDomains.arg(0), "--dds-config", "local"},
+      dir + "/monitor.log");
   ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
   const int port = dashboard_port(mon);
   // ?wait=300: Chromium's virtual clock stops while a poll is open, so with
@@ -99,14 +104,9 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   // in about a second of real time, too short to see a job finish. 300 ms
   // makes --virtual-time-budget=8000 about 10 s of real time.
   const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/?wait=300";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "50", "--dds-config", "local"},
-                dir + "/coord.log");
-  Process a(
-      {"worker", "--domain", "50", "--dds-config", "local", "--slots", "1", "--cache", dir + "/a"},
-      dir + "/a.log");
-  Process b(
-      {"worker", "--domain", "50", "--dds-config", "local", "--slots", "1", "--cache", dir + "/b"},
-      dir + "/b.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "30"), dir + "/coord.log");
+  Process a(e2e::worker_args(kDomains.arg(0), dir + "/a"), dir + "/a.log");
+  Process b(e2e::worker_args(kDomains.arg(0), dir + "/b"), dir + "/b.log");
 
   // Read-only.
   {
@@ -196,24 +196,24 @@ TEST(Dashboard, APortInUseOrAMalformedAddressExitsWithCodeTwo) {
   socklen_t len = sizeof sa;
   getsockname(fd, reinterpret_cast<sockaddr*>(&sa), &len);
   const std::string busy = "127.0.0.1:" + std::to_string(ntohs(sa.sin_port));
-  Process in_use({"monitor", "--http", busy, "--domain", "51", "--dds-config", "local"},
+  Process in_use({"monitor", "--http", busy, "--domain", kDomains.arg(1), "--dds-config", "local"},
                  dir + "/busy.log");
   EXPECT_EQ(in_use.wait(30), 2) << in_use.log();
   EXPECT_NE(in_use.log().find("is already in use"), std::string::npos) << in_use.log();
   ::close(fd);
   for (const char* bad : {"127.0.0.1:99999", "nohost:8080", "127.0.0.1:", "1.2.3:80", "8o8o"}) {
-    Process p({"monitor", "--http", bad, "--domain", "51"}, dir + "/bad.log");
+    Process p({"monitor", "--http", bad, "--domain", kDomains.arg(1)}, dir + "/bad.log");
     EXPECT_EQ(p.wait(30), 2) << bad << ": " << p.log();
   }
 }
 
-// A dashboard on DDS domain 51, where nothing publishes; *port is the port it
+// A dashboard on DDS domain kDomains[1], where nothing publishes; *port is the port it
 // serves on, 0 if it did not start within 20 s.
 std::unique_ptr<Process> idle_dashboard(const std::string& dir, int* port) {
-  auto mon =
-      std::make_unique<Process>(std::vector<std::string>{"monitor", "--http", "127.0.0.1:0",
-                                                         "--domain", "51", "--dds-config", "local"},
-                                dir + "/monitor.log");
+  auto mon = std::make_unique<Process>(
+      std::vector<std::string>{"monitor", "--http", "127.0.0.1:0", "--domain", kDomains.arg(1),
+                               "--dds-config", "local"},
+      dir + "/monitor.log");
   *port = eventually(20, [&] { return dashboard_port(*mon) > 0; }) ? dashboard_port(*mon) : 0;
   return mon;
 }

@@ -2,7 +2,7 @@
 // in deploy/: the unicast XML agrees with its template, the port formula with
 // the ports Cyclone really binds, security folders are found and checked, the
 // systemd units pass `systemd-analyze verify`, and the Slurm script's worker
-// stops on SIGTERM and hands its job back. DDS domains 175..179 and 188.
+// stops on SIGTERM and hands its job back. DDS domains kDdsConfig.
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -21,12 +21,16 @@
 
 #include "coordinator/ledger.h"
 #include "sim/error.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
 #include "workers/dds_config.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kDdsConfig;
 
 namespace fs = std::filesystem;
 using e2e::eventually;
@@ -118,7 +122,7 @@ std::set<uint32_t> bound_udp_ports() {
 }
 
 TEST(HostConfig, CycloneBindsTheUnicastPortsOfTheFormula) {
-  const uint32_t domain = 175;
+  const uint32_t domain = kDomains[0];
   dds::UnicastConfig c;
   c.peers = {"127.0.0.1"};
   c.interface = "127.0.0.1";
@@ -360,7 +364,7 @@ TEST(SlowDeploy, SlurmWorkerStopsCleanlyOnSigtermAndItsJobIsHandedBack) {
   std::ofstream(dir + "/srun") << "#!/bin/sh\nwhile [ \"${1#-}\" != \"$1\" ]; do shift; done\n"
                                   "exec \"$@\"\n";
   fs::permissions(dir + "/srun", fs::perms::owner_all);
-  const std::string domain = "188";
+  const std::string domain = kDomains.arg(1);
   // A long lease: the job can only move this fast because the worker left.
   e2e::Process coord({"coordinator", campaign, "--db", db, "--domain", domain, "--peers",
                       "127.0.0.1", "--interface", "127.0.0.1", "--lease", "120"},

@@ -1,5 +1,5 @@
 // Discovery and DynamicReader (workers/dds_dynamic.h): built-in topics and
-// readers whose type comes from XTypes type lookup (DDS domains 40..45).
+// readers whose type comes from XTypes type lookup (DDS domains: kDdsDynamic).
 #include "workers/dds_dynamic.h"
 
 #include <gtest/gtest.h>
@@ -14,10 +14,14 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom::dds {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kDdsDynamic;
 
 using json = nlohmann::json;
 using namespace std::chrono_literals;
@@ -97,7 +101,7 @@ TEST(DynamicReaderHelper, DISABLED_WritesForAnotherProcess) {
     m.roles = {JobKind::kPlan, JobKind::kTrain};
     m.total_slots = 3;
     m.free_slots = 2;
-    m.domain_id = 40;
+    m.domain_id = kDomains[0];
     m.running_job_ids = {"ab", "cd"};
     m.version = "tomsweep 0.1.0";
     wr.write(m);
@@ -142,8 +146,8 @@ TEST(DynamicReaderHelper, DISABLED_WritesForAnotherProcess) {
 }
 
 TEST(DynamicReader, DecodesEveryFieldOfASampleFromAnotherProcessByName) {
-  WriterProcess writer("worker", 40);
-  Participant sub(40, local_config());
+  WriterProcess writer("worker", kDomains[0]);
+  Participant sub(kDomains[0], local_config());
   Discovery d(sub);
   ASSERT_TRUE(discover(d, 20, [&] { return !remote_writers(d, kWorkerTopic).empty(); }));
   DynamicReader r(sub, kWorkerTopic, remote_writers(d, kWorkerTopic), 10s);
@@ -164,8 +168,8 @@ TEST(DynamicReader, DecodesEveryFieldOfASampleFromAnotherProcessByName) {
 }
 
 TEST(DynamicReader, ReadsABestEffortTopicBestEffortAndNanAsNull) {
-  WriterProcess writer("progress", 41);
-  Participant sub(41, local_config());
+  WriterProcess writer("progress", kDomains[1]);
+  Participant sub(kDomains[1], local_config());
   Discovery d(sub);
   ASSERT_TRUE(discover(d, 20, [&] { return !remote_writers(d, kProgressTopic).empty(); }));
   const auto writers = remote_writers(d, kProgressTopic);
@@ -184,8 +188,8 @@ TEST(DynamicReader, ReadsABestEffortTopicBestEffortAndNanAsNull) {
 }
 
 TEST(DynamicReader, ShortensLongSequencesAndCanSkipTheHistory) {
-  WriterProcess writer("dataset", 42);
-  Participant sub(42, local_config());
+  WriterProcess writer("dataset", kDomains[2]);
+  Participant sub(kDomains[2], local_config());
   Discovery d(sub);
   ASSERT_TRUE(discover(d, 20, [&] { return !remote_writers(d, kDatasetTopic).empty(); }));
   DynamicReaderOptions o;
@@ -201,8 +205,8 @@ TEST(DynamicReader, ShortensLongSequencesAndCanSkipTheHistory) {
 }
 
 TEST(Discovery, ListsTheWritersAndReadersOfAnotherProcessWithTheirQos) {
-  WriterProcess writer("job", 43);
-  Participant b(43, local_config());
+  WriterProcess writer("job", kDomains[3]);
+  Participant b(kDomains[3], local_config());
   Discovery d(b);
   ASSERT_TRUE(discover(d, 20, [&] {
     bool reader = false;
@@ -245,8 +249,7 @@ class StringKeyFromAnotherProcess : public testing::Test {
   void start(int domain) {
     dir_ = e2e::fresh_dir("dynamic_key_" + std::to_string(domain));
     coord_ = std::make_unique<e2e::Process>(
-        std::vector<std::string>{"coordinator", e2e::kTiny, "--db", dir_ + "/ledger.sqlite",
-                                 "--domain", std::to_string(domain), "--dds-config", "local"},
+        e2e::coordinator_args(dir_ + "/ledger.sqlite", std::to_string(domain), e2e::kTiny, "30"),
         dir_ + "/coord.log");
   }
   // Reads the coordinator's Jobs; returns how many arrived.
@@ -267,13 +270,13 @@ TEST_F(StringKeyFromAnotherProcess, WithoutTheWorkaroundTheFirstSampleCrashesCyc
   // fork() at the statement: the coordinator is started once, and this
   // process holds no DDS entity yet when it forks.
   GTEST_FLAG_SET(death_test_style, "fast");
-  start(44);
-  EXPECT_DEATH(read_jobs(44, true), "");
+  start(kDomains[4]);
+  EXPECT_DEATH(read_jobs(kDomains[4], true), "");
 }
 
 TEST_F(StringKeyFromAnotherProcess, WithTheWorkaroundEveryJobIsDecoded) {
-  start(45);
-  Participant p(45, local_config());
+  start(kDomains[5]);
+  Participant p(kDomains[5], local_config());
   Discovery d(p);
   ASSERT_TRUE(discover(d, 30, [&] { return !remote_writers(d, kJobTopic).empty(); }));
   DynamicReader r(p, kJobTopic, remote_writers(d, kJobTopic), 10s);

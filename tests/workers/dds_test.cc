@@ -1,5 +1,5 @@
 // Tests of the RAII layer over Cyclone DDS (workers/dds.h). Each test joins its
-// own DDS domain id in 150..169 (docs/dds.md) with the loopback configuration,
+// own DDS domain id of kDds (tests/workers/domains.h) with the loopback configuration,
 // so tests cannot hear each other, and every wait has a timeout. Multi-process
 // tests re-execute this binary as the other process (see Child).
 #include "workers/dds.h"
@@ -26,8 +26,13 @@
 #include <thread>
 #include <vector>
 
+#include "tests/workers/domains.h"
+
 namespace tom::dds {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kDds;
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
@@ -240,8 +245,8 @@ TEST(DdsConfig, RejectsAParticipantIndexBeyondThePortMapping) {
 }
 
 TEST(Dds, JobWrittenByOneParticipantIsReadByAnother) {
-  Participant pub(150, deploy_config());
-  Participant sub(150, deploy_config());
+  Participant pub(kDomains[0], deploy_config());
+  Participant sub(kDomains[0], deploy_config());
   Topic<Job> tw(pub), tr(sub);
   Writer<Job> w(pub, tw, qos::job());
   Reader<Job> r(sub, tr, qos::job());
@@ -261,8 +266,8 @@ TEST(Dds, JobWrittenByOneParticipantIsReadByAnother) {
 
 TEST(Dds, OneMebibyteDatasetChunkArrivesIntact) {
   // The generated config string, not the file, to show both work.
-  Participant pub(151, local_config());
-  Participant sub(151, local_config());
+  Participant pub(kDomains[1], local_config());
+  Participant sub(kDomains[1], local_config());
   Topic<Dataset> tw(pub), tr(sub);
   Writer<Dataset> w(pub, tw, qos::dataset());
   Reader<Dataset> r(sub, tr, qos::dataset());
@@ -286,11 +291,11 @@ TEST(Dds, OneMebibyteDatasetChunkArrivesIntact) {
 TEST(Dds, JobAndMebibyteChunkCrossFromAnotherProcess) {
   const Dataset chunk = mebibyte_chunk();
   const Job job = sample_job("f00d", JobState::kRunning);
-  Child child("send-job-and-chunk:152");
+  Child child("send-job-and-chunk:" + kDomains.arg(2));
 
   ASSERT_TRUE(child.started());
 
-  Participant p(152, deploy_config());
+  Participant p(kDomains[2], deploy_config());
   Topic<Job> tj(p);
   Topic<Dataset> td(p);
   Reader<Job> rj(p, tj, qos::job());
@@ -306,14 +311,14 @@ TEST(Dds, JobAndMebibyteChunkCrossFromAnotherProcess) {
 }
 
 TEST(Dds, LateJoiningReaderGetsTheLastJobOfEachKey) {
-  Participant pub(153, deploy_config());
+  Participant pub(kDomains[3], deploy_config());
   Topic<Job> tw(pub);
   Writer<Job> w(pub, tw, qos::job());
   w.write(sample_job("aaaa", JobState::kPending));
   w.write(sample_job("aaaa", JobState::kRunning));
   w.write(sample_job("bbbb", JobState::kPending));
 
-  Participant sub(153, deploy_config());
+  Participant sub(kDomains[3], deploy_config());
   Topic<Job> tr(sub);
   Reader<Job> r(sub, tr, qos::job());
   ASSERT_TRUE(r.wait_for_matched(1, 5s));
@@ -329,7 +334,7 @@ TEST(Dds, LateJoiningReaderGetsTheLastJobOfEachKey) {
 }
 
 TEST(Dds, WaitForMatchedReturnsFalseWhenNothingMatches) {
-  Participant p(154, deploy_config());
+  Participant p(kDomains[4], deploy_config());
   Topic<Job> t(p);
   Writer<Job> w(p, t, qos::job());
   auto t0 = Clock::now();
@@ -347,8 +352,8 @@ TEST(Dds, WaitForMatchedReturnsFalseWhenNothingMatches) {
 }
 
 TEST(Dds, ReliableReaderDoesNotMatchABestEffortWriter) {
-  Participant p(155, deploy_config());
-  Participant q(155, deploy_config());
+  Participant p(kDomains[5], deploy_config());
+  Participant q(kDomains[5], deploy_config());
   Topic<Progress> tp(p), tq(q);
   Writer<Progress> w(p, tp, qos::progress());
   Reader<Progress> r(q, tq, Qos(qos::progress()).reliable());
@@ -358,11 +363,11 @@ TEST(Dds, ReliableReaderDoesNotMatchABestEffortWriter) {
 }
 
 TEST(Dds, ReaderSeesNoWritersWhenTheWritersParticipantIsDeleted) {
-  Participant coord(156, deploy_config());
+  Participant coord(kDomains[6], deploy_config());
   Topic<Worker> tc(coord);
   Reader<Worker> r(coord, tc, qos::worker_reader());
   {
-    Participant worker(156, deploy_config());
+    Participant worker(kDomains[6], deploy_config());
     Topic<Worker> tw(worker);
     Writer<Worker> w(worker, tw, qos::worker());
     ASSERT_TRUE(w.wait_for_matched(1, 5s));
@@ -387,11 +392,11 @@ TEST(Dds, ReaderSeesNoWritersWhenTheWritersParticipantIsDeleted) {
 
 TEST(Dds, KilledWorkerProcessLosesLivelinessWithinItsLease) {
   constexpr auto kLease = 1s;  // what the "worker:...:doomed" role offers
-  Child child("worker:157:doomed");
+  Child child("worker:" + kDomains.arg(7) + ":doomed");
 
   ASSERT_TRUE(child.started());
 
-  Participant coord(157, deploy_config());
+  Participant coord(kDomains[7], deploy_config());
   Topic<Worker> t(coord);
   Reader<Worker> r(coord, t, qos::worker_reader());
   const auto hello = take_at_least(r, 1, 20s);
@@ -425,11 +430,12 @@ TEST(Dds, TwelveProcessesJoinOneDomainOnLoopback) {
   constexpr int kWorkers = 11;
   std::vector<std::unique_ptr<Child>> workers;
   for (int i = 0; i < kWorkers; ++i) {
-    workers.push_back(std::make_unique<Child>("worker:163:w" + std::to_string(i)));
+    workers.push_back(
+        std::make_unique<Child>("worker:" + kDomains.arg(13) + ":w" + std::to_string(i)));
 
     ASSERT_TRUE(workers.back()->started());
   }
-  Participant coord(163, deploy_config());
+  Participant coord(kDomains[13], deploy_config());
   Topic<Worker> t(coord);
   Reader<Worker> r(coord, t, qos::worker_reader());
   std::set<std::string> seen;
@@ -450,8 +456,8 @@ TEST(Dds, TwelveProcessesJoinOneDomainOnLoopback) {
 }
 
 TEST(Dds, WaitSetReportsWhichReaderHasDataAndTheGuard) {
-  Participant p(158, deploy_config());
-  Participant q(158, deploy_config());
+  Participant p(kDomains[8], deploy_config());
+  Participant q(kDomains[8], deploy_config());
   Topic<Job> tjp(p), tjq(q);
   Topic<Result> trp(p), trq(q);
   Writer<Result> wr(p, trp, qos::result());
@@ -496,7 +502,7 @@ TEST(Dds, WaitSetReportsWhichReaderHasDataAndTheGuard) {
 }
 
 TEST(Dds, DisposedJobIsSeenAsDisposedWithItsKey) {
-  Participant p(159, deploy_config());
+  Participant p(kDomains[9], deploy_config());
   Topic<Job> t(p);
   Writer<Job> w(p, t, qos::job());
   Reader<Job> r(p, t, qos::job());
@@ -514,13 +520,13 @@ TEST(Dds, DisposedJobIsSeenAsDisposedWithItsKey) {
 // What the coordinator must not miss (issue 10, the full-disk worker): a
 // dispose or a departed writer that follows a sample not yet taken produces
 // no invalid sample of its own; the end of the instance shows only in the
-// instance state of that last valid sample. Domain 96 (issue 10's range).
+// instance state of that last valid sample.
 TEST(Dds, AnInstanceEndingBeforeItsLastSampleIsTakenShowsOnlyOnThatSample) {
-  Participant coord(96, deploy_config());
+  Participant coord(kDomains[15], deploy_config());
   Topic<Worker> tc(coord);
   Reader<Worker> r(coord, tc, qos::worker_reader());
   {
-    Participant worker(96, deploy_config());
+    Participant worker(kDomains[15], deploy_config());
     Topic<Worker> tw(worker);
     Writer<Worker> w(worker, tw, qos::worker());
     ASSERT_TRUE(w.wait_for_matched(1, 5s));
@@ -545,7 +551,7 @@ TEST(Dds, AnInstanceEndingBeforeItsLastSampleIsTakenShowsOnlyOnThatSample) {
 }
 
 TEST(Dds, ReadKeepsSamplesAndOnlyNewSkipsThoseAlreadyRead) {
-  Participant p(160, deploy_config());
+  Participant p(kDomains[10], deploy_config());
   Topic<Campaign> t(p);
   Writer<Campaign> w(p, t, qos::campaign());
   Reader<Campaign> r(p, t, qos::campaign());
@@ -569,8 +575,8 @@ TEST(Dds, ReadKeepsSamplesAndOnlyNewSkipsThoseAlreadyRead) {
 }
 
 TEST(Dds, ReaderIgnoringItsOwnParticipantHearsOnlyOthers) {
-  Participant coord(164, deploy_config());
-  Participant planner(164, deploy_config());
+  Participant coord(kDomains[14], deploy_config());
+  Participant planner(kDomains[14], deploy_config());
   Topic<Dataset> tc(coord), tp(planner);
   Writer<Dataset> serve(coord, tc, qos::dataset());
   Reader<Dataset> r(coord, tc, Qos(qos::dataset()).ignore_own_participant());
@@ -590,7 +596,7 @@ TEST(Dds, ReaderIgnoringItsOwnParticipantHearsOnlyOthers) {
 }
 
 TEST(Dds, MovedWrapperKeepsWorkingAndTheSourceIsEmpty) {
-  Participant p0(161, deploy_config());
+  Participant p0(kDomains[11], deploy_config());
   Participant p = std::move(p0);
   EXPECT_EQ(p0.handle(), 0);
   Topic<Progress> t(p);
@@ -613,7 +619,7 @@ TEST(Dds, MovedWrapperKeepsWorkingAndTheSourceIsEmpty) {
 }
 
 TEST(Dds, ErrorsNameTheCallAndTheReturnCode) {
-  Participant p(162, deploy_config());
+  Participant p(kDomains[12], deploy_config());
   try {
     Topic<Job> bad(p, "1-not a topic name");
     FAIL() << "created a topic with an invalid name";
@@ -624,7 +630,7 @@ TEST(Dds, ErrorsNameTheCallAndTheReturnCode) {
     EXPECT_LT(e.code(), 0);
   }
   // A second, different configuration for a domain this process already uses.
-  EXPECT_THROW(Participant(162, local_config()), Error);
+  EXPECT_THROW(Participant(kDomains[12], local_config()), Error);
 }
 
 }  // namespace

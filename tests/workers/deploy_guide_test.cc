@@ -19,7 +19,7 @@
 // file the guide names is the tiny test campaign so that the run takes
 // seconds, not minutes. Needs root, iproute2, nsenter/unshare, nftables and
 // openssl; skips and says which is missing otherwise. The DDS domain is the
-// guide's (61), inside the namespaces only.
+// guide's (61, kDeployGuide), inside the namespaces only.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -40,10 +40,14 @@
 #include <vector>
 
 #include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kDeployGuide;
 
 namespace fs = std::filesystem;
 using e2e::eventually;
@@ -443,7 +447,8 @@ TEST(SlowDeployGuide, ItsCommandsRunAsWrittenOnFourHosts) {
   }
   std::string monitor, status;
   for (const auto& [line, out] : outputs) {
-    if (out.find("tomsweep monitor, DDS domain 61") != std::string::npos) monitor = out;
+    if (out.find("tomsweep monitor, DDS domain " + kDomains.arg(0)) != std::string::npos)
+      monitor = out;
     if (out.find("ledger quick.sqlite") != std::string::npos) status = out;
   }
   EXPECT_NE(monitor.find("campaign tiny"), std::string::npos) << monitor;

@@ -111,12 +111,16 @@ inline std::vector<std::string> worker_args(const std::string& domain, const std
 }
 
 // `tomsweep coordinator` of `campaign` on ledger `db`, loopback DDS domain
-// `domain`, with a lease of `lease` seconds.
+// `domain`, with a lease of `lease` seconds (the command's default is 30) and
+// the options `more` (e.g. --secure DIR).
 inline std::vector<std::string> coordinator_args(const std::string& db, const std::string& domain,
                                                  const std::string& campaign = kTiny,
-                                                 const std::string& lease = "8") {
-  return {"coordinator", campaign,       "--db",  db,        "--domain",
-          domain,        "--dds-config", "local", "--lease", lease};
+                                                 const std::string& lease = "8",
+                                                 const std::vector<std::string>& more = {}) {
+  std::vector<std::string> args{"coordinator", campaign,       "--db",  db,        "--domain",
+                                domain,        "--dds-config", "local", "--lease", lease};
+  args.insert(args.end(), more.begin(), more.end());
+  return args;
 }
 
 // Polls `cond` every 100 ms for up to `seconds`; true once it holds.

@@ -1,7 +1,7 @@
 // End-to-end tests of the faults that must cost no attempt and lose nothing:
 // a worker restarted with its id, an interrupted `run`, a full disk on a
 // worker, diverged training, `tomsweep retry`, and a chaos run. Real
-// processes on loopback, DDS domains 90..99, each test named as its fault.
+// processes on loopback, DDS domains kFaults, each test named as its fault.
 #include <gtest/gtest.h>
 #include <sys/prctl.h>
 
@@ -9,10 +9,14 @@
 #include <random>
 
 #include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kFaults;
 
 namespace fs = std::filesystem;
 using e2e::eventually;
@@ -52,9 +56,9 @@ void expect_complete_without_failures(const std::string& db) {
 TEST(Faults, RestartedWorkerWithTheSameIdReleasesItsJobAtOnce) {
   const std::string dir = e2e::fresh_dir("sameid");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord(e2e::coordinator_args(db, "90", e2e::kTiny, "120"),
+  Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "120"),
                 dir + "/coord.log");  // a lease far too long to help
-  std::vector<std::string> args = worker_args("90", dir + "/cache");
+  std::vector<std::string> args = worker_args(kDomains.arg(0), dir + "/cache");
   args.insert(args.end(), {"--id", "fixed-worker"});
   auto w = std::make_unique<Process>(args, dir + "/w1.log");
   std::string job;
@@ -84,8 +88,8 @@ TEST(Faults, InterruptedRunCostsNoAttemptAndResumes) {
   const std::string dir = e2e::fresh_dir("sigint");
   const std::string db = dir + "/ledger.sqlite";
   const std::vector<std::string> args{
-      "run", e2e::kTiny, "--workers", "2",           "--out",          dir, "--domain",
-      "91",  "--lease",  "10",        "--no-report", "--max-attempts", "1"};
+      "run",           e2e::kTiny, "--workers", "2",           "--out",          dir, "--domain",
+      kDomains.arg(1), "--lease",  "10",        "--no-report", "--max-attempts", "1"};
   {
     Process run(args, dir + "/run1.log");
     std::string job;
@@ -141,9 +145,9 @@ TEST(Faults, FullDiskOnAWorkerStopsItWithOneLineAndCostsNoAttempt) {
   if (e2e::sh("unshare -m true", &out) != 0) GTEST_SKIP() << "no mount namespaces: " << out;
   const std::string dir = e2e::fresh_dir("fulldisk");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord(e2e::coordinator_args(db, "92", e2e::kTiny, "10"), dir + "/coord.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(2), e2e::kTiny, "10"), dir + "/coord.log");
   const std::string full_log = dir + "/full.log";
-  const pid_t full = worker_on_full_disk("92", dir + "/full-cache", full_log);
+  const pid_t full = worker_on_full_disk(kDomains.arg(2), dir + "/full-cache", full_log);
   int status = 0;
   bool exited = false;
   ASSERT_TRUE(eventually(180, [&] {
@@ -157,7 +161,7 @@ TEST(Faults, FullDiskOnAWorkerStopsItWithOneLineAndCostsNoAttempt) {
               log.find("No space left") != std::string::npos)
       << log;
   // A healthy worker finishes the campaign; the full disk cost no attempt.
-  Process healthy(worker_args("92", dir + "/cache"), dir + "/healthy.log");
+  Process healthy(worker_args(kDomains.arg(2), dir + "/cache"), dir + "/healthy.log");
   ASSERT_EQ(coord.wait(300), 0) << coord.log();
   expect_complete_without_failures(db);
 }
@@ -171,7 +175,8 @@ TEST(Faults, DivergedTrainingIsAnExplicitOutcomeAndNeverANull) {
     text += "l2 = 1e38\n";  // under [training]: float32 overflows, an L2 term of infinity
     std::ofstream(campaign) << text;
   }
-  Process run({"run", campaign, "--workers", "2", "--out", dir, "--domain", "93", "--lease", "10"},
+  Process run({"run", campaign, "--workers", "2", "--out", dir, "--domain", kDomains.arg(3),
+               "--lease", "10"},
               dir + "/run.log");
   ASSERT_EQ(run.wait(300), 0) << run.log();
   auto l = coord::Ledger::open_existing(dir + "/ledger.sqlite");
@@ -223,13 +228,14 @@ TEST(SlowChaos, RandomWorkerKillsAndTwoCoordinatorKillsEndWithEveryJobDoneOnce) 
   const std::string dir = e2e::fresh_dir("chaos");
   const std::string db = dir + "/ledger.sqlite";
   const std::string campaign = std::string(TOM_SOURCE_DIR) + "/tests/data/chaos.toml";
-  const std::vector<std::string> cargs = e2e::coordinator_args(db, "94", campaign, "6");
+  const std::vector<std::string> cargs = e2e::coordinator_args(db, kDomains.arg(4), campaign, "6");
   std::mt19937 rng(10);  // seeded: the same kill schedule every run
   auto coord = std::make_unique<Process>(cargs, dir + "/coord0.log");
   std::vector<std::unique_ptr<Process>> w;
   for (int i = 0; i < 3; ++i)
-    w.push_back(std::make_unique<Process>(worker_args("94", dir + "/cache-" + std::to_string(i)),
-                                          dir + "/w" + std::to_string(i) + ".log"));
+    w.push_back(
+        std::make_unique<Process>(worker_args(kDomains.arg(4), dir + "/cache-" + std::to_string(i)),
+                                  dir + "/w" + std::to_string(i) + ".log"));
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -243,7 +249,7 @@ TEST(SlowChaos, RandomWorkerKillsAndTwoCoordinatorKillsEndWithEveryJobDoneOnce) 
     w[victim]->kill9();
     ++worker_kills;
     w[victim] = std::make_unique<Process>(
-        worker_args("94", dir + "/cache-" + std::to_string(victim)),
+        worker_args(kDomains.arg(4), dir + "/cache-" + std::to_string(victim)),
         dir + "/w" + std::to_string(victim) + "-" + std::to_string(++generation) + ".log");
     if ((coord_kills == 0 && done >= 3) || (coord_kills == 1 && done >= 9)) {
       coord->kill9();

@@ -10,10 +10,14 @@
 
 #include <filesystem>
 
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kHostileInput;
 
 namespace fs = std::filesystem;
 
@@ -59,7 +63,7 @@ TEST(HostileInput, AGridAboveMaxJobsIsRefusedBeforeExpansionUnlessRaised) {
             std::string::npos)
       << out;
   EXPECT_EQ(e2e::sh(e2e::kTomsweep + " coordinator " + path + " --db " + dir +
-                        "/l.sqlite --domain 88 --dds-config local",
+                        "/l.sqlite --domain " + kDomains.arg(0) + " --dds-config local",
                     &out),
             2)
       << out;

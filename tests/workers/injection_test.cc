@@ -1,14 +1,18 @@
 // A participant on the campaign's domain that publishes malformed or foreign
 // Result samples cannot corrupt the ledger: the coordinator rejects and logs
-// every one. Real coordinator process; the intruder is this test, on domain 214.
+// every one. Real coordinator process; the intruder is this test, on its domain.
 #include <gtest/gtest.h>
 
 #include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kInjection;
 
 using e2e::eventually;
 using e2e::Process;
@@ -16,11 +20,9 @@ using e2e::Process;
 TEST(ResultInjection, MalformedAndForeignResultsAreRejectedAndLogged) {
   const std::string dir = e2e::fresh_dir("inject");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "214", "--dds-config", "local",
-                 "--lease", "60"},
-                dir + "/coord.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "60"), dir + "/coord.log");
 
-  dds::Participant p(214, dds::local_config());
+  dds::Participant p(kDomains[0], dds::local_config());
   dds::Topic<dds::Worker> tw(p);
   dds::Topic<dds::Result> tr(p);
   dds::Topic<dds::Job> tj(p);

@@ -1,5 +1,5 @@
 // End-to-end tests of ledger integrity and of one coordinator per campaign:
-// real coordinator and worker processes on loopback (DDS domains 80..89), the
+// real coordinator and worker processes on loopback (DDS domains kIntegrity), the
 // ledger damaged under them in every way of issue 10, every result got back
 // with `tomsweep recover`. Named after the fault each one injects.
 #include <gtest/gtest.h>
@@ -8,11 +8,15 @@
 
 #include "coordinator/ledger.h"
 #include "coordinator/results_log.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kIntegrity;
 
 namespace fs = std::filesystem;
 using e2e::eventually;
@@ -73,9 +77,10 @@ int recover(const std::string& db, std::string* out = nullptr) {
 TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEveryResultBack) {
   const std::string dir = e2e::fresh_dir("truncate");
   const std::string db = dir + "/ledger.sqlite";
-  auto coord = std::make_unique<Process>(e2e::coordinator_args(db, "80"), dir + "/coord1.log");
-  Process a(worker_args("80", dir + "/cache-a"), dir + "/a.log");
-  Process b(worker_args("80", dir + "/cache-b"), dir + "/b.log");
+  auto coord =
+      std::make_unique<Process>(e2e::coordinator_args(db, kDomains.arg(0)), dir + "/coord1.log");
+  Process a(worker_args(kDomains.arg(0), dir + "/cache-a"), dir + "/a.log");
+  Process b(worker_args(kDomains.arg(0), dir + "/cache-b"), dir + "/b.log");
   ASSERT_TRUE(eventually(180, [&] { return logged_results(db) >= 4; })) << coord->log();
   // The issue's cut to 4096 bytes; a file still that small (everything in
   // its -wal) loses half its first page instead.
@@ -85,7 +90,8 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
   const size_t logged = logged_results(db);
   // Restarting on the damaged file is refused with the way out (unless every
   // page the cut removed was still in the -wal, so that nothing is damaged).
-  auto again = std::make_unique<Process>(e2e::coordinator_args(db, "80"), dir + "/coord2.log");
+  auto again =
+      std::make_unique<Process>(e2e::coordinator_args(db, kDomains.arg(0)), dir + "/coord2.log");
   ASSERT_TRUE(eventually(30, [&] {
     return again->wait(0) != -1 || again->log().find("resuming") != std::string::npos;
   })) << again->log();
@@ -95,7 +101,8 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
     std::string out;
     ASSERT_EQ(recover(db, &out), 0) << out;
     EXPECT_EQ(results_of(db).size(), logged) << out;
-    again = std::make_unique<Process>(e2e::coordinator_args(db, "80"), dir + "/coord3.log");
+    again =
+        std::make_unique<Process>(e2e::coordinator_args(db, kDomains.arg(0)), dir + "/coord3.log");
   }
   ASSERT_EQ(again->wait(300), 0) << again->log();
   expect_complete(db);
@@ -106,15 +113,17 @@ TEST(LedgerIntegrity, LedgerTruncatedMidRunStopsTheCoordinatorAndRecoverGivesEve
 TEST(LedgerIntegrity, WalDeletedAndCoordinatorKilledMidRunLosesNoResult) {
   const std::string dir = e2e::fresh_dir("walkill");
   const std::string db = dir + "/ledger.sqlite";
-  auto coord = std::make_unique<Process>(e2e::coordinator_args(db, "81"), dir + "/coord1.log");
-  Process a(worker_args("81", dir + "/cache-a"), dir + "/a.log");
-  Process b(worker_args("81", dir + "/cache-b"), dir + "/b.log");
+  auto coord =
+      std::make_unique<Process>(e2e::coordinator_args(db, kDomains.arg(1)), dir + "/coord1.log");
+  Process a(worker_args(kDomains.arg(1), dir + "/cache-a"), dir + "/a.log");
+  Process b(worker_args(kDomains.arg(1), dir + "/cache-b"), dir + "/b.log");
   ASSERT_TRUE(eventually(180, [&] { return logged_results(db) >= 4; })) << coord->log();
   fs::remove(db + "-wal");
   coord->kill9();  // before its next tick can save the WAL
   const size_t logged = logged_results(db);
   // The restart either finds nothing lost or refuses; recover then gets all back.
-  auto again = std::make_unique<Process>(e2e::coordinator_args(db, "81"), dir + "/coord2.log");
+  auto again =
+      std::make_unique<Process>(e2e::coordinator_args(db, kDomains.arg(1)), dir + "/coord2.log");
   const auto started = std::chrono::steady_clock::now();
   ASSERT_TRUE(
       eventually(30, [&] { return again->wait(0) != -1 || results_of(db).size() >= logged; }));
@@ -122,7 +131,8 @@ TEST(LedgerIntegrity, WalDeletedAndCoordinatorKilledMidRunLosesNoResult) {
     EXPECT_NE(again->log().find("went backwards"), std::string::npos) << again->log();
     std::string out;
     ASSERT_EQ(recover(db, &out), 0) << out;
-    again = std::make_unique<Process>(e2e::coordinator_args(db, "81"), dir + "/coord3.log");
+    again =
+        std::make_unique<Process>(e2e::coordinator_args(db, kDomains.arg(1)), dir + "/coord3.log");
   }
   (void)started;
   ASSERT_EQ(again->wait(300), 0) << again->log();
@@ -134,8 +144,8 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
   const std::string dir = e2e::fresh_dir("lose");
   const std::string db = dir + "/ledger.sqlite";
   {
-    Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "82", "--lease",
-                 "10", "--no-report"},
+    Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", kDomains.arg(2),
+                 "--lease", "10", "--no-report"},
                 dir + "/run.log");
     ASSERT_EQ(run.wait(300), 0) << run.log();
   }
@@ -187,8 +197,8 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
       EXPECT_NE(out.find("recover"), std::string::npos) << out;
     }
     // The coordinator's own check refuses every one of them.
-    EXPECT_EQ(e2e::sh(e2e::kTomsweep + " coordinator " + e2e::kTiny + " --db " + db +
-                          " --domain 82 --dds-config local",
+    EXPECT_EQ(e2e::sh(e2e::kTomsweep + " coordinator " + e2e::kTiny + " --db " + db + " --domain " +
+                          kDomains.arg(2) + " --dds-config local",
                       &out),
               1)
         << out;
@@ -207,15 +217,15 @@ TEST(LedgerIntegrity, EveryWayOfLosingAFinishedLedgerIsUndoneByRecover) {
 TEST(OneCoordinator, SecondCoordinatorOnTheSameLedgerExitsTwoNamingTheHolder) {
   const std::string dir = e2e::fresh_dir("lock");
   const std::string db = dir + "/ledger.sqlite";
-  Process first(e2e::coordinator_args(db, "83"), dir + "/first.log");
+  Process first(e2e::coordinator_args(db, kDomains.arg(3)), dir + "/first.log");
   ASSERT_TRUE(eventually(30, [&] { return fs::exists(db + ".lock"); })) << first.log();
   const std::string holder = "pid " + std::to_string(first.pid());
-  Process second(e2e::coordinator_args(db, "84"), dir + "/second.log");
+  Process second(e2e::coordinator_args(db, kDomains.arg(4)), dir + "/second.log");
   EXPECT_EQ(second.wait(30), 2);
   EXPECT_NE(second.log().find("ledger in use by another coordinator"), std::string::npos)
       << second.log();
   EXPECT_NE(second.log().find(holder), std::string::npos) << second.log();
-  Process run({"run", e2e::kTiny, "--db", db, "--out", dir + "/out", "--domain", "85"},
+  Process run({"run", e2e::kTiny, "--db", db, "--out", dir + "/out", "--domain", kDomains.arg(5)},
               dir + "/run.log");
   EXPECT_EQ(run.wait(30), 2);
   EXPECT_NE(run.log().find(holder), std::string::npos) << run.log();
@@ -224,7 +234,7 @@ TEST(OneCoordinator, SecondCoordinatorOnTheSameLedgerExitsTwoNamingTheHolder) {
   EXPECT_EQ(first.wait(0), -1) << "the holder keeps running";
   // The lock dies with its holder: a restart after SIGKILL is not blocked.
   first.kill9();
-  Process third(e2e::coordinator_args(db, "83"), dir + "/third.log");
+  Process third(e2e::coordinator_args(db, kDomains.arg(3)), dir + "/third.log");
   EXPECT_TRUE(eventually(30, [&] {
     return third.log().find("resuming campaign") != std::string::npos;
   })) << third.log();
@@ -232,11 +242,11 @@ TEST(OneCoordinator, SecondCoordinatorOnTheSameLedgerExitsTwoNamingTheHolder) {
 
 TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart) {
   const std::string dir = e2e::fresh_dir("owner");
-  Process first(e2e::coordinator_args(dir + "/one.sqlite", "86"), dir + "/first.log");
+  Process first(e2e::coordinator_args(dir + "/one.sqlite", kDomains.arg(6)), dir + "/first.log");
   ASSERT_TRUE(eventually(30, [&] { return first.log().find("new campaign") != std::string::npos; }))
       << first.log();
   std::this_thread::sleep_for(std::chrono::seconds(3));  // it owns the campaign on DDS now
-  Process second(e2e::coordinator_args(dir + "/two.sqlite", "86"), dir + "/second.log");
+  Process second(e2e::coordinator_args(dir + "/two.sqlite", kDomains.arg(6)), dir + "/second.log");
   EXPECT_EQ(second.wait(30), 2) << second.log();
   const std::string log = second.log();
   EXPECT_NE(log.find("already has a coordinator"), std::string::npos) << log;
@@ -253,8 +263,8 @@ TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart
 TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) {
   const std::string dir = e2e::fresh_dir("rival");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord(e2e::coordinator_args(db, "89"), dir + "/coord.log");
-  std::vector<std::string> wargs = worker_args("89", dir + "/cache");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(9)), dir + "/coord.log");
+  std::vector<std::string> wargs = worker_args(kDomains.arg(9), dir + "/cache");
   wargs.insert(wargs.end(), {"--id", "loyal"});
   Process worker(wargs, dir + "/worker.log");
   ASSERT_TRUE(eventually(60, [&] {
@@ -263,7 +273,7 @@ TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) 
 
   std::string campaign_id, rival_guid;
   {
-    dds::Participant rival(89, dds::local_config());
+    dds::Participant rival(kDomains[9], dds::local_config());
     rival_guid = dds::to_hex(rival.guid());
     dds::Topic<dds::Campaign> tc(rival);
     dds::Topic<dds::Job> tj(rival);
@@ -324,10 +334,10 @@ TEST(OneCoordinator, TwoDifferentCampaignsOnOneDomainCompleteSideBySide) {
     text.replace(text.find("root_seed = 5"), 13, "root_seed = 6");
     std::ofstream(other) << text;
   }
-  Process c1(e2e::coordinator_args(dir + "/one.sqlite", "87"), dir + "/c1.log");
-  Process c2(e2e::coordinator_args(dir + "/two.sqlite", "87", other), dir + "/c2.log");
-  Process a(worker_args("87", dir + "/cache-a"), dir + "/a.log");
-  Process b(worker_args("87", dir + "/cache-b"), dir + "/b.log");
+  Process c1(e2e::coordinator_args(dir + "/one.sqlite", kDomains.arg(7)), dir + "/c1.log");
+  Process c2(e2e::coordinator_args(dir + "/two.sqlite", kDomains.arg(7), other), dir + "/c2.log");
+  Process a(worker_args(kDomains.arg(7), dir + "/cache-a"), dir + "/a.log");
+  Process b(worker_args(kDomains.arg(7), dir + "/cache-b"), dir + "/b.log");
   EXPECT_EQ(c1.wait(400), 0) << c1.log();
   EXPECT_EQ(c2.wait(400), 0) << c2.log();
   expect_complete(dir + "/one.sqlite");

@@ -3,7 +3,7 @@
 // chunks count only from the participant that announced that worker, a
 // revoked host is refused, a monitor host only watches. The attacker is a
 // small DDS program built from workers/dds.h: this test binary re-executed
-// with TOM_LP_CHILD set (as in security_test.cc). DDS domains 220, 223-227.
+// with TOM_LP_CHILD set (as in security_test.cc). DDS domains kLeastPrivilege.
 // Each test takes 10-60 s (key generation, handshakes, a tiny campaign).
 #include <fcntl.h>
 #include <signal.h>
@@ -24,12 +24,16 @@
 #include <thread>
 
 #include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
 #include "workers/dds_config.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kLeastPrivilege;
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -241,7 +245,7 @@ TEST(SlowLeastPrivilege, EachRoleMayCreateOnlyTheEndpointsOfItsGrant) {
        "writer tomsweep/Dataset refused\nreader tomsweep/Dataset refused\n"}};
   for (const auto& [host, want] : expected) {
     Child c({{"MODE", "endpoints"},
-             {"DOMAIN", "220"},
+             {"DOMAIN", kDomains.arg(0)},
              {"CONFIG", secure_config(dir + "/hosts/" + host)},
              {"LOG", dir + "/" + host + ".log"}});
     ASSERT_EQ(c.wait(30), 0) << host;
@@ -253,13 +257,14 @@ TEST(SlowLeastPrivilege, AWorkerCertifiedHostCannotCoordinateAndARealWorkerRunsN
   if (!have_openssl()) GTEST_SKIP() << "openssl not installed";
   const std::string dir = e2e::fresh_dir("lp_fakecoord");
   make_pki(dir, "real:worker other:worker");
-  Process worker(worker_args("223", dir, "real-worker", dir + "/hosts/real"), dir + "/w.log");
+  Process worker(worker_args(kDomains.arg(3), dir, "real-worker", dir + "/hosts/real"),
+                 dir + "/w.log");
   ASSERT_TRUE(eventually(30, [&] {
     return worker.log().find("worker real-worker:") != std::string::npos;
   })) << worker.log();
   // The other worker host tries to run a campaign of its own on the domain.
-  Process fake({"coordinator", e2e::kTiny, "--db", dir + "/fake.sqlite", "--domain", "223",
-                "--dds-config", "local", "--secure", dir + "/hosts/other"},
+  Process fake(e2e::coordinator_args(dir + "/fake.sqlite", kDomains.arg(3), e2e::kTiny, "30",
+                                     {"--secure", dir + "/hosts/other"}),
                dir + "/fake.log");
   EXPECT_EQ(fake.wait(30), 1) << fake.log();
   EXPECT_NE(fake.log().find("dds_create_writer [tomsweep/Campaign]"), std::string::npos)
@@ -276,17 +281,18 @@ TEST(SlowLeastPrivilege, ACertifiedForgerGetsNoResultCommittedAndIsLoggedByItsCe
   const std::string dir = e2e::fresh_dir("lp_forge");
   make_pki(dir, "coord:coordinator real:worker forger:worker");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "224", "--dds-config", "local",
-                 "--secure", dir + "/hosts/coord", "--lease", "30"},
+  Process coord(e2e::coordinator_args(db, kDomains.arg(4), e2e::kTiny, "30",
+                                      {"--secure", dir + "/hosts/coord"}),
                 dir + "/coord.log");
   Child forger({{"MODE", "forge"},
-                {"DOMAIN", "224"},
+                {"DOMAIN", kDomains.arg(4)},
                 {"CONFIG", secure_config(dir + "/hosts/forger")},
                 {"VICTIM", "real-worker"},
                 {"SECONDS", "60"},
                 {"LOG", dir + "/forger.log"}});
   std::this_thread::sleep_for(std::chrono::seconds(2));  // the forger is matched first
-  Process worker(worker_args("224", dir, "real-worker", dir + "/hosts/real"), dir + "/w.log");
+  Process worker(worker_args(kDomains.arg(4), dir, "real-worker", dir + "/hosts/real"),
+                 dir + "/w.log");
   ASSERT_EQ(coord.wait(180), 0) << coord.log() << worker.log();
   ASSERT_EQ(forger.wait(90), 0);
   const std::string out = forger.output();
@@ -312,17 +318,15 @@ TEST(SlowLeastPrivilege, ACertifiedForgerGetsNoResultCommittedAndIsLoggedByItsCe
 TEST(SlowLeastPrivilege, AnUncertifiedForgerOnAnOpenDomainIsRejectedByItsParticipant) {
   const std::string dir = e2e::fresh_dir("lp_open");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "225", "--dds-config", "local",
-                 "--lease", "30"},
-                dir + "/coord.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(5), e2e::kTiny, "30"), dir + "/coord.log");
   Child forger({{"MODE", "forge"},
-                {"DOMAIN", "225"},
+                {"DOMAIN", kDomains.arg(5)},
                 {"CONFIG", dds::local_config()},
                 {"VICTIM", "real-worker"},
                 {"SECONDS", "45"},
                 {"LOG", dir + "/forger.log"}});
   std::this_thread::sleep_for(std::chrono::seconds(1));
-  Process worker(worker_args("225", dir, "real-worker", ""), dir + "/w.log");
+  Process worker(worker_args(kDomains.arg(5), dir, "real-worker", ""), dir + "/w.log");
   ASSERT_EQ(coord.wait(180), 0) << coord.log() << worker.log();
   ASSERT_EQ(forger.wait(60), 0);
   const std::string out = forger.output();
@@ -347,13 +351,14 @@ TEST(SlowLeastPrivilege, ARevokedHostIsRefused) {
   ASSERT_EQ(e2e::sh(kMakePki + " --ca " + dir + "/ca --revoke removed " + dir + "/hosts", &out), 0)
       << out;
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "226", "--dds-config", "local",
-                 "--secure", dir + "/hosts/coord", "--lease", "30"},
+  Process coord(e2e::coordinator_args(db, kDomains.arg(6), e2e::kTiny, "30",
+                                      {"--secure", dir + "/hosts/coord"}),
                 dir + "/coord.log");
-  Process removed(worker_args("226", dir, "removed-worker", dir + "/saved-removed"),
+  Process removed(worker_args(kDomains.arg(6), dir, "removed-worker", dir + "/saved-removed"),
                   dir + "/removed.log");
   std::this_thread::sleep_for(std::chrono::seconds(3));  // it would take every job first
-  Process worker(worker_args("226", dir, "real-worker", dir + "/hosts/real"), dir + "/w.log");
+  Process worker(worker_args(kDomains.arg(6), dir, "real-worker", dir + "/hosts/real"),
+                 dir + "/w.log");
   ASSERT_EQ(coord.wait(180), 0) << coord.log() << worker.log();
   expect_only_real_results(db, "real-worker");
   EXPECT_EQ(removed.log().find("starting"), std::string::npos) << removed.log();
@@ -367,21 +372,21 @@ TEST(SlowLeastPrivilege, AMonitorHostWatchesButPublishesNothing) {
   const std::string dir = e2e::fresh_dir("lp_monitor");
   make_pki(dir, "coord:coordinator real:worker watcher:monitor");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "227", "--dds-config", "local",
-                 "--secure", dir + "/hosts/coord", "--lease", "30"},
+  Process coord(e2e::coordinator_args(db, kDomains.arg(7), e2e::kTiny, "30",
+                                      {"--secure", dir + "/hosts/coord"}),
                 dir + "/coord.log");
-  Process worker(worker_args("227", dir, "real-worker", dir + "/hosts/real"), dir + "/w.log");
+  Process worker(worker_args(kDomains.arg(7), dir, "real-worker", dir + "/hosts/real"),
+                 dir + "/w.log");
   std::string view;
-  ASSERT_EQ(e2e::sh(e2e::kTomsweep +
-                        " monitor --domain 227 --dds-config local --once --seconds 8 --secure " +
-                        dir + "/hosts/watcher",
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " monitor --domain " + kDomains.arg(7) +
+                        " --dds-config local --once --seconds 8 --secure " + dir + "/hosts/watcher",
                     &view),
             0)
       << view;
   EXPECT_NE(view.find("campaign tiny"), std::string::npos) << view;
   EXPECT_NE(view.find("real-worker"), std::string::npos) << view;
   Child c({{"MODE", "endpoints"},
-           {"DOMAIN", "227"},
+           {"DOMAIN", kDomains.arg(7)},
            {"CONFIG", secure_config(dir + "/hosts/watcher")},
            {"LOG", dir + "/endpoints.log"}});
   ASSERT_EQ(c.wait(30), 0);

@@ -1,12 +1,16 @@
-// tomsweep monitor shows a running campaign from DDS alone (domains 215, 52).
+// tomsweep monitor shows a running campaign from DDS alone (DDS domains: kMonitor).
 #include <gtest/gtest.h>
 
 #include <thread>
 
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kMonitor;
 
 using e2e::eventually;
 using e2e::Process;
@@ -15,18 +19,14 @@ TEST(Monitor, ShowsTheCampaignItsWorkersAndTheirJobs) {
   const std::string dir = e2e::fresh_dir("monitor");
   const std::string db = dir + "/ledger.sqlite";
   // Workers outlive the campaign, so they are alive whenever the monitor looks.
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "215", "--dds-config", "local"},
-                dir + "/coord.log");
-  Process a(
-      {"worker", "--domain", "215", "--dds-config", "local", "--slots", "1", "--cache", dir + "/a"},
-      dir + "/a.log");
-  Process b(
-      {"worker", "--domain", "215", "--dds-config", "local", "--slots", "1", "--cache", dir + "/b"},
-      dir + "/b.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(1), e2e::kTiny, "30"), dir + "/coord.log");
+  Process a(e2e::worker_args(kDomains.arg(1), dir + "/a"), dir + "/a.log");
+  Process b(e2e::worker_args(kDomains.arg(1), dir + "/b"), dir + "/b.log");
   ASSERT_TRUE(eventually(60, [&] { return coord.log().find("joined") != std::string::npos; }))
       << coord.log();
   // 8 s: on a loaded machine discovery alone can take a few seconds.
-  Process mon({"monitor", "--domain", "215", "--once", "--seconds", "8"}, dir + "/monitor.log");
+  Process mon({"monitor", "--domain", kDomains.arg(1), "--once", "--seconds", "8"},
+              dir + "/monitor.log");
   ASSERT_EQ(mon.wait(60), 0) << mon.log();
   const std::string out = mon.log();
   EXPECT_NE(out.find("campaign tiny"), std::string::npos) << out;
@@ -38,13 +38,14 @@ TEST(Monitor, ShowsTheCampaignItsWorkersAndTheirJobs) {
 
 TEST(Monitor, ShowsAWorkerThatStoppedAsStoppedAndOneThatWasKilledAsLost) {
   const std::string dir = e2e::fresh_dir("monitor_stopped");
-  Process a(
-      {"worker", "--domain", "52", "--dds-config", "local", "--id", "clean", "--cache", dir + "/a"},
-      dir + "/a.log");
-  Process b({"worker", "--domain", "52", "--dds-config", "local", "--id", "killed", "--cache",
-             dir + "/b"},
+  Process a({"worker", "--domain", kDomains.arg(0), "--dds-config", "local", "--id", "clean",
+             "--cache", dir + "/a"},
+            dir + "/a.log");
+  Process b({"worker", "--domain", kDomains.arg(0), "--dds-config", "local", "--id", "killed",
+             "--cache", dir + "/b"},
             dir + "/b.log");
-  Process mon({"monitor", "--domain", "52", "--once", "--seconds", "20"}, dir + "/monitor.log");
+  Process mon({"monitor", "--domain", kDomains.arg(0), "--once", "--seconds", "20"},
+              dir + "/monitor.log");
   // Both workers up (a loaded machine takes seconds to start a process), then
   // time for the monitor to discover them before one stops and one dies.
   ASSERT_TRUE(eventually(30,

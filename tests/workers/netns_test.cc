@@ -5,7 +5,7 @@
 // namespaces over unicast discovery (--peers). Needs root and iproute2's
 // `ip`; skips with the reason otherwise. Namespaces are deleted by the
 // fixture's destructor whatever happens, and stale ones of killed earlier
-// runs (prefix "tsw", dead pid) at the next start. DDS domains 180..185.
+// runs (prefix "tsw", dead pid) at the next start. DDS domains kNetns.
 //
 // The Slow* tests take 20-60 s each; ctest runs them (they must pass in CI).
 #include <fcntl.h>
@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
@@ -41,6 +42,9 @@
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kNetns;
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -445,7 +449,7 @@ TEST(SlowNetns, A45MBDatasetMovesBetweenTwoHostsWithItsChecksumIntact) {
   variants[1].name = "65000 B datagrams, 64000 B fragments";
   variants[1].cfg.max_message_size = 65000;
   variants[1].cfg.fragment_size = 64000;
-  uint32_t domain = 180;
+  uint32_t domain = kDomains[0];  // and kDomains[1]
   for (const Variant& v : variants) {
     const Transfer t = move_dataset(hosts, domain++, v.cfg, size, hash);
     ASSERT_TRUE(t.ok) << v.name << ": " << t.detail;
@@ -458,7 +462,7 @@ TEST(SlowNetns, A45MBDatasetMovesBetweenTwoHostsWithItsChecksumIntact) {
                          "-ca " + pki + " h0:worker h1:worker >/dev/null")
                             .c_str()),
             0);
-  const Transfer t = move_dataset(hosts, 183, dds::UnicastConfig{}, size, hash, pki);
+  const Transfer t = move_dataset(hosts, kDomains[3], dds::UnicastConfig{}, size, hash, pki);
   ASSERT_TRUE(t.ok) << "secure: " << t.detail;
   std::printf("[ measured ] default settings + DDS Security: %.1f MB in %.2f s (%.0f MB/s)\n", mb,
               t.write_s, mb / t.write_s);
@@ -472,7 +476,7 @@ TEST(SlowNetns, JobAssignmentRoundTripAcrossHostsIsMeasured) {
   SKIP_WITHOUT_NETNS();
   Hosts hosts("lat", 2);
   const std::map<std::string, std::string> settings{
-      {"DOMAIN", "182"}, {"CONFIG", unicast_xml(dds::UnicastConfig{}, 2)}};
+      {"DOMAIN", kDomains.arg(2)}, {"CONFIG", unicast_xml(dds::UnicastConfig{}, 2)}};
   NsChild worker(hosts.host(1), "latency-worker", settings);
   NsChild coord(hosts.host(0), "latency-coordinator", settings);
   const int cr = coord.wait(90);
@@ -496,7 +500,7 @@ TEST(SlowNetns, MulticastFileFindsTheOtherHostWithoutAPeerList) {
   SKIP_WITHOUT_NETNS();
   Hosts hosts("mcast", 2);
   const std::map<std::string, std::string> settings{
-      {"DOMAIN", "185"},
+      {"DOMAIN", kDomains.arg(5)},
       {"CONFIG",
        dds::config_file(std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-multicast.xml")}};
   NsChild worker(hosts.host(1), "latency-worker", settings);
@@ -561,7 +565,7 @@ TEST(SlowNetns, CutWorkerLinkMovesTheJobAndItsLateResultIsDroppedAsDuplicate) {
   const std::string db = dir + "/ledger.sqlite";
   const std::string campaign = write_campaign(dir);
   const std::string peers = hosts.peers(4);
-  const std::string domain = "184";
+  const std::string domain = kDomains.arg(4);
   // The coordinator reads deploy/cyclonedds-unicast.xml.in, filled in as
   // docs/deploy.md says, through CYCLONEDDS_URI; the workers use --peers.
   std::string xml = e2e::slurp(std::string(TOM_SOURCE_DIR) + "/deploy/cyclonedds-unicast.xml.in");

@@ -1,5 +1,5 @@
 // End-to-end tests of the orchestrator: real coordinator and worker processes
-// on loopback, each test on its own DDS domain id (210..219), killed with
+// on loopback, each test on its own DDS domain id (kOrchestrator), killed with
 // SIGKILL at awkward moments; the ledger is checked afterwards.
 #include <gtest/gtest.h>
 
@@ -7,10 +7,14 @@
 #include <set>
 
 #include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kOrchestrator;
 
 using e2e::eventually;
 using e2e::Process;
@@ -63,9 +67,9 @@ int done_trainers(const std::string& db) {
 
 TEST(Orchestrator, TinyCampaignCompletesWithTwoWorkersAndOneResultPerJob) {
   const std::string dir = e2e::fresh_dir("run");
-  Process run(
-      {"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", "210", "--lease", "10"},
-      dir + "/run.log");
+  Process run({"run", e2e::kTiny, "--workers", "2", "--out", dir, "--domain", kDomains.arg(0),
+               "--lease", "10"},
+              dir + "/run.log");
   ASSERT_EQ(run.wait(240), 0) << run.log();
   expect_complete(dir + "/ledger.sqlite");
   auto ledger = open_ledger(dir + "/ledger.sqlite");
@@ -77,11 +81,9 @@ TEST(Orchestrator, TinyCampaignCompletesWithTwoWorkersAndOneResultPerJob) {
 TEST(Orchestrator, KilledWorkerMidTrainingHandsItsJobToAnotherWorker) {
   const std::string dir = e2e::fresh_dir("killworker");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "211", "--dds-config", "local",
-                 "--lease", "4"},
-                dir + "/coord.log");
-  Process a(worker_args("211", dir + "/cache-a"), dir + "/a.log");
-  Process b(worker_args("211", dir + "/cache-b"), dir + "/b.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(1), e2e::kTiny, "4"), dir + "/coord.log");
+  Process a(worker_args(kDomains.arg(1), dir + "/cache-a"), dir + "/a.log");
+  Process b(worker_args(kDomains.arg(1), dir + "/cache-b"), dir + "/b.log");
   std::string victim, job;
   ASSERT_TRUE(eventually(120, [&] { return some_trainer_running(db, &victim, &job); }))
       << coord.log();
@@ -102,11 +104,11 @@ TEST(Orchestrator, KilledWorkerMidTrainingHandsItsJobToAnotherWorker) {
 TEST(Orchestrator, KilledCoordinatorResumesFromTheLedgerWithoutRerunningFinishedJobs) {
   const std::string dir = e2e::fresh_dir("killcoord");
   const std::string db = dir + "/ledger.sqlite";
-  const std::vector<std::string> cargs{"coordinator",  e2e::kTiny, "--db",    db, "--domain", "212",
-                                       "--dds-config", "local",    "--lease", "6"};
+  const std::vector<std::string> cargs =
+      e2e::coordinator_args(db, kDomains.arg(2), e2e::kTiny, "6");
   auto coord = std::make_unique<Process>(cargs, dir + "/coord1.log");
-  Process a(worker_args("212", dir + "/cache-a"), dir + "/a.log");
-  Process b(worker_args("212", dir + "/cache-b"), dir + "/b.log");
+  Process a(worker_args(kDomains.arg(2), dir + "/cache-a"), dir + "/a.log");
+  Process b(worker_args(kDomains.arg(2), dir + "/cache-b"), dir + "/b.log");
   ASSERT_TRUE(eventually(180, [&] { return done_trainers(db) >= 1; })) << coord->log();
   coord->kill9();
   std::map<std::string, std::pair<int, double>> before;  // job -> (attempt, committed)
@@ -131,11 +133,10 @@ TEST(Orchestrator, KilledCoordinatorResumesFromTheLedgerWithoutRerunningFinished
 TEST(Orchestrator, AResultFinishedWhileTheCoordinatorIsDownIsDeliveredWhenItIsBack) {
   const std::string dir = e2e::fresh_dir("outbox");
   const std::string db = dir + "/ledger.sqlite";
-  const std::vector<std::string> cargs{"coordinator", e2e::kTiny, "--db",         db,
-                                       "--domain",    "216",      "--dds-config", "local",
-                                       "--lease",     "60"};
+  const std::vector<std::string> cargs =
+      e2e::coordinator_args(db, kDomains.arg(4), e2e::kTiny, "60");
   auto coord = std::make_unique<Process>(cargs, dir + "/coord1.log");
-  Process w(worker_args("216", dir + "/cache"), dir + "/w.log");
+  Process w(worker_args(kDomains.arg(4), dir + "/cache"), dir + "/w.log");
   std::string worker, job;
   ASSERT_TRUE(eventually(120, [&] { return some_trainer_running(db, &worker, &job); }))
       << coord->log();
@@ -159,10 +160,8 @@ TEST(Orchestrator, AReassignedTrainerResumesFromItsCheckpointOnTheSameHost) {
   const std::string dir = e2e::fresh_dir("resume");
   const std::string db = dir + "/ledger.sqlite", cache = dir + "/cache";
   const std::string campaign = std::string(TOM_SOURCE_DIR) + "/tests/data/resume.toml";
-  Process coord({"coordinator", campaign, "--db", db, "--domain", "217", "--dds-config", "local",
-                 "--lease", "5"},
-                dir + "/coord.log");
-  auto a = std::make_unique<Process>(worker_args("217", cache), dir + "/a.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(5), campaign, "5"), dir + "/coord.log");
+  auto a = std::make_unique<Process>(worker_args(kDomains.arg(5), cache), dir + "/a.log");
   std::string worker, job;
   ASSERT_TRUE(eventually(120, [&] { return some_trainer_running(db, &worker, &job); }))
       << coord.log();
@@ -171,7 +170,7 @@ TEST(Orchestrator, AReassignedTrainerResumesFromItsCheckpointOnTheSameHost) {
   ASSERT_TRUE(eventually(120, [&] { return std::filesystem::exists(ckpt); })) << a->log();
   a->kill9();
   // A new worker process on the same host (same cache) takes the job over.
-  Process b(worker_args("217", cache), dir + "/b.log");
+  Process b(worker_args(kDomains.arg(5), cache), dir + "/b.log");
   ASSERT_EQ(coord.wait(240), 0) << coord.log() << b.log();
   expect_complete(db);
   const auto r = open_ledger(db)->result(job);
@@ -198,11 +197,13 @@ TEST(Orchestrator, BadCampaignFilesExitWithCodeTwoAndNameFileAndLine) {
   for (const Case& c : cases) {
     const std::string path = dir + "/bad" + std::to_string(i++) + ".toml";
     std::ofstream(path) << c.text;
-    Process run({"run", path, "--out", dir + "/out", "--domain", "213"}, dir + "/bad.log");
+    Process run({"run", path, "--out", dir + "/out", "--domain", kDomains.arg(3)},
+                dir + "/bad.log");
     EXPECT_EQ(run.wait(30), 2) << c.text;
   }
   const std::string log =
-      Process({"run", dir + "/missing.toml", "--domain", "213"}, dir + "/missing.log").wait(30) == 2
+      Process({"run", dir + "/missing.toml", "--domain", kDomains.arg(3)}, dir + "/missing.log")
+                  .wait(30) == 2
           ? "ok"
           : "fail";
   EXPECT_EQ(log, "ok");

@@ -1,6 +1,6 @@
 // A job handed back goes ahead of jobs never started: with every slot busy
 // and fresh jobs pending, the job of a lost worker takes the next slot that
-// frees. Real tomsweep processes on loopback, DDS domain 68. Prints the
+// frees. Real tomsweep processes on loopback, DDS domains kReassign. Prints the
 // re-assignment time recorded in docs/performance.md ("Re-assignment with
 // full slots"); asserts the order, and time only within a generous bound.
 #include <signal.h>
@@ -17,10 +17,14 @@
 #include <vector>
 
 #include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kReassign;
 
 using e2e::eventually;
 using e2e::Process;
@@ -74,12 +78,11 @@ bool has(const std::string& s, const std::string& part) {
 TEST(SlowReassign, AJobOfALostWorkerTakesTheNextFreeSlotAheadOfFreshJobs) {
   const std::string dir = e2e::fresh_dir("reassign");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "68", "--dds-config", "local"},
-                dir + "/coord.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "30"), dir + "/coord.log");
   auto worker = [&](const std::string& id) {
     return std::make_unique<Process>(
-        std::vector<std::string>{"worker", "--domain", "68", "--dds-config", "local", "--slots",
-                                 "1", "--id", id, "--cache", dir + "/" + id},
+        std::vector<std::string>{"worker", "--domain", kDomains.arg(0), "--dds-config", "local",
+                                 "--slots", "1", "--id", id, "--cache", dir + "/" + id},
         dir + "/" + id + ".log");
   };
   auto a = worker("wa");
@@ -134,12 +137,11 @@ TEST(SlowReassign, AJobOfALostWorkerTakesTheNextFreeSlotAheadOfFreshJobs) {
 TEST(SlowReassign, AJobOfAWorkerStoppedBySigtermGoesToAFreeSlotAtOnce) {
   const std::string dir = e2e::fresh_dir("reassign_term");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "69", "--dds-config", "local"},
-                dir + "/coord.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(1), e2e::kTiny, "30"), dir + "/coord.log");
   auto worker = [&](const std::string& id, const std::string& slots) {
     return std::make_unique<Process>(
-        std::vector<std::string>{"worker", "--domain", "69", "--dds-config", "local", "--slots",
-                                 slots, "--id", id, "--cache", dir + "/" + id},
+        std::vector<std::string>{"worker", "--domain", kDomains.arg(1), "--dds-config", "local",
+                                 "--slots", slots, "--id", id, "--cache", dir + "/" + id},
         dir + "/" + id + ".log");
   };
   auto a = worker("wa", "1");

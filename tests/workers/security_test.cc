@@ -3,7 +3,7 @@
 // on loopback. Strangers on the same domain, one without DDS Security and one
 // with a certificate of another CA, must neither read the campaign's jobs nor
 // get a Result into the coordinator; a participant certified by the campaign
-// CA must do both. DDS domain 186. Takes 30-60 s (key generation and the
+// CA must do both. DDS domains kSecurity. Takes 30-60 s (key generation and the
 // security handshakes); ctest runs it.
 #include <fcntl.h>
 #include <signal.h>
@@ -25,6 +25,7 @@
 #include <thread>
 
 #include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
 #include "workers/dds_config.h"
@@ -32,13 +33,16 @@
 namespace tom {
 namespace {
 
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kSecurity;
+
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using e2e::eventually;
 using e2e::Process;
 
 const std::string kMakePki = std::string(TOM_SOURCE_DIR) + "/deploy/security/make-pki.sh";
-constexpr uint32_t kDomain = 186;
+constexpr uint32_t kDomain = kDomains[0];  // the campaign's
 
 // A DDS program: this test binary re-executed with TOM_SECURITY_CHILD set
 // (e2e::SelfChild), which runs probe_campaign before GoogleTest starts (see
@@ -147,8 +151,7 @@ TEST(SlowSecurity, StrangersCannotReadJobsOrInjectResultsButCertifiedHostsCan) {
   const std::string domain = std::to_string(kDomain);
 
   // The secure coordinator publishes the campaign's jobs; no worker yet.
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", domain, "--dds-config", "local",
-                 "--secure", pki + "/coord", "--lease", "20"},
+  Process coord(e2e::coordinator_args(db, domain, e2e::kTiny, "20", {"--secure", pki + "/coord"}),
                 dir + "/coord.log");
   ASSERT_TRUE(eventually(30, [&] { return fs::exists(db); })) << coord.log();
   const std::string campaign = coord::Ledger::open_existing(db)->spec_hash();
@@ -214,7 +217,8 @@ TEST(SlowSecurity, StrangersCannotReadJobsOrInjectResultsButCertifiedHostsCan) {
 
 TEST(Security, AWorkerWithoutItsCertificateFolderExitsWithCodeTwo) {
   const std::string dir = e2e::fresh_dir("security_bad");
-  Process w({"worker", "--domain", "187", "--dds-config", "local", "--secure", dir + "/nothing"},
+  Process w({"worker", "--domain", kDomains.arg(1), "--dds-config", "local", "--secure",
+             dir + "/nothing"},
             dir + "/w.log");
   EXPECT_EQ(w.wait(30), 2) << w.log();
   EXPECT_NE(w.log().find("--secure"), std::string::npos) << w.log();

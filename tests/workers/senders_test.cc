@@ -1,5 +1,5 @@
 // workers/senders.h: which participant may speak for which worker, and how
-// a certified participant's GUID names its certificate. DDS domains 221-222
+// a certified participant's GUID names its certificate. DDS domains kSenders
 // (participants only, no peers: no handshake).
 #include <gtest/gtest.h>
 
@@ -8,6 +8,7 @@
 #include <string>
 
 #include "sim/error.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
 #include "workers/dds_config.h"
@@ -15,6 +16,9 @@
 
 namespace tom::workers {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kSenders;
 
 namespace fs = std::filesystem;
 
@@ -73,16 +77,16 @@ TEST(Senders, UnderSecurityAHostIsItsCertificateNotTheNameItClaims) {
 
 // A worker may write its result and exit before the coordinator takes it:
 // learn() remembers every matched writer's participant, so the sample still
-// names its sender. DDS domain 229, in the clear.
+// names its sender. DDS domain kDomains[1], in the clear.
 TEST(Senders, ASampleStillNamesItsSenderAfterTheWriterLeftIfItWasLearnt) {
   const std::string config = dds::local_config();
-  dds::Participant reader_side(229, config);
+  dds::Participant reader_side(kDomains[1], config);
   dds::Topic<dds::Result> tr(reader_side);
   dds::Reader<dds::Result> reader(reader_side, tr, dds::qos::result());
   Senders s(false, Roster());
   dds::Guid writer_guid{};
   {
-    dds::Participant writer_side(229, config);
+    dds::Participant writer_side(kDomains[1], config);
     writer_guid = writer_side.guid();
     dds::Topic<dds::Result> tw(writer_side);
     dds::Writer<dds::Result> writer(writer_side, tw, dds::qos::result());
@@ -109,19 +113,19 @@ TEST(Senders, ASampleStillNamesItsSenderAfterTheWriterLeftIfItWasLearnt) {
 // A worker restarted with the same --id gets a new participant while the
 // killed one's instance may still look alive: once the old participant has
 // no Worker writer left, a participant of the same host takes the id over;
-// one claiming another host does not. DDS domain 228, in the clear.
+// one claiming another host does not. DDS domain kDomains[0], in the clear.
 TEST(Senders, ARestartedWorkerOfTheSameHostTakesOverItsIdOnceTheOldParticipantIsGone) {
   const std::string config = dds::local_config();
-  dds::Participant coord(228, config);
+  dds::Participant coord(kDomains[0], config);
   dds::Topic<dds::Worker> t(coord);
   dds::Reader<dds::Worker> reader(coord, t, dds::qos::worker_reader());
   Senders s(false, Roster());
-  dds::Participant restarted(228, config);
+  dds::Participant restarted(kDomains[0], config);
   dds::Topic<dds::Worker> tr(restarted);
   dds::Writer<dds::Worker> wr(restarted, tr, dds::qos::worker());
   dds::Guid old_guid{};
   {
-    dds::Participant old(228, config);
+    dds::Participant old(kDomains[0], config);
     old_guid = old.guid();
     dds::Topic<dds::Worker> to(old);
     dds::Writer<dds::Worker> wo(old, to, dds::qos::worker());
@@ -209,7 +213,7 @@ TEST(Senders, ACertifiedParticipantIsNamedByItsCertificateAndARevokedOneIsMarked
   EXPECT_EQ(roster.size(), 2u);
   Senders s(true, roster);
   {
-    dds::Participant coord(221, config(dir + "/hosts/coord"));
+    dds::Participant coord(kDomains[2], config(dir + "/hosts/coord"));
     const Roster::Entry* e = roster.find(coord.guid());
     ASSERT_NE(e, nullptr) << dds::to_hex(coord.guid());
     EXPECT_EQ(e->subject, "CN=coord,O=tomsweep");
@@ -218,7 +222,7 @@ TEST(Senders, ACertifiedParticipantIsNamedByItsCertificateAndARevokedOneIsMarked
   }
   // The revoked host's saved folder still makes a participant (its own old
   // CRL); the coordinator's roster knows it as revoked and refuses it.
-  dds::Participant gone(222, config(dir + "/saved-gone"));
+  dds::Participant gone(kDomains[3], config(dir + "/saved-gone"));
   const Roster::Entry* e = roster.find(gone.guid());
   ASSERT_NE(e, nullptr);
   EXPECT_EQ(e->subject, "CN=gone,O=tomsweep");

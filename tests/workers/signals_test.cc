@@ -3,7 +3,7 @@
 // no coordinator, no workers), discovery towards peers that never answer, a
 // DDS Security handshake with a participant of another CA, and running jobs.
 // `monitor --once --seconds N` ends after N seconds in all of them. Real
-// tomsweep processes on loopback, DDS domains 60..69. Slow: each test
+// tomsweep processes on loopback, DDS domains kSignals. Slow: each test
 // starts several processes (seconds each on a loaded machine).
 //
 // Timing: the commands promise one second (workers/signals.h: 0.8 s grace);
@@ -24,10 +24,14 @@
 #include <thread>
 #include <vector>
 
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kSignals;
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -106,14 +110,16 @@ void expect_once_ends(const std::string& what, std::vector<std::string> args,
 
 TEST(SlowSignals, MonitorEndsOnASignalAndOnItsDeadlineWithNothingOnTheDomain) {
   const std::string dir = e2e::fresh_dir("sig_monitor_empty");
-  const std::vector<std::string> args{"monitor", "--domain", "60", "--dds-config", "local"};
+  const std::vector<std::string> args{"monitor", "--domain", kDomains.arg(0), "--dds-config",
+                                      "local"};
   expect_stops_on_signals("monitor (no campaign)", args, dir, 0, kMonitorUp);
   expect_once_ends("monitor (no campaign)", args, dir);
 }
 
 TEST(SlowSignals, MonitorEndsOnASignalAndOnItsDeadlineWhilePeersNeverAnswer) {
   const std::string dir = e2e::fresh_dir("sig_monitor_peers");
-  const std::vector<std::string> args{"monitor", "--domain", "61", "--peers", kSilentPeers};
+  const std::vector<std::string> args{"monitor", "--domain", kDomains.arg(1), "--peers",
+                                      kSilentPeers};
   expect_stops_on_signals("monitor (discovery)", args, dir, 0, kMonitorUp);
   expect_once_ends("monitor (discovery)", args, dir);
 }
@@ -121,37 +127,34 @@ TEST(SlowSignals, MonitorEndsOnASignalAndOnItsDeadlineWhilePeersNeverAnswer) {
 TEST(SlowSignals, WorkerEndsOnASignalWithNoCoordinatorAndWhilePeersNeverAnswer) {
   const std::string dir = e2e::fresh_dir("sig_worker");
   expect_stops_on_signals("worker (no campaign)",
-                          {"worker", "--domain", "62", "--dds-config", "local", "--slots", "1",
-                           "--cache", dir + "/cache1"},
-                          dir, 0, kWorkerUp);
+                          e2e::worker_args(kDomains.arg(2), dir + "/cache1"), dir, 0, kWorkerUp);
   expect_stops_on_signals("worker (discovery)",
-                          {"worker", "--domain", "62", "--peers", kSilentPeers, "--slots", "1",
-                           "--cache", dir + "/cache2"},
+                          {"worker", "--domain", kDomains.arg(2), "--peers", kSilentPeers,
+                           "--slots", "1", "--cache", dir + "/cache2"},
                           dir, 0, kWorkerUp);
 }
 
 TEST(SlowSignals, CoordinatorEndsOnASignalWithNoWorkersAndWhilePeersNeverAnswer) {
   const std::string dir = e2e::fresh_dir("sig_coord");
   // Stopped before the campaign is complete: exit 1 ("did not complete").
-  expect_stops_on_signals("coordinator (no workers)",
-                          {"coordinator", e2e::kTiny, "--db", dir + "/a.sqlite", "--domain", "63",
-                           "--dds-config", "local"},
-                          dir, 1, kCoordinatorUp);
+  expect_stops_on_signals(
+      "coordinator (no workers)",
+      e2e::coordinator_args(dir + "/a.sqlite", kDomains.arg(3), e2e::kTiny, "30"), dir, 1,
+      kCoordinatorUp);
   expect_stops_on_signals("coordinator (discovery)",
-                          {"coordinator", e2e::kTiny, "--db", dir + "/b.sqlite", "--domain", "63",
-                           "--peers", kSilentPeers},
+                          {"coordinator", e2e::kTiny, "--db", dir + "/b.sqlite", "--domain",
+                           kDomains.arg(3), "--peers", kSilentPeers},
                           dir, 1, kCoordinatorUp);
 }
 
 TEST(SlowSignals, WorkerAndCoordinatorEndOnASignalWhileJobsRunAndTheJobsAreHandedOn) {
   const std::string dir = e2e::fresh_dir("sig_running");
   const std::string db = dir + "/ledger.sqlite";
-  Process coord({"coordinator", e2e::kTiny, "--db", db, "--domain", "64", "--dds-config", "local"},
-                dir + "/coord.log");
+  Process coord(e2e::coordinator_args(db, kDomains.arg(4), e2e::kTiny, "30"), dir + "/coord.log");
   auto worker = [&](const std::string& name) {
     return std::make_unique<Process>(
-        std::vector<std::string>{"worker", "--domain", "64", "--dds-config", "local", "--slots",
-                                 "1", "--id", name, "--cache", dir + "/" + name},
+        std::vector<std::string>{"worker", "--domain", kDomains.arg(4), "--dds-config", "local",
+                                 "--slots", "1", "--id", name, "--cache", dir + "/" + name},
         dir + "/" + name + ".log");
   };
   auto w1 = worker("w1");
@@ -190,7 +193,7 @@ TEST(SlowSignals, RunEndsOnASignalAndTakesItsWorkersWithIt) {
   const std::string dir = e2e::fresh_dir("sig_run");
   for (int sig : {SIGINT, SIGTERM}) {
     const std::string out = dir + (sig == SIGINT ? "/int" : "/term");
-    Process run({"run", e2e::kTiny, "--workers", "2", "--domain", "65", "--out", out},
+    Process run({"run", e2e::kTiny, "--workers", "2", "--domain", kDomains.arg(5), "--out", out},
                 out + ".log");
     std::vector<pid_t> workers;
     ASSERT_TRUE(eventually(30, [&] {
@@ -221,8 +224,7 @@ TEST(SlowSignals, StatusWaitingForALockedLedgerEndsOnASignal) {
   const std::string dir = e2e::fresh_dir("sig_status");
   const std::string db = dir + "/ledger.sqlite";
   {
-    Process c({"coordinator", e2e::kTiny, "--db", db, "--domain", "66", "--dds-config", "local"},
-              dir + "/coord.log");
+    Process c(e2e::coordinator_args(db, kDomains.arg(6), e2e::kTiny, "30"), dir + "/coord.log");
     ASSERT_TRUE(eventually(30, [&] { return c.log().find("new campaign") != std::string::npos; }));
     c.terminate();
     ASSERT_NE(c.wait(10), -1);
@@ -263,27 +265,31 @@ TEST(SlowSignals, SecureCommandsEndOnASignalDuringAFailingHandshake) {
       e2e::sh(kMakePki + " --ca " + dir + "/other-ca " + dir + "/other stranger:monitor", &out), 0)
       << out;
   const std::string me = dir + "/pki/me";
-  Process stranger(
-      {"monitor", "--domain", "67", "--dds-config", "local", "--secure", dir + "/other/stranger"},
-      dir + "/stranger.log");
-  expect_stops_on_signals("monitor (secure)",
-                          {"monitor", "--domain", "67", "--dds-config", "local", "--secure", me},
-                          dir, 0, kMonitorUp);
-  expect_once_ends("monitor (secure)",
-                   {"monitor", "--domain", "67", "--dds-config", "local", "--secure", me}, dir);
+  Process stranger({"monitor", "--domain", kDomains.arg(7), "--dds-config", "local", "--secure",
+                    dir + "/other/stranger"},
+                   dir + "/stranger.log");
+  expect_stops_on_signals(
+      "monitor (secure)",
+      {"monitor", "--domain", kDomains.arg(7), "--dds-config", "local", "--secure", me}, dir, 0,
+      kMonitorUp);
+  expect_once_ends(
+      "monitor (secure)",
+      {"monitor", "--domain", kDomains.arg(7), "--dds-config", "local", "--secure", me}, dir);
   expect_stops_on_signals("worker (secure)",
-                          {"worker", "--domain", "67", "--dds-config", "local", "--secure", me,
-                           "--slots", "1", "--cache", dir + "/cache"},
+                          {"worker", "--domain", kDomains.arg(7), "--dds-config", "local",
+                           "--secure", me, "--slots", "1", "--cache", dir + "/cache"},
                           dir, 0, kWorkerUp);
-  expect_stops_on_signals("coordinator (secure)",
-                          {"coordinator", e2e::kTiny, "--db", dir + "/c.sqlite", "--domain", "67",
-                           "--dds-config", "local", "--secure", me},
-                          dir, 1, kCoordinatorUp);
-  expect_stops_on_signals("monitor (secure, discovery)",
-                          {"monitor", "--domain", "67", "--peers", kSilentPeers, "--secure", me},
-                          dir, 0, kMonitorUp);
-  expect_once_ends("monitor (secure, discovery)",
-                   {"monitor", "--domain", "67", "--peers", kSilentPeers, "--secure", me}, dir);
+  expect_stops_on_signals(
+      "coordinator (secure)",
+      e2e::coordinator_args(dir + "/c.sqlite", kDomains.arg(7), e2e::kTiny, "30", {"--secure", me}),
+      dir, 1, kCoordinatorUp);
+  expect_stops_on_signals(
+      "monitor (secure, discovery)",
+      {"monitor", "--domain", kDomains.arg(7), "--peers", kSilentPeers, "--secure", me}, dir, 0,
+      kMonitorUp);
+  expect_once_ends(
+      "monitor (secure, discovery)",
+      {"monitor", "--domain", kDomains.arg(7), "--peers", kSilentPeers, "--secure", me}, dir);
 }
 
 }  // namespace

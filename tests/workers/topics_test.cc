@@ -1,6 +1,6 @@
 // tomsweep topics / tomsweep echo: generic DDS tools, run as real processes
 // against a campaign, against ddsperf and against an empty domain (DDS
-// domains 47..49).
+// domains: kTopics).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -10,10 +10,14 @@
 #include <sstream>
 #include <thread>
 
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kTopics;
 
 using e2e::eventually;
 using e2e::Process;
@@ -51,13 +55,14 @@ const json* find_topic(const json& view, const std::string& name) {
 TEST(SlowTopics, DuringARunListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPrintsTheirSamples) {
   const std::string dir = e2e::fresh_dir("topics");
   const std::string watch = std::string(TOM_SOURCE_DIR) + "/tests/data/watch.toml";
-  Process run({"run", watch, "--workers", "2", "--out", dir, "--domain", "47"}, dir + "/run.log");
+  Process run({"run", watch, "--workers", "2", "--out", dir, "--domain", kDomains.arg(0)},
+              dir + "/run.log");
   // Jobs running: the coordinator and both workers are on the domain.
   ASSERT_TRUE(eventually(60, [&] {
     return std::regex_search(run.log(), std::regex("done, [1-9] running"));
   })) << run.log();
   std::string out, err;
-  const std::string dom = " --domain 47 --dds-config local";
+  const std::string dom = " --domain " + kDomains.arg(0) + " --dds-config local";
 
   // echo started late on the transient-local Job still prints every job.
   ASSERT_EQ(tomsweep("echo tomsweep/Campaign --json --count 1 --timeout 30" + dom, &out, &err), 0)
@@ -80,7 +85,8 @@ TEST(SlowTopics, DuringARunListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPr
   EXPECT_NE(out.find("tomsweep/Result  type tomsweep::Result"), std::string::npos) << out;
   EXPECT_EQ(tomsweep("echo tomsweep/Nope --timeout 5" + dom, &out, &err), 1);
   EXPECT_NE(err.find("no writer yet of 'tomsweep/Nope'"), std::string::npos) << err;
-  EXPECT_NE(err.find("topics with writers on domain 47:"), std::string::npos) << err;
+  EXPECT_NE(err.find("topics with writers on domain " + kDomains.arg(0) + ":"), std::string::npos)
+      << err;
 
   // topics: every process, every topic, the QoS of every endpoint.
   ASSERT_EQ(tomsweep("topics --json --seconds 3" + dom, &out, &err), 0) << err;
@@ -138,9 +144,12 @@ TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
   struct Joined {
     std::thread t;
     ~Joined() { t.join(); }
-  } perf{std::thread([&] { e2e::sh(env + " timeout 30 /usr/bin/ddsperf -i 48 -D 25 pub 20Hz"); })};
+  } perf{std::thread([&] {
+    e2e::sh(env + " timeout 30 /usr/bin/ddsperf -i " + kDomains.arg(1) + " -D 25 pub 20Hz");
+  })};
   std::string out, err;
-  EXPECT_EQ(tomsweep("topics --json --seconds 3 --domain 48", &out, &err, env), 0) << err;
+  EXPECT_EQ(tomsweep("topics --json --seconds 3 --domain " + kDomains.arg(1), &out, &err, env), 0)
+      << err;
   const json view = json::parse(out);
   bool ddsperf = false;
   for (const auto& p : view["participants"])
@@ -151,20 +160,25 @@ TEST(Topics, WorkOnADomainWhereANonTomsweepProgramPublishes) {
   const json* data = find_topic(view, topic);
   ASSERT_NE(data, nullptr) << out;
   ASSERT_FALSE((*data)["writers"].empty()) << out;
-  EXPECT_EQ(
-      tomsweep("echo " + topic + " --json --count 3 --timeout 20 --domain 48", &out, &err, env), 0)
+  EXPECT_EQ(tomsweep("echo " + topic + " --json --count 3 --timeout 20 --domain " + kDomains.arg(1),
+                     &out, &err, env),
+            0)
       << err;
   EXPECT_EQ(json_lines(out).size(), 3u) << out;
 }
 
 TEST(Echo, OnAnEmptyDomainSaysNoWriterYetAndTimeoutEndsItWithExitOne) {
   std::string out, err;
-  EXPECT_EQ(
-      tomsweep("echo tomsweep/Progress --timeout 3 --domain 49 --dds-config local", &out, &err), 1);
-  EXPECT_NE(err.find("no writer yet of 'tomsweep/Progress' on DDS domain 49; waiting"),
+  EXPECT_EQ(tomsweep("echo tomsweep/Progress --timeout 3 --domain " + kDomains.arg(2) +
+                         " --dds-config local",
+                     &out, &err),
+            1);
+  EXPECT_NE(err.find("no writer yet of 'tomsweep/Progress' on DDS domain " + kDomains.arg(2) +
+                     "; waiting"),
             std::string::npos)
       << err;
-  EXPECT_NE(err.find("no writer of 'tomsweep/Progress' on DDS domain 49 within --timeout 3s"),
+  EXPECT_NE(err.find("no writer of 'tomsweep/Progress' on DDS domain " + kDomains.arg(2) +
+                     " within --timeout 3s"),
             std::string::npos)
       << err;
   EXPECT_TRUE(out.empty()) << out;
@@ -174,15 +188,16 @@ TEST(Echo, EndsWithinASecondOfSigintOrSigterm) {
   const std::string dir = e2e::fresh_dir("echo_signal");
   for (int sig : {SIGINT, SIGTERM}) {
     const std::string n = std::to_string(sig);
-    Process echo({"echo", "tomsweep/Job", "--domain", "49", "--dds-config", "local"},
+    Process echo({"echo", "tomsweep/Job", "--domain", kDomains.arg(2), "--dds-config", "local"},
                  dir + "/echo" + n + ".log");
-    Process topics({"topics", "--watch", "--domain", "49", "--dds-config", "local"},
+    Process topics({"topics", "--watch", "--domain", kDomains.arg(2), "--dds-config", "local"},
                    dir + "/topics" + n + ".log");
     // Both are in their loops once they have printed something.
     ASSERT_TRUE(eventually(60,
                            [&] {
                              return echo.log().find("no writer yet") != std::string::npos &&
-                                    topics.log().find("DDS domain 49") != std::string::npos;
+                                    topics.log().find("DDS domain " + kDomains.arg(2)) !=
+                                        std::string::npos;
                            }))
         << echo.log() << topics.log();
     ::kill(echo.pid(), sig);

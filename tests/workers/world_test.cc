@@ -1,5 +1,5 @@
 // End-to-end test of a world sweep (docs/campaigns.md "World sweeps"): a real
-// `tomsweep run` of planner and bound jobs on loopback, DDS domain ids 20..29;
+// `tomsweep run` of planner and bound jobs on loopback, DDS domains kWorld;
 // the ledger and the report are checked afterwards.
 #include <gtest/gtest.h>
 
@@ -10,10 +10,14 @@
 #include "coordinator/bounds.h"
 #include "coordinator/ledger.h"
 #include "coordinator/ledger_records.h"
+#include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
 namespace tom {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kWorld;
 
 using e2e::Process;
 
@@ -21,9 +25,9 @@ const std::string kWorldTiny = std::string(TOM_SOURCE_DIR) + "/tests/data/world_
 
 TEST(WorldSweep, ATinyWorldCampaignRunsPlannerAndBoundJobsAndReportsTheWorldTable) {
   const std::string dir = e2e::fresh_dir("world");
-  Process run(
-      {"run", kWorldTiny, "--workers", "2", "--out", dir, "--domain", "23", "--lease", "10"},
-      dir + "/run.log");
+  Process run({"run", kWorldTiny, "--workers", "2", "--out", dir, "--domain", kDomains.arg(0),
+               "--lease", "10"},
+              dir + "/run.log");
   ASSERT_EQ(run.wait(240), 0) << run.log();
   auto ledger = coord::Ledger::open_existing(dir + "/ledger.sqlite");
   std::map<coord::JobKind, int> kinds;
@@ -71,14 +75,15 @@ TEST(WorldSweep, ACampaignAskingForNothingExitsWithCodeTwoAndItsLine) {
   const std::string dir = e2e::fresh_dir("world_bad");
   const std::string path = dir + "/nothing.toml";
   std::ofstream(path) << "name = \"x\"\n\n[grid]\ndetection = [0.8]\n";
-  Process run({"run", path, "--out", dir + "/out", "--domain", "24"}, dir + "/bad.log");
+  Process run({"run", path, "--out", dir + "/out", "--domain", kDomains.arg(1)}, dir + "/bad.log");
   EXPECT_EQ(run.wait(30), 2);
   EXPECT_NE(run.log().find(path + ":3: key 'grid': the campaign asks for neither training"),
             std::string::npos)
       << run.log();
   const std::string bad_bound = dir + "/bound.toml";
   std::ofstream(bad_bound) << "name = \"x\"\n[bound]\nwindow = [2]\nmaps = 3\n";
-  Process run2({"run", bad_bound, "--out", dir + "/out2", "--domain", "24"}, dir + "/bad2.log");
+  Process run2({"run", bad_bound, "--out", dir + "/out2", "--domain", kDomains.arg(1)},
+               dir + "/bad2.log");
   EXPECT_EQ(run2.wait(30), 2);
   EXPECT_NE(run2.log().find(bad_bound + ":4: key 'bound.maps': unknown key"), std::string::npos)
       << run2.log();
