@@ -16,6 +16,7 @@
 
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "workers/protocol.h"
 
 namespace tom::dds {
 namespace {

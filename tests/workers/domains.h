@@ -2,9 +2,10 @@
 // file that joins a domain gets one range by name and indexes into it, and a
 // compile-time check keeps the ranges apart, so two test files (or a test and
 // a benchmark) never share a domain when ctest runs them side by side. Ids
-// are 0..231 (Cyclone's port formula, workers/cli.h check_domain). A new test
+// are 0..231 (Cyclone's port formula, workers/cli.h check_domain), at most
+// 230 for a participant with DDS Security (make-pki.sh's governance). A new test
 // file adds a range here and to kAll; hand-run processes use ids no range
-// holds (docs/dds.md).
+// holds.
 #pragma once
 
 #include <cstddef>
@@ -44,7 +45,7 @@ inline constexpr Range kIntegrity{"tests/workers/integrity_test.cc", 80, 10};
 inline constexpr Range kFaults{"tests/workers/faults_test.cc", 90, 5};
 inline constexpr Range kHostileInput{"tests/workers/hostile_input_test.cc", 95, 1};
 inline constexpr Range kCoordinatorBench{"bench/workers_coordinator_bench.cc (default)", 120, 1};
-inline constexpr Range kDds{"tests/workers/dds_test.cc", 150, 16};
+inline constexpr Range kDds{"tests/workers/dds_test.cc", 150, 18};
 inline constexpr Range kDdsConfig{"tests/workers/dds_config_test.cc", 175, 2};
 inline constexpr Range kNetns{"tests/workers/netns_test.cc", 180, 6};
 inline constexpr Range kSecurity{"tests/workers/security_test.cc", 186, 2};
@@ -52,7 +53,7 @@ inline constexpr Range kOrchestratorBench{"bench/workers_orchestrator_bench.cc",
 inline constexpr Range kOrchestrator{"tests/workers/orchestrator_test.cc", 210, 6};
 inline constexpr Range kInjection{"tests/workers/injection_test.cc", 216, 1};
 inline constexpr Range kLeastPrivilege{"tests/workers/least_privilege_test.cc", 220, 8};
-inline constexpr Range kSenders{"tests/workers/senders_test.cc", 228, 4};
+inline constexpr Range kSenders{"tests/workers/senders_test.cc", 228, 4};  // 230, 231 in the clear
 
 inline constexpr Range kAll[] = {
     kWorld,          kDdsDynamic,   kCReader,           kTopics,       kDashboard,

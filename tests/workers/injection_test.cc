@@ -7,6 +7,7 @@
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
+#include "workers/protocol.h"
 
 namespace tom {
 namespace {

@@ -12,6 +12,7 @@
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
 #include "workers/dds_config.h"
+#include "workers/protocol.h"
 #include "workers/senders.h"
 
 namespace tom::workers {
@@ -77,16 +78,16 @@ TEST(Senders, UnderSecurityAHostIsItsCertificateNotTheNameItClaims) {
 
 // A worker may write its result and exit before the coordinator takes it:
 // learn() remembers every matched writer's participant, so the sample still
-// names its sender. DDS domain kDomains[1], in the clear.
+// names its sender. DDS domain kDomains[3], in the clear.
 TEST(Senders, ASampleStillNamesItsSenderAfterTheWriterLeftIfItWasLearnt) {
   const std::string config = dds::local_config();
-  dds::Participant reader_side(kDomains[1], config);
+  dds::Participant reader_side(kDomains[3], config);
   dds::Topic<dds::Result> tr(reader_side);
   dds::Reader<dds::Result> reader(reader_side, tr, dds::qos::result());
   Senders s(false, Roster());
   dds::Guid writer_guid{};
   {
-    dds::Participant writer_side(kDomains[1], config);
+    dds::Participant writer_side(kDomains[3], config);
     writer_guid = writer_side.guid();
     dds::Topic<dds::Result> tw(writer_side);
     dds::Writer<dds::Result> writer(writer_side, tw, dds::qos::result());
@@ -113,19 +114,19 @@ TEST(Senders, ASampleStillNamesItsSenderAfterTheWriterLeftIfItWasLearnt) {
 // A worker restarted with the same --id gets a new participant while the
 // killed one's instance may still look alive: once the old participant has
 // no Worker writer left, a participant of the same host takes the id over;
-// one claiming another host does not. DDS domain kDomains[0], in the clear.
+// one claiming another host does not. DDS domain kDomains[2], in the clear.
 TEST(Senders, ARestartedWorkerOfTheSameHostTakesOverItsIdOnceTheOldParticipantIsGone) {
   const std::string config = dds::local_config();
-  dds::Participant coord(kDomains[0], config);
+  dds::Participant coord(kDomains[2], config);
   dds::Topic<dds::Worker> t(coord);
   dds::Reader<dds::Worker> reader(coord, t, dds::qos::worker_reader());
   Senders s(false, Roster());
-  dds::Participant restarted(kDomains[0], config);
+  dds::Participant restarted(kDomains[2], config);
   dds::Topic<dds::Worker> tr(restarted);
   dds::Writer<dds::Worker> wr(restarted, tr, dds::qos::worker());
   dds::Guid old_guid{};
   {
-    dds::Participant old(kDomains[0], config);
+    dds::Participant old(kDomains[2], config);
     old_guid = old.guid();
     dds::Topic<dds::Worker> to(old);
     dds::Writer<dds::Worker> wo(old, to, dds::qos::worker());
@@ -213,7 +214,7 @@ TEST(Senders, ACertifiedParticipantIsNamedByItsCertificateAndARevokedOneIsMarked
   EXPECT_EQ(roster.size(), 2u);
   Senders s(true, roster);
   {
-    dds::Participant coord(kDomains[2], config(dir + "/hosts/coord"));
+    dds::Participant coord(kDomains[0], config(dir + "/hosts/coord"));
     const Roster::Entry* e = roster.find(coord.guid());
     ASSERT_NE(e, nullptr) << dds::to_hex(coord.guid());
     EXPECT_EQ(e->subject, "CN=coord,O=tomsweep");
@@ -222,7 +223,7 @@ TEST(Senders, ACertifiedParticipantIsNamedByItsCertificateAndARevokedOneIsMarked
   }
   // The revoked host's saved folder still makes a participant (its own old
   // CRL); the coordinator's roster knows it as revoked and refuses it.
-  dds::Participant gone(kDomains[3], config(dir + "/saved-gone"));
+  dds::Participant gone(kDomains[1], config(dir + "/saved-gone"));
   const Roster::Entry* e = roster.find(gone.guid());
   ASSERT_NE(e, nullptr);
   EXPECT_EQ(e->subject, "CN=gone,O=tomsweep");
