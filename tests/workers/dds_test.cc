@@ -1,16 +1,16 @@
 // Tests of the RAII layer over Cyclone DDS (workers/dds.h). Each test joins its
-// own DDS domain id in 150..169 (docs/dds.md) with the loopback configuration,
+// own DDS domain id of kDds (tests/workers/domains.h) with the loopback configuration,
 // so tests cannot hear each other, and every wait has a timeout. Multi-process
 // tests re-execute this binary as the other process (see Child).
 #include "workers/dds.h"
 #include "workers/protocol.h"
 
 #include <gtest/gtest.h>
+#include <malloc.h>
 #include <signal.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <malloc.h>
 
 #include <cstdlib>
 #include <cstring>
@@ -28,8 +28,13 @@
 #include <thread>
 #include <vector>
 
+#include "tests/workers/domains.h"
+
 namespace tom::dds {
 namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kDds;
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
@@ -242,8 +247,8 @@ TEST(DdsConfig, RejectsAParticipantIndexBeyondThePortMapping) {
 }
 
 TEST(Dds, JobWrittenByOneParticipantIsReadByAnother) {
-  Participant pub(150, deploy_config());
-  Participant sub(150, deploy_config());
+  Participant pub(kDomains[0], deploy_config());
+  Participant sub(kDomains[0], deploy_config());
   Topic<Job> tw(pub), tr(sub);
   Writer<Job> w(pub, tw, qos::job());
   Reader<Job> r(sub, tr, qos::job());
@@ -263,8 +268,8 @@ TEST(Dds, JobWrittenByOneParticipantIsReadByAnother) {
 
 TEST(Dds, OneMebibyteDatasetChunkArrivesIntact) {
   // The generated config string, not the file, to show both work.
-  Participant pub(151, local_config());
-  Participant sub(151, local_config());
+  Participant pub(kDomains[1], local_config());
+  Participant sub(kDomains[1], local_config());
   Topic<Dataset> tw(pub), tr(sub);
   Writer<Dataset> w(pub, tw, qos::dataset());
   Reader<Dataset> r(sub, tr, qos::dataset());
@@ -288,11 +293,11 @@ TEST(Dds, OneMebibyteDatasetChunkArrivesIntact) {
 TEST(Dds, JobAndMebibyteChunkCrossFromAnotherProcess) {
   const Dataset chunk = mebibyte_chunk();
   const Job job = sample_job("f00d", JobState::kRunning);
-  Child child("send-job-and-chunk:152");
+  Child child("send-job-and-chunk:" + kDomains.arg(2));
 
   ASSERT_TRUE(child.started());
 
-  Participant p(152, deploy_config());
+  Participant p(kDomains[2], deploy_config());
   Topic<Job> tj(p);
   Topic<Dataset> td(p);
   Reader<Job> rj(p, tj, qos::job());
@@ -308,14 +313,14 @@ TEST(Dds, JobAndMebibyteChunkCrossFromAnotherProcess) {
 }
 
 TEST(Dds, LateJoiningReaderGetsTheLastJobOfEachKey) {
-  Participant pub(153, deploy_config());
+  Participant pub(kDomains[3], deploy_config());
   Topic<Job> tw(pub);
   Writer<Job> w(pub, tw, qos::job());
   w.write(sample_job("aaaa", JobState::kPending));
   w.write(sample_job("aaaa", JobState::kRunning));
   w.write(sample_job("bbbb", JobState::kPending));
 
-  Participant sub(153, deploy_config());
+  Participant sub(kDomains[3], deploy_config());
   Topic<Job> tr(sub);
   Reader<Job> r(sub, tr, qos::job());
   ASSERT_TRUE(r.wait_for_matched(1, 5s));
@@ -331,7 +336,7 @@ TEST(Dds, LateJoiningReaderGetsTheLastJobOfEachKey) {
 }
 
 TEST(Dds, WaitForMatchedReturnsFalseWhenNothingMatches) {
-  Participant p(154, deploy_config());
+  Participant p(kDomains[4], deploy_config());
   Topic<Job> t(p);
   Writer<Job> w(p, t, qos::job());
   auto t0 = Clock::now();
@@ -349,8 +354,8 @@ TEST(Dds, WaitForMatchedReturnsFalseWhenNothingMatches) {
 }
 
 TEST(Dds, ReliableReaderDoesNotMatchABestEffortWriter) {
-  Participant p(155, deploy_config());
-  Participant q(155, deploy_config());
+  Participant p(kDomains[5], deploy_config());
+  Participant q(kDomains[5], deploy_config());
   Topic<Progress> tp(p), tq(q);
   Writer<Progress> w(p, tp, qos::progress());
   Reader<Progress> r(q, tq, Qos(qos::progress()).reliable());
@@ -360,11 +365,11 @@ TEST(Dds, ReliableReaderDoesNotMatchABestEffortWriter) {
 }
 
 TEST(Dds, ReaderSeesNoWritersWhenTheWritersParticipantIsDeleted) {
-  Participant coord(156, deploy_config());
+  Participant coord(kDomains[6], deploy_config());
   Topic<Worker> tc(coord);
   Reader<Worker> r(coord, tc, qos::worker_reader());
   {
-    Participant worker(156, deploy_config());
+    Participant worker(kDomains[6], deploy_config());
     Topic<Worker> tw(worker);
     Writer<Worker> w(worker, tw, qos::worker());
     ASSERT_TRUE(w.wait_for_matched(1, 5s));
@@ -389,11 +394,11 @@ TEST(Dds, ReaderSeesNoWritersWhenTheWritersParticipantIsDeleted) {
 
 TEST(Dds, KilledWorkerProcessLosesLivelinessWithinItsLease) {
   constexpr auto kLease = 1s;  // what the "worker:...:doomed" role offers
-  Child child("worker:157:doomed");
+  Child child("worker:" + kDomains.arg(7) + ":doomed");
 
   ASSERT_TRUE(child.started());
 
-  Participant coord(157, deploy_config());
+  Participant coord(kDomains[7], deploy_config());
   Topic<Worker> t(coord);
   Reader<Worker> r(coord, t, qos::worker_reader());
   const auto hello = take_at_least(r, 1, 20s);
@@ -427,11 +432,12 @@ TEST(Dds, TwelveProcessesJoinOneDomainOnLoopback) {
   constexpr int kWorkers = 11;
   std::vector<std::unique_ptr<Child>> workers;
   for (int i = 0; i < kWorkers; ++i) {
-    workers.push_back(std::make_unique<Child>("worker:163:w" + std::to_string(i)));
+    workers.push_back(
+        std::make_unique<Child>("worker:" + kDomains.arg(13) + ":w" + std::to_string(i)));
 
     ASSERT_TRUE(workers.back()->started());
   }
-  Participant coord(163, deploy_config());
+  Participant coord(kDomains[13], deploy_config());
   Topic<Worker> t(coord);
   Reader<Worker> r(coord, t, qos::worker_reader());
   std::set<std::string> seen;
@@ -452,8 +458,8 @@ TEST(Dds, TwelveProcessesJoinOneDomainOnLoopback) {
 }
 
 TEST(Dds, WaitSetReportsWhichReaderHasDataAndTheGuard) {
-  Participant p(158, deploy_config());
-  Participant q(158, deploy_config());
+  Participant p(kDomains[8], deploy_config());
+  Participant q(kDomains[8], deploy_config());
   Topic<Job> tjp(p), tjq(q);
   Topic<Result> trp(p), trq(q);
   Writer<Result> wr(p, trp, qos::result());
@@ -498,7 +504,7 @@ TEST(Dds, WaitSetReportsWhichReaderHasDataAndTheGuard) {
 }
 
 TEST(Dds, DisposedJobIsSeenAsDisposedWithItsKey) {
-  Participant p(159, deploy_config());
+  Participant p(kDomains[9], deploy_config());
   Topic<Job> t(p);
   Writer<Job> w(p, t, qos::job());
   Reader<Job> r(p, t, qos::job());
@@ -516,13 +522,13 @@ TEST(Dds, DisposedJobIsSeenAsDisposedWithItsKey) {
 // What the coordinator must not miss (issue 10, the full-disk worker): a
 // dispose or a departed writer that follows a sample not yet taken produces
 // no invalid sample of its own; the end of the instance shows only in the
-// instance state of that last valid sample. Domain 96 (issue 10's range).
+// instance state of that last valid sample.
 TEST(Dds, AnInstanceEndingBeforeItsLastSampleIsTakenShowsOnlyOnThatSample) {
-  Participant coord(96, deploy_config());
+  Participant coord(kDomains[15], deploy_config());
   Topic<Worker> tc(coord);
   Reader<Worker> r(coord, tc, qos::worker_reader());
   {
-    Participant worker(96, deploy_config());
+    Participant worker(kDomains[15], deploy_config());
     Topic<Worker> tw(worker);
     Writer<Worker> w(worker, tw, qos::worker());
     ASSERT_TRUE(w.wait_for_matched(1, 5s));
@@ -547,7 +553,7 @@ TEST(Dds, AnInstanceEndingBeforeItsLastSampleIsTakenShowsOnlyOnThatSample) {
 }
 
 TEST(Dds, ReadKeepsSamplesAndOnlyNewSkipsThoseAlreadyRead) {
-  Participant p(160, deploy_config());
+  Participant p(kDomains[10], deploy_config());
   Topic<Campaign> t(p);
   Writer<Campaign> w(p, t, qos::campaign());
   Reader<Campaign> r(p, t, qos::campaign());
@@ -571,8 +577,8 @@ TEST(Dds, ReadKeepsSamplesAndOnlyNewSkipsThoseAlreadyRead) {
 }
 
 TEST(Dds, ReaderIgnoringItsOwnParticipantHearsOnlyOthers) {
-  Participant coord(164, deploy_config());
-  Participant planner(164, deploy_config());
+  Participant coord(kDomains[14], deploy_config());
+  Participant planner(kDomains[14], deploy_config());
   Topic<Dataset> tc(coord), tp(planner);
   Writer<Dataset> serve(coord, tc, qos::dataset());
   Reader<Dataset> r(coord, tc, Qos(qos::dataset()).ignore_own_participant());
@@ -592,7 +598,7 @@ TEST(Dds, ReaderIgnoringItsOwnParticipantHearsOnlyOthers) {
 }
 
 TEST(Dds, MovedWrapperKeepsWorkingAndTheSourceIsEmpty) {
-  Participant p0(161, deploy_config());
+  Participant p0(kDomains[11], deploy_config());
   Participant p = std::move(p0);
   EXPECT_EQ(p0.handle(), 0);
   Topic<Progress> t(p);
@@ -615,7 +621,7 @@ TEST(Dds, MovedWrapperKeepsWorkingAndTheSourceIsEmpty) {
 }
 
 TEST(Dds, ErrorsNameTheCallAndTheReturnCode) {
-  Participant p(162, deploy_config());
+  Participant p(kDomains[12], deploy_config());
   try {
     Topic<Job> bad(p, "1-not a topic name");
     FAIL() << "created a topic with an invalid name";
@@ -626,7 +632,7 @@ TEST(Dds, ErrorsNameTheCallAndTheReturnCode) {
     EXPECT_LT(e.code(), 0);
   }
   // A second, different configuration for a domain this process already uses.
-  EXPECT_THROW(Participant(162, local_config()), Error);
+  EXPECT_THROW(Participant(kDomains[12], local_config()), Error);
 }
 
 // A job with a descriptor of n bytes.
@@ -637,11 +643,11 @@ Job job_with_descriptor(const std::string& id, size_t n) {
 }
 
 TEST(Dds, AnExactSizeWriterGivesLiveAndLateReadersTheSameSamples) {
-  Participant pub(165, deploy_config());
+  Participant pub(kDomains[16], deploy_config());
   Topic<Job> tw(pub);
   Writer<Job> w(pub, tw, qos::job());
   ASSERT_TRUE(w.keep_exact_size_history());
-  Participant sub(165, deploy_config());
+  Participant sub(kDomains[16], deploy_config());
   Topic<Job> tl(sub);
   Reader<Job> live(sub, tl, qos::job_reader());
   ASSERT_TRUE(live.wait_for_matched(1, 5s));
@@ -673,7 +679,7 @@ size_t heap_in_use() {
 }
 
 TEST(Dds, AnExactSizeWriterKeepsAKibibyteJobInAboutItsOwnSize) {
-  Participant p(166, deploy_config());
+  Participant p(kDomains[17], deploy_config());
   Topic<Job> plain_topic(p, "test/PlainJob");
   Topic<Job> exact_topic(p, "test/ExactJob");
   Writer<Job> plain(p, plain_topic, qos::job());
@@ -688,8 +694,10 @@ TEST(Dds, AnExactSizeWriterKeepsAKibibyteJobInAboutItsOwnSize) {
   };
   const double rounded = per_job(plain);
   const double own_size = per_job(exact);
-  std::printf("[ measured ] heap per 1 KiB job in a transient-local history: %.0f B plain, %.0f B exact size\n",
-              rounded, own_size);
+  std::printf(
+      "[ measured ] heap per 1 KiB job in a transient-local history: %.0f B plain, %.0f B exact "
+      "size\n",
+      rounded, own_size);
   // Cyclone 0.10 rounds the plain sample up to 4 KiB.
   EXPECT_GT(rounded, 4096.0);
   EXPECT_LT(own_size, 2500.0);
