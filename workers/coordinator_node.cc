@@ -320,13 +320,9 @@ class CoordinatorNode {
     for (int i = 0; i < info->chunk_count; ++i) {
       auto bytes = ledger_->dataset_chunk(id, i);
       if (!bytes) return;
-      dds::Dataset c;
-      c.dataset_id = id;
-      c.chunk_index = static_cast<uint32_t>(i);
-      c.campaign_id = id_;
-      c.total_chunks = static_cast<uint32_t>(info->chunk_count);
-      c.total_bytes = static_cast<uint64_t>(info->total_size);
-      c.content_hash = info->content_hash;
+      dds::Dataset c = dds::dataset_chunk_header(
+          id_, id, info->content_hash, static_cast<uint64_t>(info->total_size),
+          static_cast<uint32_t>(info->chunk_count), static_cast<uint32_t>(i));
       c.chunk = std::move(*bytes);
       w_dataset_.write(c);
     }

@@ -364,4 +364,17 @@ Qos dataset() {
 }
 }  // namespace qos
 
+Dataset dataset_chunk_header(const std::string& campaign, const std::string& id,
+                             const std::string& content_hash, uint64_t total_bytes,
+                             uint32_t total_chunks, uint32_t index) {
+  Dataset c;
+  c.dataset_id = id;
+  c.chunk_index = index;
+  c.campaign_id = campaign;
+  c.total_chunks = total_chunks;
+  c.total_bytes = total_bytes;
+  c.content_hash = content_hash;
+  return c;
+}
+
 }  // namespace tom::dds

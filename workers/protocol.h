@@ -113,6 +113,13 @@ struct Dataset {
   std::vector<uint8_t> chunk;
 };
 
+// Chunk `index` of the `total_chunks` of dataset `id` of `campaign`, every
+// field but the bytes (a worker sends them from memory, the coordinator from
+// its ledger).
+Dataset dataset_chunk_header(const std::string& campaign, const std::string& id,
+                             const std::string& content_hash, uint64_t total_bytes,
+                             uint32_t total_chunks, uint32_t index);
+
 // Topic names (stable; any DDS tool on the domain can subscribe to them).
 inline constexpr const char* kCampaignTopic = "tomsweep/Campaign";
 inline constexpr const char* kJobTopic = "tomsweep/Job";

@@ -431,13 +431,7 @@ class WorkerNode {
     const uint32_t n =
         static_cast<uint32_t>((bytes.size() + kDatasetChunkBytes - 1) / kDatasetChunkBytes);
     for (uint32_t i = 0; i < n; ++i) {
-      dds::Dataset c;
-      c.dataset_id = id;
-      c.chunk_index = i;
-      c.campaign_id = campaign;
-      c.total_chunks = n;
-      c.total_bytes = bytes.size();
-      c.content_hash = hash;
+      dds::Dataset c = dds::dataset_chunk_header(campaign, id, hash, bytes.size(), n, i);
       const size_t begin = i * kDatasetChunkBytes,
                    end = std::min(bytes.size(), begin + kDatasetChunkBytes);
       c.chunk.assign(bytes.begin() + static_cast<long>(begin),
