@@ -390,7 +390,8 @@ bool WriterBase::keep_exact_size_history() {
   dds_qos_t* q = dds_create_qos();
   dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
-  const Handle probe = dds_create_reader(dds_get_participant(handle()), dds_get_topic(handle()), q, nullptr);
+  const Handle probe =
+      dds_create_reader(dds_get_participant(handle()), dds_get_topic(handle()), q, nullptr);
   dds_delete_qos(q);
   if (probe < 0) return false;
   exact_ = std::make_shared<ExactSize>();
