@@ -25,11 +25,7 @@ AnnounceOutcome WorkerTable::announce(const std::string& id, const WorkerAnnounc
   AnnounceOutcome out;
   if (w.pid != 0 && a.pid != w.pid) out.restarted_from = w.pid;
   out.joined = w.slots == 0;
-  w.roles = a.roles;
-  w.slots = a.slots;
-  w.pid = a.pid;
-  w.campaign = a.campaign;
-  w.host = a.host;
+  static_cast<WorkerAnnouncement&>(w) = a;
   w.suspended = false;
   return out;
 }

@@ -39,12 +39,9 @@ struct WorkerAnnouncement {
   std::string host;
 };
 
-struct WorkerState {
-  std::set<Role> roles;
-  uint32_t slots = 0;
-  int64_t pid = 0;
-  std::string campaign;
-  std::string host;
+// What the coordinator holds of a worker: its last announcement, and whether
+// it is suspended.
+struct WorkerState : WorkerAnnouncement {
   bool suspended = false;  // let a lease lapse: no new job until it announces itself again
 };
 
