@@ -5,6 +5,7 @@
 // written as one string literal is exempt by name (kExempt).
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -107,10 +108,7 @@ std::vector<Long> long_functions(const std::string& rel, const std::string& text
       const int n = line - o.line + 1;
       if (o.kind != kFunction || n <= kMaxLines) continue;
       std::smatch m;
-      std::string fn = "?";
-      for (auto it = std::sregex_iterator(o.head.begin(), o.head.end(), name);
-           it != std::sregex_iterator(); ++it)
-        if (fn == "?") fn = (*it)[1];
+      const std::string fn = std::regex_search(o.head, m, name) ? m[1].str() : "?";
       found.push_back({rel + ":" + std::to_string(o.line), rel + ":" + fn, n});
     }
   }
