@@ -39,7 +39,7 @@ json parse_value(const SettingSpec& spec, const std::string& option, const std::
     case SettingType::kIntList: {
       if (!text.empty() && text[0] != '-') {
         const unsigned long long u = std::strtoull(begin, &end, 10);
-        if (!text.empty() && *end == '\0' && errno == 0) return json(u);
+        if (*end == '\0' && errno == 0) return json(u);
       } else {
         const long long i = std::strtoll(begin, &end, 10);
         if (text.size() > 1 && *end == '\0' && errno == 0) return json(i);
