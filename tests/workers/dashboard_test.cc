@@ -14,6 +14,7 @@
 
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "tests/workers/headless_chromium.h"
 
 namespace tom {
 namespace {
@@ -51,25 +52,6 @@ json status_db(const std::string& db) {
   return json::parse(out);
 }
 
-// Runs headless Chromium with a fresh profile; stdout to `out`, stderr to out + ".stderr".
-// A Chromium that has not ended after 120 s is killed and run once more: its
-// first start on a fresh, loaded machine (font cache, first-run services) was
-// seen to hang for minutes while the dashboard itself had answered.
-int chromium(const std::string& args, const std::string& out) {
-  const std::string profile = out + ".profile";
-  int rc = 0;
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    fs::remove_all(profile);
-    rc = e2e::sh(
-        "(timeout -k 5 120 /usr/bin/chromium --headless --no-sandbox --disable-gpu "
-        "--disable-background-networking --disable-component-update --disable-sync "
-        "--no-first-run --enable-logging=stderr --v=0 --user-data-dir=" +
-        profile + " " + args + " > " + out + " 2> " + out + ".stderr)");
-    if (rc != 124 && rc != 137) break;
-  }
-  return rc;
-}
-
 // The number in <span class="count-NAME">N</span> of the dumped DOM, -1 if none.
 int dom_count(const std::string& dom, const std::string& name) {
   std::smatch m;
@@ -78,12 +60,19 @@ int dom_count(const std::string& dom, const std::string& name) {
   return -1;
 }
 
-void expect_no_page_errors(const std::string& dom, const std::string& stderr_text) {
+void expect_no_page_errors(const std::string& dom, const e2e::HeadlessChromium& page,
+                           const std::string& stderr_text) {
   EXPECT_NE(dom.find("<div id=\"js-errors\"></div>"), std::string::npos) << "script errors";
-  EXPECT_EQ(stderr_text.find("Uncaught"), std::string::npos) << stderr_text;
+  for (const std::string& e : page.page_errors()) ADD_FAILURE() << "page error: " << e;
   EXPECT_EQ(stderr_text.find(":ERROR:CONSOLE"), std::string::npos) << stderr_text;
 }
 
+bool has_curve(const std::string& dom) {
+  return std::regex_search(dom, std::regex("<polyline points=\"[0-9.]+,[0-9.]+ [0-9.]+,"));
+}
+
+// One browser follows the whole campaign in real time (tests/workers/headless_chromium.h
+// says why not Chromium's command line and its virtual clock).
 TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   if (!fs::exists("/usr/bin/chromium"))
     GTEST_SKIP() << "/usr/bin/chromium is not installed (deploy/setup.sh installs it)";
@@ -91,19 +80,14 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   const std::string db = dir + "/ledger.sqlite";
   // Chromium's first start on a fresh machine (font cache, first-run
   // services) has taken minutes: pay for it before the campaign starts, so
-  // that the page sessions below see it live.
-  chromium("--dump-dom about:blank", dir + "/warmup.html");
+  // that the page below sees the campaign live.
+  { e2e::HeadlessChromium warmup("about:blank", dir + "/warmup.log", 800, 600); }
   Process mon(
       {"monitor", "--http", "127.0.0.1:0", "--domain", kDomains.arg(0), "--dds-config", "local"},
       dir + "/monitor.log");
   ASSERT_TRUE(eventually(20, [&] { return dashboard_port(mon) > 0; })) << mon.log();
   const int port = dashboard_port(mon);
-  // ?wait=300: Chromium's virtual clock stops while a poll is open, so with
-  // the default 2 s long poll a dump took 8 s of real time per virtual
-  // second (and timed out under load); with no wait at all a session passed
-  // in about a second of real time, too short to see a job finish. 300 ms
-  // makes --virtual-time-budget=8000 about 10 s of real time.
-  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/?wait=300";
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
   Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "30"), dir + "/coord.log");
   Process a(e2e::worker_args(kDomains.arg(0), dir + "/a"), dir + "/a.log");
   Process b(e2e::worker_args(kDomains.arg(0), dir + "/b"), dir + "/b.log");
@@ -116,51 +100,44 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
     EXPECT_EQ(r->status, 405);
   }
 
-  // Mid-campaign: one page session while jobs run; a job that finishes
-  // meanwhile shows in the DOM without a reload.
+  // Mid-campaign: the page opens while jobs run.
   ASSERT_TRUE(eventually(120, [&] {
     const json s = get_state(port);
     return !s.is_null() && !s["campaigns"].empty() && s["campaigns"][0]["jobs_done"] > 0;
   })) << mon.log();
-  bool saw_live_change = false;
-  for (int session = 0; session < 4 && !saw_live_change; ++session) {
-    const json before = status_db(db);
-    const std::string dom_file = dir + "/dom" + std::to_string(session) + ".html";
-    ASSERT_EQ(chromium("--virtual-time-budget=8000 --dump-dom " + url, dom_file), 0)
-        << e2e::slurp(dom_file + ".stderr");
-    const json after = status_db(db);
-    const std::string dom = e2e::slurp(dom_file);
-    expect_no_page_errors(dom, e2e::slurp(dom_file + ".stderr"));
-    ASSERT_FALSE(before.is_null());
-    const int done = dom_count(dom, "done");
-    EXPECT_EQ(dom_count(dom, "total"), before["jobs"].get<int>()) << dom;
-    // The page's counts are the ledger's of the moment it was dumped.
-    EXPECT_GE(done, before["states"]["done"].get<int>() - 1) << dom;
-    EXPECT_LE(done, after["states"]["done"].get<int>()) << dom;
-    saw_live_change = dom.find("class=\"change change-done\"") != std::string::npos;
-    if (after["states"]["done"] == after["jobs"]) break;
-  }
-  EXPECT_TRUE(saw_live_change) << "no job finished while a page was open";
+  const std::string browser_log = dir + "/chromium.log";
+  e2e::HeadlessChromium page(url, browser_log, 1200, 2400);
+  ASSERT_TRUE(page.ok()) << page.error() << "\n" << e2e::slurp(browser_log);
+  std::string dom;
+  ASSERT_TRUE(page.wait_for_dom(
+      30, [](const std::string& d) { return dom_count(d, "total") > 0; }, &dom))
+      << page.error() << "\n"
+      << dom;
+  // The page catches up with the ledger within seconds, and never shows more
+  // than the ledger holds (DDS brings the monitor each change a moment late).
+  const json before = status_db(db);
+  ASSERT_FALSE(before.is_null());
+  const int done_before = before["states"]["done"].get<int>();
+  EXPECT_TRUE(page.wait_for_dom(
+      30, [&](const std::string& d) { return dom_count(d, "done") >= done_before; }, &dom))
+      << done_before << " done in the ledger\n"
+      << dom;
+  const json after = status_db(db);
+  ASSERT_FALSE(after.is_null());
+  EXPECT_EQ(dom_count(dom, "total"), before["jobs"].get<int>()) << dom;
+  EXPECT_LE(dom_count(dom, "done"), after["states"]["done"].get<int>()) << dom;
+  // A job that finishes while the page is open shows in the DOM without a reload.
+  EXPECT_TRUE(page.wait_for_dom(
+      240, [](const std::string& d) { return d.find("class=\"change change-done\"") != d.npos; },
+      &dom))
+      << "no job finished while the page was open: " << page.error() << "\n"
+      << dom;
 
   // Learning curves in a screenshot, once a trainer has two epochs.
-  ASSERT_TRUE(eventually(200, [&] {
-    const json s = get_state(port);
-    if (s.is_null()) return false;
-    for (const auto& c : s["curves"])
-      if (c["points"].size() >= 2) return true;
-    return false;
-  })) << mon.log();
+  ASSERT_TRUE(page.wait_for_dom(240, has_curve, &dom)) << page.error() << "\n" << dom;
   const std::string shot = dir + "/dashboard.png";
-  ASSERT_EQ(chromium("--window-size=1200,2400 --virtual-time-budget=3000 --screenshot=" + shot +
-                         " " + url,
-                     dir + "/shot.log"),
-            0)
-      << e2e::slurp(dir + "/shot.log.stderr");
+  ASSERT_TRUE(page.screenshot(shot)) << page.error() << "\n" << e2e::slurp(browser_log);
   EXPECT_GT(fs::file_size(shot), 20000u);
-  ASSERT_EQ(chromium("--virtual-time-budget=1000 --dump-dom " + url, dir + "/curves.html"), 0);
-  const std::string curves = e2e::slurp(dir + "/curves.html");
-  EXPECT_TRUE(std::regex_search(curves, std::regex("<polyline points=\"[0-9.]+,[0-9.]+ [0-9.]+,")))
-      << "a curve with two points or more";
 
   // At the end: the same counts as the ledger, the tables, no failure.
   ASSERT_EQ(coord.wait(240), 0) << coord.log();
@@ -174,11 +151,16 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   EXPECT_EQ(final_state["campaigns"][0]["jobs_total"], ledger["jobs"]);
   EXPECT_NE(final_state["tables_html"].get<std::string>().find("<table"), std::string::npos)
       << final_state["tables_note"];
-  ASSERT_EQ(chromium("--virtual-time-budget=1000 --dump-dom " + url, dir + "/final.html"), 0);
-  const std::string dom = e2e::slurp(dir + "/final.html");
-  expect_no_page_errors(dom, e2e::slurp(dir + "/final.html.stderr"));
-  EXPECT_EQ(dom_count(dom, "done"), ledger["states"]["done"].get<int>());
-  EXPECT_NE(dom.find("Table 1"), std::string::npos);
+  const int done = ledger["states"]["done"].get<int>();
+  EXPECT_TRUE(page.wait_for_dom(
+      30,
+      [&](const std::string& d) {
+        return dom_count(d, "done") == done && d.find("Table 1") != d.npos;
+      },
+      &dom))
+      << page.error() << "\n"
+      << dom;
+  expect_no_page_errors(dom, page, e2e::slurp(browser_log));
   EXPECT_NE(dom.find("<li class=\"muted\">none</li>"), std::string::npos) << "no failure";
 
   mon.terminate();
