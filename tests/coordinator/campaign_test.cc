@@ -1,4 +1,5 @@
 #include "coordinator/campaign.h"
+#include "coordinator/jobs.h"
 
 #include <unistd.h>
 
@@ -348,6 +349,21 @@ TEST_F(CampaignFile, TheCheckedInCampaignsLoad) {
   EXPECT_EQ(paper.lr, (std::vector<double>{0.00015, 0.0003, 0.0005, 0.00075, 0.0009, 0.001}));
   EXPECT_EQ(paper.seeds.size(), 18u);
   EXPECT_EQ(paper.test_agents, (std::vector<int>{25, 50, 150, 250}));
+}
+
+// Every campaign file shipped in campaigns/ (the experiments docs/fidelity.md
+// cites) still loads and expands: a renamed key must not strand one.
+TEST_F(CampaignFile, EveryShippedCampaignFileLoadsAndExpandsToJobs) {
+  int files = 0;
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(TOM_SOURCE_DIR) + "/campaigns")) {
+    if (e.path().extension() != ".toml") continue;
+    ++files;
+    SCOPED_TRACE(e.path().string());
+    const Campaign c = load_campaign(e.path().string());
+    EXPECT_FALSE(expand_jobs(c).empty());
+  }
+  EXPECT_GE(files, 8);
 }
 
 // A world sweep: planner and bound jobs only (docs/campaigns.md "World sweeps").
