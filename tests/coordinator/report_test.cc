@@ -19,6 +19,7 @@
 #include "coordinator/stats.h"
 #include "sim/error.h"
 #include "sim/rng.h"
+#include "tests/headless_chromium.h"
 
 namespace tom::coord {
 namespace {
@@ -457,18 +458,6 @@ double share_off_background(const std::string& png, std::string& why) {
   return static_cast<double>(off) / (static_cast<double>(w) * h);
 }
 
-int run_chromium(const std::string& args, const fs::path& stdout_file) {
-  const fs::path profile = stdout_file.parent_path() / "chromium-profile";
-  fs::remove_all(profile);
-  const std::string cmd =
-      "timeout 120 /usr/bin/chromium --headless --no-sandbox --disable-gpu --disable-quic "
-      "--no-first-run --disable-background-networking --disable-component-update --disable-sync "
-      "--user-data-dir=" +
-      profile.string() + " " + args + " > " + stdout_file.string() + " 2> " + stdout_file.string() +
-      ".stderr";
-  return std::system(cmd.c_str());
-}
-
 TEST(Report, IndexHtmlRendersInHeadlessChromium) {
   if (!fs::exists("/usr/bin/chromium"))
     GTEST_SKIP() << "/usr/bin/chromium is not installed (Debian package chromium): the "
@@ -480,22 +469,27 @@ TEST(Report, IndexHtmlRendersInHeadlessChromium) {
   const Cell& cell = sets[0].tables[0].rows[1].cell;  // Table 1, 25 maps
   const std::string url = "file://" + (dir / "index.html").string();
 
-  ASSERT_EQ(run_chromium("--dump-dom " + url, dir / "dom.html"), 0)
-      << slurp(dir.string() + "/dom.html.stderr");
-  const std::string dom = slurp(dir / "dom.html");
+  // One browser over the DevTools pipe, every wait a condition with a real
+  // deadline (tests/headless_chromium.h says why not Chromium's command line).
+  const std::string log = (dir / "chromium.log").string();
+  e2e::HeadlessChromium page(url, log, 1200, 1600);
+  ASSERT_TRUE(page.ok()) << page.error() << "\n" << slurp(log);
+  std::string dom;
+  ASSERT_TRUE(page.wait_for_dom(
+      60, [](const std::string& d) { return d.find("Table 5. Different test agents") != d.npos; },
+      &dom))
+      << page.error() << "\n"
+      << dom;
   EXPECT_NE(dom.find("Table 1. Global target accuracy (%)"), std::string::npos);
-  EXPECT_NE(dom.find("Table 5. Different test agents"), std::string::npos);
   EXPECT_NE(dom.find("<td>" + format_percent(cell.bel.mean) + "</td>"), std::string::npos);
   std::string p_text = format_p(cell.test) + (cell.significant ? " *" : "");
   if (p_text[0] == '<') p_text = "&lt;" + p_text.substr(1);  // as the DOM serialises it
   EXPECT_NE(dom.find("<td>" + p_text + "</td>"), std::string::npos) << p_text;
   EXPECT_NE(dom.find("<svg"), std::string::npos);
+  EXPECT_TRUE(page.page_errors().empty()) << page.page_errors().front();
 
   const fs::path shot = dir / "screenshot.png";
-  ASSERT_EQ(run_chromium("--window-size=1200,1600 --screenshot=" + shot.string() + " " + url,
-                         dir / "shot.log"),
-            0)
-      << slurp(dir.string() + "/shot.log.stderr");
+  ASSERT_TRUE(page.screenshot(shot.string())) << page.error() << "\n" << slurp(log);
   const std::string png = slurp(shot);
   ASSERT_GT(png.size(), 1000u);
   std::string why;

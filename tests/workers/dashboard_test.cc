@@ -14,7 +14,7 @@
 
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "tests/workers/headless_chromium.h"
+#include "tests/headless_chromium.h"
 
 namespace tom {
 namespace {
@@ -71,7 +71,7 @@ bool has_curve(const std::string& dom) {
   return std::regex_search(dom, std::regex("<polyline points=\"[0-9.]+,[0-9.]+ [0-9.]+,"));
 }
 
-// One browser follows the whole campaign in real time (tests/workers/headless_chromium.h
+// One browser follows the whole campaign in real time (tests/headless_chromium.h
 // says why not Chromium's command line and its virtual clock).
 TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
   if (!fs::exists("/usr/bin/chromium"))

@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -45,6 +46,9 @@ class HeadlessChromium {
   // worked; error() says why not.
   HeadlessChromium(const std::string& url, const std::string& log_path, int width, int height)
       : log_path_(log_path) {
+    // A browser that ends closes its pipe: a write must then fail with EPIPE
+    // and be reported, not kill the test process.
+    std::signal(SIGPIPE, SIG_IGN);
     for (int attempt = 0; attempt < 2 && session_.empty(); ++attempt) {
       stop();
       if (start(url, width, height)) attach(Clock::now() + std::chrono::seconds(60));
@@ -130,8 +134,13 @@ class HeadlessChromium {
     if (pid_ == 0) {
       prctl(PR_SET_PDEATHSIG, SIGKILL);
       setpgid(0, 0);  // its own group, so that stop() reaches every Chromium process
-      dup2(to_chrome[0], 3);
-      dup2(from_chrome[1], 4);
+      // Through fds above 4 first: pipe2 may itself have returned 3 or 4.
+      const int in = fcntl(to_chrome[0], F_DUPFD, 10);
+      const int out = fcntl(from_chrome[1], F_DUPFD, 10);
+      dup2(in, 3);
+      dup2(out, 4);
+      close(in);
+      close(out);
       const int log = open(log_path_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
       if (log >= 0) dup2(log, STDERR_FILENO);
       const int null = open("/dev/null", O_WRONLY);
