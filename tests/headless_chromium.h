@@ -20,7 +20,6 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -46,9 +45,6 @@ class HeadlessChromium {
   // worked; error() says why not.
   HeadlessChromium(const std::string& url, const std::string& log_path, int width, int height)
       : log_path_(log_path) {
-    // A browser that ends closes its pipe: a write must then fail with EPIPE
-    // and be reported, not kill the test process.
-    std::signal(SIGPIPE, SIG_IGN);
     for (int attempt = 0; attempt < 2 && session_.empty(); ++attempt) {
       stop();
       if (start(url, width, height)) attach(Clock::now() + std::chrono::seconds(60));
@@ -201,12 +197,20 @@ class HeadlessChromium {
     json m{{"id", ++last_id_}, {"method", method}, {"params", params}};
     if (!browser) m["sessionId"] = session_;
     const std::string text = m.dump() + '\0';
+    // A browser that ended has closed its pipe: the write must fail with
+    // EPIPE (then call() reports it), not kill the test process. Ignored only
+    // for the write, so that the programs a test starts keep the default.
+    struct sigaction ignore {
+    }, before{};
+    ignore.sa_handler = SIG_IGN;
+    sigaction(SIGPIPE, &ignore, &before);
     size_t done = 0;
     while (done < text.size()) {
       const ssize_t n = write(to_, text.data() + done, text.size() - done);
       if (n <= 0) break;
       done += static_cast<size_t>(n);
     }
+    sigaction(SIGPIPE, &before, nullptr);
     return last_id_;
   }
 
