@@ -14,8 +14,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <mutex>
 #include <set>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "coordinator/results_log.h"
 #include "sim/error.h"
@@ -53,13 +55,67 @@ void exec(sqlite3* db, const char* sql) {
   }
 }
 
-// One prepared statement; finalised on destruction.
+// Prepared statements kept for reuse, per connection and SQL text. Preparing
+// was a fifth of the coordinator's CPU (perf, docs/performance.md): every
+// ledger call prepared and finalised its statements anew. A statement is
+// idle here (reset, bindings cleared, so it holds no lock) or taken by one
+// Stmt; Ledger's destructor finalises a connection's statements before it
+// closes it. Thread-safe (one mutex); a connection itself is used under the
+// Ledger's mutex, as before.
+class StatementCache {
+ public:
+  static StatementCache& instance() {
+    static StatementCache* c = new StatementCache;  // never destroyed: used at exit
+    return *c;
+  }
+  // An idle statement for (db, sql), or nullptr.
+  sqlite3_stmt* take(sqlite3* db, const char* sql) {
+    std::lock_guard<std::mutex> g(mu_);
+    auto c = idle_.find(db);
+    if (c == idle_.end()) return nullptr;
+    auto it = c->second.find(sql);
+    if (it == c->second.end()) return nullptr;
+    sqlite3_stmt* s = it->second;
+    c->second.erase(it);
+    return s;
+  }
+  // Keeps a statement that a Stmt is done with; finalises it beyond the bound.
+  void give_back(sqlite3* db, sqlite3_stmt* s) {
+    sqlite3_reset(s);
+    sqlite3_clear_bindings(s);
+    std::lock_guard<std::mutex> g(mu_);
+    auto& c = idle_[db];
+    if (c.size() >= kMaxPerConnection) {
+      sqlite3_finalize(s);
+      return;
+    }
+    c.emplace(sqlite3_sql(s), s);
+  }
+  // Finalises every idle statement of `db` (before sqlite3_close).
+  void forget(sqlite3* db) {
+    std::lock_guard<std::mutex> g(mu_);
+    auto c = idle_.find(db);
+    if (c == idle_.end()) return;
+    for (auto& e : c->second) sqlite3_finalize(e.second);
+    idle_.erase(c);
+  }
+
+ private:
+  static constexpr size_t kMaxPerConnection = 256;
+  std::mutex mu_;
+  std::unordered_map<sqlite3*, std::unordered_multimap<std::string, sqlite3_stmt*>> idle_;
+};
+
+// One prepared statement, from the cache or prepared now; back to the cache
+// on destruction.
 class Stmt {
  public:
-  Stmt(sqlite3* db, const char* sql) : db_(db) {
-    check(db, sqlite3_prepare_v2(db, sql, -1, &s_, nullptr), sql);
+  Stmt(sqlite3* db, const char* sql) : db_(db), s_(StatementCache::instance().take(db, sql)) {
+    if (s_ == nullptr) check(db, sqlite3_prepare_v2(db, sql, -1, &s_, nullptr), sql);
   }
-  ~Stmt() { sqlite3_finalize(s_); }
+  ~Stmt() {
+    if (s_ != nullptr) StatementCache::instance().give_back(db_, s_);
+  }
   Stmt(const Stmt&) = delete;
   Stmt& operator=(const Stmt&) = delete;
 
@@ -351,7 +407,10 @@ const char* outcome_name(ChunkOutcome o) {
 Ledger::Ledger(std::string path, Clock clock) : path_(std::move(path)), clock_(std::move(clock)) {}
 
 Ledger::~Ledger() {
-  if (db_) sqlite3_close_v2(db_);
+  if (db_) {
+    StatementCache::instance().forget(db_);
+    sqlite3_close_v2(db_);
+  }
 }
 
 double Ledger::now() const {

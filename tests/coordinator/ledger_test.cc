@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <string>
 #include <thread>
@@ -444,6 +445,41 @@ TEST_F(LedgerTest, CountsJobsPerStateAndKind) {
   EXPECT_EQ(c.by_kind.at("train").at(JobState::kPending), 1);
   EXPECT_EQ(c.results, 2);
   EXPECT_EQ(l->jobs_in_state(JobState::kAssigned).front().id, id(2));
+}
+
+// Ledgers reuse their prepared statements (coordinator/ledger.cc,
+// StatementCache). Ledgers opened and closed one after another — a new
+// connection may get a closed one's address — and two open at once must each
+// read only their own file, and a statement must never keep an earlier call's
+// bindings or rows.
+TEST_F(LedgerTest, ReusedStatementsNeverMixLedgersOrCalls) {
+  const auto open_files = [] {
+    return std::distance(fs::directory_iterator("/proc/self/fd"), fs::directory_iterator());
+  };
+  const auto files_before = open_files();
+  for (int round = 0; round < 20; ++round) {
+    const std::string other = (dir_ / ("other" + std::to_string(round) + ".db")).string();
+    auto a = open();
+    a->insert_jobs(jobs_);
+    auto b = Ledger::open(other, campaign_.canonical(), [this] { return clock_; });
+    b->insert_jobs({jobs_[0], jobs_[1]});
+    if (round == 0) run(*a, 0);
+    EXPECT_EQ(a->counts().total, 4) << round;
+    EXPECT_EQ(b->counts().total, 2) << round;
+    EXPECT_EQ(a->counts().by_state.at(JobState::kDone), 1) << round;
+    EXPECT_EQ(
+        b->counts().by_state.count(JobState::kDone) ? b->counts().by_state.at(JobState::kDone) : 0,
+        0)
+        << round;
+    // The same query with other arguments, right after each other.
+    EXPECT_EQ(a->job(id(0))->state, JobState::kDone) << round;
+    EXPECT_EQ(a->job(id(2))->state, JobState::kPending) << round;
+    EXPECT_FALSE(b->job(id(2)).has_value()) << round;
+    EXPECT_EQ(b->job(id(0))->state, JobState::kPending) << round;
+  }
+  // A closed ledger's statements are finalised with it: a statement left
+  // prepared would keep its connection, and the file, open.
+  EXPECT_EQ(open_files(), files_before);
 }
 
 TEST_F(LedgerTest, ListsResultsWithTheirDescriptorsForTheReport) {
