@@ -60,7 +60,8 @@ struct TrainSettings {
   bool include_final = true;    // also the step t = T, the actor on the target
   int window = kDefaultWindow;  // past steps in the input (planes 13..13+window-1)
   bool symmetry = true;         // draw one of the map's 8 symmetries per sample and epoch
-  double dropout = 0;  // dropout before the map heads' linear layers in training (0: none)
+  double dropout = 0;           // dropout before the map heads' linear layers in training (0: none)
+  bool reg_action_head = true;  // false: the action head's weights carry no L1/L2
   DistractorRule distractors = DistractorRule::kAnyFree;
   int validation_maps = 0;            // > 0: this many maps; 0: use the fraction
   double validation_fraction = 0.12;  // of all training maps, rounded, at least 1

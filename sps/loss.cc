@@ -5,10 +5,11 @@
 
 namespace tom::sps {
 
-std::vector<torch::Tensor> penalised_weights(SpsNet& net) {
+std::vector<torch::Tensor> penalised_weights(SpsNet& net, bool action_head) {
   std::vector<torch::Tensor> w;
   for (const auto& item : net->named_parameters()) {
     const std::string& name = item.key();
+    if (!action_head && name.rfind("action.", 0) == 0) continue;
     const std::string suffix = "weight";
     if (name.size() >= suffix.size() &&
         name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {

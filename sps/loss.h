@@ -22,8 +22,9 @@ struct Batch {
 
 // The weight tensors the L1/L2 penalties act on: every parameter whose name
 // ends in "weight" (conv, linear and batch-norm scales, as in the PyTorch
-// reference); biases are not penalised.
-std::vector<torch::Tensor> penalised_weights(SpsNet& net);
+// reference); biases are not penalised. Without `action_head`, the action
+// head's weights are left out (TrainSettings::reg_action_head).
+std::vector<torch::Tensor> penalised_weights(SpsNet& net, bool action_head = true);
 
 // Loss terms as tensors; `total` is what backward() runs on.
 struct LossTerms {

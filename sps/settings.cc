@@ -120,6 +120,10 @@ std::vector<Key> optimiser_keys() {
                "dropout before the map heads' linear layers, in training only (0: none)")
            .range(0, 0.9),
        TOM_FIELD(dropout)},
+      {setting("training", "reg_action_head", T::kBool,
+               "the L1/L2 penalty also covers the action head's weights (the paper's summed "
+               "penalty drives them to zero)"),
+       TOM_FIELD(reg_action_head)},
   };
 }
 

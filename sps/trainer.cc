@@ -159,10 +159,10 @@ void restore(SpsNet& net, const std::vector<torch::Tensor>& s) {
 }
 
 SpsNet make_net(int height, int width, const TrainSettings& s) {
-  return SpsNet(
-      SpsOptions(height, width).in_planes(planes_for(s.window))
-                               .beliefs(s.arch == Arch::kBel)
-                               .dropout(s.dropout));
+  return SpsNet(SpsOptions(height, width)
+                    .in_planes(planes_for(s.window))
+                    .beliefs(s.arch == Arch::kBel)
+                    .dropout(s.dropout));
 }
 
 void set_lr(torch::optim::Adam& opt, double lr) {
@@ -435,7 +435,7 @@ class Training {
     net_ = make_net(corpus.height, corpus.width, s);
     opt_ =
         std::make_unique<torch::optim::Adam>(net_->parameters(), torch::optim::AdamOptions(s.lr));
-    weights_ = penalised_weights(net_);
+    weights_ = penalised_weights(net_, s_.reg_action_head);
     best_ = snapshot(net_);
     settings_json_ = s;
     fp_ = fingerprint(corpus);

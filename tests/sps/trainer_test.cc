@@ -288,6 +288,28 @@ TEST(Regulariser, ReductionsNormaliseAsNamed) {
             2u * 1 + 4u * 2 + 2u * 5 + 3u);  // stem+bn, 2 blocks, 2 map heads, action head
 }
 
+TEST(Regulariser, TheActionHeadCanBeLeftOutOfThePenaltyAndNothingElse) {
+  torch::manual_seed(1);
+  SpsNet net(SpsOptions(7, 7).beliefs(true));
+  const auto all = penalised_weights(net);
+  const auto without = penalised_weights(net, false);
+  // The action head's conv and two linear layers: their weights only.
+  ASSERT_EQ(all.size(), without.size() + 3);
+  const std::vector<torch::Tensor> action = {net->action->conv->weight, net->action->fc1->weight,
+                                             net->action->fc2->weight};
+  for (const auto& a : action) {
+    EXPECT_TRUE(std::any_of(all.begin(), all.end(), [&](const auto& t) { return t.is_same(a); }));
+    EXPECT_FALSE(
+        std::any_of(without.begin(), without.end(), [&](const auto& t) { return t.is_same(a); }));
+  }
+  // Penalising the rest gives the action head no penalty gradient.
+  for (const auto& p : net->parameters()) p.mutable_grad() = torch::zeros_like(p);
+  add_penalty_grad(without, 5e-3, 1e-3, RegReduction::kSum);
+  for (const auto& a : action) EXPECT_EQ(a.grad().abs().sum().item<double>(), 0.0);
+  EXPECT_GT(net->target->fc->weight.grad().abs().sum().item<double>(), 0.0);
+  EXPECT_GT(net->stem->weight.grad().abs().sum().item<double>(), 0.0);
+}
+
 TEST(Regulariser, AnalyticPenaltyGradientEqualsAutograd) {
   for (RegReduction red : {RegReduction::kSum, RegReduction::kMean, RegReduction::kLayerMean}) {
     torch::manual_seed(2);
