@@ -29,6 +29,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/eventually.h"
+
 namespace tom {
 namespace e2e {
 
@@ -77,17 +79,14 @@ class HeadlessChromium {
     return v && v->is_string() ? v->get<std::string>() : std::string();
   }
 
-  // Polls the DOM every 200 ms until `pred(dom)` holds; false after `seconds`.
+  // Polls the DOM (e2e::eventually) until `pred(dom)` holds; false after `seconds`.
   template <class Pred>
   bool wait_for_dom(double seconds, Pred pred, std::string* last_dom = nullptr) {
-    const auto end = Clock::now() + std::chrono::duration<double>(seconds);
-    for (;;) {
+    return eventually(seconds, [&] {
       const std::string d = dom();
       if (last_dom) *last_dom = d;
-      if (pred(d)) return true;
-      if (Clock::now() > end) return false;
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    }
+      return pred(d);
+    });
   }
 
   // Writes a PNG of the page's viewport to `path`; false (and error()) if none came.
@@ -178,9 +177,7 @@ class HeadlessChromium {
     if (pid_ > 0) {
       if (to_ >= 0) send("Browser.close", json::object(), true);
       int status = 0;
-      const auto end = Clock::now() + std::chrono::seconds(5);
-      while (waitpid(pid_, &status, WNOHANG) == 0 && Clock::now() < end)
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      eventually(5, [&] { return waitpid(pid_, &status, WNOHANG) != 0; });
       ::kill(-pid_, SIGKILL);
       ::kill(pid_, SIGKILL);
       waitpid(pid_, &status, 0);

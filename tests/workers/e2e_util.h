@@ -21,6 +21,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/eventually.h"
+
 namespace tom::e2e {
 
 inline const std::string kTomsweep = std::string(TOM_BINARY_DIR) + "/workers/tomsweep";
@@ -121,16 +123,6 @@ inline std::vector<std::string> coordinator_args(const std::string& db, const st
                                 domain,        "--dds-config", "local", "--lease", lease};
   args.insert(args.end(), more.begin(), more.end());
   return args;
-}
-
-// Polls `cond` every 100 ms for up to `seconds`; true once it holds.
-inline bool eventually(double seconds, const std::function<bool()>& cond) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (std::chrono::steady_clock::now() < end) {
-    if (cond()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  return cond();
 }
 
 // A fresh folder under the test temp dir.
