@@ -60,7 +60,8 @@ struct TrainSettings {
   bool include_final = true;    // also the step t = T, the actor on the target
   int window = kDefaultWindow;  // past steps in the input (planes 13..13+window-1)
   bool symmetry = true;         // draw one of the map's 8 symmetries per sample and epoch
-  double dropout = 0;           // dropout before the map heads' linear layers in training (0: none)
+  int distractor_draws = 1;  // times each training sample appears per epoch, each with its own draw
+  double dropout = 0;        // dropout before the map heads' linear layers in training (0: none)
   bool reg_action_head = true;  // false: the action head's weights carry no L1/L2
   DistractorRule distractors = DistractorRule::kAnyFree;
   int validation_maps = 0;            // > 0: this many maps; 0: use the fraction
@@ -114,8 +115,8 @@ struct EpochReport {
 // What on_progress receives within an epoch (a heartbeat for long epochs).
 struct BatchProgress {
   int epoch = 0;              // the epoch being trained, from 1
-  int64_t samples_done = 0;   // training samples of this epoch already stepped
-  int64_t samples_total = 0;  // training samples per epoch
+  int64_t samples_done = 0;   // training rows of this epoch already stepped
+  int64_t samples_total = 0;  // training rows per epoch (samples × distractor_draws)
 };
 
 // How a caller follows and stops train(). Every member may be empty.

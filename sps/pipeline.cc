@@ -157,8 +157,10 @@ void fill_train_batch(const Corpus& c, const TrainData& d, const TrainSettings& 
                       Batch* buf, float* scratch) {
   const Condition global = parse_condition("global");
   for (int64_t k = 0; k < n; ++k) {
+    // With one draw per sample, idx is the sample: the same bytes as before
+    // the setting existed.
     const int64_t idx = order[static_cast<size_t>(from + k)];
-    const SampleRef& r = d.train_refs[static_cast<size_t>(idx)];
+    const SampleRef& r = d.train_refs[static_cast<size_t>(idx) % d.train_refs.size()];
     const StepContext ctx = step_context(c.map(r), c.view(r), c.traj(r), r.t, s.window);
     sim::Rng rng(sim::derive_seed(aug_seed, static_cast<uint64_t>(idx)));
     Objects o;

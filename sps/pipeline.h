@@ -52,12 +52,13 @@ Batch encode_all(const Corpus& c, const PlacedSet& s, int window);
 // The seed of epoch `epoch`'s distractors and symmetries.
 uint64_t augment_seed(const TrainSettings& s, int epoch);
 
-// Draws the next epoch's order of train_refs indices from `rng` into `order`
-// (resized to the training sample count).
+// Draws the next epoch's order of `samples` draw indices from `rng` into
+// `order` (resized to `samples`: training samples × distractor_draws).
 void shuffle_order(sim::Rng& rng, int64_t samples, std::vector<int64_t>* order);
 
-// Fills rows 0..n-1 of `buf` with the training samples order[from..from+n):
-// fresh distractors and a symmetry drawn per sample from `aug_seed`.
+// Fills rows 0..n-1 of `buf` with the training draws order[from..from+n):
+// draw i is sample i % train_refs.size() (distractor_draws draws per sample
+// and epoch), with distractors and a symmetry drawn from `aug_seed` and i.
 // `scratch` holds planes_for(window) * cells floats.
 void fill_train_batch(const Corpus& c, const TrainData& d, const TrainSettings& s,
                       const std::vector<int64_t>& order, int64_t from, int64_t n, uint64_t aug_seed,

@@ -142,6 +142,11 @@ std::vector<Key> sample_keys() {
       {setting("training", "symmetry", T::kBool,
                "draw one of the map's 8 symmetries per sample and epoch"),
        TOM_FIELD(symmetry)},
+      {setting("training", "distractor_draws", T::kInt,
+               "times each training sample is seen per epoch, each with its own distractors and "
+               "symmetry")
+           .range(1, 64),
+       TOM_FIELD(distractor_draws)},
       {setting("training", "distractors", T::kString, "where distractors may be placed")
            .one_of({"avoid-visited", "any-free"}),
        [](const TrainSettings& t) { return json(distractor_rule_name(t.distractors)); },

@@ -442,6 +442,7 @@ class Training {
     open_checkpoint(checkpoint_dir);
     resumed_from_ = st_.epoch;
     n_train_ = static_cast<int64_t>(td.train_refs.size());
+    n_draws_ = n_train_ * s.distractor_draws;
     buf_ = make_batch(s.batch, corpus, s.window);
     scratch_.resize(static_cast<size_t>(planes_for(s.window) * corpus.cells));
   }
@@ -452,7 +453,7 @@ class Training {
       const int epoch = st_.epoch + 1;
       const double lr = scheduled_lr(s_, epoch);
       set_lr(*opt_, lr);
-      shuffle_order(shuffle_rng_, n_train_, &order_);
+      shuffle_order(shuffle_rng_, n_draws_, &order_);
       const auto t0 = std::chrono::steady_clock::now();
       EpochClock clock;
       LossParts sum;
@@ -487,6 +488,7 @@ class Training {
     run["best_epoch"] = st_.best_epoch;
     run["best_val_target_accuracy"] = st_.best_acc;
     run["train_samples"] = n_train_;
+    run["epoch_draws"] = n_draws_;  // samples × distractor_draws: the rows of one epoch
     run["val_samples"] = td_.val_set.refs.size();
     run["unplaceable_samples"] = td_.unplaceable;
     nlohmann::json vm = nlohmann::json::array();
@@ -521,16 +523,16 @@ class Training {
     const uint64_t aug_seed = augment_seed(s_, epoch);
     net_->train();
     auto last_progress = t0;
-    for (int64_t from = 0; from < n_train_; from += s_.batch) {
+    for (int64_t from = 0; from < n_draws_; from += s_.batch) {
       if (cancel_asked()) return false;
       if (hooks_.on_progress) {
         const auto now = std::chrono::steady_clock::now();
         if (from == 0 || now - last_progress >= kProgressInterval) {
           last_progress = now;
-          hooks_.on_progress(BatchProgress{epoch, from, n_train_});
+          hooks_.on_progress(BatchProgress{epoch, from, n_draws_});
         }
       }
-      const int64_t n = std::min<int64_t>(s_.batch, n_train_ - from);
+      const int64_t n = std::min<int64_t>(s_.batch, n_draws_ - from);
       fill_train_batch(corpus_, td_, s_, order_, from, n, aug_seed, &buf_, scratch_.data());
       clock.lap(&clock.encode);
       const Batch b = n == s_.batch ? buf_ : slice(buf_, 0, n);
@@ -569,7 +571,7 @@ class Training {
       st_.best_epoch = epoch;
       best_ = snapshot(net_);
     }
-    const double sps = secs > 0 ? static_cast<double>(n_train_) / secs : 0.0;
+    const double sps = secs > 0 ? static_cast<double>(n_draws_) / secs : 0.0;
     st_.history.push_back({{"epoch", epoch},
                            {"lr", lr},
                            {"loss", loss_json(mean)},
@@ -635,6 +637,7 @@ class Training {
   std::string fp_, ckpt_;
   int resumed_from_ = 0;  // the checkpoint's epoch, 0: a fresh start
   int64_t n_train_ = 0;
+  int64_t n_draws_ = 0;  // rows per epoch: n_train_ × distractor_draws
   Batch buf_;
   std::vector<float> scratch_;
   std::vector<int64_t> order_;

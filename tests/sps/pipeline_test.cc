@@ -42,6 +42,49 @@ TEST(Pipeline, TheSameEpochAndSeedFillTheSameBatchAndAnotherEpochDrawsOtherDistr
   EXPECT_TRUE(a.x.eq(0).logical_or(a.x.eq(1)).all().item<bool>());
 }
 
+TEST(Pipeline, WithTwoDrawsPerSampleAnEpochSeesEverySampleTwiceWithOtherDistractors) {
+  const sim::Dataset d = testing::make_dataset(4, 5, 101);
+  const Corpus c = make_corpus({&d}, "test");
+  TrainSettings s;
+  s.validation_maps = 1;
+  s.symmetry = false;  // so that only the distractors can differ between draws
+  const TrainData td = prepare_training(s, c);
+  const int64_t n = static_cast<int64_t>(td.train_refs.size());
+  ASSERT_GT(n, 8);
+  // Draws 0..7 and n..n+7: the same eight samples, second draws.
+  std::vector<int64_t> order(16);
+  for (int64_t i = 0; i < 8; ++i) {
+    order[static_cast<size_t>(i)] = i;
+    order[static_cast<size_t>(8 + i)] = n + i;
+  }
+  std::vector<float> scratch(static_cast<size_t>(planes_for(s.window) * c.cells));
+  Batch first = make_batch(8, c, s.window), second = make_batch(8, c, s.window);
+  fill_train_batch(c, td, s, order, 0, 8, augment_seed(s, 1), &first, scratch.data());
+  fill_train_batch(c, td, s, order, 8, 8, augment_seed(s, 1), &second, scratch.data());
+  EXPECT_TRUE(torch::equal(first.target, second.target));
+  EXPECT_TRUE(torch::equal(first.action, second.action));
+  // The object planes depend on the draw (in at least one of the eight
+  // samples); every other plane does not.
+  using torch::indexing::Slice;
+  const auto objects = [](const Batch& b) {
+    return b.x.index({Slice(), Slice(kObjectPlane, kObjectPlane + kObjects)});
+  };
+  const auto rest = [](const Batch& b) {
+    return torch::cat({b.x.index({Slice(), Slice(0, kObjectPlane)}),
+                       b.x.index({Slice(), Slice(kObjectPlane + kObjects, torch::indexing::None)})},
+                      1);
+  };
+  EXPECT_FALSE(torch::equal(objects(first), objects(second)));
+  EXPECT_TRUE(torch::equal(rest(first), rest(second)));
+  // Draws below n are the samples themselves, whatever the setting: one draw
+  // per sample fills the same bytes as before the setting existed.
+  TrainSettings two = s;
+  two.distractor_draws = 2;
+  Batch again = make_batch(8, c, s.window);
+  fill_train_batch(c, td, two, order, 0, 8, augment_seed(s, 1), &again, scratch.data());
+  EXPECT_TRUE(torch::equal(again.x, first.x));
+}
+
 // glibc's defaults hand a step's temporaries back to the kernel, so the
 // next step faults them in again (~2,000 faults per bel step of 32, about
 // half the step's time; docs/performance.md). After keep_freed_memory() the

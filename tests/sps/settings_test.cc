@@ -82,6 +82,10 @@ TEST(TrainSettings, ValidateRefusesOutOfRangeValues) {
   EXPECT_NE(bad([](TrainSettings& s) { s.patience = 0; }).find("patience"), std::string::npos);
   EXPECT_NE(bad([](TrainSettings& s) { s.dropout = 0.95; }).find("dropout"), std::string::npos);
   EXPECT_NE(bad([](TrainSettings& s) { s.dropout = -0.1; }).find("dropout"), std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.distractor_draws = 0; }).find("distractor_draws"),
+            std::string::npos);
+  EXPECT_NE(bad([](TrainSettings& s) { s.distractor_draws = 65; }).find("distractor_draws"),
+            std::string::npos);
 }
 
 TEST(TrainSettings, ThePaperPresetSetsSummedL1AndL2AndExcludesExplicitCoefficients) {

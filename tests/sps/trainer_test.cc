@@ -129,6 +129,27 @@ TEST_F(Trainer, ALongerWindowAndSymmetryAugmentationTrainDeterministicallyAndEva
   EXPECT_THROW(train(s, {&own}, dir + "/d.pt"), InputError);
 }
 
+TEST_F(Trainer, TwoDistractorDrawsPerSampleDoubleAnEpochsRowsAndTrainDeterministically) {
+  const std::string dir = scratch("draws");
+  TrainSettings s = quick(Arch::kBel, 1);
+  s.batch = 8;
+  const nlohmann::json one = train(s, {&own}, dir + "/one.pt");
+  s.distractor_draws = 2;
+  std::vector<BatchProgress> beats;
+  const nlohmann::json a =
+      train(s, {&own}, dir + "/a.pt", "",
+            hooks({}, nullptr, [&](const BatchProgress& p) { beats.push_back(p); }));
+  train(s, {&own}, dir + "/b.pt");
+  const int64_t n = one["train_samples"].get<int64_t>();
+  EXPECT_EQ(one["epoch_draws"].get<int64_t>(), n);
+  EXPECT_EQ(a["train_samples"].get<int64_t>(), n);
+  EXPECT_EQ(a["epoch_draws"].get<int64_t>(), 2 * n);
+  ASSERT_FALSE(beats.empty());
+  EXPECT_EQ(beats.front().samples_total, 2 * n);
+  EXPECT_TRUE(identical(model_tensors(dir + "/a.pt"), model_tensors(dir + "/b.pt")));
+  EXPECT_FALSE(identical(model_tensors(dir + "/a.pt"), model_tensors(dir + "/one.pt")));
+}
+
 TEST_F(Trainer, InterruptedRunResumesFromItsCheckpointAndEndsBitIdentical) {
   const std::string dir = scratch("resume");
   TrainSettings s = quick(Arch::kBel, 4);
