@@ -209,14 +209,15 @@ void print_condition_table(const nlohmann::json& m, bool with_accuracy) {
 
 void run_bound(const BoundCli& o) {
   const sps::TrainSettings s = train_settings(o.settings);
-  check_writable(o.out);
+  if (!o.out.empty()) check_writable(o.out);
   const std::vector<sim::Dataset> data = read_all(o.data);
   const nlohmann::json m =
       sps::observer_bound(pointers(data), o.conditions, o.phases, s, s.seed, o.simulations);
-  write_json(m, o.out);
+  if (!o.out.empty()) write_json(m, o.out);
   print_condition_table(m, false);
-  std::printf("ideal-observer bound (window %d, %s) -> %s\n", s.window,
-              s.include_final ? "with the final step" : "without the final step", o.out.c_str());
+  std::printf("ideal-observer bound (window %d, %s)%s%s\n", s.window,
+              s.include_final ? "with the final step" : "without the final step",
+              o.out.empty() ? "" : " -> ", o.out.c_str());
 }
 
 void run_eval(const EvalCli& o) {
@@ -291,7 +292,7 @@ void add_bound_command(CLI::App& app) {
   bo->add_option("--simulations", b->simulations,
                  "The training actor's simulations (base trajectories; 0: the data's first count)")
       ->capture_default_str();
-  bo->add_option("-o,--output", b->out, "Bound JSON")->required();
+  bo->add_option("-o,--output", b->out, "Bound JSON (without it, only the table is printed)");
   bo->callback([b] { run_bound(*b); });
 }
 

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -21,9 +22,11 @@ struct CmdResult {
   std::string out;
 };
 
-CmdResult tomsweep(const std::string& args) {
+// Runs tomsweep ARGS (in folder `cwd` if given).
+CmdResult tomsweep(const std::string& args, const std::string& cwd = "") {
   CmdResult r;
-  r.code = tom::e2e::sh(tom::e2e::kTomsweep + " " + args, &r.out);
+  const std::string cd = cwd.empty() ? "" : "cd '" + cwd + "' && ";
+  r.code = tom::e2e::sh(cd + tom::e2e::kTomsweep + " " + args, &r.out);
   return r;
 }
 
@@ -69,6 +72,23 @@ TEST(CliBound, WritesTheBoundsPerConditionAndPhaseWithoutANetwork) {
   const nlohmann::json k = nlohmann::json::parse(slurp(one));
   EXPECT_LE(k["conditions"]["global"]["phases"]["unseen"]["bound"].get<double>(),
             g["phases"]["unseen"]["bound"].get<double>());
+}
+
+TEST(CliBound, WithoutAnOutputFileItPrintsTheSameTableAndWritesNothing) {
+  const std::string out = tmp("table.json");
+  const CmdResult with_file =
+      tomsweep("bound --data " + test_set() + " --conditions global -o " + out);
+  ASSERT_EQ(with_file.code, 0) << with_file.out;
+  const std::string dir = tmp("no_output");
+  std::filesystem::create_directories(dir);
+  const CmdResult r = tomsweep("bound --data " + test_set() + " --conditions global", dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  // The table is the same; only the last line's "-> FILE" is missing.
+  const std::string table = with_file.out.substr(0, with_file.out.find("ideal-observer bound"));
+  EXPECT_EQ(r.out.substr(0, r.out.find("ideal-observer bound")), table);
+  EXPECT_EQ(r.out.find("->"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
+  expect_refused("bound --data " + tmp("missing.tsds"), "missing.tsds");
 }
 
 TEST(CliBound, BadInputExitsWithCodeTwoAndSaysWhat) {
