@@ -222,19 +222,19 @@ void run_bound(const BoundCli& o) {
 
 void run_eval(const EvalCli& o) {
   const sps::TrainSettings s = train_settings(o.settings);  // seed and threads
-  check_writable(o.out);
+  if (!o.out.empty()) check_writable(o.out);
   verify_model(o.model);
   const std::vector<sim::Dataset> data = read_all(o.data);
   const nlohmann::json m =
       sps::evaluate(o.model, pointers(data), o.conditions, s.seed, s.threads, o.phases);
-  write_json(m, o.out);
+  if (!o.out.empty()) write_json(m, o.out);
   print_condition_table(m, true);
   auto num = [&](const char* k) {
     return m[k].is_null() ? std::string("-") : std::to_string(m[k].get<double>());
   };
-  std::printf("next action %s, next position %s, belief KL %s -> %s\n",
+  std::printf("next action %s, next position %s, belief KL %s%s%s\n",
               num("next_action_accuracy").c_str(), num("next_position_accuracy").c_str(),
-              num("belief_kl").c_str(), o.out.c_str());
+              num("belief_kl").c_str(), o.out.empty() ? "" : " -> ", o.out.c_str());
 }
 
 // --conditions and --phases of eval and bound.
@@ -274,7 +274,7 @@ void add_eval_command(CLI::App& app) {
   add_condition_options(ev, e->conditions, e->phases);
   e->settings.add(ev, sps::settings_table(), "seed", "here only the distractor placement");
   e->settings.add(ev, sps::settings_table(), "threads");
-  ev->add_option("-o,--output", e->out, "Metrics JSON")->required();
+  ev->add_option("-o,--output", e->out, "Metrics JSON (without it, only the table is printed)");
   ev->callback([e] { run_eval(*e); });
 }
 

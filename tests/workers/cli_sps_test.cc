@@ -130,6 +130,18 @@ TEST(CliTrainEval, WindowPresetAndPhaseOptionsAreCheckedUpFront) {
   EXPECT_EQ(m["window"], 3);
   EXPECT_EQ(m["conditions"]["global"]["phases"].size(), 2u);
   EXPECT_TRUE(m["conditions"]["neglected-3-seen"]["bound"].is_number());
+  // Without -o: the same table, nothing written.
+  const std::string dir = tmp("eval_no_output");
+  std::filesystem::create_directories(dir);
+  const CmdResult table =
+      tomsweep("eval --model " + run + " --data " + test_set() +
+                   " --conditions global,neglected-3-seen --phases sighting,final",
+               dir);
+  ASSERT_EQ(table.code, 0) << table.out;
+  EXPECT_EQ(table.out.substr(0, table.out.find("next action")),
+            ev.out.substr(0, ev.out.find("next action")));
+  EXPECT_EQ(table.out.find("->"), std::string::npos) << table.out;
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
 }
 
 }  // namespace
