@@ -23,3 +23,8 @@ endforeach()
 # for the PyTorch loop in sps_reference.py (docs/performance.md).
 add_executable(sps_epoch_dump sps_epoch_dump.cc)
 target_link_libraries(sps_epoch_dump PRIVATE tom_sps tom_warnings)
+
+# Not a benchmark either: what an observer of the window gets from the actor's
+# motion in each phase (docs/fidelity.md, "The later phase").
+add_executable(sps_motion_observer sps_motion_observer.cc)
+target_link_libraries(sps_motion_observer PRIVATE tom_sps tom_warnings)

@@ -1,0 +1,173 @@
+// How much of the later phase can an observer of the input window get from
+// the actor's motion alone? (docs/fidelity.md, "The later phase".)
+//
+// The bounds of `tomsweep bound` count a later-phase sample (after the
+// sighting step, before the actor stands on the target) as known. This
+// program asks what an observer of the same input actually gets there. On
+// the `global` condition's placement (the seed eval and bound use), for the
+// samples of each phase, it scores two observers that pick uniformly among
+// the objects they cannot rule out:
+//   seen-before   objects in cells viewed within the window before step t
+//                 (a later-phase target was seen at the sighting step);
+//   motion        of those, the ones every move since the object first came
+//                 into view within the window has brought closer (the
+//                 actor walks a shortest path to a target it has seen).
+// It also counts how often the target itself passes the motion rule.
+//
+// Run: build/bench/sps_motion_observer --data test.tsds [--data more.tsds]
+//        [--window 5] [--seed 1]
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "sim/dataset.h"
+#include "sim/error.h"
+#include "sps/api.h"
+#include "sps/encoding.h"
+#include "sps/samples.h"
+
+namespace {
+
+using namespace tom;
+
+struct Score {
+  double seen_before = 0, motion = 0, target_passes = 0, candidates = 0, agnostic = 0, combined = 0;
+  int n = 0;
+};
+
+// Uniform pick among the objects `keep` admits; a uniform guess over all
+// objects if it admits none.
+template <typename Keep>
+double pick(const sps::Objects& o, int target, Keep keep, int* count) {
+  int k = 0;
+  bool in = false;
+  for (int cell : o.cells) {
+    if (!keep(cell)) continue;
+    ++k;
+    in = in || cell == target;
+  }
+  *count = k;
+  if (k == 0) return 1.0 / sps::kObjects;
+  return in ? 1.0 / k : 0.0;
+}
+
+int run(int argc, char** argv) {
+  std::vector<std::string> paths;
+  int window = sps::kDefaultWindow;
+  uint64_t seed = 1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--data" && i + 1 < argc) {
+      paths.emplace_back(argv[++i]);
+    } else if (a == "--window" && i + 1 < argc) {
+      window = std::atoi(argv[++i]);
+    } else if (a == "--seed" && i + 1 < argc) {
+      seed = std::strtoull(argv[++i], nullptr, 10);
+    } else {
+      std::fprintf(stderr, "sps_motion_observer: unknown argument '%s'\n", a.c_str());
+      return 2;
+    }
+  }
+  if (paths.empty()) {
+    std::fprintf(stderr, "sps_motion_observer: give --data FILE\n");
+    return 2;
+  }
+  std::vector<sim::Dataset> data;
+  for (const std::string& p : paths) data.push_back(sim::read_dataset(p));
+  std::vector<const sim::Dataset*> ptrs;
+  for (const sim::Dataset& d : data) ptrs.push_back(&d);
+  const sps::Corpus corpus = sps::make_corpus(ptrs, "motion");
+  sps::check_window(corpus, window, "motion");
+  sps::TrainSettings s;
+  s.window = window;
+  const sps::SampleOptions opt = sps::sample_options(s);
+  const auto& sims = corpus.data.front()->settings.simulations;
+  const uint32_t base = sims.empty() ? corpus.data.front()->trajectories.front().simulations
+                                     : static_cast<uint32_t>(sims.front());
+  const sps::EvalPools pools = sps::eval_pools(corpus, opt, base);
+  const sps::Condition global = sps::parse_conditions({"global"}, ptrs).front();
+  const sps::PlacedSet placed = sps::place_all(corpus, pools.base, global, s.distractors, window,
+                                               sps::condition_seed(seed, global.name), false);
+
+  Score by_phase[4];
+  for (size_t i = 0; i < placed.refs.size(); ++i) {
+    const sps::SampleRef& r = placed.refs[i];
+    const sim::Trajectory& tr = corpus.traj(r);
+    const sim::Map& map = corpus.map(r);
+    const sim::FieldOfView& view = corpus.view(r);
+    const sps::StepContext ctx = sps::step_context(map, view, tr, r.t, window);
+    const sps::Objects& o = placed.objects[i];
+    const int t = r.t;
+    const int from = std::max(0, t - window);
+    auto seen_before = [&](int cell) {
+      return ctx.window_viewed_before[static_cast<size_t>(cell)] != 0;
+    };
+    // Every move since `cell` first came into view within the window brings
+    // the actor one step closer to it.
+    auto approached = [&](int cell) {
+      int first = -1;
+      for (int k = from; k < t && first < 0; ++k)
+        if (view.sees(tr.positions[static_cast<size_t>(k)], cell)) first = k;
+      if (first < 0) return false;
+      for (int j = first + 1; j <= t; ++j) {
+        const int p = tr.positions[static_cast<size_t>(j - 1)];
+        const int a = tr.actions[static_cast<size_t>(j - 1)];
+        if (p == cell || !(map.toward_mask(p, cell) & (1u << a))) return false;
+      }
+      return true;
+    };
+    Score& sc = by_phase[static_cast<int>(placed.phases[i])];
+    int k = 0;
+    sc.seen_before += pick(o, tr.target, seen_before, &k);
+    sc.motion += pick(
+        o, tr.target, [&](int c) { return seen_before(c) && approached(c); }, &k);
+    sc.candidates += k;
+    // Not told the phase: the motion candidates if there are any, else the
+    // objects not viewed before t within the window (the agnostic observer).
+    auto unviewed = [&](int c) { return !seen_before(c); };
+    int kn = 0;
+    const double ag = pick(o, tr.target, unviewed, &kn);
+    sc.agnostic += ag;
+    sc.combined +=
+        k > 0 ? pick(
+                    o, tr.target, [&](int c) { return seen_before(c) && approached(c); }, &k)
+              : ag;
+    sc.target_passes += approached(tr.target) ? 1 : 0;
+    ++sc.n;
+  }
+  const char* names[4] = {"unseen", "sighting", "later", "final"};
+  std::printf("window %d, seed %llu, %zu samples\n", window, static_cast<unsigned long long>(seed),
+              placed.refs.size());
+  std::printf("%-9s %8s %12s %8s %12s %14s %9s %9s\n", "phase", "samples", "seen-before", "motion",
+              "candidates", "target passes", "agnostic", "combined");
+  Score all;
+  for (int p = 0; p < 4; ++p) {
+    const Score& sc = by_phase[p];
+    if (sc.n == 0) continue;
+    std::printf("%-9s %8d %11.1f%% %7.1f%% %12.2f %13.1f%% %8.1f%% %8.1f%%\n", names[p], sc.n,
+                100 * sc.seen_before / sc.n, 100 * sc.motion / sc.n, sc.candidates / sc.n,
+                100 * sc.target_passes / sc.n, 100 * sc.agnostic / sc.n, 100 * sc.combined / sc.n);
+    all.agnostic += sc.agnostic;
+    all.combined += sc.combined;
+    all.n += sc.n;
+  }
+  std::printf("%-9s %8d %11s %8s %12s %14s %8.1f%% %8.1f%%\n", "global", all.n, "", "", "", "",
+              100 * all.agnostic / all.n, 100 * all.combined / all.n);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const tom::InputError& e) {
+    std::fprintf(stderr, "sps_motion_observer: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sps_motion_observer: %s\n", e.what());
+    return 1;
+  }
+}
