@@ -90,6 +90,12 @@ void apply_reg_preset(const std::string& name, TrainSettings* s);
 // not be combined with l1, l2 or reduction.
 void to_json(nlohmann::json& j, const TrainSettings& s);
 void from_json(const nlohmann::json& j, TrainSettings& s);
+// `stored` (the settings JSON of a checkpoint or a run file) as this build
+// writes it: read with from_json, so a key added since it was written takes
+// its default, then written again. Settings saved by an earlier build that
+// lacked a key compare equal to the same settings now. Throws InputError as
+// from_json does. Thread-safe.
+nlohmann::json normalized_settings(const nlohmann::json& stored);
 
 // Loss components of one epoch, each the mean over its batches.
 struct LossParts {

@@ -207,6 +207,12 @@ void to_json(nlohmann::json& j, const TrainSettings& s) {
     if (k.get) j[k.spec.name] = k.get(s);
 }
 
+nlohmann::json normalized_settings(const nlohmann::json& stored) {
+  TrainSettings t;
+  from_json(stored, t);
+  return nlohmann::json(t);
+}
+
 void from_json(const nlohmann::json& j, TrainSettings& s) {
   if (!j.is_object()) throw InputError("train settings: expected a JSON object");
   TrainSettings d;

@@ -288,7 +288,16 @@ bool load_checkpoint(const std::string& path, const nlohmann::json& settings_jso
     const nlohmann::json meta = nlohmann::json::parse(v.toStringRef());
     if (meta.value("format", "") != kCheckpointFormat)
       throw InputError("checkpoint '" + path + "': unknown format");
-    if (meta.at("settings") != settings_json) {
+    // Compared as this build reads them, so that a checkpoint written before
+    // a setting existed (it lacks the key; the default keeps the old bytes)
+    // still resumes after an upgrade.
+    bool same = false;
+    try {
+      same = normalized_settings(meta.at("settings")) == settings_json;
+    } catch (const InputError&) {
+      same = false;  // a key this build does not know: other settings
+    }
+    if (!same) {
       throw InputError("checkpoint '" + path +
                        "' was made with other settings: " + meta.at("settings").dump());
     }

@@ -88,6 +88,32 @@ TEST(TrainSettings, ValidateRefusesOutOfRangeValues) {
             std::string::npos);
 }
 
+TEST(TrainSettings, SettingsSavedBeforeAKeyExistedNormaliseToTheSameSettingsNow) {
+  TrainSettings s;
+  s.lr = 0.0005;
+  s.window = 7;
+  const nlohmann::json now = s;
+  // A checkpoint of a build before dropout, reg_action_head and
+  // distractor_draws existed.
+  nlohmann::json before = now;
+  for (const char* k : {"dropout", "reg_action_head", "distractor_draws"}) before.erase(k);
+  ASSERT_NE(before, now);
+  EXPECT_EQ(normalized_settings(before), now);
+  // A key set away from its default still differs.
+  TrainSettings three = s;
+  three.distractor_draws = 3;
+  EXPECT_NE(normalized_settings(before), nlohmann::json(three));
+  // A key this build does not know is refused, naming it.
+  nlohmann::json later = now;
+  later["curriculum"] = true;
+  try {
+    normalized_settings(later);
+    ADD_FAILURE() << "an unknown key was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("curriculum"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TrainSettings, ThePaperPresetSetsSummedL1AndL2AndExcludesExplicitCoefficients) {
   TrainSettings s;
   from_json(nlohmann::json{{"reg_preset", "paper"}, {"lr", 0.001}}, s);
