@@ -418,6 +418,11 @@ class CoordinatorNode {
   }
 
   void lost_worker(const std::string& id) {
+    // Stopping: the workers stop with us (run stops its own after setting
+    // the flag; a terminal's Ctrl-C reaches them too). What they held is
+    // released as interrupted when the loop ends, costing no lost count, and
+    // said once as such, not as a lost worker.
+    if (stop_) return;
     if (!workers_.remove(id)) return;
     const auto released = ledger_->release_worker(id, o_.max_lost);
     spdlog::warn("coordinator: worker {} lost its liveliness; {} job(s) return to the queue", id,
