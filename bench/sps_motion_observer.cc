@@ -16,6 +16,7 @@
 //
 // Run: build/bench/sps_motion_observer --data test.tsds [--data more.tsds]
 //        [--window 5] [--seed 1]
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -36,22 +37,6 @@ struct Score {
   double seen_before = 0, motion = 0, target_passes = 0, candidates = 0, agnostic = 0, combined = 0;
   int n = 0;
 };
-
-// Uniform pick among the objects `keep` admits; a uniform guess over all
-// objects if it admits none.
-template <typename Keep>
-double pick(const sps::Objects& o, int target, Keep keep, int* count) {
-  int k = 0;
-  bool in = false;
-  for (int cell : o.cells) {
-    if (!keep(cell)) continue;
-    ++k;
-    in = in || cell == target;
-  }
-  *count = k;
-  if (k == 0) return 1.0 / sps::kObjects;
-  return in ? 1.0 / k : 0.0;
-}
 
 int run(int argc, char** argv) {
   std::vector<std::string> paths;
@@ -83,15 +68,12 @@ int run(int argc, char** argv) {
   sps::TrainSettings s;
   s.window = window;
   const sps::SampleOptions opt = sps::sample_options(s);
-  const auto& sims = corpus.data.front()->settings.simulations;
-  const uint32_t base = sims.empty() ? corpus.data.front()->trajectories.front().simulations
-                                     : static_cast<uint32_t>(sims.front());
-  const sps::EvalPools pools = sps::eval_pools(corpus, opt, base);
+  const sps::EvalPools pools = sps::eval_pools(corpus, opt, sps::first_simulations(corpus));
   const sps::Condition global = sps::parse_conditions({"global"}, ptrs).front();
   const sps::PlacedSet placed = sps::place_all(corpus, pools.base, global, s.distractors, window,
                                                sps::condition_seed(seed, global.name), false);
 
-  Score by_phase[4];
+  Score by_phase[sps::kPhases];
   for (size_t i = 0; i < placed.refs.size(); ++i) {
     const sps::SampleRef& r = placed.refs[i];
     const sim::Trajectory& tr = corpus.traj(r);
@@ -101,12 +83,11 @@ int run(int argc, char** argv) {
     const sps::Objects& o = placed.objects[i];
     const int t = r.t;
     const int from = std::max(0, t - window);
-    auto seen_before = [&](int cell) {
-      return ctx.window_viewed_before[static_cast<size_t>(cell)] != 0;
-    };
+    auto seen_before = [&](size_t cell) { return ctx.window_viewed_before[cell] != 0; };
     // Every move since `cell` first came into view within the window brings
     // the actor one step closer to it.
-    auto approached = [&](int cell) {
+    auto approached = [&](size_t c) {
+      const int cell = static_cast<int>(c);
       int first = -1;
       for (int k = from; k < t && first < 0; ++k)
         if (view.sees(tr.positions[static_cast<size_t>(k)], cell)) first = k;
@@ -118,37 +99,35 @@ int run(int argc, char** argv) {
       }
       return true;
     };
+    auto motion = [&](size_t c) { return seen_before(c) && approached(c); };
+    const auto motion_candidates = std::count_if(
+        o.cells.begin(), o.cells.end(), [&](int c) { return motion(static_cast<size_t>(c)); });
+    const double by_motion = sps::uniform_among(o, tr.target, motion);
+    // Not told the phase: the objects not viewed before t within the window.
+    const double agnostic =
+        sps::uniform_among(o, tr.target, [&](size_t c) { return !seen_before(c); });
     Score& sc = by_phase[static_cast<int>(placed.phases[i])];
-    int k = 0;
-    sc.seen_before += pick(o, tr.target, seen_before, &k);
-    sc.motion += pick(
-        o, tr.target, [&](int c) { return seen_before(c) && approached(c); }, &k);
-    sc.candidates += k;
-    // Not told the phase: the motion candidates if there are any, else the
-    // objects not viewed before t within the window (the agnostic observer).
-    auto unviewed = [&](int c) { return !seen_before(c); };
-    int kn = 0;
-    const double ag = pick(o, tr.target, unviewed, &kn);
-    sc.agnostic += ag;
-    sc.combined +=
-        k > 0 ? pick(
-                    o, tr.target, [&](int c) { return seen_before(c) && approached(c); }, &k)
-              : ag;
-    sc.target_passes += approached(tr.target) ? 1 : 0;
+    sc.seen_before += sps::uniform_among(o, tr.target, seen_before);
+    sc.motion += by_motion;
+    sc.candidates += static_cast<double>(motion_candidates);
+    sc.agnostic += agnostic;
+    // The motion candidates if there are any, else the agnostic observer.
+    sc.combined += motion_candidates > 0 ? by_motion : agnostic;
+    sc.target_passes += approached(static_cast<size_t>(tr.target)) ? 1 : 0;
     ++sc.n;
   }
-  const char* names[4] = {"unseen", "sighting", "later", "final"};
   std::printf("window %d, seed %llu, %zu samples\n", window, static_cast<unsigned long long>(seed),
               placed.refs.size());
   std::printf("%-9s %8s %12s %8s %12s %14s %9s %9s\n", "phase", "samples", "seen-before", "motion",
               "candidates", "target passes", "agnostic", "combined");
   Score all;
-  for (int p = 0; p < 4; ++p) {
+  for (int p = 0; p < sps::kPhases; ++p) {
     const Score& sc = by_phase[p];
     if (sc.n == 0) continue;
-    std::printf("%-9s %8d %11.1f%% %7.1f%% %12.2f %13.1f%% %8.1f%% %8.1f%%\n", names[p], sc.n,
-                100 * sc.seen_before / sc.n, 100 * sc.motion / sc.n, sc.candidates / sc.n,
-                100 * sc.target_passes / sc.n, 100 * sc.agnostic / sc.n, 100 * sc.combined / sc.n);
+    std::printf("%-9s %8d %11.1f%% %7.1f%% %12.2f %13.1f%% %8.1f%% %8.1f%%\n",
+                sps::phase_name(static_cast<sps::Phase>(p)), sc.n, 100 * sc.seen_before / sc.n,
+                100 * sc.motion / sc.n, sc.candidates / sc.n, 100 * sc.target_passes / sc.n,
+                100 * sc.agnostic / sc.n, 100 * sc.combined / sc.n);
     all.agnostic += sc.agnostic;
     all.combined += sc.combined;
     all.n += sc.n;

@@ -14,11 +14,7 @@ nlohmann::json observer_bound(const std::vector<const sim::Dataset*>& test,
   check_window(corpus, settings.window, "bound");
   const std::vector<Condition> conds = parse_conditions(conditions, test);
   const std::vector<Phase> ph = parse_phases(phases);
-  if (train_simulations == 0) {
-    const auto& sims = corpus.data.front()->settings.simulations;
-    train_simulations = sims.empty() ? corpus.data.front()->trajectories.front().simulations
-                                     : static_cast<uint32_t>(sims.front());
-  }
+  if (train_simulations == 0) train_simulations = first_simulations(corpus);
   const SampleOptions opt = sample_options(settings);
   const EvalPools pools = eval_pools(corpus, opt, train_simulations);
   nlohmann::json out;

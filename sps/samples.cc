@@ -73,24 +73,6 @@ void check_window(const Corpus& c, int window, const std::string& what) {
   }
 }
 
-namespace {
-// Expected accuracy of picking uniformly among the objects `possible`
-// admits: 1/|candidates| if the target is one of them, a uniform guess over
-// all objects if none is.
-template <typename Possible>
-double uniform_among(const Objects& objects, int target, Possible possible) {
-  int candidates = 0;
-  bool target_in = false;
-  for (int cell : objects.cells) {
-    if (!possible(static_cast<size_t>(cell))) continue;
-    ++candidates;
-    target_in = target_in || cell == target;
-  }
-  if (candidates == 0) return 1.0 / kObjects;
-  return target_in ? 1.0 / candidates : 0.0;
-}
-}  // namespace
-
 double ideal_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
                       bool history) {
   if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
@@ -142,6 +124,12 @@ PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const C
 uint64_t condition_seed(uint64_t seed, const std::string& name) {
   return sim::derive_seed(seed,
                           sim::fnv1a64(reinterpret_cast<const uint8_t*>(name.data()), name.size()));
+}
+
+uint32_t first_simulations(const Corpus& c) {
+  const auto& sims = c.data.front()->settings.simulations;
+  return sims.empty() ? c.data.front()->trajectories.front().simulations
+                      : static_cast<uint32_t>(sims.front());
 }
 
 EvalPools eval_pools(const Corpus& c, const SampleOptions& opt, uint32_t train_simulations) {

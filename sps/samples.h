@@ -66,6 +66,22 @@ PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const C
 // The seed of condition `name`'s placement under the evaluation seed.
 uint64_t condition_seed(uint64_t seed, const std::string& name);
 
+// Expected accuracy of picking uniformly among the objects `possible(cell)`
+// admits: 1/|candidates| if the target is one of them, a uniform guess over
+// all objects if none is. Thread-safe.
+template <typename Possible>
+double uniform_among(const Objects& objects, int target, Possible possible) {
+  int candidates = 0;
+  bool target_in = false;
+  for (int cell : objects.cells) {
+    if (!possible(static_cast<size_t>(cell))) continue;
+    ++candidates;
+    target_in = target_in || cell == target;
+  }
+  if (candidates == 0) return 1.0 / kObjects;
+  return target_in ? 1.0 / candidates : 0.0;
+}
+
 // The ideal observer's expected accuracy on one placed sample: uniform among
 // the objects the input cannot rule out. Unseen: the target is in no cell
 // viewed in the window (or, with `history`, ever); sighting: it is in the
@@ -93,6 +109,9 @@ struct EvalPools {
   uint32_t base_simulations = 0;
 };
 EvalPools eval_pools(const Corpus& c, const SampleOptions& opt, uint32_t train_simulations);
+// The training actor's simulations when a caller names none: the first count
+// in the first dataset's settings, else its first trajectory's.
+uint32_t first_simulations(const Corpus& c);
 
 // Parses condition and phase names ("all" or empty = every one).
 std::vector<Condition> parse_conditions(const std::vector<std::string>& names,
