@@ -295,7 +295,7 @@ bool load_checkpoint(const std::string& path, const nlohmann::json& settings_jso
     try {
       same = normalized_settings(meta.at("settings")) == settings_json;
     } catch (const InputError&) {
-      same = false;  // a key this build does not know: other settings
+      // A key this build does not know: other settings (same stays false).
     }
     if (!same) {
       throw InputError("checkpoint '" + path +
