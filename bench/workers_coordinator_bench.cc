@@ -6,8 +6,10 @@
 // this process, one thread each. A fake worker speaks the real protocol
 // (workers/worker_node.cc): it announces on tomsweep/Worker, takes the Job
 // samples assigned to it, sends a "starting" Progress, the Result, and
-// announces its free slot again; it re-sends unacknowledged results every 2 s
-// and drops them once the coordinator publishes the job done. Planner jobs
+// announces its free slot again (unregistering the Progress instance, as the
+// worker does once an attempt ends); it re-sends unacknowledged results every
+// 2 s and drops and unregisters them once the coordinator publishes the job
+// done. Planner jobs
 // run the real planner (a few milliseconds) and publish the real dataset; a
 // trainer job returns at once with a result in the worker's payload format
 // ({"train": {...}, "metrics": {"conditions": {}}}, what a diverged run sends).
@@ -233,6 +235,7 @@ class FakeWorker {
       auto it = outbox_.find(j.job_id);
       if (it != outbox_.end()) {
         const bool trainer = it->second.dataset_id.empty();
+        w_result_.unregister(it->second);  // as the real worker does (release)
         outbox_.erase(it);
         if (trainer) {
           std::lock_guard<std::mutex> g(seen_.mu);
@@ -275,6 +278,7 @@ class FakeWorker {
     r.payload_json = (trainer ? trainer_payload(j) : planner_payload(j, r)).dump();
     r.run_seconds = seconds_since(t_job, Clock::now());
     w_result_.write(r);
+    w_progress_.unregister(p);  // the attempt is over (the real worker's reap)
     outbox_[j.job_id] = r;
     last_sent_ = Clock::now();
     last_was_trainer_ = trainer;

@@ -1,5 +1,6 @@
 #include "coordinator/jobs.h"
 
+#include <algorithm>
 #include <map>
 #include <set>
 #include <utility>
@@ -81,9 +82,26 @@ namespace {
 // Builds the job lists of one campaign (the order of expand_jobs).
 class Expansion {
  public:
-  explicit Expansion(const Campaign& c) : c_(c) {}
+  Expansion(const Campaign& c, size_t chunk, const std::function<void(std::vector<Job>&)>& sink)
+      : c_(c), chunk_(std::max<size_t>(1, chunk)), sink_(sink) {}
 
-  std::vector<Job> run() {
+  // Two walks of the grid: the first collects the planner and bound jobs
+  // (few), which come first; the second makes the trainer jobs and hands
+  // them on a chunk at a time, so no more than a chunk of trainer
+  // descriptors is held at once.
+  void run() {
+    walk_grid();
+    if (c_.bound.present)
+      for (const auto& point : world_points(c_)) add_world_point(point);
+    for (auto* list : {&tests_, &trains_, &bounds_})
+      for (Job& j : *list) emit(std::move(j));
+    trainers_now_ = true;
+    walk_grid();
+    flush();
+  }
+
+ private:
+  void walk_grid() {
     std::vector<std::string> names;
     for (const auto& [n, vals] : c_.axes) names.push_back(n);
     for (int maps : c_.maps) {
@@ -98,16 +116,19 @@ class Expansion {
         if (i == names.size()) break;
       }
     }
-    if (c_.bound.present)
-      for (const auto& point : world_points(c_)) add_world_point(point);
-    std::vector<Job> out;
-    out.reserve(tests_.size() + trains_.size() + bounds_.size() + trainers_.size());
-    for (auto* list : {&tests_, &trains_, &bounds_, &trainers_})
-      for (Job& j : *list) out.push_back(std::move(j));
-    return out;
   }
 
- private:
+  void emit(Job&& j) {
+    out_.push_back(std::move(j));
+    if (out_.size() >= chunk_) flush();
+  }
+
+  void flush() {
+    if (out_.empty()) return;
+    sink_(out_);
+    out_.clear();
+  }
+
   // A planner job, once per id; returns the id.
   std::string add_plan(std::vector<Job>& list, json d) {
     Job j;
@@ -141,6 +162,7 @@ class Expansion {
         add_plan(trains_, plan_descriptor(planner, map, view, "train", maps,
                                           map_set_seed(c_.root_seed, sim::Split::kTrain),
                                           planner.at("simulations").get<int>()));
+    if (!trainers_now_) return;
     for (const std::string& arch : c_.archs)
       for (double lr : c_.lr)
         for (uint64_t seed : c_.seeds) {
@@ -160,7 +182,7 @@ class Expansion {
           j.deps.push_back(train_id);
           for (const std::string& id : test_ids)
             if (id != train_id) j.deps.push_back(id);
-          trainers_.push_back(std::move(j));
+          emit(std::move(j));
         }
   }
 
@@ -213,15 +235,27 @@ class Expansion {
   }
 
   const Campaign& c_;
-  std::vector<Job> tests_, trains_, bounds_, trainers_;
+  const size_t chunk_;
+  const std::function<void(std::vector<Job>&)>& sink_;
+  bool trainers_now_ = false;  // the second walk
+  std::vector<Job> tests_, trains_, bounds_, out_;
   std::set<std::string> seen_, bound_ids_;
 };
 
 }  // namespace
 
 std::vector<Job> expand_jobs(const Campaign& c, uint64_t max_jobs) {
+  std::vector<Job> all;
+  expand_jobs_in_chunks(c, max_jobs, 4096, [&](std::vector<Job>& chunk) {
+    for (Job& j : chunk) all.push_back(std::move(j));
+  });
+  return all;
+}
+
+void expand_jobs_in_chunks(const Campaign& c, uint64_t max_jobs, size_t chunk,
+                           const std::function<void(std::vector<Job>&)>& sink) {
   check_job_count(c, max_jobs);
-  return Expansion(c).run();
+  Expansion(c, chunk, sink).run();
 }
 
 sim::DatasetSettings dataset_settings(const PlanJob& job) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,15 @@ uint64_t test_map_set_seed(uint64_t root_seed, int index);
 // M" before allocating anything when the grid is larger than `max_jobs`
 // (0 = no limit).
 std::vector<Job> expand_jobs(const Campaign& campaign, uint64_t max_jobs = kDefaultMaxJobs);
+
+// The jobs of expand_jobs, in its order, handed to `sink` in chunks of at most
+// `chunk` (>= 1) jobs, so a caller that stores them as it goes never holds
+// every descriptor at once (20k trainer jobs held whole: ~40 MB). `sink` may
+// move the jobs out of its argument. Throws what expand_jobs throws, before
+// the first call to `sink`, and whatever `sink` throws. Thread-safe as far as
+// `sink` is.
+void expand_jobs_in_chunks(const Campaign& campaign, uint64_t max_jobs, size_t chunk,
+                           const std::function<void(std::vector<Job>&)>& sink);
 
 // Upper bound of the number of jobs `campaign` expands to (planner jobs
 // counted once per grid point, before deduplication), saturating at

@@ -110,10 +110,15 @@ class CoordinatorNode {
     ledger_->check_integrity();  // damaged or gone backwards: exit 1 before any work
     int inserted = 0;
     {
-      const std::vector<coord::Job> jobs = coord::expand_jobs(campaign_, o.max_jobs);
-      inserted = ledger_->insert_jobs(jobs);
-      // The ledger holds exactly this campaign's jobs (same spec hash).
-      for (const coord::Job& j : jobs) job_ids_.push_back(j.id);
+      // A chunk of descriptors at a time, all in one transaction: the whole
+      // expansion at once was the coordinator's peak memory (2 KB per job).
+      coord::LedgerBatch batch(*ledger_);
+      coord::expand_jobs_in_chunks(campaign_, o.max_jobs, 1024, [&](std::vector<coord::Job>& jobs) {
+        inserted += ledger_->insert_jobs(jobs);
+        // The ledger holds exactly this campaign's jobs (same spec hash).
+        for (const coord::Job& j : jobs) job_ids_.push_back(j.id);
+      });
+      batch.commit();
     }
     char host[256] = {};
     gethostname(host, sizeof host - 1);

@@ -78,25 +78,28 @@ bool Outbox::contains(const std::string& job, uint32_t attempt) const {
   return held_.count(key(job, attempt)) > 0;
 }
 
-void Outbox::acknowledge_done(const std::string& job) {
-  remove_if(job, [](const dds::Result&) { return true; });
+std::vector<dds::Result> Outbox::acknowledge_done(const std::string& job) {
+  return remove_if(job, [](const dds::Result&) { return true; });
 }
 
-void Outbox::acknowledge_failed(const std::string& job) {
-  remove_if(job, [](const dds::Result& r) { return !r.ok; });
+std::vector<dds::Result> Outbox::acknowledge_failed(const std::string& job) {
+  return remove_if(job, [](const dds::Result& r) { return !r.ok; });
 }
 
-void Outbox::remove_if(const std::string& job,
-                       const std::function<bool(const dds::Result&)>& drop) {
+std::vector<dds::Result> Outbox::remove_if(const std::string& job,
+                                           const std::function<bool(const dds::Result&)>& drop) {
+  std::vector<dds::Result> dropped;
   for (auto it = held_.begin(); it != held_.end();) {
     if (it->second.job_id == job && drop(it->second)) {
       std::error_code ec;
       fs::remove(path(it->second.job_id, it->second.attempt), ec);
+      dropped.push_back(std::move(it->second));
       it = held_.erase(it);
     } else {
       ++it;
     }
   }
+  return dropped;
 }
 
 void Outbox::for_each(const std::function<void(const dds::Result&)>& fn) const {

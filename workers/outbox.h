@@ -43,9 +43,11 @@ class Outbox {
   std::size_t size() const { return held_.size(); }
 
   // The coordinator committed `job`: drops every entry of it, files too.
-  void acknowledge_done(const std::string& job);
+  // Returns the dropped entries (empty if none was held).
+  std::vector<dds::Result> acknowledge_done(const std::string& job);
   // The coordinator failed `job` for good: drops its failure reports only.
-  void acknowledge_failed(const std::string& job);
+  // Returns the dropped entries.
+  std::vector<dds::Result> acknowledge_failed(const std::string& job);
 
   // Calls fn for every held result, ordered by job id and then by the
   // attempt's decimal spelling (the order the worker re-sends them in).
@@ -55,8 +57,9 @@ class Outbox {
   std::string path(const std::string& job, uint32_t attempt) const;
 
  private:
-  // Drops the entries of `job` that `drop` selects.
-  void remove_if(const std::string& job, const std::function<bool(const dds::Result&)>& drop);
+  // Drops the entries of `job` that `drop` selects; returns them.
+  std::vector<dds::Result> remove_if(const std::string& job,
+                                     const std::function<bool(const dds::Result&)>& drop);
 
   std::string dir_;
   std::map<std::string, dds::Result> held_;  // "job#attempt" -> result

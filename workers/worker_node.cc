@@ -339,8 +339,8 @@ class WorkerNode {
     // The coordinator's word on a job this worker finished: committed (done),
     // or failed for good, which settles only a failure report; a valid
     // result is re-sent until the job is done.
-    if (j.state == dds::JobState::kDone) outbox_.acknowledge_done(j.job_id);
-    if (j.state == dds::JobState::kFailed) outbox_.acknowledge_failed(j.job_id);
+    if (j.state == dds::JobState::kDone) release(outbox_.acknowledge_done(j.job_id));
+    if (j.state == dds::JobState::kFailed) release(outbox_.acknowledge_failed(j.job_id));
     auto it = running_.find(j.job_id);
     if (it != running_.end() &&
         (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
@@ -464,7 +464,7 @@ class WorkerNode {
         std::error_code ec;
         fs::remove_all(cache_dir_ + "/checkpoints/" + res.job_id, ec);
       }
-      w_result_.write(res);
+      write_result(res);
       spdlog::info("worker {}: job {} attempt {} {} in {:.1f} s", id_, res.job_id, res.attempt,
                    res.ok ? "finished" : "failed", res.run_seconds);
     }
@@ -472,6 +472,8 @@ class WorkerNode {
     for (auto it = running_.begin(); it != running_.end();) {
       if (it->second->finished) {
         if (it->second->thread.joinable()) it->second->thread.join();
+        // Its progress (the lease heartbeat) ended with the attempt.
+        w_progress_.unregister(it->second->progress);
         it = running_.erase(it);
         changed = true;
       } else {
@@ -505,8 +507,24 @@ class WorkerNode {
           }
         }
       }
-      w_result_.write(r);
+      write_result(r);
     });
+  }
+
+  void write_result(const dds::Result& r) {
+    w_result_.write(r);
+    results_written_.insert(r.job_id + "#" + std::to_string(r.attempt));
+  }
+
+  // Results the coordinator has settled are of no use on the wire any more:
+  // unregistering their instances frees them in every reader, the
+  // coordinator's included, which would otherwise keep one per job of the
+  // campaign for as long as this worker lives (docs/performance.md,
+  // "Coordinator memory over one run").
+  void release(const std::vector<dds::Result>& settled) {
+    for (const dds::Result& r : settled)
+      if (results_written_.erase(r.job_id + "#" + std::to_string(r.attempt)))
+        w_result_.unregister(r);
   }
 
   WorkerOptions o_;
@@ -514,7 +532,8 @@ class WorkerNode {
   std::string id_;
   std::string cache_dir_;
   DatasetCache datasets_;
-  Outbox outbox_;  // results until the coordinator acknowledges them
+  Outbox outbox_;                          // results until the coordinator acknowledges them
+  std::set<std::string> results_written_;  // "job#attempt" of outbox entries sent on DDS
   RunnerOptions runner_{cache_dir_, o_.dataset_wait_s};
   int slots_ = 1;
   bool campaign_over_ = false;

@@ -302,5 +302,35 @@ TEST(Jobs, BoundDescriptorsAreCheckedFieldByField) {
   EXPECT_THROW(bound_job(json{{"kind", "plan"}}), InputError);
 }
 
+TEST(Jobs, ChunkedExpansionHandsOnTheSameJobsInTheSameOrderNeverMoreThanAChunk) {
+  const Campaign c = campaign("", "[bound]\nwindow = [4, 5]\n");
+  const auto whole = expand_jobs(c);
+  ASSERT_GT(whole.size(), 20u);
+  for (size_t chunk : {size_t{1}, size_t{5}, size_t{7}, whole.size(), size_t{100000}}) {
+    std::vector<Job> joined;
+    size_t calls = 0;
+    expand_jobs_in_chunks(c, kDefaultMaxJobs, chunk, [&](std::vector<Job>& jobs) {
+      ++calls;
+      EXPECT_FALSE(jobs.empty());
+      EXPECT_LE(jobs.size(), chunk);
+      for (Job& j : jobs) joined.push_back(std::move(j));
+    });
+    ASSERT_EQ(joined.size(), whole.size()) << "chunk " << chunk;
+    for (size_t i = 0; i < whole.size(); ++i) {
+      EXPECT_EQ(joined[i].id, whole[i].id) << "chunk " << chunk << ", job " << i;
+      EXPECT_EQ(joined[i].deps, whole[i].deps);
+      EXPECT_EQ(joined[i].descriptor, whole[i].descriptor);
+    }
+    EXPECT_EQ(calls, (whole.size() + chunk - 1) / chunk) << "chunk " << chunk;
+  }
+}
+
+TEST(Jobs, ChunkedExpansionRefusesAnOversizedGridBeforeHandingOnAnyJob) {
+  bool called = false;
+  EXPECT_THROW(expand_jobs_in_chunks(campaign(), 3, 2, [&](std::vector<Job>&) { called = true; }),
+               InputError);
+  EXPECT_FALSE(called);
+}
+
 }  // namespace
 }  // namespace tom::coord

@@ -83,7 +83,12 @@ TEST(Outbox, DoneDropsEveryAttemptOfTheJobAndItsFilesOnly) {
   box.add(result("job1", 1, false));
   box.add(result("job1", 2, true));
   box.add(result("job2", 1, true));
-  box.acknowledge_done("job1");
+  const std::vector<dds::Result> dropped = box.acknowledge_done("job1");
+  ASSERT_EQ(dropped.size(), 2u);
+  EXPECT_EQ(dropped[0].attempt, 1u);
+  EXPECT_EQ(dropped[1].attempt, 2u);
+  EXPECT_EQ(dropped[1].job_id, "job1");
+  EXPECT_TRUE(box.acknowledge_done("job1").empty());
   EXPECT_EQ(held(box), std::vector<std::string>{"job2-1"});
   EXPECT_FALSE(fs::exists(box.path("job1", 1)));
   EXPECT_FALSE(fs::exists(box.path("job1", 2)));
@@ -97,7 +102,9 @@ TEST(Outbox, FailedForGoodDropsOnlyTheFailureReports) {
   Outbox box(e2e::fresh_dir("outbox_failed"));
   box.add(result("job1", 1, false));
   box.add(result("job1", 2, true));
-  box.acknowledge_failed("job1");
+  const std::vector<dds::Result> dropped = box.acknowledge_failed("job1");
+  ASSERT_EQ(dropped.size(), 1u);
+  EXPECT_FALSE(dropped[0].ok);
   EXPECT_EQ(held(box), std::vector<std::string>{"job1-2"});
   EXPECT_FALSE(fs::exists(box.path("job1", 1)));
   box.acknowledge_done("job1");
