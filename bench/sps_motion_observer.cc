@@ -82,24 +82,10 @@ int run(int argc, char** argv) {
     const sps::StepContext ctx = sps::step_context(map, view, tr, r.t, window);
     const sps::Objects& o = placed.objects[i];
     const int t = r.t;
-    const int from = std::max(0, t - window);
     auto seen_before = [&](size_t cell) { return ctx.window_viewed_before[cell] != 0; };
-    // Every move since `cell` first came into view within the window brings
-    // the actor one step closer to it.
-    auto approached = [&](size_t c) {
-      const int cell = static_cast<int>(c);
-      int first = -1;
-      for (int k = from; k < t && first < 0; ++k)
-        if (view.sees(tr.positions[static_cast<size_t>(k)], cell)) first = k;
-      if (first < 0) return false;
-      for (int j = first + 1; j <= t; ++j) {
-        const int p = tr.positions[static_cast<size_t>(j - 1)];
-        const int a = tr.actions[static_cast<size_t>(j - 1)];
-        if (p == cell || !(map.toward_mask(p, cell) & (1u << a))) return false;
-      }
-      return true;
+    auto motion = [&](size_t c) {
+      return sps::approached_since_seen(c, ctx, map, view, tr, t, window);
     };
-    auto motion = [&](size_t c) { return seen_before(c) && approached(c); };
     const auto motion_candidates = std::count_if(
         o.cells.begin(), o.cells.end(), [&](int c) { return motion(static_cast<size_t>(c)); });
     const double by_motion = sps::uniform_among(o, tr.target, motion);
@@ -111,9 +97,8 @@ int run(int argc, char** argv) {
     sc.motion += by_motion;
     sc.candidates += static_cast<double>(motion_candidates);
     sc.agnostic += agnostic;
-    // The motion candidates if there are any, else the agnostic observer.
-    sc.combined += motion_candidates > 0 ? by_motion : agnostic;
-    sc.target_passes += approached(static_cast<size_t>(tr.target)) ? 1 : 0;
+    sc.combined += sps::motion_observer(o, tr.target, ctx, map, view, tr, t, window);
+    sc.target_passes += motion(static_cast<size_t>(tr.target)) ? 1 : 0;
     ++sc.n;
   }
   std::printf("window %d, seed %llu, %zu samples\n", window, static_cast<unsigned long long>(seed),

@@ -19,8 +19,9 @@ namespace {
 using nlohmann::json;
 
 // The means an observer_bound entry may hold: the SPEC bound of the window and of the
-// history observer (always), the phase-agnostic window observer and the ceiling.
-const char* const kMeans[] = {"bound", "bound_history", "bound_agnostic", "ceiling"};
+// history observer (always), the phase-agnostic window observer, the ceiling and the
+// motion observer.
+const char* const kMeans[] = {"bound", "bound_history", "bound_agnostic", "ceiling", "motion"};
 
 // Drops the undefined means of an entry without samples and marks it empty.
 void mark_empty(json& e, const std::string& path) {
@@ -63,7 +64,7 @@ void check_entry(const json& e, const std::string& path, bool condition) {
     }
     if (it == e.end()) {
       if (k == kMeans[0] || k == kMeans[1]) bad(path + "." + k, "missing");
-      continue;  // bound_agnostic and ceiling: builds before them wrote none
+      continue;  // bound_agnostic, ceiling, motion: builds before them wrote none
     }
     if (!it->is_number() || !(it->get<double>() >= 0.0 && it->get<double>() <= 1.0))
       bad(path + "." + k, "expected a share in [0, 1]");

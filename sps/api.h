@@ -174,8 +174,9 @@ std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& 
 // distractor placement per condition is fixed by `seed` and is the one
 // observer_bound() uses. Returns the metrics JSON: {"conditions": {name:
 // {"target_accuracy", "samples", "skipped", "bound", "bound_history",
-// "bound_agnostic", "ceiling", "phases": {phase: {"target_accuracy",
-// "samples", "bound", "bound_history", "bound_agnostic", "ceiling"}}}}, "next_action_accuracy",
+// "bound_agnostic", "ceiling", "motion", "phases": {phase: {"target_accuracy",
+// "samples", "bound", "bound_history", "bound_agnostic", "ceiling", "motion"}}}},
+// "next_action_accuracy",
 // "next_position_accuracy", "belief_kl" (null for nobel or belief-less data), "model", "seed",
 // "arch", "train_simulations", "min_history", "include_final", "window"}. Samples of `global` (and
 // the action, position and belief numbers) come from the trajectories whose simulation count equals
@@ -192,10 +193,14 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
 // "bound_history": the whole history; "bound_agnostic": the window observer
 // not told the phase, which cannot use the current view before the actor
 // reacts to it; "ceiling": the same observer of the whole history, which no
-// observer of the input beats before or at the sighting). `train_simulations` picks the base
+// observer of the input beats before or at the sighting; "motion": a real observer of the
+// input, told nothing, that follows the actor's approach to an object it has seen and is the
+// agnostic window observer otherwise: not a bound but what the input is known to allow, with
+// no step counted as known). `train_simulations` picks the base
 // trajectories as in evaluate() (0: the first simulation count of the first
 // dataset). Returns {"conditions": {name: {"samples", "skipped", "bound",
-// "bound_history", "phases": {...}}}, "seed", "window", "include_final",
+// "bound_history", "bound_agnostic", "ceiling", "motion", "phases": {...}}}, "seed", "window",
+// "include_final",
 // "min_history", "distractors", "train_simulations"}. Torch-free work only;
 // thread-safe.
 nlohmann::json observer_bound(const std::vector<const sim::Dataset*>& test,

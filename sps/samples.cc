@@ -93,6 +93,35 @@ double agnostic_observer(Phase phase, const Objects& objects, int target, const 
   });
 }
 
+bool approached_since_seen(size_t c, const StepContext& ctx, const sim::Map& map,
+                           const sim::FieldOfView& view, const sim::Trajectory& tr, int t,
+                           int window) {
+  if (!ctx.window_viewed_before[c]) return false;
+  const int cell = static_cast<int>(c);
+  int first = -1;
+  for (int k = std::max(0, t - window); k < t && first < 0; ++k)
+    if (view.sees(tr.positions[static_cast<size_t>(k)], cell)) first = k;
+  if (first < 0) return false;
+  for (int j = first + 1; j <= t; ++j) {
+    const int p = tr.positions[static_cast<size_t>(j - 1)];
+    const int a = tr.actions[static_cast<size_t>(j - 1)];
+    if (p == cell || !(map.toward_mask(p, cell) & (1u << a))) return false;
+  }
+  return true;
+}
+
+double motion_observer(const Objects& objects, int target, const StepContext& ctx,
+                       const sim::Map& map, const sim::FieldOfView& view, const sim::Trajectory& tr,
+                       int t, int window) {
+  auto approached = [&](size_t c) {
+    return approached_since_seen(c, ctx, map, view, tr, t, window);
+  };
+  if (std::none_of(objects.cells.begin(), objects.cells.end(),
+                   [&](int c) { return approached(static_cast<size_t>(c)); }))
+    return uniform_among(objects, target, [&](size_t c) { return !ctx.window_viewed_before[c]; });
+  return uniform_among(objects, target, approached);
+}
+
 PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
                     DistractorRule rule, int window, uint64_t seed, bool with_bounds) {
   PlacedSet s;
@@ -116,6 +145,8 @@ PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const C
       s.bound_history.push_back(static_cast<float>(ideal_observer(ph, o, tr.target, ctx, true)));
       s.bound_agnostic.push_back(static_cast<float>(agnostic_observer(ph, o, tr.target, ctx)));
       s.ceiling.push_back(static_cast<float>(agnostic_observer(ph, o, tr.target, ctx, true)));
+      s.motion.push_back(static_cast<float>(
+          motion_observer(o, tr.target, ctx, c.map(r), c.view(r), tr, r.t, window)));
     }
   }
   return s;
@@ -197,7 +228,7 @@ nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* c
                                const std::vector<Phase>& phases) {
   struct Sum {
     size_t n = 0;
-    double bound = 0, history = 0, agnostic = 0, ceiling = 0, hits = 0;
+    double bound = 0, history = 0, agnostic = 0, ceiling = 0, motion = 0, hits = 0;
   };
   Sum all;
   std::array<Sum, kPhases> by;
@@ -210,6 +241,7 @@ nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* c
         x->history += s.bound_history[i];
         x->agnostic += s.bound_agnostic[i];
         x->ceiling += s.ceiling[i];
+        x->motion += s.motion[i];
       }
       if (correct) x->hits += (*correct)[i];
     }
@@ -224,6 +256,7 @@ nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* c
       j["bound_history"] = mean(x.history, x.n);
       j["bound_agnostic"] = mean(x.agnostic, x.n);
       j["ceiling"] = mean(x.ceiling, x.n);
+      j["motion"] = mean(x.motion, x.n);
     }
     if (correct) j["target_accuracy"] = mean(x.hits, x.n);
   };

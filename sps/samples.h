@@ -54,6 +54,7 @@ struct PlacedSet {
   std::vector<float> bound_history;   // the same for an observer of the whole history
   std::vector<float> bound_agnostic;  // the window observer that is not told the phase
   std::vector<float> ceiling;         // the history observer not told the phase: no input beats it
+  std::vector<float> motion;          // the motion observer: what an observer of the input reaches
   int skipped = 0;                    // in the population but not placeable
 };
 
@@ -100,6 +101,24 @@ double ideal_observer(Phase phase, const Objects& objects, int target, const Ste
 // be read from it), so this is the ceiling.
 double agnostic_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
                          bool history = false);
+// A real observer of the input, told nothing: it picks uniformly among the
+// objects viewed within the window before t that every move since the object
+// first came into view (within the window) has brought one step closer on the
+// map (the actor walks a shortest path to a target it has seen), if any
+// object passes; otherwise it is the agnostic window observer. Unlike the
+// four above it does not count the later and final steps as known, so a
+// network can reach it: a floor of what the input allows, not a bound
+// (docs/fidelity.md, "After the sighting"). `ctx` is step_context(map, view,
+// tr, t, window). Thread-safe.
+double motion_observer(const Objects& objects, int target, const StepContext& ctx,
+                       const sim::Map& map, const sim::FieldOfView& view, const sim::Trajectory& tr,
+                       int t, int window);
+// The rule of motion_observer for one cell: viewed within the window before t,
+// and every move since it first came into view there brought the actor one
+// step closer. Thread-safe.
+bool approached_since_seen(size_t cell, const StepContext& ctx, const sim::Map& map,
+                           const sim::FieldOfView& view, const sim::Trajectory& tr, int t,
+                           int window);
 
 // The sample lists eval and bound use: `base` holds the trajectories of the
 // training actor (`train_simulations`, or all if absent from the data),
@@ -119,9 +138,10 @@ std::vector<Condition> parse_conditions(const std::vector<std::string>& names,
 std::vector<Phase> parse_phases(const std::vector<std::string>& names);
 
 // The JSON entry of one condition: {"samples", "skipped", "bound",
-// "bound_history", "bound_agnostic", "ceiling", "target_accuracy" (only with `correct`, one flag
-// per sample of `s`), "phases": {name: {"samples", "bound", "bound_history", "bound_agnostic",
-// "ceiling", "target_accuracy"}} for each of `phases`}. Means are null without samples.
+// "bound_history", "bound_agnostic", "ceiling", "motion", "target_accuracy" (only with
+// `correct`, one flag per sample of `s`), "phases": {name: {"samples", "bound",
+// "bound_history", "bound_agnostic", "ceiling", "motion", "target_accuracy"}} for each of
+// `phases`}. Means are null without samples.
 nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* correct,
                                const std::vector<Phase>& phases);
 

@@ -182,26 +182,27 @@ std::string pct(const nlohmann::json& v) {
   return buf;
 }
 
-// One line per condition and one per phase: accuracy / window bound
-// (history bound) and sample counts, in %.
+// One line per condition and one per phase: accuracy, the four bounds, the
+// motion observer and sample counts, in %.
 void print_condition_table(const nlohmann::json& m, bool with_accuracy) {
-  std::printf("%-22s %9s %7s %7s %8s %7s %8s %8s\n", "condition / phase",
-              with_accuracy ? "accuracy" : "", "bound", "history", "agnostic", "ceiling", "samples",
-              "skipped");
+  std::printf("%-22s %9s %7s %7s %8s %7s %7s %8s %8s\n", "condition / phase",
+              with_accuracy ? "accuracy" : "", "bound", "history", "agnostic", "ceiling", "motion",
+              "samples", "skipped");
+  auto motion = [](const nlohmann::json& e) { return pct(e.value("motion", nlohmann::json())); };
   for (auto it = m["conditions"].begin(); it != m["conditions"].end(); ++it) {
     const auto& c = it.value();
-    std::printf("%-22s %9s %7s %7s %8s %7s %8d %8d\n", it.key().c_str(),
+    std::printf("%-22s %9s %7s %7s %8s %7s %7s %8d %8d\n", it.key().c_str(),
                 with_accuracy ? pct(c.value("target_accuracy", nlohmann::json())).c_str() : "",
                 pct(c["bound"]).c_str(), pct(c["bound_history"]).c_str(),
-                pct(c["bound_agnostic"]).c_str(), pct(c["ceiling"]).c_str(),
+                pct(c["bound_agnostic"]).c_str(), pct(c["ceiling"]).c_str(), motion(c).c_str(),
                 c["samples"].get<int>(), c["skipped"].get<int>());
     for (auto p = c["phases"].begin(); p != c["phases"].end(); ++p) {
       const auto& e = p.value();
       if (e["samples"].get<int>() == 0) continue;
-      std::printf("  %-20s %9s %7s %7s %8s %7s %8d\n", p.key().c_str(),
+      std::printf("  %-20s %9s %7s %7s %8s %7s %7s %8d\n", p.key().c_str(),
                   with_accuracy ? pct(e.value("target_accuracy", nlohmann::json())).c_str() : "",
                   pct(e["bound"]).c_str(), pct(e["bound_history"]).c_str(),
-                  pct(e["bound_agnostic"]).c_str(), pct(e["ceiling"]).c_str(),
+                  pct(e["bound_agnostic"]).c_str(), pct(e["ceiling"]).c_str(), motion(e).c_str(),
                   e["samples"].get<int>());
     }
   }

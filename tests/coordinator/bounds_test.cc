@@ -23,6 +23,7 @@ json observer_json(uint64_t seed, double global) {
                   {"bound_history", 0.75},
                   {"bound_agnostic", 0.4375},
                   {"ceiling", 0.875},
+                  {"motion", 0.4},
                   {"phases",
                    {{"unseen", {{"samples", 80}, {"bound", 0.5}, {"bound_history", 0.625}}},
                     {"final", {{"samples", 0}, {"bound", nullptr}, {"bound_history", nullptr}}}}}}},
@@ -33,6 +34,7 @@ json observer_json(uint64_t seed, double global) {
                   {"bound_history", nullptr},
                   {"bound_agnostic", nullptr},
                   {"ceiling", nullptr},
+                  {"motion", nullptr},
                   {"phases", json::object()}}}}},
               {"seed", seed},
               {"window", 5},
@@ -57,6 +59,7 @@ TEST(Bounds, PayloadMarksEmptyEntriesInsteadOfWritingNull) {
   const json& empty = p["bounds"][0]["conditions"]["aligned-3-unseen"];
   EXPECT_TRUE(empty["empty"].get<bool>());
   EXPECT_FALSE(empty.contains("bound"));
+  EXPECT_FALSE(empty.contains("motion"));
   const json& final_phase = p["bounds"][0]["conditions"]["global"]["phases"]["final"];
   EXPECT_TRUE(final_phase["empty"].get<bool>());
   EXPECT_FALSE(final_phase.contains("bound_history"));

@@ -95,6 +95,42 @@ TEST(IdealObserver, AtTheSightingPicksAmongNewlyViewedObjectsInTheCurrentView) {
   EXPECT_DOUBLE_EQ(ideal_observer(Phase::kFinal, only, target, ctx, true), 1.0);
 }
 
+TEST(MotionObserver, AfterTheSightingPicksAmongSeenObjectsEveryMoveHasApproached) {
+  Corridor w;
+  const int t = 15;  // at (8,9), one step after the target (9,9) came into view
+  ASSERT_EQ(phase_of(w.tr, t), Phase::kLater);
+  const StepContext ctx = step_context(w.map, w.view, w.tr, t, kDefaultWindow);
+  const int target = w.tr.target;
+  auto motion = [&](const Objects& o) {
+    return motion_observer(o, target, ctx, w.map, w.view, w.tr, t, kDefaultWindow);
+  };
+  // (9,8) came into view with the target and the step south approached both;
+  // (5,7) was in view from (3,9) on and moving south has not brought the actor
+  // closer to it; (2,2) was never in view within the window.
+  EXPECT_DOUBLE_EQ(motion(objects(w.map.cell(9, 8), target, w.map.cell(5, 7), w.map.cell(2, 2))),
+                   1.0 / 2);
+  EXPECT_DOUBLE_EQ(motion(objects(w.map.cell(5, 7), target, w.map.cell(2, 2), w.map.cell(1, 5))),
+                   1.0);
+}
+
+TEST(MotionObserver, BeforeTheSightingADistractorTheActorHappensToApproachMisleadsIt) {
+  Corridor w;
+  const int t = 12;  // at (5,9); the target is not in view yet
+  ASSERT_EQ(phase_of(w.tr, t), Phase::kUnseen);
+  const StepContext ctx = step_context(w.map, w.view, w.tr, t, kDefaultWindow);
+  const int target = w.tr.target;
+  // (6,8) came into view from (4,9) and the step to (5,9) approached it: the
+  // observer bets on it (the agnostic observer rules it out instead).
+  const Objects lure = objects(w.map.cell(6, 8), target, w.map.cell(1, 2), w.map.cell(2, 3));
+  EXPECT_DOUBLE_EQ(motion_observer(lure, target, ctx, w.map, w.view, w.tr, t, kDefaultWindow), 0.0);
+  EXPECT_DOUBLE_EQ(agnostic_observer(Phase::kUnseen, lure, target, ctx), 1.0 / 3);
+  // No object approached: it is the agnostic window observer.
+  const Objects none = objects(w.map.cell(5, 7), target, w.map.cell(1, 2), w.map.cell(2, 3));
+  EXPECT_DOUBLE_EQ(motion_observer(none, target, ctx, w.map, w.view, w.tr, t, kDefaultWindow),
+                   agnostic_observer(Phase::kUnseen, none, target, ctx));
+  EXPECT_DOUBLE_EQ(agnostic_observer(Phase::kUnseen, none, target, ctx), 1.0 / 3);
+}
+
 sim::Dataset corridor_dataset(const Corridor& w) {
   sim::Dataset d;
   d.settings.map.width = 11;

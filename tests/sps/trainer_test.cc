@@ -454,6 +454,7 @@ TEST_F(Trainer, EvaluateReportsEveryConditionWithSamplesAndSkips) {
     EXPECT_EQ(e["bound_history"], f["bound_history"]) << n;
     EXPECT_EQ(e["bound_agnostic"], f["bound_agnostic"]) << n;
     EXPECT_EQ(e["ceiling"], f["ceiling"]) << n;
+    EXPECT_EQ(e["motion"], f["motion"]) << n;
     ASSERT_EQ(e["phases"].size(), 4u) << n;
     for (auto p = e["phases"].begin(); p != e["phases"].end(); ++p) {
       EXPECT_EQ(p.value()["bound"], f["phases"][p.key()]["bound"]) << n << " " << p.key();
