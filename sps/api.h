@@ -49,8 +49,12 @@ struct TrainSettings {
   uint64_t seed = 1;  // weights, shuffling, distractor draws, validation split
   int batch = 32;
   int max_epochs = 100;
-  int patience = 15;    // epochs without a better validation accuracy before stopping
-  int min_epochs = 20;  // never stop before this many epochs
+  // Early stopping: epochs without a better validation accuracy before
+  // stopping, and never before min_epochs. Chosen by replaying the histories
+  // of longer runs (docs/performance.md, "The paper grid's cost"): 20 / 15
+  // ran ~8 more epochs per run and kept better test weights in none.
+  int patience = 8;
+  int min_epochs = 12;
   std::vector<int> milestones = {30, 60, 80, 160};  // MultiStepLR, in epochs
   double gamma = 0.5;
   double l1 = 0.005;  // the paper's values, summed over the weights (preset "paper")
