@@ -50,11 +50,12 @@ struct TrainSettings {
   int batch = 32;
   int max_epochs = 100;
   // Early stopping: epochs without a better validation accuracy before
-  // stopping, and never before min_epochs. Chosen by replaying the histories
-  // of longer runs (docs/performance.md, "The paper grid's cost"): 20 / 15
-  // ran ~8 more epochs per run and kept better test weights in none.
+  // stopping, and never before min_epochs (a noisy early best must not end a
+  // run). Patience chosen by replaying the histories of runs made with 15
+  // (docs/performance.md, "The paper grid's cost"): 8 keeps the same weights
+  // in 10 of 12, no worse on test in the other two, for 25% fewer epochs.
   int patience = 8;
-  int min_epochs = 12;
+  int min_epochs = 20;
   std::vector<int> milestones = {30, 60, 80, 160};  // MultiStepLR, in epochs
   double gamma = 0.5;
   double l1 = 0.005;  // the paper's values, summed over the weights (preset "paper")

@@ -447,6 +447,14 @@ class WorkerNode {
 
   // Moves finished jobs' results into the outbox (disk first, then DDS).
   void reap() {
+    // Which attempts are over, before their results are taken: a thread
+    // queues its result before it sets `finished`, so every attempt erased
+    // below has its result in `done` (taken the other way round, one that
+    // ended in between would be erased with its result still queued, and a
+    // Job sample of it could start it again).
+    std::vector<std::string> over;
+    for (const auto& [id, r] : running_)
+      if (r->finished) over.push_back(id);
     std::vector<dds::Result> done;
     {
       std::lock_guard<std::mutex> lock(done_mu_);
@@ -468,19 +476,25 @@ class WorkerNode {
       spdlog::info("worker {}: job {} attempt {} {} in {:.1f} s", id_, res.job_id, res.attempt,
                    res.ok ? "finished" : "failed", res.run_seconds);
     }
-    bool changed = false;
-    for (auto it = running_.begin(); it != running_.end();) {
-      if (it->second->finished) {
-        if (it->second->thread.joinable()) it->second->thread.join();
-        // Its progress (the lease heartbeat) ended with the attempt.
-        w_progress_.unregister(it->second->progress);
-        it = running_.erase(it);
-        changed = true;
-      } else {
-        ++it;
-      }
+    for (const std::string& id : over) {
+      auto it = running_.find(id);
+      if (it->second->thread.joinable()) it->second->thread.join();
+      // Its progress (the lease heartbeat) ended with the attempt.
+      unregister_quietly(w_progress_, it->second->progress, "progress");
+      running_.erase(it);
     }
-    if (changed) announce();
+    if (!over.empty()) announce();
+  }
+
+  // Giving an instance back is housekeeping: a DDS error here (a full
+  // history, say) must not stop the worker and cancel its running jobs.
+  template <class T>
+  void unregister_quietly(const dds::Writer<T>& w, const T& sample, const char* what) {
+    try {
+      w.unregister(sample);
+    } catch (const std::exception& e) {
+      spdlog::warn("worker {}: could not unregister a {} instance: {}", id_, what, e.what());
+    }
   }
 
   void load_outbox() {
@@ -524,7 +538,7 @@ class WorkerNode {
   void release(const std::vector<dds::Result>& settled) {
     for (const dds::Result& r : settled)
       if (results_written_.erase(r.job_id + "#" + std::to_string(r.attempt)))
-        w_result_.unregister(r);
+        unregister_quietly(w_result_, r, "result");
   }
 
   WorkerOptions o_;

@@ -1,6 +1,6 @@
 # Replays early-stopping rules on the training histories of campaign ledgers:
 #   python3 docs/tools/stopping_rules.py runs/stopping/ledger.sqlite runs/patience/ledger.sqlite
-#   python3 docs/tools/stopping_rules.py LEDGER... --rules 20:15,12:8,10:5
+#   python3 docs/tools/stopping_rules.py LEDGER... --rules 20:15,12:8,10:5 [--defaults 20:15:100]
 # Every trainer result holds its validation target accuracy per epoch
 # (train.history), so the epoch a shorter rule (min_epochs:patience) would
 # stop at, and the weights it would keep (the best epoch so far, as
@@ -8,25 +8,47 @@
 # longer rule. A rule is judged only on runs whose history reaches the epoch it
 # stops at. Prints one line per run, then per rule: the runs it could judge,
 # how many keep the same best epoch as the run itself, the mean epochs run
-# and the validation accuracy lost against the run's own best.
+# and the validation accuracy lost against the run's own best. A job
+# descriptor holds only the settings its campaign file wrote, so a run whose
+# file left the rule out ran under the trainer's defaults of its build:
+# --defaults MIN:PATIENCE:MAX names them (default 20:8:100, the defaults
+# since 2026-12-20; 20:15:100 before).
 import json, sqlite3, statistics as st, sys
 
+
+def fail(message):
+    """Bad input: the message on stderr, exit code 2."""
+    print(message, file=sys.stderr)
+    sys.exit(2)
+
+
 args = sys.argv[1:]
-rules = [(20, 15), (12, 8), (10, 5)]
+rules = [(20, 15), (20, 8), (12, 8), (10, 5)]
 if "--rules" in args:
     i = args.index("--rules")
     if i + 1 >= len(args):
-        sys.exit("stopping_rules.py: --rules needs MIN:PATIENCE[,MIN:PATIENCE...]")
+        fail("stopping_rules.py: --rules needs MIN:PATIENCE[,MIN:PATIENCE...]")
     try:
         rules = [tuple(int(x) for x in r.split(":")) for r in args[i + 1].split(",")]
         if any(len(r) != 2 or r[0] < 1 or r[1] < 1 for r in rules):
             raise ValueError
     except ValueError:
-        sys.exit("stopping_rules.py: --rules: expected MIN:PATIENCE pairs of positive integers, "
+        fail("stopping_rules.py: --rules: expected MIN:PATIENCE pairs of positive integers, "
                  "got '%s'" % args[i + 1])
     del args[i:i + 2]
+defaults = (20, 8, 100)
+if "--defaults" in args:
+    i = args.index("--defaults")
+    try:
+        defaults = tuple(int(x) for x in args[i + 1].split(":"))
+        if len(defaults) != 3 or min(defaults) < 1:
+            raise ValueError
+    except (ValueError, IndexError):
+        fail("stopping_rules.py: --defaults: expected MIN:PATIENCE:MAX, positive integers")
+    del args[i:i + 2]
 if not args:
-    sys.exit("usage: stopping_rules.py LEDGER... [--rules MIN:PATIENCE,...]")
+    fail("usage: stopping_rules.py LEDGER... [--rules MIN:PATIENCE,...] "
+             "[--defaults MIN:PATIENCE:MAX]")
 
 
 def replay(accs, min_epochs, patience, max_epochs):
@@ -48,7 +70,7 @@ for path in args:
         rows = db.execute(
             "select j.descriptor, r.payload from results r join jobs j on j.id = r.job").fetchall()
     except sqlite3.Error as e:
-        sys.exit("stopping_rules.py: %s: not a campaign ledger (%s)" % (path, e))
+        fail("stopping_rules.py: %s: not a campaign ledger (%s)" % (path, e))
     for d, p in rows:
         d, p = json.loads(d), json.loads(p)
         if d.get("kind") != "train" or "history" not in p.get("train", {}):
@@ -57,12 +79,12 @@ for path in args:
         tr = d.get("training", {})
         runs.append(dict(
             ledger=path, maps=d["maps"], arch=d["arch"], lr=d["lr"], seed=d["seed"],
-            max_epochs=tr.get("max_epochs", 100), min_epochs=tr.get("min_epochs", 20),
-            patience=tr.get("patience", 15), epochs=t["epochs_run"], best_epoch=t["best_epoch"],
+            max_epochs=tr.get("max_epochs", defaults[2]), min_epochs=tr.get("min_epochs", defaults[0]),
+            patience=tr.get("patience", defaults[1]), epochs=t["epochs_run"], best_epoch=t["best_epoch"],
             best=t["best_val_target_accuracy"],
             accs=[h["val_target_accuracy"] for h in t["history"]]))
 if not runs:
-    sys.exit("stopping_rules.py: no trainer result with a history in " + " ".join(args))
+    fail("stopping_rules.py: no trainer result with a history in " + " ".join(args))
 
 print("| ledger | maps | arch | lr | seed | rule run | epochs | best epoch (val.) | "
       + " | ".join("%d:%d stops, keeps" % r for r in rules) + " |")
