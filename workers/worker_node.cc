@@ -16,6 +16,7 @@
 #include <mutex>
 #include <set>
 #include <thread>
+#include <utility>
 
 #include <spdlog/spdlog.h>
 
@@ -527,7 +528,7 @@ class WorkerNode {
 
   void write_result(const dds::Result& r) {
     w_result_.write(r);
-    results_written_.insert(r.job_id + "#" + std::to_string(r.attempt));
+    results_written_.insert({r.job_id, r.attempt});
   }
 
   // Results the coordinator has settled are of no use on the wire any more:
@@ -537,8 +538,7 @@ class WorkerNode {
   // "Coordinator memory over one run").
   void release(const std::vector<dds::Result>& settled) {
     for (const dds::Result& r : settled)
-      if (results_written_.erase(r.job_id + "#" + std::to_string(r.attempt)))
-        unregister_quietly(w_result_, r, "result");
+      if (results_written_.erase({r.job_id, r.attempt})) unregister_quietly(w_result_, r, "result");
   }
 
   WorkerOptions o_;
@@ -546,8 +546,8 @@ class WorkerNode {
   std::string id_;
   std::string cache_dir_;
   DatasetCache datasets_;
-  Outbox outbox_;                          // results until the coordinator acknowledges them
-  std::set<std::string> results_written_;  // "job#attempt" of outbox entries sent on DDS
+  Outbox outbox_;  // results until the coordinator acknowledges them
+  std::set<std::pair<std::string, uint32_t>> results_written_;  // (job, attempt) sent on DDS
   RunnerOptions runner_{cache_dir_, o_.dataset_wait_s};
   int slots_ = 1;
   bool campaign_over_ = false;
