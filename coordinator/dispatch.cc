@@ -186,8 +186,8 @@ ProgressAction progress_action(JobState job_state) {
   }
 }
 
-void DatasetMakers::asked(const std::string& job, const std::string& worker) {
-  if (!worker.empty()) asked_[job].insert(worker);
+void DatasetMakers::asked(const std::string& job, JobKind kind, const std::string& worker) {
+  if (kind == JobKind::kPlan && !worker.empty()) asked_[job].insert(worker);
 }
 
 std::set<std::string> DatasetMakers::of(const std::string& job,

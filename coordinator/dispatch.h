@@ -182,11 +182,15 @@ ProgressAction progress_action(JobState job_state);
 // job's current worker.
 class DatasetMakers {
  public:
-  // `worker` was handed `job` (published as its worker).
-  void asked(const std::string& job, const std::string& worker);
+  // `worker` was handed `job` of `kind` (published as its worker). Only a
+  // planner job has a dataset to send, so other kinds are not kept: one
+  // entry per trainer job would grow with the campaign for nothing.
+  void asked(const std::string& job, JobKind kind, const std::string& worker);
   // The workers that may send chunks of dataset `job`; `current_worker` is
   // the job's worker in the ledger ("" for none). Empty: no one was asked.
   std::set<std::string> of(const std::string& job, const std::string& current_worker) const;
+  // Jobs with at least one worker recorded.
+  size_t size() const { return asked_.size(); }
 
  private:
   std::map<std::string, std::set<std::string>> asked_;

@@ -225,10 +225,16 @@ class RelaxedSync {
   sqlite3* db_;
 };
 
-// ready_jobs' order (handed-back jobs first, then seq) read straight off an
-// index, so a page of ready jobs costs its size, not the queue's. Added to
-// older ledgers when a coordinator opens them (an index needs no schema bump).
-const char* kReadyIndex = "CREATE INDEX IF NOT EXISTS jobs_ready ON jobs(state, attempt = 0, seq)";
+// Indexes added to older ledgers when a coordinator opens them (an index
+// needs no schema bump). jobs_ready: ready_jobs' order (handed-back jobs
+// first, then seq) read straight off an index, so a page of ready jobs costs
+// its size, not the queue's. jobs_counts: counts() (once a second) walks this
+// small covering index in GROUP BY order instead of reading every job's row,
+// descriptor included, into a temporary sort; that sort's transient buffers
+// fragmented the coordinator's heap by ~0.5 KB per job over a campaign.
+const char* kReadyIndex =
+    "CREATE INDEX IF NOT EXISTS jobs_ready ON jobs(state, attempt = 0, seq);"
+    "CREATE INDEX IF NOT EXISTS jobs_counts ON jobs(kind, state, duplicates)";
 
 const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(

@@ -27,6 +27,12 @@ foreach(i RANGE 0 ${last} 2)
   endif()
 endforeach()
 
+# The ledger tests read the ledger file's schema and query plans directly.
+if(TARGET coordinator_tests)
+  find_package(SQLite3 REQUIRED)
+  target_link_libraries(coordinator_tests PRIVATE SQLite::SQLite3)
+endif()
+
 # End-to-end tests of workers/ run these programs.
 if(TARGET workers_tests)
   # The dashboard test talks HTTP with cpp-httplib's client.

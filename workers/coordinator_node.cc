@@ -289,7 +289,7 @@ class CoordinatorNode {
     m.attempt = static_cast<uint32_t>(j.attempt);
     m.worker_id = j.worker;
     m.lease_seconds = static_cast<uint32_t>(std::ceil(o_.lease_s));
-    makers_.asked(j.id, j.worker);
+    makers_.asked(j.id, j.kind, j.worker);
     w_job_.write(m);
   }
 

@@ -494,13 +494,25 @@ TEST(Dispatch, ProgressMarksAnAssignedJobRunningRenewsARunningOneAndIgnoresTheRe
 TEST(DatasetMakers, EveryWorkerAJobWasHandedToAndItsCurrentWorkerMaySendItsDataset) {
   DatasetMakers m;
   EXPECT_TRUE(m.of("j1", "").empty());
-  m.asked("j1", "w1");
-  m.asked("j1", "");  // published with no worker: nobody asked
-  m.asked("j1", "w2");
-  m.asked("j2", "w3");
+  m.asked("j1", JobKind::kPlan, "w1");
+  m.asked("j1", JobKind::kPlan, "");  // published with no worker: nobody asked
+  m.asked("j1", JobKind::kPlan, "w2");
+  m.asked("j2", JobKind::kPlan, "w3");
   EXPECT_EQ(m.of("j1", ""), (std::set<std::string>{"w1", "w2"}));
   EXPECT_EQ(m.of("j1", "w4"), (std::set<std::string>{"w1", "w2", "w4"}));
   EXPECT_EQ(m.of("j3", "w4"), std::set<std::string>{"w4"});
+}
+
+TEST(DatasetMakers, KeepsNothingForJobsThatHaveNoDatasetToSend) {
+  DatasetMakers m;
+  for (int i = 0; i < 100; ++i) {
+    m.asked("t" + std::to_string(i), JobKind::kTrain, "w1");
+    m.asked("b" + std::to_string(i), JobKind::kBound, "w2");
+  }
+  EXPECT_EQ(m.size(), 0u);
+  EXPECT_TRUE(m.of("t1", "").empty());
+  m.asked("p", JobKind::kPlan, "w1");
+  EXPECT_EQ(m.size(), 1u);
 }
 
 LedgerCounts counts(int pending, int assigned, int running, int done, int failed) {

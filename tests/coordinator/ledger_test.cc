@@ -13,6 +13,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include "sim/dataset.h"
 #include "sim/error.h"
@@ -445,6 +446,50 @@ TEST_F(LedgerTest, CountsJobsPerStateAndKind) {
   EXPECT_EQ(c.by_kind.at("train").at(JobState::kPending), 1);
   EXPECT_EQ(c.results, 2);
   EXPECT_EQ(l->jobs_in_state(JobState::kAssigned).front().id, id(2));
+}
+
+// The plan SQLite picks for counts()' query, read straight off the file.
+std::string counts_plan(const std::string& path, const char* drop_first = nullptr) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  if (drop_first) {
+    EXPECT_EQ(sqlite3_exec(db, drop_first, nullptr, nullptr, nullptr), SQLITE_OK);
+  }
+  sqlite3_stmt* s = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db,
+                               "EXPLAIN QUERY PLAN SELECT kind, state, COUNT(*), SUM(duplicates) "
+                               "FROM jobs GROUP BY kind, state",
+                               -1, &s, nullptr),
+            SQLITE_OK);
+  std::string plan;
+  while (sqlite3_step(s) == SQLITE_ROW)
+    plan += std::string(reinterpret_cast<const char*>(sqlite3_column_text(s, 3))) + "; ";
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+  return plan;
+}
+
+// counts() runs once a second; reading every job's row (descriptor
+// included) into a temporary sort cost time and heap that grew with the
+// campaign.
+TEST_F(LedgerTest, CountsWalkASmallCoveringIndexAndOlderLedgersGetIt) {
+  {
+    auto l = open();
+    l->insert_jobs(jobs_);
+  }
+  std::string plan = counts_plan(path_);
+  EXPECT_NE(plan.find("COVERING INDEX jobs_counts"), std::string::npos) << plan;
+  EXPECT_EQ(plan.find("TEMP B-TREE"), std::string::npos) << plan;
+
+  // A ledger written before the index existed gets it when a coordinator opens it.
+  plan = counts_plan(path_, "DROP INDEX jobs_counts");
+  EXPECT_NE(plan.find("TEMP B-TREE"), std::string::npos) << plan;
+  {
+    auto l = open();
+    EXPECT_EQ(l->counts().total, 4);
+  }
+  plan = counts_plan(path_);
+  EXPECT_NE(plan.find("COVERING INDEX jobs_counts"), std::string::npos) << plan;
 }
 
 // Ledgers reuse their prepared statements (coordinator/ledger.cc,
