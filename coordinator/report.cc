@@ -202,12 +202,37 @@ std::string html_head(const std::vector<RunRecord>& records, size_t bounds, size
 }
 
 // index.html: everything inline, so the one file reads offline on its own.
+// A warning above the tables when runs that the tables pool ran under
+// different settings (coord::mixed_settings); "" when none did.
+std::string mixed_settings_markdown(const std::vector<RunRecord>& records) {
+  const std::vector<std::string> mixed = mixed_settings(records);
+  if (mixed.empty()) return "";
+  std::string md =
+      "**Warning: runs at the same grid point ran under different settings** (a default "
+      "changed between the builds that ran them, or workers of different builds served the "
+      "campaign); the tables pool them:\n\n";
+  for (const auto& m : mixed) md += "- " + m + "\n";
+  return md + "\n";
+}
+
+std::string mixed_settings_html(const std::vector<RunRecord>& records) {
+  const std::vector<std::string> mixed = mixed_settings(records);
+  if (mixed.empty()) return "";
+  std::string h =
+      "<p class=\"note\"><strong>Warning: runs at the same grid point ran under different "
+      "settings</strong> (a default changed between the builds that ran them, or workers of "
+      "different builds served the campaign); the tables pool them:</p>\n<ul>\n";
+  for (const auto& m : mixed) h += "<li>" + html_escape(m) + "</li>\n";
+  return h + "</ul>\n";
+}
+
 std::string index_html(const std::vector<RunRecord>& records, size_t bounds,
                        const std::vector<WorldRow>& world, const std::vector<TableSet>& sets,
                        const std::vector<std::vector<Figure>>& figures, const Figure& curve_fig,
                        const ReportOptions& options) {
   std::ostringstream h;
   h << html_head(records, bounds, world.size(), options);
+  h << mixed_settings_html(records);
   if (!records.empty())
     h << "<p>Files: <a href=\"tables.md\">tables.md</a>, <a href=\"tables.tex\">tables.tex</a>, "
          "<a href=\"tables.csv\">tables.csv</a>, <a href=\"results.csv\">results.csv</a> "
@@ -264,7 +289,8 @@ ReportResult write_report(const std::vector<RunRecord>& records,
     write_results_csv(records, o);
     emit("results.csv", o.str());
   }
-  res.markdown = render_markdown(sets, options.tables) + render_world_markdown(world);
+  res.markdown = mixed_settings_markdown(records) + render_markdown(sets, options.tables) +
+                 render_world_markdown(world);
   emit("tables.md", res.markdown);
   if (!world.empty()) emit("world.csv", render_world_csv(world));
   if (!records.empty()) {

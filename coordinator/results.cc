@@ -374,7 +374,61 @@ RunRecord record_from_json(const std::string& job_id, const json& descriptor, co
   r.seed = static_cast<int>(job.seed);
 
   if (read_train_run(r, train_run, job_id)) read_metrics(r, metrics, job_id);
+  if (train_run.is_object() && train_run.contains("settings") &&
+      train_run.at("settings").is_object()) {
+    json st = train_run.at("settings");
+    st.erase("seed");
+    st.erase("threads");
+    r.settings = st.dump();
+  }
   return r;
+}
+
+std::vector<std::string> mixed_settings(const std::vector<RunRecord>& records) {
+  // Grid point -> the runs' settings objects (records order kept).
+  std::map<std::map<std::string, std::string>, std::vector<json>> by_point;
+  for (const auto& r : records) {
+    if (r.settings.empty()) continue;
+    auto params = r.params;
+    params.erase("kind");
+    params.erase("train_dataset");
+    by_point[params].push_back(json::parse(r.settings, nullptr, false));
+  }
+  std::vector<std::string> out;
+  for (const auto& [params, runs] : by_point) {
+    std::set<std::string> keys;
+    for (const auto& st : runs)
+      if (st.is_object())
+        for (auto it = st.begin(); it != st.end(); ++it) keys.insert(it.key());
+    std::string line;
+    for (const auto& k : keys) {
+      std::vector<std::pair<std::string, int>> values;  // in order of first appearance
+      for (const auto& st : runs) {
+        const std::string v = st.is_object() && st.contains(k) ? st.at(k).dump() : "(absent)";
+        auto it = std::find_if(values.begin(), values.end(),
+                               [&](const auto& e) { return e.first == v; });
+        if (it == values.end())
+          values.push_back({v, 1});
+        else
+          ++it->second;
+      }
+      if (values.size() < 2) continue;
+      line += line.empty() ? "" : "; ";
+      line += k;
+      for (size_t i = 0; i < values.size(); ++i)
+        line += (i ? ", " : " ") + values[i].first + " (" + std::to_string(values[i].second) +
+                (values[i].second == 1 ? " run)" : " runs)");
+    }
+    if (line.empty()) continue;
+    std::string point;
+    for (const char* k : {"maps", "arch", "lr"})
+      if (auto it = params.find(k); it != params.end())
+        point += (point.empty() ? "" : " ") + std::string(k) + "=" + it->second;
+    for (const auto& [k, v] : params)
+      if (k != "maps" && k != "arch" && k != "lr") point += " " + k + "=" + v;
+    out.push_back(point + ": " + line);
+  }
+  return out;
 }
 
 void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out) {

@@ -42,6 +42,11 @@ struct RunRecord {
   // "epoch E, LOSS loss" when training diverged (a non-finite loss; no model, no
   // metrics): the run counts in the seeds column and in no mean. Empty otherwise.
   std::string diverged;
+  // Every setting the trainer ran under (its run JSON's "settings", seed and
+  // threads left out) as canonical JSON, so a default that changed between
+  // builds shows; empty for results of builds that did not send them and for
+  // records read back from results.csv.
+  std::string settings;
 };
 
 // The extra metric names record_from_json keeps, in column order.
@@ -80,6 +85,13 @@ RunRecord record_from_json(const std::string& job_id, const nlohmann::json& desc
 // the extra metrics, val_curve (values joined by ';'). Missing values are empty cells.
 // Doubles are written in shortest round-trip form, so reading gives the same bits.
 // Throws std::invalid_argument if a param name collides with a fixed column.
+// One line per grid point (the runs with equal params) whose runs ran under
+// different settings, naming each setting that differs with its values and
+// run counts, e.g. "maps=25 arch=bel lr=0.001: patience 15 (3 runs), 8 (9
+// runs)". Runs with no settings recorded are not compared. Empty when every
+// grid point's runs agree. Pure; thread-safe.
+std::vector<std::string> mixed_settings(const std::vector<RunRecord>& records);
+
 void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out);
 // As above, into a file (replaced). Throws tom::IoError if it cannot be written.
 void write_results_csv(const std::vector<RunRecord>& records, const std::string& path);

@@ -185,14 +185,14 @@ json Run::trainer(const json& desc) {
   if (run.contains("diverged")) {
     // A result, not an error: the same settings would diverge again.
     ctx.warn("job " + job.job_id + " diverged (" + run["diverged"].dump() + ")");
-    run.erase("settings");
     return coord::to_json(coord::TrainResult{run, {{"conditions", json::object()}}});
   }
   std::vector<const sim::Dataset*> test_ptrs;
   for (const auto& t : tests) test_ptrs.push_back(&t);
   ctx.report([&](dds::Progress& p) { p.message = "evaluating"; });
   json metrics = sps::evaluate(run_dir + "/model.pt", test_ptrs, {"all"}, ts.seed, 1);
-  run.erase("settings");  // the descriptor already holds them
+  // run["settings"] stays: a descriptor holds only the keys its campaign
+  // writes, so this is the one record of the defaults the run used.
   return coord::to_json(coord::TrainResult{run, metrics});
 }
 

@@ -133,6 +133,23 @@ TEST(Report, WritesEveryFileAndReturnsTheMarkdown) {
     EXPECT_NE(res.markdown.find(t), std::string::npos) << t;
 }
 
+TEST(Report, RunsOfOneGridPointUnderDifferentSettingsAreFlaggedAboveTheTables) {
+  std::vector<RunRecord> runs = campaign(1);
+  for (RunRecord& r : runs) r.settings = nlohmann::json{{"patience", 8}, {"gamma", 0.5}}.dump();
+  ReportResult res = write_report(runs, kDefaults, fresh_dir("same_settings").string());
+  EXPECT_EQ(res.markdown.find("different settings"), std::string::npos);
+
+  runs[0].settings = nlohmann::json{{"patience", 15}, {"gamma", 0.5}}.dump();
+  const fs::path dir = fresh_dir("mixed_settings");
+  res = write_report(runs, kDefaults, dir.string());
+  const auto warn = res.markdown.find("**Warning: runs at the same grid point ran under different");
+  ASSERT_NE(warn, std::string::npos) << res.markdown.substr(0, 400);
+  EXPECT_LT(warn, res.markdown.find("Table 1.")) << "the warning comes before the tables";
+  EXPECT_NE(res.markdown.find(": patience 15 (1 run), 8 ("), std::string::npos)
+      << res.markdown.substr(0, 600);
+  EXPECT_NE(slurp(dir / "index.html").find("ran under different settings"), std::string::npos);
+}
+
 TEST(Report, IndexHtmlIsSelfContained) {
   const fs::path dir = fresh_dir("self_contained");
   write_report(campaign(2), kDefaults, dir.string());

@@ -362,4 +362,47 @@ TEST(Results, ADivergedRunBecomesARecordWithoutMetrics) {
 }
 
 }  // namespace
+
+// A run of descriptor() (seed `seed`) whose trainer reported `settings`.
+RunRecord run_with(int seed, const json& settings) {
+  json d = descriptor();
+  d["seed"] = seed;
+  json run = train_run();
+  run["settings"] = settings;
+  return record_from_json("job-" + std::to_string(seed), d, run, metrics());
+}
+
+TEST(Results, RecordFromJsonKeepsTheSettingsTheRunUsedWithoutSeedAndThreads) {
+  const RunRecord r = run_with(3, {{"patience", 8}, {"seed", 3}, {"threads", 1}, {"gamma", 0.5}});
+  EXPECT_EQ(json::parse(r.settings), (json{{"patience", 8}, {"gamma", 0.5}}));
+  EXPECT_TRUE(record_from_json("j", descriptor(), train_run(), metrics()).settings.empty())
+      << "a result of a build that sent no settings";
+}
+
+TEST(Results, MixedSettingsNameEachSettingThatDiffersWithinAGridPoint) {
+  std::vector<RunRecord> runs;
+  for (int seed = 1; seed <= 4; ++seed)
+    runs.push_back(run_with(seed, {{"patience", seed <= 3 ? 15 : 8},
+                                   {"gamma", 0.5},
+                                   {"seed", seed},
+                                   {"threads", seed}}));
+  const auto mixed = mixed_settings(runs);
+  ASSERT_EQ(mixed.size(), 1u);
+  EXPECT_EQ(mixed[0],
+            "maps=25 arch=bel lr=0.0005 agent=250 augment=true min_history=2 rollout=toward-sample: "
+            "patience 15 (3 runs), 8 (1 run)");
+}
+
+TEST(Results, MixedSettingsIgnoreSeedsThreadsOtherGridPointsAndRunsWithoutSettings) {
+  std::vector<RunRecord> runs;
+  for (int seed = 1; seed <= 3; ++seed)
+    runs.push_back(run_with(seed, {{"patience", 8}, {"seed", seed}, {"threads", seed}}));
+  RunRecord other = run_with(9, {{"patience", 15}, {"seed", 9}});
+  other.params["lr"] = "0.001";  // another grid point may differ in anything
+  runs.push_back(other);
+  runs.push_back(record_from_json("old", descriptor(), train_run(), metrics()));
+  EXPECT_TRUE(mixed_settings(runs).empty());
+  EXPECT_TRUE(mixed_settings({}).empty());
+}
+
 }  // namespace tom::coord

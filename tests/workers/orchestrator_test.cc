@@ -7,6 +7,7 @@
 #include <set>
 
 #include "coordinator/ledger.h"
+#include "sps/api.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 
@@ -179,6 +180,12 @@ TEST(Orchestrator, AReassignedTrainerResumesFromItsCheckpointOnTheSameHost) {
   EXPECT_GE(r->payload.at("train").value("resumed_from_epoch", 0), 1)
       << r->payload.at("train").dump();
   EXPECT_EQ(r->payload.at("train").value("epochs_run", 0), 6);
+  // The result records every setting the run used, defaults the campaign
+  // file leaves out included.
+  const auto& settings = r->payload.at("train").at("settings");
+  EXPECT_EQ(settings.at("patience"), 6) << settings.dump();
+  EXPECT_EQ(settings.at("gamma"), sps::TrainSettings{}.gamma) << settings.dump();
+  EXPECT_EQ(settings.at("distractors"), "any-free") << settings.dump();
 }
 
 TEST(Orchestrator, BadCampaignFilesExitWithCodeTwoAndNameFileAndLine) {
