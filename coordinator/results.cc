@@ -405,8 +405,8 @@ std::vector<std::string> mixed_settings(const std::vector<RunRecord>& records) {
       std::vector<std::pair<std::string, int>> values;  // in order of first appearance
       for (const auto& st : runs) {
         const std::string v = st.is_object() && st.contains(k) ? st.at(k).dump() : "(absent)";
-        auto it = std::find_if(values.begin(), values.end(),
-                               [&](const auto& e) { return e.first == v; });
+        auto it =
+            std::find_if(values.begin(), values.end(), [&](const auto& e) { return e.first == v; });
         if (it == values.end())
           values.push_back({v, 1});
         else
