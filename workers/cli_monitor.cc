@@ -17,8 +17,8 @@
 #include "workers/cli.h"
 #include "workers/dashboard.h"
 #include "workers/dds.h"
-#include "workers/protocol.h"
 #include "workers/dds_config.h"
+#include "workers/protocol.h"
 #include "workers/signals.h"
 
 namespace tom::workers {

@@ -64,7 +64,7 @@ struct EndpointInfo {
   // XTypes type information was sent. Always false for endpoints of this
   // process: Cyclone 0.10 puts none in their built-in samples.
   bool has_type_info = false;
-  bool local = false;          // created by this process
+  bool local = false;  // created by this process
 };
 
 // What the built-in topics of one participant's domain say, kept up to date

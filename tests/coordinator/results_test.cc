@@ -382,15 +382,15 @@ TEST(Results, RecordFromJsonKeepsTheSettingsTheRunUsedWithoutSeedAndThreads) {
 TEST(Results, MixedSettingsNameEachSettingThatDiffersWithinAGridPoint) {
   std::vector<RunRecord> runs;
   for (int seed = 1; seed <= 4; ++seed)
-    runs.push_back(run_with(seed, {{"patience", seed <= 3 ? 15 : 8},
-                                   {"gamma", 0.5},
-                                   {"seed", seed},
-                                   {"threads", seed}}));
+    runs.push_back(run_with(
+        seed,
+        {{"patience", seed <= 3 ? 15 : 8}, {"gamma", 0.5}, {"seed", seed}, {"threads", seed}}));
   const auto mixed = mixed_settings(runs);
   ASSERT_EQ(mixed.size(), 1u);
-  EXPECT_EQ(mixed[0],
-            "maps=25 arch=bel lr=0.0005 agent=250 augment=true min_history=2 rollout=toward-sample: "
-            "patience 15 (3 runs), 8 (1 run)");
+  EXPECT_EQ(
+      mixed[0],
+      "maps=25 arch=bel lr=0.0005 agent=250 augment=true min_history=2 rollout=toward-sample: "
+      "patience 15 (3 runs), 8 (1 run)");
 }
 
 TEST(Results, MixedSettingsIgnoreSeedsThreadsOtherGridPointsAndRunsWithoutSettings) {

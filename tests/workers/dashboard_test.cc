@@ -12,9 +12,9 @@
 #include <regex>
 #include <thread>
 
+#include "tests/headless_chromium.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "tests/headless_chromium.h"
 
 namespace tom {
 namespace {

@@ -27,8 +27,8 @@
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/dds.h"
-#include "workers/protocol.h"
 #include "workers/dds_config.h"
+#include "workers/protocol.h"
 
 namespace tom {
 namespace {

@@ -38,8 +38,8 @@
 #include "tests/workers/e2e_util.h"
 #include "workers/dataset_cache.h"
 #include "workers/dds.h"
-#include "workers/protocol.h"
 #include "workers/dds_config.h"
+#include "workers/protocol.h"
 
 namespace tom {
 namespace {
