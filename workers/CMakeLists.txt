@@ -24,5 +24,16 @@ if(TARGET tom_idl)
   target_link_libraries(tom_workers PUBLIC CycloneDDS::ddsc)
 endif()
 
+# The commit of the build, in every version string (workers/version.h): a
+# header rewritten only when `git describe` changes.
+set(TOM_BUILD_ID_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
+add_custom_target(tom_build_id
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}
+          -DOUT=${TOM_BUILD_ID_DIR}/tom_build_id.h -P ${CMAKE_CURRENT_SOURCE_DIR}/build_id.cmake
+  BYPRODUCTS ${TOM_BUILD_ID_DIR}/tom_build_id.h
+  COMMENT "tomsweep build id")
+add_dependencies(tom_workers tom_build_id)
+target_include_directories(tom_workers PRIVATE ${TOM_BUILD_ID_DIR})
+
 add_executable(tomsweep main.cc)
 target_link_libraries(tomsweep PRIVATE tom_workers tom_warnings)

@@ -17,6 +17,7 @@
 #include "workers/dds.h"
 #include "workers/protocol.h"
 #include "workers/senders.h"
+#include "workers/version.h"
 
 namespace tom::workers {
 
@@ -411,6 +412,15 @@ class CoordinatorNode {
       if (out.restarted_from) restarted_worker(id, *out.restarted_from, s.data.pid);
       if (out.joined)
         spdlog::info("coordinator: worker {} joined ({} slot(s))", id, s.data.total_slots);
+      if (s.data.version != version() &&
+          senders_.first_time("build " + id + " " + std::string(s.data.version))) {
+        // Served, not refused: the results name their build, and the report
+        // flags runs of one grid point that ran under different settings.
+        const std::string what = "worker " + id + " runs " + std::string(s.data.version) +
+                                 ", the coordinator " + version();
+        spdlog::warn("coordinator: {}; results of this campaign may differ by build", what);
+        ledger_->log_event("mixed_build", "", id, what);
+      }
     }
   }
 

@@ -14,6 +14,7 @@
 #include "sim/stats.h"
 #include "sps/api.h"
 #include "workers/dataset_cache.h"
+#include "workers/version.h"
 
 namespace tom::workers {
 
@@ -181,6 +182,9 @@ json Run::trainer(const json& desc) {
   // Checkpoints by job id: a re-assigned attempt on this host resumes.
   const std::string ckpt = o.cache_dir + "/checkpoints/" + job.job_id;
   json run = train_or_restart(ts, train, run_dir + "/model.pt", ckpt);
+  // run["settings"] stays in the result: a descriptor holds only the keys its
+  // campaign writes, so it is the one record of the defaults the run used.
+  run["build"] = version();
   if (cancelled() || run.value("cancelled", false)) throw JobCancelled(job.job_id);
   if (run.contains("diverged")) {
     // A result, not an error: the same settings would diverge again.
@@ -191,8 +195,6 @@ json Run::trainer(const json& desc) {
   for (const auto& t : tests) test_ptrs.push_back(&t);
   ctx.report([&](dds::Progress& p) { p.message = "evaluating"; });
   json metrics = sps::evaluate(run_dir + "/model.pt", test_ptrs, {"all"}, ts.seed, 1);
-  // run["settings"] stays: a descriptor holds only the keys its campaign
-  // writes, so this is the one record of the defaults the run used.
   return coord::to_json(coord::TrainResult{run, metrics});
 }
 

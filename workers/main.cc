@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("tomsweep"));
   CLI::App app{"tomsweep: distributed Theory-of-Mind experiment sweeps over DDS"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", tom::workers::kVersion);
+  app.set_version_flag("--version", tom::workers::version());
   tom::workers::add_sim_commands(app);
   tom::workers::add_run_commands(app);
   tom::workers::add_monitor_commands(app);

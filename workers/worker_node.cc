@@ -200,7 +200,7 @@ class WorkerNode {
     w.campaign_id = o_.campaign;
     w.domain_id = o_.domain;
     for (const auto& [id, r] : running_) w.running_job_ids.push_back(id);
-    w.version = kVersion;
+    w.version = version();
     w_worker_.write(w);
   }
 

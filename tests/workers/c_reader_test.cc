@@ -13,6 +13,7 @@
 
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "workers/version.h"
 
 namespace tom {
 namespace {
@@ -148,7 +149,7 @@ TEST(SlowCReader, SeesEveryTopicOfATinyCampaignWithTheDocumentedMeaningOfEveryFi
     for (const auto& r : w["running_job_ids"]) EXPECT_TRUE(jobs.count(r)) << w;
     EXPECT_TRUE(w["campaign_id"] == "" || w["campaign_id"] == campaign) << w;
     EXPECT_EQ(w["domain_id"], kDomains[0]);
-    EXPECT_EQ(w["version"], "tomsweep 0.1.0");
+    EXPECT_EQ(w["version"], workers::version()) << "the release and the commit of this build";
   }
   EXPECT_EQ(workers.size(), 2u);
 

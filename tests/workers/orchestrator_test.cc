@@ -10,6 +10,7 @@
 #include "sps/api.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "workers/version.h"
 
 namespace tom {
 namespace {
@@ -186,6 +187,7 @@ TEST(Orchestrator, AReassignedTrainerResumesFromItsCheckpointOnTheSameHost) {
   EXPECT_EQ(settings.at("patience"), 6) << settings.dump();
   EXPECT_EQ(settings.at("gamma"), sps::TrainSettings{}.gamma) << settings.dump();
   EXPECT_EQ(settings.at("distractors"), "any-free") << settings.dump();
+  EXPECT_EQ(r->payload.at("train").at("build"), workers::version());
 }
 
 TEST(Orchestrator, BadCampaignFilesExitWithCodeTwoAndNameFileAndLine) {

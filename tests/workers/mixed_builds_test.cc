@@ -1,0 +1,69 @@
+// A worker of another build joins a campaign: the coordinator serves it, says
+// so once in its log and as a ledger event (every trainer result names its
+// build: Orchestrator.AReassignedTrainerResumesFromItsCheckpointOnTheSameHost).
+// Real coordinator process; the other build is this test, announcing itself
+// with another version on the campaign's domain.
+#include <gtest/gtest.h>
+
+#include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
+#include "tests/workers/e2e_util.h"
+#include "workers/dds.h"
+#include "workers/protocol.h"
+#include "workers/version.h"
+
+namespace tom {
+namespace {
+
+// This file's DDS domain ids (tests/workers/domains.h).
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kMixedBuilds;
+
+using e2e::eventually;
+using e2e::Process;
+
+TEST(MixedBuilds, AWorkerOfAnotherBuildIsServedAndNamedOnceInTheLogAndTheLedger) {
+  const std::string dir = e2e::fresh_dir("mixed_builds");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "60"), dir + "/coord.log");
+
+  dds::Participant p(kDomains[0], dds::local_config());
+  dds::Topic<dds::Worker> tw(p);
+  dds::Topic<dds::Job> tj(p);
+  dds::Writer<dds::Worker> worker(p, tw, dds::qos::worker());
+  dds::Reader<dds::Job> jobs(p, tj, dds::qos::job());
+
+  dds::Worker old;
+  old.worker_id = "old-build:1";
+  old.host = "old-build";
+  old.pid = 1;
+  old.roles = {dds::JobKind::kPlan};
+  old.total_slots = old.free_slots = 1;
+  old.version = "tomsweep 0.0.9 (0123456789ab)";
+  dds::Job handed;
+  ASSERT_TRUE(eventually(60, [&] {
+    worker.write(old);  // announced again and again: named once all the same
+    for (auto& j : jobs.take_data())
+      if (j.worker_id == old.worker_id && j.state == dds::JobState::kAssigned) handed = j;
+    return !handed.job_id.empty();
+  })) << coord.log();
+
+  std::vector<coord::Event> events;
+  ASSERT_TRUE(eventually(30, [&] {
+    try {
+      events = coord::Ledger::open_existing(db)->events(100, "mixed_build");
+    } catch (const std::exception&) {
+      return false;
+    }
+    return !events.empty();
+  })) << coord.log();
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].worker, old.worker_id);
+  EXPECT_NE(events[0].message.find("tomsweep 0.0.9 (0123456789ab)"), std::string::npos)
+      << events[0].message;
+  EXPECT_NE(events[0].message.find(workers::version()), std::string::npos) << events[0].message;
+  const std::string log = coord.log();
+  EXPECT_NE(log.find("results of this campaign may differ by build"), std::string::npos) << log;
+}
+
+}  // namespace
+}  // namespace tom
