@@ -545,6 +545,14 @@ std::string recover_hint(const std::string& path) {
   throw LedgerDamaged(path + ": ledger damaged (" + what + ")" + recover_hint(path));
 }
 
+// A ledger SQLite calls damaged with no results log beside it: nothing
+// to recover from, so the file is bad input; any other SQL error is rethrown.
+[[noreturn]] void throw_unrecoverable(const std::string& path, const SqlError& e) {
+  if (e.code() != SQLITE_CORRUPT && e.code() != SQLITE_NOTADB) throw e;
+  throw InputError(path + ": ledger damaged (" + e.what() +
+                   "), and it has no results log beside it to recover from");
+}
+
 bool has_log(const std::string& path) {
   std::error_code ec;
   return std::filesystem::exists(results_log_path(path), ec);
@@ -576,7 +584,7 @@ std::unique_ptr<Ledger> Ledger::open(const std::string& path, const json& spec, 
     if (!has_log(path) || std::string(e.what()).find("different spec") != std::string::npos) throw;
     rethrow_as_damage(path, e);
   } catch (const SqlError& e) {
-    if (!has_log(path)) throw;
+    if (!has_log(path)) throw_unrecoverable(path, e);
     rethrow_as_damage(path, e);
   }
   if (l->created_) {
@@ -845,7 +853,7 @@ std::unique_ptr<Ledger> Ledger::open_existing(const std::string& path, Clock clo
     if (!has_log(path)) throw;
     rethrow_as_damage(path, e);
   } catch (const SqlError& e) {
-    if (!has_log(path)) throw;
+    if (!has_log(path)) throw_unrecoverable(path, e);
     rethrow_as_damage(path, e);
   }
   l->note_files_locked();
@@ -868,9 +876,14 @@ std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) 
   if (auto l = held[key].lock()) return l;
   const std::string lock_path = ledger_path + ".lock";
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0)
+  if (fd < 0) {
+    // A folder that is not there, or a path through a file, is a bad --db.
+    if (errno == ENOENT || errno == ENOTDIR || errno == EISDIR)
+      throw InputError(ledger_path + ": cannot create the ledger there (" + lock_path + ": " +
+                       std::strerror(errno) + ")");
     throw std::runtime_error(lock_path +
                              ": cannot create the ledger lock: " + std::strerror(errno));
+  }
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     char buf[512] = {};
     const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);

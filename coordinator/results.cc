@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <istream>
 #include <iterator>
@@ -640,6 +641,12 @@ std::vector<RunRecord> read_results_csv(std::istream& in, const std::string& nam
 }
 
 std::vector<RunRecord> read_results_csv(const std::string& path) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (std::filesystem::is_directory(st))
+    throw InputError(path + ": is a folder, not a results.csv");
+  if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+    throw InputError(path + ": not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open");
   return read_results_csv(in, path);

@@ -51,8 +51,8 @@ void validate(const DatasetSettings& s) {
     if (!seen.insert(n).second)
       throw InputError("dataset: simulation count " + std::to_string(n) + " is listed twice");
   }
-  if (s.maps < 1)
-    throw InputError("dataset: maps must be >= 1 (got " + std::to_string(s.maps) + ")");
+  if (s.maps < 1 || s.maps > 1000000)
+    throw InputError("dataset: maps must be in [1, 1000000] (got " + std::to_string(s.maps) + ")");
   if (s.trajectories < 1)
     throw InputError("dataset: trajectories per map must be >= 1 (got " +
                      std::to_string(s.trajectories) + ")");
@@ -412,6 +412,11 @@ Dataset read_dataset(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError("cannot read dataset '" + path + "': it is a folder, not a dataset file");
+  // A device or a pipe would be read to its end, which may never come
+  // (/dev/zero: memory without bound).
+  const auto st = std::filesystem::status(path, ec);
+  if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+    throw InputError("cannot read dataset '" + path + "': not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot read dataset '" + path + "': " + std::strerror(errno));
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),

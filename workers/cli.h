@@ -25,6 +25,22 @@ void add_topic_commands(CLI::App& app);
 // Throws InputError for a missing file.
 std::string dds_config(const std::string& choice);
 
+// Adds to every option of `app` and its subcommands, by the type CLI11 parses
+// it into: unsigned integers only as plain digits that fit 64 bits (CLI11
+// wraps "-1" and saturates overflow), floating-point numbers only finite (a
+// NaN passes every range check). Call once every subcommand is added.
+void check_number_options(CLI::App& app);
+
+// Fails early, before hours of work, unless `path` names a file this process
+// can create or replace: InputError for an empty path, a folder, anything
+// that is not a regular file (a device or a pipe, which the final rename would
+// replace) and a place it cannot write.
+void check_writable(const std::string& path);
+
+// Creates folder `path` and its parents if missing; InputError naming `what`
+// (an option, e.g. "--out") if it cannot, e.g. because a file is in the way.
+void make_folder(const std::string& path, const std::string& what);
+
 // Throws InputError unless 0 <= domain <= 231 (Cyclone's port formula).
 void check_domain(long domain);
 

@@ -1,5 +1,11 @@
 // Option helpers shared by the orchestrator's commands (declared in cli.h).
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 
 #include "sim/error.h"
@@ -20,6 +26,58 @@ std::string dds_config(const std::string& choice) {
 void check_domain(long domain) {
   if (domain < 0 || domain > 231)
     throw InputError("--domain must be in 0..231 (got " + std::to_string(domain) + ")");
+}
+
+void check_number_options(CLI::App& app) {
+  static const CLI::Validator unsigned_text(
+      [](std::string& text) -> std::string {
+        uint64_t v = 0;
+        const char* end = text.data() + text.size();
+        const auto [p, ec] = std::from_chars(text.data(), end, v);
+        if (text.empty() || ec != std::errc() || p != end)
+          return "expected an integer from 0 to 18446744073709551615, got '" + text + "'";
+        return "";
+      },
+      "");
+  static const CLI::Validator finite_text(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || *end != '\0') return "expected a number, got '" + text + "'";
+        if (!std::isfinite(v)) return "expected a finite number, got '" + text + "'";
+        return "";
+      },
+      "");
+  for (CLI::Option* o : app.get_options()) {
+    const std::string type = o->get_type_name();
+    if (type == "UINT") o->check(unsigned_text);
+    if (type == "FLOAT") o->check(finite_text);
+  }
+  for (CLI::App* sub : app.get_subcommands(std::function<bool(CLI::App*)>()))
+    check_number_options(*sub);
+}
+
+void check_writable(const std::string& path) {
+  if (path.empty()) throw InputError("output path is empty; give a file name");
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (std::filesystem::is_directory(st))
+    throw InputError("output '" + path + "' is a folder; give a file name");
+  if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+    throw InputError("output '" + path + "' is not a regular file; give a file name");
+  const std::string probe = path + ".probe";
+  std::FILE* f = std::fopen(probe.c_str(), "wb");
+  if (!f) throw InputError("output '" + path + "' is not writable: " + std::strerror(errno));
+  std::fclose(f);
+  std::remove(probe.c_str());
+}
+
+void make_folder(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec || !std::filesystem::is_directory(path))
+    throw InputError(what + " '" + path + "': cannot create the folder" +
+                     (ec ? ": " + ec.message() : ": a file of that name is in the way"));
 }
 
 }  // namespace tom::workers

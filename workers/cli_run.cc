@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -142,10 +143,10 @@ RunPlan plan_run(const RunOptions& o) {
   RunPlan p{coord::load_campaign(o.campaign), "", "", "", 0};
   coord::check_job_count(p.campaign, o.max_jobs);
   p.out = o.out.empty() ? "runs/" + p.campaign.name : o.out;
-  fs::create_directories(p.out);
+  make_folder(p.out, "--out");
   p.db = o.db.empty() ? p.out + "/ledger.sqlite" : o.db;
-  if (o.workers < 0)
-    throw InputError("--workers must be >= 0 (got " + std::to_string(o.workers) + ")");
+  if (o.workers < 0 || o.workers > 256)
+    throw InputError("--workers must be in [0, 256] (got " + std::to_string(o.workers) + ")");
   p.workers = o.workers > 0 ? o.workers
                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   return p;
@@ -438,9 +439,16 @@ void run_worker_cli(WorkerCli& wc) {
       throw InputError("--roles: unknown role '" + r + "' (valid: plan, train)");
   }
   if (!wc.log_file.empty()) {
+    // Tried first on its own: a failed freopen closes stderr, and with it the
+    // only place to say why.
+    std::FILE* probe = std::fopen(wc.log_file.c_str(), "a");
+    if (!probe)
+      throw InputError("--log-file: cannot write '" + wc.log_file + "': " + std::strerror(errno));
+    std::fclose(probe);
     std::FILE* f = std::freopen(wc.log_file.c_str(), "a", stderr);
     if (!f) throw InputError("--log-file: cannot write '" + wc.log_file + "'");
   }
+  if (!wc.o.cache_dir.empty()) make_folder(wc.o.cache_dir, "--cache");
   wc.o.domain = static_cast<uint32_t>(wc.domain);
   wc.o.dds_config = dds::host_config(dds_config(wc.config), wc.config != "auto", wc.host);
   install_stop_signals(0);

@@ -95,14 +95,26 @@ json SettingOptions::given() const {
   for (const Entry& e : entries_) {
     if (e.option->count() == 0) continue;
     const std::string opt = option_name(e.spec->name);
+    // The table's range and choices, as a campaign file gets them: the
+    // option's help states them, so a value outside them is refused here.
+    auto checked = [&](json v, const std::string& text) {
+      const std::string why = check_setting(*e.spec, v);
+      if (!why.empty()) throw InputError(opt + " " + text + ": " + why);
+      return v;
+    };
     if (e.flag) {
       out[e.spec->name] = e.on;
     } else if (e.list) {
       json list = json::array();
-      for (const std::string& t : e.text) list.push_back(parse_value(*e.spec, opt, t));
-      out[e.spec->name] = list;
+      std::string all;
+      for (const std::string& t : e.text) {
+        all += (all.empty() ? "" : ",") + t;
+        const json v = parse_value(*e.spec, opt, t);
+        list.push_back(e.spec->type == SettingType::kIntList ? v : checked(v, t));
+      }
+      out[e.spec->name] = e.spec->type == SettingType::kIntList ? checked(list, all) : list;
     } else {
-      out[e.spec->name] = parse_value(*e.spec, opt, e.text.back());
+      out[e.spec->name] = checked(parse_value(*e.spec, opt, e.text.back()), e.text.back());
     }
   }
   return out;

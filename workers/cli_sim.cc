@@ -23,15 +23,6 @@ namespace tom::workers {
 
 namespace {
 
-// Fails early, before hours of work, if `path` cannot be created.
-void check_writable(const std::string& path) {
-  const std::string probe = path + ".tmp";
-  std::FILE* f = std::fopen(probe.c_str(), "wb");
-  if (!f) throw InputError("output '" + path + "' is not writable");
-  std::fclose(f);
-  std::remove(probe.c_str());
-}
-
 struct PlanOptions {
   int maps = 0;
   uint64_t seed = 0;
@@ -62,8 +53,8 @@ sim::DatasetSettings plan_settings(const PlanOptions& o) {
 
 void run_plan(const PlanOptions& o) {
   const sim::DatasetSettings s = plan_settings(o);
-  if (o.threads < 0)
-    throw InputError("--threads must be >= 0 (got " + std::to_string(o.threads) + ")");
+  if (o.threads < 0 || o.threads > 256)
+    throw InputError("--threads must be in [0, 256] (got " + std::to_string(o.threads) + ")");
   check_writable(o.out);
   const auto t0 = std::chrono::steady_clock::now();
   ProgressBar bar("plan", isatty(STDERR_FILENO) != 0);

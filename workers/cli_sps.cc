@@ -69,17 +69,6 @@ void write_json(const nlohmann::json& j, const std::string& path) {
   if (ec) throw IoError("output '" + path + "' cannot be written: " + ec.message());
 }
 
-void check_writable(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec))
-    throw InputError("output '" + path + "' is a folder; give a file name");
-  const std::string probe = path + ".probe";
-  std::FILE* f = std::fopen(probe.c_str(), "wb");
-  if (!f) throw InputError("output '" + path + "' is not writable");
-  std::fclose(f);
-  std::remove(probe.c_str());
-}
-
 std::vector<sim::Dataset> read_all(const std::vector<std::string>& paths) {
   std::vector<sim::Dataset> out;
   out.reserve(paths.size());
@@ -97,6 +86,11 @@ std::string file_hash(const std::string& path) {
 // The model a run JSON (or the .pt itself) names, verified against the
 // "model_hash" the run JSON beside it records; InputError if they differ.
 void verify_model(const std::string& model_arg) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(model_arg, ec);
+  if (std::filesystem::exists(st) && !std::filesystem::is_directory(st) &&
+      !std::filesystem::is_regular_file(st))
+    throw InputError("--model '" + model_arg + "' is not a regular file");
   const std::string ext = ".json";
   std::string run_json = model_arg;
   if (run_json.size() <= ext.size() ||
@@ -113,6 +107,9 @@ void verify_model(const std::string& model_arg) {
   } catch (const nlohmann::json::exception&) {
     return;  // resolve_model_path reports a bad run file
   }
+  if (run.is_object() && run.contains("diverged"))
+    throw InputError(run_json + ": this training run diverged (" + run["diverged"].dump() +
+                     ") and has no model to evaluate");
   if (!run.is_object() || !run.contains("model_hash") || !run["model_hash"].is_string()) return;
   const std::string model = sps::model_path_for(run_json);
   // A missing model or a folder has no hash to compare: say what it is.
@@ -164,6 +161,12 @@ void run_train(const TrainCli& o) {
   bar.finish();
   nlohmann::json out = run;
   if (!run.contains("diverged")) out["model_hash"] = file_hash(model);  // eval verifies it
+  if (run.contains("diverged")) {
+    // An earlier run's model at this path would pass for this run's.
+    std::error_code ec;
+    std::filesystem::remove(model, ec);
+    out.erase("model");
+  }
   write_json(out, o.out);
   if (run.contains("diverged")) {
     std::printf("train: diverged (%s); no model written -> %s\n", run["diverged"].dump().c_str(),

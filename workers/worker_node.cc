@@ -619,8 +619,8 @@ void Running::warn(const std::string& message) {
 }  // namespace
 
 int run_worker(const WorkerOptions& options, const std::atomic<bool>& stop) {
-  if (options.slots < 0)
-    throw InputError("--slots must be >= 0 (got " + std::to_string(options.slots) + ")");
+  if (options.slots < 0 || options.slots > 256)
+    throw InputError("--slots must be in [0, 256] (got " + std::to_string(options.slots) + ")");
   if (!options.plan && !options.train)
     throw InputError("--roles: give at least one of plan, train");
   WorkerNode node(options, stop);

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <tuple>
+#include <vector>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -153,6 +156,30 @@ TEST(Dataset, SettingsJsonRejectsUnknownKeysAndWrongTypes) {
   EXPECT_THROW(settings_from_json(bad, "x"), InputError);
 }
 
+TEST(Dataset, SettingsJsonOutsideTheTablesRangesIsRefusedNamingTheKey) {
+  const nlohmann::json j = settings_to_json(small());
+  for (const auto& [section, key, value] :
+       std::vector<std::tuple<std::string, std::string, nlohmann::json>>{
+           {"episode", "step_cap", -5},
+           {"view", "radius", 1000000000},
+           {"planner", "discount", 2.5},
+           {"map", "width", 2}}) {
+    nlohmann::json bad = j;
+    bad[section][key] = value;
+    try {
+      settings_from_json(bad, "header");
+      ADD_FAILURE() << section << "." << key << " = " << value << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("key '" + key + "' must be"), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+TEST(Dataset, ADeviceOrPipeIsRefusedInsteadOfReadToItsEnd) {
+  EXPECT_THROW(read_dataset("/dev/zero"), InputError);
+}
+
 TEST(Dataset, BadSettingsAreRefused) {
   DatasetSettings s = small();
   s.simulations = {250, 250};
@@ -162,6 +189,8 @@ TEST(Dataset, BadSettingsAreRefused) {
   EXPECT_THROW(validate(s), InputError);
   s = small();
   s.maps = 0;
+  EXPECT_THROW(validate(s), InputError);
+  s.maps = 1000001;
   EXPECT_THROW(validate(s), InputError);
 }
 

@@ -111,9 +111,13 @@ TEST(CliRender, DrawsTheTrajectoryInThePapersColours) {
 
 TEST(CliRender, AnOutputThatCannotBeWrittenAfterTheWorkExitsOneNotTwo) {
   ASSERT_EQ(tomsweep("plan --maps 1 --seed 5 --trajectories 2 -o " + tmp("w.tsds")).code, 0);
-  // A folder where the SVG should go: the early check (a sibling probe file)
-  // passes, the write itself fails, as on a full disk.
-  ASSERT_EQ(std::system(("mkdir -p '" + tmp("occupied.svg") + "'").c_str()), 0);
+  // A link into a folder that does not exist where the SVG should go: the
+  // early checks (nothing there yet, a sibling probe file) pass, the write
+  // itself fails, as on a full disk.
+  ASSERT_EQ(std::system(("rm -rf '" + tmp("occupied.svg") +
+                         "' && ln -s /nonexistent-tomsweep/x.svg '" + tmp("occupied.svg") + "'")
+                            .c_str()),
+            0);
   CmdResult r = tomsweep("render " + tmp("w.tsds") + " --map 0 -o " + tmp("occupied.svg"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("I/O failure"), std::string::npos) << r.out;

@@ -114,7 +114,8 @@ TEST(CliTrainEval, WindowPresetAndPhaseOptionsAreCheckedUpFront) {
   const CmdResult both =
       tomsweep("train --data " + train + " --reg-preset paper --l1 0.1 -o " + run);
   EXPECT_EQ(both.code, 2) << both.out;
-  expect_refused("train --data " + train + " --reg-preset strong -o " + run, "'strong'");
+  expect_refused("train --data " + train + " --reg-preset strong -o " + run,
+                 "--reg-preset strong: unknown value \"strong\" (valid: paper, light)");
   const CmdResult ok =
       tomsweep("train --data " + train +
                " --max-epochs 1 --min-epochs 1 --validation-maps 1 --window 3 -o " + run);

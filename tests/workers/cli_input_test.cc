@@ -1,0 +1,177 @@
+// Bad input that every command shares: numbers CLI11 would wrap or let
+// through (negative or overflowing unsigned values, NaN and infinity),
+// counts past what the machine can hold, paths that are folders, devices or
+// pipes, a damaged ledger, a diverged run's model. Each exits 2 with a
+// message saying what and where, at once: real tomsweep processes.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "coordinator/campaign.h"
+#include "coordinator/ledger.h"
+#include "tests/workers/domains.h"
+#include "tests/workers/e2e_util.h"
+
+namespace tom {
+namespace {
+
+constexpr tom::test_domains::Range kDomains = tom::test_domains::kCliInput;
+
+struct Case {
+  std::string args;    // after `tomsweep`
+  std::string expect;  // in the output
+};
+
+struct Outcome {
+  int code = -1;
+  std::string out;
+};
+
+// Runs every case, four at a time (each is a process start), under a timeout
+// so that a regression to a hang fails instead of stalling the suite.
+std::vector<Outcome> run_all(const std::vector<Case>& cases) {
+  std::vector<Outcome> out(cases.size());
+  for (size_t first = 0; first < cases.size(); first += 4) {
+    std::vector<std::future<void>> running;
+    for (size_t i = first; i < std::min(cases.size(), first + 4); ++i)
+      running.push_back(std::async(std::launch::async, [&, i] {
+        out[i].code = e2e::sh("timeout 60 " + e2e::kTomsweep + " " + cases[i].args, &out[i].out);
+      }));
+    for (auto& r : running) r.get();
+  }
+  return out;
+}
+
+void expect_all_refused(const std::vector<Case>& cases) {
+  const std::vector<Outcome> got = run_all(cases);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    EXPECT_EQ(got[i].code, 2) << "tomsweep " << cases[i].args << "\n" << got[i].out;
+    EXPECT_NE(got[i].out.find(cases[i].expect), std::string::npos)
+        << "tomsweep " << cases[i].args << "\n"
+        << got[i].out;
+  }
+}
+
+TEST(CliInput, NumbersThatWouldWrapOverflowOrBeNotFiniteAreRefusedNamingTheOption) {
+  const std::string dir = e2e::fresh_dir("cli_numbers");
+  const std::string o = " -o " + dir + "/x.tsds";
+  const std::string run =
+      "run " + e2e::kTiny + " --no-report --out " + dir + "/run --domain " + kDomains.arg(0);
+  expect_all_refused({
+      {"plan --maps 1 --seed -1" + o, "--seed: expected an integer from 0 to 18446744073709551615"},
+      {"plan --maps 1 --seed 18446744073709551616" + o, "--seed: expected an integer from 0"},
+      {"plan --maps 1 --seed 1 --threads 100000" + o, "--threads must be in [0, 256]"},
+      {"plan --maps 2000000 --seed 1" + o, "maps must be in [1, 1000000]"},
+      {"plan --maps 1 --seed 1 --simulations 10000001" + o, "--simulations 10000001: must be <="},
+      {"plan --maps 1 --seed 1 --step-cap 2147483648" + o, "--step-cap 2147483648: must be <="},
+      {"plan --maps 1 --seed 1 --radius 1001" + o, "--radius 1001: must be <="},
+      {run + " --workers 100000", "--workers must be in [0, 256]"},
+      {run + " --lease nan", "--lease: expected a finite number, got 'nan'"},
+      {"monitor --once --seconds inf --domain " + kDomains.arg(0), "--seconds: expected a finite"},
+      {"status --db " + dir + "/none.sqlite --events -1", "--events: expected an integer from 0"},
+      {"train --data " + dir + "/x.tsds --seed -3 -o " + dir + "/r.json", "--seed -3: must be >="},
+  });
+}
+
+TEST(CliInput, OutputsThatAreFoldersDevicesOrFilesInTheWayAreRefusedBeforeAnyWork) {
+  const std::string dir = e2e::fresh_dir("cli_paths");
+  std::ofstream(dir + "/file") << "x";
+  expect_all_refused({
+      {"plan --maps 1 --seed 1 -o " + dir, "is a folder; give a file name"},
+      // Written by rename, an output onto /dev/null would replace the device.
+      {"plan --maps 1 --seed 1 -o /dev/null", "'/dev/null' is not a regular file"},
+      {"plan --maps 1 --seed 1 -o ''", "output path is empty"},
+      {"run " + e2e::kTiny + " --no-report --out " + dir + "/file --domain " + kDomains.arg(0),
+       "--out '" + dir + "/file': cannot create the folder"},
+      {"worker --cache " + dir + "/file --domain " + kDomains.arg(0), "--cache '" + dir + "/file'"},
+      {"worker --log-file " + dir + " --domain " + kDomains.arg(0), "--log-file: cannot write"},
+      {"report --csv " + dir + " --out " + dir + "/rep", "is a folder, not a results.csv"},
+      {"coordinator " + e2e::kTiny + " --db " + dir + "/none/l.sqlite --domain " + kDomains.arg(0),
+       "cannot create the ledger there"},
+  });
+}
+
+TEST(CliInput, InputsThatAreDevicesOrPipesAreRefusedInsteadOfReadForever) {
+  const std::string dir = e2e::fresh_dir("cli_devices");
+  ASSERT_EQ(mkfifo((dir + "/pipe.tsds").c_str(), 0600), 0);
+  expect_all_refused({
+      {"inspect /dev/zero", "cannot read dataset '/dev/zero': not a regular file"},
+      {"bound --data /dev/zero", "not a regular file"},
+      {"inspect " + dir + "/pipe.tsds", "not a regular file"},
+      {"eval --model /dev/zero --data /dev/zero", "--model '/dev/zero' is not a regular file"},
+  });
+}
+
+TEST(CliInput, ADamagedLedgerWithoutAResultsLogIsBadInputNotACrash) {
+  const std::string dir = e2e::fresh_dir("cli_ledger");
+  const std::string db = dir + "/ledger.sqlite";
+  {
+    const coord::Campaign c = coord::load_campaign(e2e::kTiny);
+    auto l = coord::Ledger::open(db, c.canonical());
+    l->insert_jobs(coord::expand_jobs(c));
+  }
+  std::filesystem::remove(db + ".results.jsonl");
+  std::string bytes = e2e::slurp(db);
+  ASSERT_GT(bytes.size(), 8192u);
+  for (size_t i = 4096; i < bytes.size(); ++i) bytes[i] = static_cast<char>(i * 131 + 7);
+  std::ofstream(db, std::ios::binary | std::ios::trunc) << bytes;
+  expect_all_refused({
+      {"status --db " + db, "ledger damaged"},
+      {"report --db " + db + " --out " + dir + "/rep", "ledger damaged"},
+  });
+}
+
+TEST(CliInput, ABoundOfAnActorTheDataDoesNotHoldIsRefusedNotTakenOverEveryTrajectory) {
+  const std::string dir = e2e::fresh_dir("cli_bound");
+  const std::string test = dir + "/test.tsds";
+  std::string out;
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 1 --seed 1 --trajectories 2 --simulations " +
+                        "20,40 --split test -o " + test,
+                    &out),
+            0)
+      << out;
+  expect_all_refused({{"bound --data " + test + " --simulations 999",
+                       "no trajectory of the data was made with that many (it holds 20, 40)"}});
+  EXPECT_EQ(e2e::sh(e2e::kTomsweep + " bound --data " + test + " --simulations 40", &out), 0)
+      << out;
+}
+
+TEST(CliInput, ADivergedRunLeavesNoModelBehindForEvalToScore) {
+  const std::string dir = e2e::fresh_dir("cli_diverged");
+  const std::string data = dir + "/train.tsds", test = dir + "/test.tsds", run = dir + "/run.json";
+  std::string out;
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 3 --seed 1 --trajectories 3 -o " + data, &out),
+            0)
+      << out;
+  ASSERT_EQ(
+      e2e::sh(e2e::kTomsweep + " plan --maps 1 --seed 1 --trajectories 3 --split test -o " + test,
+              &out),
+      0)
+      << out;
+  const std::string train = e2e::kTomsweep + " train --data " + data +
+                            " --max-epochs 1 --min-epochs 1 --validation-maps 1 -o " + run;
+  ASSERT_EQ(e2e::sh(train, &out), 0) << out;
+  const std::string model = dir + "/run.pt";
+  ASSERT_TRUE(std::filesystem::exists(model));
+
+  // The same output again, with a rate that diverges at once.
+  ASSERT_EQ(e2e::sh(train + " --lr 1e30", &out), 0) << out;
+  ASSERT_NE(out.find("diverged"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(model)) << "the earlier run's model is still there";
+  nlohmann::json j;
+  std::ifstream(run) >> j;
+  EXPECT_TRUE(j.contains("diverged")) << j.dump();
+  EXPECT_FALSE(j.contains("model")) << j.dump();
+  EXPECT_FALSE(j.contains("model_hash")) << j.dump();
+  expect_all_refused({{"eval --model " + run + " --data " + test, "diverged"}});
+}
+
+}  // namespace
+}  // namespace tom
