@@ -1,5 +1,6 @@
 #include "sim/dataset.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -309,17 +310,35 @@ void read_trajectory(Reader& body, const Dataset& d, uint32_t i, Trajectory& t) 
   if (t.map >= d.maps.size())
     body.fail("trajectory " + std::to_string(i) + " names map " + std::to_string(t.map));
   const int cells = d.maps[t.map].cells();
+  const std::string which = "trajectory " + std::to_string(i);
+  // A flag byte is 0 or 1: anything else is damage the checksum did not catch.
+  auto flag = [&](const char* what) {
+    const uint8_t v = body.get<uint8_t>(what);
+    if (v > 1) body.fail(which + " has " + what + " of " + std::to_string(v) + " (0 or 1)");
+    return v != 0;
+  };
   t.simulations = body.get<uint32_t>("a simulation count");
+  const auto& sims = d.settings.simulations;
+  if (std::find(sims.begin(), sims.end(), static_cast<int>(t.simulations)) == sims.end())
+    body.fail(which + " was made with " + std::to_string(t.simulations) +
+              " simulations, a count the header does not list");
   t.target = body.get<int32_t>("a target");
-  t.reached = body.get<uint8_t>("a reached flag") != 0;
+  t.reached = flag("a reached flag");
   const uint16_t steps = body.get<uint16_t>("a step count");
   body.get_array(t.positions, steps + 1u, "positions");
   body.get_array(t.actions, steps, "actions");
   body.get_array(t.seen, steps + 1u, "seen flags");
-  const bool beliefs = body.get<uint8_t>("a belief flag") != 0;
+  for (uint8_t f : t.seen)
+    if (f > 1) body.fail(which + " has a seen flag of " + std::to_string(f) + " (0 or 1)");
+  const bool beliefs = flag("a belief flag");
   if (beliefs != d.has_beliefs())
     body.fail("belief flag of trajectory " + std::to_string(i) + " differs from the header");
-  if (beliefs) body.get_array(t.beliefs, static_cast<size_t>(steps + 1u) * cells, "beliefs");
+  if (beliefs) {
+    body.get_array(t.beliefs, static_cast<size_t>(steps + 1u) * cells, "beliefs");
+    for (float b : t.beliefs)  // probabilities; a NaN here makes training diverge
+      if (!(b >= 0.0f && b <= 1.0f + 1e-4f))
+        body.fail(which + " has a belief of " + std::to_string(b) + ", not a probability");
+  }
   const Map& m = d.maps[t.map];
   if (t.target < 0 || t.target >= cells || m.wall(t.target))
     body.fail("trajectory " + std::to_string(i) + " has an invalid target");
@@ -378,6 +397,10 @@ Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& wher
     const int w = body.get<uint16_t>("a map width"), h = body.get<uint16_t>("a map height");
     std::vector<uint8_t> walls;
     body.get_array(walls, static_cast<size_t>(w) * h, "a wall mask");
+    for (uint8_t c : walls)
+      if (c > 1)
+        body.fail("map " + std::to_string(i) + " has a wall byte of " + std::to_string(c) +
+                  " (0 or 1)");
     try {
       d.maps.emplace_back(w, h, std::move(walls));
     } catch (const InputError& e) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <tuple>
 #include <vector>
 
@@ -174,6 +175,37 @@ TEST(Dataset, SettingsJsonOutsideTheTablesRangesIsRefusedNamingTheKey) {
           << e.what();
     }
   }
+}
+
+// Bytes that carry a correct checksum but values no writer makes.
+TEST(Dataset, ValuesNoWriterMakesAreRefusedEvenUnderACorrectChecksum) {
+  DatasetSettings s = small();
+  s.maps = 1;
+  s.trajectories = 2;
+  const Dataset good = generate_dataset(s, 1);
+  ASSERT_TRUE(good.has_beliefs());
+  auto refused = [](const Dataset& d) {
+    const std::vector<uint8_t> bytes = encode_dataset(d);
+    try {
+      decode_dataset(bytes.data(), bytes.size(), "crafted");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  Dataset d = good;
+  d.trajectories[1].seen[0] = 7;
+  EXPECT_NE(refused(d).find("trajectory 1 has a seen flag of 7"), std::string::npos) << refused(d);
+  d = good;
+  d.trajectories[0].beliefs[3] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(refused(d).find("not a probability"), std::string::npos) << refused(d);
+  d = good;
+  d.trajectories[0].beliefs[3] = -5;
+  EXPECT_NE(refused(d).find("not a probability"), std::string::npos) << refused(d);
+  d = good;
+  d.trajectories[0].simulations = 999;
+  EXPECT_NE(refused(d).find("999 simulations, a count the header does not list"), std::string::npos)
+      << refused(d);
 }
 
 TEST(Dataset, ADeviceOrPipeIsRefusedInsteadOfReadToItsEnd) {
