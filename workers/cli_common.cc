@@ -6,7 +6,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <cctype>
 #include <filesystem>
+#include <fstream>
 
 #include "sim/error.h"
 #include "workers/cli.h"
@@ -20,6 +22,17 @@ std::string dds_config(const std::string& choice) {
   if (choice == "local") return dds::local_config();
   if (!std::filesystem::exists(choice))
     throw InputError("--dds-config: no such file '" + choice + "'");
+  if (!std::filesystem::is_regular_file(choice))
+    throw InputError("--dds-config '" + choice + "': not a regular file");
+  // Cyclone's own parser would fail later, at the first participant, with
+  // a line of its log and a bare error code.
+  std::ifstream in(choice);
+  char c = 0;
+  while (in.get(c) && std::isspace(static_cast<unsigned char>(c))) {
+  }
+  if (!in || c != '<')
+    throw InputError("--dds-config '" + choice + "': not a Cyclone XML configuration (" +
+                     "it does not start with '<')");
   return dds::config_file(choice);
 }
 

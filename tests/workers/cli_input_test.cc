@@ -95,6 +95,8 @@ TEST(CliInput, OutputsThatAreFoldersDevicesOrFilesInTheWayAreRefusedBeforeAnyWor
       {"report --csv " + dir + " --out " + dir + "/rep", "is a folder, not a results.csv"},
       {"coordinator " + e2e::kTiny + " --db " + dir + "/none/l.sqlite --domain " + kDomains.arg(0),
        "cannot create the ledger there"},
+      {"topics --seconds 0.1 --dds-config " + dir + "/file --domain " + kDomains.arg(0),
+       "not a Cyclone XML configuration"},
   });
 }
 
