@@ -1,4 +1,5 @@
 // Option helpers shared by the orchestrator's commands (declared in cli.h).
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -6,7 +7,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <cctype>
 #include <filesystem>
 #include <fstream>
 
