@@ -104,7 +104,7 @@ th,td{padding:3px 9px;border-top:1px solid #ddd;border-bottom:1px solid #ddd}
 thead th{border-bottom:2px solid #444;background:#f4f4f4}
 table.results td{text-align:right;font-variant-numeric:tabular-nums}
 tr.sig td{font-weight:bold;background:#fff6d5}
-p.note{font-size:12px;color:#555;margin:2px 0}p.omitted{color:#8a4b00}
+p.note{font-size:12px;color:#555;margin:2px 0}p.omitted{color:#8a4b00}p.warning{color:#8a1c00;margin:6px 0}
 figure{margin:16px 0}figcaption{font-size:12px;color:#555}
 dl.meta{display:grid;grid-template-columns:max-content auto;gap:2px 12px;font-size:13px}
 dl.meta dt{font-weight:bold}dl.meta dd{margin:0})";
@@ -201,7 +201,6 @@ std::string html_head(const std::vector<RunRecord>& records, size_t bounds, size
   return h.str();
 }
 
-// index.html: everything inline, so the one file reads offline on its own.
 // A warning above the tables when runs that the tables pool ran under
 // different settings (coord::mixed_settings); "" when none did.
 std::string mixed_settings_markdown(const std::vector<RunRecord>& records) {
@@ -219,13 +218,14 @@ std::string mixed_settings_html(const std::vector<RunRecord>& records) {
   const std::vector<std::string> mixed = mixed_settings(records);
   if (mixed.empty()) return "";
   std::string h =
-      "<p class=\"note\"><strong>Warning: runs at the same grid point ran under different "
+      "<p class=\"warning\"><strong>Warning: runs at the same grid point ran under different "
       "settings</strong> (a default changed between the builds that ran them, or workers of "
       "different builds served the campaign); the tables pool them:</p>\n<ul>\n";
   for (const auto& m : mixed) h += "<li>" + html_escape(m) + "</li>\n";
   return h + "</ul>\n";
 }
 
+// index.html: everything inline, so the one file reads offline on its own.
 std::string index_html(const std::vector<RunRecord>& records, size_t bounds,
                        const std::vector<WorldRow>& world, const std::vector<TableSet>& sets,
                        const std::vector<std::vector<Figure>>& figures, const Figure& curve_fig,

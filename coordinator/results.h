@@ -77,6 +77,13 @@ std::pair<std::string, std::string> split_key(const std::string& key);
 RunRecord record_from_json(const std::string& job_id, const nlohmann::json& descriptor,
                            const nlohmann::json& train_run, const nlohmann::json& metrics);
 
+// One line per grid point (the runs with equal params) whose runs ran under
+// different settings, naming each setting that differs with its values and
+// run counts, e.g. "maps=25 arch=bel lr=0.001: patience 15 (3 runs), 8 (9
+// runs)". Runs with no settings recorded are not compared. Empty when every
+// grid point's runs agree. Pure; thread-safe.
+std::vector<std::string> mixed_settings(const std::vector<RunRecord>& records);
+
 // Writes one CSV row per record (RFC 4180 quoting, '\n' line ends). Columns, in this
 // stable order: job_id, arch, maps, lr (from the typed fields), every other param name
 // (sorted), seed, epochs_run, val_accuracy,
@@ -85,13 +92,6 @@ RunRecord record_from_json(const std::string& job_id, const nlohmann::json& desc
 // the extra metrics, val_curve (values joined by ';'). Missing values are empty cells.
 // Doubles are written in shortest round-trip form, so reading gives the same bits.
 // Throws std::invalid_argument if a param name collides with a fixed column.
-// One line per grid point (the runs with equal params) whose runs ran under
-// different settings, naming each setting that differs with its values and
-// run counts, e.g. "maps=25 arch=bel lr=0.001: patience 15 (3 runs), 8 (9
-// runs)". Runs with no settings recorded are not compared. Empty when every
-// grid point's runs agree. Pure; thread-safe.
-std::vector<std::string> mixed_settings(const std::vector<RunRecord>& records);
-
 void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out);
 // As above, into a file (replaced). Throws tom::IoError if it cannot be written.
 void write_results_csv(const std::vector<RunRecord>& records, const std::string& path);

@@ -1,7 +1,4 @@
 // The ideal-observer bound as a command of its own (torch-free).
-#include <set>
-#include <string>
-
 #include "sim/error.h"
 #include "sps/api.h"
 #include "sps/samples.h"
@@ -17,22 +14,7 @@ nlohmann::json observer_bound(const std::vector<const sim::Dataset*>& test,
   check_window(corpus, settings.window, "bound");
   const std::vector<Condition> conds = parse_conditions(conditions, test);
   const std::vector<Phase> ph = parse_phases(phases);
-  if (train_simulations == 0) {
-    train_simulations = first_simulations(corpus);
-  } else {
-    // Asked for by number: without such trajectories the bound would quietly
-    // be of every trajectory instead.
-    std::set<uint32_t> held;
-    for (const sim::Dataset* d : test)
-      for (const sim::Trajectory& tr : d->trajectories) held.insert(tr.simulations);
-    if (!held.count(train_simulations)) {
-      std::string list;
-      for (uint32_t n : held) list += (list.empty() ? "" : ", ") + std::to_string(n);
-      throw InputError("bound: --simulations " + std::to_string(train_simulations) +
-                       ": no trajectory of the data was made with that many (it holds " + list +
-                       ")");
-    }
-  }
+  if (train_simulations == 0) train_simulations = first_simulations(corpus);
   const SampleOptions opt = sample_options(settings);
   const EvalPools pools = eval_pools(corpus, opt, train_simulations);
   nlohmann::json out;

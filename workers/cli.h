@@ -32,10 +32,11 @@ std::string dds_config(const std::string& choice);
 void check_number_options(CLI::App& app);
 
 // Fails early, before hours of work, unless `path` names a file this process
-// can create or replace: InputError for an empty path, a folder, anything
-// that is not a regular file (a device or a pipe, which the final rename would
-// replace) and a place it cannot write.
-void check_writable(const std::string& path);
+// can create or replace: InputError for an empty path, a folder, a place it
+// cannot write and, for an output written to a temporary file and renamed
+// into place (`by_rename`), anything that is not a regular file: the rename
+// would replace a device or a pipe. Written in place, /dev/stdout is fine.
+void check_writable(const std::string& path, bool by_rename = true);
 
 // Creates folder `path` and its parents if missing; InputError naming `what`
 // (an option, e.g. "--out") if it cannot, e.g. because a file is in the way.

@@ -22,11 +22,19 @@ std::string dds_config(const std::string& choice) {
   if (choice == "local") return dds::local_config();
   if (!std::filesystem::exists(choice))
     throw InputError("--dds-config: no such file '" + choice + "'");
-  if (!std::filesystem::is_regular_file(choice))
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(choice, ec))
     throw InputError("--dds-config '" + choice + "': not a regular file");
   // Cyclone's own parser would fail later, at the first participant, with
   // a line of its log and a bare error code.
-  std::ifstream in(choice);
+  std::ifstream in(choice, std::ios::binary);
+  if (!in) throw InputError("--dds-config '" + choice + "': cannot read: " + std::strerror(errno));
+  std::string head(3, '\0');
+  in.read(head.data(), 3);
+  if (head != "\xEF\xBB\xBF") {  // else skip the UTF-8 byte-order mark
+    in.clear();
+    in.seekg(0);
+  }
   char c = 0;
   while (in.get(c) && std::isspace(static_cast<unsigned char>(c))) {
   }
@@ -42,13 +50,15 @@ void check_domain(long domain) {
 }
 
 void check_number_options(CLI::App& app) {
+  // CLI11 converts unsigned text with strtoull in base 0, so "010" would be
+  // octal 8: plain decimal digits only, no leading zero.
   static const CLI::Validator unsigned_text(
       [](std::string& text) -> std::string {
         uint64_t v = 0;
         const char* end = text.data() + text.size();
         const auto [p, ec] = std::from_chars(text.data(), end, v);
-        if (text.empty() || ec != std::errc() || p != end)
-          return "expected an integer from 0 to 18446744073709551615, got '" + text + "'";
+        if (text.empty() || ec != std::errc() || p != end || (text.size() > 1 && text[0] == '0'))
+          return "expected a non-negative integer in decimal digits, got '" + text + "'";
         return "";
       },
       "");
@@ -62,7 +72,10 @@ void check_number_options(CLI::App& app) {
       },
       "");
   for (CLI::Option* o : app.get_options()) {
-    const std::string type = o->get_type_name();
+    // The type name is followed by the descriptions of other validators
+    // ("FLOAT:FLOAT in [...]"): the type is what comes before the first ':'.
+    const std::string full = o->get_type_name();
+    const std::string type = full.substr(0, full.find(':'));
     if (type == "UINT") o->check(unsigned_text);
     if (type == "FLOAT") o->check(finite_text);
   }
@@ -70,14 +83,16 @@ void check_number_options(CLI::App& app) {
     check_number_options(*sub);
 }
 
-void check_writable(const std::string& path) {
+void check_writable(const std::string& path, bool by_rename) {
   if (path.empty()) throw InputError("output path is empty; give a file name");
   std::error_code ec;
   const auto st = std::filesystem::status(path, ec);
   if (std::filesystem::is_directory(st))
     throw InputError("output '" + path + "' is a folder; give a file name");
-  if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+  if (by_rename && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
     throw InputError("output '" + path + "' is not a regular file; give a file name");
+  // A device written in place: no probe file beside it (that would be in /dev).
+  if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st)) return;
   const std::string probe = path + ".probe";
   std::FILE* f = std::fopen(probe.c_str(), "wb");
   if (!f) throw InputError("output '" + path + "' is not writable: " + std::strerror(errno));

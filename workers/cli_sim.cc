@@ -138,7 +138,7 @@ void run_render(const RenderCli& o) {
     }
   }
   const std::string svg = sim::render_svg(map, t, ro);
-  check_writable(o.out);
+  check_writable(o.out, false);  // written in place: -o /dev/stdout works
   std::ofstream out(o.out);
   out << svg;
   if (!out) throw IoError("cannot write '" + o.out + "'");

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <iterator>
 #include <memory>
+#include <set>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -215,6 +217,21 @@ void run_bound(const BoundCli& o) {
   const sps::TrainSettings s = train_settings(o.settings);
   if (!o.out.empty()) check_writable(o.out);
   const std::vector<sim::Dataset> data = read_all(o.data);
+  if (o.simulations != 0) {
+    // Asked for by number: without such trajectories the bound would quietly
+    // be of every trajectory (what a campaign's bound job wants when its
+    // training actor is not among the test actors, as eval does).
+    std::set<uint32_t> held;
+    for (const sim::Dataset& d : data)
+      for (const sim::Trajectory& tr : d.trajectories) held.insert(tr.simulations);
+    if (!held.count(o.simulations)) {
+      std::string list;
+      for (uint32_t n : held) list += (list.empty() ? "" : ", ") + std::to_string(n);
+      throw InputError("--simulations " + std::to_string(o.simulations) +
+                       ": no trajectory of the data was made with that many (it holds " + list +
+                       ")");
+    }
+  }
   const nlohmann::json m =
       sps::observer_bound(pointers(data), o.conditions, o.phases, s, s.seed, o.simulations);
   if (!o.out.empty()) write_json(m, o.out);

@@ -65,8 +65,13 @@ TEST(CliInput, NumbersThatWouldWrapOverflowOrBeNotFiniteAreRefusedNamingTheOptio
   const std::string run =
       "run " + e2e::kTiny + " --no-report --out " + dir + "/run --domain " + kDomains.arg(0);
   expect_all_refused({
-      {"plan --maps 1 --seed -1" + o, "--seed: expected an integer from 0 to 18446744073709551615"},
-      {"plan --maps 1 --seed 18446744073709551616" + o, "--seed: expected an integer from 0"},
+      {"plan --maps 1 --seed -1" + o, "--seed: expected a non-negative integer in decimal digits"},
+      {"plan --maps 1 --seed 18446744073709551616" + o, "--seed: expected a non-negative integer"},
+      // CLI11 reads unsigned text in base 0: 010 would be seed 8.
+      {"plan --maps 1 --seed 010" + o, "--seed: expected a non-negative integer in decimal digits"},
+      // An option with a range validator of its own is checked too.
+      {"report --csv " + dir + "/r.csv --out " + dir + "/rep --alpha nan",
+       "--alpha: expected a finite number, got 'nan'"},
       {"plan --maps 1 --seed 1 --threads 100000" + o, "--threads must be in [0, 256]"},
       {"plan --maps 2000000 --seed 1" + o, "maps must be in [1, 1000000]"},
       {"plan --maps 1 --seed 1 --simulations 10000001" + o, "--simulations 10000001: must be <="},
@@ -75,7 +80,8 @@ TEST(CliInput, NumbersThatWouldWrapOverflowOrBeNotFiniteAreRefusedNamingTheOptio
       {run + " --workers 100000", "--workers must be in [0, 256]"},
       {run + " --lease nan", "--lease: expected a finite number, got 'nan'"},
       {"monitor --once --seconds inf --domain " + kDomains.arg(0), "--seconds: expected a finite"},
-      {"status --db " + dir + "/none.sqlite --events -1", "--events: expected an integer from 0"},
+      {"status --db " + dir + "/none.sqlite --events -1",
+       "--events: expected a non-negative integer"},
       {"train --data " + dir + "/x.tsds --seed -3 -o " + dir + "/r.json", "--seed -3: must be >="},
   });
 }
@@ -143,6 +149,10 @@ TEST(CliInput, ABoundOfAnActorTheDataDoesNotHoldIsRefusedNotTakenOverEveryTrajec
                        "no trajectory of the data was made with that many (it holds 20, 40)"}});
   EXPECT_EQ(e2e::sh(e2e::kTomsweep + " bound --data " + test + " --simulations 40", &out), 0)
       << out;
+  // An output written in place, not by rename, may be a device.
+  EXPECT_EQ(e2e::sh(e2e::kTomsweep + " render " + test + " --map 0 -o /dev/stdout", &out), 0)
+      << out;
+  EXPECT_NE(out.find("<svg"), std::string::npos) << out;
 }
 
 TEST(CliInput, ADivergedRunLeavesNoModelBehindForEvalToScore) {
