@@ -295,11 +295,15 @@ TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) 
     // Until every job is done: the rival leaves before the owner does (once
     // the owner is gone, the next coordinator to announce the campaign would
     // rightly be followed).
-    for (int round = 0; !all_done(db) && coord.wait(0) == -1 && round < 1500; ++round) {
+    // The check comes right before the writes: checked before the 200 ms
+    // sleep, the owner could finish and leave in between, and the loyal
+    // worker would then rightly follow the rival.
+    for (int round = 0; round < 1500; ++round) {
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
       for (auto& j : jobs.take())
         if (j.info.valid && j.info.publication != assign.instance_handle())
           seen[j.data.job_id] = j.data;
+      if (all_done(db) || coord.wait(0) != -1) break;
       announce.write(fake);
       for (const auto& [id, j] : seen) {
         dds::Job forged = j;
