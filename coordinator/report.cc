@@ -201,26 +201,25 @@ std::string html_head(const std::vector<RunRecord>& records, size_t bounds, size
   return h.str();
 }
 
-// A warning above the tables when runs that the tables pool ran under
-// different settings (coord::mixed_settings); "" when none did.
-std::string mixed_settings_markdown(const std::vector<RunRecord>& records) {
-  const std::vector<std::string> mixed = mixed_settings(records);
+// The warning above the tables when runs that the tables pool ran under
+// different settings: `mixed` is coord::mixed_settings of the records, and
+// an empty list gives "". One wording for tables.md and index.html.
+const char* const kMixedTitle = "Warning: runs at the same grid point ran under different settings";
+const char* const kMixedWhy =
+    " (a default changed between the builds that ran them, or workers of different builds "
+    "served the campaign); the tables pool them:";
+
+std::string mixed_settings_markdown(const std::vector<std::string>& mixed) {
   if (mixed.empty()) return "";
-  std::string md =
-      "**Warning: runs at the same grid point ran under different settings** (a default "
-      "changed between the builds that ran them, or workers of different builds served the "
-      "campaign); the tables pool them:\n\n";
+  std::string md = std::string("**") + kMixedTitle + "**" + kMixedWhy + "\n\n";
   for (const auto& m : mixed) md += "- " + m + "\n";
   return md + "\n";
 }
 
-std::string mixed_settings_html(const std::vector<RunRecord>& records) {
-  const std::vector<std::string> mixed = mixed_settings(records);
+std::string mixed_settings_html(const std::vector<std::string>& mixed) {
   if (mixed.empty()) return "";
-  std::string h =
-      "<p class=\"warning\"><strong>Warning: runs at the same grid point ran under different "
-      "settings</strong> (a default changed between the builds that ran them, or workers of "
-      "different builds served the campaign); the tables pool them:</p>\n<ul>\n";
+  std::string h = std::string("<p class=\"warning\"><strong>") + kMixedTitle + "</strong>" +
+                  html_escape(kMixedWhy) + "</p>\n<ul>\n";
   for (const auto& m : mixed) h += "<li>" + html_escape(m) + "</li>\n";
   return h + "</ul>\n";
 }
@@ -229,10 +228,10 @@ std::string mixed_settings_html(const std::vector<RunRecord>& records) {
 std::string index_html(const std::vector<RunRecord>& records, size_t bounds,
                        const std::vector<WorldRow>& world, const std::vector<TableSet>& sets,
                        const std::vector<std::vector<Figure>>& figures, const Figure& curve_fig,
-                       const ReportOptions& options) {
+                       const std::vector<std::string>& mixed, const ReportOptions& options) {
   std::ostringstream h;
   h << html_head(records, bounds, world.size(), options);
-  h << mixed_settings_html(records);
+  h << mixed_settings_html(mixed);
   if (!records.empty())
     h << "<p>Files: <a href=\"tables.md\">tables.md</a>, <a href=\"tables.tex\">tables.tex</a>, "
          "<a href=\"tables.csv\">tables.csv</a>, <a href=\"results.csv\">results.csv</a> "
@@ -289,7 +288,8 @@ ReportResult write_report(const std::vector<RunRecord>& records,
     write_results_csv(records, o);
     emit("results.csv", o.str());
   }
-  res.markdown = mixed_settings_markdown(records) + render_markdown(sets, options.tables) +
+  const std::vector<std::string> mixed = mixed_settings(records);
+  res.markdown = mixed_settings_markdown(mixed) + render_markdown(sets, options.tables) +
                  render_world_markdown(world);
   emit("tables.md", res.markdown);
   if (!world.empty()) emit("world.csv", render_world_csv(world));
@@ -305,7 +305,8 @@ ReportResult write_report(const std::vector<RunRecord>& records,
   for (const auto& fl : figures)
     for (const auto& f : fl) emit(f.file, f.svg);
   if (!curve_fig.file.empty()) emit(curve_fig.file, curve_fig.svg);
-  emit("index.html", index_html(records, bounds.size(), world, sets, figures, curve_fig, options));
+  emit("index.html",
+       index_html(records, bounds.size(), world, sets, figures, curve_fig, mixed, options));
   return res;
 }
 
