@@ -6,6 +6,7 @@
 #include "coordinator/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "tests/workers/posing_worker.h"
 #include "workers/dds.h"
 #include "workers/protocol.h"
 
@@ -23,35 +24,19 @@ TEST(ResultInjection, MalformedAndForeignResultsAreRejectedAndLogged) {
   const std::string db = dir + "/ledger.sqlite";
   Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "60"), dir + "/coord.log");
 
-  dds::Participant p(kDomains[0], dds::local_config());
-  dds::Topic<dds::Worker> tw(p);
-  dds::Topic<dds::Result> tr(p);
-  dds::Topic<dds::Job> tj(p);
-  dds::Writer<dds::Worker> worker(p, tw, dds::qos::worker());
-  dds::Writer<dds::Result> results(p, tr, dds::qos::result());
-  dds::Reader<dds::Job> jobs(p, tj, dds::qos::job());
-
   // Pose as a planner worker and wait to be handed a job.
-  dds::Worker me;
-  me.worker_id = "intruder:1";
-  me.host = "intruder";
-  me.pid = 1;
-  me.roles = {dds::JobKind::kPlan};
-  me.total_slots = me.free_slots = 1;
-  dds::Job mine;
-  ASSERT_TRUE(eventually(60, [&] {
-    worker.write(me);
-    for (auto& j : jobs.take_data())
-      if (j.worker_id == me.worker_id && j.state == dds::JobState::kAssigned) mine = j;
-    return !mine.job_id.empty();
-  })) << coord.log();
+  e2e::PosingWorker me(kDomains[0], "intruder:1");
+  dds::Topic<dds::Result> tr(me.participant);
+  dds::Writer<dds::Result> results(me.participant, tr, dds::qos::result());
+  const dds::Job mine = me.wait_for_a_job(60);
+  ASSERT_FALSE(mine.job_id.empty()) << coord.log();
 
   auto result = [&](const std::string& job, const std::string& campaign,
                     const std::string& payload) {
     dds::Result r;
     r.job_id = job;
     r.attempt = mine.attempt;
-    r.worker_id = me.worker_id;
+    r.worker_id = me.me.worker_id;
     r.campaign_id = campaign;
     r.ok = true;
     r.payload_json = payload;

@@ -8,8 +8,7 @@
 #include "coordinator/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/dds.h"
-#include "workers/protocol.h"
+#include "tests/workers/posing_worker.h"
 #include "workers/version.h"
 
 namespace tom {
@@ -26,26 +25,10 @@ TEST(MixedBuilds, AWorkerOfAnotherBuildIsServedAndNamedOnceInTheLogAndTheLedger)
   const std::string db = dir + "/ledger.sqlite";
   Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "60"), dir + "/coord.log");
 
-  dds::Participant p(kDomains[0], dds::local_config());
-  dds::Topic<dds::Worker> tw(p);
-  dds::Topic<dds::Job> tj(p);
-  dds::Writer<dds::Worker> worker(p, tw, dds::qos::worker());
-  dds::Reader<dds::Job> jobs(p, tj, dds::qos::job());
-
-  dds::Worker old;
-  old.worker_id = "old-build:1";
-  old.host = "old-build";
-  old.pid = 1;
-  old.roles = {dds::JobKind::kPlan};
-  old.total_slots = old.free_slots = 1;
-  old.version = "tomsweep 0.0.9 (0123456789ab)";
-  dds::Job handed;
-  ASSERT_TRUE(eventually(60, [&] {
-    worker.write(old);  // announced again and again: named once all the same
-    for (auto& j : jobs.take_data())
-      if (j.worker_id == old.worker_id && j.state == dds::JobState::kAssigned) handed = j;
-    return !handed.job_id.empty();
-  })) << coord.log();
+  e2e::PosingWorker old(kDomains[0], "old-build:1");
+  old.me.version = "tomsweep 0.0.9 (0123456789ab)";
+  // Announced again and again until handed a job: named once all the same.
+  ASSERT_FALSE(old.wait_for_a_job(60).job_id.empty()) << coord.log();
 
   std::vector<coord::Event> events;
   ASSERT_TRUE(eventually(30, [&] {
@@ -57,7 +40,7 @@ TEST(MixedBuilds, AWorkerOfAnotherBuildIsServedAndNamedOnceInTheLogAndTheLedger)
     return !events.empty();
   })) << coord.log();
   ASSERT_EQ(events.size(), 1u);
-  EXPECT_EQ(events[0].worker, old.worker_id);
+  EXPECT_EQ(events[0].worker, old.me.worker_id);
   EXPECT_NE(events[0].message.find("tomsweep 0.0.9 (0123456789ab)"), std::string::npos)
       << events[0].message;
   EXPECT_NE(events[0].message.find(workers::version()), std::string::npos) << events[0].message;

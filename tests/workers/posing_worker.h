@@ -1,0 +1,54 @@
+// This test process posing as a planner worker on a campaign's domain: the
+// participant, the Worker writer and the Job reader that a real worker has,
+// and the wait for the coordinator to hand it a job. For tests that then
+// speak for that worker (forged results, another build's version).
+#pragma once
+
+#include <string>
+
+#include "tests/eventually.h"
+#include "workers/dds.h"
+#include "workers/protocol.h"
+
+namespace tom::e2e {
+
+class PosingWorker {
+ public:
+  // Joins `domain` on loopback as worker `id` (host `id`, pid 1, one plan slot).
+  PosingWorker(uint32_t domain, const std::string& id)
+      : participant(domain, dds::local_config()),
+        topic_worker_(participant),
+        topic_job_(participant),
+        worker_(participant, topic_worker_, dds::qos::worker()),
+        jobs_(participant, topic_job_, dds::qos::job()) {
+    me.worker_id = id;
+    me.host = id;
+    me.pid = 1;
+    me.roles = {dds::JobKind::kPlan};
+    me.total_slots = me.free_slots = 1;
+  }
+
+  // Announces `me` again and again until a Job sample assigns it a job, for
+  // at most `seconds`; returns that job (an empty job_id if none came).
+  dds::Job wait_for_a_job(double seconds) {
+    dds::Job mine;
+    eventually(seconds, [&] {
+      worker_.write(me);
+      for (auto& j : jobs_.take_data())
+        if (j.worker_id == me.worker_id && j.state == dds::JobState::kAssigned) mine = j;
+      return !mine.job_id.empty();
+    });
+    return mine;
+  }
+
+  dds::Participant participant;  // for the test's own topics on the same participant
+  dds::Worker me;                // what it announces; change before wait_for_a_job
+
+ private:
+  dds::Topic<dds::Worker> topic_worker_;
+  dds::Topic<dds::Job> topic_job_;
+  dds::Writer<dds::Worker> worker_;
+  dds::Reader<dds::Job> jobs_;
+};
+
+}  // namespace tom::e2e
