@@ -517,12 +517,27 @@ void Parser::check_point(const Campaign& c, const json (&sec)[4],
   const json& planner = sec[0];
   const json& map = sec[1];
   const json& training = sec[3];
+  // A bound given alone is checked against the other's default too.
+  auto default_of = [](const char* name) {
+    json d = setting_default(name);  // planner, map, view: the campaign's own defaults
+    if (d.is_null())
+      for (const SettingSpec& spec : sps::settings_table())
+        if (spec.name == std::string(name)) d = spec.fallback;  // training: the trainer's
+    return d;
+  };
+  // A default lower bound gives way to an upper bound given below it
+  // (min_epochs is "at most max_epochs"); a lower bound given is checked.
   auto ordered = [&](const json& obj, const char* lo, const char* hi) {
-    if (obj.contains(lo) && obj.contains(hi) && obj[lo].get<double>() > obj[hi].get<double>()) {
-      const std::string section = setting_section(hi);
-      fail(line_of(hi, axis_lines), section + "." + hi,
-           std::string("must be >= ") + lo + " (" + obj[lo].dump() + "), got " + obj[hi].dump());
-    }
+    if (!obj.contains(lo)) return;
+    const json a = obj.contains(lo) ? obj[lo] : default_of(lo);
+    const json b = obj.contains(hi) ? obj[hi] : default_of(hi);
+    if (!a.is_number() || !b.is_number() || a.get<double>() <= b.get<double>()) return;
+    if (obj.contains(hi))
+      fail(line_of(hi, axis_lines), setting_section(hi) + "." + hi,
+           std::string("must be >= ") + lo + " (" + a.dump() +
+               (obj.contains(lo) ? "" : ", its default") + "), got " + b.dump());
+    fail(line_of(lo, axis_lines), setting_section(lo) + "." + lo,
+         std::string("must be <= ") + hi + " (" + b.dump() + ", its default), got " + a.dump());
   };
   ordered(map, "min_segments", "max_segments");
   ordered(map, "min_segment_length", "max_segment_length");

@@ -877,8 +877,10 @@ std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) 
   const std::string lock_path = ledger_path + ".lock";
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) {
-    // A folder that is not there, or a path through a file, is a bad --db.
-    if (errno == ENOENT || errno == ENOTDIR || errno == EISDIR)
+    // A folder that is not there, a path through a file, or a place this
+    // user may not write is a bad --db; a full or failing disk is not.
+    if (errno == ENOENT || errno == ENOTDIR || errno == EISDIR || errno == EACCES ||
+        errno == EPERM || errno == EROFS || errno == ENAMETOOLONG || errno == ELOOP)
       throw InputError(ledger_path + ": cannot create the ledger there (" + lock_path + ": " +
                        std::strerror(errno) + ")");
     throw std::runtime_error(lock_path +

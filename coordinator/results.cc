@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -523,6 +524,8 @@ class RowReader {
     double v = 0;
     if (!parse_double_text(s, v))
       throw InputError(at_ + ": column " + c + ": \"" + s + "\" is not a number");
+    if (!std::isfinite(v))
+      throw InputError(at_ + ": column " + c + ": \"" + s + "\" is not a finite number");
     return v;
   }
   long integer(const std::string& c, const std::string& s) const {
@@ -603,7 +606,10 @@ RunRecord read_row(const RowReader& rr, const std::map<std::string, size_t>& col
   const long maps = rr.integer("maps", rr.cell("maps"));
   if (maps <= 0 || maps > 1000000) throw InputError(at + ": column maps: not a map count");
   r.maps = static_cast<int>(maps);
-  r.seed = static_cast<int>(rr.integer("seed", rr.cell("seed")));
+  const long seed = rr.integer("seed", rr.cell("seed"));
+  if (seed < 0 || seed > 2147483647)
+    throw InputError(at + ": column seed: expected an integer in [0, 2147483647]");
+  r.seed = static_cast<int>(seed);
   const long epochs = rr.integer("epochs_run", rr.cell("epochs_run"));
   if (epochs < 0) throw InputError(at + ": column epochs_run: negative");
   r.epochs_run = static_cast<int>(epochs);

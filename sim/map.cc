@@ -1,5 +1,6 @@
 #include "sim/map.h"
 
+#include <algorithm>
 #include <deque>
 #include <sstream>
 
@@ -39,6 +40,17 @@ void validate(const MapSettings& s) {
               std::to_string(s.max_columns) + ")");
   require(s.min_free_fraction > 0.0 && s.min_free_fraction <= 1.0,
           "min free fraction must be in (0, 1] (got " + std::to_string(s.min_free_fraction) + ")");
+  // The fewest walls a map can have (segments and columns may overlap): a
+  // floor above what they leave free would fail only after 10,000 maps.
+  const int interior = (s.width - 2) * (s.height - 2);
+  const int fewest =
+      std::max(s.min_segments > 0 ? s.min_segment_length : 0, s.min_columns > 0 ? 1 : 0);
+  const int most_free = interior - fewest;
+  require(most_free >= 2 && s.min_free_fraction * interior <= most_free,
+          "min free fraction " + std::to_string(s.min_free_fraction) + " cannot be met: at least " +
+              std::to_string(fewest) + " of the " + std::to_string(interior) +
+              " interior cells are walls (min segments and columns), so at most " +
+              std::to_string(static_cast<double>(most_free) / interior) + " are free");
 }
 
 Map::Map(int width, int height, std::vector<uint8_t> walls)

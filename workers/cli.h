@@ -31,6 +31,11 @@ std::string dds_config(const std::string& choice);
 // NaN passes every range check). Call once every subcommand is added.
 void check_number_options(CLI::App& app);
 
+// Throws InputError if a comma-list option of the subcommand named in argv
+// gets an empty item ("5,,6", ",5", "5,", ""): CLI11 drops empty items, so
+// "--simulations 5,,6" would run two counts without a word. Reads argv only.
+void check_list_items(CLI::App& app, int argc, const char* const* argv);
+
 // Fails early, before hours of work, unless `path` names a file this process
 // can create or replace: InputError for an empty path, a folder, a place it
 // cannot write and, for an output written to a temporary file and renamed

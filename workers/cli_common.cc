@@ -1,4 +1,5 @@
 // Option helpers shared by the orchestrator's commands (declared in cli.h).
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <charconv>
@@ -9,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 
 #include "sim/error.h"
 #include "workers/cli.h"
@@ -83,6 +85,62 @@ void check_number_options(CLI::App& app) {
     check_number_options(*sub);
 }
 
+namespace {
+
+// "" if every item of a `delim`-separated list is non-empty.
+std::string empty_item_problem(const std::string& value, char delim) {
+  if (value.empty()) return "an empty list";
+  const std::string d(1, delim);
+  if (value.front() == delim || value.back() == delim || value.find(d + d) != std::string::npos)
+    return "an empty item in the list (two '" + d + "' in a row, or one at an end)";
+  return "";
+}
+
+}  // namespace
+
+void check_list_items(CLI::App& app, int argc, const char* const* argv) {
+  auto find_sub = [](CLI::App* a, const std::string& name) -> CLI::App* {
+    for (CLI::App* sub : a->get_subcommands(std::function<bool(CLI::App*)>()))
+      if (sub->check_name(name)) return sub;
+    return nullptr;
+  };
+  CLI::App* cur = &app;
+  std::string path;  // "plan", "report", ...: where the option was given
+  for (int i = 1; i < argc; ++i) {
+    const std::string tok = argv[i];
+    if (tok.size() < 2 || tok[0] != '-') {
+      if (CLI::App* sub = find_sub(cur, tok)) {
+        cur = sub;
+        path += (path.empty() ? "" : " ") + tok;
+      }
+      continue;
+    }
+    const auto eq = tok.find('=');
+    const std::string name = tok.substr(0, eq);
+    const CLI::Option* o = cur->get_option_no_throw(name);
+    if (!o || o->get_type_size_max() == 0) continue;  // unknown (CLI11 says so) or a flag
+    std::vector<std::string> values;
+    if (eq != std::string::npos) {
+      values.push_back(tok.substr(eq + 1));
+    } else {
+      // Every value the option takes from the following tokens.
+      const int most = std::max(1, o->get_items_expected_max());
+      for (int k = 0; k < most && i + 1 < argc; ++k) {
+        const std::string next = argv[i + 1];
+        if (k > 0 && (next.empty() || next[0] == '-' || find_sub(cur, next))) break;
+        values.push_back(next);
+        ++i;
+      }
+    }
+    if (o->get_delimiter() == '\0') continue;
+    for (const std::string& v : values) {
+      const std::string why = empty_item_problem(v, o->get_delimiter());
+      if (!why.empty())
+        throw InputError(path + (path.empty() ? "" : " ") + name + " '" + v + "': " + why);
+    }
+  }
+}
+
 void check_writable(const std::string& path, bool by_rename) {
   if (path.empty()) throw InputError("output path is empty; give a file name");
   std::error_code ec;
@@ -95,7 +153,11 @@ void check_writable(const std::string& path, bool by_rename) {
   if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st)) return;
   const std::string probe = path + ".probe";
   std::FILE* f = std::fopen(probe.c_str(), "wb");
-  if (!f) throw InputError("output '" + path + "' is not writable: " + std::strerror(errno));
+  if (!f) {
+    if (errno == ENOSPC || errno == EDQUOT || errno == EIO)
+      throw IoError("output '" + path + "' cannot be written: " + std::strerror(errno));
+    throw InputError("output '" + path + "' is not writable: " + std::strerror(errno));
+  }
   std::fclose(f);
   std::remove(probe.c_str());
 }
@@ -103,6 +165,9 @@ void check_writable(const std::string& path, bool by_rename) {
 void make_folder(const std::string& path, const std::string& what) {
   std::error_code ec;
   std::filesystem::create_directories(path, ec);
+  // A full or failing disk is no fault of the path given (exit 1, not 2).
+  if (ec == std::errc::no_space_on_device || ec == std::errc::io_error)
+    throw IoError(what + " '" + path + "': cannot create the folder: " + ec.message());
   if (ec || !std::filesystem::is_directory(path))
     throw InputError(what + " '" + path + "': cannot create the folder" +
                      (ec ? ": " + ec.message() : ": a file of that name is in the way"));

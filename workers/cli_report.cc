@@ -1,6 +1,7 @@
 // `tomsweep report`: tables, plots and index.html from a campaign's ledger or results.csv.
 #include <iostream>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,18 @@ void add_report_commands(CLI::App& app) {
     }
     options.tables.paired = args->paired;
     options.tables.alpha = args->alpha;
+    // A misspelt param would leave the tables split, silently.
+    std::set<std::string> known;
+    for (const auto& r : records)
+      for (const auto& [k, v] : r.params)
+        if (k != "arch" && k != "maps") known.insert(k);  // these always split the tables
+    for (const std::string& p : args->ignore)
+      if (!known.count(p)) {
+        std::string list;
+        for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+        throw InputError("report --ignore-param '" + p + "': no run has that param (" +
+                         (list.empty() ? std::string("no runs") : "params: " + list) + ")");
+      }
     options.tables.ignore_params.insert(args->ignore.begin(), args->ignore.end());
     options.curve_jobs = args->curves;
     options.title = args->title;

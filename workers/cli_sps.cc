@@ -52,8 +52,15 @@ struct BoundCli {
 // campaigns apply it); InputError naming the first bad one.
 sps::TrainSettings train_settings(const SettingOptions& o) {
   sps::TrainSettings s;
-  sps::from_json(o.given(), s);
+  const nlohmann::json given = o.given();
+  sps::from_json(given, s);
   sps::validate(s);
+  // A --min-epochs given above the cap would be ignored; the default one
+  // gives way to a lower --max-epochs by design ("at most max_epochs").
+  if (given.contains("min_epochs") && s.min_epochs > s.max_epochs)
+    throw InputError("--min-epochs " + std::to_string(s.min_epochs) + ": must be <= max_epochs (" +
+                     std::to_string(s.max_epochs) +
+                     (given.contains("max_epochs") ? ")" : ", its default)"));
   return s;
 }
 

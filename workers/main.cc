@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   tom::workers::add_status_commands(app);
   tom::workers::check_number_options(app);
   try {
+    tom::workers::check_list_items(app, argc, argv);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);  // prints help or the parse error

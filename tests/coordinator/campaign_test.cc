@@ -307,6 +307,13 @@ TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
                "must be >= min_columns (2), got 1");
   expect_error(std::string(kMinimal) + "[training]\nmin_epochs = 9\nmax_epochs = 5\n", 11,
                "training.max_epochs", "must be >= min_epochs");
+  // One bound alone is held against the other's default.
+  expect_error(std::string(kMinimal) + "[training]\nmin_epochs = 150\n", 10, "training.min_epochs",
+               "must be <= max_epochs (100, its default), got 150");
+  expect_error(std::string(kMinimal) + "[map]\nmax_segments = 1\n", 10, "map.max_segments",
+               "must be >= min_segments (2), got 1");
+  expect_error(std::string(kMinimal) + "[map]\nmin_free_fraction = 1.0\n", 9, "map",
+               "min free fraction 1.000000 cannot be met");
   expect_error(std::string(kMinimal) + "[training]\nvalidation_maps = 5\n", 10,
                "training.validation_maps", "smallest grid.maps (5)");
 }

@@ -231,6 +231,11 @@ TEST(Results, BadCsvIsRefusedWithFileAndLine) {
   EXPECT_EQ(csv_error(std::string(kHead) + "a,bel,5,0.001,1,3,0.4,\"0.3\n"),
             "r.csv:2: unterminated quoted field");
   EXPECT_EQ(csv_error("job_id,arch,arch\n"), "r.csv:1: duplicate column \"arch\"");
+  // An infinite lr passed "> 0" and then fell out of every table.
+  EXPECT_EQ(csv_error(std::string(kHead) + "a,bel,5,inf,1,3,0.4,0.3\n"),
+            "r.csv:2: column lr: \"inf\" is not a finite number");
+  EXPECT_EQ(csv_error(std::string(kHead) + "a,bel,5,0.001,4294967297,3,0.4,0.3\n"),
+            "r.csv:2: column seed: expected an integer in [0, 2147483647]");
 }
 
 TEST(Results, LineNumbersCountNewlinesInsideQuotedFields) {

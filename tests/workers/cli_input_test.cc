@@ -106,6 +106,43 @@ TEST(CliInput, OutputsThatAreFoldersDevicesOrFilesInTheWayAreRefusedBeforeAnyWor
   });
 }
 
+TEST(CliInput, CommaListsWithAnEmptyItemAreRefusedInsteadOfShortened) {
+  const std::string dir = e2e::fresh_dir("cli_lists");
+  const std::string o = " -o " + dir + "/x.tsds";
+  const std::string why = "an empty item in the list";
+  expect_all_refused({
+      // CLI11 drops empty items: "5,,6" would have run two counts.
+      {"plan --maps 1 --seed 1 --simulations 5,,6" + o, "plan --simulations '5,,6': " + why},
+      {"plan --maps 1 --seed 1 --simulations ,5" + o, "--simulations ',5': " + why},
+      {"plan --maps 1 --seed 1 --simulations=5," + o, "--simulations '5,': " + why},
+      {"plan --maps 1 --seed 1 --simulations 5 6,," + o, "--simulations '6,,': " + why},
+      {"bound --data " + dir + "/x.tsds --conditions global,,hidden",
+       "--conditions 'global,,hidden'"},
+      {"eval --model m.json --data d.tsds --phases ''", "--phases '': an empty list"},
+      {"worker --roles plan, --domain " + kDomains.arg(0), "worker --roles 'plan,': " + why},
+  });
+}
+
+TEST(CliInput, SettingsThatContradictEachOtherOrCannotBeMetAreRefusedBeforeAnyWork) {
+  const std::string dir = e2e::fresh_dir("cli_contradict");
+  std::ofstream(dir + "/r.csv") << "job_id,arch,maps,lr,seed,epochs_run,val_accuracy,window\n"
+                                << "j1,bel,25,0.001,1,3,0.5,5\n";
+  expect_all_refused({
+      {"train --data " + dir + "/x.tsds --min-epochs 20 --max-epochs 5 -o " + dir + "/r.json",
+       "--min-epochs 20: must be <= max_epochs (5)"},
+      {"train --data " + dir + "/x.tsds --min-epochs 101 -o " + dir + "/r.json",
+       "--min-epochs 101: must be <= max_epochs (100, its default)"},
+      // Segments of length >= 2 leave at most 79 of 81 cells free: 10,000 maps would be drawn.
+      {"plan --maps 1 --seed 1 --min-free-fraction 0.99 -o " + dir + "/x.tsds",
+       "min free fraction 0.990000 cannot be met"},
+      {"report --csv " + dir + "/r.csv --out " + dir + "/rep --ignore-param windw",
+       "--ignore-param 'windw': no run has that param (params: lr, window)"},
+      {"coordinator " + e2e::kTiny + " --db " + dir + "/" + std::string(300, 'l') +
+           ".sqlite --domain " + kDomains.arg(0),
+       "cannot create the ledger there"},
+  });
+}
+
 TEST(CliInput, InputsThatAreDevicesOrPipesAreRefusedInsteadOfReadForever) {
   const std::string dir = e2e::fresh_dir("cli_devices");
   ASSERT_EQ(mkfifo((dir + "/pipe.tsds").c_str(), 0600), 0);
