@@ -529,13 +529,13 @@ void Parser::check_point(const Campaign& c, const json (&sec)[4],
   // (min_epochs is "at most max_epochs"); a lower bound given is checked.
   auto ordered = [&](const json& obj, const char* lo, const char* hi) {
     if (!obj.contains(lo)) return;
-    const json a = obj.contains(lo) ? obj[lo] : default_of(lo);
-    const json b = obj.contains(hi) ? obj[hi] : default_of(hi);
+    const json& a = obj[lo];
+    const bool given_hi = obj.contains(hi);
+    const json b = given_hi ? obj[hi] : default_of(hi);
     if (!a.is_number() || !b.is_number() || a.get<double>() <= b.get<double>()) return;
-    if (obj.contains(hi))
+    if (given_hi)
       fail(line_of(hi, axis_lines), setting_section(hi) + "." + hi,
-           std::string("must be >= ") + lo + " (" + a.dump() +
-               (obj.contains(lo) ? "" : ", its default") + "), got " + b.dump());
+           std::string("must be >= ") + lo + " (" + a.dump() + "), got " + b.dump());
     fail(line_of(lo, axis_lines), setting_section(lo) + "." + lo,
          std::string("must be <= ") + hi + " (" + b.dump() + ", its default), got " + a.dump());
   };
@@ -577,7 +577,9 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
   try {
     sim::validate(map_settings(map));
   } catch (const InputError& e) {
-    fail(line_of("width", axis_lines), "map", e.what());
+    const std::string msg = e.what();
+    const bool floor = msg.rfind("min free fraction", 0) == 0;
+    fail(line_of(floor ? "min_free_fraction" : "width", axis_lines), "map", msg);
   }
   try {
     sim::validate(view_settings(sec[2]));

@@ -88,7 +88,10 @@ void check_number_options(CLI::App& app) {
 namespace {
 
 // "" if every item of a `delim`-separated list is non-empty.
-std::string empty_item_problem(const std::string& value, char delim) {
+std::string empty_item_problem(std::string value, char delim) {
+  // CLI11 also reads "[5,6]" as a list, and drops its empty items too.
+  if (value.size() >= 2 && value.front() == '[' && value.back() == ']')
+    value = value.substr(1, value.size() - 2);
   if (value.empty()) return "an empty list";
   const std::string d(1, delim);
   if (value.front() == delim || value.back() == delim || value.find(d + d) != std::string::npos)
@@ -99,6 +102,8 @@ std::string empty_item_problem(const std::string& value, char delim) {
 }  // namespace
 
 void check_list_items(CLI::App& app, int argc, const char* const* argv) {
+  for (int i = 1; i < argc; ++i)  // help first, whatever else the line holds
+    if (std::strcmp(argv[i], "-h") == 0 || std::strcmp(argv[i], "--help") == 0) return;
   auto find_sub = [](CLI::App* a, const std::string& name) -> CLI::App* {
     for (CLI::App* sub : a->get_subcommands(std::function<bool(CLI::App*)>()))
       if (sub->check_name(name)) return sub;
@@ -119,18 +124,17 @@ void check_list_items(CLI::App& app, int argc, const char* const* argv) {
     const std::string name = tok.substr(0, eq);
     const CLI::Option* o = cur->get_option_no_throw(name);
     if (!o || o->get_type_size_max() == 0) continue;  // unknown (CLI11 says so) or a flag
+    // Every value the option takes: after '=' or the next token, then (a
+    // list option) the tokens that follow up to the next option.
     std::vector<std::string> values;
-    if (eq != std::string::npos) {
-      values.push_back(tok.substr(eq + 1));
-    } else {
-      // Every value the option takes from the following tokens.
-      const int most = std::max(1, o->get_items_expected_max());
-      for (int k = 0; k < most && i + 1 < argc; ++k) {
-        const std::string next = argv[i + 1];
-        if (k > 0 && (next.empty() || next[0] == '-' || find_sub(cur, next))) break;
-        values.push_back(next);
-        ++i;
-      }
+    if (eq != std::string::npos) values.push_back(tok.substr(eq + 1));
+    const int most = std::max(1, o->get_items_expected_max());
+    for (int k = static_cast<int>(values.size()); k < most && i + 1 < argc; ++k) {
+      const std::string next = argv[i + 1];
+      const bool number = next.size() > 1 && next[0] == '-' && std::isdigit(next[1]);
+      if (k > 0 && (next.empty() || (next[0] == '-' && !number) || find_sub(cur, next))) break;
+      values.push_back(next);
+      ++i;
     }
     if (o->get_delimiter() == '\0') continue;
     for (const std::string& v : values) {
@@ -166,7 +170,9 @@ void make_folder(const std::string& path, const std::string& what) {
   std::error_code ec;
   std::filesystem::create_directories(path, ec);
   // A full or failing disk is no fault of the path given (exit 1, not 2).
-  if (ec == std::errc::no_space_on_device || ec == std::errc::io_error)
+  if (ec == std::errc::no_space_on_device || ec == std::errc::io_error ||
+      (ec && ec.value() == EDQUOT &&
+       (ec.category() == std::generic_category() || ec.category() == std::system_category())))
     throw IoError(what + " '" + path + "': cannot create the folder: " + ec.message());
   if (ec || !std::filesystem::is_directory(path))
     throw InputError(what + " '" + path + "': cannot create the folder" +

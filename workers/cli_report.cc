@@ -68,18 +68,23 @@ void add_report_commands(CLI::App& app) {
     }
     options.tables.paired = args->paired;
     options.tables.alpha = args->alpha;
-    // A misspelt param would leave the tables split, silently.
+    // A misspelt param would leave the tables split, silently. (With no run
+    // yet, e.g. a campaign early on, there is nothing to check against.)
     std::set<std::string> known;
     for (const auto& r : records)
-      for (const auto& [k, v] : r.params)
-        if (k != "arch" && k != "maps") known.insert(k);  // these always split the tables
-    for (const std::string& p : args->ignore)
-      if (!known.count(p)) {
-        std::string list;
-        for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-        throw InputError("report --ignore-param '" + p + "': no run has that param (" +
-                         (list.empty() ? std::string("no runs") : "params: " + list) + ")");
-      }
+      for (const auto& [k, v] : r.params) known.insert(k);
+    for (const std::string& p : args->ignore) {
+      if (p == "arch" || p == "maps")
+        throw InputError("report --ignore-param '" + p +
+                         "': the tables are always split by arch and maps");
+      if (records.empty() || known.count(p)) continue;
+      std::string list;
+      for (const auto& k : known)
+        if (k != "arch" && k != "maps") list += (list.empty() ? "" : ", ") + k;
+      throw InputError("report --ignore-param '" + p + "': no run has that param (" +
+                       (list.empty() ? std::string("the runs have none") : "params: " + list) +
+                       ")");
+    }
     options.tables.ignore_params.insert(args->ignore.begin(), args->ignore.end());
     options.curve_jobs = args->curves;
     options.title = args->title;

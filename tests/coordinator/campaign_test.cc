@@ -312,7 +312,7 @@ TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
                "must be <= max_epochs (100, its default), got 150");
   expect_error(std::string(kMinimal) + "[map]\nmax_segments = 1\n", 10, "map.max_segments",
                "must be >= min_segments (2), got 1");
-  expect_error(std::string(kMinimal) + "[map]\nmin_free_fraction = 1.0\n", 9, "map",
+  expect_error(std::string(kMinimal) + "[map]\nmin_free_fraction = 1.0\n", 10, "map",
                "min free fraction 1.000000 cannot be met");
   expect_error(std::string(kMinimal) + "[training]\nvalidation_maps = 5\n", 10,
                "training.validation_maps", "smallest grid.maps (5)");

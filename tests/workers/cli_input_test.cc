@@ -116,11 +116,16 @@ TEST(CliInput, CommaListsWithAnEmptyItemAreRefusedInsteadOfShortened) {
       {"plan --maps 1 --seed 1 --simulations ,5" + o, "--simulations ',5': " + why},
       {"plan --maps 1 --seed 1 --simulations=5," + o, "--simulations '5,': " + why},
       {"plan --maps 1 --seed 1 --simulations 5 6,," + o, "--simulations '6,,': " + why},
+      {"plan --maps 1 --seed 1 --simulations=5 6,,7" + o, "--simulations '6,,7': " + why},
+      {"plan --maps 1 --seed 1 --simulations [,5]" + o, "--simulations '[,5]': " + why},
       {"bound --data " + dir + "/x.tsds --conditions global,,hidden",
        "--conditions 'global,,hidden'"},
       {"eval --model m.json --data d.tsds --phases ''", "--phases '': an empty list"},
       {"worker --roles plan, --domain " + kDomains.arg(0), "worker --roles 'plan,': " + why},
   });
+  std::string out;  // --help still wins
+  EXPECT_EQ(e2e::sh(e2e::kTomsweep + " plan --simulations 5,, --help", &out), 0) << out;
+  EXPECT_NE(out.find("--simulations"), std::string::npos) << out;
 }
 
 TEST(CliInput, SettingsThatContradictEachOtherOrCannotBeMetAreRefusedBeforeAnyWork) {
@@ -137,6 +142,8 @@ TEST(CliInput, SettingsThatContradictEachOtherOrCannotBeMetAreRefusedBeforeAnyWo
        "min free fraction 0.990000 cannot be met"},
       {"report --csv " + dir + "/r.csv --out " + dir + "/rep --ignore-param windw",
        "--ignore-param 'windw': no run has that param (params: lr, window)"},
+      {"report --csv " + dir + "/r.csv --out " + dir + "/rep --ignore-param maps",
+       "the tables are always split by arch and maps"},
       {"coordinator " + e2e::kTiny + " --db " + dir + "/" + std::string(300, 'l') +
            ".sqlite --domain " + kDomains.arg(0),
        "cannot create the ledger there"},
