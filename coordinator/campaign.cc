@@ -16,6 +16,7 @@
 #include "sim/error.h"
 #include "sim/settings.h"
 #include "sps/api.h"
+#include "sps/encoding.h"
 
 namespace tom::coord {
 namespace {
@@ -64,18 +65,16 @@ std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
 }
 
 // True for a condition name sps::evaluate and sps::observer_bound know (SPEC §4), or "all".
-bool known_condition(const std::string& c) {
-  if (c == "all" || c == "global" || c == "hidden" || c == "hidden-history") return true;
-  for (const char* fam : {"neglected-", "viewed-", "aligned-"})
-    for (int k = 1; k <= 3; ++k)
-      for (const char* seen : {"-seen", "-unseen"})
-        if (c == fam + std::to_string(k) + seen) return true;
-  if (c.rfind("agent-", 0) == 0 && c.size() > 6) {
-    for (size_t i = 6; i < c.size(); ++i)
-      if (!std::isdigit(static_cast<unsigned char>(c[i]))) return false;
-    return true;
+// "" if `c` names a condition the trainer and the bound both read (their own
+// parser decides, so a campaign cannot accept what its jobs then refuse).
+std::string condition_problem(const std::string& c) {
+  if (c == "all") return "";
+  try {
+    sps::parse_condition(c);
+    return "";
+  } catch (const InputError& e) {
+    return e.what();
   }
-  return false;
 }
 
 // Defaults of the sim-side sections, from the simulator's table.
@@ -328,7 +327,8 @@ void Parser::parse_grid(const toml::table& root, Campaign& c) {
       }
       seen_lr = true;
     } else if (name == "seed") {
-      values = axis(v, key, Kind::kInt, 0, kInf, false, {});
+      // The tables keep a seed as a 32-bit int (RunRecord): refuse what they would.
+      values = axis(v, key, Kind::kInt, 0, 2147483647, false, {});
       for (auto& [x, line] : values) c.seeds.push_back(x.get<uint64_t>());
       seen_seed = true;
     } else if (name == "arch") {
@@ -429,17 +429,16 @@ void Parser::parse_bound(const toml::table& root, Campaign& c) {
         fail(v, key, std::string("expected an array of condition names, got ") + type_name(v));
       for (const toml::node& e : *a) {
         const std::string cond = scalar(e, key, Kind::kString, 0, 0, false, {}).get<std::string>();
-        if (!known_condition(cond))
-          fail(e, key,
-               "unknown condition \"" + cond +
-                   "\" (valid: all, global, hidden, hidden-history, neglected-K-seen, "
-                   "neglected-K-unseen, viewed-K-seen, viewed-K-unseen, aligned-K-seen, "
-                   "aligned-K-unseen for K = 1..3, agent-S)");
+        const std::string why = condition_problem(cond);
+        if (!why.empty()) fail(e, key, why);
         b.conditions.push_back(cond);
       }
       if (b.conditions.empty()) fail(v, key, "give at least one condition (or omit the key)");
-      if (std::find(b.conditions.begin(), b.conditions.end(), "all") != b.conditions.end())
+      if (std::find(b.conditions.begin(), b.conditions.end(), "all") != b.conditions.end()) {
+        if (b.conditions.size() > 1)
+          fail(v, key, "\"all\" already means every condition; give it alone or list names");
         b.conditions.clear();  // every condition
+      }
     } else if (name == "vary") {
       const std::string mode =
           scalar(v, key, Kind::kString, 0, 0, false, {"all-combinations", "one-at-a-time"})
@@ -598,6 +597,31 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
     fail(line_of("simulations", axis_lines), "planner", e.what());
   }
   const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
+  const uint32_t cond_line = lines_.count("bound.conditions") ? lines_.at("bound.conditions") : 1;
+  // The test actors of this point: grid.test_agents, or in a world sweep the
+  // point's own planner (jobs.cc).
+  const std::vector<int> actors =
+      c.trains()
+          ? c.test_agents
+          : std::vector<int>{planner.value("simulations", sim::PlannerSettings{}.simulations)};
+  for (const std::string& cond : c.bound.conditions) {
+    if (cond.rfind("agent-", 0) != 0) continue;
+    const int sims = static_cast<int>(sps::parse_condition(cond).simulations);
+    if (std::find(actors.begin(), actors.end(), sims) == actors.end()) {
+      std::string list;
+      for (int a : actors) list += (list.empty() ? "" : ", ") + std::to_string(a);
+      fail(cond_line, "bound.conditions",
+           cond + ": the campaign makes no test trajectories with " + std::to_string(sims) +
+               " simulations (its test actors: " + list + ")");
+    }
+  }
+  for (int m : c.bound.min_history)
+    if (m > cap)
+      fail(lines_.count("bound.min_history") ? lines_.at("bound.min_history")
+                                             : line_of("step_cap", axis_lines),
+           "bound.min_history",
+           "must be <= planner.step_cap (" + std::to_string(cap) +
+               "): no sample has that many past steps, got " + std::to_string(m));
   for (int w : c.bound.window)
     if (w > cap)
       fail(lines_.count("bound.window") ? lines_.at("bound.window")

@@ -309,13 +309,25 @@ const char* kJobColumns =
     "id, seq, kind, descriptor, deps, state, attempt, worker, lease_deadline, error, duplicates, "
     "created, updated, finished";
 
+// A JSON column of the ledger: text that is not JSON (a damaged row) is bad
+// input naming the row, not an unexplained parse failure.
+json stored_json(const std::string& text, const std::string& what) {
+  try {
+    return json::parse(text);
+  } catch (const json::exception& e) {
+    throw InputError("ledger: " + what + " is not valid JSON (" + e.what() + ")");
+  }
+}
+
 JobRecord read_job(const Stmt& s) {
   JobRecord r;
   r.id = s.text(0);
   r.seq = s.i64(1);
   r.kind = parse_kind(s.text(2));
-  r.descriptor = json::parse(s.text(3));
-  r.deps = json::parse(s.text(4)).get<std::vector<std::string>>();
+  r.descriptor = stored_json(s.text(3), "job " + r.id + ": descriptor");
+  const json deps = stored_json(s.text(4), "job " + r.id + ": deps");
+  if (!deps.is_array()) throw InputError("ledger: job " + r.id + ": deps is not a list");
+  r.deps = deps.get<std::vector<std::string>>();
   r.state = parse_state(s.text(5));
   r.attempt = s.i32(6);
   r.worker = s.text(7);
@@ -493,7 +505,7 @@ void Ledger::load_or_store_spec(const json* spec) {
   Stmt q(db_, "SELECT name, spec, hash, created FROM campaign WHERE id = 1");
   if (q.step()) {
     const std::string name = q.text(0);
-    json stored = json::parse(q.text(1));
+    json stored = stored_json(q.text(1), "campaign spec");
     if (spec) {
       const std::string hash = json_hash(*spec);
       if (hash != q.text(2)) {
@@ -843,8 +855,14 @@ std::unique_ptr<Ledger> Ledger::open_existing(const std::string& path, Clock clo
   if (!std::filesystem::is_regular_file(path, ec)) {
     if (!std::filesystem::exists(path, ec) && has_log(path))
       throw LedgerDamaged(path + ": ledger missing" + recover_hint(path));
+    if (std::filesystem::exists(path, ec))
+      throw InputError(path + ": not a regular file, so not a ledger");
     throw InputError(path + ": no such ledger file");
   }
+  // SQLite would turn an empty file into a fresh database: a reader must not
+  // write to what it was asked to read.
+  if (std::filesystem::file_size(path, ec) == 0 && !ec && !has_log(path))
+    throw InputError(path + ": an empty file, not a ledger");
   std::unique_ptr<Ledger> l(new Ledger(path, std::move(clock)));
   try {
     l->open_db(false);
@@ -1040,7 +1058,7 @@ Committed committed_of(sqlite3* db) {
                          {"job", s.text(0)},
                          {"attempt", s.i32(1)},
                          {"worker", s.text(2)},
-                         {"payload", json::parse(s.text(3))},
+                         {"payload", stored_json(s.text(3), "result of job " + s.text(0))},
                          {"committed", s.dbl(4)}});
   }
   Stmt d(db, "SELECT id FROM datasets WHERE complete = 1 ORDER BY rowid");
@@ -1688,10 +1706,10 @@ std::vector<ResultRecord> Ledger::results(std::optional<JobKind> kind) const {
     ResultRecord r;
     r.job = s.text(0);
     r.kind = parse_kind(s.text(1));
-    r.descriptor = json::parse(s.text(2));
+    r.descriptor = stored_json(s.text(2), "job " + r.job + ": descriptor");
     r.attempt = s.i32(3);
     r.worker = s.text(4);
-    r.payload = json::parse(s.text(5));
+    r.payload = stored_json(s.text(5), "result of job " + r.job);
     r.committed = s.dbl(6);
     out.push_back(std::move(r));
   }
@@ -1708,10 +1726,10 @@ std::optional<ResultRecord> Ledger::result(const std::string& job) const {
   ResultRecord r;
   r.job = s.text(0);
   r.kind = parse_kind(s.text(1));
-  r.descriptor = json::parse(s.text(2));
+  r.descriptor = stored_json(s.text(2), "job " + r.job + ": descriptor");
   r.attempt = s.i32(3);
   r.worker = s.text(4);
-  r.payload = json::parse(s.text(5));
+  r.payload = stored_json(s.text(5), "result of job " + r.job);
   r.committed = s.dbl(6);
   return r;
 }

@@ -302,7 +302,9 @@ bool read_train_run(RunRecord& r, const json& train_run, const std::string& job_
   }
   const long epochs = json_integer(member(train_run, "epochs_run", job_id, "train_run"), job_id,
                                    "train_run.epochs_run");
-  if (epochs < 0) throw InputError(where(job_id, "train_run.epochs_run") + ": negative");
+  if (epochs < 0 || epochs > 1000000)
+    throw InputError(where(job_id, "train_run.epochs_run") + ": expected 0..1000000, got " +
+                     std::to_string(epochs));
   r.epochs_run = static_cast<int>(epochs);
   r.val_accuracy = json_share(member(train_run, "best_val_target_accuracy", job_id, "train_run"),
                               job_id, "train_run.best_val_target_accuracy");
@@ -611,7 +613,9 @@ RunRecord read_row(const RowReader& rr, const std::map<std::string, size_t>& col
     throw InputError(at + ": column seed: expected an integer in [0, 2147483647]");
   r.seed = static_cast<int>(seed);
   const long epochs = rr.integer("epochs_run", rr.cell("epochs_run"));
-  if (epochs < 0) throw InputError(at + ": column epochs_run: negative");
+  if (epochs < 0 || epochs > 1000000)  // max_epochs' range: an int holds it
+    throw InputError(at + ": column epochs_run: expected 0..1000000, got " +
+                     std::to_string(epochs));
   r.epochs_run = static_cast<int>(epochs);
   r.val_accuracy = rr.share("val_accuracy", rr.cell("val_accuracy"));
   return r;

@@ -227,6 +227,7 @@ class Writer {
 class Reader {
  public:
   Reader(const uint8_t* p, size_t n, const std::string& where) : p_(p), n_(n), where_(where) {}
+  size_t left() const { return n_ - pos_; }
   void need(size_t k, const char* what) const {
     if (n_ - pos_ < k)
       throw InputError(where_ + ": truncated while reading " + what + " at byte " +
@@ -325,6 +326,9 @@ void read_trajectory(Reader& body, const Dataset& d, uint32_t i, Trajectory& t) 
   t.target = body.get<int32_t>("a target");
   t.reached = flag("a reached flag");
   const uint16_t steps = body.get<uint16_t>("a step count");
+  if (steps > d.settings.episode.step_cap)
+    body.fail(which + " has " + std::to_string(steps) + " steps, past the header's step cap of " +
+              std::to_string(d.settings.episode.step_cap));
   body.get_array(t.positions, steps + 1u, "positions");
   body.get_array(t.actions, steps, "actions");
   body.get_array(t.seen, steps + 1u, "seen flags");
@@ -392,9 +396,17 @@ Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& wher
   const uint32_t nmaps = body.get<uint32_t>("the map count");
   if (nmaps != static_cast<uint32_t>(d.settings.maps))
     body.fail("map count differs from the header");
+  // Every map takes at least its 4 size bytes, every trajectory more than 8:
+  // a count the file cannot hold is refused before anything is allocated.
+  if (nmaps > body.left() / 4)
+    body.fail("map count " + std::to_string(nmaps) + " exceeds what the file holds");
   d.maps.reserve(nmaps);
   for (uint32_t i = 0; i < nmaps; ++i) {
     const int w = body.get<uint16_t>("a map width"), h = body.get<uint16_t>("a map height");
+    if (w != d.settings.map.width || h != d.settings.map.height)
+      body.fail("map " + std::to_string(i) + " is " + std::to_string(w) + "x" + std::to_string(h) +
+                ", the header says " + std::to_string(d.settings.map.width) + "x" +
+                std::to_string(d.settings.map.height));
     std::vector<uint8_t> walls;
     body.get_array(walls, static_cast<size_t>(w) * h, "a wall mask");
     for (uint8_t c : walls)
@@ -408,6 +420,8 @@ Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& wher
     }
   }
   const uint32_t ntraj = body.get<uint32_t>("the trajectory count");
+  if (ntraj > body.left() / 8)
+    body.fail("trajectory count " + std::to_string(ntraj) + " exceeds what the file holds");
   d.trajectories.resize(ntraj);
   for (uint32_t i = 0; i < ntraj; ++i) read_trajectory(body, d, i, d.trajectories[i]);
   if (!body.done()) body.fail("trailing bytes after the last trajectory");

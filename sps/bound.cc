@@ -12,6 +12,7 @@ nlohmann::json observer_bound(const std::vector<const sim::Dataset*>& test,
   validate(settings);
   const Corpus corpus = make_corpus(test, "bound");
   check_window(corpus, settings.window, "bound");
+  check_min_history(corpus, settings.min_history, "bound");
   const std::vector<Condition> conds = parse_conditions(conditions, test);
   const std::vector<Phase> ph = parse_phases(phases);
   if (train_simulations == 0) train_simulations = first_simulations(corpus);

@@ -98,11 +98,6 @@ StepContext step_context(const sim::Map& map, const sim::FieldOfView& view,
 
 namespace {
 
-int parse_k(const std::string& name, size_t at) {
-  if (at >= name.size() || name[at] < '1' || name[at] > '3') return 0;
-  return name[at] - '0';
-}
-
 // Draws `count` distinct cells from `pool` (which it reorders) that are not
 // yet in `taken`; appends them to `taken`. False if too few.
 bool draw(std::vector<int>& pool, int count, sim::Rng& rng, std::vector<int>& taken) {
@@ -121,47 +116,6 @@ bool draw(std::vector<int>& pool, int count, sim::Rng& rng, std::vector<int>& ta
 }
 
 }  // namespace
-
-Condition parse_condition(const std::string& name) {
-  Condition c;
-  c.name = name;
-  auto split_kind = [&](const std::string& prefix, Condition::Kind kind) {
-    if (name.rfind(prefix, 0) != 0) return false;
-    const int k = parse_k(name, prefix.size());
-    const std::string rest = k ? name.substr(prefix.size() + 1) : std::string();
-    if (k == 0 || (rest != "-seen" && rest != "-unseen")) {
-      throw InputError("unknown condition '" + name + "' (expected " + prefix + "K-seen or " +
-                       prefix + "K-unseen with K = 1..3)");
-    }
-    c.kind = kind;
-    c.k = k;
-    c.seen = rest == "-seen";
-    return true;
-  };
-  if (name == "global") {
-    c.kind = Condition::kGlobal;
-  } else if (name == "hidden") {
-    c.kind = Condition::kHidden;
-  } else if (name == "hidden-history") {
-    c.kind = Condition::kHiddenHistory;
-  } else if (split_kind("neglected-", Condition::kNeglected) ||
-             split_kind("viewed-", Condition::kViewed) ||
-             split_kind("aligned-", Condition::kAligned)) {
-  } else if (name.rfind("agent-", 0) == 0 && name.size() > 6 && name.size() < 16 &&
-             name.find_first_not_of("0123456789", 6) == std::string::npos) {
-    c.kind = Condition::kAgent;
-    c.simulations = static_cast<uint32_t>(std::stoul(name.substr(6)));
-    if (c.simulations == 0)
-      throw InputError("unknown condition '" + name + "' (agent-S needs S > 0)");
-  } else {
-    throw InputError(
-        "unknown condition '" + name +
-        "' (known: global, hidden, hidden-history, neglected-K-seen, neglected-K-unseen, "
-        "viewed-K-seen, viewed-K-unseen, aligned-K-seen, aligned-K-unseen for K = 1..3, "
-        "agent-S, all)");
-  }
-  return c;
-}
 
 bool in_population(const Condition& c, const sim::Trajectory& tr, int t) {
   const bool seen = phase_of(tr, t) != Phase::kUnseen;

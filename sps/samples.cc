@@ -63,6 +63,13 @@ Corpus make_corpus(const std::vector<const sim::Dataset*>& data, const std::stri
   return c;
 }
 
+void check_min_history(const Corpus& c, int min_history, const std::string& what) {
+  if (c.step_cap > 0 && min_history > c.step_cap)
+    throw InputError(what + ": min_history must be <= the data's step cap (" +
+                     std::to_string(c.step_cap) + "): no sample has " +
+                     std::to_string(min_history) + " past steps");
+}
+
 void check_window(const Corpus& c, int window, const std::string& what) {
   if (window < 1 || window > kMaxWindow || (c.step_cap > 0 && window > c.step_cap)) {
     throw InputError(
@@ -202,9 +209,20 @@ std::vector<Condition> parse_conditions(const std::vector<std::string>& names,
   const bool all = names.empty() || (names.size() == 1 && names[0] == "all");
   std::vector<Condition> out;
   std::set<std::string> seen;
+  std::set<uint32_t> held;
+  for (const sim::Dataset* d : test)
+    for (const sim::Trajectory& tr : d->trajectories) held.insert(tr.simulations);
   for (const std::string& n : all ? all_conditions(test) : names) {
     if (!seen.insert(n).second) continue;
     out.push_back(parse_condition(n));
+    // Named but absent, it would be an empty row, not an error.
+    if (out.back().kind == Condition::kAgent && !held.count(out.back().simulations)) {
+      std::string list;
+      for (uint32_t h : held) list += (list.empty() ? "" : ", ") + std::to_string(h);
+      throw InputError("condition '" + n + "': no trajectory of the data was made with " +
+                       std::to_string(out.back().simulations) + " simulations (it holds " + list +
+                       ")");
+    }
   }
   return out;
 }

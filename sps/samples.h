@@ -44,6 +44,9 @@ Corpus make_corpus(const std::vector<const sim::Dataset*>& data, const std::stri
 
 // Throws InputError if `window` does not fit the data (1..step cap).
 void check_window(const Corpus& c, int window, const std::string& what);
+// InputError if no sample of `c` can have `min_history` past steps (more
+// than its step cap): the result would be empty rather than wrong.
+void check_min_history(const Corpus& c, int min_history, const std::string& what);
 
 // Samples with their objects placed under one condition.
 struct PlacedSet {

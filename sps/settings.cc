@@ -7,6 +7,7 @@
 
 #include "sim/error.h"
 #include "sps/api.h"
+#include "sps/encoding.h"
 
 namespace tom::sps {
 
@@ -270,6 +271,57 @@ std::string model_path_for(const std::string& run_json) {
     return run_json.substr(0, run_json.size() - ext.size()) + ".pt";
   }
   return run_json + ".pt";
+}
+
+// Condition names live here, not in encoding.cc, so that campaign files are
+// checked by the same parser without linking LibTorch (tom_sps_settings).
+namespace {
+int parse_k(const std::string& name, size_t at) {
+  if (at >= name.size() || name[at] < '1' || name[at] > '3') return 0;
+  return name[at] - '0';
+}
+}  // namespace
+
+Condition parse_condition(const std::string& name) {
+  Condition c;
+  c.name = name;
+  auto split_kind = [&](const std::string& prefix, Condition::Kind kind) {
+    if (name.rfind(prefix, 0) != 0) return false;
+    const int k = parse_k(name, prefix.size());
+    const std::string rest = k ? name.substr(prefix.size() + 1) : std::string();
+    if (k == 0 || (rest != "-seen" && rest != "-unseen")) {
+      throw InputError("unknown condition '" + name + "' (expected " + prefix + "K-seen or " +
+                       prefix + "K-unseen with K = 1..3)");
+    }
+    c.kind = kind;
+    c.k = k;
+    c.seen = rest == "-seen";
+    return true;
+  };
+  if (name == "global") {
+    c.kind = Condition::kGlobal;
+  } else if (name == "hidden") {
+    c.kind = Condition::kHidden;
+  } else if (name == "hidden-history") {
+    c.kind = Condition::kHiddenHistory;
+  } else if (split_kind("neglected-", Condition::kNeglected) ||
+             split_kind("viewed-", Condition::kViewed) ||
+             split_kind("aligned-", Condition::kAligned)) {
+  } else if (name.rfind("agent-", 0) == 0 && name.size() > 6 && name.size() < 16 &&
+             name.find_first_not_of("0123456789", 6) == std::string::npos &&
+             (name[6] != '0' || name.size() == 7)) {  // no leading zero: one name per S
+    c.kind = Condition::kAgent;
+    c.simulations = static_cast<uint32_t>(std::stoul(name.substr(6)));
+    if (c.simulations == 0)
+      throw InputError("unknown condition '" + name + "' (agent-S needs S > 0)");
+  } else {
+    throw InputError(
+        "unknown condition '" + name +
+        "' (known: global, hidden, hidden-history, neglected-K-seen, neglected-K-unseen, "
+        "viewed-K-seen, viewed-K-unseen, aligned-K-seen, aligned-K-unseen for K = 1..3, "
+        "agent-S, all)");
+  }
+  return c;
 }
 
 }  // namespace tom::sps

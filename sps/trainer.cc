@@ -357,9 +357,11 @@ std::string resolve_model_path(const std::string& model_path) {
   if (!run.contains("model") || !run["model"].is_string()) {
     throw InputError("run file '" + model_path + "' names no model (key \"model\")");
   }
-  fs::path m = run["model"].get<std::string>();
-  if (m.is_relative() && !fs::exists(m)) m = fs::path(model_path).parent_path() / m.filename();
-  return m.string();
+  // train writes the model next to its run file; the name recorded there is
+  // read in that folder, never in the working folder (where another run's
+  // model of the same name may lie) — and it is the file the hash check reads.
+  const fs::path m = run["model"].get<std::string>();
+  return (fs::path(model_path).parent_path() / m.filename()).string();
 }
 
 LoadedModel load_model(const std::string& model_path) {
@@ -662,6 +664,7 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   validate(settings);
   const Corpus corpus = make_corpus(data, "train");
   check_window(corpus, settings.window, "train");
+  check_min_history(corpus, settings.min_history, "train");
   if (settings.arch == Arch::kBel && !corpus.any_beliefs) {
     throw InputError(
         "arch bel needs at least one dataset with the actor's beliefs; every given dataset is "

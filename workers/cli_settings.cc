@@ -1,5 +1,6 @@
 #include "workers/cli_settings.h"
 
+#include <cctype>
 #include <cerrno>
 #include <cstdlib>
 #include <stdexcept>
@@ -37,7 +38,14 @@ json parse_value(const SettingSpec& spec, const std::string& option, const std::
   switch (spec.type) {
     case SettingType::kInt:
     case SettingType::kIntList: {
-      if (!text.empty() && text[0] != '-') {
+      // Plain decimal digits, an optional '-', no leading zero: strtoull
+      // would take " -1" as 2^64-1, "+1" and " 5" as numbers.
+      const size_t digits = text.size() > 1 && text[0] == '-' ? 1 : 0;
+      if (text.size() == digits ||
+          text.find_first_not_of("0123456789", digits) != std::string::npos ||
+          (text[digits] == '0' && text.size() > digits + 1))
+        throw InputError(option + ": expected an integer in decimal digits, got '" + text + "'");
+      if (text[0] != '-') {
         const unsigned long long u = std::strtoull(begin, &end, 10);
         if (*end == '\0' && errno == 0) return json(u);
       } else {
@@ -48,7 +56,8 @@ json parse_value(const SettingSpec& spec, const std::string& option, const std::
     }
     case SettingType::kFloat: {
       const double d = std::strtod(begin, &end);
-      if (text.empty() || *end != '\0' || errno != 0)
+      if (text.empty() || std::isspace(static_cast<unsigned char>(text[0])) || *end != '\0' ||
+          errno != 0)
         throw InputError(option + ": expected a number, got '" + text + "'");
       return json(d);
     }

@@ -103,7 +103,16 @@ struct RenderCli {
 };
 
 void run_render(const RenderCli& o) {
+  // Options that would be ignored or changed are refused (-1: not given).
+  if (o.trajectory < -1)
+    throw InputError("--trajectory " + std::to_string(o.trajectory) + ": must be >= 0");
+  if (o.step < -1) throw InputError("--step " + std::to_string(o.step) + ": must be >= 0");
+  if (o.distractors < 0)
+    throw InputError("--distractors " + std::to_string(o.distractors) + ": must be >= 0");
+  if (o.trajectory < 0 && (o.step >= 0 || o.belief))
+    throw InputError(std::string(o.belief ? "--belief" : "--step") + " needs --trajectory");
   const sim::Dataset d = sim::read_dataset(o.file);
+  if (d.maps.empty()) throw InputError(o.file + ": the dataset has no maps to render");
   if (o.map < 0 || o.map >= static_cast<int>(d.maps.size()))
     throw InputError("--map " + std::to_string(o.map) + ": the dataset has maps 0.." +
                      std::to_string(d.maps.size() - 1));
@@ -117,19 +126,25 @@ void run_render(const RenderCli& o) {
       throw InputError("--trajectory " + std::to_string(o.trajectory) + ": map " +
                        std::to_string(o.map) + " has " + std::to_string(j) + " trajectories");
   }
+  if (t && o.step > t->steps())
+    throw InputError("--step " + std::to_string(o.step) + ": trajectory " +
+                     std::to_string(o.trajectory) + " has steps 0.." + std::to_string(t->steps()));
   sim::RenderOptions ro;
   ro.step = o.step;
   ro.belief = o.belief;
   if (o.distractors > 0) {
     // Distractors on free cells that are neither the target nor visited so far.
     if (!t) throw InputError("--distractors needs --trajectory");
-    const int step = o.step < 0 ? t->steps() : std::min(o.step, t->steps());
+    const int step = o.step < 0 ? t->steps() : o.step;
     std::vector<int> pool;
     for (int c : map.free_cells()) {
       bool used = c == t->target;
       for (int i = 0; i <= step; ++i) used = used || t->positions[static_cast<size_t>(i)] == c;
       if (!used) pool.push_back(c);
     }
+    if (o.distractors > static_cast<int>(pool.size()))
+      throw InputError("--distractors " + std::to_string(o.distractors) + ": only " +
+                       std::to_string(pool.size()) + " free cells are left at that step");
     sim::Rng rng(o.seed);
     for (int k = 0; k < o.distractors && !pool.empty(); ++k) {
       const size_t i = rng.below(static_cast<uint32_t>(pool.size()));

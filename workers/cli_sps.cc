@@ -79,6 +79,14 @@ void write_json(const nlohmann::json& j, const std::string& path) {
 }
 
 std::vector<sim::Dataset> read_all(const std::vector<std::string>& paths) {
+  // The same file twice would count every sample twice.
+  std::set<std::string> seen;
+  for (const std::string& p : paths) {
+    std::error_code ec;
+    const std::string key = std::filesystem::weakly_canonical(p, ec).string();
+    if (!seen.insert(ec ? p : key).second)
+      throw InputError("--data '" + p + "' is given twice; its samples would count twice");
+  }
   std::vector<sim::Dataset> out;
   out.reserve(paths.size());
   for (const std::string& p : paths) out.push_back(sim::read_dataset(p));

@@ -308,6 +308,9 @@ TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
   expect_error(std::string(kMinimal) + "[training]\nmin_epochs = 9\nmax_epochs = 5\n", 11,
                "training.max_epochs", "must be >= min_epochs");
   // One bound alone is held against the other's default.
+  expect_error(std::string(kMinimal).replace(std::string(kMinimal).find("seed = [2, 1]"), 13,
+                                             "seed = [2147483648]"),
+               7, "grid.seed", "must be <= 2147483647");
   expect_error(std::string(kMinimal) + "[training]\nmin_epochs = 150\n", 10, "training.min_epochs",
                "must be <= max_epochs (100, its default), got 150");
   expect_error(std::string(kMinimal) + "[map]\nmax_segments = 1\n", 10, "map.max_segments",
@@ -442,7 +445,17 @@ TEST_F(CampaignFile, RejectsUnknownAndIllTypedBoundKeysWithTheirLine) {
   expect_error(head + "distractors = \"near\"\n", 3, "bound.distractors",
                "unknown value \"near\" (valid: avoid-visited, any-free)");
   expect_error(head + "conditions = [\"global\", \"neglected-4-seen\"]\n", 3, "bound.conditions",
-               "unknown condition \"neglected-4-seen\"");
+               "unknown condition 'neglected-4-seen'");
+  // The bound's own parser decides: what a campaign accepts, its jobs accept.
+  expect_error(head + "conditions = [\"agent-0\"]\n", 3, "bound.conditions", "agent-S needs S > 0");
+  expect_error(head + "conditions = [\"agent-0250\"]\n", 3, "bound.conditions",
+               "unknown condition 'agent-0250'");
+  expect_error(head + "conditions = [\"agent-999\"]\n", 3, "bound.conditions",
+               "agent-999: the campaign makes no test trajectories with 999 simulations");
+  expect_error(head + "conditions = [\"global\", \"all\"]\n", 3, "bound.conditions",
+               "\"all\" already means every condition");
+  expect_error(head + "min_history = [0, 500]\n", 3, "bound.min_history",
+               "must be <= planner.step_cap (60)");
   expect_error(head + "placements = 0\n", 3, "bound.placements", "must be >= 1");
   expect_error(head + "map_sets = 2.5\n", 3, "bound.map_sets", "expected an integer");
   expect_error(head + "vary = \"sometimes\"\n", 3, "bound.vary",

@@ -236,6 +236,8 @@ TEST(Results, BadCsvIsRefusedWithFileAndLine) {
             "r.csv:2: column lr: \"inf\" is not a finite number");
   EXPECT_EQ(csv_error(std::string(kHead) + "a,bel,5,0.001,4294967297,3,0.4,0.3\n"),
             "r.csv:2: column seed: expected an integer in [0, 2147483647]");
+  EXPECT_EQ(csv_error(std::string(kHead) + "a,bel,5,0.001,1,99999999999999,0.4,0.3\n"),
+            "r.csv:2: column epochs_run: expected 0..1000000, got 99999999999999");
 }
 
 TEST(Results, LineNumbersCountNewlinesInsideQuotedFields) {

@@ -206,6 +206,12 @@ TEST(Dataset, ValuesNoWriterMakesAreRefusedEvenUnderACorrectChecksum) {
   d.trajectories[0].simulations = 999;
   EXPECT_NE(refused(d).find("999 simulations, a count the header does not list"), std::string::npos)
       << refused(d);
+  d = good;
+  d.settings.map.width = good.maps[0].width() + 2;
+  EXPECT_NE(refused(d).find("the header says"), std::string::npos) << refused(d);
+  d = good;
+  d.settings.episode.step_cap = 1;
+  EXPECT_NE(refused(d).find("past the header's step cap of 1"), std::string::npos) << refused(d);
 }
 
 TEST(Dataset, ADeviceOrPipeIsRefusedInsteadOfReadToItsEnd) {

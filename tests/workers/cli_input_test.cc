@@ -229,5 +229,54 @@ TEST(CliInput, ADivergedRunLeavesNoModelBehindForEvalToScore) {
   expect_all_refused({{"eval --model " + run + " --data " + test, "diverged"}});
 }
 
+TEST(CliInput, EvalReadsTheModelNextToItsRunFileNotOneOfTheSameNameInTheWorkingFolder) {
+  const std::string dir = e2e::fresh_dir("cli_model_path");
+  std::filesystem::create_directories(dir + "/B");
+  const std::string data = dir + "/train.tsds", test = dir + "/test.tsds";
+  std::string out;
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 3 --seed 1 --trajectories 3 -o " + data, &out),
+            0)
+      << out;
+  ASSERT_EQ(
+      e2e::sh(e2e::kTomsweep + " plan --maps 1 --seed 1 --trajectories 3 --split test -o " + test,
+              &out),
+      0)
+      << out;
+  ASSERT_EQ(
+      e2e::sh(e2e::kTomsweep + " train --data " + data +
+                  " --max-epochs 1 --min-epochs 1 --validation-maps 1 -o " + dir + "/B/run.json",
+              &out),
+      0)
+      << out;
+  // A decoy of the recorded name ("run.pt") where eval is started.
+  std::ofstream(dir + "/run.pt") << "not a model";
+  EXPECT_EQ(e2e::sh("cd " + dir + " && " + e2e::kTomsweep + " eval --model B/run.json --data " +
+                        test + " --conditions global",
+                    &out),
+            0)
+      << out;
+  // Conditions and settings the data cannot answer are refused, not an empty row.
+  expect_all_refused({
+      {"eval --model " + dir + "/B/run.json --data " + test + " --conditions agent-999",
+       "condition 'agent-999': no trajectory of the data was made with 999 simulations"},
+      {"bound --data " + test + " --min-history 61",
+       "min_history must be <= the data's step cap (60)"},
+      {"bound --data " + test + " --data " + test, "is given twice"},
+      {"bound --data " + test + " --seed ' -1'", "--seed: expected an integer in decimal digits"},
+      {"train --data " + data + " --seed +1 -o " + dir + "/r.json",
+       "--seed: expected an integer in decimal digits, got '+1'"},
+      {"render " + test + " --map 0 --trajectory -5 -o " + dir + "/x.svg",
+       "--trajectory -5: must be >= 0"},
+      {"render " + test + " --map 0 --step 3 -o " + dir + "/x.svg", "--step needs --trajectory"},
+      {"render " + test + " --map 0 --trajectory 0 --step 5000 -o " + dir + "/x.svg",
+       "--step 5000: trajectory 0 has steps 0.."},
+      {"render " + test + " --map 0 --trajectory 0 --distractors 1000 -o " + dir + "/x.svg",
+       "--distractors 1000: only"},
+  });
+  std::ofstream(dir + "/empty.sqlite").flush();
+  expect_all_refused({{"status --db " + dir + "/empty.sqlite", "an empty file, not a ledger"}});
+  EXPECT_EQ(std::filesystem::file_size(dir + "/empty.sqlite"), 0u) << "status wrote to its input";
+}
+
 }  // namespace
 }  // namespace tom
