@@ -242,7 +242,9 @@ TEST(SlowChaos, RandomWorkerKillsAndTwoCoordinatorKillsEndWithEveryJobDoneOnce) 
   };
   int coord_kills = 0, worker_kills = 0, generation = 0;
   while (coord->wait(0) == -1 && elapsed() < 600) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(3000 + rng() % 3000));
+    // Often enough that a quick machine, which ends the campaign in about
+    // 30 s, still sees at least five kills (3-6 s between them gave 4).
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500 + rng() % 2000));
     const int done = results_in(db);
     if (done >= 16) continue;  // the last few: let it finish
     const size_t victim = rng() % w.size();
