@@ -238,7 +238,9 @@ TEST(CliHelp, ASettingsOptionOfTheWrongTypeExitsTwoNamingTheOption) {
   EXPECT_EQ(tom::e2e::sh(tom::e2e::kTomsweep + " train --data x.tsds --batch many -o r.json", &out),
             2)
       << out;
-  EXPECT_NE(out.find("--batch: expected an integer in decimal digits, got 'many'"), std::string::npos) << out;
+  EXPECT_NE(out.find("--batch: expected an integer in decimal digits, got 'many'"),
+            std::string::npos)
+      << out;
   EXPECT_EQ(
       tom::e2e::sh(tom::e2e::kTomsweep + " plan --maps 1 --seed 1 --detection high -o x", &out), 2)
       << out;
