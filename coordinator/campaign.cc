@@ -64,7 +64,6 @@ std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
   return out;
 }
 
-// True for a condition name sps::evaluate and sps::observer_bound know (SPEC §4), or "all".
 // "" if `c` names a condition the trainer and the bound both read (their own
 // parser decides, so a campaign cannot accept what its jobs then refuse).
 std::string condition_problem(const std::string& c) {
@@ -597,7 +596,10 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
     fail(line_of("simulations", axis_lines), "planner", e.what());
   }
   const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
-  const uint32_t cond_line = lines_.count("bound.conditions") ? lines_.at("bound.conditions") : 1;
+  // A [bound] key's line, or the step cap's when the key takes its default.
+  auto bound_line = [&](const char* key) {
+    return lines_.count(key) ? lines_.at(key) : line_of("step_cap", axis_lines);
+  };
   // The test actors of this point: grid.test_agents, or in a world sweep the
   // point's own planner (jobs.cc).
   const std::vector<int> actors =
@@ -610,23 +612,19 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
     if (std::find(actors.begin(), actors.end(), sims) == actors.end()) {
       std::string list;
       for (int a : actors) list += (list.empty() ? "" : ", ") + std::to_string(a);
-      fail(cond_line, "bound.conditions",
+      fail(bound_line("bound.conditions"), "bound.conditions",
            cond + ": the campaign makes no test trajectories with " + std::to_string(sims) +
                " simulations (its test actors: " + list + ")");
     }
   }
   for (int m : c.bound.min_history)
     if (m > cap)
-      fail(lines_.count("bound.min_history") ? lines_.at("bound.min_history")
-                                             : line_of("step_cap", axis_lines),
-           "bound.min_history",
+      fail(bound_line("bound.min_history"), "bound.min_history",
            "must be <= planner.step_cap (" + std::to_string(cap) +
                "): no sample has that many past steps, got " + std::to_string(m));
   for (int w : c.bound.window)
     if (w > cap)
-      fail(lines_.count("bound.window") ? lines_.at("bound.window")
-                                        : line_of("step_cap", axis_lines),
-           "bound.window",
+      fail(bound_line("bound.window"), "bound.window",
            "must be <= planner.step_cap (" + std::to_string(cap) + "), got " + std::to_string(w));
 }
 

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -189,6 +190,11 @@ std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& 
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads = 1,
                         const std::vector<std::string>& phases = {});
+
+// The simulation counts of the actors whose trajectories `test` holds
+// (null entries skipped), and the same as "20, 40" for messages. Pure; thread-safe.
+std::set<uint32_t> simulation_counts(const std::vector<const sim::Dataset*>& test);
+std::string counts_text(const std::set<uint32_t>& counts);
 
 // The ideal-observer bound (SPEC §4) on `test` with the samples and
 // distractor rule of `settings` (min_history, include_final, window,

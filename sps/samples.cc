@@ -63,6 +63,21 @@ Corpus make_corpus(const std::vector<const sim::Dataset*>& data, const std::stri
   return c;
 }
 
+std::set<uint32_t> simulation_counts(const std::vector<const sim::Dataset*>& test) {
+  std::set<uint32_t> sims;
+  for (const sim::Dataset* d : test) {
+    if (d == nullptr) continue;
+    for (const sim::Trajectory& tr : d->trajectories) sims.insert(tr.simulations);
+  }
+  return sims;
+}
+
+std::string counts_text(const std::set<uint32_t>& counts) {
+  std::string s;
+  for (uint32_t n : counts) s += (s.empty() ? "" : ", ") + std::to_string(n);
+  return s;
+}
+
 void check_min_history(const Corpus& c, int min_history, const std::string& what) {
   if (c.step_cap > 0 && min_history > c.step_cap)
     throw InputError(what + ": min_history must be <= the data's step cap (" +
@@ -194,11 +209,7 @@ std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& 
       }
     }
   }
-  std::set<uint32_t> sims;
-  for (const sim::Dataset* d : test) {
-    if (d == nullptr) continue;
-    for (const sim::Trajectory& tr : d->trajectories) sims.insert(tr.simulations);
-  }
+  const std::set<uint32_t> sims = simulation_counts(test);
   for (auto it = sims.rbegin(); it != sims.rend(); ++it)
     names.push_back("agent-" + std::to_string(*it));
   return names;
@@ -209,20 +220,15 @@ std::vector<Condition> parse_conditions(const std::vector<std::string>& names,
   const bool all = names.empty() || (names.size() == 1 && names[0] == "all");
   std::vector<Condition> out;
   std::set<std::string> seen;
-  std::set<uint32_t> held;
-  for (const sim::Dataset* d : test)
-    for (const sim::Trajectory& tr : d->trajectories) held.insert(tr.simulations);
+  const std::set<uint32_t> held = simulation_counts(test);
   for (const std::string& n : all ? all_conditions(test) : names) {
     if (!seen.insert(n).second) continue;
     out.push_back(parse_condition(n));
     // Named but absent, it would be an empty row, not an error.
-    if (out.back().kind == Condition::kAgent && !held.count(out.back().simulations)) {
-      std::string list;
-      for (uint32_t h : held) list += (list.empty() ? "" : ", ") + std::to_string(h);
+    if (out.back().kind == Condition::kAgent && !held.count(out.back().simulations))
       throw InputError("condition '" + n + "': no trajectory of the data was made with " +
-                       std::to_string(out.back().simulations) + " simulations (it holds " + list +
-                       ")");
-    }
+                       std::to_string(out.back().simulations) + " simulations (it holds " +
+                       counts_text(held) + ")");
   }
   return out;
 }

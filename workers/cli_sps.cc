@@ -236,16 +236,11 @@ void run_bound(const BoundCli& o) {
     // Asked for by number: without such trajectories the bound would quietly
     // be of every trajectory (what a campaign's bound job wants when its
     // training actor is not among the test actors, as eval does).
-    std::set<uint32_t> held;
-    for (const sim::Dataset& d : data)
-      for (const sim::Trajectory& tr : d.trajectories) held.insert(tr.simulations);
-    if (!held.count(o.simulations)) {
-      std::string list;
-      for (uint32_t n : held) list += (list.empty() ? "" : ", ") + std::to_string(n);
+    const std::set<uint32_t> held = sps::simulation_counts(pointers(data));
+    if (!held.count(o.simulations))
       throw InputError("--simulations " + std::to_string(o.simulations) +
-                       ": no trajectory of the data was made with that many (it holds " + list +
-                       ")");
-    }
+                       ": no trajectory of the data was made with that many (it holds " +
+                       sps::counts_text(held) + ")");
   }
   const nlohmann::json m =
       sps::observer_bound(pointers(data), o.conditions, o.phases, s, s.seed, o.simulations);

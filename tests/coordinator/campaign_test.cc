@@ -308,9 +308,6 @@ TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
   expect_error(std::string(kMinimal) + "[training]\nmin_epochs = 9\nmax_epochs = 5\n", 11,
                "training.max_epochs", "must be >= min_epochs");
   // One bound alone is held against the other's default.
-  expect_error(std::string(kMinimal).replace(std::string(kMinimal).find("seed = [2, 1]"), 13,
-                                             "seed = [2147483648]"),
-               7, "grid.seed", "must be <= 2147483647");
   expect_error(std::string(kMinimal) + "[training]\nmin_epochs = 150\n", 10, "training.min_epochs",
                "must be <= max_epochs (100, its default), got 150");
   expect_error(std::string(kMinimal) + "[map]\nmax_segments = 1\n", 10, "map.max_segments",
@@ -319,6 +316,10 @@ TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
                "min free fraction 1.000000 cannot be met");
   expect_error(std::string(kMinimal) + "[training]\nvalidation_maps = 5\n", 10,
                "training.validation_maps", "smallest grid.maps (5)");
+  // The tables keep a seed as a 32-bit int.
+  expect_error(std::string(kMinimal).replace(std::string(kMinimal).find("seed = [2, 1]"), 13,
+                                             "seed = [2147483648]"),
+               7, "grid.seed", "must be <= 2147483647");
 }
 
 TEST_F(CampaignFile, AnOldKeySpellingIsRefusedNamingTheNewKey) {

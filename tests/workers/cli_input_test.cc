@@ -199,11 +199,11 @@ TEST(CliInput, ABoundOfAnActorTheDataDoesNotHoldIsRefusedNotTakenOverEveryTrajec
   EXPECT_NE(out.find("<svg"), std::string::npos) << out;
 }
 
-TEST(CliInput, ADivergedRunLeavesNoModelBehindForEvalToScore) {
-  const std::string dir = e2e::fresh_dir("cli_diverged");
-  const std::string data = dir + "/train.tsds", test = dir + "/test.tsds", run = dir + "/run.json";
+// A 3-map training set and a 1-map test set, 3 trajectories each: enough for
+// a one-epoch run.
+void plan_small(const std::string& train, const std::string& test) {
   std::string out;
-  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 3 --seed 1 --trajectories 3 -o " + data, &out),
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 3 --seed 1 --trajectories 3 -o " + train, &out),
             0)
       << out;
   ASSERT_EQ(
@@ -211,6 +211,13 @@ TEST(CliInput, ADivergedRunLeavesNoModelBehindForEvalToScore) {
               &out),
       0)
       << out;
+}
+
+TEST(CliInput, ADivergedRunLeavesNoModelBehindForEvalToScore) {
+  const std::string dir = e2e::fresh_dir("cli_diverged");
+  const std::string data = dir + "/train.tsds", test = dir + "/test.tsds", run = dir + "/run.json";
+  std::string out;
+  ASSERT_NO_FATAL_FAILURE(plan_small(data, test));
   const std::string train = e2e::kTomsweep + " train --data " + data +
                             " --max-epochs 1 --min-epochs 1 --validation-maps 1 -o " + run;
   ASSERT_EQ(e2e::sh(train, &out), 0) << out;
@@ -234,14 +241,7 @@ TEST(CliInput, EvalReadsTheModelNextToItsRunFileNotOneOfTheSameNameInTheWorkingF
   std::filesystem::create_directories(dir + "/B");
   const std::string data = dir + "/train.tsds", test = dir + "/test.tsds";
   std::string out;
-  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 3 --seed 1 --trajectories 3 -o " + data, &out),
-            0)
-      << out;
-  ASSERT_EQ(
-      e2e::sh(e2e::kTomsweep + " plan --maps 1 --seed 1 --trajectories 3 --split test -o " + test,
-              &out),
-      0)
-      << out;
+  ASSERT_NO_FATAL_FAILURE(plan_small(data, test));
   ASSERT_EQ(
       e2e::sh(e2e::kTomsweep + " train --data " + data +
                   " --max-epochs 1 --min-epochs 1 --validation-maps 1 -o " + dir + "/B/run.json",
