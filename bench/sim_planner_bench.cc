@@ -5,7 +5,7 @@
 
 #include "sim/dataset.h"
 #include "sim/episode.h"
-#include "sim/rng.h"
+#include "sim/base/rng.h"
 
 namespace {
 

@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "sim/dataset.h"
-#include "sim/error.h"
-#include "sim/rng.h"
+#include "sim/base/error.h"
+#include "sim/base/rng.h"
 #include "sps/api.h"
 #include "sps/pipeline.h"
 

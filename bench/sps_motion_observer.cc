@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "sim/dataset.h"
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "sps/api.h"
 #include "sps/encoding.h"
 #include "sps/samples.h"

@@ -4,7 +4,7 @@
 // runs a generated campaign of N tiny trainer jobs (plus the 2 planner jobs
 // they depend on) against W fake workers: one DDS participant each, all in
 // this process, one thread each. A fake worker speaks the real protocol
-// (workers/worker_node.cc): it announces on tomsweep/Worker, takes the Job
+// (workers/nodes/worker_node.cc): it announces on tomsweep/Worker, takes the Job
 // samples assigned to it, sends a "starting" Progress, the Result, and
 // announces its free slot again (unregistering the Progress instance, as the
 // worker does once an attempt ends); it re-sends unacknowledged results every
@@ -57,13 +57,13 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/jobs.h"
+#include "coordinator/campaign/jobs.h"
 #include "sim/dataset.h"
 #include "sim/stats.h"
 #include "tests/workers/domains.h"
-#include "workers/dataset_cache.h"
-#include "workers/dds.h"
-#include "workers/protocol.h"
+#include "workers/nodes/dataset_cache.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
 
 namespace {
 

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 
-#include "coordinator/bounds.h"
-#include "sim/error.h"
+#include "coordinator/analysis/bounds.h"
+#include "sim/base/error.h"
 
 namespace tom::coord {
 

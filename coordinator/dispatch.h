@@ -1,7 +1,7 @@
 // The coordinator's rules (docs/orchestration.md): which worker is known and
 // may get work, which ready job goes to which worker, which result is
 // accepted, who may send a dataset and when a campaign has ended. Free of DDS:
-// workers/coordinator_node.cc translates its messages into these types,
+// workers/nodes/coordinator_node.cc translates its messages into these types,
 // carries the verdicts out on the ledger and publishes what changed.
 //
 // Not thread-safe: the classes belong to the coordinator's thread.
@@ -17,14 +17,14 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/job.h"
-#include "coordinator/ledger.h"
+#include "coordinator/campaign/job.h"
+#include "coordinator/ledger/ledger.h"
 
 namespace tom::coord {
 
 // The worker role that runs a job. Bound jobs (torch-free, cheap) go to
 // planner workers, which tell the two apart by the descriptor's "kind".
-// workers/coordinator_node.cc translates it to and from the DDS JobKind.
+// workers/nodes/coordinator_node.cc translates it to and from the DDS JobKind.
 enum class Role { kPlan, kTrain };
 Role role_for(JobKind k);
 // The kinds of job workers of `roles` run, in JobKind order.
@@ -120,7 +120,7 @@ struct ResultMessage {
   int attempt = 0;
   bool ok = false;
   std::string error;         // !ok: why the attempt failed
-  std::string payload_json;  // ok: the job's result (coordinator/job.h)
+  std::string payload_json;  // ok: the job's result (coordinator/campaign/job.h)
 };
 
 // What the coordinator knows when it judges a result.

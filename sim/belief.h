@@ -4,7 +4,7 @@
 #include <Eigen/Core>
 
 #include "sim/map.h"
-#include "sim/rng.h"
+#include "sim/base/rng.h"
 #include "sim/view.h"
 
 namespace tom::sim {

@@ -12,8 +12,8 @@
 #include <omp.h>
 #include <nlohmann/json.hpp>
 
-#include "sim/error.h"
-#include "sim/rng.h"
+#include "sim/base/error.h"
+#include "sim/base/rng.h"
 #include "sim/settings.h"
 
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "dataset files are little-endian");

@@ -1,8 +1,8 @@
 #include "sim/episode.h"
 
 #include "sim/belief.h"
-#include "sim/error.h"
-#include "sim/rng.h"
+#include "sim/base/error.h"
+#include "sim/base/rng.h"
 
 namespace tom::sim {
 

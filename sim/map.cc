@@ -4,8 +4,8 @@
 #include <deque>
 #include <sstream>
 
-#include "sim/error.h"
-#include "sim/rng.h"
+#include "sim/base/error.h"
+#include "sim/base/rng.h"
 
 namespace tom::sim {
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::sim {
 

@@ -15,7 +15,7 @@
 
 #include "sim/belief.h"
 #include "sim/map.h"
-#include "sim/rng.h"
+#include "sim/base/rng.h"
 #include "sim/view.h"
 
 namespace tom::sim {

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/dataset.h"
-#include "sim/settings_table.h"
+#include "sim/setting_spec.h"
 
 namespace tom::sim {
 

@@ -16,7 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/dataset.h"
-#include "sim/settings_table.h"
+#include "sim/setting_spec.h"
 
 namespace tom::sps {
 
@@ -75,7 +75,7 @@ struct TrainSettings {
   int threads = 1;                    // LibTorch intra-op threads
 };
 
-// The trainer's settings table (sim/settings_table.h): every field of
+// The trainer's settings table (sim/setting_spec.h): every field of
 // TrainSettings, with its range and default, plus "reg_preset". Entries with
 // in_campaign set are the keys of a campaign's [training] table; arch, lr and
 // seed come from the grid, validation_fraction and threads from the worker.

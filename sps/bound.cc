@@ -1,5 +1,5 @@
 // The ideal-observer bound as a command of its own (torch-free).
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "sps/api.h"
 #include "sps/samples.h"
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::sps {
 

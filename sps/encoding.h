@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "sim/dataset.h"
-#include "sim/rng.h"
+#include "sim/base/rng.h"
 #include "sim/view.h"
 #include "sps/api.h"
 

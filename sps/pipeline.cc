@@ -6,7 +6,7 @@
 #include <mutex>
 #include <string>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "sps/encoding.h"
 
 namespace tom::sps {

@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-#include "sim/rng.h"
+#include "sim/base/rng.h"
 #include "sps/api.h"
 #include "sps/loss.h"
 #include "sps/samples.h"

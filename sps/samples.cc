@@ -6,7 +6,7 @@
 #include <map>
 #include <set>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::sps {
 

@@ -5,7 +5,7 @@
 #include <sstream>
 #include <string>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "sps/api.h"
 #include "sps/encoding.h"
 

@@ -1,39 +1,59 @@
-# The DDS layer, the planner and trainer workers, and the tomsweep CLI.
-# Every workers/*.cc except main.cc goes into tom_workers.
-file(GLOB TOM_WORKERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
-list(REMOVE_ITEM TOM_WORKERS_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
-add_library(tom_workers ${TOM_WORKERS_SOURCES})
-target_include_directories(tom_workers PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(tom_workers
-  PUBLIC tom_sim CLI11::CLI11 spdlog::spdlog
-  PRIVATE tom_warnings OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
-foreach(lib tom_sps tom_coordinator tom_idl)
-  if(TARGET ${lib})
-    target_link_libraries(tom_workers PUBLIC ${lib})
-  endif()
-endforeach()
-# The dashboard's HTTP server: Debian's libcpp-httplib-dev (deploy/setup.sh).
-# senders.cc reads certificates and CRLs (the coordinator's peers/).
+# The DDS layers and the tomsweep CLI, one target per folder, in dependency
+# order: dds <- protocol <- nodes <- cli (tomsweep).
+find_package(CycloneDDS REQUIRED)
 find_package(OpenSSL REQUIRED)
-target_link_libraries(tom_workers PRIVATE OpenSSL::Crypto)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-target_link_libraries(tom_workers PRIVATE PkgConfig::CPPHTTPLIB)
-if(TARGET tom_idl)
-  find_package(CycloneDDS REQUIRED)
-  target_link_libraries(tom_workers PUBLIC CycloneDDS::ddsc)
-endif()
 
-# The commit of the build, in every version string (workers/version.h): a
+# Thin RAII over Cyclone DDS's C API: the only code that calls dds_*.
+file(GLOB TOM_DDS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dds/*.cc)
+add_library(tom_dds ${TOM_DDS_SOURCES})
+target_include_directories(tom_dds PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tom_dds
+  PUBLIC tom_base CycloneDDS::ddsc
+  PRIVATE tom_warnings)
+
+# tomsweep's messages, topics, QoS and sender checks.
+file(GLOB TOM_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/protocol/*.cc)
+add_library(tom_protocol ${TOM_PROTOCOL_SOURCES})
+target_include_directories(tom_protocol PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tom_protocol
+  PUBLIC tom_dds tom_idl tom_campaign
+  PRIVATE tom_warnings OpenSSL::Crypto)
+
+# The coordinator and worker processes, job bodies, outbox, dataset cache.
+# The commit of the build, in every version string (nodes/version.h): a
 # header rewritten only when `git describe` changes.
 set(TOM_BUILD_ID_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
 add_custom_target(tom_build_id
   COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}
-          -DOUT=${TOM_BUILD_ID_DIR}/tom_build_id.h -P ${CMAKE_CURRENT_SOURCE_DIR}/build_id.cmake
+          -DOUT=${TOM_BUILD_ID_DIR}/tom_build_id.h -P ${CMAKE_CURRENT_SOURCE_DIR}/nodes/build_id.cmake
   BYPRODUCTS ${TOM_BUILD_ID_DIR}/tom_build_id.h
   COMMENT "tomsweep build id")
-add_dependencies(tom_workers tom_build_id)
-target_include_directories(tom_workers PRIVATE ${TOM_BUILD_ID_DIR})
+file(GLOB TOM_NODES_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*.cc)
+add_library(tom_nodes ${TOM_NODES_SOURCES})
+target_include_directories(tom_nodes PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(tom_nodes PRIVATE ${TOM_BUILD_ID_DIR})
+add_dependencies(tom_nodes tom_build_id)
+target_link_libraries(tom_nodes
+  PUBLIC tom_protocol tom_dispatch tom_ledger tom_analysis tom_sps spdlog::spdlog
+  PRIVATE tom_warnings)
 
-add_executable(tomsweep main.cc)
-target_link_libraries(tomsweep PRIVATE tom_workers tom_warnings)
+# The tomsweep CLI: one file per command, progress, signals, the dashboard.
+file(GLOB TOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/*.cc)
+list(REMOVE_ITEM TOM_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
+add_library(tom_cli ${TOM_CLI_SOURCES})
+target_include_directories(tom_cli PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tom_cli
+  PUBLIC tom_nodes CLI11::CLI11 spdlog::spdlog
+  PRIVATE tom_warnings OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json PkgConfig::CPPHTTPLIB)
+
+add_executable(tomsweep cli/main.cc)
+target_link_libraries(tomsweep PRIVATE tom_cli tom_warnings)
+# Where the README, the tests and the docs have always found it.
+set_target_properties(tomsweep PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+# Everything above, for the tests and benchmarks of workers/.
+add_library(tom_workers INTERFACE)
+target_link_libraries(tom_workers INTERFACE tom_cli tom_nodes tom_protocol tom_dds)

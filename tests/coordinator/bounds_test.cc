@@ -1,11 +1,11 @@
-#include "coordinator/bounds.h"
+#include "coordinator/analysis/bounds.h"
 
 #include <cmath>
 #include <string>
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::coord {
 namespace {

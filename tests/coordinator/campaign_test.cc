@@ -1,5 +1,5 @@
-#include "coordinator/campaign.h"
-#include "coordinator/jobs.h"
+#include "coordinator/campaign/campaign.h"
+#include "coordinator/campaign/jobs.h"
 
 #include <unistd.h>
 
@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::coord {
 namespace {

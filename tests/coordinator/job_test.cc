@@ -1,10 +1,10 @@
-#include "coordinator/job.h"
+#include "coordinator/campaign/job.h"
 
 #include <functional>
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::coord {
 namespace {

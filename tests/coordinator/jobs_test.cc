@@ -1,4 +1,4 @@
-#include "coordinator/jobs.h"
+#include "coordinator/campaign/jobs.h"
 
 #include <map>
 #include <set>
@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "sim/dataset.h"
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::coord {
 namespace {

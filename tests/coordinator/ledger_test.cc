@@ -1,4 +1,4 @@
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -16,7 +16,7 @@
 #include <sqlite3.h>
 
 #include "sim/dataset.h"
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::coord {
 namespace {
@@ -492,7 +492,7 @@ TEST_F(LedgerTest, CountsWalkASmallCoveringIndexAndOlderLedgersGetIt) {
   EXPECT_NE(plan.find("COVERING INDEX jobs_counts"), std::string::npos) << plan;
 }
 
-// Ledgers reuse their prepared statements (coordinator/ledger.cc,
+// Ledgers reuse their prepared statements (coordinator/ledger/ledger.cc,
 // StatementCache). Ledgers opened and closed one after another — a new
 // connection may get a closed one's address — and two open at once must each
 // read only their own file, and a statement must never keep an earlier call's

@@ -1,4 +1,4 @@
-#include "coordinator/plots.h"
+#include "coordinator/analysis/plots.h"
 
 #include <cctype>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/rng.h"
+#include "sim/base/rng.h"
 
 namespace tom::coord {
 namespace {

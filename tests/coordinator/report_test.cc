@@ -1,4 +1,4 @@
-#include "coordinator/report.h"
+#include "coordinator/analysis/report.h"
 
 #include <dlfcn.h>
 #include <zlib.h>
@@ -14,11 +14,11 @@
 
 #include <gtest/gtest.h>
 
-#include "coordinator/campaign.h"
-#include "coordinator/jobs.h"
-#include "coordinator/stats.h"
-#include "sim/error.h"
-#include "sim/rng.h"
+#include "coordinator/campaign/campaign.h"
+#include "coordinator/campaign/jobs.h"
+#include "coordinator/analysis/stats.h"
+#include "sim/base/error.h"
+#include "sim/base/rng.h"
 #include "tests/headless_chromium.h"
 
 namespace tom::coord {
@@ -359,7 +359,7 @@ TEST(Report, RunReportPrintsTheTablesAndWhereTheReportIs) {
                tom::InputError);
 }
 
-// The real trainer descriptors of campaigns/quick.toml (coordinator/jobs.h) become
+// The real trainer descriptors of campaigns/quick.toml (coordinator/campaign/jobs.h) become
 // records whose only split is by map count, and the report covers every trainer job.
 TEST(Report, QuickCampaignDescriptorsGiveOneTableSetPerCampaign) {
   const Campaign c = load_campaign(std::string(TOM_SOURCE_DIR) + "/campaigns/quick.toml");

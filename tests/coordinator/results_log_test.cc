@@ -1,7 +1,7 @@
 // The results log beside a ledger, the ledger's integrity checks and
 // Ledger::recover: every way of losing the SQLite file gives every committed
 // result back.
-#include "coordinator/results_log.h"
+#include "coordinator/ledger/results_log.h"
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -13,9 +13,9 @@
 
 #include <gtest/gtest.h>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "sim/dataset.h"
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tom::coord {
 namespace {

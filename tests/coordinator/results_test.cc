@@ -1,12 +1,12 @@
-#include "coordinator/results.h"
+#include "coordinator/analysis/results.h"
 
 #include <algorithm>
 #include <sstream>
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
-#include "sim/rng.h"
+#include "sim/base/error.h"
+#include "sim/base/rng.h"
 
 namespace tom::coord {
 namespace {

@@ -2,7 +2,7 @@
 // beta, p = I_{df/(df+t^2)}(df/2, 1/2)), and where the degrees of freedom are 2 also by
 // hand with the closed form p = 1 - |t| / sqrt(2 + t^2). The script is quoted in
 // docs/analysis.md ("Checking the statistics").
-#include "coordinator/stats.h"
+#include "coordinator/analysis/stats.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "coordinator/tables.h"
+#include "coordinator/analysis/tables.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,8 +6,8 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
-#include "sim/rng.h"
+#include "sim/base/error.h"
+#include "sim/base/rng.h"
 
 namespace tom::coord {
 namespace {

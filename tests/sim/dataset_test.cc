@@ -13,8 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/error.h"
-#include "sim/rng.h"
+#include "sim/base/error.h"
+#include "sim/base/rng.h"
 #include "sim/stats.h"
 
 namespace tom::sim {

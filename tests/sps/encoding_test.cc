@@ -5,7 +5,7 @@
 
 #include <set>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "tests/sps/fixture.h"
 
 namespace tom::sps {

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "sim/dataset.h"
-#include "sim/rng.h"
+#include "sim/base/rng.h"
 #include "sim/view.h"
 
 namespace tom::sps::testing {

@@ -6,7 +6,7 @@
 
 #include <cstdlib>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "tests/sps/fixture.h"
 
 namespace tom::sps {

@@ -1,7 +1,7 @@
 // TrainSettings validation and JSON.
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "sps/api.h"
 
 namespace tom::sps {

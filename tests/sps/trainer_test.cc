@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "sps/api.h"
 #include "sps/loss.h"
 #include "sps/net.h"

@@ -13,7 +13,7 @@
 
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/version.h"
+#include "workers/nodes/version.h"
 
 namespace tom {
 namespace {

@@ -1,4 +1,4 @@
-// --help and the settings tables (sim/settings_table.h): every option of plan,
+// --help and the settings tables (sim/setting_spec.h): every option of plan,
 // train, eval and bound spelled like a key of its command's table shows that
 // key's help text, admissible values and default; no option spells a key
 // another way; the spellings the commands had before are refused naming the
@@ -13,8 +13,8 @@
 #include "sim/settings.h"
 #include "sps/api.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/cli.h"
-#include "workers/cli_settings.h"
+#include "workers/cli/cli.h"
+#include "workers/cli/cli_settings.h"
 
 namespace {
 

@@ -14,8 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/campaign.h"
-#include "coordinator/ledger.h"
+#include "coordinator/campaign/campaign.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 

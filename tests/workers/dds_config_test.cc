@@ -1,4 +1,4 @@
-// Multi-host configuration (workers/dds_config.h) and the deployment templates
+// Multi-host configuration (workers/dds/dds_config.h) and the deployment templates
 // in deploy/: the unicast XML agrees with its template, the port formula with
 // the ports Cyclone really binds, security folders are found and checked, the
 // systemd units pass `systemd-analyze verify`, and the Slurm script's worker
@@ -19,12 +19,12 @@
 #include <set>
 #include <sstream>
 
-#include "coordinator/ledger.h"
-#include "sim/error.h"
+#include "coordinator/ledger/ledger.h"
+#include "sim/base/error.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/dds.h"
-#include "workers/dds_config.h"
+#include "workers/dds/dds.h"
+#include "workers/dds/dds_config.h"
 
 namespace tom {
 namespace {

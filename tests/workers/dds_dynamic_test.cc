@@ -1,6 +1,6 @@
-// Discovery and DynamicReader (workers/dds_dynamic.h): built-in topics and
+// Discovery and DynamicReader (workers/dds/dds_dynamic.h): built-in topics and
 // readers whose type comes from XTypes type lookup (DDS domains: kDdsDynamic).
-#include "workers/dds_dynamic.h"
+#include "workers/dds/dds_dynamic.h"
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -16,7 +16,7 @@
 
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/protocol.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom::dds {
 namespace {

@@ -1,9 +1,9 @@
-// Tests of the RAII layer over Cyclone DDS (workers/dds.h). Each test joins its
+// Tests of the RAII layer over Cyclone DDS (workers/dds/dds.h). Each test joins its
 // own DDS domain id of kDds (tests/workers/domains.h) with the loopback configuration,
 // so tests cannot hear each other, and every wait has a timeout. Multi-process
 // tests re-execute this binary as the other process (see Child).
-#include "workers/dds.h"
-#include "workers/protocol.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
 
 #include <gtest/gtest.h>
 #include <malloc.h>

@@ -39,7 +39,7 @@
 #include <thread>
 #include <vector>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 

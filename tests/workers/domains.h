@@ -2,7 +2,7 @@
 // file that joins a domain gets one range by name and indexes into it, and a
 // compile-time check keeps the ranges apart, so two test files (or a test and
 // a benchmark) never share a domain when ctest runs them side by side. Ids
-// are 0..231 (Cyclone's port formula, workers/cli.h check_domain), at most
+// are 0..231 (Cyclone's port formula, workers/cli/cli.h check_domain), at most
 // 230 for a participant with DDS Security (make-pki.sh's governance). A new test
 // file adds a range here and to kAll; hand-run processes use ids no range
 // holds.

@@ -8,7 +8,7 @@
 #include <map>
 #include <random>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 

@@ -19,8 +19,8 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr int kMaxLines = 80;
-// workers/dashboard_page.cc: the dashboard's HTML page, one raw string.
-const std::set<std::string> kExempt = {"workers/dashboard_page.cc:dashboard_page"};
+// workers/cli/dashboard/dashboard_page.cc: the dashboard's HTML page, one raw string.
+const std::set<std::string> kExempt = {"workers/cli/dashboard/dashboard_page.cc:dashboard_page"};
 
 // The source with comments and the contents of string and character
 // literals blanked out (newlines kept, so line numbers stay).

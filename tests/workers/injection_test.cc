@@ -3,12 +3,12 @@
 // every one. Real coordinator process; the intruder is this test, on its domain.
 #include <gtest/gtest.h>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "tests/workers/posing_worker.h"
-#include "workers/dds.h"
-#include "workers/protocol.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom {
 namespace {

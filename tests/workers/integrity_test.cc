@@ -6,12 +6,12 @@
 
 #include <map>
 
-#include "coordinator/ledger.h"
-#include "coordinator/results_log.h"
+#include "coordinator/ledger/ledger.h"
+#include "coordinator/ledger/results_log.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/dds.h"
-#include "workers/protocol.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom {
 namespace {

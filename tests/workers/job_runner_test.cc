@@ -1,7 +1,7 @@
-// Tests of the job bodies (workers/job_runner.h) with a fake context: no DDS,
+// Tests of the job bodies (workers/nodes/job_runner.h) with a fake context: no DDS,
 // no worker process, tiny planner settings so each test takes well under a
 // second.
-#include "workers/job_runner.h"
+#include "workers/nodes/job_runner.h"
 
 #include <gtest/gtest.h>
 
@@ -14,11 +14,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/job.h"
+#include "coordinator/campaign/job.h"
 #include "sim/dataset.h"
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/dataset_cache.h"
+#include "workers/nodes/dataset_cache.h"
 
 namespace tom::workers {
 namespace {

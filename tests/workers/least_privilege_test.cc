@@ -2,7 +2,7 @@
 // allows only its role's topics, a worker's Result, Progress and Dataset
 // chunks count only from the participant that announced that worker, a
 // revoked host is refused, a monitor host only watches. The attacker is a
-// small DDS program built from workers/dds.h: this test binary re-executed
+// small DDS program built from workers/dds/dds.h: this test binary re-executed
 // with TOM_LP_CHILD set (as in security_test.cc). DDS domains kLeastPrivilege.
 // Each test takes 10-60 s (key generation, handshakes, a tiny campaign).
 #include <fcntl.h>
@@ -23,12 +23,12 @@
 #include <string>
 #include <thread>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/dds.h"
-#include "workers/dds_config.h"
-#include "workers/protocol.h"
+#include "workers/dds/dds.h"
+#include "workers/dds/dds_config.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom {
 namespace {

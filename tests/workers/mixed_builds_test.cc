@@ -5,11 +5,11 @@
 // with another version on the campaign's domain.
 #include <gtest/gtest.h>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "tests/workers/posing_worker.h"
-#include "workers/version.h"
+#include "workers/nodes/version.h"
 
 namespace tom {
 namespace {

@@ -33,13 +33,13 @@
 #include <thread>
 #include <vector>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/dataset_cache.h"
-#include "workers/dds.h"
-#include "workers/dds_config.h"
-#include "workers/protocol.h"
+#include "workers/nodes/dataset_cache.h"
+#include "workers/dds/dds.h"
+#include "workers/dds/dds_config.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom {
 namespace {

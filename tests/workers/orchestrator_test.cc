@@ -6,11 +6,11 @@
 #include <map>
 #include <set>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "sps/api.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/version.h"
+#include "workers/nodes/version.h"
 
 namespace tom {
 namespace {

@@ -1,6 +1,6 @@
-// Tests of the worker's outbox (workers/outbox.h): plain files in a temp
+// Tests of the worker's outbox (workers/nodes/outbox.h): plain files in a temp
 // folder, no DDS.
-#include "workers/outbox.h"
+#include "workers/nodes/outbox.h"
 
 #include <gtest/gtest.h>
 

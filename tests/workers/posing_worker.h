@@ -7,8 +7,8 @@
 #include <string>
 
 #include "tests/eventually.h"
-#include "workers/dds.h"
-#include "workers/protocol.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom::e2e {
 

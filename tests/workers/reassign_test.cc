@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "coordinator/ledger.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 

@@ -1,4 +1,4 @@
-// workers/senders.h: which participant may speak for which worker, and how
+// workers/protocol/senders.h: which participant may speak for which worker, and how
 // a certified participant's GUID names its certificate. DDS domains kSenders
 // (participants only, no peers: no handshake).
 #include <gtest/gtest.h>
@@ -7,13 +7,13 @@
 #include <filesystem>
 #include <string>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/dds.h"
-#include "workers/dds_config.h"
-#include "workers/protocol.h"
-#include "workers/senders.h"
+#include "workers/dds/dds.h"
+#include "workers/dds/dds_config.h"
+#include "workers/protocol/protocol.h"
+#include "workers/protocol/senders.h"
 
 namespace tom::workers {
 namespace {

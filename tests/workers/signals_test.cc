@@ -6,7 +6,7 @@
 // tomsweep processes on loopback, DDS domains kSignals. Slow: each test
 // starts several processes (seconds each on a loaded machine).
 //
-// Timing: the commands promise one second (workers/signals.h: 0.8 s grace);
+// Timing: the commands promise one second (workers/cli/signals.h: 0.8 s grace);
 // the tests allow 2.5 s, so a loaded CI machine cannot fail them, and print
 // what they measured.
 #include <signal.h>

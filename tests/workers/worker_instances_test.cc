@@ -12,8 +12,8 @@
 
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/dds.h"
-#include "workers/protocol.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom {
 namespace {

@@ -7,9 +7,9 @@
 #include <map>
 #include <set>
 
-#include "coordinator/bounds.h"
-#include "coordinator/ledger.h"
-#include "coordinator/ledger_records.h"
+#include "coordinator/analysis/bounds.h"
+#include "coordinator/ledger/ledger.h"
+#include "coordinator/analysis/ledger_records.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 

@@ -1,0 +1,150 @@
+// Campaign files (docs/campaigns.md): a TOML description of one experiment
+// sweep — its name, root seed, grid axes and the planner, map, view, training
+// and analysis settings — parsed, validated and turned into a canonical JSON
+// spec. The spec is what the ledger stores and compares, and what job
+// expansion (coordinator/campaign/jobs.h) reads.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/episode.h"
+#include "sim/map.h"
+#include "sim/planner.h"
+#include "sim/view.h"
+
+namespace tom::coord {
+
+// Version of the campaign format; part of the canonical spec.
+constexpr int kCampaignFormat = 1;
+
+// One parsed, validated campaign. Plain value; copyable; not tied to the file.
+struct Campaign {
+  std::string source;  // the file it came from (or the name given to parse_campaign)
+  std::string name;
+  std::string description;
+  uint64_t root_seed = 1;
+
+  // Core grid axes, each sorted ascending and free of duplicates.
+  std::vector<int> maps;           // train map counts
+  std::vector<double> lr;          // learning rates, all > 0
+  std::vector<uint64_t> seeds;     // trainer seeds ("initial network weights")
+  std::vector<std::string> archs;  // "bel" / "nobel"
+  std::vector<int> test_agents;    // simulation counts of the test actors
+
+  // Extra axes: setting name -> its values (JSON scalars, sorted). A setting
+  // that is an axis is absent from its section below.
+  std::map<std::string, std::vector<nlohmann::json>> axes;
+
+  // Settings per section. planner/map/view hold every key with its default
+  // filled in; training holds only the keys the file sets (the SPS trainer
+  // applies its own defaults to the rest).
+  nlohmann::json planner = nlohmann::json::object();
+  nlohmann::json map = nlohmann::json::object();
+  nlohmann::json view = nlohmann::json::object();
+  nlohmann::json training = nlohmann::json::object();
+
+  // [bound] (docs/campaigns.md "World sweeps"): ideal-observer bound jobs on every
+  // test dataset. Each list is swept; `vary` says how the grid's planner/map/view axes
+  // and these lists combine: every combination, or one at a time from the defaults.
+  struct Bound {
+    bool present = false;  // the file has a [bound] table
+    std::vector<int> window = {5};
+    std::vector<bool> include_final = {true};
+    std::vector<std::string> distractors = {"any-free"};
+    std::vector<int> min_history = {0};
+    std::vector<uint64_t> placement_seeds = {1};  // one bound per seed, averaged in tables
+    int map_sets = 1;                     // test map sets per world point (1: the campaign's own)
+    std::vector<std::string> conditions;  // empty: every condition
+    bool one_at_a_time = false;           // vary = "one-at-a-time" (else "all-combinations")
+  };
+  Bound bound;
+
+  // True if the grid asks for training (maps, lr, seed, arch); false for a world sweep,
+  // which has only planner and bound jobs.
+  bool trains() const { return !maps.empty(); }
+
+  bool paired = true;   // analysis: paired t-test by seed (else Welch's)
+  double alpha = 0.05;  // analysis: significance level
+
+  // Canonical spec: every setting with defaults filled, grid values sorted.
+  // Equal campaigns give equal JSON (and equal dumps: keys are sorted).
+  nlohmann::json canonical() const;
+  // hex64 of the 64-bit FNV-1a hash of canonical_dump(canonical()).
+  std::string hash() const;
+};
+
+// Which section a setting lives in: "planner", "map", "view" or "training".
+// Returns an empty string for names that are not settings. Thread-safe.
+std::string setting_section(const std::string& name);
+
+// Every setting name of `section` ("planner", "map", "view", "training"), in
+// documentation order. Thread-safe.
+std::vector<std::string> setting_names(const std::string& section);
+
+// The Markdown table of the settings of `section` ("planner", "map", "view",
+// "training"): key, type and range, default, meaning, from the settings tables
+// of sim/ and sps/. docs/campaigns.md holds these tables (a test keeps them
+// equal). Pure; thread-safe.
+std::string settings_markdown(const std::string& section);
+
+// Reads and validates a campaign file. Throws tom::InputError with one
+// line "FILE:LINE: key 'SECTION.KEY': what is wrong" on an unknown key, a
+// wrong type, an empty or duplicated grid axis, an out-of-range value
+// (e.g. a learning rate <= 0), a campaign that asks for neither training nor
+// bounds, or malformed TOML; "FILE: ..." if the file cannot be read.
+// Thread-safe.
+Campaign load_campaign(const std::string& path);
+
+// Same as load_campaign on text already in memory; `source` names it in
+// messages. Thread-safe.
+Campaign parse_campaign(const std::string& text, const std::string& source);
+
+// Bounds of a campaign file: its size (a real one is a few KB; the bound keeps
+// parsing within a second) and its name (a folder name).
+constexpr size_t kMaxCampaignFileBytes = 1 << 20;
+constexpr size_t kMaxNameLength = 64;
+
+// Rebuilds a campaign from its canonical spec (e.g. the one a ledger holds).
+// Throws InputError if `spec` is not a canonical spec of this format.
+Campaign campaign_from_spec(const nlohmann::json& spec);
+
+// The points of the world axes: the grid's planner, map and view axes and the
+// [bound] lists of more than one value (window, include_final, distractors,
+// min_history). Each point maps the settings it sets to their values. Every
+// combination (axes by name, the first varying fastest), or with
+// bound.one_at_a_time first the defaults (an empty point) and then each axis
+// value alone, axes by name. Pure; thread-safe.
+std::vector<std::map<std::string, nlohmann::json>> world_points(const Campaign& c);
+
+// The default of a planner, map or view setting (from the sim structs); null
+// for other names. Pure; thread-safe.
+nlohmann::json setting_default(const std::string& name);
+
+// Typed sim settings from the JSON sections of a spec or a planner job
+// descriptor (keys as in docs/campaigns.md; a missing key keeps the sim
+// default). planner_settings and episode_settings both read the planner
+// object. Throw InputError on an ill-typed value or unknown rollout name.
+sim::MapSettings map_settings(const nlohmann::json& map);
+sim::ViewSettings view_settings(const nlohmann::json& view);
+sim::PlannerSettings planner_settings(const nlohmann::json& planner);
+sim::EpisodeSettings episode_settings(const nlohmann::json& planner);
+
+// Compact JSON with sorted keys: the form every hash and comparison uses.
+std::string canonical_dump(const nlohmann::json& j);
+// sim::hex64(sim::fnv1a64(data, size)): 16 lowercase hex digits, the content
+// hash of datasets and the basis of every id. Pure; thread-safe.
+std::string fnv1a64_hex(const void* data, size_t size);
+// fnv1a64_hex of canonical_dump(j): a stable content id.
+std::string json_hash(const nlohmann::json& j);
+
+// Differences between two specs as "path: old -> new" strings, one per
+// changed, added ("(absent) -> new") or removed ("old -> (absent)") leaf, in
+// path order. Arrays are compared as whole values. Thread-safe.
+std::vector<std::string> diff_specs(const nlohmann::json& before, const nlohmann::json& after);
+
+}  // namespace tom::coord

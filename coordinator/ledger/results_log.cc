@@ -1,0 +1,193 @@
+#include "coordinator/ledger/results_log.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "coordinator/campaign/campaign.h"
+
+namespace tom::coord {
+
+using nlohmann::json;
+
+namespace {
+
+const char kPrefix[] = "{\"sum\":\"";  // then 16 hex digits
+const char kMiddle[] = "\",\"rec\":";  // then the record, then "}"
+constexpr size_t kPrefixLen = sizeof kPrefix - 1;
+constexpr size_t kMiddleLen = sizeof kMiddle - 1;
+constexpr size_t kSumLen = 16;
+
+std::string errno_text() {
+  return std::strerror(errno);
+}
+
+// write() all of `data`, retrying on EINTR and short writes.
+bool write_all(int fd, const char* data, size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::write(fd, data, size);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    data += n;
+    size -= static_cast<size_t>(n);
+  }
+  return true;
+}
+
+void fsync_dir_of(const std::string& path) {
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd < 0) return;
+  ::fsync(fd);
+  ::close(fd);
+}
+
+}  // namespace
+
+std::string results_log_path(const std::string& ledger_path) {
+  return ledger_path + ".results.jsonl";
+}
+
+std::string dataset_copies_dir(const std::string& ledger_path) {
+  return ledger_path + ".datasets";
+}
+
+std::string encode_log_line(const json& rec) {
+  const std::string body = canonical_dump(rec);
+  return kPrefix + fnv1a64_hex(body.data(), body.size()) + kMiddle + body + "}\n";
+}
+
+std::optional<json> decode_log_line(const std::string& line, std::string* why) {
+  auto bad = [&](const std::string& w) -> std::optional<json> {
+    if (why) *why = w;
+    return std::nullopt;
+  };
+  if (line.size() < kPrefixLen + kSumLen + kMiddleLen + 3 ||
+      line.compare(0, kPrefixLen, kPrefix) != 0 ||
+      line.compare(kPrefixLen + kSumLen, kMiddleLen, kMiddle) != 0 || line.back() != '}')
+    return bad("not a results-log line");
+  const std::string sum = line.substr(kPrefixLen, kSumLen);
+  const size_t at = kPrefixLen + kSumLen + kMiddleLen;
+  const std::string body = line.substr(at, line.size() - at - 1);
+  if (fnv1a64_hex(body.data(), body.size()) != sum) return bad("checksum mismatch");
+  json rec;
+  try {
+    rec = json::parse(body);
+  } catch (const json::exception& e) {
+    return bad(std::string("record is not JSON: ") + e.what());
+  }
+  if (!rec.is_object() || !rec.contains("type") || !rec["type"].is_string())
+    return bad("record has no type");
+  return rec;
+}
+
+LogContents read_results_log(const std::string& path) {
+  LogContents c;
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return c;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot read the results log");
+  c.exists = true;
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string all = ss.str();
+  size_t pos = 0, lineno = 0;
+  while (pos < all.size()) {
+    ++lineno;
+    const size_t nl = all.find('\n', pos);
+    if (nl == std::string::npos) {
+      c.torn_tail = true;  // a write cut short by a crash; never acknowledged
+      break;
+    }
+    const std::string line = all.substr(pos, nl - pos);
+    pos = nl + 1;
+    std::string why;
+    const auto rec = decode_log_line(line, &why);
+    if (!rec) {
+      c.damaged.push_back(path + ":" + std::to_string(lineno) + ": " + why);
+      continue;
+    }
+    const std::string type = (*rec)["type"];
+    if (type == "campaign") {
+      if (!c.header) c.header = *rec;
+    } else if (type == "result") {
+      c.results.push_back(*rec);
+    } else if (type == "dropped") {
+      // recover could not restore this job's result: it runs again.
+      const std::string job = rec->value("job", "");
+      c.results.erase(std::remove_if(c.results.begin(), c.results.end(),
+                                     [&](const json& r) { return r.value("job", "") == job; }),
+                      c.results.end());
+      c.dropped.push_back(*rec);
+    } else if (type == "dataset") {
+      c.datasets.push_back(*rec);
+    } else {
+      c.damaged.push_back(path + ":" + std::to_string(lineno) + ": unknown record type '" + type +
+                          "'");
+    }
+  }
+  return c;
+}
+
+ResultsLog::ResultsLog(std::string path) : path_(std::move(path)) {
+  fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error(path_ + ": cannot open results log: " + errno_text());
+  // Cut a torn tail so the next line stands alone.
+  struct stat st {};
+  if (::fstat(fd_, &st) == 0 && st.st_size > 0) {
+    std::ifstream in(path_, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string all = ss.str();
+    const size_t last_nl = all.rfind('\n');
+    const size_t keep = last_nl == std::string::npos ? 0 : last_nl + 1;
+    if (keep < all.size() && ::ftruncate(fd_, static_cast<off_t>(keep)) != 0) {
+      const std::string e = errno_text();
+      ::close(fd_);
+      fd_ = -1;
+      throw std::runtime_error(path_ + ": cannot open results log: " + e);
+    }
+  }
+}
+
+ResultsLog::~ResultsLog() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void ResultsLog::append(const json& rec) {
+  append(std::vector<json>{rec});
+}
+
+void ResultsLog::append(const std::vector<json>& recs) {
+  std::string lines;
+  for (const json& rec : recs) lines += encode_log_line(rec);
+  if (!write_all(fd_, lines.data(), lines.size()) || ::fsync(fd_) != 0)
+    throw std::runtime_error(path_ + ": cannot append to the results log: " + errno_text());
+}
+
+void write_file_atomically(const std::string& path, const void* data, size_t size) {
+  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error(path + ": cannot write: " + errno_text());
+  const bool ok = write_all(fd, static_cast<const char*>(data), size) && ::fsync(fd) == 0;
+  const std::string e = ok ? "" : errno_text();
+  ::close(fd);
+  if (!ok || ::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = ok ? errno_text() : e;
+    ::unlink(tmp.c_str());
+    throw std::runtime_error(path + ": cannot write: " + why);
+  }
+  fsync_dir_of(path);
+}
+
+}  // namespace tom::coord

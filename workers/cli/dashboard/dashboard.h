@@ -1,0 +1,92 @@
+// The live web dashboard of `tomsweep monitor --http`: campaign state as the
+// DDS topics show it (never the ledger, so it runs on any host of the domain),
+// served read-only over HTTP as one offline page and a JSON endpoint
+// (README "Watching a campaign"; docs/topics.md documents /api/state).
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
+
+namespace tom::workers {
+
+// What the dashboard knows, fed sample by sample from the DDS readers of the
+// monitor loop. Thread-safe: one thread updates, HTTP threads read.
+class DashboardState {
+ public:
+  explicit DashboardState(long domain);
+  ~DashboardState();
+
+  void on_campaign(const dds::Campaign& c);
+  // state: "alive", "stopped" or "lost".
+  void on_worker(const dds::Worker& w, const std::string& state);
+  void on_worker_state(const std::string& worker_id, const std::string& state);
+  void on_job(const dds::Job& j);
+  void on_progress(const dds::Progress& p);
+  void on_result(const dds::Result& r);
+  // The link the page shows for the final report ("" : none).
+  void set_report_link(const std::string& url);
+
+  // The JSON document of /api/state (schema in docs/topics.md, "Dashboard
+  // JSON"). Blocks up to max_wait until the state changed past version
+  // `since` (long polling); since 0 returns at once.
+  std::string json(uint64_t since, std::chrono::milliseconds max_wait) const;
+  // Increments on every change.
+  uint64_t version() const;
+  // Wakes every waiting json() call (shutdown).
+  void wake_all();
+
+ private:
+  struct Data;
+  std::unique_ptr<Data> d_;
+  mutable std::mutex mu_;
+  mutable std::condition_variable changed_;
+  uint64_t version_ = 1;
+  bool closing_ = false;
+};
+
+// Parses an --http value: "PORT" (127.0.0.1:PORT) or "HOST:PORT" with HOST an
+// IPv4 address or "localhost"; PORT 0..65535 (0: any free port). Throws
+// InputError naming the value otherwise.
+struct HttpAddress {
+  std::string host;
+  int port = 0;
+};
+HttpAddress parse_http_address(const std::string& value);
+
+// An HTTP server of the dashboard on its own threads: GET / (the page),
+// GET /api/state (JSON), GET /report/... (files of `report_dir` if given);
+// every other method gets 405. Construction binds the socket: throws
+// InputError if the address is in use or cannot be bound (exit 2).
+// Destruction stops the server and joins its threads.
+class DashboardServer {
+ public:
+  DashboardServer(const HttpAddress& address, DashboardState& state,
+                  const std::string& report_dir = {});
+  ~DashboardServer();
+  DashboardServer(const DashboardServer&) = delete;
+  DashboardServer& operator=(const DashboardServer&) = delete;
+
+  // The port actually bound (useful with port 0).
+  int port() const { return port_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  int port_ = 0;
+  DashboardState* state_ = nullptr;
+  std::thread thread_;
+};
+
+// The dashboard page (HTML, CSS and JavaScript in one document, nothing
+// fetched from elsewhere).
+const char* dashboard_page();
+
+}  // namespace tom::workers

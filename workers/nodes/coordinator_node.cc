@@ -1,0 +1,632 @@
+#include "workers/nodes/coordinator_node.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <set>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "coordinator/campaign/campaign.h"
+#include "coordinator/dispatch.h"
+#include "coordinator/campaign/jobs.h"
+#include "sim/base/error.h"
+#include "workers/nodes/dataset_cache.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
+#include "workers/protocol/senders.h"
+#include "workers/nodes/version.h"
+
+namespace tom::workers {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+std::string campaign_id_of(const coord::Ledger& ledger) {
+  return ledger.spec_hash();
+}
+
+namespace {
+
+// The DDS kind of a job is the role of the worker that runs it
+// (coord::role_for).
+dds::JobKind to_dds(coord::Role r) {
+  return r == coord::Role::kTrain ? dds::JobKind::kTrain : dds::JobKind::kPlan;
+}
+
+coord::Role to_role(dds::JobKind k) {
+  return k == dds::JobKind::kTrain ? coord::Role::kTrain : coord::Role::kPlan;
+}
+
+dds::JobState to_dds(coord::JobState s) {
+  switch (s) {
+    case coord::JobState::kPending:
+      return dds::JobState::kPending;
+    case coord::JobState::kAssigned:
+      return dds::JobState::kAssigned;
+    case coord::JobState::kRunning:
+      return dds::JobState::kRunning;
+    case coord::JobState::kDone:
+      return dds::JobState::kDone;
+    case coord::JobState::kFailed:
+      return dds::JobState::kFailed;
+  }
+  return dds::JobState::kPending;
+}
+
+coord::WorkerAnnouncement announcement(const dds::Worker& w) {
+  coord::WorkerAnnouncement a;
+  for (const dds::JobKind k : w.roles) a.roles.insert(to_role(k));
+  a.slots = w.total_slots;
+  a.pid = w.pid;
+  a.campaign = w.campaign_id;
+  a.host = w.host;
+  return a;
+}
+
+coord::ResultMessage result_message(const dds::Result& r) {
+  coord::ResultMessage m;
+  m.job = r.job_id;
+  m.campaign = r.campaign_id;
+  m.worker = r.worker_id;
+  m.attempt = static_cast<int>(r.attempt);
+  m.ok = r.ok;
+  m.error = r.error;
+  m.payload_json = r.payload_json;
+  return m;
+}
+
+class CoordinatorNode {
+ public:
+  CoordinatorNode(const CoordinatorOptions& o, const std::atomic<bool>& stop)
+      : o_(o),
+        stop_(stop),
+        campaign_(coord::load_campaign(o.campaign_path)),
+        lock_(coord::LedgerLock::acquire(o.db)),
+        ledger_(coord::Ledger::open(o.db, campaign_.canonical())),
+        id_(campaign_id_of(*ledger_)),
+        participant_(o.domain, o.dds_config),
+        t_campaign_(participant_),
+        t_job_(participant_),
+        t_worker_(participant_),
+        t_progress_(participant_),
+        t_result_(participant_),
+        t_dataset_(participant_),
+        w_campaign_(participant_, t_campaign_, dds::qos::campaign()),
+        w_job_(participant_, t_job_, dds::qos::job()),
+        w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        r_worker_(participant_, t_worker_, dds::qos::worker_reader()),
+        r_progress_(participant_, t_progress_, dds::qos::progress()),
+        r_result_(participant_, t_result_, dds::qos::result()),
+        r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
+        waitset_(participant_),
+        senders_(!o.security_dir.empty(),
+                 o.security_dir.empty() ? Roster() : Roster::load(o.security_dir)) {
+    if (o.lease_s <= 0) throw InputError("--lease must be > 0 seconds");
+    if (o.max_attempts < 0) throw InputError("--max-attempts must be >= 0");
+    if (o.max_lost < 0) throw InputError("--max-lost must be >= 0");
+    ledger_->check_integrity();  // damaged or gone backwards: exit 1 before any work
+    int inserted = 0;
+    {
+      // A chunk of descriptors at a time, all in one transaction: the whole
+      // expansion at once was the coordinator's peak memory (2 KB per job).
+      coord::LedgerBatch batch(*ledger_);
+      coord::expand_jobs_in_chunks(campaign_, o.max_jobs, 1024, [&](std::vector<coord::Job>& jobs) {
+        inserted += ledger_->insert_jobs(jobs);
+        // The ledger holds exactly this campaign's jobs (same spec hash).
+        for (const coord::Job& j : jobs) job_ids_.push_back(j.id);
+      });
+      batch.commit();
+    }
+    char host[256] = {};
+    gethostname(host, sizeof host - 1);
+    coordinator_name_ = std::string(host) + ":" + std::to_string(getpid());
+    if (ledger_->created()) {
+      spdlog::info("coordinator: new campaign '{}' ({}), {} jobs, ledger {}", campaign_.name, id_,
+                   inserted, o.db);
+    } else {
+      // Workers may still be running jobs of the previous coordinator: give
+      // them a full lease to report before anything is re-assigned.
+      const int renewed = ledger_->renew_all_leases(o.lease_s);
+      spdlog::info("coordinator: resuming campaign '{}' ({}) from {}: {} open job(s) re-leased",
+                   campaign_.name, id_, o.db, renewed);
+    }
+    if (!o.security_dir.empty())
+      spdlog::info("coordinator: DDS Security; {} certificate(s) known from {}/peers",
+                   senders_.known_certificates(), o.security_dir);
+    waitset_.attach_data(r_worker_, 1);
+    waitset_.attach_data(r_progress_, 2);
+    waitset_.attach_data(r_result_, 3);
+    waitset_.attach_data(r_dataset_, 4);
+    // One 1 KiB record per job for the whole campaign, not 4 KiB
+    // (docs/performance.md, "Coordinator memory"). A secure domain's
+    // permissions do not let the coordinator read tomsweep/Job.
+    if (o.security_dir.empty()) w_job_.keep_exact_size_history();
+  }
+
+  CampaignOutcome run() {
+    refuse_if_owned_elsewhere();
+    publish_ledger();
+    publish_campaign(dds::CampaignState::kRunning);
+    auto last_tick = Clock::now() - std::chrono::seconds(10);
+    CampaignOutcome outcome = CampaignOutcome::kStopped;
+    while (!stop_) {
+      waitset_.wait(std::chrono::milliseconds(200));
+      for (const dds::ReaderBase* r : std::initializer_list<const dds::ReaderBase*>{
+               &r_worker_, &r_progress_, &r_result_, &r_dataset_})
+        senders_.learn(*r);
+      tick();
+      flush_publishes();
+      const auto now = Clock::now();
+      if (now - last_tick >= std::chrono::seconds(1)) {
+        last_tick = now;
+        if (const auto end = once_a_second()) {
+          outcome =
+              *end == coord::CampaignEnd::kDone ? CampaignOutcome::kDone : CampaignOutcome::kFailed;
+          break;
+        }
+      }
+    }
+    finish(outcome);
+    return outcome;
+  }
+
+  coord::Ledger& ledger() { return *ledger_; }
+
+ private:
+  // Every job and every complete dataset of the ledger, for workers (and a
+  // coordinator resuming) to start from.
+  void publish_ledger() {
+    // One job record at a time: all of them at once (20k jobs: ~40 MB) only
+    // raised the peak memory.
+    for (const std::string& id : job_ids_)
+      if (const auto j = ledger_->job(id)) publish_now(*j);
+    job_ids_ = {};
+    for (const auto& d : ledger_->datasets())
+      if (d.complete) serve_dataset(d.id);
+  }
+
+  // Group commit: everything one pass of the loop takes and decides is one
+  // transaction and one fsync (plus one for the results log). Nothing of it
+  // is published before the commit, so no worker sees a result acknowledged
+  // or a job assigned that a crash could still undo.
+  void tick() {
+    coord::LedgerBatch batch(*ledger_);
+    take_datasets();
+    senders_.note_announcers(r_worker_);
+    drop_departed_workers();  // before take_workers binds anyone new
+    take_workers();
+    take_progress();
+    take_results();
+    expire_leases();
+    assign();
+    batch.commit();
+  }
+
+  void expire_leases() {
+    for (const auto& id : ledger_->expire_leases(o_.max_lost)) {
+      const auto j = ledger_->job(id);
+      if (!j) continue;
+      spdlog::warn("coordinator: lease of {} expired; job returns to the queue", id);
+      publish(id);
+      suspend(j->worker, id);
+    }
+  }
+
+  // Checks the ledger file, publishes the counts; how the campaign ended,
+  // if it did.
+  std::optional<coord::CampaignEnd> once_a_second() {
+    ledger_->check_alive();  // stop at once on a damaged ledger (exit 1)
+    const coord::LedgerCounts c = ledger_->counts();
+    publish_campaign(dds::CampaignState::kRunning, &c);
+    if (o_.on_tick) o_.on_tick(c);
+    return coord::campaign_end(c, [&] { return !ledger_->ready_jobs(1).empty(); });
+  }
+
+  void finish(CampaignOutcome outcome) {
+    if (outcome == CampaignOutcome::kStopped && o_.release_on_stop) {
+      // Before anything slow: the stop watchdog may end the process soon.
+      const auto released = ledger_->release_interrupted();
+      if (!released.empty())
+        spdlog::warn("coordinator: {} interrupted job(s) back in the queue", released.size());
+    }
+    const coord::LedgerCounts c = ledger_->counts();
+    publish_campaign(outcome == CampaignOutcome::kDone     ? dds::CampaignState::kDone
+                     : outcome == CampaignOutcome::kFailed ? dds::CampaignState::kFailed
+                                                           : dds::CampaignState::kStopped,
+                     &c);
+    if (o_.on_tick) o_.on_tick(c);
+    // Stopped (a signal): the command has under a second to end, so wait less.
+    const auto acks = stop_ ? std::chrono::milliseconds(200) : std::chrono::milliseconds(2000);
+    w_job_.wait_for_acks(acks);
+    w_campaign_.wait_for_acks(acks);
+  }
+
+  // One coordinator per campaign on a domain: another one already running
+  // it (with its own ledger) would hand the same jobs out twice. Listens for
+  // `kOwnerWait` for a live Campaign sample of this campaign from another
+  // writer before publishing anything; throws InputError naming both.
+  void refuse_if_owned_elsewhere() {
+    constexpr auto kOwnerWait = std::chrono::milliseconds(2000);
+    const auto end = Clock::now() + kOwnerWait;
+    while (Clock::now() < end && !stop_) {
+      r_campaign_.wait_for_data(std::chrono::milliseconds(100));
+      for (auto& s : r_campaign_.read(64)) {
+        if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) continue;
+        if (s.info.publication == w_campaign_.instance_handle()) continue;
+        const dds::Campaign& c = s.data;
+        if (c.campaign_id != id_ || c.state != dds::CampaignState::kRunning) continue;
+        throw InputError("campaign '" + campaign_.name + "' (" + id_ +
+                         ") already has a coordinator on DDS domain " + std::to_string(o_.domain) +
+                         ": " + c.coordinator + "; this coordinator (" + coordinator_name_ +
+                         ", ledger " + o_.db + ") refuses to start");
+      }
+    }
+  }
+
+  // Queues job `id` to be published with its state once the tick's batch is
+  // committed (flush_publishes).
+  void publish(const std::string& id) {
+    if (queued_.insert(id).second) to_publish_.push_back(id);
+  }
+
+  void flush_publishes() {
+    for (const std::string& id : to_publish_)
+      if (auto j = ledger_->job(id)) publish_now(*j);
+    to_publish_.clear();
+    queued_.clear();
+  }
+
+  void publish_now(const coord::JobRecord& j) {
+    dds::Job m;
+    m.job_id = j.id;
+    m.campaign_id = id_;
+    m.kind = to_dds(coord::role_for(j.kind));
+    m.descriptor_json = j.descriptor.dump();
+    m.state = to_dds(j.state);
+    m.attempt = static_cast<uint32_t>(j.attempt);
+    m.worker_id = j.worker;
+    m.lease_seconds = static_cast<uint32_t>(std::ceil(o_.lease_s));
+    makers_.asked(j.id, j.kind, j.worker);
+    w_job_.write(m);
+  }
+
+  void publish_campaign(dds::CampaignState state, const coord::LedgerCounts* counts = nullptr) {
+    coord::LedgerCounts local;
+    if (!counts) {
+      local = ledger_->counts();
+      counts = &local;
+    }
+    dds::Campaign m;
+    m.campaign_id = id_;
+    m.name = campaign_.name;
+    m.spec_hash = ledger_->spec_hash();
+    m.spec_json = ledger_->spec().dump();
+    m.jobs_total = static_cast<uint32_t>(counts->total);
+    m.jobs_pending = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kPending));
+    m.jobs_assigned = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kAssigned));
+    m.jobs_running = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kRunning));
+    m.jobs_done = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kDone));
+    m.jobs_failed = static_cast<uint32_t>(counts->by_state.at(coord::JobState::kFailed));
+    m.results_duplicate = static_cast<uint32_t>(counts->duplicates);
+    m.results_rejected = static_cast<uint32_t>(counts->rejected);
+    m.state = state;
+    m.coordinator = coordinator_name_;
+    m.started_unix_ms = static_cast<int64_t>(std::llround(ledger_->started() * 1000.0));
+    w_campaign_.write(m);
+  }
+
+  void serve_dataset(const std::string& id) {
+    if (served_.count(id)) return;
+    const auto info = ledger_->dataset_info(id);
+    if (!info || !info->complete) return;
+    for (int i = 0; i < info->chunk_count; ++i) {
+      auto bytes = ledger_->dataset_chunk(id, i);
+      if (!bytes) return;
+      dds::Dataset c = dds::dataset_chunk_header(
+          id_, id, info->content_hash, static_cast<uint64_t>(info->total_size),
+          static_cast<uint32_t>(info->chunk_count), static_cast<uint32_t>(i));
+      c.chunk = std::move(*bytes);
+      w_dataset_.write(c);
+    }
+    served_.insert(id);
+  }
+
+  void take_datasets() {
+    for (auto& s : r_dataset_.take(64)) {
+      if (!s.info.valid || s.info.publication == w_dataset_.instance_handle()) continue;
+      const dds::Dataset& d = s.data;
+      if (d.campaign_id != id_) {
+        reject("rejected_chunk", d.dataset_id, "",
+               "dataset chunk of campaign '" + d.campaign_id + "'");
+        continue;
+      }
+      if (served_.count(d.dataset_id)) continue;  // already complete and served
+      if (const std::string why = chunk_problem(s.info, d.dataset_id); !why.empty()) {
+        if (senders_.first_time("chunk " + d.dataset_id + " " + why))
+          reject("rejected_chunk", d.dataset_id, "", why);
+        continue;
+      }
+      const coord::ChunkOutcome out = ledger_->store_dataset_chunk(
+          d.dataset_id, d.content_hash, static_cast<int64_t>(d.total_bytes),
+          static_cast<int>(d.total_chunks), static_cast<int>(d.chunk_index), d.chunk.data(),
+          d.chunk.size());
+      if (out == coord::ChunkOutcome::kComplete) {
+        spdlog::info("coordinator: dataset {} complete ({} bytes)", d.dataset_id, d.total_bytes);
+        serve_dataset(d.dataset_id);
+      }
+    }
+  }
+
+  // Workers whose participant has no Worker writer left: gone (exited or
+  // its DDS lease ran out), even if their instance never showed it.
+  void drop_departed_workers() {
+    for (const auto& id : workers_.ids()) {
+      if (!senders_.departed(id)) continue;
+      senders_.gone(id);
+      lost_worker(id);
+    }
+  }
+
+  // No new job for the worker of a lapsed lease (WorkerTable::suspend); a
+  // live worker announces itself again with its next heartbeat.
+  void suspend(const std::string& worker, const std::string& job) {
+    if (!workers_.suspend(worker)) return;
+    spdlog::warn(
+        "coordinator: worker {} let the lease of {} lapse; no new job for it until it "
+        "announces itself again",
+        worker, job);
+  }
+
+  void take_workers() {
+    for (auto& s : r_worker_.take()) {
+      const std::string& id = s.data.worker_id;
+      const auto from = senders_.participant_of(r_worker_, s.info.publication);
+      // A withdrawal (dispose) or death (no writers) that follows a sample
+      // not yet taken produces no sample of its own: it shows only as the
+      // instance state of that last valid sample (test
+      // Dds.AnInstanceEndingBeforeItsLastSampleIsTakenShowsOnlyOnThatSample).
+      if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) {
+        // Only the worker's own participant may withdraw it.
+        if (s.info.instance_state == dds::InstanceState::kDisposed && from &&
+            !senders_.check(id, *from).empty())
+          continue;
+        if (s.info.instance_state != dds::InstanceState::kAlive) {
+          senders_.gone(id);
+          lost_worker(id);
+        }
+        continue;
+      }
+      if (!s.data.campaign_id.empty() && s.data.campaign_id != id_)
+        continue;  // serves another campaign
+      const std::string why = from ? senders_.announce(id, s.data.host, *from)
+                                   : "announced by a writer that left before it was read";
+      if (!why.empty()) {
+        if (senders_.first_time("worker " + why)) reject("rejected_worker", "", id, why);
+        continue;
+      }
+      const coord::AnnounceOutcome out = workers_.announce(id, announcement(s.data));
+      if (out.restarted_from) restarted_worker(id, *out.restarted_from, s.data.pid);
+      if (out.joined)
+        spdlog::info("coordinator: worker {} joined ({} slot(s))", id, s.data.total_slots);
+      if (s.data.version != version() &&
+          senders_.first_time("build " + id + " " + std::string(s.data.version))) {
+        // Served, not refused: the results name their build, and the report
+        // flags runs of one grid point that ran under different settings.
+        const std::string what = "worker " + id + " runs " + std::string(s.data.version) +
+                                 ", the coordinator " + version();
+        spdlog::warn("coordinator: {}; results of this campaign may differ by build", what);
+        ledger_->log_event("mixed_build", "", id, what);
+      }
+    }
+  }
+
+  // The same worker id in a new process: whatever the old one held is gone.
+  void restarted_worker(const std::string& id, int64_t old_pid, int64_t new_pid) {
+    const auto released = ledger_->release_worker(id, o_.max_lost);
+    spdlog::warn("coordinator: worker {} restarted (pid {} -> {}); {} job(s) return to the queue",
+                 id, old_pid, new_pid, released.size());
+    for (const auto& j : released) publish(j);
+  }
+
+  void lost_worker(const std::string& id) {
+    // Stopping: the workers stop with us (run stops its own after setting
+    // the flag; a terminal's Ctrl-C reaches them too). What they held is
+    // released as interrupted when the loop ends, costing no lost count, and
+    // said once as such, not as a lost worker.
+    if (stop_) return;
+    if (!workers_.remove(id)) return;
+    const auto released = ledger_->release_worker(id, o_.max_lost);
+    spdlog::warn("coordinator: worker {} lost its liveliness; {} job(s) return to the queue", id,
+                 released.size());
+    for (const auto& j : released) publish(j);
+  }
+
+  void take_progress() {
+    for (auto& s : r_progress_.take()) {
+      if (!s.info.valid) continue;
+      const dds::Progress& p = s.data;
+      if (p.campaign_id != id_) continue;
+      if (const std::string why = sender_problem(r_progress_, s.info, p.worker_id); !why.empty()) {
+        if (senders_.first_time("progress " + p.job_id + "#" + std::to_string(p.attempt) + why))
+          reject("rejected_progress", p.job_id, p.worker_id, why);
+        continue;
+      }
+      const auto j = ledger_->job(p.job_id);
+      if (!j) continue;
+      const int attempt = static_cast<int>(p.attempt);
+      switch (coord::progress_action(j->state)) {
+        case coord::ProgressAction::kMarkRunning:
+          if (ledger_->mark_running(p.job_id, attempt, p.worker_id, o_.lease_s)) publish(p.job_id);
+          break;
+        case coord::ProgressAction::kRenewLease:
+          ledger_->renew_lease(p.job_id, attempt, p.worker_id, o_.lease_s);
+          break;
+        case coord::ProgressAction::kIgnore:
+          break;
+      }
+    }
+  }
+
+  void reject(const std::string& kind, const std::string& job, const std::string& worker,
+              const std::string& why) {
+    spdlog::warn("coordinator: rejected sample (job '{}', worker '{}'): {}", job, worker, why);
+    ledger_->log_event(kind, job, worker, why);
+  }
+
+  // "" if the writer of a sample may speak for worker_id (senders.h).
+  std::string sender_problem(const dds::ReaderBase& reader, const dds::SampleInfo& info,
+                             const std::string& worker_id) {
+    const auto from = senders_.participant_of(reader, info.publication);
+    if (!from) return "sent by a writer that left before its sample was read";
+    return senders_.check(worker_id, *from);
+  }
+
+  // "" if a chunk of dataset `id` (a planner job's id) comes from the
+  // participant of a worker that was asked to make it.
+  std::string chunk_problem(const dds::SampleInfo& info, const std::string& id) {
+    const auto from = senders_.participant_of(r_dataset_, info.publication);
+    if (!from) return "sent by a writer that left before its chunk was read";
+    const auto j = ledger_->job(id);
+    const std::set<std::string> asked = makers_.of(id, j ? j->worker : "");
+    if (asked.empty())
+      return "chunk of dataset '" + id + "', which no worker was asked to make, sent by " +
+             senders_.describe(*from);
+    std::string why;
+    for (const auto& w : asked)
+      if ((why = senders_.check(w, *from)).empty()) return "";
+    return why;
+  }
+
+  void take_results() {
+    for (auto& s : r_result_.take()) {
+      if (!s.info.valid) continue;
+      const coord::ResultMessage r = result_message(s.data);
+      coord::ResultFacts facts;
+      facts.campaign = id_;
+      facts.sender_problem = sender_problem(r_result_, s.info, r.worker);
+      facts.job = ledger_->job(r.job);
+      if (facts.job && facts.job->state == coord::JobState::kDone)
+        if (const auto winner = ledger_->result(r.job)) facts.winner_attempt = winner->attempt;
+      if (facts.job && facts.job->kind == coord::JobKind::kPlan)
+        facts.dataset = ledger_->dataset_info(r.job);
+      carry_out(judge_.judge(r, facts), r, s.data.run_seconds);
+    }
+  }
+
+  // Applies the verdict on result `r` to the ledger and queues what changed.
+  void carry_out(const coord::ResultVerdict& v, const coord::ResultMessage& r, double run_s) {
+    switch (v.action) {
+      case coord::ResultAction::kReject:
+        reject("rejected_result", r.job, r.worker, v.why);
+        return;
+      case coord::ResultAction::kWait:
+        return;
+      case coord::ResultAction::kCountDuplicate:
+        ledger_->record_result(r.job, r.attempt, r.worker, json::object());
+        publish(r.job);
+        return;
+      case coord::ResultAction::kSettled:
+        publish(r.job);  // tells the sender the job is settled
+        return;
+      case coord::ResultAction::kFail:
+        if (ledger_->fail(r.job, r.attempt, r.worker, r.error, o_.max_attempts) !=
+            coord::FailOutcome::kIgnored) {
+          spdlog::warn("coordinator: job {} attempt {} failed on {}: {}", r.job, r.attempt,
+                       r.worker, r.error);
+          publish(r.job);
+        }
+        return;
+      case coord::ResultAction::kRecord:
+        break;
+    }
+    const coord::RecordOutcome out = ledger_->record_result(r.job, r.attempt, r.worker, v.payload);
+    if (out == coord::RecordOutcome::kAccepted) {
+      spdlog::info("coordinator: job {} done (attempt {}, {}, {:.1f} s)", r.job, r.attempt,
+                   r.worker, run_s);
+    } else {
+      spdlog::warn("coordinator: result of {} attempt {} from {}: {}", r.job, r.attempt, r.worker,
+                   coord::outcome_name(out));
+    }
+    publish(r.job);
+  }
+
+  // The ledger as the queue of coord::assign_ready; assigning publishes.
+  class LedgerQueue : public coord::JobQueue {
+   public:
+    explicit LedgerQueue(CoordinatorNode& node) : node_(node) {}
+    std::vector<std::string> ready(size_t limit, const std::set<coord::Role>& roles) override {
+      return node_.ledger_->ready_jobs(limit, coord::kinds_for(roles));
+    }
+    std::optional<coord::JobKind> kind(const std::string& id) override {
+      job_ = node_.ledger_->job(id);
+      if (!job_) return std::nullopt;
+      return job_->kind;
+    }
+    bool assign(const std::string& id, const std::string& worker) override {
+      const auto a = node_.ledger_->assign(id, worker, node_.o_.lease_s);
+      if (!a) return false;
+      spdlog::info("coordinator: {} -> {} (attempt {}): {}", id, worker, a->attempt,
+                   job_ && job_->id == id ? coord::job_summary(job_->descriptor) : "");
+      node_.publish(id);
+      return true;
+    }
+
+   private:
+    CoordinatorNode& node_;
+    std::optional<coord::JobRecord> job_;  // the job kind() read last
+  };
+
+  void assign() {
+    if (workers_.empty()) return;
+    coord::BusyCount busy;
+    for (const auto& j : ledger_->jobs_in_state(coord::JobState::kAssigned)) ++busy[j.worker];
+    for (const auto& j : ledger_->jobs_in_state(coord::JobState::kRunning)) ++busy[j.worker];
+    LedgerQueue queue(*this);
+    coord::assign_ready(workers_, busy, queue);
+  }
+
+  CoordinatorOptions o_;
+  const std::atomic<bool>& stop_;
+  coord::Campaign campaign_;
+  std::shared_ptr<coord::LedgerLock> lock_;
+  std::unique_ptr<coord::Ledger> ledger_;
+  std::string id_;
+  std::string coordinator_name_;
+  dds::Participant participant_;
+  dds::Topic<dds::Campaign> t_campaign_;
+  dds::Topic<dds::Job> t_job_;
+  dds::Topic<dds::Worker> t_worker_;
+  dds::Topic<dds::Progress> t_progress_;
+  dds::Topic<dds::Result> t_result_;
+  dds::Topic<dds::Dataset> t_dataset_;
+  dds::Writer<dds::Campaign> w_campaign_;
+  dds::Writer<dds::Job> w_job_;
+  dds::Writer<dds::Dataset> w_dataset_;
+  dds::Reader<dds::Worker> r_worker_;
+  dds::Reader<dds::Progress> r_progress_;
+  dds::Reader<dds::Result> r_result_;
+  dds::Reader<dds::Dataset> r_dataset_;
+  dds::Reader<dds::Campaign> r_campaign_;  // other coordinators of this campaign
+  dds::WaitSet waitset_;
+  coord::WorkerTable workers_;
+  std::set<std::string> served_;
+  coord::ResultJudge judge_;
+  Senders senders_;                      // who may speak for which worker
+  coord::DatasetMakers makers_;          // who may send a planner job's dataset
+  std::vector<std::string> job_ids_;     // every job, until run() has published them
+  std::vector<std::string> to_publish_;  // jobs to publish after this tick's commit, in order
+  std::set<std::string> queued_;         // the same, for dedup
+};
+
+}  // namespace
+
+CampaignOutcome run_coordinator(const CoordinatorOptions& options, const std::atomic<bool>& stop) {
+  CoordinatorNode node(options, stop);
+  return node.run();
+}
+
+}  // namespace tom::workers

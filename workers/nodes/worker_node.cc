@@ -1,0 +1,630 @@
+#include "workers/nodes/worker_node.h"
+
+#include <fcntl.h>
+#include <sys/statvfs.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <thread>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "sim/base/error.h"
+#include "workers/nodes/dataset_cache.h"
+#include "workers/dds/dds.h"
+#include "workers/nodes/job_runner.h"
+#include "workers/nodes/outbox.h"
+#include "workers/protocol/protocol.h"
+#include "workers/protocol/senders.h"
+#include "workers/nodes/version.h"
+
+namespace tom::workers {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// Free space below which a failed write is blamed on the disk.
+constexpr uint64_t kMinFreeBytes = 64ull << 20;
+
+// Why `dir` cannot take writes ("DIR: no space left (N KiB free)", "DIR: not
+// writable: REASON"), or "" if it can.
+std::string disk_problem(const std::string& dir) {
+  struct statvfs st {};
+  if (::statvfs(dir.c_str(), &st) == 0) {
+    const uint64_t free_bytes = static_cast<uint64_t>(st.f_bavail) * st.f_frsize;
+    if (free_bytes < kMinFreeBytes)
+      return dir + ": no space left (" + std::to_string(free_bytes >> 10) + " KiB free)";
+  }
+  const std::string probe = dir + "/.write-probe";
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return dir + ": not writable: " + std::strerror(errno);
+  const bool ok = ::write(fd, "x", 1) == 1 && ::fsync(fd) == 0;
+  const std::string why = ok ? "" : std::strerror(errno);
+  ::close(fd);
+  ::unlink(probe.c_str());
+  return ok ? "" : dir + ": not writable: " + why;
+}
+
+std::string default_cache_dir() {
+  const char* home = std::getenv("HOME");
+  return std::string(home && *home ? home : "/tmp") + "/.cache/tomsweep";
+}
+
+std::string hostname() {
+  char buf[256] = {};
+  gethostname(buf, sizeof buf - 1);
+  return buf;
+}
+
+class WorkerNode;
+
+// One job running on a slot, and the context its body runs in.
+struct Running final : JobContext {
+  Running(WorkerNode& n, const dds::Job& j) : node(n), job(j) {}
+  WorkerNode& node;
+  dds::Job job;
+  std::atomic<bool> cancelled{false};
+  std::atomic<bool> finished{false};
+  std::thread thread;
+  std::mutex mu;
+  dds::Progress progress;  // latest, re-sent as the heartbeat
+
+  void report(const std::function<void(dds::Progress&)>& edit) override;
+  const std::atomic<bool>& cancel() const override { return cancelled; }
+  void publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
+                       const std::string& hash) override;
+  std::optional<std::string> await_dataset(const std::string& id, double timeout_s) override;
+  void warn(const std::string& message) override;
+};
+
+class WorkerNode {
+  friend struct Running;  // a job's context publishes through the node
+
+ public:
+  WorkerNode(const WorkerOptions& o, const std::atomic<bool>& stop)
+      : o_(o),
+        stop_(stop),
+        id_(o.id.empty() ? hostname() + ":" + std::to_string(getpid()) : o.id),
+        cache_dir_(o.cache_dir.empty() ? default_cache_dir() : o.cache_dir),
+        datasets_(cache_dir_ + "/datasets"),
+        outbox_(cache_dir_ + "/outbox"),
+        participant_(o.domain, o.dds_config),
+        t_job_(participant_),
+        t_worker_(participant_),
+        t_progress_(participant_),
+        t_result_(participant_),
+        t_dataset_(participant_),
+        t_campaign_(participant_),
+        w_worker_(participant_, t_worker_, dds::qos::worker()),
+        w_progress_(participant_, t_progress_, dds::qos::progress()),
+        w_result_(participant_, t_result_, dds::qos::result()),
+        w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        r_job_(participant_, t_job_, dds::qos::job_reader()),
+        r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
+        waitset_(participant_),
+        wake_(participant_) {
+    slots_ =
+        o.slots > 0 ? o.slots : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    fs::create_directories(cache_dir_ + "/checkpoints");
+    fs::create_directories(cache_dir_ + "/runs");
+    waitset_.attach_data(r_job_, 1);
+    waitset_.attach_data(r_dataset_, 2);
+    waitset_.attach_data(r_campaign_, 3);
+    // A finished job wakes the loop at once: its result goes out without
+    // waiting for the next timeout (that wait was most of a tiny job's cost).
+    waitset_.attach_guard(wake_, 4);
+    load_outbox();
+  }
+
+  const std::string& id() const { return id_; }
+
+  ~WorkerNode() {
+    for (auto& [id, r] : running_) r->cancelled = true;
+    for (auto& [id, r] : running_)
+      if (r->thread.joinable()) r->thread.join();
+  }
+
+  int run() {
+    spdlog::info("worker {}: {} slot(s), roles{}{}, domain {}, cache {}", id_, slots_,
+                 o_.plan ? " plan" : "", o_.train ? " train" : "", o_.domain, cache_dir_);
+    announce();
+    auto last_beat = Clock::now();
+    while (!stop_ && !campaign_over_ && fatal().empty()) {
+      waitset_.wait(std::chrono::milliseconds(250));
+      take_datasets();
+      follow_owners();
+      take_campaign();
+      take_jobs();
+      reap();
+      const auto now = Clock::now();
+      if (now - last_beat >= std::chrono::duration<double>(o_.heartbeat_s)) {
+        last_beat = now;
+        heartbeat();
+        resend_outbox();
+        announce();
+      }
+    }
+    // Stopped: withdraw first, so the coordinator hands our jobs on now
+    // rather than when our liveliness lease runs out.
+    if (stop_) withdraw();
+    for (auto& [id, r] : running_) r->cancelled = true;
+    // A trainer stops at its next batch; a planner cannot be interrupted
+    // mid-episode, and the stop watchdog (signals.h) ends the process then.
+    for (auto& [id, r] : running_)
+      if (r->thread.joinable()) r->thread.join();
+    reap();
+    resend_outbox();
+    // A worker that ends with its campaign withdraws too, so readers can
+    // tell a worker that stopped (disposed) from one that was lost.
+    if (!withdrawn_) withdraw();
+    // Give reliable writers a moment to deliver what they hold (less after
+    // a signal: the command has under a second; the outbox keeps the rest).
+    w_result_.wait_for_acks(stop_ ? std::chrono::milliseconds(300) : std::chrono::seconds(2));
+    if (const std::string f = fatal(); !f.empty()) {
+      spdlog::error("worker {}: {}; stopping", id_, f);
+      throw std::runtime_error(f);
+    }
+    spdlog::info("worker {}: stopped", id_);
+    return 0;
+  }
+
+ private:
+  bool accepts(dds::JobKind k) const {
+    return (k == dds::JobKind::kPlan && o_.plan) || (k == dds::JobKind::kTrain && o_.train);
+  }
+
+  void announce() {
+    if (withdrawn_) return;  // a Worker sample now would make us join again
+    dds::Worker w;
+    w.worker_id = id_;
+    w.host = hostname();
+    w.pid = getpid();
+    if (o_.plan) w.roles.push_back(dds::JobKind::kPlan);
+    if (o_.train) w.roles.push_back(dds::JobKind::kTrain);
+    w.total_slots = static_cast<uint32_t>(slots_);
+    w.free_slots = static_cast<uint32_t>(std::max(0, slots_ - static_cast<int>(running_.size())));
+    w.campaign_id = o_.campaign;
+    w.domain_id = o_.domain;
+    for (const auto& [id, r] : running_) w.running_job_ids.push_back(id);
+    w.version = version();
+    w_worker_.write(w);
+  }
+
+  // Disposes this worker's instance of tomsweep/Worker: to the coordinator
+  // the worker is gone and its jobs return to the queue.
+  void withdraw() {
+    withdrawn_ = true;
+    dds::Worker w;
+    w.worker_id = id_;
+    w_worker_.dispose(w);
+    w_worker_.wait_for_acks(std::chrono::milliseconds(200));
+  }
+
+  // Forgets campaign owners whose participant is gone (the next announcer
+  // takes over) and what departed participants sent.
+  void follow_owners() {
+    senders_.learn(r_campaign_);
+    senders_.learn(r_job_);
+    std::set<dds::Guid> announcing, assigning;
+    for (const dds::InstanceHandle h : r_campaign_.matched_writers())
+      if (const auto g = senders_.participant_of(r_campaign_, h)) announcing.insert(*g);
+    for (const dds::InstanceHandle h : r_job_.matched_writers())
+      if (const auto g = senders_.participant_of(r_job_, h)) assigning.insert(*g);
+    for (const auto& [campaign, o] : owners_.keep_present(announcing))
+      spdlog::warn(
+          "worker {}: coordinator {} of campaign {} is gone; following the next one "
+          "that announces it",
+          id_, o.coordinator, campaign);
+    for (auto it = held_.begin(); it != held_.end();) {
+      if (assigning.count(it->first)) {
+        ++it;
+        continue;
+      }
+      held_since_.erase(it->first);
+      it = held_.erase(it);
+    }
+    // A restarted coordinator's jobs come just before its announcement: a
+    // sender is named as ignored only once it stays foreign for a while.
+    const auto now = Clock::now();
+    for (const auto& [p, jobs] : held_)
+      if (now - held_since_[p] > std::chrono::seconds(5) && judged_.insert(p).second)
+        for (const auto& [id, j] : jobs)
+          if (owners_.judge(j.campaign_id, p) == CampaignOwners::Verdict::kForeign)
+            ignore_foreign(j.campaign_id, p, "");
+  }
+
+  // Logs once per participant and campaign that its samples are ignored.
+  void ignore_foreign(const std::string& campaign, const dds::Guid& p, const std::string& name) {
+    if (!foreign_.insert(campaign + " " + dds::to_hex(p)).second) return;
+    const CampaignOwners::Owner* o = owners_.owner(campaign);
+    spdlog::warn(
+        "worker {}: ignoring campaign {} samples of participant {}{}: the campaign "
+        "belongs to coordinator {} (participant {})",
+        id_, campaign, dds::to_hex(p), name.empty() ? "" : " (coordinator " + name + ")",
+        o ? o->coordinator : "?", o ? dds::to_hex(o->participant) : "?");
+  }
+
+  void take_campaign() {
+    for (auto& s : r_campaign_.take()) {
+      if (!s.info.valid) continue;
+      const dds::Campaign& c = s.data;
+      if (!o_.campaign.empty() && c.campaign_id != o_.campaign) continue;
+      const auto from = senders_.participant_of(r_campaign_, s.info.publication);
+      if (!from) continue;  // its writer left before we read it: not an owner
+      const bool running = c.state == dds::CampaignState::kRunning;
+      if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, *from)) {
+        spdlog::info("worker {}: campaign {} ('{}'): following coordinator {} (participant {})",
+                     id_, c.campaign_id, c.name, c.coordinator, dds::to_hex(*from));
+        replay_held(c.campaign_id, *from);
+      }
+      if (owners_.judge(c.campaign_id, *from) != CampaignOwners::Verdict::kOwner) {
+        ignore_foreign(c.campaign_id, *from, c.coordinator);
+        continue;
+      }
+      if (o_.exit_when_campaign_ends && !running && outbox_.empty() && running_.empty())
+        campaign_over_ = true;
+    }
+  }
+
+  // Acts on the Job samples that participant p sent for `campaign` before it
+  // became the campaign's owner.
+  void replay_held(const std::string& campaign, const dds::Guid& p) {
+    auto it = held_.find(p);
+    if (it == held_.end()) return;
+    std::map<std::string, dds::Job>& jobs = it->second;
+    for (auto j = jobs.begin(); j != jobs.end();) {
+      if (j->second.campaign_id == campaign) {
+        on_job(j->second);
+        j = jobs.erase(j);
+      } else {
+        ++j;
+      }
+    }
+  }
+
+  void take_datasets() {
+    for (auto& s : r_dataset_.take(64)) {
+      if (!s.info.valid) continue;
+      const dds::Dataset& d = s.data;
+      if (!o_.campaign.empty() && d.campaign_id != o_.campaign) continue;
+      if (datasets_.add_chunk(d.dataset_id, d.content_hash, d.total_bytes, d.total_chunks,
+                              d.chunk_index, d.chunk))
+        spdlog::info("worker {}: dataset {} received ({} bytes)", id_, d.dataset_id, d.total_bytes);
+    }
+  }
+
+  void take_jobs() {
+    // The latest sample of each job from each sender: the reader keeps
+    // several per job (qos::job_reader), but only a sender's last word counts.
+    std::map<std::pair<dds::Guid, std::string>, dds::Job> latest;
+    for (auto& s : r_job_.take()) {
+      if (!s.info.valid) continue;
+      if (!o_.campaign.empty() && s.data.campaign_id != o_.campaign) continue;
+      const auto from = senders_.participant_of(r_job_, s.info.publication);
+      if (!from) continue;  // never matched: nobody can vouch for it
+      latest[{*from, s.data.job_id}] = std::move(s.data);
+    }
+    for (const auto& [key, j] : latest) {
+      const dds::Guid& from = key.first;
+      switch (owners_.judge(j.campaign_id, from)) {
+        case CampaignOwners::Verdict::kOwner:
+          on_job(j);
+          break;
+        case CampaignOwners::Verdict::kForeign:  // logged by follow_owners if it stays so
+        case CampaignOwners::Verdict::kUnbound:
+          // Kept (the latest of each job) until its sender owns the campaign:
+          // a coordinator publishes its jobs before its first announcement.
+          held_[from][j.job_id] = j;
+          held_since_.emplace(from, Clock::now());
+          break;
+      }
+    }
+  }
+
+  // A Job sample of the campaign's owner.
+  void on_job(const dds::Job& j) {
+    // The coordinator's word on a job this worker finished: committed (done),
+    // or failed for good, which settles only a failure report; a valid
+    // result is re-sent until the job is done.
+    if (j.state == dds::JobState::kDone) release(outbox_.acknowledge_done(j.job_id));
+    if (j.state == dds::JobState::kFailed) release(outbox_.acknowledge_failed(j.job_id));
+    auto it = running_.find(j.job_id);
+    if (it != running_.end() &&
+        (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
+         j.state == dds::JobState::kDone || j.state == dds::JobState::kFailed ||
+         j.state == dds::JobState::kPending)) {
+      // Re-assigned elsewhere or finished by another attempt: stop ours.
+      if (!it->second->cancelled)
+        spdlog::info("worker {}: job {} taken back, cancelling", id_, j.job_id);
+      it->second->cancelled = true;
+    }
+    if (j.worker_id != id_ || j.state != dds::JobState::kAssigned || !accepts(j.kind)) return;
+    if (running_.count(j.job_id) || outbox_.contains(j.job_id, j.attempt)) return;
+    if (static_cast<int>(running_.size()) >= slots_) return;  // the lease will hand it on
+    start(j);
+  }
+
+  void start(const dds::Job& j) {
+    auto r = std::make_unique<Running>(*this, j);
+    r->progress.job_id = j.job_id;
+    r->progress.attempt = j.attempt;
+    r->progress.worker_id = id_;
+    r->progress.campaign_id = j.campaign_id;
+    r->progress.loss = std::nan("");
+    r->progress.accuracy = std::nan("");
+    r->progress.message = "starting";
+    Running* raw = r.get();
+    w_progress_.write(raw->progress);
+    spdlog::info("worker {}: starting {} attempt {}", id_, j.job_id, j.attempt);
+    raw->thread = std::thread([this, raw] { execute(*raw); });
+    running_[j.job_id] = std::move(r);
+    announce();
+  }
+
+  void heartbeat() {
+    for (auto& [id, r] : running_) {
+      if (r->finished) continue;
+      dds::Progress p;
+      {
+        std::lock_guard<std::mutex> lock(r->mu);
+        p = r->progress;
+      }
+      w_progress_.write(p);
+    }
+  }
+
+  // The job's body, on its own thread. Never throws: errors become a failed result.
+  void execute(Running& r) {
+    dds::Result res;
+    res.job_id = r.job.job_id;
+    res.attempt = r.job.attempt;
+    res.worker_id = id_;
+    res.campaign_id = r.job.campaign_id;
+    const auto t0 = Clock::now();
+    try {
+      const JobOutput out = run_job(r.job, runner_, r);
+      res.ok = true;
+      res.payload_json = out.payload_json;
+      res.dataset_id = out.dataset_id;
+    } catch (const std::exception& e) {
+      if (r.cancelled) {  // taken back: no result
+        r.finished = true;
+        return;
+      }
+      // A full or unwritable cache is this host's fault, not the job's: no
+      // failure is reported (it would use an attempt); the worker stops and
+      // the coordinator re-queues the job when its liveliness is lost.
+      if (const std::string disk = disk_problem(cache_dir_); !disk.empty()) {
+        set_fatal(disk + " (job " + r.job.job_id + ": " + e.what() + ")");
+        r.finished = true;
+        wake_.trigger();
+        return;
+      }
+      res.ok = false;
+      res.error = e.what();
+      spdlog::warn("worker {}: job {} failed: {}", id_, r.job.job_id, e.what());
+    }
+    res.run_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    {
+      std::lock_guard<std::mutex> lock(done_mu_);
+      finished_results_.push_back(res);
+    }
+    r.finished = true;
+    wake_.trigger();
+  }
+
+  void publish_dataset(const std::string& campaign, const std::string& id,
+                       const std::vector<uint8_t>& bytes, const std::string& hash) {
+    const uint32_t n =
+        static_cast<uint32_t>((bytes.size() + kDatasetChunkBytes - 1) / kDatasetChunkBytes);
+    for (uint32_t i = 0; i < n; ++i) {
+      dds::Dataset c = dds::dataset_chunk_header(campaign, id, hash, bytes.size(), n, i);
+      const size_t begin = i * kDatasetChunkBytes,
+                   end = std::min(bytes.size(), begin + kDatasetChunkBytes);
+      c.chunk.assign(bytes.begin() + static_cast<long>(begin),
+                     bytes.begin() + static_cast<long>(end));
+      w_dataset_.write(c);
+    }
+    // A short wait lets the result usually follow the chunks at once; no
+    // longer, because one unreachable worker host would stall every planner
+    // (reliable data stays queued for it anyway, and the coordinator ignores a
+    // planner result until it holds the whole dataset; the result is re-sent).
+    w_dataset_.wait_for_acks(std::chrono::seconds(2));
+  }
+
+  // Moves finished jobs' results into the outbox (disk first, then DDS).
+  void reap() {
+    // Which attempts are over, before their results are taken: a thread
+    // queues its result before it sets `finished`, so every attempt erased
+    // below has its result in `done` (taken the other way round, one that
+    // ended in between would be erased with its result still queued, and a
+    // Job sample of it could start it again).
+    std::vector<std::string> over;
+    for (const auto& [id, r] : running_)
+      if (r->finished) over.push_back(id);
+    std::vector<dds::Result> done;
+    {
+      std::lock_guard<std::mutex> lock(done_mu_);
+      done.swap(finished_results_);
+    }
+    for (auto& res : done) {
+      try {
+        outbox_.add(res);
+      } catch (const std::exception& e) {
+        set_fatal(e.what());  // sent once more below, then this worker stops
+      }
+      // The result is safe on disk: the job's checkpoints (~10 MB) are no
+      // longer needed to resume it.
+      if (res.ok) {
+        std::error_code ec;
+        fs::remove_all(cache_dir_ + "/checkpoints/" + res.job_id, ec);
+      }
+      write_result(res);
+      spdlog::info("worker {}: job {} attempt {} {} in {:.1f} s", id_, res.job_id, res.attempt,
+                   res.ok ? "finished" : "failed", res.run_seconds);
+    }
+    for (const std::string& id : over) {
+      auto it = running_.find(id);
+      if (it->second->thread.joinable()) it->second->thread.join();
+      // Its progress (the lease heartbeat) ended with the attempt.
+      unregister_quietly(w_progress_, it->second->progress, "progress");
+      running_.erase(it);
+    }
+    if (!over.empty()) announce();
+  }
+
+  // Giving an instance back is housekeeping: a DDS error here (a full
+  // history, say) must not stop the worker and cancel its running jobs.
+  template <class T>
+  void unregister_quietly(const dds::Writer<T>& w, const T& sample, const char* what) {
+    try {
+      w.unregister(sample);
+    } catch (const std::exception& e) {
+      spdlog::warn("worker {}: could not unregister a {} instance: {}", id_, what, e.what());
+    }
+  }
+
+  void load_outbox() {
+    for (const std::string& problem : outbox_.load(o_.campaign))
+      spdlog::warn("worker {}: unreadable outbox file {}", id_, problem);
+    outbox_.for_each([&](const dds::Result& r) {
+      spdlog::info("worker {}: outbox holds an unacknowledged result of {} (attempt {})", id_,
+                   r.job_id, r.attempt);
+    });
+  }
+
+  void resend_outbox() {
+    outbox_.for_each([&](const dds::Result& r) {
+      // A planner result needs its dataset on the wire too (the coordinator
+      // may have restarted before it stored every chunk).
+      if (!r.dataset_id.empty()) {
+        if (auto path = datasets_.path(r.dataset_id)) {
+          if (!republished_.count(r.dataset_id)) {
+            std::ifstream in(*path, std::ios::binary);
+            std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                       std::istreambuf_iterator<char>());
+            publish_dataset(r.campaign_id, r.dataset_id, bytes, content_hash(bytes));
+            republished_.insert(r.dataset_id);
+          }
+        }
+      }
+      write_result(r);
+    });
+  }
+
+  void write_result(const dds::Result& r) {
+    w_result_.write(r);
+    results_written_.insert({r.job_id, r.attempt});
+  }
+
+  // Results the coordinator has settled are of no use on the wire any more:
+  // unregistering their instances frees them in every reader, the
+  // coordinator's included, which would otherwise keep one per job of the
+  // campaign for as long as this worker lives (docs/performance.md,
+  // "Coordinator memory over one run").
+  void release(const std::vector<dds::Result>& settled) {
+    for (const dds::Result& r : settled)
+      if (results_written_.erase({r.job_id, r.attempt})) unregister_quietly(w_result_, r, "result");
+  }
+
+  WorkerOptions o_;
+  const std::atomic<bool>& stop_;
+  std::string id_;
+  std::string cache_dir_;
+  DatasetCache datasets_;
+  Outbox outbox_;  // results until the coordinator acknowledges them
+  std::set<std::pair<std::string, uint32_t>> results_written_;  // (job, attempt) sent on DDS
+  RunnerOptions runner_{cache_dir_, o_.dataset_wait_s};
+  int slots_ = 1;
+  bool campaign_over_ = false;
+  bool withdrawn_ = false;  // stopping: our Worker instance is disposed
+  dds::Participant participant_;
+  dds::Topic<dds::Job> t_job_;
+  dds::Topic<dds::Worker> t_worker_;
+  dds::Topic<dds::Progress> t_progress_;
+  dds::Topic<dds::Result> t_result_;
+  dds::Topic<dds::Dataset> t_dataset_;
+  dds::Topic<dds::Campaign> t_campaign_;
+  dds::Writer<dds::Worker> w_worker_;
+  dds::Writer<dds::Progress> w_progress_;
+  dds::Writer<dds::Result> w_result_;
+  dds::Writer<dds::Dataset> w_dataset_;
+  dds::Reader<dds::Job> r_job_;
+  dds::Reader<dds::Dataset> r_dataset_;
+  dds::Reader<dds::Campaign> r_campaign_;
+  dds::WaitSet waitset_;
+  dds::GuardCondition wake_;
+  Senders senders_{false, Roster()};  // the participant of each sample's writer
+  CampaignOwners owners_;             // the coordinator followed per campaign
+  // Job samples of participants that do not own their campaign (yet), the
+  // latest per job id; dropped when the participant's Job writer is gone.
+  std::map<dds::Guid, std::map<std::string, dds::Job>> held_;
+  std::map<dds::Guid, Clock::time_point> held_since_;  // first held sample of each
+  std::set<dds::Guid> judged_;                         // held senders already checked for the log
+  std::set<std::string> foreign_;                      // "campaign participant" already logged
+  std::map<std::string, std::unique_ptr<Running>> running_;
+  std::set<std::string> republished_;
+  std::mutex done_mu_;
+  std::vector<dds::Result> finished_results_;
+  std::string fatal_;  // why this worker must stop (a disk fault); guarded by done_mu_
+
+  void set_fatal(const std::string& why) {
+    std::lock_guard<std::mutex> lock(done_mu_);
+    if (fatal_.empty()) fatal_ = why;
+  }
+  std::string fatal() {
+    std::lock_guard<std::mutex> lock(done_mu_);
+    return fatal_;
+  }
+};
+
+void Running::report(const std::function<void(dds::Progress&)>& edit) {
+  dds::Progress p;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    edit(progress);
+    p = progress;
+  }
+  node.w_progress_.write(p);
+}
+
+void Running::publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
+                              const std::string& hash) {
+  node.datasets_.put(id, bytes);
+  node.publish_dataset(job.campaign_id, id, bytes, hash);
+}
+
+std::optional<std::string> Running::await_dataset(const std::string& id, double timeout_s) {
+  return node.datasets_.wait(id, timeout_s, [this] { return cancelled.load(); });
+}
+
+void Running::warn(const std::string& message) {
+  spdlog::warn("worker {}: {}", node.id(), message);
+}
+
+}  // namespace
+
+int run_worker(const WorkerOptions& options, const std::atomic<bool>& stop) {
+  if (options.slots < 0 || options.slots > 256)
+    throw InputError("--slots must be in [0, 256] (got " + std::to_string(options.slots) + ")");
+  if (!options.plan && !options.train)
+    throw InputError("--roles: give at least one of plan, train");
+  WorkerNode node(options, stop);
+  return node.run();
+}
+
+}  // namespace tom::workers
