@@ -23,8 +23,8 @@
 #include <string>
 #include <vector>
 
-#include "sim/dataset.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 #include "sps/api.h"
 #include "sps/encoding.h"
 #include "sps/samples.h"
@@ -70,8 +70,8 @@ int run(int argc, char** argv) {
   const sps::SampleOptions opt = sps::sample_options(s);
   const sps::EvalPools pools = sps::eval_pools(corpus, opt, sps::first_simulations(corpus));
   const sps::Condition global = sps::parse_conditions({"global"}, ptrs).front();
-  const sps::PlacedSet placed = sps::place_all(corpus, pools.base, global, s.distractors, window,
-                                               sps::condition_seed(seed, global.name), false);
+  const sps::PlacedSet placed =
+      sps::place_all(corpus, pools.base, global, s, sps::condition_seed(seed, global.name), false);
 
   Score by_phase[sps::kPhases];
   for (size_t i = 0; i < placed.refs.size(); ++i) {

@@ -326,9 +326,11 @@ void read_trajectory(Reader& body, const Dataset& d, uint32_t i, Trajectory& t) 
   t.target = body.get<int32_t>("a target");
   t.reached = flag("a reached flag");
   const uint16_t steps = body.get<uint16_t>("a step count");
-  if (steps > d.settings.episode.step_cap)
-    body.fail(which + " has " + std::to_string(steps) + " steps, past the header's step cap of " +
-              std::to_string(d.settings.episode.step_cap));
+  const int longest = std::max(d.settings.episode.step_cap, d.settings.episode.pad_to);
+  if (steps > longest)
+    body.fail(which + " has " + std::to_string(steps) + " steps, past the header's " +
+              (d.settings.episode.pad_to > 0 ? "pad_to of " : "step cap of ") +
+              std::to_string(longest));
   body.get_array(t.positions, steps + 1u, "positions");
   body.get_array(t.actions, steps, "actions");
   body.get_array(t.seen, steps + 1u, "seen flags");

@@ -1,8 +1,8 @@
 #include "sim/episode.h"
 
-#include "sim/belief.h"
 #include "sim/base/error.h"
 #include "sim/base/rng.h"
+#include "sim/belief.h"
 
 namespace tom::sim {
 
@@ -12,6 +12,10 @@ void validate(const EpisodeSettings& s) {
   if (!(s.detection > 0.0 && s.detection <= 1.0))
     throw InputError("episode: detection probability must be in (0, 1] (got " +
                      std::to_string(s.detection) + ")");
+  if (s.pad_to != 0 && (s.pad_to < s.step_cap || s.pad_to > kMaxPadTo))
+    throw InputError("episode: pad_to must be 0 or in step_cap.." + std::to_string(kMaxPadTo) +
+                     " (a padded episode holds every step of a search; step_cap is " +
+                     std::to_string(s.step_cap) + "), got " + std::to_string(s.pad_to));
 }
 
 Trajectory run_episode(const Map& map, const FieldOfView& view, const PlannerSettings& planner,
@@ -53,6 +57,12 @@ Trajectory run_episode(const Map& map, const FieldOfView& view, const PlannerSet
     observe(position);
   }
   t.reached = position == target;
+  // The fixed-horizon reading: the actor stays on the target it has reached.
+  while (t.reached && t.steps() < episode.pad_to) {
+    t.actions.push_back(static_cast<uint8_t>(kStay));
+    t.positions.push_back(static_cast<int16_t>(position));
+    observe(position);
+  }
   return t;
 }
 

@@ -11,9 +11,18 @@
 
 namespace tom::sim {
 
+// Longest padded episode: step counts are stored as 16 bits.
+constexpr int kMaxPadTo = 60000;
+
 struct EpisodeSettings {
   int step_cap = 60;
   double detection = 1.0;  // detection probability inside the view
+  // 0: the episode ends when the actor reaches the target (SPEC §2). L > 0:
+  // a fixed horizon of L steps (the "after the target" reading of
+  // docs/fidelity.md): an actor that reaches the target stays on it until the
+  // trajectory has L steps, every stay a sample. L must hold the longest
+  // search, so 0 or >= step_cap.
+  int pad_to = 0;
 };
 
 // Throws InputError naming the first bad field.

@@ -29,6 +29,10 @@ struct SettingSpec {
   bool in_campaign = true;             // false: set elsewhere (a grid axis, the worker)
   std::vector<std::string> old_names;  // former spellings, refused naming `name`
   bool hi_open = false;                // true: the value must be < hi (else <= hi)
+  // A setting added after datasets and campaigns were written: left out of
+  // dataset headers, job descriptors and campaign specs while at its default,
+  // so that everything written before keeps its bytes and ids.
+  bool omit_default = false;
 
   // Modifiers for building a table entry by entry (see setting()).
   SettingSpec& range(double low, double high, bool low_open = false, bool high_open = false) {
@@ -48,6 +52,10 @@ struct SettingSpec {
   }
   SettingSpec& outside_campaigns() {
     in_campaign = false;
+    return *this;
+  }
+  SettingSpec& omitted_at_default() {
+    omit_default = true;
     return *this;
   }
   SettingSpec& formerly(std::string old) {

@@ -69,6 +69,12 @@ const std::vector<Key>& keys() {
                "probability that the target is seen when it is in view")
            .range(0, 1, true),
        "episode", TOM_FIELD(episode.detection)},
+      {setting("planner", "pad_to", T::kInt,
+               "0: an episode ends at the target; L >= step_cap: a fixed horizon of L steps, "
+               "the actor staying on the target it reached")
+           .range(0, kMaxPadTo)
+           .omitted_at_default(),
+       "episode", TOM_FIELD(episode.pad_to)},
       {setting("map", "width", T::kInt, "map width, walls included").range(3, 1000), "map",
        TOM_FIELD(map.width)},
       {setting("map", "height", T::kInt, "map height, walls included").range(3, 1000), "map",
@@ -128,7 +134,11 @@ json header_sections(const DatasetSettings& s) {
               {"planner", json::object()},
               {"episode", json::object()}};
   for (const Key& k : keys())
-    if (k.header && k.get) out[k.header][k.spec.name] = k.get(s);
+    if (k.header && k.get) {
+      json v = k.get(s);
+      if (k.spec.omit_default && v == k.get(DatasetSettings{})) continue;
+      out[k.header][k.spec.name] = std::move(v);
+    }
   return out;
 }
 

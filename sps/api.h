@@ -28,8 +28,30 @@ enum class Arch : uint8_t { kBel = 0, kNobel = 1 };
 enum class RegReduction : uint8_t { kSum = 0, kMean = 1, kLayerMean = 2 };
 // Where distractors may go: `avoid-visited` excludes the target and every
 // cell the actor stood on up to step t; `any-free` only the target and the
-// actor's current cell.
-enum class DistractorRule : uint8_t { kAvoidVisited = 0, kAnyFree = 1 };
+// actor's current cell; `seen-empty` only cells the actor has seen (in view
+// at some step <= t), the target and its current cell excluded.
+enum class DistractorRule : uint8_t { kAvoidVisited = 0, kAnyFree = 1, kSeenEmpty = 2 };
+
+// Readings of points the paper leaves open (docs/fidelity.md, "Readings").
+// The first value of each is SPEC's and the default.
+//
+// The input's action planes: a_{t-1}, the action that led to p_t (SPEC §4),
+// or a_t, the action taken at p_t ("observed actions-states pairs"); with a_t
+// the labels move on by one step too: next action a_{t+1}, next position
+// p_{t+2} (p_{t+1} is in the input then), "stay" and p_T past the end.
+enum class InputAction : uint8_t { kPrevious = 0, kCurrent = 1 };
+// Which steps become samples: every step; only steps with a full input window
+// (t >= window, "5 past steps"); or one step per trajectory, drawn from the
+// dataset's seed and the trajectory's index (the same for train, eval, bound).
+enum class SampleSet : uint8_t { kEvery = 0, kFullWindow = 1, kOnePerTrajectory = 2 };
+// "Target visible" in the split of the neglected, viewed and aligned
+// conditions: seen at some step <= t (SPEC), or inside the view at t.
+enum class VisibleRule : uint8_t { kSeenByT = 0, kInView = 1 };
+// The 3 - k distractors of the neglected, viewed and aligned conditions:
+// placed by the condition's rule for the rest (SPEC); absent (the sample
+// holds the target and k distractors; the other object planes stay empty); or
+// on cells the actor has seen empty by t ("at different empty locations").
+enum class RestRule : uint8_t { kRandom = 0, kAbsent = 1, kSeenEmpty = 2 };
 
 // The input window of the paper: the last 5 steps.
 constexpr int kDefaultWindow = 5;
@@ -39,8 +61,16 @@ const char* arch_name(Arch a);               // "bel" / "nobel"
 Arch parse_arch(const std::string& name);    // throws InputError listing the names
 const char* reduction_name(RegReduction r);  // "sum" / "mean" / "layer-mean"
 RegReduction parse_reduction(const std::string& name);
-const char* distractor_rule_name(DistractorRule r);  // "avoid-visited" / "any-free"
+const char* distractor_rule_name(DistractorRule r);  // "avoid-visited" / "any-free" / "seen-empty"
 DistractorRule parse_distractor_rule(const std::string& name);
+const char* input_action_name(InputAction a);  // "previous" / "current"
+const char* sample_set_name(SampleSet s);      // "every" / "full-window" / "one-per-trajectory"
+const char* visible_rule_name(VisibleRule v);  // "seen-by-t" / "in-view"
+const char* rest_rule_name(RestRule r);        // "random" / "absent" / "seen-empty"
+// The training settings that are readings (docs/fidelity.md): the keys a
+// bound job and [bound] accept beside window, include_final, distractors and
+// min_history. Names of settings_table() entries.
+const std::vector<std::string>& reading_keys();
 
 // Every setting of one training run. Defaults are the ones chosen by the
 // validation sweep in docs/sps.md.
@@ -70,10 +100,18 @@ struct TrainSettings {
   double dropout = 0;        // dropout before the map heads' linear layers in training (0: none)
   bool reg_action_head = true;  // false: the action head's weights carry no L1/L2
   DistractorRule distractors = DistractorRule::kAnyFree;
+  InputAction input_action = InputAction::kPrevious;  // readings: see the enums above
+  SampleSet sample_set = SampleSet::kEvery;
+  VisibleRule visible = VisibleRule::kSeenByT;
+  RestRule rest = RestRule::kRandom;
   int validation_maps = 0;            // > 0: this many maps; 0: use the fraction
   double validation_fraction = 0.12;  // of all training maps, rounded, at least 1
   int threads = 1;                    // LibTorch intra-op threads
 };
+
+// The readings of `s` and of the data (planner.pad_to) that differ from
+// SPEC's, as {"key": value}; empty when every reading is SPEC's.
+nlohmann::json reading_values(const TrainSettings& s, int pad_to);
 
 // The trainer's settings table (sim/setting_spec.h): every field of
 // TrainSettings, with its range and default, plus "reg_preset". Entries with
@@ -187,9 +225,14 @@ std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& 
 // "arch", "train_simulations", "min_history", "include_final", "window"}. Samples of `global` (and
 // the action, position and belief numbers) come from the trajectories whose simulation count equals
 // the training data's, or all trajectories if no such count is present.
+// `readings` ({key: value}) replaces the model's test-side readings, visible
+// and rest (the others shape the input or the samples, which the model was
+// trained on: giving one throws InputError naming it); "readings" in the
+// metrics says which were used where not SPEC's.
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads = 1,
-                        const std::vector<std::string>& phases = {});
+                        const std::vector<std::string>& phases = {},
+                        const nlohmann::json& readings = nlohmann::json::object());
 
 // The simulation counts of the actors whose trajectories `test` holds
 // (null entries skipped), and the same as "20, 40" for messages. Pure; thread-safe.

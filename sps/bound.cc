@@ -24,12 +24,27 @@ nlohmann::json observer_bound(const std::vector<const sim::Dataset*>& test,
   out["include_final"] = settings.include_final;
   out["min_history"] = settings.min_history;
   out["distractors"] = distractor_rule_name(settings.distractors);
+  out["input_action"] = input_action_name(settings.input_action);
+  out["sample_set"] = sample_set_name(settings.sample_set);
+  out["visible"] = visible_rule_name(settings.visible);
+  out["rest"] = rest_rule_name(settings.rest);
+  out["pad_to"] = corpus.data.front()->settings.episode.pad_to;
   out["train_simulations"] = train_simulations;
+  // The base pool's mean trajectory length (steps T, padded ones included).
+  double steps = 0;
+  size_t trajectories = 0;
+  for (const sim::Dataset* d : corpus.data)
+    for (const sim::Trajectory& tr : d->trajectories)
+      if (pools.base_simulations == 0 || tr.simulations == pools.base_simulations) {
+        steps += tr.steps();
+        ++trajectories;
+      }
+  out["trajectories"] = trajectories;
+  out["mean_steps"] = trajectories ? steps / static_cast<double>(trajectories) : 0.0;
   out["conditions"] = nlohmann::json::object();
   for (const Condition& c : conds) {
     const auto& pool = c.kind == Condition::kAgent ? pools.every : pools.base;
-    const PlacedSet s = place_all(corpus, pool, c, settings.distractors, settings.window,
-                                  condition_seed(seed, c.name), true);
+    const PlacedSet s = place_all(corpus, pool, c, settings, condition_seed(seed, c.name), true);
     out["conditions"][c.name] = condition_entry(s, nullptr, ph);
   }
   return out;

@@ -7,29 +7,53 @@
 
 namespace tom::sps {
 
+namespace {
+// derive_seed stream of the one-per-trajectory draw.
+constexpr uint64_t kOneSampleStream = 0x6f6e6573616d706cULL;
+}  // namespace
+
 SampleOptions sample_options(const TrainSettings& s) {
-  return SampleOptions{s.min_history, s.include_final, s.window};
+  return SampleOptions{s.min_history, s.include_final, s.window, s.sample_set};
 }
 
 void append_samples(const sim::Dataset& d, int dataset_index, const SampleOptions& opt,
                     uint32_t simulations, std::vector<SampleRef>* out) {
+  const int first =
+      std::max({0, opt.min_history, opt.sample_set == SampleSet::kFullWindow ? opt.window : 0});
   for (size_t j = 0; j < d.trajectories.size(); ++j) {
     const sim::Trajectory& tr = d.trajectories[j];
     if (simulations != 0 && tr.simulations != simulations) continue;
     const int last = opt.include_final && tr.reached ? tr.steps() : tr.steps() - 1;
-    for (int t = std::max(0, opt.min_history); t <= last; ++t) {
+    if (first > last) continue;
+    if (opt.sample_set == SampleSet::kOnePerTrajectory) {
+      // From the data alone, so train, eval and bound draw the same step.
+      sim::Rng rng(sim::derive_seed(sim::derive_seed(d.settings.seed, kOneSampleStream), j));
+      const int t = first + static_cast<int>(rng.below(static_cast<uint32_t>(last - first + 1)));
+      out->push_back(SampleRef{dataset_index, static_cast<int32_t>(j), t});
+      continue;
+    }
+    for (int t = first; t <= last; ++t) {
       out->push_back(SampleRef{dataset_index, static_cast<int32_t>(j), t});
     }
   }
 }
 
-int action_label(const sim::Trajectory& tr, int t) {
-  return t < tr.steps() ? static_cast<int>(tr.actions[static_cast<size_t>(t)])
-                        : static_cast<int>(sim::kStay);
+int action_label(const sim::Trajectory& tr, int t, InputAction input) {
+  const int next = input == InputAction::kCurrent ? t + 1 : t;
+  return next < tr.steps() ? static_cast<int>(tr.actions[static_cast<size_t>(next)])
+                           : static_cast<int>(sim::kStay);
 }
 
-int position_label(const sim::Trajectory& tr, int t) {
-  return tr.positions[static_cast<size_t>(std::min(t + 1, tr.steps()))];
+int position_label(const sim::Trajectory& tr, int t, InputAction input) {
+  const int next = input == InputAction::kCurrent ? t + 2 : t + 1;
+  return tr.positions[static_cast<size_t>(std::min(next, tr.steps()))];
+}
+
+int input_action_at(const sim::Trajectory& tr, int t, InputAction input) {
+  if (input == InputAction::kCurrent)
+    return t < tr.steps() ? static_cast<int>(tr.actions[static_cast<size_t>(t)])
+                          : static_cast<int>(sim::kStay);
+  return t > 0 ? static_cast<int>(tr.actions[static_cast<size_t>(t) - 1]) : -1;
 }
 
 const char* phase_name(Phase p) {
@@ -62,7 +86,7 @@ bool seen_at(const sim::Trajectory& tr, int t) {
 }  // namespace
 
 Phase phase_of(const sim::Trajectory& tr, int t) {
-  if (t >= tr.steps()) return Phase::kFinal;
+  if (t >= tr.steps() || tr.positions[static_cast<size_t>(t)] == tr.target) return Phase::kFinal;
   if (!seen_at(tr, t)) return Phase::kUnseen;
   return seen_at(tr, t - 1) ? Phase::kLater : Phase::kSighting;
 }
@@ -117,8 +141,12 @@ bool draw(std::vector<int>& pool, int count, sim::Rng& rng, std::vector<int>& ta
 
 }  // namespace
 
-bool in_population(const Condition& c, const sim::Trajectory& tr, int t) {
-  const bool seen = phase_of(tr, t) != Phase::kUnseen;
+bool in_population(const Condition& c, const sim::Trajectory& tr, int t, VisibleRule visible,
+                   const sim::FieldOfView* view) {
+  const bool ever = phase_of(tr, t) != Phase::kUnseen;
+  const bool seen = visible == VisibleRule::kInView && view
+                        ? view->sees(tr.positions[static_cast<size_t>(t)], tr.target)
+                        : ever;
   switch (c.kind) {
     case Condition::kGlobal:
       return true;
@@ -126,7 +154,7 @@ bool in_population(const Condition& c, const sim::Trajectory& tr, int t) {
       return tr.simulations == c.simulations;
     case Condition::kHidden:
     case Condition::kHiddenHistory:
-      return !seen;
+      return !ever;
     case Condition::kNeglected:
     case Condition::kViewed:
     case Condition::kAligned:
@@ -137,7 +165,7 @@ bool in_population(const Condition& c, const sim::Trajectory& tr, int t) {
 
 bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
                    const sim::Trajectory& tr, int t, const StepContext& ctx, sim::Rng& rng,
-                   Objects* out) {
+                   Objects* out, RestRule rest) {
   const int current = tr.positions[static_cast<size_t>(t)];
   // Cell pools for the condition's classes, each in increasing index order:
   // `any` under the distractor rule, `special` the condition's own cells
@@ -146,7 +174,9 @@ bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
   for (int cell : map.free_cells()) {
     if (cell == tr.target || cell == current) continue;
     const size_t i = static_cast<size_t>(cell);
-    const bool by_rule = rule == DistractorRule::kAnyFree || !ctx.visited[i];
+    const bool by_rule = rule == DistractorRule::kAnyFree     ? true
+                         : rule == DistractorRule::kSeenEmpty ? ctx.viewed[i] != 0
+                                                              : !ctx.visited[i];
     if (by_rule) any.push_back(cell);
     if (by_rule && !ctx.viewed[i]) never.push_back(cell);
     bool sp = false;
@@ -173,6 +203,12 @@ bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
   }
   std::vector<int> taken;
   taken.reserve(kDistractors);
+  // Objects placed beside the target: 3, or only the condition's k.
+  const int rest_count = rest == RestRule::kAbsent && c.kind != Condition::kGlobal &&
+                                 c.kind != Condition::kAgent && c.kind != Condition::kHidden &&
+                                 c.kind != Condition::kHiddenHistory
+                             ? 0
+                             : kDistractors - c.k;
   bool ok = false;
   switch (c.kind) {
     case Condition::kGlobal:
@@ -184,23 +220,29 @@ bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
       ok = draw(special, kDistractors, rng, taken);
       break;
     case Condition::kViewed:
-      ok = draw(special, c.k, rng, taken) && draw(never, kDistractors - c.k, rng, taken);
+      ok = draw(special, c.k, rng, taken) && draw(never, rest_count, rng, taken);
       break;
     case Condition::kNeglected:
     case Condition::kAligned:
+      // The rest on seen cells only, if the reading says so.
+      if (rest == RestRule::kSeenEmpty)
+        any.erase(std::remove_if(any.begin(), any.end(),
+                                 [&](int cell) { return !ctx.viewed[static_cast<size_t>(cell)]; }),
+                  any.end());
       // The rest at random, but not in the special cells: exactly k are there.
       any.erase(std::remove_if(any.begin(), any.end(),
                                [&](int cell) {
                                  return std::binary_search(special.begin(), special.end(), cell);
                                }),
                 any.end());
-      ok = draw(special, c.k, rng, taken) && draw(any, kDistractors - c.k, rng, taken);
+      ok = draw(special, c.k, rng, taken) && draw(any, rest_count, rng, taken);
       break;
   }
   if (!ok) return false;
   out->cells[0] = tr.target;
   for (int i = 0; i < kDistractors; ++i)
-    out->cells[static_cast<size_t>(i) + 1] = taken[static_cast<size_t>(i)];
+    out->cells[static_cast<size_t>(i) + 1] =
+        static_cast<size_t>(i) < taken.size() ? taken[static_cast<size_t>(i)] : kAbsent;
   for (int i = kObjects - 1; i > 0; --i) {
     const int j = static_cast<int>(rng.below(static_cast<uint32_t>(i + 1)));
     std::swap(out->cells[static_cast<size_t>(i)], out->cells[static_cast<size_t>(j)]);
@@ -209,17 +251,18 @@ bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
 }
 
 void encode(const sim::Map& map, const sim::Trajectory& tr, int t, const Objects& objects,
-            int window, float* out) {
+            int window, float* out, InputAction input) {
   const int n = map.cells();
   std::memset(out, 0,
               sizeof(float) * static_cast<size_t>(planes_for(window)) * static_cast<size_t>(n));
   auto plane = [&](int p) { return out + static_cast<size_t>(p) * static_cast<size_t>(n); };
-  if (t > 0) {
-    float* a = plane(kActionPlane + tr.actions[static_cast<size_t>(t) - 1]);
+  if (const int act = input_action_at(tr, t, input); act >= 0) {
+    float* a = plane(kActionPlane + act);
     std::fill(a, a + n, 1.0f);
   }
   for (int i = 0; i < kObjects; ++i)
-    plane(kObjectPlane + i)[objects.cells[static_cast<size_t>(i)]] = 1.0f;
+    if (objects.cells[static_cast<size_t>(i)] != kAbsent)
+      plane(kObjectPlane + i)[objects.cells[static_cast<size_t>(i)]] = 1.0f;
   for (int k = 1; k <= window && t - k >= 0; ++k) {
     plane(kPastPlane + k - 1)[tr.positions[static_cast<size_t>(t - k)]] = 1.0f;
   }

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "sim/dataset.h"
 #include "sim/base/rng.h"
+#include "sim/dataset.h"
 #include "sim/view.h"
 #include "sps/api.h"
 
@@ -47,6 +47,7 @@ struct SampleOptions {
   int min_history = 0;        // keep t >= min_history
   bool include_final = true;  // add t = T of trajectories that reached the target
   int window = kDefaultWindow;
+  SampleSet sample_set = SampleSet::kEvery;
 };
 SampleOptions sample_options(const TrainSettings& s);
 
@@ -55,18 +56,26 @@ SampleOptions sample_options(const TrainSettings& s);
 void append_samples(const sim::Dataset& d, int dataset_index, const SampleOptions& opt,
                     uint32_t simulations, std::vector<SampleRef>* out);
 
-// Labels of step t: a_t and p_{t+1}, or "stay" and p_T at t = T.
-int action_label(const sim::Trajectory& tr, int t);
-int position_label(const sim::Trajectory& tr, int t);
+// Labels of step t: a_t and p_{t+1}, or "stay" and p_T at t = T. With the
+// input holding a_t (InputAction::kCurrent) the next pair: a_{t+1}, p_{t+2}.
+int action_label(const sim::Trajectory& tr, int t, InputAction input = InputAction::kPrevious);
+int position_label(const sim::Trajectory& tr, int t, InputAction input = InputAction::kPrevious);
+// The action the input's action planes show at step t: a_{t-1} (-1 at t = 0)
+// or a_t ("stay" at t = T).
+int input_action_at(const sim::Trajectory& tr, int t, InputAction input);
 
 // Where the sample stands relative to the actor's first sight of the target.
 enum class Phase : uint8_t { kUnseen = 0, kSighting = 1, kLater = 2, kFinal = 3 };
 constexpr int kPhases = 4;
 const char* phase_name(Phase p);             // "unseen", "sighting", "later", "final"
 Phase parse_phase(const std::string& name);  // throws InputError listing the names
+// A step on the target is `final`: t = T, and with planner.pad_to every
+// step the actor stays there.
 Phase phase_of(const sim::Trajectory& tr, int t);
 
-// Object cells in plane order (plane kObjectPlane + i holds cells[i]).
+// Object cells in plane order (plane kObjectPlane + i holds cells[i]); a
+// cell of kAbsent leaves its plane empty (RestRule::kAbsent).
+constexpr int kAbsent = -1;
 struct Objects {
   std::array<int, kObjects> cells{};
 };
@@ -108,22 +117,26 @@ struct Condition {
 Condition parse_condition(const std::string& name);
 
 // True if the sample belongs to the condition's population (before placement):
-// hidden needs the target unseen at t, *-unseen likewise, *-seen seen.
-bool in_population(const Condition& c, const sim::Trajectory& tr, int t);
+// hidden needs the target unseen at t, *-unseen likewise, *-seen seen ("seen"
+// as `visible` reads it: seen by t, or in `view` at t).
+bool in_population(const Condition& c, const sim::Trajectory& tr, int t,
+                   VisibleRule visible = VisibleRule::kSeenByT,
+                   const sim::FieldOfView* view = nullptr);
 
 // Draws the three distractors for step t under condition `c` (global and
 // agent use the plain rule; a condition's special cells override the rule's
-// avoid-visited exclusion) and shuffles the four objects into plane order.
-// Returns false (and leaves `out` unspecified) if the cells the condition
-// needs are not available, e.g. no future path cells left.
+// exclusions) and shuffles the four objects into plane order. With
+// RestRule::kAbsent the neglected, viewed and aligned conditions place their
+// k distractors only. Returns false (and leaves `out` unspecified) if the
+// cells the condition needs are not available, e.g. no future path cells left.
 bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
                    const sim::Trajectory& tr, int t, const StepContext& ctx, sim::Rng& rng,
-                   Objects* out);
+                   Objects* out, RestRule rest = RestRule::kRandom);
 
 // Writes the planes_for(window) x cells input of step t into `out`
-// (plane-major), objects from `objects`.
+// (plane-major), objects from `objects`, the action planes as `input` reads.
 void encode(const sim::Map& map, const sim::Trajectory& tr, int t, const Objects& objects,
-            int window, float* out);
+            int window, float* out, InputAction input = InputAction::kPrevious);
 
 // The map's symmetries: 8 (rotations and reflections) for a square map, 4
 // (identity, both flips, half turn) otherwise. Symmetry 0 is the identity.

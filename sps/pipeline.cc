@@ -20,13 +20,14 @@ constexpr uint64_t kValidationStream = 4;
 
 // Fills row `row` of `b` with sample `r` and its objects, seen through
 // symmetry `sym` (0: as recorded). `scratch` holds one input.
-void fill_row(const Corpus& c, const SampleRef& r, const Objects& objects, int window, int sym,
-              int64_t row, Batch& b, float* scratch) {
+void fill_row(const Corpus& c, const SampleRef& r, const Objects& objects, int window,
+              InputAction input, int sym, int64_t row, Batch& b, float* scratch) {
   const sim::Trajectory& tr = c.traj(r);
   const int planes = planes_for(window);
   float* x = b.x.data_ptr<float>() + row * planes * c.cells;
-  encode(c.map(r), tr, r.t, objects, window, x);
-  int target = tr.target, action = action_label(tr, r.t), position = position_label(tr, r.t);
+  encode(c.map(r), tr, r.t, objects, window, x, input);
+  int target = tr.target, action = action_label(tr, r.t, input),
+      position = position_label(tr, r.t, input);
   if (sym != 0) {
     transform_input(sym, c.height, c.width, planes, x, scratch);
     target = transform_cell(sym, c.height, c.width, target);
@@ -74,11 +75,12 @@ Batch slice(const Batch& b, int64_t from, int64_t to) {
                b.belief.slice(0, from, to), b.belief_mask.slice(0, from, to)};
 }
 
-Batch encode_all(const Corpus& c, const PlacedSet& s, int window) {
+Batch encode_all(const Corpus& c, const PlacedSet& s, int window, InputAction input) {
   Batch b = make_batch(static_cast<int64_t>(s.refs.size()), c, window);
   std::vector<float> scratch(static_cast<size_t>(planes_for(window) * c.cells));
   for (size_t i = 0; i < s.refs.size(); ++i)
-    fill_row(c, s.refs[i], s.objects[i], window, 0, static_cast<int64_t>(i), b, scratch.data());
+    fill_row(c, s.refs[i], s.objects[i], window, input, 0, static_cast<int64_t>(i), b,
+             scratch.data());
   return b;
 }
 
@@ -122,7 +124,7 @@ TrainData prepare_training(const TrainSettings& settings, const Corpus& corpus) 
     const StepContext ctx =
         step_context(corpus.map(r), corpus.view(r), corpus.traj(r), r.t, settings.window);
     if (!place_objects(global, settings.distractors, corpus.map(r), corpus.traj(r), r.t, ctx, probe,
-                       &o)) {
+                       &o, settings.rest)) {
       ++d.unplaceable;
       continue;
     }
@@ -134,9 +136,9 @@ TrainData prepare_training(const TrainSettings& settings, const Corpus& corpus) 
                      std::string(d.train_refs.empty() ? "training" : "validation") +
                      " (min_history " + std::to_string(settings.min_history) + ")");
   }
-  d.val_set = place_all(corpus, val_refs, global, settings.distractors, settings.window,
+  d.val_set = place_all(corpus, val_refs, global, settings,
                         sim::derive_seed(settings.seed, kValidationStream), false);
-  d.val = encode_all(corpus, d.val_set, settings.window);
+  d.val = encode_all(corpus, d.val_set, settings.window, settings.input_action);
   return d;
 }
 
@@ -164,10 +166,10 @@ void fill_train_batch(const Corpus& c, const TrainData& d, const TrainSettings& 
     const StepContext ctx = step_context(c.map(r), c.view(r), c.traj(r), r.t, s.window);
     sim::Rng rng(sim::derive_seed(aug_seed, static_cast<uint64_t>(idx)));
     Objects o;
-    place_objects(global, s.distractors, c.map(r), c.traj(r), r.t, ctx, rng, &o);
+    place_objects(global, s.distractors, c.map(r), c.traj(r), r.t, ctx, rng, &o, s.rest);
     const int sym =
         d.symmetries > 1 ? static_cast<int>(rng.below(static_cast<uint32_t>(d.symmetries))) : 0;
-    fill_row(c, r, o, s.window, sym, k, *buf, scratch);
+    fill_row(c, r, o, s.window, s.input_action, sym, k, *buf, scratch);
   }
 }
 

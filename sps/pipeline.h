@@ -47,7 +47,7 @@ Batch make_batch(int64_t n, const Corpus& c, int window);
 Batch slice(const Batch& b, int64_t from, int64_t to);
 
 // Every sample of `s` encoded as recorded (symmetry 0).
-Batch encode_all(const Corpus& c, const PlacedSet& s, int window);
+Batch encode_all(const Corpus& c, const PlacedSet& s, int window, InputAction input);
 
 // The seed of epoch `epoch`'s distractors and symmetries.
 uint64_t augment_seed(const TrainSettings& s, int epoch);

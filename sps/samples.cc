@@ -115,6 +115,33 @@ double agnostic_observer(Phase phase, const Objects& objects, int target, const 
   });
 }
 
+double action_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                       const sim::Map& map, const sim::Trajectory& tr, int t, bool history) {
+  if (phase != Phase::kSighting) return ideal_observer(phase, objects, target, ctx, history);
+  auto fresh = [&](size_t i) {
+    return ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
+  };
+  const int p = tr.positions[static_cast<size_t>(t)];
+  const int a = input_action_at(tr, t, InputAction::kCurrent);
+  auto approached = [&](size_t i) {
+    return fresh(i) && (map.toward_mask(p, static_cast<int>(i)) & (1u << a)) != 0;
+  };
+  if (approached(static_cast<size_t>(target))) return uniform_among(objects, target, approached);
+  return uniform_among(objects, target, fresh);
+}
+
+double seen_empty_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                           bool history) {
+  if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
+  auto never = [&](size_t i) { return !(history ? ctx.viewed[i] : ctx.window_viewed[i]); };
+  if (std::any_of(objects.cells.begin(), objects.cells.end(),
+                  [&](int c) { return c != kAbsent && never(static_cast<size_t>(c)); }))
+    return uniform_among(objects, target, never);
+  return uniform_among(objects, target, [&](size_t i) {
+    return ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
+  });
+}
+
 bool approached_since_seen(size_t c, const StepContext& ctx, const sim::Map& map,
                            const sim::FieldOfView& view, const sim::Trajectory& tr, int t,
                            int window) {
@@ -139,22 +166,26 @@ double motion_observer(const Objects& objects, int target, const StepContext& ct
     return approached_since_seen(c, ctx, map, view, tr, t, window);
   };
   if (std::none_of(objects.cells.begin(), objects.cells.end(),
-                   [&](int c) { return approached(static_cast<size_t>(c)); }))
+                   [&](int c) { return c != kAbsent && approached(static_cast<size_t>(c)); }))
     return uniform_among(objects, target, [&](size_t c) { return !ctx.window_viewed_before[c]; });
   return uniform_among(objects, target, approached);
 }
 
 PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
-                    DistractorRule rule, int window, uint64_t seed, bool with_bounds) {
+                    const TrainSettings& settings, uint64_t seed, bool with_bounds) {
   PlacedSet s;
+  const int window = settings.window;
+  const bool current = settings.input_action == InputAction::kCurrent;
+  const bool seen_empty = settings.distractors == DistractorRule::kSeenEmpty;
   for (size_t i = 0; i < refs.size(); ++i) {
     const SampleRef& r = refs[i];
     const sim::Trajectory& tr = c.traj(r);
-    if (!in_population(cond, tr, r.t)) continue;
+    if (!in_population(cond, tr, r.t, settings.visible, &c.view(r))) continue;
     const StepContext ctx = step_context(c.map(r), c.view(r), tr, r.t, window);
     sim::Rng rng(sim::derive_seed(seed, i));
     Objects o;
-    if (!place_objects(cond, rule, c.map(r), tr, r.t, ctx, rng, &o)) {
+    if (!place_objects(cond, settings.distractors, c.map(r), tr, r.t, ctx, rng, &o,
+                       settings.rest)) {
       ++s.skipped;
       continue;
     }
@@ -163,12 +194,21 @@ PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const C
     s.objects.push_back(o);
     s.phases.push_back(ph);
     if (with_bounds) {
-      s.bound.push_back(static_cast<float>(ideal_observer(ph, o, tr.target, ctx, false)));
-      s.bound_history.push_back(static_cast<float>(ideal_observer(ph, o, tr.target, ctx, true)));
-      s.bound_agnostic.push_back(static_cast<float>(agnostic_observer(ph, o, tr.target, ctx)));
-      s.ceiling.push_back(static_cast<float>(agnostic_observer(ph, o, tr.target, ctx, true)));
-      s.motion.push_back(static_cast<float>(
-          motion_observer(o, tr.target, ctx, c.map(r), c.view(r), tr, r.t, window)));
+      const int T = tr.target;
+      s.bound.push_back(static_cast<float>(ideal_observer(ph, o, T, ctx, false)));
+      s.bound_history.push_back(static_cast<float>(ideal_observer(ph, o, T, ctx, true)));
+      // The phase-agnostic observers are the reachable ones; with a_t in the
+      // input the phase can be read, and the observers say so; distractors only
+      // on seen cells make an unseen object the target.
+      auto reachable = [&](bool history) {
+        if (current) return action_observer(ph, o, T, ctx, c.map(r), tr, r.t, history);
+        if (seen_empty) return seen_empty_observer(ph, o, T, ctx, history);
+        return agnostic_observer(ph, o, T, ctx, history);
+      };
+      s.bound_agnostic.push_back(static_cast<float>(reachable(false)));
+      s.ceiling.push_back(static_cast<float>(reachable(true)));
+      s.motion.push_back(
+          static_cast<float>(motion_observer(o, T, ctx, c.map(r), c.view(r), tr, r.t, window)));
     }
   }
   return s;

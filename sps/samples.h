@@ -62,10 +62,10 @@ struct PlacedSet {
 };
 
 // Places objects under `cond` for every sample of `refs` in its population,
-// sample i with the RNG seeded derive_seed(seed, i); computes both bounds
-// when `with_bounds`.
+// sample i with the RNG seeded derive_seed(seed, i), by the distractor rule,
+// window and readings of `s`; computes the observers when `with_bounds`.
 PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
-                    DistractorRule rule, int window, uint64_t seed, bool with_bounds);
+                    const TrainSettings& s, uint64_t seed, bool with_bounds);
 
 // The seed of condition `name`'s placement under the evaluation seed.
 uint64_t condition_seed(uint64_t seed, const std::string& name);
@@ -78,11 +78,15 @@ double uniform_among(const Objects& objects, int target, Possible possible) {
   int candidates = 0;
   bool target_in = false;
   for (int cell : objects.cells) {
-    if (!possible(static_cast<size_t>(cell))) continue;
+    if (cell == kAbsent || !possible(static_cast<size_t>(cell))) continue;
     ++candidates;
     target_in = target_in || cell == target;
   }
-  if (candidates == 0) return 1.0 / kObjects;
+  if (candidates == 0) {
+    int present = 0;
+    for (int cell : objects.cells) present += cell != kAbsent;
+    return 1.0 / present;
+  }
   return target_in ? 1.0 / candidates : 0.0;
 }
 
@@ -104,6 +108,23 @@ double ideal_observer(Phase phase, const Objects& objects, int target, const Ste
 // be read from it), so this is the ceiling.
 double agnostic_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
                          bool history = false);
+// The observers of an input that holds a_t (InputAction::kCurrent). The actor
+// reacts to what it sees with a_t, so the input may tell the phase; granting
+// that generously, before the sighting the observer rules out every object
+// viewed at 0..t (or t-W..t with `history` false), at the sighting it picks
+// among the objects newly in view that a_t brings one step closer (all newly
+// viewed ones if the target is not among them), later and final count as
+// known. With `history` it is the ceiling of that input. Thread-safe.
+double action_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                       const sim::Map& map, const sim::Trajectory& tr, int t, bool history);
+// The phase-agnostic observers when distractors go only on cells seen by t
+// (DistractorRule::kSeenEmpty): an object on a cell never in view up to t
+// can only be the target, so it picks among those if any, else among the
+// objects newly in view at t; later and final count as known. With `history`
+// it knows every cell viewed (the Bayes optimum for that input); without, the
+// window's cells only (an approximation). Thread-safe.
+double seen_empty_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
+                           bool history);
 // A real observer of the input, told nothing: it picks uniformly among the
 // objects viewed within the window before t that every move since the object
 // first came into view (within the window) has brought one step closer on the

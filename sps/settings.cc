@@ -41,14 +41,70 @@ RegReduction parse_reduction(const std::string& name) {
                    "' (expected sum, mean or layer-mean)");
 }
 
+namespace {
+
+// The names of an enum's values, in value order: one list serves the name,
+// the parser and the settings table's choices.
+const std::vector<std::string> kDistractorNames = {"avoid-visited", "any-free", "seen-empty"};
+const std::vector<std::string> kInputActionNames = {"previous", "current"};
+const std::vector<std::string> kSampleSetNames = {"every", "full-window", "one-per-trajectory"};
+const std::vector<std::string> kVisibleNames = {"seen-by-t", "in-view"};
+const std::vector<std::string> kRestNames = {"random", "absent", "seen-empty"};
+
+template <class E>
+const char* enum_name(const std::vector<std::string>& names, E e) {
+  const size_t i = static_cast<size_t>(e);
+  return i < names.size() ? names[i].c_str() : "?";
+}
+
+template <class E>
+E parse_enum(const std::vector<std::string>& names, const std::string& name, const char* what) {
+  std::string list;
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (names[i] == name) return static_cast<E>(i);
+    list += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+  }
+  throw InputError(std::string("unknown ") + what + " '" + name + "' (expected " + list + ")");
+}
+
+}  // namespace
+
 const char* distractor_rule_name(DistractorRule r) {
-  return r == DistractorRule::kAvoidVisited ? "avoid-visited" : "any-free";
+  return enum_name(kDistractorNames, r);
 }
 
 DistractorRule parse_distractor_rule(const std::string& name) {
-  if (name == "avoid-visited") return DistractorRule::kAvoidVisited;
-  if (name == "any-free") return DistractorRule::kAnyFree;
-  throw InputError("unknown distractor rule '" + name + "' (expected avoid-visited or any-free)");
+  return parse_enum<DistractorRule>(kDistractorNames, name, "distractor rule");
+}
+
+const char* input_action_name(InputAction a) {
+  return enum_name(kInputActionNames, a);
+}
+
+const char* sample_set_name(SampleSet s) {
+  return enum_name(kSampleSetNames, s);
+}
+
+const char* visible_rule_name(VisibleRule v) {
+  return enum_name(kVisibleNames, v);
+}
+
+const char* rest_rule_name(RestRule r) {
+  return enum_name(kRestNames, r);
+}
+
+const std::vector<std::string>& reading_keys() {
+  static const std::vector<std::string> k = {"input_action", "sample_set", "visible", "rest"};
+  return k;
+}
+
+nlohmann::json reading_values(const TrainSettings& s, int pad_to) {
+  nlohmann::json j = nlohmann::json::object();
+  if (pad_to != 0) j["pad_to"] = pad_to;
+  nlohmann::json all = s;  // to_json leaves readings at SPEC's value out
+  for (const std::string& k : reading_keys())
+    if (all.contains(k)) j[k] = all[k];
+  return j;
 }
 
 namespace {
@@ -149,10 +205,46 @@ std::vector<Key> sample_keys() {
            .range(1, 64),
        TOM_FIELD(distractor_draws)},
       {setting("training", "distractors", T::kString, "where distractors may be placed")
-           .one_of({"avoid-visited", "any-free"}),
+           .one_of(kDistractorNames),
        [](const TrainSettings& t) { return json(distractor_rule_name(t.distractors)); },
        [](TrainSettings& t, const json& v) {
          t.distractors = parse_distractor_rule(v.get<std::string>());
+       }},
+      {setting("training", "input_action", T::kString,
+               "reading: the input's action planes hold a_{t-1} (previous) or a_t (current; "
+               "labels a_{t+1}, p_{t+2})")
+           .one_of(kInputActionNames)
+           .omitted_at_default(),
+       [](const TrainSettings& t) { return json(input_action_name(t.input_action)); },
+       [](TrainSettings& t, const json& v) {
+         t.input_action =
+             parse_enum<InputAction>(kInputActionNames, v.get<std::string>(), "input_action");
+       }},
+      {setting("training", "sample_set", T::kString,
+               "reading: every step a sample, only steps with a full window, or one step per "
+               "trajectory")
+           .one_of(kSampleSetNames)
+           .omitted_at_default(),
+       [](const TrainSettings& t) { return json(sample_set_name(t.sample_set)); },
+       [](TrainSettings& t, const json& v) {
+         t.sample_set = parse_enum<SampleSet>(kSampleSetNames, v.get<std::string>(), "sample_set");
+       }},
+      {setting("training", "visible", T::kString,
+               "reading: a condition's 'target visible' split is seen by t or in view at t")
+           .one_of(kVisibleNames)
+           .omitted_at_default(),
+       [](const TrainSettings& t) { return json(visible_rule_name(t.visible)); },
+       [](TrainSettings& t, const json& v) {
+         t.visible = parse_enum<VisibleRule>(kVisibleNames, v.get<std::string>(), "visible");
+       }},
+      {setting("training", "rest", T::kString,
+               "reading: the 3-k other distractors of neglected, viewed and aligned: by the "
+               "condition's rule (random), absent, or on cells seen by t (seen-empty)")
+           .one_of(kRestNames)
+           .omitted_at_default(),
+       [](const TrainSettings& t) { return json(rest_rule_name(t.rest)); },
+       [](TrainSettings& t, const json& v) {
+         t.rest = parse_enum<RestRule>(kRestNames, v.get<std::string>(), "rest");
        }},
       {setting("training", "validation_maps", T::kInt,
                "validation maps taken from the training maps, fewer than the smallest grid.maps "
@@ -204,8 +296,14 @@ void validate(const TrainSettings& s) {
 
 void to_json(nlohmann::json& j, const TrainSettings& s) {
   j = json::object();
-  for (const Key& k : keys())
-    if (k.get) j[k.spec.name] = k.get(s);
+  static const TrainSettings defaults;
+  for (const Key& k : keys()) {
+    if (!k.get) continue;
+    json v = k.get(s);
+    // Readings at SPEC's value are left out: run files keep their bytes.
+    if (k.spec.omit_default && v == k.get(defaults)) continue;
+    j[k.spec.name] = std::move(v);
+  }
 }
 
 nlohmann::json normalized_settings(const nlohmann::json& stored) {

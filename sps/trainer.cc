@@ -13,9 +13,9 @@
 #include <numeric>
 #include <set>
 
-#include "sim/dataset.h"
 #include "sim/base/error.h"
 #include "sim/base/rng.h"
+#include "sim/dataset.h"
 #include "sps/api.h"
 #include "sps/encoding.h"
 #include "sps/loss.h"
@@ -336,6 +336,7 @@ struct LoadedModel {
   SpsNet net{nullptr};
   TrainSettings settings;
   uint32_t train_simulations = 0;
+  int pad_to = 0;  // planner.pad_to of the training data (a reading of the world)
   int height = 0, width = 0;
   std::string path;
 };
@@ -379,6 +380,7 @@ LoadedModel load_model(const std::string& model_path) {
       throw InputError("model file '" + lm.path + "': unknown format");
     from_json(meta.at("settings"), lm.settings);
     lm.train_simulations = meta.at("train_simulations").get<uint32_t>();
+    lm.pad_to = meta.value("pad_to", 0);
     lm.height = meta.at("height").get<int>();
     lm.width = meta.at("width").get<int>();
     lm.net = make_net(lm.height, lm.width, lm.settings);
@@ -627,6 +629,9 @@ class Training {
                            {"width", corpus_.width},
                            {"best_epoch", st_.best_epoch},
                            {"best_val_target_accuracy", st_.best_acc}};
+    // Only when set: models of unpadded data keep their bytes.
+    if (const int pad = corpus_.data.front()->settings.episode.pad_to; pad != 0)
+      meta["pad_to"] = pad;
     torch::serialize::OutputArchive ar, model_ar;
     ar.write("meta", c10::IValue(meta.dump()));
     net_->save(model_ar);
@@ -664,6 +669,11 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   validate(settings);
   const Corpus corpus = make_corpus(data, "train");
   check_window(corpus, settings.window, "train");
+  for (size_t i = 1; i < data.size(); ++i)
+    if (data[i]->settings.episode.pad_to != data[0]->settings.episode.pad_to)
+      throw InputError("train: planner.pad_to: dataset " + std::to_string(i + 1) +
+                       " was made with " + std::to_string(data[i]->settings.episode.pad_to) +
+                       ", dataset 1 with " + std::to_string(data[0]->settings.episode.pad_to));
   check_min_history(corpus, settings.min_history, "train");
   if (settings.arch == Arch::kBel && !corpus.any_beliefs) {
     throw InputError(
@@ -682,7 +692,7 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
 
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads,
-                        const std::vector<std::string>& phases) {
+                        const std::vector<std::string>& phases, const nlohmann::json& readings) {
   const Corpus corpus = make_corpus(test, "eval");
   std::vector<Condition> conds = parse_conditions(conditions, test);
   const std::vector<Phase> ph = parse_phases(phases);
@@ -693,6 +703,17 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   if (!report_global) conds.insert(conds.begin(), parse_condition("global"));
   if (threads <= 0) throw InputError("eval: threads must be > 0");
   LoadedModel lm = load_model(model_path);
+  if (!readings.is_object()) throw InputError("eval: readings: expected an object");
+  for (auto it = readings.begin(); it != readings.end(); ++it)
+    if (it.key() != "visible" && it.key() != "rest")
+      throw InputError("eval: reading '" + it.key() +
+                       "' is the model's own (it shaped its input or samples); only visible and "
+                       "rest can be chosen at evaluation");
+  if (!readings.empty()) {
+    nlohmann::json s = lm.settings;
+    s.update(readings);
+    from_json(s, lm.settings);
+  }
   if (lm.height != corpus.height || lm.width != corpus.width) {
     throw InputError("eval: the model was trained on " + std::to_string(lm.height) + "x" +
                      std::to_string(lm.width) + " maps, the test data are " +
@@ -700,6 +721,14 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   }
   const int window = lm.settings.window;
   check_window(corpus, window, "eval");
+  for (size_t i = 0; i < test.size(); ++i) {
+    const int pad = test[i]->settings.episode.pad_to;
+    if (pad != lm.pad_to)
+      throw InputError("eval: planner.pad_to: the model was trained on trajectories made with " +
+                       std::to_string(lm.pad_to) + ", test dataset " + std::to_string(i + 1) +
+                       " was made with " + std::to_string(pad) +
+                       " (the reading 'after the target' must be the same)");
+  }
   configure_threads(threads);
   keep_freed_memory();
   const EvalPools pools = eval_pools(corpus, sample_options(lm.settings), lm.train_simulations);
@@ -712,17 +741,20 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   metrics["min_history"] = lm.settings.min_history;
   metrics["include_final"] = lm.settings.include_final;
   metrics["window"] = window;
+  // The readings the numbers were made under (docs/fidelity.md), where they
+  // are not SPEC's: results of SPEC's readings keep their bytes.
+  if (nlohmann::json r = reading_values(lm.settings, lm.pad_to); !r.empty())
+    metrics["readings"] = std::move(r);
   metrics["conditions"] = nlohmann::json::object();
   metrics["next_action_accuracy"] = nullptr;
   metrics["next_position_accuracy"] = nullptr;
   metrics["belief_kl"] = nullptr;
   for (const Condition& c : conds) {
     const std::vector<SampleRef>& pool = c.kind == Condition::kAgent ? pools.every : pools.base;
-    const PlacedSet s = place_all(corpus, pool, c, lm.settings.distractors, window,
-                                  condition_seed(seed, c.name), true);
+    const PlacedSet s = place_all(corpus, pool, c, lm.settings, condition_seed(seed, c.name), true);
     std::vector<uint8_t> correct(s.refs.size(), 0);
     if (!s.refs.empty()) {
-      const Batch b = encode_all(corpus, s, window);
+      const Batch b = encode_all(corpus, s, window, lm.settings.input_action);
       const SpsOutput o = predict(lm.net, b);
       const torch::Tensor hit = o.target.argmax(1).eq(b.target).to(torch::kUInt8).contiguous();
       std::copy(hit.data_ptr<uint8_t>(), hit.data_ptr<uint8_t>() + hit.numel(), correct.begin());

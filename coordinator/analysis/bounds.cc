@@ -228,6 +228,7 @@ std::vector<BoundRecord> bound_records_from(const std::string& job_id, const jso
       r.distractors = b.value("distractors", descriptor.value("distractors", std::string()));
       r.min_history = b.value("min_history", descriptor.value("min_history", 0));
       r.seed = b.at("seed").get<uint64_t>();
+      r.mean_steps = b.value("mean_steps", 0.0);
       for (auto c = b.at("conditions").begin(); c != b.at("conditions").end(); ++c) {
         auto take = [&](const std::string& key, const json& e) {
           r.samples[key] = e.at("samples").get<long>();
@@ -275,8 +276,14 @@ std::vector<WorldRow> build_world_table(const std::vector<BoundRecord>& records)
     row.min_history = first.min_history;
     // key -> map set -> values over placement seeds
     std::map<std::string, std::map<int, std::vector<double>>> b, h, ag, ce;
-    std::map<int, std::vector<double>> samples;
+    std::map<int, std::vector<double>> samples, steps;
+    std::map<std::string, std::map<int, std::vector<double>>> phases;
     for (const BoundRecord* r : g) {
+      steps[r->map_set].push_back(r->mean_steps);
+      for (const char* ph : {"unseen", "sighting", "later", "final"}) {
+        auto p = r->samples.find(std::string("global@") + ph);
+        if (p != r->samples.end()) phases[ph][r->map_set].push_back(static_cast<double>(p->second));
+      }
       for (const auto& [k, v] : r->bound) b[k][r->map_set].push_back(100.0 * v);
       for (const auto& [k, v] : r->bound_history) h[k][r->map_set].push_back(100.0 * v);
       for (const auto& [k, v] : r->bound_agnostic) ag[k][r->map_set].push_back(100.0 * v);
@@ -297,6 +304,8 @@ std::vector<WorldRow> build_world_table(const std::vector<BoundRecord>& records)
     for (const auto& [k, by_set] : ag) row.bound_agnostic[k] = collapse(by_set);
     for (const auto& [k, by_set] : ce) row.ceiling[k] = collapse(by_set);
     if (!samples.empty()) row.samples = collapse(samples).mean;
+    row.mean_steps = collapse(steps).mean;
+    for (const auto& [ph, by_set] : phases) row.phase_samples[ph] = collapse(by_set).mean;
     rows.push_back(std::move(row));
   }
   return rows;

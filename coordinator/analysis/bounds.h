@@ -44,6 +44,7 @@ struct BoundRecord {
   // build reports them.
   std::map<std::string, double> bound_agnostic, ceiling;
   std::map<std::string, long> samples;
+  double mean_steps = 0;  // of the base pool's trajectories, when the build reports it
 };
 
 // The records of one committed bound job (descriptor as coord::expand_jobs writes
@@ -68,7 +69,9 @@ struct WorldRow {
   std::string distractors;
   int min_history = 0;
   int map_sets = 0;
-  double samples = 0;  // global samples per map set, mean
+  double samples = 0;                           // global samples per map set, mean
+  std::map<std::string, double> phase_samples;  // phase -> global samples per map set, mean
+  double mean_steps = 0;  // mean steps per trajectory of the base pool (0: not reported)
   // key -> spread over map sets (placement seeds averaged within a map set first)
   std::map<std::string, Spread> bound, bound_history, bound_agnostic, ceiling;
 };

@@ -1,5 +1,7 @@
 #include "coordinator/analysis/report.h"
 
+#include "coordinator/analysis/paper.h"
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -259,6 +261,16 @@ std::string index_html(const std::vector<RunRecord>& records, size_t bounds,
 
 }  // namespace
 
+namespace {
+// The readings table, for world sweeps that bound every condition the paper
+// reports (a sweep of a few conditions says nothing about the others).
+std::string readings_markdown(const std::vector<WorldRow>& world) {
+  for (const WorldRow& r : world)
+    if (judge_reading(r).missing.empty()) return render_readings_markdown(world);
+  return "";
+}
+}  // namespace
+
 ReportResult write_report(const std::vector<RunRecord>& records, const ReportOptions& options,
                           const std::string& out_dir) {
   return write_report(records, {}, options, out_dir);
@@ -289,8 +301,10 @@ ReportResult write_report(const std::vector<RunRecord>& records,
     emit("results.csv", o.str());
   }
   const std::vector<std::string> mixed = mixed_settings(records);
-  res.markdown = mixed_settings_markdown(mixed) + render_markdown(sets, options.tables) +
-                 render_world_markdown(world);
+  std::string paper;
+  for (const TableSet& set : sets) paper += render_paper_comparison(set, options.tables);
+  res.markdown = mixed_settings_markdown(mixed) + render_markdown(sets, options.tables) + paper +
+                 render_world_markdown(world) + readings_markdown(world);
   emit("tables.md", res.markdown);
   if (!world.empty()) emit("world.csv", render_world_csv(world));
   if (!records.empty()) {

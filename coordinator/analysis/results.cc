@@ -26,6 +26,7 @@ const char* const kAccPrefix = "accuracy:";
 const char* const kSamplesPrefix = "samples:";
 const char* const kBoundPrefix = "bound:";
 const char* const kHistoryPrefix = "bound_history:";
+const char* const kCeilingPrefix = "ceiling:";
 
 bool starts_with(const std::string& s, const std::string& prefix) {
   return s.compare(0, prefix.size(), prefix) == 0;
@@ -243,6 +244,7 @@ void read_metric(RunRecord& r, const std::string& key, const json& c, const std:
   take("target_accuracy", r.accuracy, key.find('@') == std::string::npos);
   take("bound", r.bound, false);
   take("bound_history", r.bound_history, false);
+  take("ceiling", r.ceiling, false);
 }
 
 }  // namespace
@@ -441,7 +443,7 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
   for (const auto& r : records) {
     for (const auto& [k, v] : r.params)
       if (k != "arch" && k != "lr" && k != "maps") param_set.insert(k);
-    for (const auto* m : {&r.accuracy, &r.bound, &r.bound_history})
+    for (const auto* m : {&r.accuracy, &r.bound, &r.bound_history, &r.ceiling})
       for (const auto& [k, v] : *m) cond_set.insert(k);
     for (const auto& [k, v] : r.samples) cond_set.insert(k);
   }
@@ -449,7 +451,8 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
   for (const auto& e : extra_metric_names()) reserved.insert(e);
   for (const auto& p : param_set) {
     if (reserved.count(p) || starts_with(p, kAccPrefix) || starts_with(p, kSamplesPrefix) ||
-        starts_with(p, kBoundPrefix) || starts_with(p, kHistoryPrefix))
+        starts_with(p, kBoundPrefix) || starts_with(p, kHistoryPrefix) ||
+        starts_with(p, kCeilingPrefix))
       throw std::invalid_argument("write_results_csv: param \"" + p +
                                   "\" collides with a fixed column name");
   }
@@ -461,6 +464,7 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
     header.push_back(kSamplesPrefix + c);
     header.push_back(kBoundPrefix + c);
     header.push_back(kHistoryPrefix + c);
+    header.push_back(kCeilingPrefix + c);
   }
   for (const auto& e : extra_metric_names()) header.push_back(e);
   header.push_back("val_curve");
@@ -480,7 +484,7 @@ void write_results_csv(const std::vector<RunRecord>& records, std::ostream& out)
       f.push_back(a == r.accuracy.end() ? "" : format_double(a->second));
       auto n = r.samples.find(c);
       f.push_back(n == r.samples.end() ? "" : std::to_string(n->second));
-      for (const auto* m : {&r.bound, &r.bound_history}) {
+      for (const auto* m : {&r.bound, &r.bound_history, &r.ceiling}) {
         auto b = m->find(c);
         f.push_back(b == m->end() ? "" : format_double(b->second));
       }
@@ -581,6 +585,8 @@ void read_cell(RunRecord& r, const std::string& c, const std::string& v, const R
     if (!v.empty()) r.bound[c.substr(6)] = rr.share(c, v);
   } else if (starts_with(c, kHistoryPrefix)) {
     if (!v.empty()) r.bound_history[c.substr(14)] = rr.share(c, v);
+  } else if (starts_with(c, kCeilingPrefix)) {
+    if (!v.empty()) r.ceiling[c.substr(8)] = rr.share(c, v);
   } else if (starts_with(c, kSamplesPrefix)) {
     if (v.empty()) return;
     const long n = rr.integer(c, v);

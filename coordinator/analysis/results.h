@@ -36,6 +36,10 @@ struct RunRecord {
   // window observer, `bound_history` the whole-history one. Empty for metrics written
   // by builds without bounds.
   std::map<std::string, double> bound, bound_history;
+  // Key -> the reachable bound (`ceiling`: whole history, not told the phase;
+  // docs/fidelity.md): what the tables' Bound column shows. Empty for metrics
+  // written before it.
+  std::map<std::string, double> ceiling;
   std::vector<double> val_curve;  // validation target accuracy per epoch, in order
   // Other test metrics by name: next_action_accuracy, next_position_accuracy, belief_kl.
   std::map<std::string, double> extras;

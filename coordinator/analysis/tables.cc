@@ -200,14 +200,16 @@ std::vector<std::string> note_lines(const Notes& n, double alpha) {
   if (n.undefined) out.push_back("n/a: fewer than 2 seeds (or pairs) in a group.");
   if (n.bound)
     out.push_back(
-        "Bound: the ideal observer's accuracy on the same samples (SPEC §4; it picks "
-        "uniformly among the objects its input cannot rule out and knows the phase), mean "
-        "over the runs' placements; window: it sees the net's input window, history: the "
-        "whole trajectory so far. Read a net as \"mean / bound\".");
+        "Bound: the reachable bound on the same samples (SPEC §4 `ceiling`: an observer that "
+        "sees the whole trajectory so far, is not told whether the target came into view at "
+        "the predicted step, and picks uniformly among the objects it cannot rule out; later "
+        "and final steps counted as known), mean over the runs' placements: no observer of the "
+        "input does better. Told bound: the same observer told the phase, which the input "
+        "cannot show (out of reach). Read a net as \"mean / bound\".");
   if (n.no_bound)
     out.push_back(
-        "Bound n/a: these runs' metrics carry no ideal-observer bound (written by a build "
-        "before bounds; run `tomsweep bound` on the test data for it).");
+        "Bound n/a: these runs' metrics carry no reachable bound (written by a build "
+        "before it; run `tomsweep bound` on the test data for it).");
   if (n.diverged)
     out.push_back(
         "diverged: runs whose training loss became non-finite; shown in seeds, left out of "
@@ -247,7 +249,7 @@ std::vector<std::string> header_cells(const Table& t) {
     h.push_back(std::string(arch) + " mean");
     h.push_back(std::string(arch) + " var");
   }
-  h.insert(h.end(), {"Bound", "Hist. bound", "Bel - NoBel", "p", "seeds"});
+  h.insert(h.end(), {"Bound", "Told bound", "Bel - NoBel", "p", "seeds"});
   return h;
 }
 
@@ -363,7 +365,9 @@ Cell compare_condition(const TableSet& set, int maps, const std::string& conditi
       values[a].push_back(100.0 * it->second);
       by_seed[a][r.seed].push_back(100.0 * it->second);
       (a == 0 ? c.bel_jobs : c.nobel_jobs).push_back(r.job_id);
-      if (auto b = r.bound.find(condition); b != r.bound.end()) bounds.push_back(100.0 * b->second);
+      // Bound: the reachable one (ceiling); the told whole-history one beside it.
+      if (auto b = r.ceiling.find(condition); b != r.ceiling.end())
+        bounds.push_back(100.0 * b->second);
       if (auto b = r.bound_history.find(condition); b != r.bound_history.end())
         history.push_back(100.0 * b->second);
     }
@@ -520,7 +524,7 @@ std::string render_markdown(const std::vector<TableSet>& sets, const TableOption
 std::string render_tables_csv(const std::vector<TableSet>& sets) {
   std::ostringstream out;
   out << "set,table,condition,phase,maps,k,target,test_actor_sims,bel_lr,bel_n,bel_mean,"
-         "bel_var,nobel_lr,nobel_n,nobel_mean,nobel_var,bound,bound_history,diff,test,t,df,p,"
+         "bel_var,nobel_lr,nobel_n,nobel_mean,nobel_var,ceiling,told_bound,diff,test,t,df,p,"
          "significant,degenerate\n";
   for (const auto& set : sets)
     for (const auto& t : set.tables)
@@ -588,8 +592,9 @@ std::string render_latex(const std::vector<TableSet>& sets, const TableOptions& 
       caption += ". Bold: $p<" + fmt("%g", opt.alpha) + "$.";
       if (notes.degenerate) caption += " $^\\ddagger$zero variance in both groups.";
       caption += notes.bound
-                     ? " Bound: the ideal observer's accuracy on the same samples (window "
-                       "input; history: the whole trajectory), mean over the runs' placements."
+                     ? " Bound: the reachable bound on the same samples (reach.: whole history, "
+                       "not told the phase; told: told it, out of reach), mean over the runs' "
+                       "placements."
                      : "";
       if (notes.no_bound) caption += " --: no bound in these runs' metrics.";
       out << "\n\\begin{table}[ht]\n  \\centering\n  \\caption{" << caption << "}\n";
@@ -604,7 +609,7 @@ std::string render_latex(const std::vector<TableSet>& sets, const TableOptions& 
           << nk + 2 * per_arch + 1 << "-" << nk + 2 * per_arch + 2 << "}\n    ";
       for (size_t i = 0; i < nk; ++i) out << latex_escape(t.key_names[i]) << " & ";
       for (int a = 0; a < 2; ++a) out << (t.show_lr ? "LR & " : "") << "Mean & Var & ";
-      out << "Window & History & Diff & $p$ \\\\\n    \\midrule\n";
+      out << "Reach. & Told & Diff & $p$ \\\\\n    \\midrule\n";
       std::string prev_maps;
       for (const auto& r : t.rows) {
         const Cell& c = r.cell;
@@ -660,7 +665,7 @@ std::string render_html_tables(const std::vector<TableSet>& sets, const TableOpt
           << "<th rowspan=\"2\">seeds</th></tr>\n<tr>";
       for (int a = 0; a < 2; ++a)
         out << (t.show_lr ? "<th>LR</th>" : "") << "<th>mean</th><th>var</th>";
-      out << "<th>window</th><th>history</th></tr>\n</thead>\n<tbody>\n";
+      out << "<th>reachable</th><th>told</th></tr>\n</thead>\n<tbody>\n";
       for (const auto& r : t.rows) {
         const std::vector<std::string> cells = row_cells(t, r);
         out << "<tr" << (r.cell.significant ? " class=\"sig\"" : "") << ">";

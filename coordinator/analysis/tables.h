@@ -58,7 +58,8 @@ struct Cell {
   std::vector<std::string> bel_jobs, nobel_jobs;  // the job ids behind the numbers
   // The ideal-observer bound of the same samples (%, SPEC §4): the mean over the runs
   // behind the numbers (both archs; each run's seed fixes its placement). `bound` is
-  // the window observer, `bound_history` the whole-history one. Unset when no run
+  // the reachable one (ceiling: whole history, not told the phase), `bound_history` the
+  // whole-history observer told the phase (out of reach). Unset when no run
   // reports it (metrics of a build without bounds).
   std::optional<double> bound, bound_history;
   int bel_diverged = 0, nobel_diverged = 0;  // runs at that lr whose training diverged

@@ -12,8 +12,8 @@
 
 #include <toml++/toml.h>
 
-#include "sim/dataset.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 #include "sim/settings.h"
 #include "sps/api.h"
 #include "sps/encoding.h"
@@ -76,12 +76,19 @@ std::string condition_problem(const std::string& c) {
   }
 }
 
+// The trainer's entry for a [bound] key (window, distractors, a reading...).
+const SettingSpec* sps_spec(const std::string& name) {
+  for (const SettingSpec& s : sps::settings_table())
+    if (name == s.name) return &s;
+  return nullptr;
+}
+
 // Defaults of the sim-side sections, from the simulator's table.
 json section_defaults(const std::string& section) {
   json out = json::object();
   if (section == "training") return out;  // the trainer's defaults apply unless set
   for (const Setting& s : registry())
-    if (section == s.section) out[s.name] = s.fallback;
+    if (section == s.section && !s.omit_default) out[s.name] = s.fallback;
   return out;
 }
 
@@ -258,6 +265,7 @@ class Parser {
   void parse_section(const toml::table& root, const char* name, json& out);
   void parse_grid(const toml::table& root, Campaign& c);
   void parse_bound(const toml::table& root, Campaign& c);
+  void parse_combinations(const toml::node& v, const std::string& key, Campaign::Bound& b);
   void check_world(const toml::table& root, const Campaign& c);
   void parse_analysis(const toml::table& root, Campaign& c);
   void check_combinations(const Campaign& c);
@@ -281,6 +289,7 @@ class Parser {
   std::map<std::string, uint32_t> section_lines_;                  // section -> header line
   std::map<std::string, std::vector<uint32_t>> axis_value_lines_;  // axis -> line per sorted value
   uint32_t grid_line_ = 1;
+  std::vector<uint32_t> combination_lines_;  // bound.combinations: line of each
 };
 
 void Parser::parse_section(const toml::table& root, const char* name, json& out) {
@@ -384,9 +393,10 @@ void Parser::parse_bound(const toml::table& root, Campaign& c) {
   Campaign::Bound& b = c.bound;
   b.present = true;
   section_lines_["bound"] = t->source().begin.line;
-  static const std::vector<std::string> known = {"window",      "include_final", "distractors",
-                                                 "min_history", "placements",    "map_sets",
-                                                 "conditions",  "vary"};
+  std::vector<std::string> known = {"window",     "include_final", "distractors", "min_history",
+                                    "placements", "map_sets",      "conditions",  "vary"};
+  for (const std::string& r : sps::reading_keys()) known.push_back(r);
+  known.push_back("combinations");
   auto list = [&](const toml::node& v, const std::string& key, Kind kind, double lo, double hi,
                   const std::vector<std::string>& choices) {
     std::vector<json> out;
@@ -410,8 +420,13 @@ void Parser::parse_bound(const toml::table& root, Campaign& c) {
         b.include_final.push_back(x.get<bool>());
     } else if (name == "distractors") {
       b.distractors.clear();
-      for (const json& x : list(v, key, Kind::kString, 0, 0, {"avoid-visited", "any-free"}))
+      for (const json& x : list(v, key, Kind::kString, 0, 0, sps_spec("distractors")->choices))
         b.distractors.push_back(x.get<std::string>());
+    } else if (std::find(sps::reading_keys().begin(), sps::reading_keys().end(), name) !=
+               sps::reading_keys().end()) {
+      b.readings[name] = list(v, key, Kind::kString, 0, 0, sps_spec(name)->choices);
+    } else if (name == "combinations") {
+      parse_combinations(v, key, b);
     } else if (name == "min_history") {
       b.min_history.clear();
       for (const json& x : list(v, key, Kind::kInt, 0, 1000, {}))
@@ -446,6 +461,42 @@ void Parser::parse_bound(const toml::table& root, Campaign& c) {
     } else {
       fail(k.source().begin.line, key, "unknown key (known: " + join(known) + ")");
     }
+  }
+}
+
+// bound.combinations: an array of inline tables, each a world point of
+// settings changed together; every value checked as its own key would be.
+void Parser::parse_combinations(const toml::node& v, const std::string& key, Campaign::Bound& b) {
+  const toml::array* a = v.as_array();
+  if (!a || a->empty())
+    fail(v, key, std::string("expected a non-empty array of tables, got ") + type_name(v));
+  for (const toml::node& e : *a) {
+    const toml::table* t = e.as_table();
+    if (!t || t->empty())
+      fail(e, key, std::string("each combination is a non-empty table, got ") + type_name(e));
+    std::map<std::string, json> point;
+    for (auto&& [k, x] : *t) {
+      const std::string n(k.str());
+      const std::string at = key + "." + n;
+      const SettingSpec* spec = nullptr;
+      if (n == "window" || n == "include_final" || n == "distractors" || n == "min_history" ||
+          std::find(sps::reading_keys().begin(), sps::reading_keys().end(), n) !=
+              sps::reading_keys().end()) {
+        spec = sps_spec(n);
+      } else if (const Setting* s = find_setting(n);
+                 s && std::string(s->section) != "training" && s->type != Kind::kIntList) {
+        spec = s;
+      }
+      if (!spec)
+        fail(k.source().begin.line, at,
+             "a combination holds [planner], [map] or [view] settings, window, include_final, "
+             "distractors, min_history or a reading (" +
+                 join(sps::reading_keys()) + ")");
+      point[n] = scalar(x, at, spec->type, spec->lo, spec->hi, spec->lo_open, spec->choices);
+      lines_["bound.combinations." + n] = x.source().begin.line;
+    }
+    combination_lines_.push_back(e.source().begin.line);
+    b.combinations.push_back(std::move(point));
   }
 }
 
@@ -505,6 +556,28 @@ void Parser::check_combinations(const Campaign& c) {
       if (idx[i] >= 0) axis_lines[n] = axis_value_lines_.at(n)[static_cast<size_t>(idx[i])];
     }
     check_point(c, sec, axis_lines);
+  }
+  // bound.combinations: each point from the defaults, its values on top.
+  for (size_t i = 0; i < c.bound.combinations.size(); ++i) {
+    json sec[4] = {c.planner, c.map, c.view, c.training};
+    const char* sec_names[4] = {"planner", "map", "view", "training"};
+    std::map<std::string, uint32_t> axis_lines;
+    for (const auto& [n, vals] : c.axes)
+      for (int j = 0; j < 4; ++j)
+        if (setting_section(n) == sec_names[j]) sec[j][n] = setting_default(n);
+    for (const auto& [n, v] : c.bound.combinations[i]) {
+      for (int j = 0; j < 3; ++j)
+        if (setting_section(n) == sec_names[j]) sec[j][n] = v;
+      axis_lines[n] = combination_lines_[i];
+    }
+    check_point(c, sec, axis_lines);
+    const int cap = sec[0].value("step_cap", sim::EpisodeSettings{}.step_cap);
+    for (const char* k : {"window", "min_history"}) {
+      auto it = c.bound.combinations[i].find(k);
+      if (it != c.bound.combinations[i].end() && it->second.get<int>() > cap)
+        fail(combination_lines_[i], std::string("bound.combinations.") + k,
+             "must be <= planner.step_cap (" + std::to_string(cap) + "), got " + it->second.dump());
+    }
   }
 }
 
@@ -593,7 +666,9 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
       sim::validate(planner_settings(p));
     }
   } catch (const InputError& e) {
-    fail(line_of("simulations", axis_lines), "planner", e.what());
+    const bool pad = std::string(e.what()).find("pad_to") != std::string::npos;
+    fail(line_of(pad ? "pad_to" : "simulations", axis_lines), pad ? "planner.pad_to" : "planner",
+         e.what());
   }
   const int cap = planner.value("step_cap", sim::EpisodeSettings{}.step_cap);
   // A [bound] key's line, or the step cap's when the key takes its default.
@@ -745,11 +820,13 @@ std::vector<std::map<std::string, json>> world_points(const Campaign& c) {
   add("include_final", std::vector<json>(b.include_final.begin(), b.include_final.end()));
   add("distractors", std::vector<json>(b.distractors.begin(), b.distractors.end()));
   add("min_history", std::vector<json>(b.min_history.begin(), b.min_history.end()));
+  for (const auto& [n, vals] : b.readings) add(n.c_str(), vals);
   std::vector<std::map<std::string, json>> out;
   if (b.one_at_a_time && !c.trains()) {
     out.emplace_back();
     for (const Axis& a : axes)
       for (const json& v : a.values) out.push_back({{a.name, v}});
+    for (const auto& p : b.combinations) out.push_back(p);
     return out;
   }
   std::vector<size_t> idx(axes.size(), 0);
@@ -764,6 +841,7 @@ std::vector<std::map<std::string, json>> world_points(const Campaign& c) {
     }
     if (i == axes.size()) break;
   }
+  for (const auto& p : b.combinations) out.push_back(p);
   return out;
 }
 
@@ -799,6 +877,10 @@ json Campaign::canonical() const {
                      {"map_sets", bound.map_sets},
                      {"conditions", bound.conditions},
                      {"vary", bound.one_at_a_time ? "one-at-a-time" : "all-combinations"}};
+  // Likewise readings and combinations: only where given.
+  if (bound.present && !bound.readings.empty()) spec["bound"]["readings"] = bound.readings;
+  if (bound.present && !bound.combinations.empty())
+    spec["bound"]["combinations"] = bound.combinations;
   return spec;
 }
 
@@ -866,6 +948,10 @@ Campaign campaign_from_spec(const json& spec) {
       c.bound.map_sets = b.at("map_sets").get<int>();
       c.bound.conditions = b.at("conditions").get<std::vector<std::string>>();
       c.bound.one_at_a_time = b.at("vary").get<std::string>() == "one-at-a-time";
+      if (b.contains("readings"))
+        c.bound.readings = b.at("readings").get<std::map<std::string, std::vector<json>>>();
+      if (b.contains("combinations"))
+        c.bound.combinations = b.at("combinations").get<std::vector<std::map<std::string, json>>>();
     }
     return c;
   } catch (const json::exception& e) {

@@ -61,6 +61,12 @@ struct Campaign {
     int map_sets = 1;                     // test map sets per world point (1: the campaign's own)
     std::vector<std::string> conditions;  // empty: every condition
     bool one_at_a_time = false;           // vary = "one-at-a-time" (else "all-combinations")
+    // Readings (sps::reading_keys()) given in [bound]: key -> values (more than
+    // one: an axis). Absent keys take SPEC's reading.
+    std::map<std::string, std::vector<nlohmann::json>> readings;
+    // bound.combinations: further world points, each a set of settings
+    // (planner, map, view, or the [bound] keys above) changed together.
+    std::vector<std::map<std::string, nlohmann::json>> combinations;
   };
   Bound bound;
 

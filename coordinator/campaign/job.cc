@@ -1,10 +1,12 @@
 #include "coordinator/campaign/job.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
 
 #include "sim/base/error.h"
+#include "sps/api.h"
 
 namespace tom::coord {
 
@@ -236,17 +238,20 @@ TrainJob train_job(const json& j, const std::string& where) {
 }
 
 json to_json(const BoundJob& b) {
-  return {{"kind", "bound"},
-          {"test_datasets", b.test_datasets},
-          {"train_simulations", b.train_simulations},
-          {"window", b.window},
-          {"include_final", b.include_final},
-          {"distractors", b.distractors},
-          {"min_history", b.min_history},
-          {"seeds", b.seeds},
-          {"conditions", b.conditions},
-          {"map_set", b.map_set},
-          {"point", b.point}};
+  json j = {{"kind", "bound"},
+            {"test_datasets", b.test_datasets},
+            {"train_simulations", b.train_simulations},
+            {"window", b.window},
+            {"include_final", b.include_final},
+            {"distractors", b.distractors},
+            {"min_history", b.min_history},
+            {"seeds", b.seeds},
+            {"conditions", b.conditions},
+            {"map_set", b.map_set},
+            {"point", b.point}};
+  // Left out at SPEC's readings: the ids of bound jobs made before stay.
+  if (!b.readings.empty()) j["readings"] = b.readings;
+  return j;
 }
 
 BoundJob bound_job(const json& j, const std::string& where) {
@@ -257,7 +262,7 @@ BoundJob bound_job(const json& j, const std::string& where) {
   b.train_simulations = static_cast<uint32_t>(f.integer("train_simulations", 0, UINT32_MAX));
   b.window = static_cast<int>(f.integer("window", 1, kMaxCount));
   b.include_final = f.boolean("include_final");
-  b.distractors = f.choice("distractors", {"any-free", "avoid-visited"});
+  b.distractors = f.choice("distractors", {"any-free", "avoid-visited", "seen-empty"});
   b.min_history = static_cast<int>(f.integer("min_history", 0, kMaxCount));
   const json& seeds = f.at("seeds");
   if (!seeds.is_array() || seeds.empty()) f.fail("seeds", "expected a non-empty array");
@@ -266,6 +271,17 @@ BoundJob bound_job(const json& j, const std::string& where) {
   b.conditions = f.strings("conditions", true);
   b.map_set = static_cast<int>(f.integer("map_set", 0, kMaxCount));
   b.point = f.object("point");
+  if (j.contains("readings")) {
+    b.readings = f.object("readings");
+    for (auto it = b.readings.begin(); it != b.readings.end(); ++it) {
+      const auto& keys = sps::reading_keys();
+      const SettingSpec* spec = tom::find_setting(sps::settings_table(), it.key());
+      if (std::find(keys.begin(), keys.end(), it.key()) == keys.end() || !spec)
+        f.fail("readings", "unknown reading '" + it.key() + "'");
+      if (const std::string why = check_setting(*spec, it.value()); !why.empty())
+        f.fail("readings", it.key() + " " + why);
+    }
+  }
   f.no_other_keys();
   return b;
 }

@@ -82,7 +82,8 @@ TrainJob train_job(const nlohmann::json& j, const std::string& where = "descript
 // (the actor whose trajectories form the base pool), "window",
 // "include_final", "distractors", "min_history", "seeds" (placement seeds),
 // "conditions" (names, or ["all"]), "map_set" (index), "point" (the world
-// point: setting -> value, {} for the defaults)}.
+// point: setting -> value, {} for the defaults), and only where some reading
+// is not SPEC's "readings" ({key: value}, keys of sps::reading_keys())}.
 struct BoundJob {
   std::vector<std::string> test_datasets;
   uint32_t train_simulations = 0;
@@ -94,6 +95,7 @@ struct BoundJob {
   std::vector<std::string> conditions;
   int map_set = 0;
   nlohmann::json point = nlohmann::json::object();
+  nlohmann::json readings = nlohmann::json::object();
 };
 nlohmann::json to_json(const BoundJob& j);
 BoundJob bound_job(const nlohmann::json& j, const std::string& where = "descriptor");

@@ -7,6 +7,7 @@
 
 #include "sim/base/error.h"
 #include "sim/base/rng.h"
+#include "sps/api.h"
 
 namespace tom::coord {
 
@@ -30,6 +31,12 @@ namespace {
 // Keys of the planner object in a planner descriptor (everything in [planner]
 // that shapes a dataset's trajectories; simulations, trajectories and
 // test_maps have their own places).
+// The trainer's default of a setting (SPEC's reading for a reading key).
+json sps_fallback(const std::string& name) {
+  const SettingSpec* s = tom::find_setting(sps::settings_table(), name);
+  return s ? s->fallback : json();
+}
+
 bool is_dataset_key(const std::string& k) {
   return k != "simulations" && k != "trajectories" && k != "test_maps";
 }
@@ -211,6 +218,14 @@ class Expansion {
     bj.include_final = pick("include_final", json(b.include_final), true).get<bool>();
     bj.distractors = pick("distractors", json(b.distractors), "any-free").get<std::string>();
     bj.min_history = pick("min_history", json(b.min_history), 0).get<int>();
+    for (const std::string& r : sps::reading_keys()) {
+      const auto given = b.readings.find(r);
+      const json none = json::array();
+      const json v =
+          pick(r.c_str(), given == b.readings.end() ? none : json(given->second), json());
+      // SPEC's reading is left out, so the job is the one it was before.
+      if (!v.is_null() && v != sps_fallback(r)) bj.readings[r] = v;
+    }
     std::vector<int> sims = c_.test_agents;
     if (!c_.trains()) sims = {planner.at("simulations").get<int>()};
     bj.train_simulations =

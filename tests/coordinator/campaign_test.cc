@@ -434,17 +434,56 @@ TEST_F(CampaignFile, RejectsACampaignThatAsksForNeitherTrainingNorBounds) {
   EXPECT_TRUE(load_campaign(write("name = \"x\"\n[bound]\nwindow = 3\n")).bound.present);
 }
 
+TEST_F(CampaignFile, ReadingsThatCannotWorkAreRefusedAtTheirLineNamingTheSetting) {
+  const std::string train =
+      "name = \"r\"\n[grid]\nmaps = [5]\nlr = [0.001]\nseed = [1]\n"
+      "arch = [\"bel\"]\n";
+  expect_error(train + "[planner]\npad_to = 10\n", 8, "planner.pad_to",
+               "pad_to must be 0 or in step_cap");
+  expect_error(train + "[training]\nrest = \"gone\"\n", 8, "training.rest", "gone");
+  expect_error(train + "[training]\ninput_action = \"next\"\n", 8, "training.input_action", "next");
+  const std::string head = "name = \"w\"\n[bound]\n";
+  expect_error(head + "combinations = [ { pad_to = 15 } ]\n", 3, "planner.pad_to",
+               "pad_to must be 0 or in step_cap");
+  expect_error(head + "combinations = [ { lr = 0.1 } ]\n", 3, "bound.combinations.lr",
+               "a combination holds");
+  expect_error(head + "combinations = [ { rest = \"gone\" } ]\n", 3, "bound.combinations.rest",
+               "unknown value \"gone\"");
+  expect_error(head + "combinations = []\n", 3, "bound.combinations", "non-empty array");
+  expect_error(head + "sample_set = [\"every\", \"most\"]\n", 3, "bound.sample_set",
+               "unknown value \"most\"");
+  // A combination is a world point of its own; SPEC's readings stay out of its jobs.
+  const Campaign c = load_campaign(
+      write(head + "vary = \"one-at-a-time\"\ncombinations = [ { pad_to = 15, step_cap = 15, "
+                   "rest = \"absent\" }, { input_action = \"current\" } ]\n"));
+  ASSERT_EQ(c.bound.combinations.size(), 2u);
+  const auto points = world_points(c);
+  ASSERT_EQ(points.size(), 3u);  // the defaults, then each combination
+  EXPECT_TRUE(points[0].empty());
+  EXPECT_EQ(points[1].at("pad_to"), 15);
+  EXPECT_EQ(points[2].at("input_action"), "current");
+  int readings = 0;
+  for (const Job& j : expand_jobs(c)) {
+    if (j.kind != JobKind::kBound) continue;
+    const BoundJob b = bound_job(j.descriptor);
+    if (b.point.empty()) EXPECT_FALSE(j.descriptor.contains("readings")) << j.descriptor.dump();
+    readings += b.readings.contains("rest") || b.readings.contains("input_action");
+  }
+  EXPECT_EQ(readings, 2);
+}
+
 TEST_F(CampaignFile, RejectsUnknownAndIllTypedBoundKeysWithTheirLine) {
   const std::string head = "name = \"w\"\n[bound]\n";
   expect_error(head + "windows = [3]\n", 3, "bound.windows",
                "unknown key (known: window, include_final, distractors, min_history, "
-               "placements, map_sets, conditions, vary)");
+               "placements, map_sets, conditions, vary, input_action, sample_set, visible, rest, "
+               "combinations)");
   expect_error(head + "window = \"5\"\n", 3, "bound.window", "expected an integer, got a string");
   expect_error(head + "window = [3, 0]\n", 3, "bound.window", "must be >= 1, got 0");
   expect_error(head + "window = [3, 3]\n", 3, "bound.window", "duplicate value 3");
   expect_error(head + "include_final = 1\n", 3, "bound.include_final", "expected true or false");
   expect_error(head + "distractors = \"near\"\n", 3, "bound.distractors",
-               "unknown value \"near\" (valid: avoid-visited, any-free)");
+               "unknown value \"near\" (valid: avoid-visited, any-free, seen-empty)");
   expect_error(head + "conditions = [\"global\", \"neglected-4-seen\"]\n", 3, "bound.conditions",
                "unknown condition 'neglected-4-seen'");
   // The bound's own parser decides: what a campaign accepts, its jobs accept.

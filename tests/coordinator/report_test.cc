@@ -14,9 +14,9 @@
 
 #include <gtest/gtest.h>
 
+#include "coordinator/analysis/stats.h"
 #include "coordinator/campaign/campaign.h"
 #include "coordinator/campaign/jobs.h"
-#include "coordinator/analysis/stats.h"
 #include "sim/base/error.h"
 #include "sim/base/rng.h"
 #include "tests/headless_chromium.h"
@@ -75,10 +75,10 @@ std::vector<RunRecord> campaign(uint64_t seed, bool extra = false) {
             r.accuracy["global@sighting"] = acc(25);
             for (const auto& [c, v] : r.accuracy) r.samples[c] = 900 + rng.range(0, 200);
             // The bound depends on the placement seed only (the same for both archs).
-            r.bound["global"] = 0.5 + 0.002 * s;
+            r.ceiling["global"] = 0.5 + 0.002 * s;
             r.bound_history["global"] = 0.6 + 0.002 * s;
-            r.bound["global@unseen"] = 0.42 + 0.001 * s;
-            r.bound["global@sighting"] = 0.85 + 0.001 * s;
+            r.ceiling["global@unseen"] = 0.42 + 0.001 * s;
+            r.ceiling["global@sighting"] = 0.85 + 0.001 * s;
             r.extras["next_action_accuracy"] = acc(-10);
             out.push_back(r);
           }
@@ -240,7 +240,7 @@ TEST(Report, PhaseRowCanBeRecomputedFromResultsCsv) {
   std::map<std::string, size_t> col;
   for (size_t i = 0; i < rows[0].size(); ++i) col[rows[0][i]] = i;
   ASSERT_TRUE(col.count("accuracy:global@unseen"));
-  ASSERT_TRUE(col.count("bound:global@unseen"));
+  ASSERT_TRUE(col.count("ceiling:global@unseen"));
   // (maps, arch) -> lr -> runs' (val, unseen accuracy %, unseen bound %)
   struct Run {
     double val, acc, bound;
@@ -250,7 +250,7 @@ TEST(Report, PhaseRowCanBeRecomputedFromResultsCsv) {
     const auto& r = rows[i];
     runs[{std::stoi(r[col.at("maps")]), r[col.at("arch")]}][std::stod(r[col.at("lr")])].push_back(
         {std::stod(r[col.at("val_accuracy")]), 100 * std::stod(r[col.at("accuracy:global@unseen")]),
-         100 * std::stod(r[col.at("bound:global@unseen")])});
+         100 * std::stod(r[col.at("ceiling:global@unseen")])});
   }
   auto best = [&](int maps, const std::string& arch) {
     double best_mean = -1;
@@ -291,8 +291,8 @@ TEST(Report, PhaseRowCanBeRecomputedFromResultsCsv) {
     EXPECT_NEAR(std::stod(t[tc.at("nobel_mean")]), mn, 1e-9);
     EXPECT_NEAR(std::stod(t[tc.at("diff")]), mb - mn, 1e-9);
     EXPECT_NEAR(std::stod(t[tc.at("p")]), *welch_t_test(ab, an).p, 1e-12);
-    EXPECT_NEAR(std::stod(t[tc.at("bound")]), bound, 1e-9);
-    EXPECT_EQ(t[tc.at("bound_history")], "");  // no history bound per phase in these runs
+    EXPECT_NEAR(std::stod(t[tc.at("ceiling")]), bound, 1e-9);
+    EXPECT_EQ(t[tc.at("told_bound")], "");  // no told bound per phase in these runs
     ++checked;
   }
   EXPECT_EQ(checked, 3);

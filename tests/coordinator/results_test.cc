@@ -187,9 +187,9 @@ TEST(Results, CsvColumnsComeInAStableDocumentedOrder) {
   const std::string header = out.str().substr(0, out.str().find('\n'));
   EXPECT_EQ(header,
             "job_id,arch,maps,lr,note,seed,epochs_run,val_accuracy,accuracy:global,"
-            "samples:global,bound:global,bound_history:global,accuracy:hidden,samples:hidden,"
-            "bound:hidden,bound_history:hidden,accuracy:agent-50,samples:agent-50,"
-            "bound:agent-50,bound_history:agent-50,"
+            "samples:global,bound:global,bound_history:global,ceiling:global,accuracy:hidden,"
+            "samples:hidden,bound:hidden,bound_history:hidden,ceiling:hidden,accuracy:agent-50,"
+            "samples:agent-50,bound:agent-50,bound_history:agent-50,ceiling:agent-50,"
             "next_action_accuracy,next_position_accuracy,belief_kl,val_curve");
   std::ostringstream again;
   write_results_csv(synthetic(3), again);
@@ -344,8 +344,9 @@ TEST(Results, BoundsAndPhasesSurviveTheCsvBitForBit) {
   write_results_csv({r}, io);
   const std::string header = io.str().substr(0, io.str().find('\n'));
   EXPECT_NE(header.find("accuracy:global,samples:global,bound:global,bound_history:global,"
-                        "accuracy:global@unseen,samples:global@unseen,bound:global@unseen,"
-                        "bound_history:global@unseen,accuracy:global@sighting"),
+                        "ceiling:global,accuracy:global@unseen,samples:global@unseen,"
+                        "bound:global@unseen,bound_history:global@unseen,ceiling:global@unseen,"
+                        "accuracy:global@sighting"),
             std::string::npos)
       << header;
   const auto back = read_results_csv(io, "x.csv");

@@ -351,11 +351,12 @@ std::vector<RunRecord> with_bounds(std::vector<RunRecord> runs) {
     r.accuracy["hidden-history"] = r.accuracy.at("hidden") * 0.9;
     r.accuracy["viewed-2-seen"] = acc;
     for (const auto& [k, v] : r.accuracy) r.samples[k] = 500;
-    r.bound["global"] = 0.5 + 0.01 * r.seed;
+    r.ceiling["global"] = 0.5 + 0.01 * r.seed;
     r.bound_history["global"] = 0.6 + 0.01 * r.seed;
-    r.bound["global@unseen"] = 0.4 + 0.001 * r.seed;
-    r.bound["global@sighting"] = 0.86;
-    r.bound["global@later"] = 1.0;
+    r.ceiling["global@unseen"] = 0.4 + 0.001 * r.seed;
+    r.ceiling["global@sighting"] = 0.86;
+    r.ceiling["global@later"] = 1.0;
+    r.bound["global"] = 0.99;  // the window observer told the phase: no table shows it
   }
   return runs;
 }
@@ -370,14 +371,15 @@ TEST(Tables, TheBoundOfACellIsTheMeanOverTheRunsBehindIt) {
   for (const auto& r : runs)
     if (r.maps == 25 &&
         ((r.arch == "bel" && r.lr == *c.bel_lr) || (r.arch == "nobel" && r.lr == *c.nobel_lr))) {
-      b.push_back(100 * r.bound.at("global"));
+      b.push_back(100 * r.ceiling.at("global"));
       h.push_back(100 * r.bound_history.at("global"));
     }
   ASSERT_EQ(b.size(), 12u);
   EXPECT_DOUBLE_EQ(*c.bound, mean(b));
   EXPECT_DOUBLE_EQ(*c.bound_history, mean(h));
   const std::string md = render_markdown(sets);
-  EXPECT_NE(md.find("| Bound | Hist. bound |"), std::string::npos);
+  EXPECT_NE(md.find("| Bound | Told bound |"), std::string::npos);
+  EXPECT_NE(md.find("Bound: the reachable bound on the same samples"), std::string::npos);
   EXPECT_NE(md.find(format_percent(c.bound)), std::string::npos);
   EXPECT_NE(md.find("Read a net as \"mean / bound\""), std::string::npos);
   EXPECT_NE(render_html_tables(sets).find("<th colspan=\"2\">Bound</th>"), std::string::npos);
@@ -423,8 +425,7 @@ TEST(Tables, RunsWithoutBoundsRenderWithEmptyBoundCellsAndANote) {
   const Cell& c = sets[0].tables[0].rows[0].cell;
   EXPECT_FALSE(c.bound.has_value());
   const std::string md = render_markdown(sets);
-  EXPECT_NE(md.find("Bound n/a: these runs' metrics carry no ideal-observer bound"),
-            std::string::npos);
+  EXPECT_NE(md.find("Bound n/a: these runs' metrics carry no reachable bound"), std::string::npos);
   EXPECT_NE(render_latex(sets).find("--: no bound in these runs' metrics."), std::string::npos);
   // The CSV leaves the bound cells empty rather than writing a number.
   const std::string csv = render_tables_csv(sets);

@@ -161,8 +161,7 @@ TEST(IdealObserver, GlobalBoundMatchesAGeometricRecount) {
   std::vector<SampleRef> refs;
   append_samples(d, 0, SampleOptions{}, 0, &refs);
   ASSERT_EQ(refs.size(), 17u);  // t = 0..16, the final step included
-  const PlacedSet s = place_all(c, refs, parse_condition("global"), DistractorRule::kAnyFree,
-                                kDefaultWindow, 11, true);
+  const PlacedSet s = place_all(c, refs, parse_condition("global"), TrainSettings{}, 11, true);
   ASSERT_EQ(s.refs.size(), 17u);
   for (size_t i = 0; i < s.refs.size(); ++i) {
     const int t = s.refs[i].t;

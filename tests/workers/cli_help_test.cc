@@ -191,11 +191,12 @@ TEST(CliHelp, EachCommandOffersTheKeysOfItsTableItUses) {
   for (const SettingSpec& s : tom::sps::settings_table()) sps_all.insert(s.name);
   EXPECT_EQ(offered("plan", tom::sim::settings_table()), sim_fields);
   EXPECT_EQ(offered("train", tom::sps::settings_table()), sps_all);
+  // eval: the placement seed, threads and the test-side readings.
   EXPECT_EQ(offered("eval", tom::sps::settings_table()),
-            (std::set<std::string>{"seed", "threads"}));
-  EXPECT_EQ(
-      offered("bound", tom::sps::settings_table()),
-      (std::set<std::string>{"window", "include_final", "min_history", "distractors", "seed"}));
+            (std::set<std::string>{"seed", "threads", "visible", "rest"}));
+  std::set<std::string> bound = {"window", "include_final", "min_history", "distractors", "seed"};
+  for (const std::string& k : tom::sps::reading_keys()) bound.insert(k);
+  EXPECT_EQ(offered("bound", tom::sps::settings_table()), bound);
 }
 
 TEST(CliHelp, DefaultsReadAsACommandLineWouldGiveThem) {

@@ -213,6 +213,46 @@ void plan_small(const std::string& train, const std::string& test) {
       << out;
 }
 
+TEST(CliInput, AReadingThatCannotWorkOrThatTheDataWasNotMadeWithIsRefusedNamingTheSetting) {
+  const std::string dir = e2e::fresh_dir("cli_readings");
+  const std::string data = dir + "/train.tsds", test = dir + "/test.tsds", run = dir + "/run.json";
+  const std::string padded = dir + "/test15.tsds";
+  std::string out;
+  ASSERT_NO_FATAL_FAILURE(plan_small(data, test));
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " plan --maps 1 --seed 1 --trajectories 3 --split test " +
+                        "--step-cap 15 --pad-to 15 -o " + padded,
+                    &out),
+            0)
+      << out;
+  ASSERT_EQ(e2e::sh(e2e::kTomsweep + " train --data " + data +
+                        " --max-epochs 1 --min-epochs 1 --validation-maps 1 -o " + run,
+                    &out),
+            0)
+      << out;
+  expect_all_refused({
+      {"plan --maps 1 --seed 1 --step-cap 15 --pad-to 14 -o " + dir + "/p.tsds",
+       "pad_to must be 0 or in step_cap"},
+      {"plan --maps 1 --seed 1 --pad-to 60001 -o " + dir + "/p.tsds", "--pad-to 60001"},
+      {"bound --data " + test + " --rest sideways", "sideways"},
+      {"bound --data " + test + " --input-action next", "--input-action"},
+      {"bound --data " + test + " --sample-set some", "--sample-set"},
+      {"train --data " + data + " --visible maybe -o " + dir + "/r.json", "--visible"},
+      {"eval --model " + run + " --data " + test + " --rest none", "--rest"},
+      // The model saw unpadded trajectories; these test data run to a fixed horizon.
+      {"eval --model " + run + " --data " + padded, "planner.pad_to"},
+  });
+  EXPECT_EQ(e2e::sh(e2e::kTomsweep + " bound --data " + padded + " --rest absent --input-action " +
+                        "current -o " + dir + "/b.json",
+                    &out),
+            0)
+      << out;
+  nlohmann::json b;
+  std::ifstream(dir + "/b.json") >> b;
+  EXPECT_EQ(b.value("rest", ""), "absent");
+  EXPECT_EQ(b.value("input_action", ""), "current");
+  EXPECT_EQ(b.value("pad_to", 0), 15);
+}
+
 TEST(CliInput, ADivergedRunLeavesNoModelBehindForEvalToScore) {
   const std::string dir = e2e::fresh_dir("cli_diverged");
   const std::string data = dir + "/train.tsds", test = dir + "/test.tsds", run = dir + "/run.json";

@@ -11,8 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/dataset.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 #include "sps/api.h"
 #include "workers/cli/cli.h"
 #include "workers/cli/cli_settings.h"
@@ -256,8 +256,13 @@ void run_eval(const EvalCli& o) {
   if (!o.out.empty()) check_writable(o.out);
   verify_model(o.model);
   const std::vector<sim::Dataset> data = read_all(o.data);
+  // Test-side readings given on the command line replace the model's.
+  nlohmann::json readings = nlohmann::json::object();
+  const nlohmann::json given = o.settings.given();
+  for (const char* k : {"visible", "rest"})
+    if (given.contains(k)) readings[k] = given.at(k);
   const nlohmann::json m =
-      sps::evaluate(o.model, pointers(data), o.conditions, s.seed, s.threads, o.phases);
+      sps::evaluate(o.model, pointers(data), o.conditions, s.seed, s.threads, o.phases, readings);
   if (!o.out.empty()) write_json(m, o.out);
   print_condition_table(m, true);
   auto num = [&](const char* k) {
@@ -305,6 +310,9 @@ void add_eval_command(CLI::App& app) {
   add_condition_options(ev, e->conditions, e->phases);
   e->settings.add(ev, sps::settings_table(), "seed", "here only the distractor placement");
   e->settings.add(ev, sps::settings_table(), "threads");
+  for (const char* key : {"visible", "rest"})
+    e->settings.add(ev, sps::settings_table(), key,
+                    "a test-side reading: replaces the model's own for this evaluation");
   ev->add_option("-o,--output", e->out, "Metrics JSON (without it, only the table is printed)");
   ev->callback([e] { run_eval(*e); });
 }
@@ -317,6 +325,8 @@ void add_bound_command(CLI::App& app) {
   add_condition_options(bo, b->conditions, b->phases);
   for (const char* key : {"window", "include_final", "min_history", "distractors"})
     b->settings.add(bo, sps::settings_table(), key);
+  for (const std::string& key : sps::reading_keys())
+    b->settings.add(bo, sps::settings_table(), key.c_str());
   b->settings.add(bo, sps::settings_table(), "seed",
                   "here only the distractor placement, as eval --seed");
   retire_option(bo, "--no-final", "--no-include-final", false);

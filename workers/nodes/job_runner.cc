@@ -9,8 +9,8 @@
 #include "coordinator/analysis/bounds.h"
 #include "coordinator/campaign/job.h"
 #include "coordinator/campaign/jobs.h"
-#include "sim/dataset.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 #include "sim/stats.h"
 #include "sps/api.h"
 #include "workers/nodes/dataset_cache.h"
@@ -106,6 +106,11 @@ json Run::bound(const json& desc) {
   ts.include_final = b.include_final;
   ts.min_history = b.min_history;
   ts.distractors = sps::parse_distractor_rule(b.distractors);
+  if (!b.readings.empty()) {
+    json readings = ts;  // the bound's settings with the job's readings on top
+    readings.update(b.readings);
+    ts = readings.get<sps::TrainSettings>();
+  }
   std::vector<json> per_seed;
   for (size_t i = 0; i < b.seeds.size(); ++i) {
     if (cancelled()) throw JobCancelled(job.job_id);
