@@ -12,8 +12,9 @@
 
 #include <toml++/toml.h>
 
-#include "sim/dataset.h"
+#include "coordinator/campaign/jobs.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 #include "sim/settings.h"
 #include "sps/api.h"
 #include "sps/encoding.h"
@@ -85,40 +86,53 @@ json section_defaults(const std::string& section) {
   return out;
 }
 
-// Index vectors over the campaign's grid axes (by name; -1 = the setting's
-// default): every combination, first axis fastest; or for a one-at-a-time world
-// sweep the defaults first, then each value of each axis alone.
-std::vector<std::vector<int>> axis_points(const Campaign& c) {
-  std::vector<size_t> sizes;
-  for (const auto& [n, vals] : c.axes) sizes.push_back(vals.size());
-  std::vector<std::vector<int>> out;
-  if (c.bound.one_at_a_time && !c.trains()) {
-    out.emplace_back(sizes.size(), -1);
-    for (size_t a = 0; a < sizes.size(); ++a)
-      for (size_t v = 0; v < sizes[a]; ++v) {
-        std::vector<int> p(sizes.size(), -1);
-        p[a] = static_cast<int>(v);
-        out.push_back(std::move(p));
-      }
-    return out;
+uint64_t saturating_mul(uint64_t a, uint64_t b) {
+  return a != 0 && b > UINT64_MAX / a ? UINT64_MAX : a * b;
+}
+
+uint64_t saturating_add(uint64_t a, uint64_t b) {
+  return a > UINT64_MAX - b ? UINT64_MAX : a + b;
+}
+
+// How many points world_points(c) has, from the axis sizes alone (it mirrors
+// world_points: the planner, map and view axes and the [bound] lists of more
+// than one value), saturating at UINT64_MAX. O(number of axes).
+uint64_t world_point_count(const Campaign& c) {
+  std::vector<uint64_t> sizes;
+  for (const auto& [n, vals] : c.axes) {
+    const std::string s = setting_section(n);
+    if (s == "planner" || s == "map" || s == "view") sizes.push_back(vals.size());
   }
-  std::vector<int> idx(sizes.size(), 0);
-  for (;;) {
-    out.push_back(idx);
-    size_t i = 0;
-    for (; i < sizes.size(); ++i) {
-      if (++idx[i] < static_cast<int>(sizes[i])) break;
-      idx[i] = 0;
-    }
-    if (i == sizes.size()) break;
+  const Campaign::Bound& b = c.bound;
+  for (size_t k :
+       {b.window.size(), b.include_final.size(), b.distractors.size(), b.min_history.size()})
+    if (k > 1) sizes.push_back(k);
+  uint64_t n = 1;
+  if (b.one_at_a_time && !c.trains()) {
+    for (uint64_t k : sizes) n = saturating_add(n, k);
+    return n;
   }
-  return out;
+  for (uint64_t k : sizes) n = saturating_mul(n, k);
+  return n;
+}
+
+// The group of a setting for the checks that relate several settings
+// (Parser::check_point, Parser::check_sim). Every such check reads the
+// settings of one group only: the map generator's, the view's, the planner's
+// and the episode's (with training.window, which must be <= planner.step_cap),
+// the trainer's. So the combinations of each group's axes alone, the other
+// axes at one value, meet every check of every grid point, and a grid of 5
+// map axes and 5 training axes costs 2 x 64^5 points to check, not 64^10.
+// A new check that relates two groups must join them here.
+std::string check_group(const std::string& setting) {
+  if (setting == "window") return "planner";
+  return setting_section(setting);
 }
 
 // Parses campaign text, remembering where each value came from.
 class Parser {
  public:
-  explicit Parser(std::string source) : source_(std::move(source)) {}
+  Parser(std::string source, uint64_t max_jobs) : source_(std::move(source)), max_jobs_(max_jobs) {}
 
   Campaign parse(const std::string& text);
 
@@ -233,17 +247,33 @@ class Parser {
     const toml::array* a = n.as_array();
     if (!a) fail(n, key, std::string("a grid axis must be an array, got ") + type_name(n));
     if (a->empty()) fail(n, key, "empty grid axis (give at least one value)");
-    std::vector<std::pair<json, uint32_t>> out;
-    for (const toml::node& e : *a) {
-      json v = scalar(e, key, kind, lo, hi, lo_open, choices);
-      for (const auto& [prev, line] : out)
-        if (prev == v)
-          fail(e, key,
-               "duplicate value " + v.dump() + " (also on line " + std::to_string(line) + ")");
-      out.emplace_back(std::move(v), e.source().begin.line);
+    std::vector<std::pair<json, uint32_t>> values;
+    values.reserve(a->size());
+    for (const toml::node& e : *a)
+      values.emplace_back(scalar(e, key, kind, lo, hi, lo_open, choices), e.source().begin.line);
+    // Sorted (stable: equal values in file order), duplicates are neighbours:
+    // O(n log n), so a 1 MiB axis is checked within a second. The value named
+    // is the first in the file that repeats an earlier one.
+    std::vector<size_t> order(values.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t x, size_t y) { return values[x].first < values[y].first; });
+    size_t repeat = values.size(), first = 0, run = 0;  // run: the value's first occurrence
+    for (size_t k = 1; k < order.size(); ++k) {
+      if (!(values[order[k]].first == values[order[k - 1]].first)) {
+        run = k;
+      } else if (order[k] < repeat) {
+        repeat = order[k];
+        first = order[run];
+      }
     }
-    std::stable_sort(out.begin(), out.end(),
-                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    if (repeat < values.size())
+      fail(values[repeat].second, key,
+           "duplicate value " + values[repeat].first.dump() + " (also on line " +
+               std::to_string(values[first].second) + ")");
+    std::vector<std::pair<json, uint32_t>> out;
+    out.reserve(values.size());
+    for (size_t i : order) out.push_back(std::move(values[i]));
     return out;
   }
 
@@ -260,6 +290,7 @@ class Parser {
   void parse_bound(const toml::table& root, Campaign& c);
   void check_world(const toml::table& root, const Campaign& c);
   void parse_analysis(const toml::table& root, Campaign& c);
+  void check_job_limit(const Campaign& c) const;
   void check_combinations(const Campaign& c);
   void check_point(const Campaign& c, const json (&sec)[4],
                    const std::map<std::string, uint32_t>& axis_lines) const;
@@ -277,6 +308,7 @@ class Parser {
   }
 
   std::string source_;
+  uint64_t max_jobs_ = kDefaultMaxJobs;                            // 0 = no limit
   std::map<std::string, uint32_t> lines_;                          // setting -> line in its section
   std::map<std::string, uint32_t> section_lines_;                  // section -> header line
   std::map<std::string, std::vector<uint32_t>> axis_value_lines_;  // axis -> line per sorted value
@@ -487,12 +519,39 @@ void Parser::parse_analysis(const toml::table& root, Campaign& c) {
   }
 }
 
+// Refuses a campaign of more than --max-jobs jobs from its axis sizes alone,
+// before any grid point or job is built (the message of check_job_count).
+void Parser::check_job_limit(const Campaign& c) const {
+  if (max_jobs_ == 0) return;
+  check_job_count(c, max_jobs_);  // planner and trainer jobs
+  if (!c.bound.present) return;
+  // Bound jobs, and a world sweep's test planner jobs: at most one of each per
+  // world point and map set.
+  const uint64_t per_kind =
+      saturating_mul(world_point_count(c), static_cast<uint64_t>(c.bound.map_sets));
+  const uint64_t n = saturating_add(job_count_bound(c), saturating_mul(per_kind, 2));
+  if (n > max_jobs_)
+    throw InputError(c.source + ": campaign '" + c.name + "' expands to up to " +
+                     (n == UINT64_MAX ? std::string("more than 2^64") : std::to_string(n)) +
+                     " jobs, more than --max-jobs " + std::to_string(max_jobs_) +
+                     "; shrink the grid or raise --max-jobs");
+}
+
 // Checks that relate several settings, for every combination of axis values
-// (each axis changes one setting, so every grid point must be valid).
+// (each axis changes one setting, so every grid point must be valid). The
+// axes of one check group (check_group) are combined, the other axes held at
+// their first value: no check reads two groups, so this meets every check of
+// every grid point, in at most as many points as the grid has (which
+// check_job_limit bounded), usually far fewer.
 void Parser::check_combinations(const Campaign& c) {
   std::vector<std::string> names;
-  for (const auto& [n, vals] : c.axes) names.push_back(n);
-  for (const std::vector<int>& idx : axis_points(c)) {
+  std::vector<int> sizes;
+  for (const auto& [n, vals] : c.axes) {
+    names.push_back(n);
+    sizes.push_back(static_cast<int>(vals.size()));
+  }
+  // The point of the axis value indices `idx` (-1: the setting's default).
+  auto check_at = [&](const std::vector<int>& idx) {
     json sec[4] = {c.planner, c.map, c.view, c.training};
     const char* sec_names[4] = {"planner", "map", "view", "training"};
     std::map<std::string, uint32_t> axis_lines;
@@ -505,6 +564,37 @@ void Parser::check_combinations(const Campaign& c) {
       if (idx[i] >= 0) axis_lines[n] = axis_value_lines_.at(n)[static_cast<size_t>(idx[i])];
     }
     check_point(c, sec, axis_lines);
+  };
+  std::vector<int> idx(names.size(), 0);
+  if (c.bound.one_at_a_time && !c.trains()) {
+    // The defaults, then each value alone (world_points' order).
+    std::fill(idx.begin(), idx.end(), -1);
+    check_at(idx);
+    for (size_t a = 0; a < names.size(); ++a) {
+      for (idx[a] = 0; idx[a] < sizes[a]; ++idx[a]) check_at(idx);
+      idx[a] = -1;
+    }
+  } else {
+    std::vector<std::string> groups;
+    for (const std::string& n : names)
+      if (std::find(groups.begin(), groups.end(), check_group(n)) == groups.end())
+        groups.push_back(check_group(n));
+    if (groups.empty()) check_at(idx);  // no axis: the one point
+    for (const std::string& g : groups) {
+      std::vector<size_t> members;
+      for (size_t i = 0; i < names.size(); ++i)
+        if (check_group(names[i]) == g) members.push_back(i);
+      std::fill(idx.begin(), idx.end(), 0);
+      for (;;) {  // every combination of the group's axes, the first fastest
+        check_at(idx);
+        size_t k = 0;
+        for (; k < members.size(); ++k) {
+          if (++idx[members[k]] < sizes[members[k]]) break;
+          idx[members[k]] = 0;
+        }
+        if (k == members.size()) break;
+      }
+    }
   }
 }
 
@@ -684,6 +774,7 @@ Campaign Parser::parse(const std::string& text) {
   }
   parse_analysis(root, c);
   check_world(root, c);
+  check_job_limit(c);
   check_combinations(c);
   return c;
 }
@@ -806,7 +897,7 @@ std::string Campaign::hash() const {
   return json_hash(canonical());
 }
 
-Campaign load_campaign(const std::string& path) {
+Campaign load_campaign(const std::string& path, uint64_t max_jobs) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
     throw InputError(path + ": cannot read campaign file: no such file");
@@ -821,11 +912,11 @@ Campaign load_campaign(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (!in.good() && !in.eof()) throw InputError(path + ": cannot read campaign file");
-  return parse_campaign(text.str(), path);
+  return parse_campaign(text.str(), path, max_jobs);
 }
 
-Campaign parse_campaign(const std::string& text, const std::string& source) {
-  return Parser(source).parse(text);
+Campaign parse_campaign(const std::string& text, const std::string& source, uint64_t max_jobs) {
+  return Parser(source, max_jobs).parse(text);
 }
 
 Campaign campaign_from_spec(const json& spec) {

@@ -92,17 +92,27 @@ std::vector<std::string> setting_names(const std::string& section);
 // equal). Pure; thread-safe.
 std::string settings_markdown(const std::string& section);
 
+// Default bound of the jobs a campaign may expand to (--max-jobs): far above
+// any real campaign, far below what exhausts memory (a job descriptor is about
+// 1 KB in memory and the ledger).
+constexpr uint64_t kDefaultMaxJobs = 100000;
+
 // Reads and validates a campaign file. Throws tom::InputError with one
 // line "FILE:LINE: key 'SECTION.KEY': what is wrong" on an unknown key, a
 // wrong type, an empty or duplicated grid axis, an out-of-range value
 // (e.g. a learning rate <= 0), a campaign that asks for neither training nor
 // bounds, or malformed TOML; "FILE: ..." if the file cannot be read.
+// A grid of more than `max_jobs` jobs (0 = no limit) is refused with the
+// message of check_job_count (coordinator/campaign/jobs.h) from the axis sizes
+// alone, before any grid point is built; the checks that relate settings then
+// enumerate only the axes that interact, so no more than max_jobs points.
 // Thread-safe.
-Campaign load_campaign(const std::string& path);
+Campaign load_campaign(const std::string& path, uint64_t max_jobs = kDefaultMaxJobs);
 
 // Same as load_campaign on text already in memory; `source` names it in
 // messages. Thread-safe.
-Campaign parse_campaign(const std::string& text, const std::string& source);
+Campaign parse_campaign(const std::string& text, const std::string& source,
+                        uint64_t max_jobs = kDefaultMaxJobs);
 
 // Bounds of a campaign file: its size (a real one is a few KB; the bound keeps
 // parsing within a second) and its name (a folder name).

@@ -18,9 +18,8 @@
 
 namespace tom::coord {
 
-// Default bound of expand_jobs: far above any real campaign, far below what
-// exhausts memory (a job descriptor is about 1 KB in memory and the ledger).
-constexpr uint64_t kDefaultMaxJobs = 100000;
+// kDefaultMaxJobs (the default bound of expand_jobs) is in campaign.h: the
+// parser applies it too.
 
 // One unit of work. Plain value.
 struct Job {

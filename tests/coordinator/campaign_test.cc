@@ -1,8 +1,10 @@
 #include "coordinator/campaign/campaign.h"
 #include "coordinator/campaign/jobs.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -320,6 +322,94 @@ TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
   expect_error(std::string(kMinimal).replace(std::string(kMinimal).find("seed = [2, 1]"), 13,
                                              "seed = [2147483648]"),
                7, "grid.seed", "must be <= 2147483647");
+}
+
+// "[lo, lo + 1, ..., lo + n - 1]".
+std::string int_list(int lo, int n) {
+  std::string out = "[";
+  for (int i = 0; i < n; ++i) out += (i ? ", " : "") + std::to_string(lo + i);
+  return out + "]";
+}
+
+// Peak resident memory of this process so far, in bytes.
+long peak_rss() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss * 1024L;
+}
+
+TEST_F(CampaignFile, AFiveAxisGridOf64ValuesIsRefusedWithinASecondBeforeAnyPointIsBuilt) {
+  // 64^5 = 2^30 grid points from a 2 KB file (issue 28: 1 GB after 10 s).
+  const std::string five = std::string(kMinimal) + "trajectories = " + int_list(1, 64) +
+                           "\ndepth = " + int_list(1, 64) + "\nbatch = " + int_list(1, 64) +
+                           "\npatience = " + int_list(1, 64) +
+                           "\nmin_history = " + int_list(0, 64) + "\n";
+  // 200^10 points: more than 2^64.
+  std::string ten = five;
+  for (const char* k : {"test_maps", "simulations", "step_cap", "max_epochs", "min_epochs"})
+    ten += std::string(k) + " = " + int_list(1, 200) + "\n";
+  const long rss = peak_rss();
+  for (const auto& [text, count] :
+       {std::pair<std::string, std::string>{five, "up to 21474836480 jobs"},
+        std::pair<std::string, std::string>{ten, "up to more than 2^64 jobs"}}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string msg = error_of(text);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_LT(s, 1.0) << msg;
+    EXPECT_NE(msg.find("expands to " + count + ", more than --max-jobs 100000"), std::string::npos)
+        << msg;
+    // Raised, the same limit holds (and is named).
+    EXPECT_THROW(parse_campaign(text, "c.toml", 1000000), InputError);
+  }
+  EXPECT_LT(peak_rss() - rss, 100L << 20) << "peak memory grew by more than 100 MB";
+}
+
+TEST_F(CampaignFile, AWorldSweepAboveMaxJobsIsRefusedFromItsAxisSizes) {
+  // No trainer jobs, so job_count_bound alone says 0: the bound jobs count.
+  const std::string text = "name = \"w\"\n[grid]\ntrajectories = " + int_list(1, 100) +
+                           "\ndepth = " + int_list(1, 100) +
+                           "\n[bound]\nwindow = " + int_list(1, 20) + "\nmap_sets = 10\n";
+  const std::string msg = error_of(text);
+  EXPECT_NE(msg.find("jobs, more than --max-jobs 100000"), std::string::npos) << msg;
+  EXPECT_NO_THROW(parse_campaign(text, "c.toml", 0));  // 0: no limit
+}
+
+TEST_F(CampaignFile, EveryGridPointIsCheckedWithoutEnumeratingTheProductOfUnrelatedAxes) {
+  // Six axes of 20 values: 6.4e7 grid points, but the checks relate the map's
+  // axes with each other, the planner's with training.window, the trainer's
+  // with each other: 3 x 400 points to check.
+  const std::string axes = "max_segments = " + int_list(19, 20) +
+                           "\nmin_segments = " + int_list(0, 20) + "\nbatch = " + int_list(1, 20) +
+                           "\npatience = " + int_list(1, 20) + "\ndepth = " + int_list(1, 20) +
+                           "\ntrajectories = " + int_list(1, 20) + "\n";
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_NO_THROW(parse_campaign(std::string(kMinimal) + axes, "c.toml", 0));
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  // (parse_campaign without a job limit: the InputError's message, "" if none.)
+  auto error_without_limit = [&](const std::string& extra) -> std::string {
+    try {
+      parse_campaign(std::string(kMinimal) + axes + extra, "c.toml", 0);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  // A contradiction within one group is still found in its combinations ...
+  EXPECT_EQ(error_without_limit("max_columns = [1, 8]\nmin_columns = [0, 3]\n"),
+            "c.toml:15: key 'map.max_columns': must be >= min_columns (3), got 1");
+  // ... and so is one across sections: training.window against planner.step_cap.
+  EXPECT_EQ(error_without_limit("window = [3, 20]\nstep_cap = [15, 60]\n"),
+            "c.toml:15: key 'training.window': must be <= planner.step_cap (15), got 20");
+}
+
+TEST_F(CampaignFile, AnAxisOfAHundredThousandValuesIsCheckedForDuplicatesWithinASecond) {
+  std::string text =
+      "name = \"big\"\n[grid]\nlr = [0.001]\nseed = [1]\narch = [\"bel\"]\nmaps = [\n";
+  for (int i = 1; i <= 100000; ++i) text += std::to_string(i) + ",\n";  // lines 7..100006
+  text += "70,\n7]\n";                                                  // lines 100007, 100008
+  const auto t0 = std::chrono::steady_clock::now();
+  expect_error(text, 100007, "grid.maps", "duplicate value 70 (also on line 76)");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
 }
 
 TEST_F(CampaignFile, AnOldKeySpellingIsRefusedNamingTheNewKey) {

@@ -16,18 +16,18 @@
 
 #include <spdlog/spdlog.h>
 
-#include "coordinator/campaign/campaign.h"
-#include "coordinator/campaign/jobs.h"
-#include "coordinator/ledger/ledger.h"
 #include "coordinator/analysis/ledger_records.h"
 #include "coordinator/analysis/report.h"
 #include "coordinator/analysis/results.h"
+#include "coordinator/campaign/campaign.h"
+#include "coordinator/campaign/jobs.h"
+#include "coordinator/ledger/ledger.h"
 #include "sim/base/error.h"
 #include "workers/cli/cli.h"
-#include "workers/nodes/coordinator_node.h"
+#include "workers/cli/signals.h"
 #include "workers/dds/dds.h"
 #include "workers/dds/dds_config.h"
-#include "workers/cli/signals.h"
+#include "workers/nodes/coordinator_node.h"
 #include "workers/nodes/worker_node.h"
 
 namespace tom::workers {
@@ -140,7 +140,7 @@ struct RunPlan {
 // (refusing a changed spec). The caller holds the ledger lock.
 RunPlan plan_run(const RunOptions& o) {
   check_domain(o.domain);
-  RunPlan p{coord::load_campaign(o.campaign), "", "", "", 0};
+  RunPlan p{coord::load_campaign(o.campaign, o.max_jobs), "", "", "", 0};
   coord::check_job_count(p.campaign, o.max_jobs);
   p.out = o.out.empty() ? "runs/" + p.campaign.name : o.out;
   make_folder(p.out, "--out");

@@ -137,7 +137,7 @@ void print_status(const coord::Ledger& l, size_t events) {
 }
 
 void print_jobs(const std::string& path, bool as_json, uint64_t max_jobs) {
-  const coord::Campaign c = coord::load_campaign(path);
+  const coord::Campaign c = coord::load_campaign(path, max_jobs);
   const auto jobs = coord::expand_jobs(c, max_jobs);
   if (as_json) {
     for (const auto& j : jobs)

@@ -10,14 +10,14 @@
 #include <nlohmann/json.hpp>
 
 #include "coordinator/campaign/campaign.h"
-#include "coordinator/dispatch.h"
 #include "coordinator/campaign/jobs.h"
+#include "coordinator/dispatch.h"
 #include "sim/base/error.h"
-#include "workers/nodes/dataset_cache.h"
 #include "workers/dds/dds.h"
+#include "workers/nodes/dataset_cache.h"
+#include "workers/nodes/version.h"
 #include "workers/protocol/protocol.h"
 #include "workers/protocol/senders.h"
-#include "workers/nodes/version.h"
 
 namespace tom::workers {
 
@@ -83,7 +83,7 @@ class CoordinatorNode {
   CoordinatorNode(const CoordinatorOptions& o, const std::atomic<bool>& stop)
       : o_(o),
         stop_(stop),
-        campaign_(coord::load_campaign(o.campaign_path)),
+        campaign_(coord::load_campaign(o.campaign_path, o.max_jobs)),
         lock_(coord::LedgerLock::acquire(o.db)),
         ledger_(coord::Ledger::open(o.db, campaign_.canonical())),
         id_(campaign_id_of(*ledger_)),
