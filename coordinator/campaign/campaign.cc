@@ -285,6 +285,7 @@ class Parser {
     return n->as_table();
   }
 
+  void check_nesting(const std::string& text) const;
   void parse_section(const toml::table& root, const char* name, json& out);
   void parse_grid(const toml::table& root, Campaign& c);
   void parse_bound(const toml::table& root, Campaign& c);
@@ -718,7 +719,89 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
            "must be <= planner.step_cap (" + std::to_string(cap) + "), got " + std::to_string(w));
 }
 
+// toml++ turns a dotted key or table header of N parts into N nested tables,
+// recursively (a 50,000-part [a.a.a...] header overflowed the stack, issue 28),
+// and nests arrays and inline tables up to 256 deep. A campaign needs three
+// levels at most, so before toml++ sees the text this scan refuses a key of
+// more than kMaxKeyParts parts and arrays or inline tables nested deeper than
+// kMaxValueNesting, naming the line. It follows only what it must: comments,
+// the four kinds of strings (a dot or bracket in a string or quoted key is not
+// one), and whether a key or a value is being read; anything malformed is left
+// to toml++.
+void Parser::check_nesting(const std::string& t) const {
+  const size_t n = t.size();
+  uint32_t line = 1;
+  std::vector<char> open;  // the '[' and '{' enclosing the value being read
+  bool key = true;         // reading a key (or a table header), not a value
+  size_t parts = 1;        // parts of the key being read
+  size_t i = 0;
+  // Skips the string starting at t[i] (a quote), counting the lines it spans.
+  auto skip_string = [&] {
+    const char q = t[i];
+    const bool multi = i + 2 < n && t[i + 1] == q && t[i + 2] == q;
+    i += multi ? 3 : 1;
+    while (i < n) {
+      const char ch = t[i];
+      if (ch == '\\' && q == '"') {
+        if (i + 1 < n && t[i + 1] == '\n') ++line;
+        i += 2;
+        continue;
+      }
+      if (ch == '\n') {
+        if (!multi) return;  // unterminated: toml++ says so
+        ++line;
+      }
+      if (ch == q && (!multi || (i + 2 < n && t[i + 1] == q && t[i + 2] == q))) {
+        i += multi ? 3 : 1;
+        while (multi && i < n && t[i] == q) ++i;  // up to two quotes end the content
+        return;
+      }
+      ++i;
+    }
+  };
+  auto key_starts = [&] {
+    key = true;
+    parts = 1;
+  };
+  while (i < n) {
+    const char ch = t[i];
+    if (ch == '"' || ch == '\'') {
+      skip_string();
+      continue;
+    }
+    ++i;
+    if (ch == '\n') {
+      ++line;
+      if (open.empty()) key_starts();  // a value ends with its line, unless in an array
+    } else if (ch == '#') {
+      while (i < n && t[i] != '\n') ++i;
+    } else if (key) {
+      if (ch == '.' && ++parts > kMaxKeyParts)
+        fail(line, "",
+             "a key or table header of more than " + std::to_string(kMaxKeyParts) +
+                 " dotted parts (a campaign nests 3 levels at most)");
+      if (ch == '=' || ch == ']') key = false;  // a value, or the rest of a header line
+      if (ch == '}' && !open.empty()) {         // an empty inline table
+        open.pop_back();
+        key = false;
+      }
+    } else if (ch == '[' || ch == '{') {
+      open.push_back(ch);
+      if (open.size() > kMaxValueNesting)
+        fail(line, "",
+             "arrays or inline tables nested more than " + std::to_string(kMaxValueNesting) +
+                 " deep (a campaign nests 3 levels at most)");
+      if (ch == '{') key_starts();
+    } else if ((ch == ']' || ch == '}') && !open.empty()) {
+      open.pop_back();
+    } else if (ch == ',' && !open.empty() && open.back() == '{') {
+      key_starts();
+    }
+  }
+}
+
 Campaign Parser::parse(const std::string& text) {
+  check_nesting(text);
   toml::table root;
   try {
     root = toml::parse(text, source_);

@@ -118,6 +118,11 @@ Campaign parse_campaign(const std::string& text, const std::string& source,
 // parsing within a second) and its name (a folder name).
 constexpr size_t kMaxCampaignFileBytes = 1 << 20;
 constexpr size_t kMaxNameLength = 64;
+// Nesting bounds of a campaign file, checked before the TOML parser (which
+// recurses per level) sees it: parts of one dotted key or table header, and
+// depth of arrays and inline tables. A real campaign needs 3 at most.
+constexpr size_t kMaxKeyParts = 16;
+constexpr size_t kMaxValueNesting = 16;
 
 // Rebuilds a campaign from its canonical spec (e.g. the one a ledger holds).
 // Throws InputError if `spec` is not a canonical spec of this format.

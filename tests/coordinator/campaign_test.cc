@@ -412,6 +412,44 @@ TEST_F(CampaignFile, AnAxisOfAHundredThousandValuesIsCheckedForDuplicatesWithinA
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
 }
 
+TEST_F(CampaignFile, DeeplyNestedKeysAndValuesAreRefusedNamingTheirLineBeforeTheTomlParser) {
+  auto dotted = [](size_t parts) {
+    std::string k = "a";
+    for (size_t i = 1; i < parts; ++i) k += ".a";
+    return k;
+  };
+  // A 50,000-part table header (100 KB) crashed toml++ with SIGSEGV (issue 28).
+  for (const std::string& bad :
+       {"[" + dotted(50000) + "]\n", "[[" + dotted(50000) + "]]\n",
+        "[training]\n" + dotted(50000) + " = 1\n", "[training]\nx = {" + dotted(17) + " = 1}\n"}) {
+    const std::string msg = error_of(std::string(kMinimal) + "# a comment\n" + bad);
+    EXPECT_EQ(msg.rfind((dir_ / "c.toml").string() + ":" +
+                            std::to_string(bad[0] == '[' && bad[1] != 't' ? 10 : 11) +
+                            ": a key or table header of more than 16 dotted parts",
+                        0),
+              0u)
+        << msg;
+    EXPECT_LT(msg.size(), 300u) << msg;
+  }
+  std::string arrays = "x = ", tables = "x = ";
+  for (int i = 0; i < 17; ++i) arrays += "[", tables += "{a = ";
+  for (const std::string& deep : {arrays, tables}) {
+    const std::string msg = error_of(std::string(kMinimal) + "[training]\n\n" + deep + "\n");
+    EXPECT_EQ(msg, (dir_ / "c.toml").string() +
+                       ":11: arrays or inline tables nested more than 16 deep (a campaign nests "
+                       "3 levels at most)");
+  }
+  // Dots and brackets in values, strings, quoted keys and comments are not nesting.
+  const std::string many = "." + dotted(40) + "[[[[[[[[[[[[[[[[[[{{{{{{{{{{{{{{{{{{{";
+  const Campaign c = load_campaign(write(
+      std::string(kMinimal).replace(0, 13,
+                                    "name = \"tiny\"\ndescription = \"\"\"" + many + "\n\\\"\"\"" +
+                                        many + "\"\"\"\" # " + many + "\n# " + many)));
+  EXPECT_EQ(c.description, many + "\n\"\"\"" + many + "\"");
+  expect_error(std::string(kMinimal) + "[training]\n\"" + dotted(30) + "\" = '" + many + "'\n", 10,
+               "training." + dotted(30), "unknown key");
+}
+
 TEST_F(CampaignFile, AnOldKeySpellingIsRefusedNamingTheNewKey) {
   expect_error(std::string(kMinimal) + "[training]\nreg_reduction = \"sum\"\n", 10,
                "training.reg_reduction", "renamed: write training.reduction");
