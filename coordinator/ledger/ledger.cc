@@ -14,10 +14,12 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <mutex>
 #include <set>
 #include <stdexcept>
 #include <unordered_map>
+#include <utility>
 
 #include "coordinator/ledger/results_log.h"
 #include "sim/base/error.h"
@@ -885,13 +887,15 @@ std::string LedgerLock::this_holder() {
 }
 
 std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) {
+  // This process's locks by the identity (device, inode) of their lock file:
+  // every name of one ledger (relative or absolute, through a symlink, made
+  // before or after the ledger file exists) finds the lock this process
+  // already holds, where a second flock on a new descriptor would refuse it.
+  // (A weakly_canonical key of a relative path changed once the file
+  // appeared: 'run --db fresh.sqlite' refused itself, issue 28.)
   static std::mutex mu;
-  static std::map<std::string, std::weak_ptr<LedgerLock>> held;
-  std::error_code ec;
-  std::string key = std::filesystem::weakly_canonical(ledger_path, ec).string();
-  if (ec || key.empty()) key = ledger_path;
+  static std::map<std::pair<dev_t, ino_t>, std::weak_ptr<LedgerLock>> held;
   std::lock_guard<std::mutex> g(mu);
-  if (auto l = held[key].lock()) return l;
   const std::string lock_path = ledger_path + ".lock";
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) {
@@ -903,6 +907,17 @@ std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) 
                        std::strerror(errno) + ")");
     throw std::runtime_error(lock_path +
                              ": cannot create the ledger lock: " + std::strerror(errno));
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw std::runtime_error(lock_path + ": cannot stat the ledger lock: " + std::strerror(err));
+  }
+  const std::pair<dev_t, ino_t> key{st.st_dev, st.st_ino};
+  if (auto l = held[key].lock()) {
+    ::close(fd);  // this descriptor holds no lock: closing it releases nothing
+    return l;
   }
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     char buf[512] = {};

@@ -1,5 +1,7 @@
 #include "coordinator/ledger/ledger.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -15,8 +17,8 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
-#include "sim/dataset.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 
 namespace tom::coord {
 namespace {
@@ -83,6 +85,46 @@ TEST_F(LedgerTest, CreatesAFreshLedgerAndResumesItWithTheSameSpec) {
   EXPECT_EQ(l->jobs().size(), 4u);
   auto e = Ledger::open_existing(path_);
   EXPECT_EQ(e->spec_hash(), campaign_.hash());
+}
+
+TEST_F(LedgerTest, ALockOnAFreshRelativePathIsHeldOnceByItsProcessAndRefusedToAnother) {
+  // 'run --db fresh.sqlite' in an empty folder locks, creates the ledger, then
+  // its coordinator locks again: it refused itself (issue 28).
+  const fs::path fresh = dir_ / "fresh";
+  fs::create_directories(fresh);
+  const fs::path before = fs::current_path();
+  fs::current_path(fresh);
+  struct Back {
+    fs::path to;
+    ~Back() { fs::current_path(to); }
+  } back{before};
+  auto first = LedgerLock::acquire("fresh.sqlite");
+  { auto l = Ledger::open("fresh.sqlite", campaign_.canonical()); }
+  ASSERT_TRUE(fs::exists("fresh.sqlite"));
+  std::shared_ptr<LedgerLock> again;
+  ASSERT_NO_THROW(again = LedgerLock::acquire("fresh.sqlite"));
+  EXPECT_EQ(again, first);
+  // Every name of the same ledger finds the same lock.
+  EXPECT_EQ(LedgerLock::acquire("./fresh.sqlite"), first);
+  EXPECT_EQ(LedgerLock::acquire((fresh / "fresh.sqlite").string()), first);
+  EXPECT_EQ(LedgerLock::acquire("../fresh/fresh.sqlite"), first);
+  // The lock is really held: another open file description of it cannot take
+  // it (a forked child shares this process's descriptions, so it tries its own,
+  // as another coordinator would); released, it can.
+  auto other_process_locks = [&]() -> int {
+    const pid_t child = fork();
+    if (child == 0) {
+      const int fd = ::open("fresh.sqlite.lock", O_RDWR | O_CLOEXEC);
+      _exit(fd < 0 ? 4 : ::flock(fd, LOCK_EX | LOCK_NB) == 0 ? 0 : 3);
+    }
+    int status = 0;
+    if (child < 0 || waitpid(child, &status, 0) != child || !WIFEXITED(status)) return -1;
+    return WEXITSTATUS(status);
+  };
+  EXPECT_EQ(other_process_locks(), 3);
+  first.reset();
+  again.reset();
+  EXPECT_EQ(other_process_locks(), 0);
 }
 
 TEST_F(LedgerTest, RefusesAChangedSpecAndNamesTheChange) {
