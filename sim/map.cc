@@ -1,6 +1,7 @@
 #include "sim/map.h"
 
 #include <algorithm>
+#include <cmath>
 #include <deque>
 #include <sstream>
 
@@ -17,6 +18,42 @@ const char* action_name(int action) {
 namespace {
 void require(bool ok, const std::string& what) {
   if (!ok) throw InputError(what);
+}
+
+// Attempts of generate_map before it gives up.
+constexpr int kMapAttempts = 10000;
+
+// log C(n, k).
+double log_choose(int n, int k) {
+  return std::lgamma(n + 1.0) - std::lgamma(k + 1.0) - std::lgamma(n - k + 1.0);
+}
+
+// log10 of an upper bound of the chance that generate_map(s) finds a map with
+// enough free cells in its kMapAttempts attempts (0 or more: no bound). A map
+// may have at most `allowed` interior walls; all of them lie in some set S of
+// `allowed` cells, so the chance of one attempt is at most the sum over the
+// C(interior, allowed) sets S of the chance that every wall drawn lies in S:
+// each of the >= min_columns columns (uniform over the interior) with
+// probability allowed / interior, each of the >= min_segments segments with
+// at most the smaller of two bounds: its first cell in S (a first cell has
+// probability at most 1 / ((h - 2)(w - 1 - max_len)) horizontally, 1 / ((h - 1
+// - max_len)(w - 2)) vertically), or S holding min_len cells of the segment's
+// row (horizontal, h - 2 rows) or column (vertical, w - 2 columns), which at
+// most allowed / min_len of them do. Draws are independent given S.
+double log10_success_bound(const MapSettings& s, int interior, int allowed) {
+  const int w = s.width, h = s.height;
+  double lp = log_choose(interior, allowed) + std::log(static_cast<double>(kMapAttempts));
+  if (s.min_columns > 0) lp += s.min_columns * std::log(static_cast<double>(allowed) / interior);
+  if (s.min_segments > 0) {
+    const double start = 0.5 * allowed *
+                         (1.0 / ((h - 2.0) * (w - 1.0 - s.max_segment_length)) +
+                          1.0 / ((h - 1.0 - s.max_segment_length) * (w - 2.0)));
+    const double line = 0.5 * std::floor(static_cast<double>(allowed) / s.min_segment_length) *
+                        (1.0 / (h - 2.0) + 1.0 / (w - 2.0));
+    const double q = std::min({1.0, start, line});
+    lp += s.min_segments * std::log(q);
+  }
+  return lp / std::log(10.0);
 }
 }  // namespace
 
@@ -51,6 +88,20 @@ void validate(const MapSettings& s) {
               std::to_string(fewest) + " of the " + std::to_string(interior) +
               " interior cells are walls (min segments and columns), so at most " +
               std::to_string(static_cast<double>(most_free) / interior) + " are free");
+  // Walls may overlap, so `fewest` is all a map is sure to have; but many
+  // columns and segments drawn at random almost never overlap enough (all 1000
+  // on an 11x11 map: no map, every planner attempt failed after 10,000 tries).
+  // Refused only when the chance of a map is provably below 1e-12.
+  const int need_free = std::max(
+      2, static_cast<int>(std::ceil(s.min_free_fraction * interior - 1e-9)));  // rounding: fewer
+  const double bound = log10_success_bound(s, interior, interior - need_free);
+  require(bound >= -12,
+          "min segments and columns cannot be met: " + std::to_string(s.min_segments) +
+              " wall segments and " + std::to_string(s.min_columns) + " columns on " +
+              std::to_string(interior) + " interior cells leave the " + std::to_string(need_free) +
+              " free cells of min free fraction " + std::to_string(s.min_free_fraction) +
+              " in fewer than 1 in 10^" +
+              std::to_string(static_cast<int>(std::min(999.0, std::floor(-bound)))) + " maps");
 }
 
 Map::Map(int width, int height, std::vector<uint8_t> walls)
@@ -136,7 +187,7 @@ Map generate_map(const MapSettings& s, uint64_t seed) {
   const int interior = (w - 2) * (h - 2);
   // Resampling is almost never needed more than a few times at the defaults;
   // the bound turns an impossible setting into an error instead of a hang.
-  for (int attempt = 0; attempt < 10000; ++attempt) {
+  for (int attempt = 0; attempt < kMapAttempts; ++attempt) {
     std::vector<uint8_t> walls(static_cast<size_t>(w) * h, 0);
     for (int r = 0; r < h; ++r)
       for (int c = 0; c < w; ++c)

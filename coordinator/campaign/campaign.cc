@@ -236,7 +236,16 @@ class Parser {
   }
 
   json setting_value(const Setting& s, const toml::node& n, const std::string& key) const {
-    return scalar(n, key, s.type, s.lo, s.hi, s.lo_open, s.choices);
+    json v = scalar(n, key, s.type, s.lo, s.hi, s.lo_open, s.choices);
+    check_trainer_float(s, v, n.source().begin.line, key);
+    return v;
+  }
+
+  void check_trainer_float(const Setting& s, const json& v, uint32_t line,
+                           const std::string& key) const {
+    if (!v.is_number()) return;
+    const std::string why = trainer_float_problem(s, v.get<double>());
+    if (!why.empty()) fail(line, key, why);
   }
 
   // A grid axis: a non-empty array of distinct scalars. Returns the values
@@ -391,7 +400,10 @@ void Parser::parse_grid(const toml::table& root, Campaign& c) {
                  std::to_string(lines_.at(name)) + "; set it in one place");
       values = axis(v, key, s->type, s->lo, s->hi, s->lo_open, s->choices);
       auto& dst = c.axes[name];
-      for (auto& [x, line] : values) dst.push_back(x);
+      for (auto& [x, line] : values) {
+        check_trainer_float(*s, x, line, key);
+        dst.push_back(x);
+      }
     }
     auto& lines = axis_value_lines_[name];
     for (auto& [x, line] : values) lines.push_back(line);
@@ -666,9 +678,18 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
   try {
     sim::validate(map_settings(map));
   } catch (const InputError& e) {
+    // The line of the setting the simulator's message is about (sim/map.cc).
     const std::string msg = e.what();
-    const bool floor = msg.rfind("min free fraction", 0) == 0;
-    fail(line_of(floor ? "min_free_fraction" : "width", axis_lines), "map", msg);
+    const char* at = "width";
+    if (msg.rfind("min free fraction", 0) == 0) at = "min_free_fraction";
+    if (msg.rfind("min segments and columns", 0) == 0) {
+      // The walls asked for: the columns' line if the campaign gives them.
+      const bool columns = axis_lines.count("min_columns") || lines_.count("min_columns");
+      at = columns || !(axis_lines.count("min_segments") || lines_.count("min_segments"))
+               ? "min_columns"
+               : "min_segments";
+    }
+    fail(line_of(at, axis_lines), "map", msg);
   }
   try {
     sim::validate(view_settings(sec[2]));
@@ -890,6 +911,16 @@ void diff_into(const json& a, const json& b, const std::string& path,
 std::string setting_section(const std::string& name) {
   const Setting* s = find_setting(name);
   return s ? s->section : "";
+}
+
+std::string trainer_float_problem(const SettingSpec& s, double v) {
+  constexpr double kMax = std::numeric_limits<float>::max();
+  if (s.type != SettingType::kFloat || s.section != std::string("training") || !std::isfinite(v) ||
+      std::abs(v) <= kMax)
+    return "";
+  return "must be at most " + json(kMax).dump() +
+         " in magnitude (the largest float: the trainer computes in single precision), got " +
+         json(v).dump();
 }
 
 json setting_default(const std::string& name) {

@@ -15,6 +15,7 @@
 #include "sim/episode.h"
 #include "sim/map.h"
 #include "sim/planner.h"
+#include "sim/setting_spec.h"
 #include "sim/view.h"
 
 namespace tom::coord {
@@ -81,6 +82,15 @@ struct Campaign {
 // Which section a setting lives in: "planner", "map", "view" or "training".
 // Returns an empty string for names that are not settings. Thread-safe.
 std::string setting_section(const std::string& name);
+
+// Why `v`, although within the table range of trainer setting `s`, cannot be
+// given: the trainer computes in single precision, so every float setting of
+// [training] (sps::settings_table(): l1, l2, lr, gamma, dropout, ...) must fit
+// a float, |v| <= FLT_MAX (l1 = 1e308 failed every attempt with "value cannot
+// be converted to type float without overflow", issue 28). "" if it fits, or
+// if `s` is not a float setting of [training]. Campaign files and the CLI's
+// settings options (workers/cli/cli_settings.h) both apply it. Pure.
+std::string trainer_float_problem(const SettingSpec& s, double v);
 
 // Every setting name of `section` ("planner", "map", "view", "training"), in
 // documentation order. Thread-safe.

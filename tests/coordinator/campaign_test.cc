@@ -450,6 +450,38 @@ TEST_F(CampaignFile, DeeplyNestedKeysAndValuesAreRefusedNamingTheirLineBeforeThe
                "training." + dotted(30), "unknown key");
 }
 
+TEST_F(CampaignFile, ValuesThatFailEveryAttemptOfTheirJobsAreRefusedAtTheirLine) {
+  // l1 = 1e308 failed every trainer attempt: "value cannot be converted to
+  // type float without overflow" (issue 28). Every float of [training] must fit
+  // a float, in its section and as an axis.
+  const std::string too_big = "must be at most 3.4028234663852886e+38 in magnitude";
+  expect_error(std::string(kMinimal) + "[training]\nl1 = 1e308\n", 10, "training.l1",
+               too_big +
+                   " (the largest float: the trainer computes in single precision), got "
+                   "1e+308");
+  expect_error(std::string(kMinimal) + "l2 = [0.1,\n 1e300]\n", 10, "grid.l2", too_big);
+  EXPECT_NO_THROW(load_campaign(write(std::string(kMinimal) + "[training]\nl1 = 3.4e38\n")));
+  // Walls that no map can leave room for: every planner failed after 10,000
+  // maps ("no connected map").
+  const std::string walls =
+      "min segments and columns cannot be met: 1000 wall segments and 1000 "
+      "columns on 81 interior cells leave the 41 free cells";
+  expect_error(std::string(kMinimal) +
+                   "[map]\nmin_segments = 1000\nmax_segments = 1000\nmin_columns = 1000\n"
+                   "max_columns = 1000\n",
+               12, "map", walls);
+  expect_error(std::string(kMinimal) +
+                   "[map]\nmin_segments = 1000\nmax_segments = 1000\n"
+                   "max_columns = 1000\n",
+               10, "map", "1000 wall segments and 2 columns on 81 interior cells");
+  expect_error(std::string(kMinimal) + "max_columns = [1000]\nmin_columns = [2,\n 1000]\n", 11,
+               "map", "1 in 10^");
+  // Many walls are fine where the interior has room for them.
+  EXPECT_NO_THROW(load_campaign(write(std::string(kMinimal) +
+                                      "[map]\nwidth = 64\nheight = 64\nmin_columns = 1000\n"
+                                      "max_columns = 1000\n")));
+}
+
 TEST_F(CampaignFile, AnOldKeySpellingIsRefusedNamingTheNewKey) {
   expect_error(std::string(kMinimal) + "[training]\nreg_reduction = \"sum\"\n", 10,
                "training.reg_reduction", "renamed: write training.reduction");

@@ -116,5 +116,38 @@ TEST(MapGenerator, BadSettingsAreRefusedWithTheFieldNamed) {
   EXPECT_THROW(validate(s), InputError);
 }
 
+TEST(MapGenerator, WallsTheInteriorCannotHoldAreRefusedButFeasibleOnesGenerate) {
+  // All 1000 on an 11x11 map: no map in 10,000 attempts (issue 28).
+  MapSettings s;
+  s.min_segments = s.max_segments = s.min_columns = s.max_columns = 1000;
+  try {
+    validate(s);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("min segments and columns cannot be met"),
+              std::string::npos)
+        << e.what();
+  }
+  s = MapSettings{};
+  s.min_segments = s.max_segments = 1000;  // segments alone
+  EXPECT_THROW(validate(s), InputError);
+  s = MapSettings{};
+  s.min_columns = s.max_columns = 200;  // columns alone
+  EXPECT_THROW(validate(s), InputError);
+  // Only what provably cannot succeed is refused: crowded settings that do
+  // generate, now and then, pass.
+  for (const auto& [columns, segments] : {std::pair<int, int>{30, 2}, {2, 12}, {20, 8}}) {
+    s = MapSettings{};
+    s.min_columns = s.max_columns = columns;
+    s.min_segments = s.max_segments = segments;
+    EXPECT_NO_THROW(validate(s)) << columns << " columns, " << segments << " segments";
+    EXPECT_NO_THROW(generate_map(s, 1)) << columns << " columns, " << segments << " segments";
+  }
+  s = MapSettings{};
+  s.width = s.height = 64;
+  s.min_columns = s.max_columns = 1000;
+  EXPECT_NO_THROW(generate_map(s, 1));
+}
+
 }  // namespace
 }  // namespace tom::sim

@@ -150,6 +150,23 @@ TEST(CliInput, SettingsThatContradictEachOtherOrCannotBeMetAreRefusedBeforeAnyWo
   });
 }
 
+TEST(CliInput, SettingsThatFailEveryAttemptAreRefusedBeforeAnyWork) {
+  const std::string dir = e2e::fresh_dir("cli_every_attempt");
+  const std::string train = "train --data " + dir + "/x.tsds -o " + dir + "/r.json";
+  const std::string too_big = ": must be at most 3.4028234663852886e+38 in magnitude";
+  expect_all_refused({
+      // The trainer computes in single precision: "value cannot be converted
+      // to type float without overflow" on every attempt (issue 28).
+      {train + " --l1 1e308", "--l1 1e308" + too_big},
+      {train + " --l2 1e39", "--l2 1e39" + too_big},
+      // No 11x11 map holds 1000 walls of each kind.
+      {"plan --maps 1 --seed 1 --min-segments 1000 --max-segments 1000 --min-columns 1000 "
+       "--max-columns 1000 -o " +
+           dir + "/x.tsds",
+       "min segments and columns cannot be met"},
+  });
+}
+
 TEST(CliInput, InputsThatAreDevicesOrPipesAreRefusedInsteadOfReadForever) {
   const std::string dir = e2e::fresh_dir("cli_devices");
   ASSERT_EQ(mkfifo((dir + "/pipe.tsds").c_str(), 0600), 0);

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#include "coordinator/campaign/campaign.h"
 #include "sim/base/error.h"
 
 namespace tom::workers {
@@ -107,7 +108,9 @@ json SettingOptions::given() const {
     // The table's range and choices, as a campaign file gets them: the
     // option's help states them, so a value outside them is refused here.
     auto checked = [&](json v, const std::string& text) {
-      const std::string why = check_setting(*e.spec, v);
+      std::string why = check_setting(*e.spec, v);
+      if (why.empty() && v.is_number())
+        why = coord::trainer_float_problem(*e.spec, v.get<double>());
       if (!why.empty()) throw InputError(opt + " " + text + ": " + why);
       return v;
     };
