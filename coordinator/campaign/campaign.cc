@@ -20,6 +20,14 @@
 #include "sps/encoding.h"
 
 namespace tom::coord {
+
+std::string echo_text(const std::string& text, size_t limit) {
+  if (text.size() <= limit) return text;
+  size_t cut = limit > 3 ? limit - 3 : limit;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;  // UTF-8
+  return text.substr(0, cut) + "... (" + std::to_string(text.size()) + " characters)";
+}
+
 namespace {
 
 using nlohmann::json;
@@ -65,6 +73,17 @@ std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
   return out;
 }
 
+// `message` with every `text` in it echoed as echo_text(text): for messages
+// made by others (toml++, sps) that quote a value whole.
+std::string echoed_in(std::string message, const std::string& text) {
+  if (text.size() <= kMaxEchoedChars) return message;
+  const std::string shown = echo_text(text);
+  for (size_t at = message.find(text); at != std::string::npos;
+       at = message.find(text, at + shown.size()))
+    message.replace(at, text.size(), shown);
+  return message;
+}
+
 // "" if `c` names a condition the trainer and the bound both read (their own
 // parser decides, so a campaign cannot accept what its jobs then refuse).
 std::string condition_problem(const std::string& c) {
@@ -73,7 +92,7 @@ std::string condition_problem(const std::string& c) {
     sps::parse_condition(c);
     return "";
   } catch (const InputError& e) {
-    return e.what();
+    return echoed_in(e.what(), c);
   }
 }
 
@@ -139,7 +158,7 @@ class Parser {
  private:
   [[noreturn]] void fail(uint32_t line, const std::string& key, const std::string& what) const {
     std::string msg = source_ + ":" + std::to_string(line == 0 ? 1 : line) + ": ";
-    if (!key.empty()) msg += "key '" + key + "': ";
+    if (!key.empty()) msg += "key '" + echo_text(key) + "': ";
     msg += what;
     std::replace(msg.begin(), msg.end(), '\n', ' ');
     throw InputError(msg);
@@ -204,7 +223,7 @@ class Parser {
         if (!n.is_string()) fail(n, key, std::string("expected a string, got ") + type_name(n));
         const std::string v = n.as_string()->get();
         if (!choices.empty() && std::find(choices.begin(), choices.end(), v) == choices.end())
-          fail(n, key, "unknown value \"" + v + "\" (valid: " + join(choices) + ")");
+          fail(n, key, "unknown value \"" + echo_text(v) + "\" (valid: " + join(choices) + ")");
         return json(v);
       }
       case Kind::kIntList: {
@@ -278,7 +297,7 @@ class Parser {
     }
     if (repeat < values.size())
       fail(values[repeat].second, key,
-           "duplicate value " + values[repeat].first.dump() + " (also on line " +
+           "duplicate value " + echo_text(values[repeat].first.dump()) + " (also on line " +
                std::to_string(values[first].second) + ")");
     std::vector<std::pair<json, uint32_t>> out;
     out.reserve(values.size());
@@ -827,7 +846,11 @@ Campaign Parser::parse(const std::string& text) {
   try {
     root = toml::parse(text, source_);
   } catch (const toml::parse_error& e) {
-    fail(e.source().begin.line, "", "malformed TOML: " + std::string(e.description()));
+    // toml++ may quote a key or value whole: no line of the message is longer
+    // than a few echoed values.
+    std::string what(e.description());
+    what = echo_text(what, 4 * kMaxEchoedChars);
+    fail(e.source().begin.line, "", "malformed TOML: " + what);
   }
   Campaign c;
   c.source = source_;

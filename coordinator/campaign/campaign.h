@@ -128,6 +128,13 @@ Campaign parse_campaign(const std::string& text, const std::string& source,
 // parsing within a second) and its name (a folder name).
 constexpr size_t kMaxCampaignFileBytes = 1 << 20;
 constexpr size_t kMaxNameLength = 64;
+// Longest key or value a message echoes whole (issue 28: a 500 KB key was).
+constexpr size_t kMaxEchoedChars = 80;
+// `text` if at most `limit` bytes, else its first limit - 3 (whole UTF-8
+// characters) followed by "... (N characters)", N its length in bytes: how
+// campaign errors echo a key or value. Pure.
+std::string echo_text(const std::string& text, size_t limit = kMaxEchoedChars);
+
 // Nesting bounds of a campaign file, checked before the TOML parser (which
 // recurses per level) sees it: parts of one dotted key or table header, and
 // depth of arrays and inline tables. A real campaign needs 3 at most.

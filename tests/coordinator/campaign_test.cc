@@ -482,6 +482,37 @@ TEST_F(CampaignFile, ValuesThatFailEveryAttemptOfTheirJobsAreRefusedAtTheirLine)
                                       "max_columns = 1000\n")));
 }
 
+TEST_F(CampaignFile, HugeKeysAndValuesAreEchoedCutTo80CharactersWithTheirLength) {
+  // A 500 KB key or value was echoed whole (issue 28).
+  const std::string big(500000, 'x'), shown = std::string(77, 'x') + "... (";
+  struct Case {
+    std::string text;
+    std::string says;  // in the message, after the cut value
+  };
+  const std::vector<Case> cases = {
+      {std::string(kMinimal) + "[planner]\n" + big + " = 1\n",
+       "planner." + std::string(69, 'x') + "... (500008 characters)': unknown key"},
+      {std::string(kMinimal) + big + " = [1]\n",
+       "grid." + std::string(72, 'x') + "... (500005 characters)': unknown grid axis"},
+      {big + " = 1\n" + kMinimal, shown + "500000 characters)': unknown key"},
+      {std::string(kMinimal) + "[planner]\nrollout = \"" + big + "\"\n",
+       "unknown value \"" + shown + "500000 characters)\" (valid: toward-sample, random)"},
+      {std::string(kMinimal) + "[bound]\nconditions = [\"" + big + "\"]\n",
+       "'" + shown + "500000 characters)'"},
+      {std::string(kMinimal) + "rollout = [\"random\", \"random\"]\n",
+       "duplicate value \"random\" (also on line 9)"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = error_of(c.text);
+    EXPECT_NE(msg.find(c.says), std::string::npos) << msg.substr(0, 2000);
+    EXPECT_LT(msg.size(), 600u) << msg.substr(0, 2000);
+  }
+  // A cut never splits a UTF-8 character.
+  EXPECT_EQ(echo_text(std::string(76, 'a') + "\xc3\xa9" + big),
+            std::string(76, 'a') + "... (500078 characters)");
+  EXPECT_EQ(echo_text(std::string(80, 'a')), std::string(80, 'a'));
+}
+
 TEST_F(CampaignFile, AnOldKeySpellingIsRefusedNamingTheNewKey) {
   expect_error(std::string(kMinimal) + "[training]\nreg_reduction = \"sum\"\n", 10,
                "training.reg_reduction", "renamed: write training.reduction");
