@@ -1,8 +1,12 @@
 #include "coordinator/campaign/campaign.h"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -1034,7 +1038,18 @@ std::string Campaign::hash() const {
   return json_hash(canonical());
 }
 
+std::string path_lookup_problem(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 || errno == ENOENT) return "";
+  std::string why = std::strerror(errno);
+  if (!why.empty()) why[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(why[0])));
+  return why;
+}
+
 Campaign load_campaign(const std::string& path, uint64_t max_jobs) {
+  // A symlink loop is not "no such file" (which exists() would say).
+  if (const std::string why = path_lookup_problem(path); !why.empty())
+    throw InputError(path + ": cannot read campaign file: " + why);
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
     throw InputError(path + ": cannot read campaign file: no such file");

@@ -119,6 +119,13 @@ constexpr uint64_t kDefaultMaxJobs = 100000;
 // Thread-safe.
 Campaign load_campaign(const std::string& path, uint64_t max_jobs = kDefaultMaxJobs);
 
+// Why `path` cannot be looked up: "" if it exists or simply does not
+// (ENOENT), else the reason in lower case, e.g. "too many levels of symbolic
+// links" for a symlink loop, which std::filesystem::exists reports as absent,
+// or "permission denied", "not a directory". For the messages of every file a
+// campaign, a ledger or their commands name. Thread-safe.
+std::string path_lookup_problem(const std::string& path);
+
 // Same as load_campaign on text already in memory; `source` names it in
 // messages. Thread-safe.
 Campaign parse_campaign(const std::string& text, const std::string& source,

@@ -583,6 +583,8 @@ uint64_t inode_of(const std::string& path, int64_t* size = nullptr) {
 
 std::unique_ptr<Ledger> Ledger::open(const std::string& path, const json& spec, Clock clock) {
   if (!spec.is_object()) throw InputError(path + ": ledger spec must be a JSON object");
+  if (const std::string why = path_lookup_problem(path); !why.empty())
+    throw InputError(path + ": cannot open the ledger: " + why);
   std::error_code ec;
   if (!std::filesystem::exists(path, ec) && has_log(path)) {
     const LogContents log = read_results_log(results_log_path(path));
@@ -853,6 +855,9 @@ RecoverReport Ledger::recover(const std::string& path, const json& spec,
 }
 
 std::unique_ptr<Ledger> Ledger::open_existing(const std::string& path, Clock clock) {
+  // A symlink loop is not "no such ledger file" (which exists() would say).
+  if (const std::string why = path_lookup_problem(path); !why.empty())
+    throw InputError(path + ": cannot open the ledger: " + why);
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     if (!std::filesystem::exists(path, ec) && has_log(path))
@@ -896,6 +901,9 @@ std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) 
   static std::mutex mu;
   static std::map<std::pair<dev_t, ino_t>, std::weak_ptr<LedgerLock>> held;
   std::lock_guard<std::mutex> g(mu);
+  // A ledger path that cannot be looked up (a symlink loop) gets no lock file.
+  if (const std::string why = path_lookup_problem(ledger_path); !why.empty())
+    throw InputError(ledger_path + ": cannot create the ledger there (" + why + ")");
   const std::string lock_path = ledger_path + ".lock";
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) {

@@ -186,6 +186,31 @@ TEST_F(CampaignFile, RejectsAMissingFileNamingIt) {
   }
 }
 
+TEST_F(CampaignFile, ASymlinkLoopIsReportedAsALoopNotAsAMissingFile) {
+  const fs::path loop = dir_ / "loop.toml";
+  fs::create_symlink(loop, loop);  // loop.toml -> loop.toml
+  const fs::path a = dir_ / "a.toml", b = dir_ / "b.toml";
+  fs::create_symlink(b, a);
+  fs::create_symlink(a, b);
+  for (const fs::path& p : {loop, a}) {
+    try {
+      load_campaign(p.string());
+      ADD_FAILURE() << "no error for " << p;
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()),
+                p.string() + ": cannot read campaign file: too many levels of symbolic links");
+    }
+  }
+  try {
+    load_campaign((dir_ / "missing.toml").string());
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot read campaign file: no such file"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(CampaignFile, RejectsMalformedTomlWithItsLine) {
   const std::string msg = error_of(std::string(kMinimal) + "lr = [0.1,\n");
   EXPECT_TRUE(std::regex_search(msg, std::regex("c\\.toml:(9|10): malformed TOML: "))) << msg;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <limits>
 #include <string>
@@ -125,6 +126,31 @@ TEST_F(LedgerTest, ALockOnAFreshRelativePathIsHeldOnceByItsProcessAndRefusedToAn
   first.reset();
   again.reset();
   EXPECT_EQ(other_process_locks(), 0);
+}
+
+TEST_F(LedgerTest, ASymlinkLoopAsTheLedgerIsReportedAsALoopNotAsAMissingFile) {
+  const std::string loop = (dir_ / "loop.sqlite").string();
+  fs::create_symlink(loop, loop);
+  const std::string why = "too many levels of symbolic links";
+  auto message = [](const std::function<void()>& f) -> std::string {
+    try {
+      f();
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "(no InputError)";
+  };
+  EXPECT_EQ(message([&] { Ledger::open_existing(loop); }),
+            loop + ": cannot open the ledger: " + why);  // status, report, retry
+  EXPECT_EQ(message([&] { Ledger::open(loop, campaign_.canonical()); }),
+            loop + ": cannot open the ledger: " + why);  // run, coordinator
+  EXPECT_EQ(message([&] { LedgerLock::acquire(loop); }),
+            loop + ": cannot create the ledger there (" + why + ")");
+  EXPECT_FALSE(fs::exists(loop + ".lock")) << "a lock file was left for a path that is no ledger";
+  EXPECT_NE(message([&] {
+              Ledger::open_existing((dir_ / "none.sqlite").string());
+            }).find("no such ledger file"),
+            std::string::npos);
 }
 
 TEST_F(LedgerTest, RefusesAChangedSpecAndNamesTheChange) {
