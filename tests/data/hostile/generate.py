@@ -137,7 +137,22 @@ for j, (slug, body, line, why) in enumerate(enc, n + 1):
     with open(os.path.join(out, '%02d-%s.toml' % (j, slug)), 'wb') as f:
         f.write(head + body + rest)
     manifest.append('%02d-%s.toml\t%d' % (j, slug, line))
+# --- the chaos round of issue 28: nesting that overflowed toml++'s stack,
+# values that failed every attempt of their jobs, a key echoed whole
+chaos = []
+chaos.append(('nesting-dotted-header-50000', BASE + ['[' + '.'.join(['a'] * 50000) + ']'], 7, 'SIGSEGV in toml++'))
+chaos.append(('nesting-dotted-key-50000', g(['[training]', '.'.join(['a'] * 50000) + ' = 1']), 8, 'SIGSEGV in toml++'))
+chaos.append(('nesting-arrays-300', g(['[training]', 'x = ' + '[' * 300 + ']' * 300]), 8, 'arrays nested 300 deep'))
+chaos.append(('range-l1-1e308', g(['[training]', 'l1 = 1e308']), 8, 'l1 beyond the largest float'))
+chaos.append(('range-l2-axis-1e300', BASE + ['l2 = [1e300]'], 7, 'l2 beyond the largest float'))
+chaos.append(('range-walls-1000', g(['[map]', 'min_segments = 1000', 'max_segments = 1000', 'min_columns = 1000', 'max_columns = 1000']), 10, 'no 11x11 map holds them'))
+chaos.append(('size-key-200kb', g(['[planner]', 'x' * 200000 + ' = 1']), 8, 'key echoed whole'))
+for k, (slug, lines, line, why) in enumerate(chaos, n + len(enc) + 1):
+    text = '# hostile: expect exit 2 at line %d: %s\n' % (line + 1, why) + '\n'.join(lines) + '\n'
+    with open(os.path.join(out, '%02d-%s.toml' % (k, slug)), 'wb') as f:
+        f.write(text.encode('utf-8'))
+    manifest.append('%02d-%s.toml\t%d' % (k, slug, line + 1))
 with open(os.path.join(out, 'expected.tsv'), 'w') as f:
     f.write('# file<TAB>line every error message must name (FILE:LINE); made by generate.py\n')
     f.write('\n'.join(manifest) + '\n')
-print(n + len(enc), 'files')
+print(n + len(enc) + len(chaos), 'files')
