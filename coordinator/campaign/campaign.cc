@@ -1,8 +1,12 @@
 #include "coordinator/campaign/campaign.h"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -12,6 +16,7 @@
 
 #include <toml++/toml.h>
 
+#include "coordinator/campaign/jobs.h"
 #include "sim/base/error.h"
 #include "sim/dataset.h"
 #include "sim/settings.h"
@@ -19,6 +24,14 @@
 #include "sps/encoding.h"
 
 namespace tom::coord {
+
+std::string echo_text(const std::string& text, size_t limit) {
+  if (text.size() <= limit) return text;
+  size_t cut = limit > 3 ? limit - 3 : limit;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;  // UTF-8
+  return text.substr(0, cut) + "... (" + std::to_string(text.size()) + " characters)";
+}
+
 namespace {
 
 using nlohmann::json;
@@ -64,6 +77,17 @@ std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
   return out;
 }
 
+// `message` with every `text` in it echoed as echo_text(text): for messages
+// made by others (toml++, sps) that quote a value whole.
+std::string echoed_in(std::string message, const std::string& text) {
+  if (text.size() <= kMaxEchoedChars) return message;
+  const std::string shown = echo_text(text);
+  for (size_t at = message.find(text); at != std::string::npos;
+       at = message.find(text, at + shown.size()))
+    message.replace(at, text.size(), shown);
+  return message;
+}
+
 // "" if `c` names a condition the trainer and the bound both read (their own
 // parser decides, so a campaign cannot accept what its jobs then refuse).
 std::string condition_problem(const std::string& c) {
@@ -72,7 +96,7 @@ std::string condition_problem(const std::string& c) {
     sps::parse_condition(c);
     return "";
   } catch (const InputError& e) {
-    return e.what();
+    return echoed_in(e.what(), c);
   }
 }
 
@@ -92,47 +116,62 @@ json section_defaults(const std::string& section) {
   return out;
 }
 
-// Index vectors over the campaign's grid axes (by name; -1 = the setting's
-// default): every combination, first axis fastest; or for a one-at-a-time world
-// sweep the defaults first, then each value of each axis alone.
-std::vector<std::vector<int>> axis_points(const Campaign& c) {
-  std::vector<size_t> sizes;
-  for (const auto& [n, vals] : c.axes) sizes.push_back(vals.size());
-  std::vector<std::vector<int>> out;
-  if (c.bound.one_at_a_time && !c.trains()) {
-    out.emplace_back(sizes.size(), -1);
-    for (size_t a = 0; a < sizes.size(); ++a)
-      for (size_t v = 0; v < sizes[a]; ++v) {
-        std::vector<int> p(sizes.size(), -1);
-        p[a] = static_cast<int>(v);
-        out.push_back(std::move(p));
-      }
-    return out;
+uint64_t saturating_mul(uint64_t a, uint64_t b) {
+  return a != 0 && b > UINT64_MAX / a ? UINT64_MAX : a * b;
+}
+
+uint64_t saturating_add(uint64_t a, uint64_t b) {
+  return a > UINT64_MAX - b ? UINT64_MAX : a + b;
+}
+
+// How many points world_points(c) has, from the axis sizes alone (it mirrors
+// world_points: the planner, map and view axes and the [bound] lists of more
+// than one value), saturating at UINT64_MAX. O(number of axes).
+uint64_t world_point_count(const Campaign& c) {
+  std::vector<uint64_t> sizes;
+  for (const auto& [n, vals] : c.axes) {
+    const std::string s = setting_section(n);
+    if (s == "planner" || s == "map" || s == "view") sizes.push_back(vals.size());
   }
-  std::vector<int> idx(sizes.size(), 0);
-  for (;;) {
-    out.push_back(idx);
-    size_t i = 0;
-    for (; i < sizes.size(); ++i) {
-      if (++idx[i] < static_cast<int>(sizes[i])) break;
-      idx[i] = 0;
-    }
-    if (i == sizes.size()) break;
+  const Campaign::Bound& b = c.bound;
+  for (size_t k :
+       {b.window.size(), b.include_final.size(), b.distractors.size(), b.min_history.size()})
+    if (k > 1) sizes.push_back(k);
+  for (const auto& [name, vals] : b.readings)
+    if (vals.size() > 1) sizes.push_back(vals.size());
+  uint64_t n = 1;
+  if (b.one_at_a_time && !c.trains()) {
+    for (uint64_t k : sizes) n = saturating_add(n, k);
+    return saturating_add(n, b.combinations.size());
   }
-  return out;
+  for (uint64_t k : sizes) n = saturating_mul(n, k);
+  return saturating_add(n, b.combinations.size());
+}
+
+// The group of a setting for the checks that relate several settings
+// (Parser::check_point, Parser::check_sim). Every such check reads the
+// settings of one group only: the map generator's, the view's, the planner's
+// and the episode's (with training.window, which must be <= planner.step_cap),
+// the trainer's. So the combinations of each group's axes alone, the other
+// axes at one value, meet every check of every grid point, and a grid of 5
+// map axes and 5 training axes costs 2 x 64^5 points to check, not 64^10.
+// A new check that relates two groups must join them here.
+std::string check_group(const std::string& setting) {
+  if (setting == "window") return "planner";
+  return setting_section(setting);
 }
 
 // Parses campaign text, remembering where each value came from.
 class Parser {
  public:
-  explicit Parser(std::string source) : source_(std::move(source)) {}
+  Parser(std::string source, uint64_t max_jobs) : source_(std::move(source)), max_jobs_(max_jobs) {}
 
   Campaign parse(const std::string& text);
 
  private:
   [[noreturn]] void fail(uint32_t line, const std::string& key, const std::string& what) const {
     std::string msg = source_ + ":" + std::to_string(line == 0 ? 1 : line) + ": ";
-    if (!key.empty()) msg += "key '" + key + "': ";
+    if (!key.empty()) msg += "key '" + echo_text(key) + "': ";
     msg += what;
     std::replace(msg.begin(), msg.end(), '\n', ' ');
     throw InputError(msg);
@@ -197,7 +236,7 @@ class Parser {
         if (!n.is_string()) fail(n, key, std::string("expected a string, got ") + type_name(n));
         const std::string v = n.as_string()->get();
         if (!choices.empty() && std::find(choices.begin(), choices.end(), v) == choices.end())
-          fail(n, key, "unknown value \"" + v + "\" (valid: " + join(choices) + ")");
+          fail(n, key, "unknown value \"" + echo_text(v) + "\" (valid: " + join(choices) + ")");
         return json(v);
       }
       case Kind::kIntList: {
@@ -229,7 +268,16 @@ class Parser {
   }
 
   json setting_value(const Setting& s, const toml::node& n, const std::string& key) const {
-    return scalar(n, key, s.type, s.lo, s.hi, s.lo_open, s.choices);
+    json v = scalar(n, key, s.type, s.lo, s.hi, s.lo_open, s.choices);
+    check_trainer_float(s, v, n.source().begin.line, key);
+    return v;
+  }
+
+  void check_trainer_float(const Setting& s, const json& v, uint32_t line,
+                           const std::string& key) const {
+    if (!v.is_number()) return;
+    const std::string why = trainer_float_problem(s, v.get<double>());
+    if (!why.empty()) fail(line, key, why);
   }
 
   // A grid axis: a non-empty array of distinct scalars. Returns the values
@@ -240,17 +288,33 @@ class Parser {
     const toml::array* a = n.as_array();
     if (!a) fail(n, key, std::string("a grid axis must be an array, got ") + type_name(n));
     if (a->empty()) fail(n, key, "empty grid axis (give at least one value)");
-    std::vector<std::pair<json, uint32_t>> out;
-    for (const toml::node& e : *a) {
-      json v = scalar(e, key, kind, lo, hi, lo_open, choices);
-      for (const auto& [prev, line] : out)
-        if (prev == v)
-          fail(e, key,
-               "duplicate value " + v.dump() + " (also on line " + std::to_string(line) + ")");
-      out.emplace_back(std::move(v), e.source().begin.line);
+    std::vector<std::pair<json, uint32_t>> values;
+    values.reserve(a->size());
+    for (const toml::node& e : *a)
+      values.emplace_back(scalar(e, key, kind, lo, hi, lo_open, choices), e.source().begin.line);
+    // Sorted (stable: equal values in file order), duplicates are neighbours:
+    // O(n log n), so a 1 MiB axis is checked within a second. The value named
+    // is the first in the file that repeats an earlier one.
+    std::vector<size_t> order(values.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t x, size_t y) { return values[x].first < values[y].first; });
+    size_t repeat = values.size(), first = 0, run = 0;  // run: the value's first occurrence
+    for (size_t k = 1; k < order.size(); ++k) {
+      if (!(values[order[k]].first == values[order[k - 1]].first)) {
+        run = k;
+      } else if (order[k] < repeat) {
+        repeat = order[k];
+        first = order[run];
+      }
     }
-    std::stable_sort(out.begin(), out.end(),
-                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    if (repeat < values.size())
+      fail(values[repeat].second, key,
+           "duplicate value " + echo_text(values[repeat].first.dump()) + " (also on line " +
+               std::to_string(values[first].second) + ")");
+    std::vector<std::pair<json, uint32_t>> out;
+    out.reserve(values.size());
+    for (size_t i : order) out.push_back(std::move(values[i]));
     return out;
   }
 
@@ -262,12 +326,14 @@ class Parser {
     return n->as_table();
   }
 
+  void check_nesting(const std::string& text) const;
   void parse_section(const toml::table& root, const char* name, json& out);
   void parse_grid(const toml::table& root, Campaign& c);
   void parse_bound(const toml::table& root, Campaign& c);
   void parse_combinations(const toml::node& v, const std::string& key, Campaign::Bound& b);
   void check_world(const toml::table& root, const Campaign& c);
   void parse_analysis(const toml::table& root, Campaign& c);
+  void check_job_limit(const Campaign& c) const;
   void check_combinations(const Campaign& c);
   void check_point(const Campaign& c, const json (&sec)[4],
                    const std::map<std::string, uint32_t>& axis_lines) const;
@@ -285,6 +351,7 @@ class Parser {
   }
 
   std::string source_;
+  uint64_t max_jobs_ = kDefaultMaxJobs;                            // 0 = no limit
   std::map<std::string, uint32_t> lines_;                          // setting -> line in its section
   std::map<std::string, uint32_t> section_lines_;                  // section -> header line
   std::map<std::string, std::vector<uint32_t>> axis_value_lines_;  // axis -> line per sorted value
@@ -367,7 +434,10 @@ void Parser::parse_grid(const toml::table& root, Campaign& c) {
                  std::to_string(lines_.at(name)) + "; set it in one place");
       values = axis(v, key, s->type, s->lo, s->hi, s->lo_open, s->choices);
       auto& dst = c.axes[name];
-      for (auto& [x, line] : values) dst.push_back(x);
+      for (auto& [x, line] : values) {
+        check_trainer_float(*s, x, line, key);
+        dst.push_back(x);
+      }
     }
     auto& lines = axis_value_lines_[name];
     for (auto& [x, line] : values) lines.push_back(line);
@@ -538,12 +608,39 @@ void Parser::parse_analysis(const toml::table& root, Campaign& c) {
   }
 }
 
+// Refuses a campaign of more than --max-jobs jobs from its axis sizes alone,
+// before any grid point or job is built (the message of check_job_count).
+void Parser::check_job_limit(const Campaign& c) const {
+  if (max_jobs_ == 0) return;
+  check_job_count(c, max_jobs_);  // planner and trainer jobs
+  if (!c.bound.present) return;
+  // Bound jobs, and a world sweep's test planner jobs: at most one of each per
+  // world point and map set.
+  const uint64_t per_kind =
+      saturating_mul(world_point_count(c), static_cast<uint64_t>(c.bound.map_sets));
+  const uint64_t n = saturating_add(job_count_bound(c), saturating_mul(per_kind, 2));
+  if (n > max_jobs_)
+    throw InputError(c.source + ": campaign '" + c.name + "' expands to up to " +
+                     (n == UINT64_MAX ? std::string("more than 2^64") : std::to_string(n)) +
+                     " jobs, more than --max-jobs " + std::to_string(max_jobs_) +
+                     "; shrink the grid or raise --max-jobs");
+}
+
 // Checks that relate several settings, for every combination of axis values
-// (each axis changes one setting, so every grid point must be valid).
+// (each axis changes one setting, so every grid point must be valid). The
+// axes of one check group (check_group) are combined, the other axes held at
+// their first value: no check reads two groups, so this meets every check of
+// every grid point, in at most as many points as the grid has (which
+// check_job_limit bounded), usually far fewer.
 void Parser::check_combinations(const Campaign& c) {
   std::vector<std::string> names;
-  for (const auto& [n, vals] : c.axes) names.push_back(n);
-  for (const std::vector<int>& idx : axis_points(c)) {
+  std::vector<int> sizes;
+  for (const auto& [n, vals] : c.axes) {
+    names.push_back(n);
+    sizes.push_back(static_cast<int>(vals.size()));
+  }
+  // The point of the axis value indices `idx` (-1: the setting's default).
+  auto check_at = [&](const std::vector<int>& idx) {
     json sec[4] = {c.planner, c.map, c.view, c.training};
     const char* sec_names[4] = {"planner", "map", "view", "training"};
     std::map<std::string, uint32_t> axis_lines;
@@ -556,14 +653,45 @@ void Parser::check_combinations(const Campaign& c) {
       if (idx[i] >= 0) axis_lines[n] = axis_value_lines_.at(n)[static_cast<size_t>(idx[i])];
     }
     check_point(c, sec, axis_lines);
+  };
+  std::vector<int> idx(names.size(), 0);
+  if (c.bound.one_at_a_time && !c.trains()) {
+    // The defaults, then each value alone (world_points' order).
+    std::fill(idx.begin(), idx.end(), -1);
+    check_at(idx);
+    for (size_t a = 0; a < names.size(); ++a) {
+      for (idx[a] = 0; idx[a] < sizes[a]; ++idx[a]) check_at(idx);
+      idx[a] = -1;
+    }
+  } else {
+    std::vector<std::string> groups;
+    for (const std::string& n : names)
+      if (std::find(groups.begin(), groups.end(), check_group(n)) == groups.end())
+        groups.push_back(check_group(n));
+    if (groups.empty()) check_at(idx);  // no axis: the one point
+    for (const std::string& g : groups) {
+      std::vector<size_t> members;
+      for (size_t i = 0; i < names.size(); ++i)
+        if (check_group(names[i]) == g) members.push_back(i);
+      std::fill(idx.begin(), idx.end(), 0);
+      for (;;) {  // every combination of the group's axes, the first fastest
+        check_at(idx);
+        size_t k = 0;
+        for (; k < members.size(); ++k) {
+          if (++idx[members[k]] < sizes[members[k]]) break;
+          idx[members[k]] = 0;
+        }
+        if (k == members.size()) break;
+      }
+    }
   }
   // bound.combinations: each point from the defaults, its values on top.
   for (size_t i = 0; i < c.bound.combinations.size(); ++i) {
     json sec[4] = {c.planner, c.map, c.view, c.training};
     const char* sec_names[4] = {"planner", "map", "view", "training"};
     std::map<std::string, uint32_t> axis_lines;
-    for (const auto& [n, vals] : c.axes)
-      for (int j = 0; j < 4; ++j)
+    for (const auto& [n, vals] : c.axes)  // world axes at their default; training's as given
+      for (int j = 0; j < 3; ++j)
         if (setting_section(n) == sec_names[j]) sec[j][n] = setting_default(n);
     for (const auto& [n, v] : c.bound.combinations[i]) {
       for (int j = 0; j < 3; ++j)
@@ -648,9 +776,18 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
   try {
     sim::validate(map_settings(map));
   } catch (const InputError& e) {
+    // The line of the setting the simulator's message is about (sim/map.cc).
     const std::string msg = e.what();
-    const bool floor = msg.rfind("min free fraction", 0) == 0;
-    fail(line_of(floor ? "min_free_fraction" : "width", axis_lines), "map", msg);
+    const char* at = "width";
+    if (msg.rfind("min free fraction", 0) == 0) at = "min_free_fraction";
+    if (msg.rfind("min segments and columns", 0) == 0) {
+      // The walls asked for: the columns' line if the campaign gives them.
+      const bool columns = axis_lines.count("min_columns") || lines_.count("min_columns");
+      at = columns || !(axis_lines.count("min_segments") || lines_.count("min_segments"))
+               ? "min_columns"
+               : "min_segments";
+    }
+    fail(line_of(at, axis_lines), "map", msg);
   }
   try {
     sim::validate(view_settings(sec[2]));
@@ -703,12 +840,98 @@ void Parser::check_sim(const Campaign& c, const json (&sec)[4],
            "must be <= planner.step_cap (" + std::to_string(cap) + "), got " + std::to_string(w));
 }
 
+// toml++ turns a dotted key or table header of N parts into N nested tables,
+// recursively (a 50,000-part [a.a.a...] header overflowed the stack, issue 28),
+// and nests arrays and inline tables up to 256 deep. A campaign needs three
+// levels at most, so before toml++ sees the text this scan refuses a key of
+// more than kMaxKeyParts parts and arrays or inline tables nested deeper than
+// kMaxValueNesting, naming the line. It follows only what it must: comments,
+// the four kinds of strings (a dot or bracket in a string or quoted key is not
+// one), and whether a key or a value is being read; anything malformed is left
+// to toml++.
+void Parser::check_nesting(const std::string& t) const {
+  const size_t n = t.size();
+  uint32_t line = 1;
+  std::vector<char> open;  // the '[' and '{' enclosing the value being read
+  bool key = true;         // reading a key (or a table header), not a value
+  size_t parts = 1;        // parts of the key being read
+  size_t i = 0;
+  // Skips the string starting at t[i] (a quote), counting the lines it spans.
+  auto skip_string = [&] {
+    const char q = t[i];
+    const bool multi = i + 2 < n && t[i + 1] == q && t[i + 2] == q;
+    i += multi ? 3 : 1;
+    while (i < n) {
+      const char ch = t[i];
+      if (ch == '\\' && q == '"') {
+        if (i + 1 < n && t[i + 1] == '\n') ++line;
+        i += 2;
+        continue;
+      }
+      if (ch == '\n') {
+        if (!multi) return;  // unterminated: toml++ says so
+        ++line;
+      }
+      if (ch == q && (!multi || (i + 2 < n && t[i + 1] == q && t[i + 2] == q))) {
+        i += multi ? 3 : 1;
+        while (multi && i < n && t[i] == q) ++i;  // up to two quotes end the content
+        return;
+      }
+      ++i;
+    }
+  };
+  auto key_starts = [&] {
+    key = true;
+    parts = 1;
+  };
+  while (i < n) {
+    const char ch = t[i];
+    if (ch == '"' || ch == '\'') {
+      skip_string();
+      continue;
+    }
+    ++i;
+    if (ch == '\n') {
+      ++line;
+      if (open.empty()) key_starts();  // a value ends with its line, unless in an array
+    } else if (ch == '#') {
+      while (i < n && t[i] != '\n') ++i;
+    } else if (key) {
+      if (ch == '.' && ++parts > kMaxKeyParts)
+        fail(line, "",
+             "a key or table header of more than " + std::to_string(kMaxKeyParts) +
+                 " dotted parts (a campaign nests 3 levels at most)");
+      if (ch == '=' || ch == ']') key = false;  // a value, or the rest of a header line
+      if (ch == '}' && !open.empty()) {         // an empty inline table
+        open.pop_back();
+        key = false;
+      }
+    } else if (ch == '[' || ch == '{') {
+      open.push_back(ch);
+      if (open.size() > kMaxValueNesting)
+        fail(line, "",
+             "arrays or inline tables nested more than " + std::to_string(kMaxValueNesting) +
+                 " deep (a campaign nests 3 levels at most)");
+      if (ch == '{') key_starts();
+    } else if ((ch == ']' || ch == '}') && !open.empty()) {
+      open.pop_back();
+    } else if (ch == ',' && !open.empty() && open.back() == '{') {
+      key_starts();
+    }
+  }
+}
+
 Campaign Parser::parse(const std::string& text) {
+  check_nesting(text);
   toml::table root;
   try {
     root = toml::parse(text, source_);
   } catch (const toml::parse_error& e) {
-    fail(e.source().begin.line, "", "malformed TOML: " + std::string(e.description()));
+    // toml++ may quote a key or value whole: no line of the message is longer
+    // than a few echoed values.
+    std::string what(e.description());
+    what = echo_text(what, 4 * kMaxEchoedChars);
+    fail(e.source().begin.line, "", "malformed TOML: " + what);
   }
   Campaign c;
   c.source = source_;
@@ -759,6 +982,7 @@ Campaign Parser::parse(const std::string& text) {
   }
   parse_analysis(root, c);
   check_world(root, c);
+  check_job_limit(c);
   check_combinations(c);
   return c;
 }
@@ -791,6 +1015,16 @@ void diff_into(const json& a, const json& b, const std::string& path,
 std::string setting_section(const std::string& name) {
   const Setting* s = find_setting(name);
   return s ? s->section : "";
+}
+
+std::string trainer_float_problem(const SettingSpec& s, double v) {
+  constexpr double kMax = std::numeric_limits<float>::max();
+  if (s.type != SettingType::kFloat || s.section != std::string("training") || !std::isfinite(v) ||
+      std::abs(v) <= kMax)
+    return "";
+  return "must be at most " + json(kMax).dump() +
+         " in magnitude (the largest float: the trainer computes in single precision), got " +
+         json(v).dump();
 }
 
 json setting_default(const std::string& name) {
@@ -888,7 +1122,18 @@ std::string Campaign::hash() const {
   return json_hash(canonical());
 }
 
-Campaign load_campaign(const std::string& path) {
+std::string path_lookup_problem(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 || errno == ENOENT) return "";
+  std::string why = std::strerror(errno);
+  if (!why.empty()) why[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(why[0])));
+  return why;
+}
+
+Campaign load_campaign(const std::string& path, uint64_t max_jobs) {
+  // A symlink loop is not "no such file" (which exists() would say).
+  if (const std::string why = path_lookup_problem(path); !why.empty())
+    throw InputError(path + ": cannot read campaign file: " + why);
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
     throw InputError(path + ": cannot read campaign file: no such file");
@@ -903,11 +1148,11 @@ Campaign load_campaign(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (!in.good() && !in.eof()) throw InputError(path + ": cannot read campaign file");
-  return parse_campaign(text.str(), path);
+  return parse_campaign(text.str(), path, max_jobs);
 }
 
-Campaign parse_campaign(const std::string& text, const std::string& source) {
-  return Parser(source).parse(text);
+Campaign parse_campaign(const std::string& text, const std::string& source, uint64_t max_jobs) {
+  return Parser(source, max_jobs).parse(text);
 }
 
 Campaign campaign_from_spec(const json& spec) {

@@ -15,6 +15,7 @@
 #include "sim/episode.h"
 #include "sim/map.h"
 #include "sim/planner.h"
+#include "sim/setting_spec.h"
 #include "sim/view.h"
 
 namespace tom::coord {
@@ -88,6 +89,15 @@ struct Campaign {
 // Returns an empty string for names that are not settings. Thread-safe.
 std::string setting_section(const std::string& name);
 
+// Why `v`, although within the table range of trainer setting `s`, cannot be
+// given: the trainer computes in single precision, so every float setting of
+// [training] (sps::settings_table(): l1, l2, lr, gamma, dropout, ...) must fit
+// a float, |v| <= FLT_MAX (l1 = 1e308 failed every attempt with "value cannot
+// be converted to type float without overflow", issue 28). "" if it fits, or
+// if `s` is not a float setting of [training]. Campaign files and the CLI's
+// settings options (workers/cli/cli_settings.h) both apply it. Pure.
+std::string trainer_float_problem(const SettingSpec& s, double v);
+
 // Every setting name of `section` ("planner", "map", "view", "training"), in
 // documentation order. Thread-safe.
 std::vector<std::string> setting_names(const std::string& section);
@@ -98,22 +108,51 @@ std::vector<std::string> setting_names(const std::string& section);
 // equal). Pure; thread-safe.
 std::string settings_markdown(const std::string& section);
 
+// Default bound of the jobs a campaign may expand to (--max-jobs): far above
+// any real campaign, far below what exhausts memory (a job descriptor is about
+// 1 KB in memory and the ledger).
+constexpr uint64_t kDefaultMaxJobs = 100000;
+
 // Reads and validates a campaign file. Throws tom::InputError with one
 // line "FILE:LINE: key 'SECTION.KEY': what is wrong" on an unknown key, a
 // wrong type, an empty or duplicated grid axis, an out-of-range value
 // (e.g. a learning rate <= 0), a campaign that asks for neither training nor
 // bounds, or malformed TOML; "FILE: ..." if the file cannot be read.
+// A grid of more than `max_jobs` jobs (0 = no limit) is refused with the
+// message of check_job_count (coordinator/campaign/jobs.h) from the axis sizes
+// alone, before any grid point is built; the checks that relate settings then
+// enumerate only the axes that interact, so no more than max_jobs points.
 // Thread-safe.
-Campaign load_campaign(const std::string& path);
+Campaign load_campaign(const std::string& path, uint64_t max_jobs = kDefaultMaxJobs);
+
+// Why `path` cannot be looked up: "" if it exists or simply does not
+// (ENOENT), else the reason in lower case, e.g. "too many levels of symbolic
+// links" for a symlink loop, which std::filesystem::exists reports as absent,
+// or "permission denied", "not a directory". For the messages of every file a
+// campaign, a ledger or their commands name. Thread-safe.
+std::string path_lookup_problem(const std::string& path);
 
 // Same as load_campaign on text already in memory; `source` names it in
 // messages. Thread-safe.
-Campaign parse_campaign(const std::string& text, const std::string& source);
+Campaign parse_campaign(const std::string& text, const std::string& source,
+                        uint64_t max_jobs = kDefaultMaxJobs);
 
 // Bounds of a campaign file: its size (a real one is a few KB; the bound keeps
 // parsing within a second) and its name (a folder name).
 constexpr size_t kMaxCampaignFileBytes = 1 << 20;
 constexpr size_t kMaxNameLength = 64;
+// Longest key or value a message echoes whole (issue 28: a 500 KB key was).
+constexpr size_t kMaxEchoedChars = 80;
+// `text` if at most `limit` bytes, else its first limit - 3 (whole UTF-8
+// characters) followed by "... (N characters)", N its length in bytes: how
+// campaign errors echo a key or value. Pure.
+std::string echo_text(const std::string& text, size_t limit = kMaxEchoedChars);
+
+// Nesting bounds of a campaign file, checked before the TOML parser (which
+// recurses per level) sees it: parts of one dotted key or table header, and
+// depth of arrays and inline tables. A real campaign needs 3 at most.
+constexpr size_t kMaxKeyParts = 16;
+constexpr size_t kMaxValueNesting = 16;
 
 // Rebuilds a campaign from its canonical spec (e.g. the one a ledger holds).
 // Throws InputError if `spec` is not a canonical spec of this format.

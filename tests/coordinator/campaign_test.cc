@@ -1,8 +1,10 @@
 #include "coordinator/campaign/campaign.h"
 #include "coordinator/campaign/jobs.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -184,6 +186,31 @@ TEST_F(CampaignFile, RejectsAMissingFileNamingIt) {
   }
 }
 
+TEST_F(CampaignFile, ASymlinkLoopIsReportedAsALoopNotAsAMissingFile) {
+  const fs::path loop = dir_ / "loop.toml";
+  fs::create_symlink(loop, loop);  // loop.toml -> loop.toml
+  const fs::path a = dir_ / "a.toml", b = dir_ / "b.toml";
+  fs::create_symlink(b, a);
+  fs::create_symlink(a, b);
+  for (const fs::path& p : {loop, a}) {
+    try {
+      load_campaign(p.string());
+      ADD_FAILURE() << "no error for " << p;
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()),
+                p.string() + ": cannot read campaign file: too many levels of symbolic links");
+    }
+  }
+  try {
+    load_campaign((dir_ / "missing.toml").string());
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot read campaign file: no such file"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(CampaignFile, RejectsMalformedTomlWithItsLine) {
   const std::string msg = error_of(std::string(kMinimal) + "lr = [0.1,\n");
   EXPECT_TRUE(std::regex_search(msg, std::regex("c\\.toml:(9|10): malformed TOML: "))) << msg;
@@ -320,6 +347,195 @@ TEST_F(CampaignFile, RejectsSettingsThatContradictEachOther) {
   expect_error(std::string(kMinimal).replace(std::string(kMinimal).find("seed = [2, 1]"), 13,
                                              "seed = [2147483648]"),
                7, "grid.seed", "must be <= 2147483647");
+}
+
+// "[lo, lo + 1, ..., lo + n - 1]".
+std::string int_list(int lo, int n) {
+  std::string out = "[";
+  for (int i = 0; i < n; ++i) out += (i ? ", " : "") + std::to_string(lo + i);
+  return out + "]";
+}
+
+// Peak resident memory of this process so far, in bytes.
+long peak_rss() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss * 1024L;
+}
+
+TEST_F(CampaignFile, AFiveAxisGridOf64ValuesIsRefusedWithinASecondBeforeAnyPointIsBuilt) {
+  // 64^5 = 2^30 grid points from a 2 KB file (issue 28: 1 GB after 10 s).
+  const std::string five = std::string(kMinimal) + "trajectories = " + int_list(1, 64) +
+                           "\ndepth = " + int_list(1, 64) + "\nbatch = " + int_list(1, 64) +
+                           "\npatience = " + int_list(1, 64) +
+                           "\nmin_history = " + int_list(0, 64) + "\n";
+  // 200^10 points: more than 2^64.
+  std::string ten = five;
+  for (const char* k : {"test_maps", "simulations", "step_cap", "max_epochs", "min_epochs"})
+    ten += std::string(k) + " = " + int_list(1, 200) + "\n";
+  const long rss = peak_rss();
+  for (const auto& [text, count] :
+       {std::pair<std::string, std::string>{five, "up to 21474836480 jobs"},
+        std::pair<std::string, std::string>{ten, "up to more than 2^64 jobs"}}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string msg = error_of(text);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_LT(s, 1.0) << msg;
+    EXPECT_NE(msg.find("expands to " + count + ", more than --max-jobs 100000"), std::string::npos)
+        << msg;
+    // Raised, the same limit holds (and is named).
+    EXPECT_THROW(parse_campaign(text, "c.toml", 1000000), InputError);
+  }
+  EXPECT_LT(peak_rss() - rss, 100L << 20) << "peak memory grew by more than 100 MB";
+}
+
+TEST_F(CampaignFile, AWorldSweepAboveMaxJobsIsRefusedFromItsAxisSizes) {
+  // No trainer jobs, so job_count_bound alone says 0: the bound jobs count.
+  const std::string text = "name = \"w\"\n[grid]\ntrajectories = " + int_list(1, 100) +
+                           "\ndepth = " + int_list(1, 100) +
+                           "\n[bound]\nwindow = " + int_list(1, 20) + "\nmap_sets = 10\n";
+  const std::string msg = error_of(text);
+  EXPECT_NE(msg.find("jobs, more than --max-jobs 100000"), std::string::npos) << msg;
+  EXPECT_NO_THROW(parse_campaign(text, "c.toml", 0));  // 0: no limit
+}
+
+TEST_F(CampaignFile, EveryGridPointIsCheckedWithoutEnumeratingTheProductOfUnrelatedAxes) {
+  // Six axes of 20 values: 6.4e7 grid points, but the checks relate the map's
+  // axes with each other, the planner's with training.window, the trainer's
+  // with each other: 3 x 400 points to check.
+  const std::string axes = "max_segments = " + int_list(19, 20) +
+                           "\nmin_segments = " + int_list(0, 20) + "\nbatch = " + int_list(1, 20) +
+                           "\npatience = " + int_list(1, 20) + "\ndepth = " + int_list(1, 20) +
+                           "\ntrajectories = " + int_list(1, 20) + "\n";
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_NO_THROW(parse_campaign(std::string(kMinimal) + axes, "c.toml", 0));
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  // (parse_campaign without a job limit: the InputError's message, "" if none.)
+  auto error_without_limit = [&](const std::string& extra) -> std::string {
+    try {
+      parse_campaign(std::string(kMinimal) + axes + extra, "c.toml", 0);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  // A contradiction within one group is still found in its combinations ...
+  EXPECT_EQ(error_without_limit("max_columns = [1, 8]\nmin_columns = [0, 3]\n"),
+            "c.toml:15: key 'map.max_columns': must be >= min_columns (3), got 1");
+  // ... and so is one across sections: training.window against planner.step_cap.
+  EXPECT_EQ(error_without_limit("window = [3, 20]\nstep_cap = [15, 60]\n"),
+            "c.toml:15: key 'training.window': must be <= planner.step_cap (15), got 20");
+}
+
+TEST_F(CampaignFile, AnAxisOfAHundredThousandValuesIsCheckedForDuplicatesWithinASecond) {
+  std::string text =
+      "name = \"big\"\n[grid]\nlr = [0.001]\nseed = [1]\narch = [\"bel\"]\nmaps = [\n";
+  for (int i = 1; i <= 100000; ++i) text += std::to_string(i) + ",\n";  // lines 7..100006
+  text += "70,\n7]\n";                                                  // lines 100007, 100008
+  const auto t0 = std::chrono::steady_clock::now();
+  expect_error(text, 100007, "grid.maps", "duplicate value 70 (also on line 76)");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+}
+
+TEST_F(CampaignFile, DeeplyNestedKeysAndValuesAreRefusedNamingTheirLineBeforeTheTomlParser) {
+  auto dotted = [](size_t parts) {
+    std::string k = "a";
+    for (size_t i = 1; i < parts; ++i) k += ".a";
+    return k;
+  };
+  // A 50,000-part table header (100 KB) crashed toml++ with SIGSEGV (issue 28).
+  for (const std::string& bad :
+       {"[" + dotted(50000) + "]\n", "[[" + dotted(50000) + "]]\n",
+        "[training]\n" + dotted(50000) + " = 1\n", "[training]\nx = {" + dotted(17) + " = 1}\n"}) {
+    const std::string msg = error_of(std::string(kMinimal) + "# a comment\n" + bad);
+    EXPECT_EQ(msg.rfind((dir_ / "c.toml").string() + ":" +
+                            std::to_string(bad[0] == '[' && bad[1] != 't' ? 10 : 11) +
+                            ": a key or table header of more than 16 dotted parts",
+                        0),
+              0u)
+        << msg;
+    EXPECT_LT(msg.size(), 300u) << msg;
+  }
+  std::string arrays = "x = ", tables = "x = ";
+  for (int i = 0; i < 17; ++i) arrays += "[", tables += "{a = ";
+  for (const std::string& deep : {arrays, tables}) {
+    const std::string msg = error_of(std::string(kMinimal) + "[training]\n\n" + deep + "\n");
+    EXPECT_EQ(msg, (dir_ / "c.toml").string() +
+                       ":11: arrays or inline tables nested more than 16 deep (a campaign nests "
+                       "3 levels at most)");
+  }
+  // Dots and brackets in values, strings, quoted keys and comments are not nesting.
+  const std::string many = "." + dotted(40) + "[[[[[[[[[[[[[[[[[[{{{{{{{{{{{{{{{{{{{";
+  const Campaign c = load_campaign(write(
+      std::string(kMinimal).replace(0, 13,
+                                    "name = \"tiny\"\ndescription = \"\"\"" + many + "\n\\\"\"\"" +
+                                        many + "\"\"\"\" # " + many + "\n# " + many)));
+  EXPECT_EQ(c.description, many + "\n\"\"\"" + many + "\"");
+  expect_error(std::string(kMinimal) + "[training]\n\"" + dotted(30) + "\" = '" + many + "'\n", 10,
+               "training." + dotted(30), "unknown key");
+}
+
+TEST_F(CampaignFile, ValuesThatFailEveryAttemptOfTheirJobsAreRefusedAtTheirLine) {
+  // l1 = 1e308 failed every trainer attempt: "value cannot be converted to
+  // type float without overflow" (issue 28). Every float of [training] must fit
+  // a float, in its section and as an axis.
+  const std::string too_big = "must be at most 3.4028234663852886e+38 in magnitude";
+  expect_error(std::string(kMinimal) + "[training]\nl1 = 1e308\n", 10, "training.l1",
+               too_big +
+                   " (the largest float: the trainer computes in single precision), got "
+                   "1e+308");
+  expect_error(std::string(kMinimal) + "l2 = [0.1,\n 1e300]\n", 10, "grid.l2", too_big);
+  EXPECT_NO_THROW(load_campaign(write(std::string(kMinimal) + "[training]\nl1 = 3.4e38\n")));
+  // Walls that no map can leave room for: every planner failed after 10,000
+  // maps ("no connected map").
+  const std::string walls =
+      "min segments and columns cannot be met: 1000 wall segments and 1000 "
+      "columns on 81 interior cells leave the 41 free cells";
+  expect_error(std::string(kMinimal) +
+                   "[map]\nmin_segments = 1000\nmax_segments = 1000\nmin_columns = 1000\n"
+                   "max_columns = 1000\n",
+               12, "map", walls);
+  expect_error(std::string(kMinimal) +
+                   "[map]\nmin_segments = 1000\nmax_segments = 1000\n"
+                   "max_columns = 1000\n",
+               10, "map", "1000 wall segments and 2 columns on 81 interior cells");
+  expect_error(std::string(kMinimal) + "max_columns = [1000]\nmin_columns = [2,\n 1000]\n", 11,
+               "map", "1 in 10^");
+  // Many walls are fine where the interior has room for them.
+  EXPECT_NO_THROW(load_campaign(write(std::string(kMinimal) +
+                                      "[map]\nwidth = 64\nheight = 64\nmin_columns = 1000\n"
+                                      "max_columns = 1000\n")));
+}
+
+TEST_F(CampaignFile, HugeKeysAndValuesAreEchoedCutTo80CharactersWithTheirLength) {
+  // A 500 KB key or value was echoed whole (issue 28).
+  const std::string big(500000, 'x'), shown = std::string(77, 'x') + "... (";
+  struct Case {
+    std::string text;
+    std::string says;  // in the message, after the cut value
+  };
+  const std::vector<Case> cases = {
+      {std::string(kMinimal) + "[planner]\n" + big + " = 1\n",
+       "planner." + std::string(69, 'x') + "... (500008 characters)': unknown key"},
+      {std::string(kMinimal) + big + " = [1]\n",
+       "grid." + std::string(72, 'x') + "... (500005 characters)': unknown grid axis"},
+      {big + " = 1\n" + kMinimal, shown + "500000 characters)': unknown key"},
+      {std::string(kMinimal) + "[planner]\nrollout = \"" + big + "\"\n",
+       "unknown value \"" + shown + "500000 characters)\" (valid: toward-sample, random)"},
+      {std::string(kMinimal) + "[bound]\nconditions = [\"" + big + "\"]\n",
+       "'" + shown + "500000 characters)'"},
+      {std::string(kMinimal) + "rollout = [\"random\", \"random\"]\n",
+       "duplicate value \"random\" (also on line 9)"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = error_of(c.text);
+    EXPECT_NE(msg.find(c.says), std::string::npos) << msg.substr(0, 2000);
+    EXPECT_LT(msg.size(), 600u) << msg.substr(0, 2000);
+  }
+  // A cut never splits a UTF-8 character.
+  EXPECT_EQ(echo_text(std::string(76, 'a') + "\xc3\xa9" + big),
+            std::string(76, 'a') + "... (500078 characters)");
+  EXPECT_EQ(echo_text(std::string(80, 'a')), std::string(80, 'a'));
 }
 
 TEST_F(CampaignFile, AnOldKeySpellingIsRefusedNamingTheNewKey) {
