@@ -55,6 +55,8 @@ Job sample_job(const std::string& id, JobState state) {
   j.attempt = 2;
   j.worker_id = "host-a:4242";
   j.lease_seconds = 30;
+  j.inputs_json = R"({"0123456789abcdef":"fedcba9876543210"})";
+  j.worker_participant = "0110c3aa0000000000000000000001c1";
   return j;
 }
 
@@ -67,6 +69,8 @@ void expect_same_job(const Job& a, const Job& b) {
   EXPECT_EQ(a.attempt, b.attempt);
   EXPECT_EQ(a.worker_id, b.worker_id);
   EXPECT_EQ(a.lease_seconds, b.lease_seconds);
+  EXPECT_EQ(a.inputs_json, b.inputs_json);
+  EXPECT_EQ(a.worker_participant, b.worker_participant);
 }
 
 // 1 MiB of a fixed, non-repeating byte pattern (a 64-bit LCG with a fixed

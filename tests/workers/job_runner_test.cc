@@ -15,8 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include "coordinator/campaign/job.h"
-#include "sim/dataset.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 #include "tests/workers/e2e_util.h"
 #include "workers/nodes/dataset_cache.h"
 
@@ -39,11 +39,14 @@ class FakeContext : public JobContext {
     published[id] = bytes;
     hashes[id] = hash;
   }
-  std::optional<std::string> await_dataset(const std::string& id, double timeout_s) override {
+  std::optional<std::vector<uint8_t>> await_dataset(const std::string& id, const std::string& hash,
+                                                    double timeout_s) override {
     awaited_timeout = timeout_s;
+    awaited_hashes[id] = hash;
     const auto it = files.find(id);
     if (it == files.end() || cancelled) return std::nullopt;
-    return it->second;
+    const std::string text = e2e::slurp(it->second);
+    return std::vector<uint8_t>(text.begin(), text.end());
   }
   void warn(const std::string& message) override { warnings.push_back(message); }
 
@@ -60,7 +63,8 @@ class FakeContext : public JobContext {
   std::vector<dds::Progress> reports;
   std::map<std::string, std::vector<uint8_t>> published;
   std::map<std::string, std::string> hashes;
-  std::map<std::string, std::string> files;  // dataset id -> file
+  std::map<std::string, std::string> files;           // dataset id -> file
+  std::map<std::string, std::string> awaited_hashes;  // dataset id -> committed hash asked for
   std::vector<std::string> warnings;
   double awaited_timeout = -1;
 };
@@ -74,6 +78,15 @@ dds::Job job(const std::string& id, dds::JobKind kind, const json& descriptor) {
   j.state = dds::JobState::kAssigned;
   j.attempt = 1;
   j.worker_id = "w1";
+  // The committed hash of every input, as the coordinator's assignment
+  // carries it ("h-" + id here: the fake context does not check it).
+  json inputs = json::object();
+  if (descriptor.contains("train_dataset"))
+    inputs[descriptor["train_dataset"].get<std::string>()] =
+        "h-" + descriptor["train_dataset"].get<std::string>();
+  for (const auto& t : descriptor.value("test_datasets", json::array()))
+    inputs[t.get<std::string>()] = "h-" + t.get<std::string>();
+  j.inputs_json = inputs.dump();
   return j;
 }
 
@@ -187,6 +200,29 @@ TEST(JobRunner, ADatasetThatNeverArrivesFailsTheJobNamingItAndTheWait) {
   } catch (const std::runtime_error& e) {
     EXPECT_EQ(std::string(e.what()), "dataset lost did not arrive within 7 s");
   }
+}
+
+TEST(JobRunner, AnInputIsAwaitedByTheHashItsAssignmentCarriesAndNeverWithoutOne) {
+  coord::TrainJob t;
+  t.train_dataset = "d1";
+  FakeContext ctx;
+  ctx.cancelled = true;
+  EXPECT_THROW(run_job(job("t1", dds::JobKind::kTrain, coord::to_json(t)), options("hash"), ctx),
+               JobCancelled);
+  EXPECT_EQ(ctx.awaited_hashes.at("d1"), "h-d1");
+
+  // An assignment without the committed hash: refused before any wait.
+  FakeContext bare;
+  dds::Job j = job("t1", dds::JobKind::kTrain, coord::to_json(t));
+  j.inputs_json = "";
+  try {
+    run_job(j, options("nohash"), bare);
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "job t1 carries no committed content hash for its input dataset d1");
+  }
+  EXPECT_TRUE(bare.awaited_hashes.empty());
 }
 
 TEST(JobRunner, ACancelledPlannerFinishesItsEpisodesButReturnsNoResult) {

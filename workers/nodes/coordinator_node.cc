@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <set>
 
 #include <spdlog/spdlog.h>
@@ -290,8 +291,35 @@ class CoordinatorNode {
     m.attempt = static_cast<uint32_t>(j.attempt);
     m.worker_id = j.worker;
     m.lease_seconds = static_cast<uint32_t>(std::ceil(o_.lease_s));
+    if (j.state == coord::JobState::kAssigned || j.state == coord::JobState::kRunning)
+      m.inputs_json = inputs_json(j);
+    if (!j.worker.empty())
+      if (const auto p = senders_.participant(j.worker)) m.worker_participant = dds::to_hex(*p);
     makers_.asked(j.id, j.kind, j.worker);
     w_job_.write(m);
+  }
+
+  // {"dataset id": "content hash"} of every input dataset of `j` whose
+  // planner result is committed: the only bytes a worker may run `j` on
+  // (docs/security.md, "Content-addressed inputs"). Planner jobs have none.
+  std::string inputs_json(const coord::JobRecord& j) {
+    if (j.kind == coord::JobKind::kPlan || j.deps.empty()) return "";
+    json inputs = json::object();
+    for (const std::string& d : j.deps)
+      if (const std::string h = committed_hash(d); !h.empty()) inputs[d] = h;
+    return inputs.dump();
+  }
+
+  // The content hash of dataset `id` as its committed planner result holds
+  // it (the coordinator committed it only once its own copy verified); ""
+  // while the planner job is not done.
+  std::string committed_hash(const std::string& id) {
+    if (const auto it = committed_.find(id); it != committed_.end()) return it->second;
+    const auto r = ledger_->result(id);
+    if (!r || r->kind != coord::JobKind::kPlan || !r->payload.is_object()) return "";
+    const auto h = r->payload.find("content_hash");
+    if (h == r->payload.end() || !h->is_string()) return "";
+    return committed_[id] = h->get<std::string>();
   }
 
   void publish_campaign(dds::CampaignState state, const coord::LedgerCounts* counts = nullptr) {
@@ -614,6 +642,7 @@ class CoordinatorNode {
   dds::WaitSet waitset_;
   coord::WorkerTable workers_;
   std::set<std::string> served_;
+  std::map<std::string, std::string> committed_;  // dataset id -> committed content hash
   coord::ResultJudge judge_;
   Senders senders_;                      // who may speak for which worker
   coord::DatasetMakers makers_;          // who may send a planner job's dataset

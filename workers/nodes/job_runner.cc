@@ -55,16 +55,31 @@ struct Run {
 
   bool cancelled() const { return ctx.cancel().load(); }
 
-  // Waits for dataset `id` in the cache (it arrives over DDS) and reads it.
+  // The content hash the coordinator committed for input dataset `id`, as
+  // the Job sample carries it (never the descriptor: its hash is the job id).
+  std::string committed_hash(const std::string& id) const {
+    const json inputs = json::parse(job.inputs_json.empty() ? "{}" : job.inputs_json, nullptr,
+                                    /*allow_exceptions=*/false);
+    const auto it = inputs.is_object() ? inputs.find(id) : inputs.end();
+    if (!inputs.is_object() || it == inputs.end() || !it->is_string() ||
+        it->get<std::string>().empty())
+      throw std::runtime_error("job " + job.job_id +
+                               " carries no committed content hash for its input dataset " + id);
+    return it->get<std::string>();
+  }
+
+  // Waits for the committed copy of dataset `id` (it arrives over DDS or is
+  // in the cache) and decodes it.
   sim::Dataset fetch_dataset(const std::string& id) {
+    const std::string hash = committed_hash(id);
     ctx.report([&](dds::Progress& p) { p.message = "waiting for dataset " + id; });
-    const auto path = ctx.await_dataset(id, o.dataset_wait_s);
-    if (!path) {
+    const auto bytes = ctx.await_dataset(id, hash, o.dataset_wait_s);
+    if (!bytes) {
       if (cancelled()) throw JobCancelled(job.job_id);
       throw std::runtime_error("dataset " + id + " did not arrive within " +
                                std::to_string(static_cast<int>(o.dataset_wait_s)) + " s");
     }
-    return sim::read_dataset(*path);
+    return sim::decode_dataset(bytes->data(), bytes->size(), "dataset " + id + "-" + hash);
   }
 
   json planner(const json& desc, JobOutput& out);

@@ -33,10 +33,13 @@ class JobContext {
   // and publishes it to the coordinator. Throws on failure.
   virtual void publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
                                const std::string& hash) = 0;
-  // Waits at most `timeout_s` for dataset `id` to be complete in the local
-  // cache (it arrives over DDS); returns its file, or nullopt on timeout or
-  // as soon as cancel() is set.
-  virtual std::optional<std::string> await_dataset(const std::string& id, double timeout_s) = 0;
+  // Waits at most `timeout_s` for a copy of dataset `id` whose bytes hash to
+  // `hash`, the content hash the coordinator committed for it (it arrives
+  // over DDS or is in the local cache; any other copy is discarded); returns
+  // those bytes, or nullopt on timeout or as soon as cancel() is set.
+  virtual std::optional<std::vector<uint8_t>> await_dataset(const std::string& id,
+                                                            const std::string& hash,
+                                                            double timeout_s) = 0;
   // A line for the log, e.g. a discarded checkpoint.
   virtual void warn(const std::string& message) = 0;
 };
@@ -69,8 +72,9 @@ class JobCancelled : public std::runtime_error {
 // only when it is done (an episode cannot be interrupted), a bound job
 // between seeds, a trainer between batches. Throws JobCancelled once
 // cancel() is set; InputError if the descriptor is not JSON or breaks the job
-// contract (coordinator/campaign/job.h); std::runtime_error if an input dataset does
-// not arrive in time or the payload is not finite; whatever the body throws
+// contract (coordinator/campaign/job.h); std::runtime_error if the Job sample
+// carries no committed content hash for an input dataset (its inputs_json), an
+// input dataset does not arrive in time or the payload is not finite; whatever the body throws
 // (e.g. tom::IoError on a full disk).
 JobOutput run_job(const dds::Job& job, const RunnerOptions& options, JobContext& ctx);
 

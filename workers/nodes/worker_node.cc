@@ -19,15 +19,16 @@
 #include <utility>
 
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include "sim/base/error.h"
-#include "workers/nodes/dataset_cache.h"
 #include "workers/dds/dds.h"
+#include "workers/nodes/dataset_cache.h"
 #include "workers/nodes/job_runner.h"
 #include "workers/nodes/outbox.h"
+#include "workers/nodes/version.h"
 #include "workers/protocol/protocol.h"
 #include "workers/protocol/senders.h"
-#include "workers/nodes/version.h"
 
 namespace tom::workers {
 
@@ -71,6 +72,12 @@ std::string hostname() {
 
 class WorkerNode;
 
+// A Dataset chunk and the participant that wrote it.
+struct HeldChunk {
+  dds::Dataset chunk;
+  dds::Guid from{};
+};
+
 // One job running on a slot, and the context its body runs in.
 struct Running final : JobContext {
   Running(WorkerNode& n, const dds::Job& j) : node(n), job(j) {}
@@ -86,7 +93,8 @@ struct Running final : JobContext {
   const std::atomic<bool>& cancel() const override { return cancelled; }
   void publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
                        const std::string& hash) override;
-  std::optional<std::string> await_dataset(const std::string& id, double timeout_s) override;
+  std::optional<std::vector<uint8_t>> await_dataset(const std::string& id, const std::string& hash,
+                                                    double timeout_s) override;
   void warn(const std::string& message) override;
 };
 
@@ -145,10 +153,11 @@ class WorkerNode {
     auto last_beat = Clock::now();
     while (!stop_ && !campaign_over_ && fatal().empty()) {
       waitset_.wait(std::chrono::milliseconds(250));
-      take_datasets();
       follow_owners();
       take_campaign();
-      take_jobs();
+      take_jobs();  // before the chunks: it names the planner each dataset may come from
+      take_datasets();
+      if (refetch_wanted_.exchange(false)) refetch_datasets();
       reap();
       const auto now = Clock::now();
       if (now - last_beat >= std::chrono::duration<double>(o_.heartbeat_s)) {
@@ -219,6 +228,7 @@ class WorkerNode {
   void follow_owners() {
     senders_.learn(r_campaign_);
     senders_.learn(r_job_);
+    senders_.learn(r_dataset_);
     std::set<dds::Guid> announcing, assigning;
     for (const dds::InstanceHandle h : r_campaign_.matched_writers())
       if (const auto g = senders_.participant_of(r_campaign_, h)) announcing.insert(*g);
@@ -296,15 +306,76 @@ class WorkerNode {
     }
   }
 
+  // Dataset chunks count only from the campaign's coordinator or the
+  // participant it bound the planner job's worker to (Job.worker_participant);
+  // chunks of a campaign whose coordinator is not known yet wait (up to
+  // kHeldChunkBytes) until it is. Whatever is accepted is still used only if
+  // its bytes hash to the committed content hash (DatasetCache::verified).
   void take_datasets() {
+    std::vector<HeldChunk> todo;
+    todo.swap(held_chunks_);
+    held_bytes_ = 0;
     for (auto& s : r_dataset_.take(64)) {
       if (!s.info.valid) continue;
-      const dds::Dataset& d = s.data;
-      if (!o_.campaign.empty() && d.campaign_id != o_.campaign) continue;
-      if (datasets_.add_chunk(d.dataset_id, d.content_hash, d.total_bytes, d.total_chunks,
-                              d.chunk_index, d.chunk))
-        spdlog::info("worker {}: dataset {} received ({} bytes)", id_, d.dataset_id, d.total_bytes);
+      if (!o_.campaign.empty() && s.data.campaign_id != o_.campaign) continue;
+      const auto from = senders_.participant_of(r_dataset_, s.info.publication);
+      if (!from) continue;  // its writer left unseen: nobody can vouch for it
+      if (*from == participant_.guid()) continue;  // our own planner's: cached as made
+      todo.push_back({std::move(s.data), *from});
     }
+    for (HeldChunk& c : todo) take_chunk(c);
+  }
+
+  void take_chunk(HeldChunk& c) {
+    const dds::Dataset& d = c.chunk;
+    const auto verdict = owners_.judge(d.campaign_id, c.from);
+    const auto m = makers_.find(d.dataset_id);
+    if (verdict == CampaignOwners::Verdict::kOwner ||
+        (m != makers_.end() && m->second.count(c.from))) {
+      if (datasets_.add_chunk(d.dataset_id, d.content_hash, d.total_bytes, d.total_chunks,
+                              d.chunk_index, d.chunk, "participant " + dds::to_hex(c.from)))
+        spdlog::info(
+            "worker {}: dataset {} received ({} bytes, content hash {}, from participant {})", id_,
+            d.dataset_id, d.total_bytes, d.content_hash, dds::to_hex(c.from));
+      return;
+    }
+    if (verdict == CampaignOwners::Verdict::kUnbound) {
+      if (held_bytes_ + d.chunk.size() <= kHeldChunkBytes) {
+        held_bytes_ += d.chunk.size();
+        held_chunks_.push_back(std::move(c));
+      } else {
+        refetch_wanted_ = true;  // dropped: served again once the campaign has its coordinator
+      }
+      return;
+    }
+    if (!rejected_chunks_.insert(d.dataset_id + " " + dds::to_hex(c.from)).second) return;
+    const CampaignOwners::Owner* o = owners_.owner(d.campaign_id);
+    std::string planners;
+    if (m != makers_.end())
+      for (const dds::Guid& g : m->second)
+        planners += (planners.empty() ? "" : ", ") + dds::to_hex(g);
+    spdlog::warn(
+        "worker {}: rejected chunks of dataset {} (content hash {}, {} bytes) sent by participant "
+        "{}: neither the coordinator of campaign {} (participant {}) nor the planner it assigned "
+        "({})",
+        id_, d.dataset_id, d.content_hash, d.total_bytes, dds::to_hex(c.from), d.campaign_id,
+        o ? dds::to_hex(o->participant) : "?", planners.empty() ? "none yet" : planners);
+  }
+
+  // A new Dataset reader: every chunk the coordinator (and any planner
+  // still publishing) serves arrives again (transient-local), for a dataset
+  // whose copies were discarded or dropped. At most once per kRefetchEvery
+  // (each one moves every served dataset once more).
+  void refetch_datasets() {
+    const auto now = Clock::now();
+    if (last_refetch_ && now - *last_refetch_ < kRefetchEvery) {
+      refetch_wanted_ = true;  // later
+      return;
+    }
+    last_refetch_ = now;
+    spdlog::info("worker {}: fetching datasets again", id_);
+    r_dataset_ = dds::Reader<dds::Dataset>(participant_, t_dataset_, dds::qos::dataset());
+    waitset_.attach_data(r_dataset_, 2);
   }
 
   void take_jobs() {
@@ -342,6 +413,9 @@ class WorkerNode {
     // result is re-sent until the job is done.
     if (j.state == dds::JobState::kDone) release(outbox_.acknowledge_done(j.job_id));
     if (j.state == dds::JobState::kFailed) release(outbox_.acknowledge_failed(j.job_id));
+    // The participant of a planner job's worker may send its dataset's chunks.
+    if (j.kind == dds::JobKind::kPlan && !j.worker_participant.empty())
+      if (const auto g = guid_from_hex(j.worker_participant)) makers_[j.job_id].insert(*g);
     auto it = running_.find(j.job_id);
     if (it != running_.end() &&
         (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
@@ -512,7 +586,7 @@ class WorkerNode {
       // A planner result needs its dataset on the wire too (the coordinator
       // may have restarted before it stored every chunk).
       if (!r.dataset_id.empty()) {
-        if (auto path = datasets_.path(r.dataset_id)) {
+        if (auto path = datasets_.path(r.dataset_id, payload_hash(r.payload_json))) {
           if (!republished_.count(r.dataset_id)) {
             std::ifstream in(*path, std::ios::binary);
             std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
@@ -524,6 +598,13 @@ class WorkerNode {
       }
       write_result(r);
     });
+  }
+
+  // The content hash a planner result's payload names ("" if none).
+  static std::string payload_hash(const std::string& payload) {
+    const auto j = nlohmann::json::parse(payload, nullptr, /*allow_exceptions=*/false);
+    if (!j.is_object() || !j.contains("content_hash") || !j["content_hash"].is_string()) return "";
+    return j["content_hash"].get<std::string>();
   }
 
   void write_result(const dds::Result& r) {
@@ -578,6 +659,17 @@ class WorkerNode {
   std::set<std::string> foreign_;                      // "campaign participant" already logged
   std::map<std::string, std::unique_ptr<Running>> running_;
   std::set<std::string> republished_;
+  // Dataset chunks: who may send those of each planner job (the participants
+  // its Job samples named), chunks waiting for their campaign's coordinator,
+  // the (dataset, participant) pairs already logged as rejected.
+  static constexpr size_t kHeldChunkBytes = 256u << 20;
+  static constexpr auto kRefetchEvery = std::chrono::seconds(3);
+  std::map<std::string, std::set<dds::Guid>> makers_;
+  std::vector<HeldChunk> held_chunks_;
+  size_t held_bytes_ = 0;
+  std::set<std::string> rejected_chunks_;
+  std::atomic<bool> refetch_wanted_{false};  // set by job threads too
+  std::optional<Clock::time_point> last_refetch_;
   std::mutex done_mu_;
   std::vector<dds::Result> finished_results_;
   std::string fatal_;  // why this worker must stop (a disk fault); guarded by done_mu_
@@ -604,12 +696,32 @@ void Running::report(const std::function<void(dds::Progress&)>& edit) {
 
 void Running::publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
                               const std::string& hash) {
-  node.datasets_.put(id, bytes);
+  node.datasets_.put(id, bytes, "this worker (job " + id + ")");
   node.publish_dataset(job.campaign_id, id, bytes, hash);
 }
 
-std::optional<std::string> Running::await_dataset(const std::string& id, double timeout_s) {
-  return node.datasets_.wait(id, timeout_s, [this] { return cancelled.load(); });
+std::optional<std::vector<uint8_t>> Running::await_dataset(const std::string& id,
+                                                           const std::string& hash,
+                                                           double timeout_s) {
+  auto discard = [&](const DatasetCache::Discarded& d) {
+    // A file named for the committed hash was stored verified: its bytes
+    // changed on disk since, so its record of senders says little.
+    const std::string from = d.from.empty() ? "an unknown sender" : d.from;
+    spdlog::warn(
+        "worker {}: discarded a copy of dataset {} ({}, named for content hash {}, {}): its "
+        "bytes do not hash to {}, the hash the coordinator committed; fetching it again",
+        node.id(), id, d.path, d.hash,
+        d.hash == hash ? "changed on disk since it was stored from " + from : "sent by " + from,
+        hash);
+    node.refetch_wanted_ = true;
+  };
+  // Still no verified copy after a minute (an assigned job's inputs are all
+  // committed and served): chunks may have been dropped, e.g. before the
+  // campaign's coordinator was known. Not sooner: every fetch again moves
+  // every served dataset once more.
+  auto missing = [&] { node.refetch_wanted_ = true; };
+  return node.datasets_.wait(
+      id, hash, timeout_s, [this] { return cancelled.load(); }, discard, 60.0, missing);
 }
 
 void Running::warn(const std::string& message) {

@@ -114,6 +114,8 @@ int32_t job_with_c(const void* m, const Fn& fn) {
   c.attempt = x.attempt;
   c.worker_id = borrow(x.worker_id);
   c.lease_seconds = x.lease_seconds;
+  c.inputs_json = borrow(x.inputs_json);
+  c.worker_participant = borrow(x.worker_participant);
   return fn(&c);
 }
 
@@ -128,6 +130,8 @@ void job_from_c(const void* p, void* m) {
   x.attempt = c.attempt;
   x.worker_id = copy(c.worker_id);
   x.lease_seconds = c.lease_seconds;
+  x.inputs_json = copy(c.inputs_json);
+  x.worker_participant = copy(c.worker_participant);
 }
 
 int32_t worker_with_c(const void* m, const Fn& fn) {

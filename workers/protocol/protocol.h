@@ -61,6 +61,12 @@ struct Job {
   uint32_t attempt = 0;
   std::string worker_id;
   uint32_t lease_seconds = 0;
+  // {"<dataset id>": "<content hash>"} of the input datasets whose planner
+  // result the coordinator committed (docs/topics.md); "" : none.
+  std::string inputs_json;
+  // The participant (GUID, 32 hex digits) the coordinator bound worker_id
+  // to; "" while unassigned. A planner job's dataset chunks count from it.
+  std::string worker_participant;
 };
 
 struct Worker {

@@ -208,6 +208,28 @@ std::string Senders::check(const std::string& worker_id, const dds::Guid& p) con
          describe(b.participant) + ")";
 }
 
+std::optional<dds::Guid> Senders::participant(const std::string& worker_id) const {
+  const auto it = workers_.find(worker_id);
+  if (it == workers_.end()) return std::nullopt;
+  return it->second.participant;
+}
+
+std::optional<dds::Guid> guid_from_hex(const std::string& hex) {
+  if (hex.size() != 32) return std::nullopt;
+  dds::Guid g{};
+  for (size_t i = 0; i < g.size(); ++i) {
+    unsigned v = 0;
+    for (size_t k = 0; k < 2; ++k) {
+      const char c = hex[2 * i + k];
+      const int d = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+      if (d < 0) return std::nullopt;
+      v = v * 16 + static_cast<unsigned>(d);
+    }
+    g[i] = static_cast<uint8_t>(v);
+  }
+  return g;
+}
+
 bool CampaignOwners::announce(const std::string& campaign, const std::string& coordinator,
                               int64_t started_unix_ms, const dds::Guid& p) {
   const Owner next{p, coordinator, started_unix_ms};

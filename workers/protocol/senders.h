@@ -100,6 +100,9 @@ class Senders {
   // p is a live announced participant of the same host. Otherwise why not,
   // naming p as describe() does.
   std::string check(const std::string& worker_id, const dds::Guid& p) const;
+  // The participant worker_id is bound to (live or departed); nullopt if it
+  // never announced itself.
+  std::optional<dds::Guid> participant(const std::string& worker_id) const;
   // True if p's certificate is in the roster as revoked.
   bool revoked(const dds::Guid& p) const;
   // p in words for the log: "participant <32 hex> (CN=...,O=tomsweep)", or
@@ -125,6 +128,10 @@ class Senders {
   bool announcers_known_ = false;   // note_announcers() was called
   std::set<std::string> once_;
 };
+
+// The GUID written as dds::to_hex writes it (32 hex digits); nullopt if
+// `hex` is not one.
+std::optional<dds::Guid> guid_from_hex(const std::string& hex);
 
 // Which coordinator a worker follows for each campaign (one coordinator per
 // campaign, docs/orchestration.md). A campaign belongs to the participant
