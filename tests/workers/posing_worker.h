@@ -28,6 +28,9 @@ class PosingWorker {
     me.total_slots = me.free_slots = 1;
   }
 
+  // Announces `me` once.
+  void announce() { worker_.write(me); }
+
   // Announces `me` again and again until a Job sample assigns it a job, for
   // at most `seconds`; returns that job (an empty job_id if none came).
   dds::Job wait_for_a_job(double seconds) {
