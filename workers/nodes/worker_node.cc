@@ -340,11 +340,12 @@ class WorkerNode {
       return;
     }
     if (verdict == CampaignOwners::Verdict::kUnbound) {
+      // Past the bound a chunk is dropped: a job that then lacks its dataset
+      // fetches again after a minute (Running::await_dataset). Not at once: a
+      // campaign that never gets a coordinator would make that a loop.
       if (held_bytes_ + d.chunk.size() <= kHeldChunkBytes) {
         held_bytes_ += d.chunk.size();
         held_chunks_.push_back(std::move(c));
-      } else {
-        refetch_wanted_ = true;  // dropped: served again once the campaign has its coordinator
       }
       return;
     }
