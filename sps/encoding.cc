@@ -163,44 +163,57 @@ bool in_population(const Condition& c, const sim::Trajectory& tr, int t, Visible
   return false;
 }
 
-bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
-                   const sim::Trajectory& tr, int t, const StepContext& ctx, sim::Rng& rng,
-                   Objects* out, RestRule rest) {
-  const int current = tr.positions[static_cast<size_t>(t)];
-  // Cell pools for the condition's classes, each in increasing index order:
-  // `any` under the distractor rule, `special` the condition's own cells
-  // (which override the rule), `never` cells never in view under the rule.
+namespace {
+
+// A cell a condition reserves for its own distractors (hidden: viewed in the
+// window; neglected: stood on in the window; aligned: ahead), or false.
+bool special_cell(const Condition& c, const StepContext& ctx, size_t i) {
+  switch (c.kind) {
+    case Condition::kHidden:
+    case Condition::kViewed:
+      return ctx.window_viewed[i] != 0;
+    case Condition::kHiddenHistory:
+      return ctx.viewed[i] != 0;
+    case Condition::kNeglected:
+      return ctx.window_stood[i] != 0;
+    case Condition::kAligned:
+      return ctx.future[i] != 0;
+    default:
+      return false;
+  }
+}
+
+// Cell pools for a condition's classes, each in increasing index order: `any`
+// under the distractor rule, `special` the condition's own cells (which
+// override the rule), `never` cells never in view under the rule.
+struct Pools {
   std::vector<int> any, special, never;
+};
+
+Pools cell_pools(const Condition& c, DistractorRule rule, const sim::Map& map,
+                 const sim::Trajectory& tr, int t, const StepContext& ctx) {
+  const int current = tr.positions[static_cast<size_t>(t)];
+  Pools p;
   for (int cell : map.free_cells()) {
     if (cell == tr.target || cell == current) continue;
     const size_t i = static_cast<size_t>(cell);
     const bool by_rule = rule == DistractorRule::kAnyFree     ? true
                          : rule == DistractorRule::kSeenEmpty ? ctx.viewed[i] != 0
                                                               : !ctx.visited[i];
-    if (by_rule) any.push_back(cell);
-    if (by_rule && !ctx.viewed[i]) never.push_back(cell);
-    bool sp = false;
-    switch (c.kind) {
-      case Condition::kHidden:
-        sp = ctx.window_viewed[i] != 0;
-        break;
-      case Condition::kHiddenHistory:
-        sp = ctx.viewed[i] != 0;
-        break;
-      case Condition::kNeglected:
-        sp = ctx.window_stood[i] != 0;
-        break;
-      case Condition::kViewed:
-        sp = ctx.window_viewed[i] != 0;
-        break;
-      case Condition::kAligned:
-        sp = ctx.future[i] != 0;
-        break;
-      default:
-        break;
-    }
-    if (sp) special.push_back(cell);
+    if (by_rule) p.any.push_back(cell);
+    if (by_rule && !ctx.viewed[i]) p.never.push_back(cell);
+    if (special_cell(c, ctx, i)) p.special.push_back(cell);
   }
+  return p;
+}
+
+}  // namespace
+
+bool place_objects(const Condition& c, DistractorRule rule, const sim::Map& map,
+                   const sim::Trajectory& tr, int t, const StepContext& ctx, sim::Rng& rng,
+                   Objects* out, RestRule rest) {
+  Pools pools = cell_pools(c, rule, map, tr, t, ctx);
+  std::vector<int>&any = pools.any, &special = pools.special, &never = pools.never;
   std::vector<int> taken;
   taken.reserve(kDistractors);
   // Objects placed beside the target: 3, or only the condition's k.

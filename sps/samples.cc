@@ -176,7 +176,12 @@ PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const C
   PlacedSet s;
   const int window = settings.window;
   const bool current = settings.input_action == InputAction::kCurrent;
-  const bool seen_empty = settings.distractors == DistractorRule::kSeenEmpty;
+  // Every distractor on a cell seen by t: the global rule, or the rest of a
+  // neglected/aligned condition whose k special cells are seen too or ahead.
+  const bool seen_empty =
+      settings.distractors == DistractorRule::kSeenEmpty ||
+      (settings.rest == RestRule::kSeenEmpty &&
+       (cond.kind == Condition::kNeglected || cond.kind == Condition::kAligned));
   for (size_t i = 0; i < refs.size(); ++i) {
     const SampleRef& r = refs[i];
     const sim::Trajectory& tr = c.traj(r);

@@ -690,6 +690,36 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   return t.finish(model_out);
 }
 
+namespace {
+
+// The test-side readings eval may choose (visible, rest) on top of the model's
+// own, and the check that the test data were made under the model's world
+// reading (planner.pad_to). Throws InputError naming the setting.
+void apply_eval_readings(const nlohmann::json& readings,
+                         const std::vector<const sim::Dataset*>& test, LoadedModel* lm) {
+  if (!readings.is_object()) throw InputError("eval: readings: expected an object");
+  for (auto it = readings.begin(); it != readings.end(); ++it)
+    if (it.key() != "visible" && it.key() != "rest")
+      throw InputError("eval: reading '" + it.key() +
+                       "' is the model's own (it shaped its input or samples); only visible and "
+                       "rest can be chosen at evaluation");
+  if (!readings.empty()) {
+    nlohmann::json s = lm->settings;
+    s.update(readings);
+    from_json(s, lm->settings);
+  }
+  for (size_t i = 0; i < test.size(); ++i) {
+    const int pad = test[i]->settings.episode.pad_to;
+    if (pad != lm->pad_to)
+      throw InputError("eval: planner.pad_to: the model was trained on trajectories made with " +
+                       std::to_string(lm->pad_to) + ", test dataset " + std::to_string(i + 1) +
+                       " was made with " + std::to_string(pad) +
+                       " (the reading 'after the target' must be the same)");
+  }
+}
+
+}  // namespace
+
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads,
                         const std::vector<std::string>& phases, const nlohmann::json& readings) {
@@ -703,17 +733,7 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   if (!report_global) conds.insert(conds.begin(), parse_condition("global"));
   if (threads <= 0) throw InputError("eval: threads must be > 0");
   LoadedModel lm = load_model(model_path);
-  if (!readings.is_object()) throw InputError("eval: readings: expected an object");
-  for (auto it = readings.begin(); it != readings.end(); ++it)
-    if (it.key() != "visible" && it.key() != "rest")
-      throw InputError("eval: reading '" + it.key() +
-                       "' is the model's own (it shaped its input or samples); only visible and "
-                       "rest can be chosen at evaluation");
-  if (!readings.empty()) {
-    nlohmann::json s = lm.settings;
-    s.update(readings);
-    from_json(s, lm.settings);
-  }
+  apply_eval_readings(readings, test, &lm);
   if (lm.height != corpus.height || lm.width != corpus.width) {
     throw InputError("eval: the model was trained on " + std::to_string(lm.height) + "x" +
                      std::to_string(lm.width) + " maps, the test data are " +
@@ -721,14 +741,6 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   }
   const int window = lm.settings.window;
   check_window(corpus, window, "eval");
-  for (size_t i = 0; i < test.size(); ++i) {
-    const int pad = test[i]->settings.episode.pad_to;
-    if (pad != lm.pad_to)
-      throw InputError("eval: planner.pad_to: the model was trained on trajectories made with " +
-                       std::to_string(lm.pad_to) + ", test dataset " + std::to_string(i + 1) +
-                       " was made with " + std::to_string(pad) +
-                       " (the reading 'after the target' must be the same)");
-  }
   configure_threads(threads);
   keep_freed_memory();
   const EvalPools pools = eval_pools(corpus, sample_options(lm.settings), lm.train_simulations);

@@ -130,13 +130,16 @@ std::string render_readings_markdown(const std::vector<WorldRow>& rows) {
         continue;
       }
       const bool above = p.highest() > it->second.mean + kPossibleMargin;
-      line.push_back(above ? "**" + pct(it->second.mean) + "**" : pct(it->second.mean));
+      std::string text = pct(it->second.mean);
+      if (it->second.sd) text += " ± " + pct(*it->second.sd);
+      line.push_back(above ? "**" + text + "**" : text);
     }
     b.push_back(std::move(line));
   }
   table(out, b);
   out << "Ceiling: the observer that sees the whole history and is not told the phase "
-         "(with a_t in the input: told it, generously), mean over map sets. Bold: the paper's "
+         "(with a_t in the input: told it, generously; with distractors only on seen cells: the "
+         "Bayes observer), mean ± s.d. over map sets. Bold: the paper's "
          "number lies more than "
       << pct(kPossibleMargin)
       << " points above it, which refutes the reading. Phase mix: shares of the global "

@@ -682,7 +682,9 @@ TEST_F(CampaignFile, ReadingsThatCannotWorkAreRefusedAtTheirLineNamingTheSetting
   for (const Job& j : expand_jobs(c)) {
     if (j.kind != JobKind::kBound) continue;
     const BoundJob b = bound_job(j.descriptor);
-    if (b.point.empty()) EXPECT_FALSE(j.descriptor.contains("readings")) << j.descriptor.dump();
+    if (b.point.empty()) {
+      EXPECT_FALSE(j.descriptor.contains("readings")) << j.descriptor.dump();
+    }
     readings += b.readings.contains("rest") || b.readings.contains("input_action");
   }
   EXPECT_EQ(readings, 2);

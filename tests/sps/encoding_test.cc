@@ -13,35 +13,7 @@ namespace {
 
 using testing::bordered_map;
 using testing::fill_observations;
-
-// 7x7 map, interior wall at (3,3). The actor walks (1,1) E (1,2) E (1,3)
-// S (2,3) S (blocked: stays) SE (3,4) SE (4,5) S (5,5), the target.
-struct Walk {
-  sim::Map map = bordered_map(7, 7, {3 * 7 + 3});
-  sim::FieldOfView view{map, sim::ViewSettings{}};
-  sim::Trajectory tr;
-  Walk() {
-    tr.target = map.cell(5, 5);
-    tr.simulations = 250;
-    const int start = map.cell(1, 1);
-    tr.positions = {static_cast<int16_t>(start)};
-    for (int a : {sim::kEast, sim::kEast, sim::kSouth, sim::kSouth, sim::kSouthEast,
-                  sim::kSouthEast, sim::kSouth}) {
-      tr.actions.push_back(static_cast<uint8_t>(a));
-      tr.positions.push_back(static_cast<int16_t>(map.step(tr.positions.back(), a)));
-    }
-    fill_observations(map, view, tr, true);
-    tr.reached = true;
-  }
-  float at(const std::vector<float>& x, int plane, int cell) const {
-    return x[static_cast<size_t>(plane * map.cells() + cell)];
-  }
-  float plane_sum(const std::vector<float>& x, int plane) const {
-    float s = 0;
-    for (int c = 0; c < map.cells(); ++c) s += at(x, plane, c);
-    return s;
-  }
-};
+using testing::Walk;
 
 TEST(Encoding, WalkFixtureGoesWhereTheTestsExpect) {
   Walk w;

@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <vector>
 
-#include "sim/dataset.h"
 #include "sim/base/rng.h"
+#include "sim/dataset.h"
 #include "sim/view.h"
 
 namespace tom::sps::testing {
@@ -56,6 +56,44 @@ inline void fill_observations(const sim::Map& map, const sim::FieldOfView& view,
   }
   if (tr.seen.size() > tr.actions.size()) tr.seen.resize(tr.actions.size() + 1);
 }
+
+// 7x7 map, interior wall at (3,3). The actor walks (1,1) E (1,2) E (1,3)
+// S (2,3) S (blocked: stays) SE (3,4) SE (4,5) S (5,5), the target: T = 7.
+struct Walk {
+  sim::Map map = bordered_map(7, 7, {3 * 7 + 3});
+  sim::FieldOfView view{map, sim::ViewSettings{}};
+  sim::Trajectory tr;
+  Walk() {
+    tr.target = map.cell(5, 5);
+    tr.simulations = 250;
+    tr.positions = {static_cast<int16_t>(map.cell(1, 1))};
+    for (int a : {sim::kEast, sim::kEast, sim::kSouth, sim::kSouth, sim::kSouthEast,
+                  sim::kSouthEast, sim::kSouth}) {
+      tr.actions.push_back(static_cast<uint8_t>(a));
+      tr.positions.push_back(static_cast<int16_t>(map.step(tr.positions.back(), a)));
+    }
+    fill_observations(map, view, tr, true);
+    tr.reached = true;
+  }
+  // The same walk on a fixed horizon of `length` steps (planner.pad_to).
+  sim::Trajectory padded(int length) const {
+    sim::Trajectory p = tr;
+    while (p.steps() < length) {
+      p.actions.push_back(static_cast<uint8_t>(sim::kStay));
+      p.positions.push_back(p.positions.back());
+    }
+    fill_observations(map, view, p, true);
+    return p;
+  }
+  float at(const std::vector<float>& x, int plane, int cell) const {
+    return x[static_cast<size_t>(plane * map.cells() + cell)];
+  }
+  float plane_sum(const std::vector<float>& x, int plane) const {
+    float s = 0;
+    for (int c = 0; c < map.cells(); ++c) s += at(x, plane, c);
+    return s;
+  }
+};
 
 // A trajectory that walks greedily toward the target (random among the best
 // moves), up to `cap` steps.

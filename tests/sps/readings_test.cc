@@ -14,41 +14,7 @@
 namespace tom::sps {
 namespace {
 
-using testing::bordered_map;
-using testing::fill_observations;
-
-// 7x7 map, interior wall at (3,3); the actor walks E E S S(blocked) SE SE S
-// from (1,1) to the target (5,5): T = 7.
-struct Walk {
-  sim::Map map = bordered_map(7, 7, {3 * 7 + 3});
-  sim::FieldOfView view{map, sim::ViewSettings{}};
-  sim::Trajectory tr;
-  Walk() {
-    tr.target = map.cell(5, 5);
-    tr.simulations = 250;
-    tr.positions = {static_cast<int16_t>(map.cell(1, 1))};
-    for (int a : {sim::kEast, sim::kEast, sim::kSouth, sim::kSouth, sim::kSouthEast,
-                  sim::kSouthEast, sim::kSouth}) {
-      tr.actions.push_back(static_cast<uint8_t>(a));
-      tr.positions.push_back(static_cast<int16_t>(map.step(tr.positions.back(), a)));
-    }
-    fill_observations(map, view, tr, true);
-    tr.reached = true;
-  }
-  // The same walk on a fixed horizon of `length` steps (planner.pad_to).
-  sim::Trajectory padded(int length) const {
-    sim::Trajectory p = tr;
-    while (p.steps() < length) {
-      p.actions.push_back(static_cast<uint8_t>(sim::kStay));
-      p.positions.push_back(p.positions.back());
-    }
-    fill_observations(map, view, p, true);
-    return p;
-  }
-  float at(const std::vector<float>& x, int plane, int cell) const {
-    return x[static_cast<size_t>(plane * map.cells() + cell)];
-  }
-};
+using testing::Walk;
 
 TEST(Padding, AnEpisodeOnAFixedHorizonStaysOnTheTargetAndEveryStayIsAFinalSample) {
   Walk w;
@@ -118,8 +84,11 @@ TEST(InputAction, TheCurrentReadingShowsTheActionTakenAtTAndLabelsTheNextPair) {
   ASSERT_NE(a_prev, a_now == a_prev ? -1 : a_prev);
   EXPECT_EQ(w.at(prev, kActionPlane + a_prev, 0), 1.0f);
   EXPECT_EQ(w.at(cur, kActionPlane + a_now, 0), 1.0f);
-  for (int a = 0; a < sim::kNumActions; ++a)
-    if (a != a_now) EXPECT_EQ(w.at(cur, kActionPlane + a, 17), 0.0f) << a;
+  for (int a = 0; a < sim::kNumActions; ++a) {
+    if (a != a_now) {
+      EXPECT_EQ(w.at(cur, kActionPlane + a, 17), 0.0f) << a;
+    }
+  }
   // Every other plane is the same under both readings.
   for (size_t i = static_cast<size_t>(kObjectPlane * n); i < cur.size(); ++i)
     ASSERT_EQ(cur[i], prev[i]) << i;
@@ -202,9 +171,11 @@ TEST(Placement, AnAbsentRestLeavesOnlyTheConditionsKDistractorsAndEmptyPlanes) {
     const int absent = static_cast<int>(std::count(o.cells.begin(), o.cells.end(), kAbsent));
     EXPECT_EQ(absent, kDistractors - k);
     EXPECT_EQ(std::count(o.cells.begin(), o.cells.end(), w.tr.target), 1);
-    for (int cell : o.cells)
-      if (cell != kAbsent && cell != w.tr.target)
+    for (int cell : o.cells) {
+      if (cell != kAbsent && cell != w.tr.target) {
         EXPECT_TRUE(ctx.window_stood[static_cast<size_t>(cell)]);
+      }
+    }
     std::vector<float> x(static_cast<size_t>(planes_for(kDefaultWindow) * w.map.cells()));
     encode(w.map, w.tr, t, o, kDefaultWindow, x.data());
     float objects = 0;
