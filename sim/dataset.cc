@@ -10,9 +10,11 @@
 #include <set>
 
 #include <omp.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "sim/base/error.h"
+#include "sim/base/files.h"
 #include "sim/base/rng.h"
 #include "sim/settings.h"
 
@@ -431,20 +433,12 @@ Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& wher
 }
 
 void write_dataset(const Dataset& d, const std::string& path) {
-  const std::vector<uint8_t> bytes = encode_dataset(d);
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw InputError("cannot write '" + path + "': " + std::strerror(errno));
-  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  const bool closed = std::fclose(f) == 0;
-  if (!ok || !closed) {
-    std::remove(tmp.c_str());
-    throw IoError("cannot write '" + path + "': short write");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw IoError("cannot write '" + path + "': " + std::strerror(errno));
-  }
+  // A folder that is not there or not writable is bad input; a write that
+  // fails once the file is open (a full disk) is an IoError.
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  if (::access(dir.empty() ? "." : dir.c_str(), W_OK | X_OK) != 0)
+    throw InputError("cannot write '" + path + "': " + std::strerror(errno));
+  write_file_atomically(path, encode_dataset(d));
 }
 
 Dataset read_dataset(const std::string& path) {

@@ -68,9 +68,9 @@ std::vector<uint8_t> encode_dataset(const Dataset& d);
 // mismatch; never returns a partial dataset.
 Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& where);
 
-// Writes atomically (temporary file + rename). Throws InputError if `path`
-// cannot be created (no such folder, no permission) and IoError if the write
-// or the rename fails (a full disk).
+// Writes atomically and durably (tom::write_file_atomically). Throws
+// InputError if `path`'s folder is missing or not writable and IoError if the
+// write, the fsync or the rename fails (a full disk).
 void write_dataset(const Dataset& d, const std::string& path);
 // Reads and verifies a file. Throws InputError (missing, corrupt, truncated,
 // wrong version) with the path in the message.

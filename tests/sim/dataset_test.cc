@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
@@ -16,6 +17,7 @@
 #include "sim/base/error.h"
 #include "sim/base/rng.h"
 #include "sim/stats.h"
+#include "tests/crash_child.h"
 
 namespace tom::sim {
 namespace {
@@ -141,6 +143,40 @@ TEST(Dataset, AWriteThatFailsAfterTheFileIsOpenIsAnIoErrorNotBadInput) {
   EXPECT_THROW(write_dataset(generate_dataset(small(), 1), path), IoError);
   std::remove((path + "/x").c_str());
   std::remove(path.c_str());
+}
+
+// Run as a child by the test below: writes another dataset over ARG and is
+// killed after the temporary file is written and fsynced, before the rename.
+TEST(DatasetCrash, ChildOverwritesTheFile) {
+  const std::string path = crash_test::child_arg();
+  if (path.empty()) GTEST_SKIP() << "run as a child by KilledBetweenWriteAndRename";
+  DatasetSettings s = small();
+  s.seed = 13;
+  crash_test::pause_before_rename_of(path);
+  write_dataset(generate_dataset(s, 1), path);
+  FAIL() << "the write was not paused before its rename";
+}
+
+TEST(DatasetCrash, KilledBetweenWriteAndRenameLeavesTheOldFileIntact) {
+  const std::string dir = temp_path("crash");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/d.tsds";
+  const Dataset old = generate_dataset(small(), 1);
+  write_dataset(old, path);
+  ASSERT_TRUE(crash_test::run_child_and_kill_before_rename("DatasetCrash.ChildOverwritesTheFile",
+                                                           path, dir + ".log"))
+      << "see " << dir << ".log";
+  EXPECT_EQ(encode_dataset(read_dataset(path)), encode_dataset(old));
+  // The child got as far as a whole, synced temporary file: the new dataset.
+  DatasetSettings s = small();
+  s.seed = 13;
+  std::vector<std::string> left;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path() != path) left.push_back(e.path().string());
+  ASSERT_EQ(left.size(), 1u);
+  EXPECT_EQ(encode_dataset(read_dataset(left[0])), encode_dataset(generate_dataset(s, 1)));
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Dataset, SettingsJsonRejectsUnknownKeysAndWrongTypes) {

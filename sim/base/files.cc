@@ -1,0 +1,118 @@
+#include "sim/base/files.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+
+#include "sim/base/error.h"
+
+namespace tom {
+
+namespace files_testing {
+void (*before_rename)(const std::string& path) = nullptr;
+}  // namespace files_testing
+
+namespace {
+
+[[noreturn]] void fail(const std::string& path, const std::string& why) {
+  throw IoError("cannot write '" + path + "': " + why);
+}
+
+// No dot after ".tmp": LibTorch names an archive's records after the file
+// name up to its last dot, so "m.pt.tmp<pid>-<n>" holds the same bytes as a
+// direct save to "m.pt.tmp" did.
+std::string temp_path(const std::string& path) {
+  static std::atomic<unsigned> counter{0};
+  return path + ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+}
+
+std::string folder_of(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+// write() all of `data`, retrying on EINTR and short writes.
+bool write_all(int fd, const char* data, size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::write(fd, data, size);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    data += n;
+    size -= static_cast<size_t>(n);
+  }
+  return true;
+}
+
+// fsync of the file at `tmp`; false with errno set on failure.
+bool sync_file(const std::string& tmp) {
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool ok = ::fsync(fd) == 0;
+  const int e = errno;
+  ::close(fd);
+  errno = e;
+  return ok;
+}
+
+// fsync of `path`'s folder, so that the rename itself survives a crash.
+void sync_folder(const std::string& path) {
+  const int fd = ::open(folder_of(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) fail(path, std::string("cannot open its folder: ") + std::strerror(errno));
+  // EINVAL: a file system that cannot sync folders (some network ones).
+  const bool ok = ::fsync(fd) == 0 || errno == EINVAL;
+  const int e = errno;
+  ::close(fd);
+  if (!ok) fail(path, std::string("cannot sync its folder: ") + std::strerror(e));
+}
+
+}  // namespace
+
+void write_file_atomically_via(const std::string& path,
+                               const std::function<void(const std::string& tmp)>& write_to) {
+  const std::string tmp = temp_path(path);
+  try {
+    write_to(tmp);
+  } catch (...) {
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  if (!sync_file(tmp)) {
+    const std::string why = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    fail(path, why);
+  }
+  if (files_testing::before_rename) files_testing::before_rename(path);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    fail(path, why);
+  }
+  sync_folder(path);
+}
+
+void write_file_atomically(const std::string& path, const void* data, size_t size) {
+  write_file_atomically_via(path, [&](const std::string& tmp) {
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0) fail(path, std::strerror(errno));
+    const bool ok = write_all(fd, static_cast<const char*>(data), size);
+    const int e = errno;
+    // close() reports a deferred write error (NFS) as well.
+    if (::close(fd) != 0 || !ok) fail(path, std::strerror(ok ? errno : e));
+  });
+}
+
+void write_file_atomically(const std::string& path, const std::string& bytes) {
+  write_file_atomically(path, bytes.data(), bytes.size());
+}
+
+void write_file_atomically(const std::string& path, const std::vector<uint8_t>& bytes) {
+  write_file_atomically(path, bytes.data(), bytes.size());
+}
+
+}  // namespace tom

@@ -1,0 +1,40 @@
+// The one way tomsweep writes a file: atomically and durably. Every file the
+// project writes (datasets, checkpoints, models, run and metrics JSON, outbox
+// entries, cached and logged datasets, reports) goes through here, so a crash
+// leaves either the old file or the whole new one, never a torn or empty one.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace tom {
+
+// Writes `size` bytes to `path` atomically: a temporary file beside it
+// ("PATH.tmp<pid>-<n>", so concurrent writers never share one), write, fsync
+// of the file, rename over `path`, fsync of the folder. On any failure the
+// temporary file is removed and tom::IoError "cannot write 'PATH': REASON"
+// (REASON the errno text, e.g. "No space left on device") is thrown; the old
+// file, if any, is left as it was.
+void write_file_atomically(const std::string& path, const void* data, size_t size);
+void write_file_atomically(const std::string& path, const std::string& bytes);
+void write_file_atomically(const std::string& path, const std::vector<uint8_t>& bytes);
+
+// The same for writers that take a file name (LibTorch's
+// OutputArchive::save_to): `write_to` creates and fills the temporary file
+// whose path it is given; then fsync, rename and folder fsync as above. An
+// exception from `write_to` passes through after the temporary file is
+// removed.
+void write_file_atomically_via(const std::string& path,
+                               const std::function<void(const std::string& tmp)>& write_to);
+
+namespace files_testing {
+// Test only (crash tests): when set, called with the final path after the
+// temporary file is written and fsynced and before the rename. Null in
+// every release path: the cost there is one load and branch per write.
+extern void (*before_rename)(const std::string& path);
+}  // namespace files_testing
+
+}  // namespace tom

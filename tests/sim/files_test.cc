@@ -1,0 +1,150 @@
+// tom::write_file_atomically: bytes in place, no temporary file left, the
+// old file kept and an IoError naming the path and the errno text on failure.
+#include "sim/base/files.h"
+
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sim/base/error.h"
+
+namespace tom {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A fresh, empty folder per test.
+std::string folder(const std::string& name) {
+  const fs::path p = fs::path(::testing::TempDir()) / ("tomsweep_files_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+std::string read(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// The names in `dir`, to see that no temporary file is left.
+std::vector<std::string> names(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The message of the IoError `f` throws ("(none)" if it throws nothing).
+template <typename F>
+std::string io_error_of(F f) {
+  try {
+    f();
+  } catch (const IoError& e) {
+    return e.what();
+  }
+  return "(none)";
+}
+
+TEST(Files, WritesTheBytesAndReplacesTheOldFileLeavingNoTemporaryFile) {
+  const std::string dir = folder("replace"), path = dir + "/a.json";
+  write_file_atomically(path, std::string("old"));
+  EXPECT_EQ(read(path), "old");
+  const std::vector<uint8_t> bytes = {0, 1, 2, 255, '\n'};
+  write_file_atomically(path, bytes);
+  EXPECT_EQ(read(path), std::string("\0\1\2\xff\n", 5));
+  write_file_atomically(path, "", 0);
+  EXPECT_EQ(read(path), "");
+  EXPECT_EQ(names(dir), std::vector<std::string>{"a.json"});
+}
+
+TEST(Files, AFileInTheWorkingFolderHasNoFolderInItsPath) {
+  const std::string dir = folder("cwd");
+  const fs::path was = fs::current_path();
+  fs::current_path(dir);
+  write_file_atomically("here.txt", std::string("x"));
+  fs::current_path(was);
+  EXPECT_EQ(read(dir + "/here.txt"), "x");
+}
+
+TEST(Files, AMissingFolderIsAnIoErrorNamingThePathAndTheReason) {
+  const std::string path = folder("missing") + "/no/such/a.json";
+  EXPECT_EQ(io_error_of([&] { write_file_atomically(path, std::string("x")); }),
+            "cannot write '" + path + "': " + std::strerror(ENOENT));
+}
+
+TEST(Files, AFailedRenameKeepsWhatWasThereAndRemovesTheTemporaryFile) {
+  const std::string dir = folder("rename");
+  fs::create_directories(dir + "/a.json/inside");  // a folder, not empty, where the file goes
+  const std::string msg =
+      io_error_of([&] { write_file_atomically(dir + "/a.json", std::string("x")); });
+  EXPECT_EQ(msg.rfind("cannot write '" + dir + "/a.json': ", 0), 0u) << msg;
+  EXPECT_TRUE(fs::is_directory(dir + "/a.json/inside"));
+  EXPECT_EQ(names(dir), std::vector<std::string>{"a.json"});
+}
+
+TEST(Files, AWriteThatRunsOutOfRoomKeepsTheOldFileAndRemovesTheTemporaryFile) {
+  // A file size limit fails write() as a full disk does (EFBIG, not ENOSPC,
+  // but the same path through the code).
+  const std::string dir = folder("full"), path = dir + "/d.tsds";
+  write_file_atomically(path, std::string("old"));
+  rlimit was{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &was), 0);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = was;
+  small.rlim_cur = 1024;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  const std::string msg = io_error_of([&] { write_file_atomically(path, std::string(4096, 'n')); });
+  ::setrlimit(RLIMIT_FSIZE, &was);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_EQ(msg, "cannot write '" + path + "': " + std::strerror(EFBIG));
+  EXPECT_EQ(read(path), "old");
+  EXPECT_EQ(names(dir), std::vector<std::string>{"d.tsds"});
+}
+
+TEST(Files, AWriterThatTakesAFileNameWritesTheTemporaryFile) {
+  const std::string dir = folder("via"), path = dir + "/m.pt";
+  std::string given;
+  write_file_atomically_via(path, [&](const std::string& tmp) {
+    given = tmp;
+    std::ofstream(tmp, std::ios::binary) << "model";
+  });
+  EXPECT_EQ(read(path), "model");
+  EXPECT_EQ(given.rfind(path + ".tmp", 0), 0u) << given;
+  // No dot after ".tmp": LibTorch names an archive's records by the file
+  // name up to its last dot, so they stay "m.pt/...".
+  EXPECT_EQ(given.find('.', path.size() + 1), std::string::npos) << given;
+  EXPECT_EQ(names(dir), std::vector<std::string>{"m.pt"});
+}
+
+TEST(Files, AWriterThatThrowsLeavesTheOldFileAndNoTemporaryFile) {
+  const std::string dir = folder("via_throws"), path = dir + "/m.pt";
+  write_file_atomically(path, std::string("old"));
+  EXPECT_THROW(write_file_atomically_via(path,
+                                         [&](const std::string& tmp) {
+                                           std::ofstream(tmp) << "half";
+                                           throw std::logic_error("broken");
+                                         }),
+               std::logic_error);
+  EXPECT_EQ(read(path), "old");
+  EXPECT_EQ(names(dir), std::vector<std::string>{"m.pt"});
+}
+
+TEST(Files, AWriterThatWritesNothingIsAnIoError) {
+  const std::string dir = folder("via_nothing"), path = dir + "/m.pt";
+  EXPECT_EQ(io_error_of([&] { write_file_atomically_via(path, [](const std::string&) {}); }),
+            "cannot write '" + path + "': " + std::strerror(ENOENT));
+  EXPECT_TRUE(names(dir).empty());
+}
+
+}  // namespace
+}  // namespace tom
