@@ -7,6 +7,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -14,6 +15,7 @@
 #include <set>
 
 #include "sim/base/error.h"
+#include "sim/base/files.h"
 #include "sim/base/rng.h"
 #include "sim/dataset.h"
 #include "sps/api.h"
@@ -125,17 +127,19 @@ std::string file_checksum(const std::string& path) {
   return sim::hex64(sim::fnv1a64(bytes.data(), bytes.size()));
 }
 
+// Writes `ar` to `path` with tom::write_file_atomically; `also` (if set)
+// runs once the temporary file is complete, before it is renamed into place.
 void save_atomically(torch::serialize::OutputArchive& ar, const std::string& path,
-                     const std::string& what) {
-  const std::string tmp = path + ".tmp";
-  try {
-    ar.save_to(tmp);
-  } catch (const c10::Error& e) {
-    throw IoError(what + " '" + path + "' cannot be written");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw IoError(what + " '" + path + "' cannot be written: " + ec.message());
+                     const std::string& what,
+                     const std::function<void(const std::string& tmp)>& also = {}) {
+  write_file_atomically_via(path, [&](const std::string& tmp) {
+    try {
+      ar.save_to(tmp);
+    } catch (const c10::Error&) {
+      throw IoError(what + " '" + path + "' cannot be written");
+    }
+    if (also) also(tmp);
+  });
 }
 
 std::vector<std::pair<std::string, torch::Tensor>> state_tensors(SpsNet& net) {
@@ -234,26 +238,15 @@ void save_checkpoint(const std::string& path, const nlohmann::json& settings_jso
   // Its checksum beside it, written before the checkpoint is renamed into
   // place, with the previous one's kept on a second line: whichever of the
   // two files a crash leaves current, the checkpoint matches a line.
-  const std::string tmp = path + ".tmp", sum = path + ".sum", sum_tmp = sum + ".tmp";
-  try {
-    ar.save_to(tmp);
-  } catch (const c10::Error&) {
-    throw IoError("checkpoint '" + path + "' cannot be written");
-  }
-  std::string previous;
-  {
-    std::ifstream in(sum);
-    in >> previous;
-  }
-  {
-    std::ofstream out(sum_tmp, std::ios::trunc);
-    out << file_checksum(tmp) << "\n" << previous << "\n";
-    if (!out.flush()) throw IoError("checkpoint checksum '" + sum + "' cannot be written");
-  }
-  std::error_code ec;
-  fs::rename(sum_tmp, sum, ec);
-  if (!ec) fs::rename(tmp, path, ec);
-  if (ec) throw IoError("checkpoint '" + path + "' cannot be written: " + ec.message());
+  const std::string sum = path + ".sum";
+  save_atomically(ar, path, "checkpoint", [&](const std::string& tmp) {
+    std::string previous;
+    {
+      std::ifstream in(sum);
+      in >> previous;
+    }
+    write_file_atomically(sum, file_checksum(tmp) + "\n" + previous + "\n");
+  });
 }
 
 // Restores a checkpoint; false if there is none. Throws InputError if it

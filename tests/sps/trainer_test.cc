@@ -3,11 +3,13 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "sim/base/error.h"
 #include "sps/api.h"
 #include "sps/loss.h"
 #include "sps/net.h"
+#include "tests/crash_child.h"
 #include "tests/sps/fixture.h"
 
 namespace tom::sps {
@@ -233,6 +235,57 @@ TEST_F(Trainer, ADamagedCheckpointIsNotResumedAndTrainingStartsOver) {
   EXPECT_EQ(again["resumed_from_epoch"], 0) << "the damaged checkpoint was resumed";
   EXPECT_EQ(again["epochs_run"], 3);
   EXPECT_TRUE(identical(model_tensors(dir + "/whole.pt"), model_tensors(dir + "/parts.pt")));
+}
+
+// The run the checkpoint crash test interrupts.
+TrainSettings crash_settings() {
+  TrainSettings s = quick(Arch::kBel, 3);
+  s.min_epochs = 0;
+  s.patience = 10;
+  return s;
+}
+
+// Run as a child by the test below: resumes the run in ARG and is killed
+// after the next checkpoint's temporary file is written and fsynced (and
+// its checksum file renamed), before the checkpoint's rename.
+TEST_F(Trainer, CrashChildWritesTheNextCheckpoint) {
+  const std::string dir = crash_test::child_arg();
+  if (dir.empty()) GTEST_SKIP() << "run as a child by AKillBeforeTheCheckpointsRename...";
+  crash_test::pause_before_rename_of("/ckpt/checkpoint.pt");
+  train(crash_settings(), {&own}, dir + "/m.pt", dir + "/ckpt");
+  FAIL() << "the checkpoint was not paused before its rename";
+}
+
+TEST_F(Trainer, AKillBeforeTheCheckpointsRenameLeavesTheOldOneIntactAndResumable) {
+  const std::string dir = scratch("crash_ckpt");
+  std::atomic<bool> stop{false};
+  train(crash_settings(), {&own}, dir + "/m.pt", dir + "/ckpt",
+        hooks(
+            [&](const EpochReport& r) {
+              if (r.epoch == 1) stop = true;
+            },
+            &stop));
+  const std::string ckpt = dir + "/ckpt/checkpoint.pt";
+  auto bytes = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  const std::string before = bytes(ckpt);
+  ASSERT_FALSE(before.empty());
+  ASSERT_TRUE(crash_test::run_child_and_kill_before_rename(
+      "Trainer.CrashChildWritesTheNextCheckpoint", dir, dir + ".log"))
+      << "see " << dir << ".log";
+  EXPECT_TRUE(bytes(ckpt) == before) << "the checkpoint changed";  // not printed: megabytes
+  // The child got as far as a whole temporary checkpoint (left behind).
+  int temporaries = 0;
+  for (const auto& e : fs::directory_iterator(dir + "/ckpt"))
+    temporaries += e.path().filename().string().rfind("checkpoint.pt.tmp", 0) == 0;
+  EXPECT_EQ(temporaries, 1);
+  // The checksum file, renamed before the checkpoint, keeps the old one's
+  // checksum: the old checkpoint is resumed, not thrown away.
+  const nlohmann::json again = train(crash_settings(), {&own}, dir + "/m.pt", dir + "/ckpt");
+  EXPECT_EQ(again["resumed_from_epoch"], 1);
+  EXPECT_EQ(again["epochs_run"], 3);
 }
 
 TEST_F(Trainer, CheckpointOfOtherSettingsIsRefused) {
