@@ -13,19 +13,12 @@
 #include "coordinator/analysis/plots.h"
 #include "coordinator/analysis/tables.h"
 #include "sim/base/error.h"
+#include "sim/base/files.h"
 
 namespace tom::coord {
 namespace {
 
 namespace fs = std::filesystem;
-
-void write_file(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw IoError("cannot write " + path.string());
-  out << text;
-  out.flush();
-  if (!out) throw IoError("error while writing " + path.string());
-}
 
 struct Figure {
   std::string file;
@@ -292,7 +285,7 @@ ReportResult write_report(const std::vector<RunRecord>& records,
                           (ec ? ": " + ec.message() : ""));
   ReportResult res;
   auto emit = [&](const std::string& name, const std::string& text) {
-    write_file(dir / name, text);
+    write_file_atomically((dir / name).string(), text);
     res.files.push_back(name);
   };
   if (!records.empty()) {

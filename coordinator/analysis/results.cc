@@ -16,6 +16,7 @@
 
 #include "coordinator/campaign/job.h"
 #include "sim/base/error.h"
+#include "sim/base/files.h"
 
 namespace tom::coord {
 namespace {
@@ -510,11 +511,9 @@ void write_csv_row(std::ostream& out, const std::vector<std::string>& fields) {
 }
 
 void write_results_csv(const std::vector<RunRecord>& records, const std::string& path) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw IoError("cannot write " + path);
+  std::ostringstream out;
   write_results_csv(records, out);
-  out.flush();
-  if (!out) throw IoError("error while writing " + path);
+  write_file_atomically(path, out.str());
 }
 
 namespace {

@@ -23,6 +23,7 @@
 
 #include "coordinator/ledger/results_log.h"
 #include "sim/base/error.h"
+#include "sim/base/files.h"
 
 namespace tom::coord {
 
@@ -1034,7 +1035,7 @@ void Ledger::log_dataset_locked(const std::string& id, const std::string& hash, 
   if (ec)
     throw std::runtime_error(dir + ": cannot create the dataset copies folder: " + ec.message());
   const std::string file = id + "-" + hash + ".tsds";
-  write_file_atomically(dir + "/" + file, bytes.data(), bytes.size());
+  write_file_atomically(dir + "/" + file, bytes);
   append_log_locked({{"type", "dataset"},
                      {"id", id},
                      {"content_hash", hash},

@@ -13,6 +13,8 @@
 #include <stdexcept>
 
 #include "coordinator/campaign/campaign.h"
+#include "sim/base/error.h"
+#include "sim/base/files.h"
 
 namespace tom::coord {
 
@@ -28,28 +30,6 @@ constexpr size_t kSumLen = 16;
 
 std::string errno_text() {
   return std::strerror(errno);
-}
-
-// write() all of `data`, retrying on EINTR and short writes.
-bool write_all(int fd, const char* data, size_t size) {
-  while (size > 0) {
-    const ssize_t n = ::write(fd, data, size);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    data += n;
-    size -= static_cast<size_t>(n);
-  }
-  return true;
-}
-
-void fsync_dir_of(const std::string& path) {
-  const std::string dir = std::filesystem::path(path).parent_path().string();
-  const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (fd < 0) return;
-  ::fsync(fd);
-  ::close(fd);
 }
 
 }  // namespace
@@ -172,22 +152,7 @@ void ResultsLog::append(const std::vector<json>& recs) {
   std::string lines;
   for (const json& rec : recs) lines += encode_log_line(rec);
   if (!write_all(fd_, lines.data(), lines.size()) || ::fsync(fd_) != 0)
-    throw std::runtime_error(path_ + ": cannot append to the results log: " + errno_text());
-}
-
-void write_file_atomically(const std::string& path, const void* data, size_t size) {
-  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error(path + ": cannot write: " + errno_text());
-  const bool ok = write_all(fd, static_cast<const char*>(data), size) && ::fsync(fd) == 0;
-  const std::string e = ok ? "" : errno_text();
-  ::close(fd);
-  if (!ok || ::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = ok ? errno_text() : e;
-    ::unlink(tmp.c_str());
-    throw std::runtime_error(path + ": cannot write: " + why);
-  }
-  fsync_dir_of(path);
+    throw IoError(path_ + ": cannot append to the results log: " + errno_text());
 }
 
 }  // namespace tom::coord

@@ -60,7 +60,7 @@ class ResultsLog {
   ResultsLog(const ResultsLog&) = delete;
   ResultsLog& operator=(const ResultsLog&) = delete;
 
-  // Appends `rec` as one line and fsyncs. Throws std::runtime_error
+  // Appends `rec` as one line and fsyncs. Throws tom::IoError
   // "PATH: cannot append to the results log: REASON" (e.g. disk full).
   void append(const nlohmann::json& rec);
   // Appends every record of `recs` (one write) with a single fsync. Same
@@ -72,10 +72,5 @@ class ResultsLog {
   std::string path_;
   int fd_ = -1;
 };
-
-// Writes `size` bytes to `path` atomically: a temporary file beside it,
-// fsync, rename, fsync of the folder. Throws std::runtime_error naming the
-// path on any failure (the temporary file is removed).
-void write_file_atomically(const std::string& path, const void* data, size_t size);
 
 }  // namespace tom::coord

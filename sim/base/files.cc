@@ -35,20 +35,6 @@ std::string folder_of(const std::string& path) {
   return slash == 0 ? "/" : path.substr(0, slash);
 }
 
-// write() all of `data`, retrying on EINTR and short writes.
-bool write_all(int fd, const char* data, size_t size) {
-  while (size > 0) {
-    const ssize_t n = ::write(fd, data, size);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    data += n;
-    size -= static_cast<size_t>(n);
-  }
-  return true;
-}
-
 // fsync of the file at `tmp`; false with errno set on failure.
 bool sync_file(const std::string& tmp) {
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CLOEXEC);
@@ -72,6 +58,20 @@ void sync_folder(const std::string& path) {
 }
 
 }  // namespace
+
+bool write_all(int fd, const void* data, size_t size) {
+  const char* p = static_cast<const char*>(data);
+  while (size > 0) {
+    const ssize_t n = ::write(fd, p, size);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    p += n;
+    size -= static_cast<size_t>(n);
+  }
+  return true;
+}
 
 void write_file_atomically_via(const std::string& path,
                                const std::function<void(const std::string& tmp)>& write_to) {
@@ -100,7 +100,7 @@ void write_file_atomically(const std::string& path, const void* data, size_t siz
   write_file_atomically_via(path, [&](const std::string& tmp) {
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd < 0) fail(path, std::strerror(errno));
-    const bool ok = write_all(fd, static_cast<const char*>(data), size);
+    const bool ok = write_all(fd, data, size);
     const int e = errno;
     // close() reports a deferred write error (NFS) as well.
     if (::close(fd) != 0 || !ok) fail(path, std::strerror(ok ? errno : e));

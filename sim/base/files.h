@@ -30,6 +30,11 @@ void write_file_atomically(const std::string& path, const std::vector<uint8_t>& 
 void write_file_atomically_via(const std::string& path,
                                const std::function<void(const std::string& tmp)>& write_to);
 
+// write() of all `size` bytes to `fd`, retrying on EINTR and short writes;
+// false with errno set on failure (for appends to an open file: the results
+// log).
+bool write_all(int fd, const void* data, size_t size);
+
 namespace files_testing {
 // Test only (crash tests): when set, called with the final path after the
 // temporary file is written and fsynced and before the rename. Null in

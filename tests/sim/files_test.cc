@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <stdexcept>
 #include <string>
@@ -44,15 +45,15 @@ std::vector<std::string> names(const std::string& dir) {
   return out;
 }
 
-// The message of the IoError `f` throws ("(none)" if it throws nothing).
-template <typename F>
-std::string io_error_of(F f) {
+// Expects `write` to fail with the IoError "cannot write 'PATH': REASON".
+void expect_io_error(const std::function<void()>& write, const std::string& path,
+                     const std::string& reason) {
   try {
-    f();
+    write();
+    ADD_FAILURE() << "no IoError for " << path;
   } catch (const IoError& e) {
-    return e.what();
+    EXPECT_EQ(std::string(e.what()), "cannot write '" + path + "': " + reason);
   }
-  return "(none)";
 }
 
 TEST(Files, WritesTheBytesAndReplacesTheOldFileLeavingNoTemporaryFile) {
@@ -78,16 +79,15 @@ TEST(Files, AFileInTheWorkingFolderHasNoFolderInItsPath) {
 
 TEST(Files, AMissingFolderIsAnIoErrorNamingThePathAndTheReason) {
   const std::string path = folder("missing") + "/no/such/a.json";
-  EXPECT_EQ(io_error_of([&] { write_file_atomically(path, std::string("x")); }),
-            "cannot write '" + path + "': " + std::strerror(ENOENT));
+  expect_io_error([&] { write_file_atomically(path, std::string("x")); }, path,
+                  std::strerror(ENOENT));
 }
 
 TEST(Files, AFailedRenameKeepsWhatWasThereAndRemovesTheTemporaryFile) {
   const std::string dir = folder("rename");
   fs::create_directories(dir + "/a.json/inside");  // a folder, not empty, where the file goes
-  const std::string msg =
-      io_error_of([&] { write_file_atomically(dir + "/a.json", std::string("x")); });
-  EXPECT_EQ(msg.rfind("cannot write '" + dir + "/a.json': ", 0), 0u) << msg;
+  expect_io_error([&] { write_file_atomically(dir + "/a.json", std::string("x")); },
+                  dir + "/a.json", std::strerror(EISDIR));
   EXPECT_TRUE(fs::is_directory(dir + "/a.json/inside"));
   EXPECT_EQ(names(dir), std::vector<std::string>{"a.json"});
 }
@@ -103,10 +103,10 @@ TEST(Files, AWriteThatRunsOutOfRoomKeepsTheOldFileAndRemovesTheTemporaryFile) {
   rlimit small = was;
   small.rlim_cur = 1024;
   ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
-  const std::string msg = io_error_of([&] { write_file_atomically(path, std::string(4096, 'n')); });
+  expect_io_error([&] { write_file_atomically(path, std::string(4096, 'n')); }, path,
+                  std::strerror(EFBIG));
   ::setrlimit(RLIMIT_FSIZE, &was);
   std::signal(SIGXFSZ, old_handler);
-  EXPECT_EQ(msg, "cannot write '" + path + "': " + std::strerror(EFBIG));
   EXPECT_EQ(read(path), "old");
   EXPECT_EQ(names(dir), std::vector<std::string>{"d.tsds"});
 }
@@ -141,8 +141,8 @@ TEST(Files, AWriterThatThrowsLeavesTheOldFileAndNoTemporaryFile) {
 
 TEST(Files, AWriterThatWritesNothingIsAnIoError) {
   const std::string dir = folder("via_nothing"), path = dir + "/m.pt";
-  EXPECT_EQ(io_error_of([&] { write_file_atomically_via(path, [](const std::string&) {}); }),
-            "cannot write '" + path + "': " + std::strerror(ENOENT));
+  expect_io_error([&] { write_file_atomically_via(path, [](const std::string&) {}); }, path,
+                  std::strerror(ENOENT));
   EXPECT_TRUE(names(dir).empty());
 }
 

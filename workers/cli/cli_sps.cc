@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/base/error.h"
+#include "sim/base/files.h"
 #include "sim/dataset.h"
 #include "sps/api.h"
 #include "workers/cli/cli.h"
@@ -64,18 +65,9 @@ sps::TrainSettings train_settings(const SettingOptions& o) {
   return s;
 }
 
-// Writes `j` to `path` atomically (temporary file + rename).
+// Writes `j` to `path` (tom::write_file_atomically).
 void write_json(const nlohmann::json& j, const std::string& path) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw IoError("output '" + path + "' cannot be written");
-    f << j.dump(2) << "\n";
-    if (!f) throw IoError("output '" + path + "' cannot be written");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw IoError("output '" + path + "' cannot be written: " + ec.message());
+  write_file_atomically(path, j.dump(2) + "\n");
 }
 
 std::vector<sim::Dataset> read_all(const std::vector<std::string>& paths) {

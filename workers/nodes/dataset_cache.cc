@@ -1,6 +1,6 @@
 #include "workers/nodes/dataset_cache.h"
 
-#include "coordinator/ledger/results_log.h"
+#include "sim/base/files.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -70,10 +70,9 @@ std::string DatasetCache::put(const std::string& id, const std::vector<uint8_t>&
   const std::string hash = content_hash(bytes);
   const std::string path = dir_ + "/" + id + "-" + hash + ".tsds";
   if (!from.empty()) {
-    const std::string text = from + "\n";
-    coord::write_file_atomically(from_path(path), text.data(), text.size());
+    write_file_atomically(from_path(path), from + "\n");
   }
-  coord::write_file_atomically(path, bytes.data(), bytes.size());  // names the path on failure
+  write_file_atomically(path, bytes);  // names the path on failure
   {
     std::lock_guard<std::mutex> lock(mu_);
     done_[id][hash] = path;

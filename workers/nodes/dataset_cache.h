@@ -44,7 +44,7 @@ class DatasetCache {
   // Path of the cached file of `id` whose name says `hash` (not verified:
   // for republishing this worker's own planner output).
   std::optional<std::string> path(const std::string& id, const std::string& hash) const;
-  // Stores a whole dataset (atomically: temporary file + rename) and, if
+  // Stores a whole dataset (tom::write_file_atomically) and, if
   // `from` is not empty, who sent it. Returns its path.
   std::string put(const std::string& id, const std::vector<uint8_t>& bytes,
                   const std::string& from = "");

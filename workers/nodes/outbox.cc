@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/ledger/results_log.h"
+#include "sim/base/files.h"
 
 namespace tom::workers {
 
@@ -70,8 +70,7 @@ std::vector<std::string> Outbox::load(const std::string& campaign) {
 
 void Outbox::add(const dds::Result& r) {
   held_[key(r.job_id, r.attempt)] = r;  // re-sent even if not on disk
-  const std::string text = to_json(r).dump();
-  coord::write_file_atomically(path(r.job_id, r.attempt), text.data(), text.size());
+  write_file_atomically(path(r.job_id, r.attempt), to_json(r).dump());
 }
 
 bool Outbox::contains(const std::string& job, uint32_t attempt) const {

@@ -33,7 +33,7 @@ class Outbox {
 
   // Holds `r` (replacing an entry of the same job and attempt), then writes
   // it to disk atomically. The entry is held even if the write throws
-  // (std::runtime_error naming the path, from coord::write_file_atomically),
+  // (tom::IoError naming the path, from tom::write_file_atomically),
   // so it is still re-sent while the worker lives.
   void add(const dds::Result& r);
 
