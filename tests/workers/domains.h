@@ -35,7 +35,7 @@ inline constexpr Range kDdsDynamic{"tests/workers/dds_dynamic_test.cc", 40, 6};
 inline constexpr Range kCReader{"tests/workers/c_reader_test.cc", 46, 1};
 inline constexpr Range kTopics{"tests/workers/topics_test.cc", 47, 3};
 inline constexpr Range kDashboard{"tests/workers/dashboard_test.cc", 50, 2};
-inline constexpr Range kMonitor{"tests/workers/monitor_test.cc", 52, 2};
+inline constexpr Range kMonitor{"tests/workers/monitor_test.cc", 52, 3};
 // The deployment guide's own domain (docs/deploy.md), inside network
 // namespaces of that test only.
 inline constexpr Range kDeployGuide{"tests/workers/deploy_guide_test.cc", 61, 1};

@@ -1,10 +1,21 @@
 // tomsweep monitor shows a running campaign from DDS alone (DDS domains: kMonitor).
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
 #include <thread>
 
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "tests/workers/posing_worker.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
+
+// Last: its macros (via the OpenSSL and zlib headers) break Eigen's templates.
+#include <httplib.h>
 
 namespace tom {
 namespace {
@@ -69,6 +80,145 @@ TEST(Monitor, BadOptionsExitWithCodeTwo) {
   EXPECT_EQ(Process({"monitor", "--domain", "999", "--once"}, dir + "/a.log").wait(30), 2);
   EXPECT_EQ(Process({"monitor", "--dds-config", "/no/such.xml", "--once"}, dir + "/b.log").wait(30),
             2);
+}
+
+// Everything a watcher shows of a state read from `monitor --once --json`
+// or /api/state: no forged failure, result, progress, job state or worker.
+void expect_only_what_the_coordinator_trusts(const nlohmann::json& s, const dds::Job& mine,
+                                             const std::string& what) {
+  ASSERT_TRUE(s.is_object()) << what;
+  ASSERT_FALSE(s["campaigns"].empty()) << what << ": " << s.dump();
+  EXPECT_TRUE(s["failures"].empty()) << what << ": " << s["failures"].dump();
+  EXPECT_EQ(s["results"], 0) << what;
+  bool saw_mine = false;
+  for (const auto& j : s["jobs"]) {
+    EXPECT_EQ(j["message"].get<std::string>().find("FORGED"), std::string::npos)
+        << what << ": " << j.dump();
+    EXPECT_NE(j["state"], "done") << what << ": " << j.dump();
+    if (j["job_id"] == mine.job_id) {
+      saw_mine = true;
+      // The real worker's own progress still shows.
+      EXPECT_EQ(j["message"], "REAL progress") << what << ": " << j.dump();
+    }
+  }
+  EXPECT_TRUE(saw_mine) << what;
+  for (const auto& w : s["workers"]) EXPECT_NE(w["host"], "evil") << what << ": " << w.dump();
+  // Seen, and listed apart as unverified: each forged topic.
+  std::set<std::string> topics;
+  for (const auto& u : s["unverified"]) topics.insert(u["topic"].get<std::string>());
+  for (const char* t : {"Result", "Progress", "Worker", "Job"})
+    EXPECT_TRUE(topics.count(t)) << what << ": no unverified " << t << ": "
+                                 << s["unverified"].dump();
+}
+
+nlohmann::json last_json_line(const std::string& log) {
+  nlohmann::json last;
+  std::istringstream in(log);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty() && line[0] == '{') last = nlohmann::json::parse(line, nullptr, false);
+  return last;
+}
+
+// Issue 28: a participant publishing Results (failures and a trainer's
+// result), Progress, a Worker announcement and a done Job under worker
+// 'realw's id, which the coordinator bound to another participant, is listed
+// as unverified by `monitor --once --json` and the dashboard's /api/state and
+// never shown as real. Open domain (the secure one binds the same way, by the
+// participant, authenticated there).
+TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
+  const std::string dir = e2e::fresh_dir("monitor_forged");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord(e2e::coordinator_args(db, kDomains.arg(2), e2e::kTiny, "60"), dir + "/coord.log");
+  e2e::PosingWorker real(kDomains[2], "realw");
+  dds::Topic<dds::Progress> real_tp(real.participant);
+  dds::Writer<dds::Progress> real_progress(real.participant, real_tp, dds::qos::progress());
+  const dds::Job mine = real.wait_for_a_job(60);
+  ASSERT_FALSE(mine.job_id.empty()) << coord.log();
+
+  Process board(
+      {"monitor", "--http", "127.0.0.1:0", "--domain", kDomains.arg(2), "--dds-config", "local"},
+      dir + "/board.log");
+  int port = 0;
+  ASSERT_TRUE(eventually(20, [&] {
+    std::smatch m;
+    const std::string log = board.log();
+    if (std::regex_search(log, m, std::regex("dashboard at http://127\\.0\\.0\\.1:([0-9]+)/")))
+      port = std::stoi(m[1]);
+    return port > 0;
+  })) << board.log();
+  auto state = [&] {
+    httplib::Client c("127.0.0.1", port);
+    c.set_read_timeout(5, 0);
+    auto r = c.Get("/api/state");
+    return r && r->status == 200 ? nlohmann::json::parse(r->body) : nlohmann::json();
+  };
+  ASSERT_TRUE(eventually(30, [&] {
+    const auto s = state();
+    return s.is_object() && !s["campaigns"].empty() && !s["jobs"].empty();
+  })) << board.log();
+  Process once({"monitor", "--domain", kDomains.arg(2), "--dds-config", "local", "--once", "--json",
+                "--seconds", "10"},
+               dir + "/once.log");
+
+  // The forger: its own participant, writing under realw's id.
+  dds::Participant evil(kDomains[2], dds::local_config());
+  dds::Topic<dds::Worker> tw(evil);
+  dds::Topic<dds::Progress> tp(evil);
+  dds::Topic<dds::Result> tr(evil);
+  dds::Topic<dds::Job> tj(evil);
+  dds::Writer<dds::Worker> fw(evil, tw, dds::qos::worker());
+  dds::Writer<dds::Progress> fp(evil, tp, dds::qos::progress());
+  dds::Writer<dds::Result> fr(evil, tr, dds::qos::result());
+  dds::Writer<dds::Job> fj(evil, tj, dds::qos::job());
+  dds::Reader<dds::Job> jobs(evil, tj, dds::qos::job());
+  std::set<std::string> trainers;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(12);
+  for (int i = 0; std::chrono::steady_clock::now() < end; ++i) {
+    for (const auto& j : jobs.take_data())
+      if (j.kind == dds::JobKind::kTrain) trainers.insert(j.job_id);
+    dds::Progress p;
+    p.job_id = mine.job_id;
+    p.attempt = mine.attempt;
+    p.worker_id = "realw";
+    p.campaign_id = mine.campaign_id;
+    p.message = "REAL progress";
+    real_progress.write(p);
+    p.epoch = 99;
+    p.total_epochs = 100;
+    p.accuracy = 0.999;
+    p.message = "FORGED progress";
+    fp.write(p);
+    dds::Worker w = real.me;
+    w.host = "evil";
+    fw.write(w);
+    dds::Job done = mine;
+    done.state = dds::JobState::kDone;
+    fj.write(done);
+    dds::Result r;
+    r.job_id = mine.job_id;
+    r.attempt = mine.attempt;
+    r.worker_id = "realw";
+    r.campaign_id = mine.campaign_id;
+    r.ok = false;
+    r.error = "FORGED failure by evil " + std::to_string(i);
+    fr.write(r);
+    for (const std::string& t : trainers) {
+      r.job_id = t;
+      r.attempt = 1;
+      r.ok = i % 2 == 0;
+      r.payload_json = "{}";
+      fr.write(r);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  expect_only_what_the_coordinator_trusts(state(), mine, "/api/state");
+  ASSERT_EQ(once.wait(30), 0) << once.log();
+  expect_only_what_the_coordinator_trusts(last_json_line(once.log()), mine,
+                                          "monitor --once --json");
+  // The coordinator refused the same samples.
+  EXPECT_TRUE(coord::Ledger::open_existing(db)->results().empty());
+  board.terminate();
+  EXPECT_EQ(board.wait(5), 0) << board.log();
 }
 
 }  // namespace

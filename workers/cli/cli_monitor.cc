@@ -10,16 +10,19 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "sim/base/error.h"
 #include "workers/cli/cli.h"
 #include "workers/cli/dashboard/dashboard.h"
+#include "workers/cli/signals.h"
 #include "workers/dds/dds.h"
 #include "workers/dds/dds_config.h"
 #include "workers/protocol/protocol.h"
-#include "workers/cli/signals.h"
+#include "workers/protocol/senders.h"
 
 namespace tom::workers {
 
@@ -34,6 +37,7 @@ struct MonitorOptions {
   dds::HostOptions host;  // --peers, --interface, --secure (docs/deploy.md)
   std::string http;       // --http: serve the web dashboard instead of printing
   std::string report;     // --report: folder served at /report/
+  bool json = false;      // --once --json: print the dashboard's /api/state document
 };
 
 std::string bar(double share, int width) {
@@ -53,6 +57,10 @@ struct View {
   std::map<std::string, dds::Job> jobs;
   std::map<std::string, dds::Progress> progress;
   std::vector<dds::Result> failures;
+  // Samples not from whom the coordinator trusts: the last 10 kinds, and how
+  // many samples in all.
+  std::vector<std::string> unverified;
+  uint64_t unverified_total = 0;
 };
 
 std::string render(const View& v, const MonitorOptions& o) {
@@ -118,6 +126,11 @@ std::string render(const View& v, const MonitorOptions& o) {
       s << "  " << r.job_id << " #" << r.attempt << " on " << r.worker_id << ": " << r.error
         << "\n";
   }
+  if (v.unverified_total) {
+    s << "\nunverified (" << v.unverified_total
+      << " samples not from the participant the coordinator trusts; not counted)\n";
+    for (const auto& u : v.unverified) s << "  " << u << "\n";
+  }
   return s.str();
 }
 
@@ -132,8 +145,11 @@ struct Feed {
         tr(p),
         rc(p, tc, dds::qos::campaign()),
         rw(p, tw, dds::qos::worker_reader()),
-        rj(p, tj, dds::qos::job()),
-        rp(p, tp, dds::qos::progress()),
+        // Deeper than the writers' keep-last 1: another writer's sample of the
+        // same key (a forger's) must not replace the coordinator's or the
+        // worker's before it is taken.
+        rj(p, tj, dds::qos::job_reader()),
+        rp(p, tp, dds::qos::progress().keep_last(16)),
         rr(p, tr, dds::qos::result()),
         ws(p) {
     ws.attach_data(rc, 1);
@@ -156,48 +172,283 @@ struct Feed {
   dds::WaitSet ws;
 };
 
-// Takes every new sample of `f` of the campaigns `o` watches into `v` and,
-// if there is one, the dashboard's state.
-void take_samples(Feed& f, const MonitorOptions& o, View& v, DashboardState* board) {
-  auto wanted = [&](const std::string& campaign) {
-    return o.campaign.empty() || campaign == o.campaign;
+// What the monitor believes: the coordinator's view (docs/security.md,
+// "Watchers trust what the coordinator trusts"). Campaign and Job samples
+// count only from the participant that owns the campaign (CampaignOwners, the
+// workers' rule); a Progress or Result naming a worker counts only from the
+// participant the coordinator bound that worker to for that job and attempt
+// (Job.worker_participant, the binding of the coordinator's own sender
+// check), and a Worker row only from the participant the coordinator's Jobs
+// bind its id to (before any Job names it: the first participant that
+// announced it, the coordinator's rule). Anything else is unverified: listed
+// apart with its sender, never a failure, result, progress or worker row.
+class Trust {
+ public:
+  explicit Trust(bool secure) : senders_(secure, Roster{}) {}
+
+  // A sample refused, for the "unverified" lists.
+  struct Refusal {
+    std::string topic, job_id, worker_id, detail, reason;
+    uint32_t attempt = 0;
   };
-  for (auto& s : f.rc.take())
-    if (s.info.valid && wanted(s.data.campaign_id)) {
-      v.campaigns[s.data.campaign_id] = s.data;
-      if (board) board->on_campaign(s.data);
+
+  // Learns the writers of every reader and forgets campaign owners with no
+  // Campaign writer left (the next announcer takes over, as workers do).
+  void learn(const std::vector<const dds::ReaderBase*>& readers, const dds::ReaderBase& campaigns,
+             const dds::ReaderBase& workers) {
+    for (const dds::ReaderBase* r : readers) senders_.learn(*r);
+    std::set<dds::Guid> announcing;
+    for (const dds::InstanceHandle h : campaigns.matched_writers())
+      if (const auto g = senders_.participant_of(campaigns, h)) announcing.insert(*g);
+    owners_.keep_present(announcing);
+    senders_.note_announcers(workers);
+    announcers_.clear();
+    for (const dds::InstanceHandle h : workers.matched_writers())
+      if (const auto g = senders_.participant_of(workers, h)) announcers_.insert(*g);
+  }
+
+  std::optional<dds::Guid> sender(const dds::ReaderBase& r, dds::InstanceHandle h) {
+    return senders_.participant_of(r, h);
+  }
+
+  // "" if the campaign's owner wrote c (then its Jobs held so far count).
+  std::string campaign(const dds::Campaign& c, const std::optional<dds::Guid>& p,
+                       std::vector<dds::Job>* released) {
+    if (!p) return "writer unknown (left before its sample was read)";
+    if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, *p)) {
+      auto it = held_.find(*p);
+      if (it != held_.end()) {
+        for (auto j = it->second.begin(); j != it->second.end();) {
+          if (j->second.campaign_id != c.campaign_id) {
+            ++j;
+            continue;
+          }
+          bind(j->second);
+          released->push_back(j->second);
+          j = it->second.erase(j);
+        }
+      }
     }
-  for (auto& s : f.rw.take()) {
-    if (s.info.valid) {
-      if (!s.data.campaign_id.empty() && !wanted(s.data.campaign_id)) continue;
-      v.workers[s.data.worker_id] = s.data;
-      v.worker_state[s.data.worker_id] = "alive";
-      if (board) board->on_worker(s.data, "alive");
-    } else if (v.workers.count(s.data.worker_id)) {
-      const bool stopped = s.info.instance_state == dds::InstanceState::kDisposed;
-      v.worker_state[s.data.worker_id] = stopped ? "stopped" : "LOST";
-      if (board) board->on_worker_state(s.data.worker_id, stopped ? "stopped" : "lost");
+    if (owners_.judge(c.campaign_id, *p) == CampaignOwners::Verdict::kOwner) return "";
+    return "not the campaign's coordinator (" + owner_name(c.campaign_id) + ")";
+  }
+
+  // "" if the campaign's owner wrote j; "held" if nobody owns its campaign yet
+  // (a coordinator publishes its jobs before its first announcement).
+  std::string job(const dds::Job& j, const std::optional<dds::Guid>& p) {
+    if (!p) return "writer unknown (left before its sample was read)";
+    switch (owners_.judge(j.campaign_id, *p)) {
+      case CampaignOwners::Verdict::kOwner:
+        bind(j);
+        return "";
+      case CampaignOwners::Verdict::kUnbound:
+        held_[*p][j.job_id] = j;
+        return "held";
+      case CampaignOwners::Verdict::kForeign:
+        break;
+    }
+    return "not the campaign's coordinator (" + owner_name(j.campaign_id) + ")";
+  }
+
+  // "" if p speaks for worker w.worker_id.
+  std::string worker(const dds::Worker& w, const std::optional<dds::Guid>& p) {
+    if (!p) return "writer unknown (left before its sample was read)";
+    // The coordinator's binding while its participant still announces itself;
+    // after that, the coordinator's rule for a restarted worker (Senders).
+    if (const auto it = bound_worker_.find(w.worker_id); it != bound_worker_.end()) {
+      if (it->second == *p) return "";
+      if (announcers_.count(it->second)) return not_bound(*p, w.worker_id, it->second);
+    }
+    const std::string why = senders_.announce(w.worker_id, w.host, *p);
+    return why.empty() ? "" : "sent by " + dds::to_hex(*p) + ": " + why;
+  }
+
+  // "" if the participant the coordinator bound the sample's worker to for
+  // job_id and attempt sent it; "held" if the job is not known yet.
+  std::string job_sample(const std::string& job_id, uint32_t attempt, const std::string& worker,
+                         const std::optional<dds::Guid>& p) const {
+    if (!p) return "writer unknown (left before its sample was read)";
+    const auto jt = bound_.find(job_id);
+    if (jt == bound_.end()) return "held";
+    const auto at = jt->second.find(attempt);
+    if (at == jt->second.end())
+      return "sent by " + dds::to_hex(*p) + ": the coordinator assigned attempt " +
+             std::to_string(attempt) + " of this job to no worker";
+    if (at->second.first != worker)
+      return "sent by " + dds::to_hex(*p) + ": the coordinator assigned this attempt to worker '" +
+             at->second.first + "', not '" + worker + "'";
+    return at->second.second == *p ? "" : not_bound(*p, worker, at->second.second);
+  }
+
+ private:
+  // Notes which participant the coordinator bound each attempt's worker to.
+  void bind(const dds::Job& j) {
+    bound_[j.job_id];  // known, even while no worker is assigned
+    if (j.worker_id.empty() || j.worker_participant.empty()) return;
+    const auto g = guid_from_hex(j.worker_participant);
+    if (!g) return;
+    bound_[j.job_id][j.attempt] = {j.worker_id, *g};
+    bound_worker_[j.worker_id] = *g;
+  }
+  static std::string not_bound(const dds::Guid& p, const std::string& worker,
+                               const dds::Guid& bound) {
+    return "sent by participant " + dds::to_hex(p) + ", not by worker '" + worker +
+           "' (the coordinator bound it to participant " + dds::to_hex(bound) + ")";
+  }
+  std::string owner_name(const std::string& campaign) const {
+    const CampaignOwners::Owner* o = owners_.owner(campaign);
+    return o ? "coordinator " + o->coordinator + ", participant " + dds::to_hex(o->participant)
+             : "none heard yet";
+  }
+
+  Senders senders_;
+  CampaignOwners owners_;
+  std::map<dds::Guid, std::map<std::string, dds::Job>> held_;
+  // job id -> attempt -> (worker id, participant), from the owner's Jobs;
+  // every job the owner published has an entry.
+  std::map<std::string, std::map<uint32_t, std::pair<std::string, dds::Guid>>> bound_;
+  std::map<std::string, dds::Guid> bound_worker_;
+  std::set<dds::Guid> announcers_;  // participants with a Worker writer now
+};
+
+// Takes every new sample of a Feed into the View and, if there is one, the
+// dashboard's state, keeping only what Trust vouches for.
+class Watcher {
+ public:
+  Watcher(const MonitorOptions& o, View& v, DashboardState* board)
+      : o_(o), v_(v), board_(board), trust_(!o.host.secure.empty()) {}
+
+  void take(Feed& f) {
+    trust_.learn({&f.rc, &f.rw, &f.rj, &f.rp, &f.rr}, f.rc, f.rw);
+    take_campaigns(f);
+    take_workers(f);
+    for (auto& s : f.rj.take())
+      if (s.info.valid && wanted(s.data.campaign_id)) {
+        const std::string why = trust_.job(s.data, trust_.sender(f.rj, s.info.publication));
+        if (why.empty())
+          on_job(s.data);
+        else if (why != "held")
+          refuse("Job", s.data.job_id, s.data.attempt, s.data.worker_id, "", why);
+      }
+    for (auto& s : f.rp.take())
+      if (s.info.valid && wanted(s.data.campaign_id)) on_progress(s.data, f, s.info);
+    take_results(f);
+  }
+
+ private:
+  bool wanted(const std::string& campaign) const {
+    return o_.campaign.empty() || campaign == o_.campaign;
+  }
+
+  void take_campaigns(Feed& f) {
+    for (auto& s : f.rc.take()) {
+      if (!s.info.valid || !wanted(s.data.campaign_id)) continue;
+      std::vector<dds::Job> released;
+      const std::string why =
+          trust_.campaign(s.data, trust_.sender(f.rc, s.info.publication), &released);
+      if (!why.empty()) {
+        refuse("Campaign", "", 0, "", s.data.campaign_id + " by " + s.data.coordinator, why);
+        continue;
+      }
+      v_.campaigns[s.data.campaign_id] = s.data;
+      if (board_) board_->on_campaign(s.data);
+      for (const dds::Job& j : released) on_job(j);
     }
   }
-  for (auto& s : f.rj.take())
-    if (s.info.valid && wanted(s.data.campaign_id)) {
-      v.jobs[s.data.job_id] = s.data;
-      if (board) board->on_job(s.data);
-    }
-  for (auto& s : f.rp.take())
-    if (s.info.valid && wanted(s.data.campaign_id)) {
-      v.progress[s.data.job_id] = s.data;
-      if (board) board->on_progress(s.data);
-    }
-  for (auto& s : f.rr.take()) {
-    if (!s.info.valid || !wanted(s.data.campaign_id)) continue;
-    if (board) board->on_result(s.data);
-    if (!s.data.ok) {
-      v.failures.push_back(s.data);
-      if (v.failures.size() > 10) v.failures.erase(v.failures.begin());
+
+  void take_workers(Feed& f) {
+    for (auto& s : f.rw.take()) {
+      if (s.info.valid) {
+        if (!s.data.campaign_id.empty() && !wanted(s.data.campaign_id)) continue;
+        const std::string why = trust_.worker(s.data, trust_.sender(f.rw, s.info.publication));
+        if (!why.empty()) {
+          refuse("Worker", "", 0, s.data.worker_id, "host " + s.data.host, why);
+          continue;
+        }
+        v_.workers[s.data.worker_id] = s.data;
+        v_.worker_state[s.data.worker_id] = "alive";
+        if (board_) board_->on_worker(s.data, "alive");
+      } else if (v_.workers.count(s.data.worker_id)) {
+        const bool stopped = s.info.instance_state == dds::InstanceState::kDisposed;
+        v_.worker_state[s.data.worker_id] = stopped ? "stopped" : "LOST";
+        if (board_) board_->on_worker_state(s.data.worker_id, stopped ? "stopped" : "lost");
+      }
     }
   }
-}
+
+  void on_job(const dds::Job& j) {
+    v_.jobs[j.job_id] = j;
+    if (board_) board_->on_job(j);
+  }
+
+  void on_progress(const dds::Progress& p, Feed& f, const dds::SampleInfo& info) {
+    const std::string why =
+        trust_.job_sample(p.job_id, p.attempt, p.worker_id, trust_.sender(f.rp, info.publication));
+    if (!why.empty()) {
+      refuse("Progress", p.job_id, p.attempt, p.worker_id, p.message,
+             why == "held" ? "job not announced by the campaign's coordinator" : why);
+      return;
+    }
+    v_.progress[p.job_id] = p;
+    if (board_) board_->on_progress(p);
+  }
+
+  // A Result counts once the coordinator's Job names the worker and the
+  // participant of its attempt; until then (at most 1000) it is held.
+  void take_results(Feed& f) {
+    for (auto& s : f.rr.take())
+      if (s.info.valid && wanted(s.data.campaign_id))
+        held_.push_back({s.data, trust_.sender(f.rr, s.info.publication)});
+    std::vector<std::pair<dds::Result, std::optional<dds::Guid>>> still;
+    for (auto& [r, from] : held_) {
+      const std::string why = trust_.job_sample(r.job_id, r.attempt, r.worker_id, from);
+      if (why == "held") {
+        still.emplace_back(std::move(r), from);
+        continue;
+      }
+      if (!why.empty()) {
+        refuse("Result", r.job_id, r.attempt, r.worker_id, r.ok ? "ok" : "failed: " + r.error, why);
+        continue;
+      }
+      if (board_) board_->on_result(r);
+      if (!r.ok) {
+        v_.failures.push_back(r);
+        if (v_.failures.size() > 10) v_.failures.erase(v_.failures.begin());
+      }
+    }
+    while (still.size() > 1000) {
+      refuse("Result", still.front().first.job_id, still.front().first.attempt,
+             still.front().first.worker_id, "", "job not announced by the campaign's coordinator");
+      still.erase(still.begin());
+    }
+    held_ = std::move(still);
+  }
+
+  // Lists a refused sample once per topic, job, attempt, worker and reason.
+  void refuse(const std::string& topic, const std::string& job, uint32_t attempt,
+              const std::string& worker, const std::string& detail, const std::string& why) {
+    ++v_.unverified_total;
+    const bool first = seen_
+                           .insert(topic + "\n" + job + "\n" + std::to_string(attempt) + "\n" +
+                                   worker + "\n" + why)
+                           .second;
+    if (board_) board_->on_unverified({topic, job, attempt, worker, detail, why}, first);
+    if (!first) return;
+    std::string line = topic;
+    if (!job.empty()) line += " " + job + " #" + std::to_string(attempt);
+    if (!worker.empty()) line += " worker '" + worker + "'";
+    if (!detail.empty()) line += " (" + detail + ")";
+    v_.unverified.push_back(line + ": " + why);
+    if (v_.unverified.size() > 10) v_.unverified.erase(v_.unverified.begin());
+  }
+
+  const MonitorOptions& o_;
+  View& v_;
+  DashboardState* board_;
+  Trust trust_;
+  std::vector<std::pair<dds::Result, std::optional<dds::Guid>>> held_;
+  std::set<std::string> seen_;
+};
 
 // The dashboard of --http: its state and its server, already listening.
 struct Dashboard {
@@ -235,6 +486,7 @@ void run_monitor(const MonitorOptions& o) {
     if (o.once) throw InputError("--http and --once cannot be combined");
     http = parse_http_address(o.http);
   }
+  if (o.json && !o.once) throw InputError("--json needs --once");
   install_stop_signals(0);
   const auto start = std::chrono::steady_clock::now();
   // --once ends at --seconds whatever DDS is doing (discovery, a security
@@ -248,15 +500,17 @@ void run_monitor(const MonitorOptions& o) {
             1, "monitor --once: DDS did not let go within --seconds plus 0.8 s");
   Feed feed(static_cast<uint32_t>(o.domain),
             dds::host_config(dds_config(o.config), o.config != "auto", o.host));
-  const Dashboard dash = http ? start_dashboard(*http, o) : Dashboard{};
+  Dashboard dash = http ? start_dashboard(*http, o) : Dashboard{};
+  if (o.json) dash.board = std::make_unique<DashboardState>(o.domain);
   View v;
+  Watcher watcher(o, v, dash.board.get());
   const bool tty = isatty(STDOUT_FILENO) != 0;
   auto last_draw = start - std::chrono::seconds(10);
   const auto& stop = stop_requested();
   while (!stop) {
     feed.ws.wait(std::chrono::milliseconds(100));
-    take_samples(feed, o, v, dash.board.get());
-    if (dash.board) continue;  // the page draws; nothing to print
+    watcher.take(feed);
+    if (dash.server) continue;  // the page draws; nothing to print
     const auto now = std::chrono::steady_clock::now();
     if (o.once) {
       if (now - start >= std::chrono::duration<double>(o.seconds)) break;
@@ -267,7 +521,10 @@ void run_monitor(const MonitorOptions& o) {
       draw(v, o, tty);
     }
   }
-  if (o.once) std::fputs(render(v, o).c_str(), stdout);
+  if (o.once && o.json)
+    std::puts(dash.board->json(0, std::chrono::milliseconds(0)).c_str());
+  else if (o.once)
+    std::fputs(render(v, o).c_str(), stdout);
   std::fflush(stdout);
   // Deleting the participant can block in Cyclone (a receive thread waiting
   // for a datagram a firewall drops): the view is out, so bound it.
@@ -289,6 +546,8 @@ void add_monitor_commands(CLI::App& app) {
   m->add_option("--campaign", o->campaign, "Show only this campaign id");
   m->add_flag("--once", o->once, "Listen for --seconds, print one view and exit");
   m->add_option("--seconds", o->seconds, "With --once: how long to listen")->capture_default_str();
+  m->add_flag("--json", o->json,
+              "With --once: print the view as the dashboard's /api/state JSON document");
   m->add_option("--peers", o->host.peers, "Hosts of the campaign for unicast discovery: h1,h2,...");
   m->add_option("--interface", o->host.interface, "Network interface or address (with --peers)");
   m->add_option("--secure", o->host.secure,

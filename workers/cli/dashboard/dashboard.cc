@@ -16,9 +16,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/campaign/jobs.h"
 #include "coordinator/analysis/results.h"
 #include "coordinator/analysis/tables.h"
+#include "coordinator/campaign/jobs.h"
 #include "sim/base/error.h"
 // Last: its macros (via the OpenSSL and zlib headers) break Eigen's templates.
 #include <httplib.h>
@@ -63,7 +63,10 @@ struct DashboardState::Data {
   std::map<std::string, JobView> jobs;
   std::map<std::string, Curve> curves;
   std::vector<dds::Result> failures;
-  std::map<std::string, dds::Result> unmatched_results;  // job not seen yet
+  // Verified results of trainers the coordinator has not said done yet.
+  std::map<std::string, dds::Result> uncommitted;
+  std::vector<UnverifiedSample> unverified;  // the last 50 kinds
+  uint64_t unverified_total = 0;
   std::map<std::string, coord::RunRecord> records;
   std::string tables_html;
   std::string tables_note = "no trainer result yet";
@@ -139,9 +142,12 @@ void DashboardState::on_job(const dds::Job& j) {
   }
   if (v.job.attempt != j.attempt) v.has_progress = false;
   v.job = j;
-  if (auto it = d_->unmatched_results.find(j.job_id); it != d_->unmatched_results.end()) {
-    d_->add_record(it->second, v);
-    d_->unmatched_results.erase(it);
+  if (auto it = d_->uncommitted.find(j.job_id); it != d_->uncommitted.end()) {
+    if (j.state == dds::JobState::kDone && j.attempt == it->second.attempt &&
+        j.kind == dds::JobKind::kTrain)
+      d_->add_record(it->second, v);
+    if (j.state == dds::JobState::kDone || j.attempt > it->second.attempt)
+      d_->uncommitted.erase(it);
   }
   ++version_;
   changed_.notify_all();
@@ -172,12 +178,26 @@ void DashboardState::on_result(const dds::Result& r) {
     d_->failures.push_back(r);
     if (d_->failures.size() > 50) d_->failures.erase(d_->failures.begin());
   } else {
+    // Committed only when the coordinator says so: its Job sample done with
+    // this attempt (now, or when it comes).
     auto it = d_->jobs.find(r.job_id);
-    if (it == d_->jobs.end())
-      d_->unmatched_results[r.job_id] = r;
-    else if (it->second.job.kind == dds::JobKind::kTrain)
-      d_->add_record(r, it->second);
+    if (it != d_->jobs.end() && it->second.job.state == dds::JobState::kDone &&
+        it->second.job.attempt == r.attempt) {
+      if (it->second.job.kind == dds::JobKind::kTrain) d_->add_record(r, it->second);
+    } else {
+      d_->uncommitted[r.job_id] = r;
+    }
   }
+  ++version_;
+  changed_.notify_all();
+}
+
+void DashboardState::on_unverified(const UnverifiedSample& u, bool first) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ++d_->unverified_total;
+  if (!first) return;
+  d_->unverified.push_back(u);
+  if (d_->unverified.size() > 50) d_->unverified.erase(d_->unverified.begin());
   ++version_;
   changed_.notify_all();
 }
@@ -306,6 +326,15 @@ std::string DashboardState::json(uint64_t since, std::chrono::milliseconds max_w
                              {"attempt", r.attempt},
                              {"worker_id", r.worker_id},
                              {"error", r.error}});
+  j["unverified"] = Json::array();
+  for (const auto& u : d.unverified)
+    j["unverified"].push_back({{"topic", u.topic},
+                               {"job_id", u.job_id},
+                               {"attempt", u.attempt},
+                               {"worker_id", u.worker_id},
+                               {"detail", u.detail},
+                               {"reason", u.reason}});
+  j["unverified_total"] = d.unverified_total;
   j["curves"] = Json::array();
   for (const auto& [id, c] : d.curves) j["curves"].push_back(curve_json(id, c, d.jobs));
   j["results"] = d.records.size();

@@ -17,8 +17,23 @@
 
 namespace tom::workers {
 
+// A sample the monitor did not count: not from the participant the campaign's
+// coordinator trusts for it (cli_monitor.cc, class Trust).
+struct UnverifiedSample {
+  std::string topic;  // "Result", "Progress", "Worker", "Job", "Campaign"
+  std::string job_id;
+  uint32_t attempt = 0;
+  std::string worker_id;
+  std::string detail;  // what it claimed (a failure's error, a progress message)
+  std::string reason;  // who sent it and why that does not count
+};
+
 // What the dashboard knows, fed sample by sample from the DDS readers of the
-// monitor loop. Thread-safe: one thread updates, HTTP threads read.
+// monitor loop, only with samples the coordinator would trust (the monitor
+// checks their senders; the rest come through on_unverified). A trainer's
+// result counts (results, tables, curves) only once the coordinator's Job
+// sample says the job is done with that attempt. Thread-safe: one thread
+// updates, HTTP threads read.
 class DashboardState {
  public:
   explicit DashboardState(long domain);
@@ -31,6 +46,9 @@ class DashboardState {
   void on_job(const dds::Job& j);
   void on_progress(const dds::Progress& p);
   void on_result(const dds::Result& r);
+  // A sample not counted; `first`: the first of its kind (topic, job, attempt,
+  // worker, reason), listed; every one is counted.
+  void on_unverified(const UnverifiedSample& u, bool first);
   // The link the page shows for the final report ("" : none).
   void set_report_link(const std::string& url);
 
