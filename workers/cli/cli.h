@@ -47,7 +47,7 @@ void check_writable(const std::string& path, bool by_rename = true);
 // (an option, e.g. "--out") if it cannot, e.g. because a file is in the way.
 void make_folder(const std::string& path, const std::string& what);
 
-// Throws InputError unless 0 <= domain <= 231 (Cyclone's port formula).
+// Throws InputError unless 0 <= domain <= dds::kMaxDomain (Cyclone's port formula).
 void check_domain(long domain);
 
 // train, eval (sps/).

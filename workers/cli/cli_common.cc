@@ -15,6 +15,7 @@
 #include "sim/base/error.h"
 #include "workers/cli/cli.h"
 #include "workers/dds/dds.h"
+#include "workers/dds/dds_config.h"
 
 namespace tom::workers {
 
@@ -47,8 +48,9 @@ std::string dds_config(const std::string& choice) {
 }
 
 void check_domain(long domain) {
-  if (domain < 0 || domain > 231)
-    throw InputError("--domain must be in 0..231 (got " + std::to_string(domain) + ")");
+  if (domain < 0 || domain > static_cast<long>(dds::kMaxDomain))
+    throw InputError("--domain must be in 0.." + std::to_string(dds::kMaxDomain) + " (got " +
+                     std::to_string(domain) + ")");
 }
 
 void check_number_options(CLI::App& app) {

@@ -48,6 +48,16 @@ std::string unicast_config(const UnicastConfig& settings);
 // InputError naming the bad entry on an empty name.
 std::vector<std::string> parse_peers(const std::string& list);
 
+// The DDS domain ids tomsweep accepts: 0..kMaxDomain, the last whose ports
+// (ports() with the most participant indices a configuration allows, 119)
+// stay within 65535. The one source of the number in --domain's check and the
+// docs (README, docs/deploy.md, docs/dds.md; a test compares them).
+inline constexpr uint32_t kMaxDomain = 231;
+// The domain ids docs/deploy.md recommends: 0..kMaxRecommendedDomain, the
+// last whose ports (UnicastConfig's 20 participant indices) stay below
+// Linux's ephemeral port range (32768 on).
+inline constexpr uint32_t kMaxRecommendedDomain = 101;
+
 // The UDP ports a host's tomsweep processes use on `domain` with participant
 // indices 0..max_participant_index-1 (Cyclone's defaults: base 7400, domain
 // gain 250, participant gain 2, offsets 0/1 multicast, 10/11 unicast).
