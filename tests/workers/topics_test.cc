@@ -3,6 +3,7 @@
 // domains: kTopics).
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <regex>
@@ -12,6 +13,8 @@
 
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "workers/dds/dds.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom {
 namespace {
@@ -184,6 +187,41 @@ TEST(Echo, OnAnEmptyDomainSaysNoWriterYetAndTimeoutEndsItWithExitOne) {
   EXPECT_TRUE(out.empty()) << out;
 }
 
+// Issue 28: `echo tomsweep/Progress --count 2 --since-start` printed one
+// sample twice. Here a writer sends samples that differ (epoch 1, 2, ...):
+// echo prints two different ones.
+TEST(Echo, CountAndSinceStartPrintEachSampleOnce) {
+  dds::Participant p(kDomains[2], dds::local_config());
+  dds::Topic<dds::Progress> t(p);
+  dds::Writer<dds::Progress> w(p, t, dds::qos::progress());
+  std::atomic<bool> stop{false};
+  struct Joined {
+    std::thread t;
+    ~Joined() { t.join(); }
+  };
+  Joined writer{std::thread([&] {
+    dds::Progress s;
+    s.job_id = "job";
+    s.worker_id = "w";
+    for (uint32_t i = 1; !stop; ++i) {
+      s.epoch = i;
+      w.write(s);
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    }
+  })};
+  std::string out, err;
+  const int rc = tomsweep(
+      "echo tomsweep/Progress --json --count 2 --since-start --timeout 30 "
+      "--domain " +
+          kDomains.arg(2) + " --dds-config local",
+      &out, &err);
+  stop = true;
+  EXPECT_EQ(rc, 0) << err;
+  const std::vector<json> lines = json_lines(out);
+  ASSERT_EQ(lines.size(), 2u) << out;
+  EXPECT_NE(lines[0]["epoch"], lines[1]["epoch"]) << out;
+}
+
 TEST(Echo, EndsWithinASecondOfSigintOrSigterm) {
   const std::string dir = e2e::fresh_dir("echo_signal");
   for (int sig : {SIGINT, SIGTERM}) {
@@ -217,6 +255,18 @@ TEST(TopicsAndEcho, BadInputExitsWithCodeTwo) {
   EXPECT_EQ(tomsweep("echo tomsweep/Job --dds-config /no/such.xml", &out, &err), 2);
   EXPECT_EQ(tomsweep("echo", &out, &err), 2);
   EXPECT_EQ(tomsweep("echo tomsweep/Job --interface lo", &out, &err), 2);
+  // A misspelt tomsweep topic is refused at once instead of waited for.
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(tomsweep("echo tomsweep/Progres --timeout 5 --domain " + kDomains.arg(2) +
+                         " --dds-config local",
+                     &out, &err),
+            2);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
+  EXPECT_NE(err.find("'tomsweep/Progres' is no tomsweep topic (they are tomsweep/Campaign, "
+                     "tomsweep/Job, tomsweep/Worker, tomsweep/Progress, tomsweep/Result, "
+                     "tomsweep/Dataset)"),
+            std::string::npos)
+      << err;
 }
 
 }  // namespace

@@ -18,10 +18,11 @@
 
 #include "sim/base/error.h"
 #include "workers/cli/cli.h"
+#include "workers/cli/signals.h"
 #include "workers/dds/dds.h"
 #include "workers/dds/dds_config.h"
 #include "workers/dds/dds_dynamic.h"
-#include "workers/cli/signals.h"
+#include "workers/protocol/protocol.h"
 
 namespace tom::workers {
 
@@ -311,8 +312,25 @@ void print_samples(const EchoOptions& o, dds::DynamicReader& reader, Clock::time
   }
 }
 
+// A name in tomsweep's own namespace must be one of its topics: a misspelt
+// one would wait for a writer that never comes. Other names may belong to any
+// program on the domain, so echo waits for them.
+void check_tomsweep_topic(const std::string& topic) {
+  const std::vector<std::string> ours = {dds::kCampaignTopic, dds::kJobTopic,
+                                         dds::kWorkerTopic,   dds::kProgressTopic,
+                                         dds::kResultTopic,   dds::kDatasetTopic};
+  if (topic.rfind("tomsweep/", 0) != 0) return;
+  std::string list;
+  for (const std::string& t : ours) {
+    if (t == topic) return;
+    list += (list.empty() ? "" : ", ") + t;
+  }
+  throw InputError("echo: '" + topic + "' is no tomsweep topic (they are " + list + ")");
+}
+
 void run_echo(const EchoOptions& o) {
   if (o.topic.empty()) throw InputError("echo: TOPIC must not be empty");
+  check_tomsweep_topic(o.topic);
   if (o.count < 0) throw InputError("--count must be >= 0");
   if (o.timeout < 0) throw InputError("--timeout must be >= 0");
   if (o.max_elements < 0) throw InputError("--max-elements must be >= 0");
