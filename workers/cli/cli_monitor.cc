@@ -143,11 +143,11 @@ struct Feed {
         tj(p),
         tp(p),
         tr(p),
-        rc(p, tc, dds::qos::campaign()),
-        rw(p, tw, dds::qos::worker_reader()),
         // Deeper than the writers' keep-last 1: another writer's sample of the
         // same key (a forger's) must not replace the coordinator's or the
         // worker's before it is taken.
+        rc(p, tc, dds::qos::campaign().keep_last(16)),
+        rw(p, tw, dds::qos::worker_reader().keep_last(16)),
         rj(p, tj, dds::qos::job_reader()),
         rp(p, tp, dds::qos::progress().keep_last(16)),
         rr(p, tr, dds::qos::result()),
