@@ -423,5 +423,45 @@ TEST(SlowDeploy, SlurmWorkerStopsCleanlyOnSigtermAndItsJobIsHandedBack) {
   EXPECT_EQ(ledger->job(job)->worker, "other");
 }
 
+// Issue 28: the socket receive buffer of each generated configuration is the
+// one its file and its documentation state: loopback (local_config,
+// deploy/cyclonedds-local.xml, docs/dds.md) 4 MiB; --peers (unicast_config,
+// deploy/cyclonedds-unicast.xml.in, docs/deploy.md) 8 MiB, and docs/dds.md
+// says that --peers differs.
+TEST(HostConfig, EachConfigurationsSocketBufferIsTheOneItsFileAndDocsState) {
+  auto receive_max = [](const std::string& xml) {
+    std::smatch m;
+    return std::regex_search(xml, m,
+                             std::regex("<SocketReceiveBufferSize min=\"default\" "
+                                        "max=\"([0-9]+)MiB\"/>"))
+               ? m[1].str()
+               : std::string("none");
+  };
+  auto doc_max = [](const std::string& md) {
+    std::smatch m;
+    return std::regex_search(md, m,
+                             std::regex("`(?:Internal/)?SocketReceiveBufferSize` \\| min "
+                                        "default, max ([0-9]+) MiB"))
+               ? m[1].str()
+               : std::string("none");
+  };
+  const std::string src = std::string(TOM_SOURCE_DIR) + "/";
+  dds::UnicastConfig u;
+  u.peers = {"127.0.0.1"};
+  const std::string local = receive_max(dds::local_config());
+  EXPECT_EQ(local, "4");
+  EXPECT_EQ(receive_max(e2e::slurp(src + "deploy/cyclonedds-local.xml")), local);
+  EXPECT_EQ(doc_max(e2e::slurp(src + "docs/dds.md")), local);
+  const std::string unicast = receive_max(dds::unicast_config(u));
+  EXPECT_EQ(unicast, "8");
+  EXPECT_EQ(receive_max(e2e::slurp(src + "deploy/cyclonedds-unicast.xml.in")), unicast);
+  EXPECT_EQ(doc_max(e2e::slurp(src + "docs/deploy.md")), unicast);
+  EXPECT_NE(e2e::slurp(src + "docs/dds.md")
+                .find("`--peers` (even `--peers 127.0.0.1`) uses the "
+                      "network configuration instead, max " +
+                      unicast + " MiB"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace tom
