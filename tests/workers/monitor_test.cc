@@ -159,6 +159,9 @@ TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
   Process once({"monitor", "--domain", kDomains.arg(2), "--dds-config", "local", "--once", "--json",
                 "--seconds", "10"},
                dir + "/once.log");
+  Process text({"monitor", "--domain", kDomains.arg(2), "--dds-config", "local", "--once",
+                "--seconds", "10"},
+               dir + "/text.log");
 
   // The forger: its own participant, writing under realw's id.
   dds::Participant evil(kDomains[2], dds::local_config());
@@ -215,6 +218,15 @@ TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
   ASSERT_EQ(once.wait(30), 0) << once.log();
   expect_only_what_the_coordinator_trusts(last_json_line(once.log()), mine,
                                           "monitor --once --json");
+  // The terminal view: forged samples only in its unverified section.
+  ASSERT_EQ(text.wait(30), 0) << text.log();
+  const std::string view = text.log();
+  const auto unverified = view.find("\nunverified (");
+  ASSERT_NE(unverified, std::string::npos) << view;
+  EXPECT_EQ(view.substr(0, unverified).find("FORGED"), std::string::npos) << view;
+  EXPECT_EQ(view.find("\nfailures\n"), std::string::npos) << view;
+  EXPECT_NE(view.find("REAL progress"), std::string::npos) << view;
+  EXPECT_NE(view.find("FORGED failure", unverified), std::string::npos) << view;
   // The coordinator refused the same samples.
   EXPECT_TRUE(coord::Ledger::open_existing(db)->results().empty());
   board.terminate();
