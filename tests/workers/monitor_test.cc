@@ -226,7 +226,8 @@ TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
   EXPECT_EQ(view.substr(0, unverified).find("FORGED"), std::string::npos) << view;
   EXPECT_EQ(view.find("\nfailures\n"), std::string::npos) << view;
   EXPECT_NE(view.find("REAL progress"), std::string::npos) << view;
-  EXPECT_NE(view.find("FORGED failure", unverified), std::string::npos) << view;
+  // (the section lists the last 10 kinds; /api/state above had every topic)
+  EXPECT_NE(view.find("worker 'realw'", unverified), std::string::npos) << view;
   // The coordinator refused the same samples.
   EXPECT_TRUE(coord::Ledger::open_existing(db)->results().empty());
   board.terminate();

@@ -263,6 +263,13 @@ class Trust {
     return why.empty() ? "" : "sent by " + dds::to_hex(*p) + ": " + why;
   }
 
+  // The participant the coordinator's Jobs bound worker_id to; nullopt if none.
+  std::optional<dds::Guid> bound_worker(const std::string& worker_id) const {
+    const auto it = bound_worker_.find(worker_id);
+    if (it == bound_worker_.end()) return std::nullopt;
+    return it->second;
+  }
+
   // "" if the participant the coordinator bound the sample's worker to for
   // job_id and attempt sent it; "held" if the job is not known yet.
   std::string job_sample(const std::string& job_id, uint32_t attempt, const std::string& worker,
@@ -321,7 +328,8 @@ class Watcher {
   void take(Feed& f) {
     trust_.learn({&f.rc, &f.rw, &f.rj, &f.rp, &f.rr}, f.rc, f.rw);
     take_campaigns(f);
-    take_workers(f);
+    // Jobs before Workers: the coordinator's binding of a worker id, once
+    // known, decides whose Worker sample is the worker's row.
     for (auto& s : f.rj.take())
       if (s.info.valid && wanted(s.data.campaign_id)) {
         const std::string why = trust_.job(s.data, trust_.sender(f.rj, s.info.publication));
@@ -330,6 +338,8 @@ class Watcher {
         else if (why != "held")
           refuse("Job", s.data.job_id, s.data.attempt, s.data.worker_id, "", why);
       }
+    take_workers(f);
+    recheck_workers();
     for (auto& s : f.rp.take())
       if (s.info.valid && wanted(s.data.campaign_id)) on_progress(s.data, f, s.info);
     take_results(f);
@@ -360,19 +370,50 @@ class Watcher {
     for (auto& s : f.rw.take()) {
       if (s.info.valid) {
         if (!s.data.campaign_id.empty() && !wanted(s.data.campaign_id)) continue;
-        const std::string why = trust_.worker(s.data, trust_.sender(f.rw, s.info.publication));
+        const auto from = trust_.sender(f.rw, s.info.publication);
+        if (from) heard_[s.data.worker_id][*from] = s.data;
+        const std::string why = trust_.worker(s.data, from);
         if (!why.empty()) {
           refuse("Worker", "", 0, s.data.worker_id, "host " + s.data.host, why);
           continue;
         }
-        v_.workers[s.data.worker_id] = s.data;
-        v_.worker_state[s.data.worker_id] = "alive";
-        if (board_) board_->on_worker(s.data, "alive");
+        show_worker(s.data, *from);
       } else if (v_.workers.count(s.data.worker_id)) {
         const bool stopped = s.info.instance_state == dds::InstanceState::kDisposed;
         v_.worker_state[s.data.worker_id] = stopped ? "stopped" : "LOST";
         if (board_) board_->on_worker_state(s.data.worker_id, stopped ? "stopped" : "lost");
       }
+    }
+  }
+
+  void show_worker(const dds::Worker& w, const dds::Guid& from) {
+    row_from_[w.worker_id] = from;
+    v_.workers[w.worker_id] = w;
+    v_.worker_state[w.worker_id] = "alive";
+    if (board_) board_->on_worker(w, "alive");
+  }
+
+  // A row shown before the coordinator's Jobs bound its worker id to another
+  // participant (a forger announced it first): the bound participant's
+  // sample replaces it, or the row goes.
+  void recheck_workers() {
+    for (auto it = row_from_.begin(); it != row_from_.end();) {
+      const std::string id = it->first;
+      const dds::Guid from = it->second;
+      ++it;
+      const std::string why = trust_.worker(v_.workers[id], from);
+      if (why.empty()) continue;
+      refuse("Worker", "", 0, id, "host " + v_.workers[id].host, why);
+      const auto bound = trust_.bound_worker(id);
+      const auto& heard = heard_[id];
+      if (bound && heard.count(*bound)) {
+        show_worker(heard.at(*bound), *bound);
+        continue;
+      }
+      row_from_.erase(id);
+      v_.workers.erase(id);
+      v_.worker_state.erase(id);
+      if (board_) board_->drop_worker(id);
     }
   }
 
@@ -448,6 +489,9 @@ class Watcher {
   Trust trust_;
   std::vector<std::pair<dds::Result, std::optional<dds::Guid>>> held_;
   std::set<std::string> seen_;
+  // Every Worker sample heard, by worker id and sender; whose sample each row shows.
+  std::map<std::string, std::map<dds::Guid, dds::Worker>> heard_;
+  std::map<std::string, dds::Guid> row_from_;
 };
 
 // The dashboard of --http: its state and its server, already listening.

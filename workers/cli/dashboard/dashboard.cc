@@ -130,6 +130,13 @@ void DashboardState::on_worker_state(const std::string& worker_id, const std::st
   changed_.notify_all();
 }
 
+void DashboardState::drop_worker(const std::string& worker_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!d_->workers.erase(worker_id)) return;
+  ++version_;
+  changed_.notify_all();
+}
+
 void DashboardState::on_job(const dds::Job& j) {
   std::lock_guard<std::mutex> lock(mu_);
   JobView& v = d_->jobs[j.job_id];

@@ -43,6 +43,8 @@ class DashboardState {
   // state: "alive", "stopped" or "lost".
   void on_worker(const dds::Worker& w, const std::string& state);
   void on_worker_state(const std::string& worker_id, const std::string& state);
+  // The worker's row goes (it was not the worker's: monitor's Trust).
+  void drop_worker(const std::string& worker_id);
   void on_job(const dds::Job& j);
   void on_progress(const dds::Progress& p);
   void on_result(const dds::Result& r);
