@@ -1,7 +1,7 @@
 // The README's command lines and numbers, checked against the program:
 // every `tomsweep report` form its heading names parses as written, and
-// the domain id range it (and docs/deploy.md, docs/dds.md) states is the one
-// --domain accepts (workers/dds/dds_config.h, one source). No DDS.
+// the domain id range it (and docs/deploy.md, docs/dds.md) states is the one the
+// domain option accepts (workers/dds/dds_config.h, one source). No DDS.
 #include <gtest/gtest.h>
 
 #include <regex>
