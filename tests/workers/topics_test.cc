@@ -86,8 +86,12 @@ TEST(SlowTopics, DuringARunListTheCoordinatorBothWorkersAndAllSixTopicsAndEchoPr
   // named, --timeout ends it.
   ASSERT_EQ(tomsweep("topics --seconds 2" + dom, &out, &err), 0) << err;
   EXPECT_NE(out.find("tomsweep/Result  type tomsweep::Result"), std::string::npos) << out;
-  EXPECT_EQ(tomsweep("echo tomsweep/Nope --timeout 5" + dom, &out, &err), 1);
-  EXPECT_NE(err.find("no writer yet of 'tomsweep/Nope'"), std::string::npos) << err;
+  // A misspelt tomsweep topic is bad input at once; another program's topic
+  // may still appear, so echo waits for it and names the topics that are there.
+  EXPECT_EQ(tomsweep("echo tomsweep/Nope --timeout 5" + dom, &out, &err), 2);
+  EXPECT_NE(err.find("'tomsweep/Nope' is no tomsweep topic"), std::string::npos) << err;
+  EXPECT_EQ(tomsweep("echo other/Nope --timeout 5" + dom, &out, &err), 1);
+  EXPECT_NE(err.find("no writer yet of 'other/Nope'"), std::string::npos) << err;
   EXPECT_NE(err.find("topics with writers on domain " + kDomains.arg(0) + ":"), std::string::npos)
       << err;
 
