@@ -3,9 +3,9 @@
 // Run: build/bench/sim_planner_bench  (numbers go to docs/performance.md)
 #include <benchmark/benchmark.h>
 
+#include "sim/base/rng.h"
 #include "sim/dataset.h"
 #include "sim/episode.h"
-#include "sim/base/rng.h"
 
 namespace {
 

@@ -30,9 +30,9 @@
 #include <string>
 #include <vector>
 
-#include "sim/dataset.h"
 #include "sim/base/error.h"
 #include "sim/base/rng.h"
+#include "sim/dataset.h"
 #include "sps/api.h"
 #include "sps/loss.h"
 #include "sps/net.h"

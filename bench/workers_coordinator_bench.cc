@@ -61,8 +61,8 @@
 #include "sim/dataset.h"
 #include "sim/stats.h"
 #include "tests/workers/domains.h"
-#include "workers/nodes/dataset_cache.h"
 #include "workers/dds/dds.h"
+#include "workers/nodes/dataset_cache.h"
 #include "workers/protocol/protocol.h"
 
 namespace {

@@ -3,8 +3,8 @@
 
 #include <Eigen/Core>
 
-#include "sim/map.h"
 #include "sim/base/rng.h"
+#include "sim/map.h"
 #include "sim/view.h"
 
 namespace tom::sim {

@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
+#include "sim/base/rng.h"
 #include "sim/belief.h"
 #include "sim/map.h"
-#include "sim/base/rng.h"
 #include "sim/view.h"
 
 namespace tom::sim {

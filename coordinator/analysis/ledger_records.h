@@ -5,8 +5,8 @@
 #include <vector>
 
 #include "coordinator/analysis/bounds.h"
-#include "coordinator/ledger/ledger.h"
 #include "coordinator/analysis/results.h"
+#include "coordinator/ledger/ledger.h"
 
 namespace tom::coord {
 

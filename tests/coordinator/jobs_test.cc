@@ -6,8 +6,8 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/dataset.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 
 namespace tom::coord {
 namespace {

@@ -14,8 +14,8 @@
 #include <gtest/gtest.h>
 
 #include "coordinator/ledger/ledger.h"
-#include "sim/dataset.h"
 #include "sim/base/error.h"
+#include "sim/dataset.h"
 
 namespace tom::coord {
 namespace {

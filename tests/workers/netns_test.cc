@@ -36,9 +36,9 @@
 #include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "workers/nodes/dataset_cache.h"
 #include "workers/dds/dds.h"
 #include "workers/dds/dds_config.h"
+#include "workers/nodes/dataset_cache.h"
 #include "workers/protocol/protocol.h"
 
 namespace tom {

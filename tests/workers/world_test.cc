@@ -8,8 +8,8 @@
 #include <set>
 
 #include "coordinator/analysis/bounds.h"
-#include "coordinator/ledger/ledger.h"
 #include "coordinator/analysis/ledger_records.h"
+#include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 

@@ -5,11 +5,11 @@
 #include <string>
 #include <vector>
 
-#include "coordinator/campaign/campaign.h"
-#include "coordinator/ledger/ledger.h"
 #include "coordinator/analysis/ledger_records.h"
 #include "coordinator/analysis/report.h"
 #include "coordinator/analysis/results.h"
+#include "coordinator/campaign/campaign.h"
+#include "coordinator/ledger/ledger.h"
 #include "sim/base/error.h"
 #include "workers/cli/cli.h"
 

@@ -9,10 +9,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/dataset.h"
 #include "sim/base/error.h"
-#include "sim/render.h"
 #include "sim/base/rng.h"
+#include "sim/dataset.h"
+#include "sim/render.h"
 #include "sim/settings.h"
 #include "sim/stats.h"
 #include "workers/cli/cli.h"
