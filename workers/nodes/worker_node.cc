@@ -312,8 +312,9 @@ class WorkerNode {
   // kHeldChunkBytes) until it is. Whatever is accepted is still used only if
   // its bytes hash to the committed content hash (DatasetCache::verified).
   void take_datasets() {
-    std::vector<HeldChunk> todo;
-    todo.swap(held_chunks_);
+    // The chunks held back earlier, then the new ones, in arrival order.
+    std::vector<HeldChunk> arrived;
+    arrived.swap(held_chunks_);
     held_bytes_ = 0;
     for (auto& s : r_dataset_.take(64)) {
       if (!s.info.valid) continue;
@@ -321,9 +322,9 @@ class WorkerNode {
       const auto from = senders_.participant_of(r_dataset_, s.info.publication);
       if (!from) continue;  // its writer left unseen: nobody can vouch for it
       if (*from == participant_.guid()) continue;  // our own planner's: cached as made
-      todo.push_back({std::move(s.data), *from});
+      arrived.push_back({std::move(s.data), *from});
     }
-    for (HeldChunk& c : todo) take_chunk(c);
+    for (HeldChunk& c : arrived) take_chunk(c);
   }
 
   void take_chunk(HeldChunk& c) {
