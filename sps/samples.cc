@@ -95,6 +95,14 @@ void check_window(const Corpus& c, int window, const std::string& what) {
   }
 }
 
+namespace {
+// Cell i is in view at t and was not before (in the window, or ever with
+// `history`): where a target first seen at t can be.
+bool newly_in_view(const StepContext& ctx, size_t i, bool history) {
+  return ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
+}
+}  // namespace
+
 double ideal_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
                       bool history) {
   if (phase == Phase::kLater || phase == Phase::kFinal) return 1.0;
@@ -102,9 +110,7 @@ double ideal_observer(Phase phase, const Objects& objects, int target, const Ste
     return uniform_among(objects, target, [&](size_t i) {
       return !(history ? ctx.viewed[i] : ctx.window_viewed[i]);
     });
-  return uniform_among(objects, target, [&](size_t i) {
-    return ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
-  });
+  return uniform_among(objects, target, [&](size_t i) { return newly_in_view(ctx, i, history); });
 }
 
 double agnostic_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
@@ -118,9 +124,7 @@ double agnostic_observer(Phase phase, const Objects& objects, int target, const 
 double action_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
                        const sim::Map& map, const sim::Trajectory& tr, int t, bool history) {
   if (phase != Phase::kSighting) return ideal_observer(phase, objects, target, ctx, history);
-  auto fresh = [&](size_t i) {
-    return ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
-  };
+  auto fresh = [&](size_t i) { return newly_in_view(ctx, i, history); };
   const int p = tr.positions[static_cast<size_t>(t)];
   const int a = input_action_at(tr, t, InputAction::kCurrent);
   auto approached = [&](size_t i) {
@@ -137,9 +141,7 @@ double seen_empty_observer(Phase phase, const Objects& objects, int target, cons
   if (std::any_of(objects.cells.begin(), objects.cells.end(),
                   [&](int c) { return c != kAbsent && never(static_cast<size_t>(c)); }))
     return uniform_among(objects, target, never);
-  return uniform_among(objects, target, [&](size_t i) {
-    return ctx.current_view[i] && !(history ? ctx.viewed_before[i] : ctx.window_viewed_before[i]);
-  });
+  return uniform_among(objects, target, [&](size_t i) { return newly_in_view(ctx, i, history); });
 }
 
 bool approached_since_seen(size_t c, const StepContext& ctx, const sim::Map& map,
