@@ -1,5 +1,5 @@
 # The coordinator's DDS-free layers, one target per folder, in dependency
-# order: campaign <- ledger <- analysis <- dispatch.
+# order: campaign <- ledger <- analysis <- dispatch, analysis <- adaptive.
 find_package(SQLite3 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(Boost 1.74 REQUIRED)
@@ -35,6 +35,15 @@ target_link_libraries(tom_dispatch
   PUBLIC tom_ledger tom_analysis
   PRIVATE tom_warnings)
 
+# Adaptive campaigns: learning-rate halving, sequential seeds, the plan.
+file(GLOB TOM_ADAPTIVE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/adaptive/*.cc)
+add_library(tom_adaptive ${TOM_ADAPTIVE_SOURCES})
+target_include_directories(tom_adaptive PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tom_adaptive
+  PUBLIC tom_analysis tom_campaign
+  PRIVATE tom_warnings Boost::headers)
+
 # Everything above, for the tests and benchmarks of coordinator/.
 add_library(tom_coordinator INTERFACE)
-target_link_libraries(tom_coordinator INTERFACE tom_campaign tom_ledger tom_analysis tom_dispatch)
+target_link_libraries(tom_coordinator INTERFACE tom_campaign tom_ledger tom_analysis tom_dispatch
+  tom_adaptive)

@@ -36,7 +36,7 @@ target_include_directories(tom_nodes PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(tom_nodes PRIVATE ${TOM_BUILD_ID_DIR})
 add_dependencies(tom_nodes tom_build_id)
 target_link_libraries(tom_nodes
-  PUBLIC tom_protocol tom_dispatch tom_ledger tom_analysis tom_sps spdlog::spdlog
+  PUBLIC tom_protocol tom_dispatch tom_ledger tom_analysis tom_adaptive tom_sps spdlog::spdlog
   PRIVATE tom_warnings)
 
 # The tomsweep CLI: one file per command, progress, signals, the dashboard.

@@ -16,6 +16,7 @@
 
 #include <toml++/toml.h>
 
+#include "coordinator/campaign/adaptive_spec.h"
 #include "coordinator/campaign/jobs.h"
 #include "sim/base/error.h"
 #include "sim/dataset.h"
@@ -943,7 +944,7 @@ Campaign Parser::parse(const std::string& text) {
 
   static const std::vector<std::string> top = {"name",    "description", "root_seed", "grid",
                                                "planner", "map",         "view",      "training",
-                                               "bound",   "analysis"};
+                                               "bound",   "analysis",    "adaptive"};
   for (auto&& [k, v] : root) {
     const std::string name(k.str());
     if (std::find(top.begin(), top.end(), name) == top.end())
@@ -981,6 +982,7 @@ Campaign Parser::parse(const std::string& text) {
     sec.erase(n);  // an axis replaces the section's (default) value
   }
   parse_analysis(root, c);
+  c.adaptive = parse_adaptive(root, source_, c);
   check_world(root, c);
   check_job_limit(c);
   check_combinations(c);
@@ -1115,6 +1117,8 @@ json Campaign::canonical() const {
   if (bound.present && !bound.readings.empty()) spec["bound"]["readings"] = bound.readings;
   if (bound.present && !bound.combinations.empty())
     spec["bound"]["combinations"] = bound.combinations;
+  // Likewise [adaptive].
+  if (adaptive.present) spec["adaptive"] = adaptive_to_json(adaptive);
   return spec;
 }
 
@@ -1182,6 +1186,7 @@ Campaign campaign_from_spec(const json& spec) {
     c.training = spec.at("training");
     c.paired = spec.at("analysis").at("paired").get<bool>();
     c.alpha = spec.at("analysis").at("alpha").get<double>();
+    if (spec.contains("adaptive")) c.adaptive = adaptive_from_json(spec.at("adaptive"));
     if (spec.contains("bound")) {
       const json& b = spec.at("bound");
       c.bound.present = true;

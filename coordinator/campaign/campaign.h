@@ -75,6 +75,20 @@ struct Campaign {
   // which has only planner and bound jobs.
   bool trains() const { return !maps.empty(); }
 
+  // [adaptive] (docs/campaigns.md "Adaptive campaigns"): fewer runs for the
+  // same conclusions. Absent: every grid point runs (the spec has no key).
+  struct Adaptive {
+    bool present = false;    // the file has an [adaptive] table
+    bool halving = false;    // lr = "halving": rates halved on validation accuracy
+    bool sequential = false; // seeds = "sequential": BEL - NoBEL cells tested at looks
+    int rung_seeds = 3;      // seeds of every rate at the first rung (doubling per rung)
+    std::vector<int> looks;  // seeds per arm at each look; the last is the grid's count
+    std::string spending = "obrien-fleming";  // alpha-spending function, or "pocock"
+    double futility = 0.1;   // a cell stops when its conditional power falls below this
+    std::vector<std::string> tables;  // table ids whose cells are tested (empty: all)
+  };
+  Adaptive adaptive;
+
   bool paired = true;   // analysis: paired t-test by seed (else Welch's)
   double alpha = 0.05;  // analysis: significance level
 
