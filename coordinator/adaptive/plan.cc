@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "coordinator/analysis/ledger_records.h"
 #include "sim/base/error.h"
 
 namespace tom::coord {
@@ -303,6 +304,53 @@ AdaptivePlan plan_adaptive(const Campaign& c, const std::vector<Job>& jobs,
   for (const Job& j : jobs)
     if (j.kind == JobKind::kTrain && wanted.count(j.id)) ++p.trainer_wanted;
   return p;
+}
+
+AdaptivePlan plan_from_ledger(const Ledger& ledger) {
+  const Campaign c = campaign_from_spec(ledger.spec());
+  std::map<std::string, RunRecord> results;
+  for (RunRecord& r : run_records(ledger)) results[r.job_id] = std::move(r);
+  return plan_adaptive(c, expand_jobs(c, 0), results);
+}
+
+void adapt_report(const Ledger& ledger, std::vector<RunRecord>& records, ReportOptions& options) {
+  if (!ledger.spec().contains("adaptive")) return;
+  const Campaign c = campaign_from_spec(ledger.spec());
+  std::map<std::string, RunRecord> results;
+  for (RunRecord& r : records) results[r.job_id] = std::move(r);
+  const AdaptivePlan plan = plan_adaptive(c, expand_jobs(c, 0), results);
+  records = plan_records(plan, results);
+  std::string rule;
+  for (const std::string& s : describe_adaptive(c)) rule += "- " + s + "\n";
+  std::string md = render_adaptive_markdown(plan);
+  md.insert(md.find("\n\n") + 2,
+            "The rule (docs/campaigns.md, \"Adaptive campaigns\"):\n\n" + rule + "\n");
+  options.extra_markdown += "\n" + md;
+  options.extra_files.emplace_back("adaptive.csv", render_adaptive_csv(plan));
+}
+
+std::vector<std::string> describe_adaptive(const Campaign& c) {
+  const Campaign::Adaptive& a = c.adaptive;
+  std::vector<std::string> out;
+  if (!a.present) return out;
+  if (a.halving)
+    out.push_back("learning rates halved per (maps, arch) on mean validation accuracy: " +
+                  std::to_string(c.lr.size()) + " rates from " + std::to_string(a.rung_seeds) +
+                  " seeds each, the better half on with twice the seeds, until one is left");
+  if (a.sequential) {
+    std::string looks;
+    for (int n : a.looks) looks += (looks.empty() ? "" : ", ") + std::to_string(n);
+    std::string z;
+    std::vector<double> t;
+    for (int n : a.looks) t.push_back(static_cast<double>(n) / a.looks.back());
+    const Boundaries b = group_sequential_bounds(parse_spending(a.spending), c.alpha, t);
+    for (double v : b.z) z += (z.empty() ? "" : ", ") + fixed(v, 3);
+    out.push_back("seeds sequential: looks at " + looks + " seeds per arm, " + a.spending +
+                  " alpha spending (two-sided alpha " + format_double(c.alpha) +
+                  ", |z| boundaries " + z + "), futile below conditional power " +
+                  format_double(a.futility));
+  }
+  return out;
 }
 
 std::vector<RunRecord> plan_records(const AdaptivePlan& plan,

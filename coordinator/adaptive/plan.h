@@ -15,10 +15,12 @@
 #include <vector>
 
 #include "coordinator/adaptive/sequential.h"
+#include "coordinator/analysis/report.h"
 #include "coordinator/analysis/results.h"
 #include "coordinator/analysis/tables.h"
 #include "coordinator/campaign/campaign.h"
 #include "coordinator/campaign/jobs.h"
+#include "coordinator/ledger/ledger.h"
 
 namespace tom::coord {
 
@@ -98,10 +100,23 @@ struct AdaptivePlan {
 AdaptivePlan plan_adaptive(const Campaign& c, const std::vector<Job>& jobs,
                            const std::map<std::string, RunRecord>& results);
 
+// plan_adaptive on the campaign of `ledger` (its spec) and its committed
+// trainer results. Thread-safe as Ledger is.
+AdaptivePlan plan_from_ledger(const Ledger& ledger);
+
+// A few lines that say the rule of c.adaptive ("lr halving from 3 seeds per
+// rate, doubling per rung; ..."), for `jobs` and the report. Pure.
+std::vector<std::string> describe_adaptive(const Campaign& c);
+
 // The records the tables of an adaptive campaign use: those of table_jobs (the
 // wanted jobs, and under halving only those at each group's chosen rate). Pure.
 std::vector<RunRecord> plan_records(const AdaptivePlan& plan,
                                     const std::map<std::string, RunRecord>& results);
+
+// For the report of an adaptive campaign's ledger: replaces `records` by
+// plan_records and adds the plan's Markdown (to tables.md) and adaptive.csv to
+// `options`. Leaves both alone for another campaign. Thread-safe as Ledger is.
+void adapt_report(const Ledger& ledger, std::vector<RunRecord>& records, ReportOptions& options);
 
 // The decisions as Markdown (rungs, then every cell) and as CSV (one row per
 // cell: maps, axes, table, keys, condition, look, seeds, diff, z, boundary, p,

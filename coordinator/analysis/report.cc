@@ -297,8 +297,10 @@ ReportResult write_report(const std::vector<RunRecord>& records,
   std::string paper;
   for (const TableSet& set : sets) paper += render_paper_comparison(set, options.tables);
   res.markdown = mixed_settings_markdown(mixed) + render_markdown(sets, options.tables) + paper +
-                 render_world_markdown(world) + readings_markdown(world);
+                 render_world_markdown(world) + readings_markdown(world) +
+                 options.extra_markdown;
   emit("tables.md", res.markdown);
+  for (const auto& [name, text] : options.extra_files) emit(name, text);
   if (!world.empty()) emit("world.csv", render_world_csv(world));
   if (!records.empty()) {
     emit("tables.csv", render_tables_csv(sets));

@@ -5,6 +5,7 @@
 
 #include <iosfwd>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "coordinator/analysis/bounds.h"
@@ -19,6 +20,10 @@ struct ReportOptions {
   // largest map count, the best-validation run of each arch at that arch's best rate.
   std::vector<std::string> curve_jobs;
   std::string title = "tomsweep report";
+  // Appended to tables.md (e.g. an adaptive campaign's decisions), and further
+  // files (name, content) written beside the others.
+  std::string extra_markdown;
+  std::vector<std::pair<std::string, std::string>> extra_files;
 };
 
 struct ReportResult {

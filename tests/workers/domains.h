@@ -48,6 +48,7 @@ inline constexpr Range kWorkerInstances{"tests/workers/worker_instances_test.cc"
 inline constexpr Range kMixedBuilds{"tests/workers/mixed_builds_test.cc", 101, 1};
 inline constexpr Range kCliInput{"tests/workers/cli_input_test.cc", 102, 1};
 inline constexpr Range kPoisonedDataset{"tests/workers/poisoned_dataset_test.cc", 103, 3};
+inline constexpr Range kAdaptive{"tests/workers/adaptive_test.cc", 140, 3};
 inline constexpr Range kCoordinatorBench{"bench/workers_coordinator_bench.cc (default)", 120, 1};
 inline constexpr Range kDds{"tests/workers/dds_test.cc", 150, 18};
 inline constexpr Range kDdsConfig{"tests/workers/dds_config_test.cc", 175, 2};
@@ -65,7 +66,7 @@ inline constexpr Range kAll[] = {
     kFaults,         kHostileInput, kCoordinatorBench,  kDds,          kDdsConfig,
     kNetns,          kSecurity,     kOrchestratorBench, kOrchestrator, kInjection,
     kLeastPrivilege, kSenders,      kWorkerInstances,   kMixedBuilds,  kCliInput,
-    kPoisonedDataset};
+    kPoisonedDataset, kAdaptive};
 
 // True if no two of `ranges` share an id and every id is a valid domain.
 template <size_t N>

@@ -59,4 +59,7 @@ void add_report_commands(CLI::App& app);
 // status, jobs (coordinator/): a campaign's ledger summary, a campaign's job list.
 void add_status_commands(CLI::App& app);
 
+// tomsweep replay / simulate (cli_adaptive.cc): adaptive rules checked without training.
+void add_adaptive_commands(CLI::App& app);
+
 }  // namespace tom::workers

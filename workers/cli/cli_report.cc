@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "coordinator/adaptive/plan.h"
 #include "coordinator/analysis/ledger_records.h"
 #include "coordinator/analysis/report.h"
 #include "coordinator/analysis/results.h"
@@ -88,6 +89,7 @@ void add_report_commands(CLI::App& app) {
     options.tables.ignore_params.insert(args->ignore.begin(), args->ignore.end());
     options.curve_jobs = args->curves;
     options.title = args->title;
+    if (!args->db.empty()) coord::adapt_report(*coord::Ledger::open_existing(args->db), records, options);
     coord::run_report(records, bounds, args->out, options, std::cout);
   });
 }

@@ -16,6 +16,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "coordinator/adaptive/plan.h"
 #include "coordinator/analysis/ledger_records.h"
 #include "coordinator/analysis/report.h"
 #include "coordinator/analysis/results.h"
@@ -299,13 +300,14 @@ int finish_run(const RunOptions& o, const RunPlan& p, CampaignOutcome outcome) {
                  p.db.c_str());
     return 1;
   }
-  const auto records = coord::run_records(*ledger);
+  auto records = coord::run_records(*ledger);
   const auto bounds = coord::bound_records(*ledger);
   if (!o.no_report && (!records.empty() || !bounds.empty())) {
     coord::ReportOptions ro;
     ro.title = "tomsweep report: " + p.campaign.name;
     ro.tables.paired = p.campaign.paired;
     ro.tables.alpha = p.campaign.alpha;
+    coord::adapt_report(*ledger, records, ro);
     coord::run_report(records, bounds, p.out + "/report", ro, std::cout);
   }
   return outcome == CampaignOutcome::kDone ? 0 : 1;

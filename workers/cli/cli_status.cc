@@ -1,14 +1,18 @@
 // tomsweep status / jobs: a campaign's state from its ledger, and the job list
 // a campaign file expands to (for checking a campaign before running it).
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <memory>
+#include <optional>
+#include <set>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "coordinator/adaptive/plan.h"
 #include "coordinator/campaign/campaign.h"
 #include "coordinator/campaign/jobs.h"
 #include "coordinator/ledger/ledger.h"
@@ -88,6 +92,13 @@ json status_json(const coord::Ledger& l, size_t events) {
                   {"worker", e.worker},
                   {"message", e.message}});
   j["events"] = ev;
+  if (l.spec().contains("adaptive")) {
+    const coord::AdaptivePlan p = coord::plan_from_ledger(l);
+    j["adaptive"] = {{"trainer_wanted", p.trainer_wanted},
+                     {"trainer_jobs", p.trainer_jobs},
+                     {"complete", p.complete},
+                     {"status", p.status_lines()}};
+  }
   return j;
 }
 
@@ -127,6 +138,12 @@ void print_status(const coord::Ledger& l, size_t events) {
   for (const auto& r : l.jobs_in_state(coord::JobState::kFailed))
     std::printf("  failed   %s  %s  after %d attempt(s): %s\n", r.id.c_str(),
                 coord::job_summary(r.descriptor).c_str(), r.attempt, r.error.c_str());
+  if (l.spec().contains("adaptive")) {
+    const coord::AdaptivePlan p = coord::plan_from_ledger(l);
+    std::printf("adaptive plan: %d of %d trainer runs of the full grid%s\n", p.trainer_wanted,
+                p.trainer_jobs, p.complete ? ", complete" : " so far");
+    for (const auto& s : p.status_lines()) std::printf("  %s\n", s.c_str());
+  }
   const auto ev = l.events(events);
   if (!ev.empty()) {
     std::printf("last %zu event(s):\n", ev.size());
@@ -138,7 +155,16 @@ void print_status(const coord::Ledger& l, size_t events) {
 
 void print_jobs(const std::string& path, bool as_json, uint64_t max_jobs) {
   const coord::Campaign c = coord::load_campaign(path, max_jobs);
-  const auto jobs = coord::expand_jobs(c, max_jobs);
+  auto jobs = coord::expand_jobs(c, max_jobs);
+  std::optional<coord::AdaptivePlan> plan;
+  if (c.adaptive.present) {
+    // The jobs a coordinator starts with; the rest follow from results.
+    plan = coord::plan_adaptive(c, jobs, {});
+    const std::set<std::string> wanted(plan->wanted.begin(), plan->wanted.end());
+    jobs.erase(std::remove_if(jobs.begin(), jobs.end(),
+                              [&](const coord::Job& j) { return !wanted.count(j.id); }),
+               jobs.end());
+  }
   if (as_json) {
     for (const auto& j : jobs)
       std::printf("%s\n", json({{"id", j.id},
@@ -161,6 +187,14 @@ void print_jobs(const std::string& path, bool as_json, uint64_t max_jobs) {
                 coord::job_summary(j.descriptor).c_str());
   }
   std::printf("%zu jobs: %d planner, %d trainer, %d bound\n", jobs.size(), plans, trains, bounds);
+  if (plan) {
+    std::printf(
+        "adaptive: these are the jobs it starts with, %d of the grid's %d trainer jobs; "
+        "the others run only as results decide\n",
+        plan->trainer_wanted, plan->trainer_jobs);
+    for (const auto& s : coord::describe_adaptive(c)) std::printf("  %s\n", s.c_str());
+    for (const auto& s : plan->status_lines()) std::printf("  %s\n", s.c_str());
+  }
 }
 
 // tomsweep recover: a healthy ledger is left alone; otherwise it is rebuilt
@@ -187,8 +221,19 @@ void recover_ledger(const std::string& db, const std::string& campaign_path) {
       std::fprintf(stderr, "tomsweep recover: %s\n", e.what());
     }
   }
-  const coord::RecoverReport r =
-      coord::Ledger::recover(db, campaign.canonical(), coord::expand_jobs(campaign));
+  auto jobs = coord::expand_jobs(campaign);
+  if (campaign.adaptive.present) {
+    // Only the trainer jobs the campaign had run: the coordinator plans the
+    // rest again from their results.
+    std::set<std::string> logged;
+    for (const auto& rec : log.results) logged.insert(rec.value("job", ""));
+    jobs.erase(std::remove_if(jobs.begin(), jobs.end(),
+                              [&](const coord::Job& j) {
+                                return j.kind == coord::JobKind::kTrain && !logged.count(j.id);
+                              }),
+               jobs.end());
+  }
+  const coord::RecoverReport r = coord::Ledger::recover(db, campaign.canonical(), jobs);
   for (const auto& m : r.moved) std::printf("moved the damaged file to %s\n", m.c_str());
   for (const auto& s : r.skipped) std::printf("not restored: %s\n", s.c_str());
   if (r.torn_tail)

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   tom::workers::add_sps_commands(app);
   tom::workers::add_report_commands(app);
   tom::workers::add_status_commands(app);
+  tom::workers::add_adaptive_commands(app);
   tom::workers::check_number_options(app);
   try {
     tom::workers::check_list_items(app, argc, argv);

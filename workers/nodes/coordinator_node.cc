@@ -10,6 +10,8 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "coordinator/adaptive/plan.h"
+#include "coordinator/analysis/ledger_records.h"
 #include "coordinator/campaign/campaign.h"
 #include "coordinator/campaign/jobs.h"
 #include "coordinator/dispatch.h"
@@ -115,11 +117,19 @@ class CoordinatorNode {
       // A chunk of descriptors at a time, all in one transaction: the whole
       // expansion at once was the coordinator's peak memory (2 KB per job).
       coord::LedgerBatch batch(*ledger_);
-      coord::expand_jobs_in_chunks(campaign_, o.max_jobs, 1024, [&](std::vector<coord::Job>& jobs) {
-        inserted += ledger_->insert_jobs(jobs);
-        // The ledger holds exactly this campaign's jobs (same spec hash).
-        for (const coord::Job& j : jobs) job_ids_.push_back(j.id);
-      });
+      if (campaign_.adaptive.present) {
+        // The plan's jobs so far; the rest follow from results (extend_plan).
+        all_jobs_ = coord::expand_jobs(campaign_, o.max_jobs);
+        inserted = extend_plan(/*publish_new=*/false);
+        for (const coord::JobRecord& j : ledger_->jobs()) job_ids_.push_back(j.id);
+      } else {
+        coord::expand_jobs_in_chunks(campaign_, o.max_jobs, 1024,
+                                     [&](std::vector<coord::Job>& jobs) {
+                                       inserted += ledger_->insert_jobs(jobs);
+                                       // The ledger holds exactly this campaign's jobs.
+                                       for (const coord::Job& j : jobs) job_ids_.push_back(j.id);
+                                     });
+      }
       batch.commit();
     }
     char host[256] = {};
@@ -221,10 +231,43 @@ class CoordinatorNode {
   // if it did.
   std::optional<coord::CampaignEnd> once_a_second() {
     ledger_->check_alive();  // stop at once on a damaged ledger (exit 1)
+    if (campaign_.adaptive.present) {
+      coord::LedgerBatch batch(*ledger_);
+      extend_plan(/*publish_new=*/true);
+      batch.commit();
+      flush_publishes();
+    }
     const coord::LedgerCounts c = ledger_->counts();
     publish_campaign(dds::CampaignState::kRunning, &c);
     if (o_.on_tick) o_.on_tick(c);
     return coord::campaign_end(c, [&] { return !ledger_->ready_jobs(1).empty(); });
+  }
+
+  // Adaptive campaigns: plans again from the ledger's trainer results when
+  // they changed, inserts the jobs the plan now wants (and publishes them if
+  // asked). Returns the number inserted. The plan reads the ledger alone, so
+  // a restarted coordinator decides the same.
+  int extend_plan(bool publish_new) {
+    const coord::LedgerCounts c = ledger_->counts();
+    const size_t done = static_cast<size_t>(c.by_state.at(coord::JobState::kDone));
+    if (plan_ && done == planned_at_done_) return 0;
+    std::map<std::string, coord::RunRecord> results;
+    for (coord::RunRecord& r : coord::run_records(*ledger_)) results[r.job_id] = std::move(r);
+    plan_ = coord::plan_adaptive(campaign_, all_jobs_, results);
+    planned_at_done_ = done;
+    const std::set<std::string> wanted(plan_->wanted.begin(), plan_->wanted.end());
+    std::vector<coord::Job> add;
+    for (const coord::Job& j : all_jobs_)
+      if (wanted.count(j.id) && !ledger_->job(j.id)) add.push_back(j);
+    if (add.empty()) return 0;
+    const int n = ledger_->insert_jobs(add);
+    for (const coord::Job& j : add)
+      if (publish_new) publish(j.id);
+    const std::vector<std::string> lines = plan_->status_lines();
+    spdlog::info("coordinator: adaptive plan: {} new job(s), {} of {} trainer runs so far", n,
+                 plan_->trainer_wanted, plan_->trainer_jobs);
+    for (const std::string& l : lines) spdlog::info("coordinator:   {}", l);
+    return n;
   }
 
   void finish(CampaignOutcome outcome) {
@@ -647,6 +690,10 @@ class CoordinatorNode {
   Senders senders_;                      // who may speak for which worker
   coord::DatasetMakers makers_;          // who may send a planner job's dataset
   std::vector<std::string> job_ids_;     // every job, until run() has published them
+  // Adaptive campaigns: the full grid, and the plan at the last count of done jobs.
+  std::vector<coord::Job> all_jobs_;
+  std::optional<coord::AdaptivePlan> plan_;
+  size_t planned_at_done_ = 0;
   std::vector<std::string> to_publish_;  // jobs to publish after this tick's commit, in order
   std::set<std::string> queued_;         // the same, for dedup
 };
