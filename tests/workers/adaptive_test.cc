@@ -113,10 +113,11 @@ TEST(Adaptive, ReplayAndSimulateOfACampaignWithoutAnAdaptiveTableExitWithTwo) {
   EXPECT_NE(out.find("no [adaptive] table"), std::string::npos) << out;
 }
 
-TEST(Adaptive, SimulateReadsTheSpreadsOfARunsLedger) {
+TEST(Adaptive, SimulateReadsARunsLedgerAndFallsBackToTheGivenSpread) {
+  // The tiny runs' bel and nobel agree exactly, so no cell has a spread: --sd serves.
   std::string out;
   ASSERT_EQ(e2e::sh(e2e::kTomsweep + " simulate " + kAdaptiveTiny + " --campaigns 200 --ledger " +
-                        uninterrupted_dir() + "/ledger.sqlite --val-sd 1",
+                        uninterrupted_dir() + "/ledger.sqlite --sd 1 --val-sd 1",
                     &out),
             0)
       << out;

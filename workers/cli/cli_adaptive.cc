@@ -1,5 +1,6 @@
 // tomsweep replay / simulate: adaptive campaigns checked without training
 // (docs/campaigns.md, "Adaptive campaigns").
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -106,6 +107,16 @@ void simulate(const SimArgs& a) {
   opt.paired = true;
   opt.alpha = c.alpha;
   if (!records.empty()) spreads = coord::measured_spreads(coord::build_tables(records, opt));
+  // Only the cells the rule tests (adaptive.tables; a cell's name starts with its table id).
+  if (!c.adaptive.tables.empty())
+    spreads.erase(std::remove_if(spreads.begin(), spreads.end(),
+                                 [&](const coord::CellSpread& s) {
+                                   const std::string id = s.name.substr(0, s.name.find(' '));
+                                   return std::find(c.adaptive.tables.begin(),
+                                                    c.adaptive.tables.end(),
+                                                    id) == c.adaptive.tables.end();
+                                 }),
+                  spreads.end());
   if (spreads.empty() && a.sd <= 0)
     throw InputError("simulate: give --ledger with paired BEL/NoBEL runs or --sd POINTS");
   if (spreads.empty())
