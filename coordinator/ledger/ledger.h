@@ -85,8 +85,11 @@ struct RecoverReport {
   bool torn_tail = false;            // the log's last line was cut short (never acknowledged)
 };
 
-// Version of the ledger schema, stored in its meta table.
-constexpr int kLedgerSchema = 1;
+// Version of the ledger schema, stored in its meta table. Opening a ledger of
+// an older version migrates it (schema.cc); a newer one is refused. 2: the
+// events table has an attempt column, job_deps is gone (jobs.deps is the one
+// copy of the dependencies).
+constexpr int kLedgerSchema = 2;
 
 // JobState, state_name and parse_state: coordinator/campaign/job.h.
 
@@ -136,7 +139,7 @@ struct LedgerCounts {
   int total = 0;
   int results = 0;     // committed results
   int duplicates = 0;  // duplicate results dropped
-  int rejected = 0;    // results and chunks rejected (events of kind "rejected_*")
+  int rejected = 0;    // samples rejected (events whose kind is_rejection)
 };
 
 // One committed result joined with its job.
@@ -170,12 +173,38 @@ struct DatasetInfo {
   double created = 0, completed = 0;
 };
 
+// What an event records. Stored as its name (event_kind_name), which is what
+// `tomsweep status` shows and docs/orchestration.md lists.
+enum class EventKind {
+  kRejectedResult,    // "rejected_result": a result refused (see RecordOutcome)
+  kRejectedChunk,     // "rejected_chunk": a dataset chunk refused
+  kRejectedProgress,  // "rejected_progress": a progress message refused
+  kRejectedWorker,    // "rejected_worker": a worker announcement refused
+  kDuplicateResult,   // "duplicate_result": a second result of a done job
+  kDatasetCorrupt,    // "dataset_corrupt": all chunks in, hash wrong
+  kIgnoredFailure,    // "ignored_failure": a failure of no current attempt
+  kAttemptFailed,     // "attempt_failed": a failed attempt below the limit
+  kJobFailed,         // "job_failed": a job failed for good
+  kLeaseExpired,      // "lease_expired"
+  kLeaseReleased,     // "lease_released": its worker was lost
+  kLeaseInterrupted,  // "lease_interrupted": `tomsweep run` was stopped
+  kRetried,           // "retried": put back by `tomsweep retry`
+  kRecovered,         // "recovered": the ledger was rebuilt by recover
+  kMixedBuild,        // "mixed_build": a worker of another build
+};
+const char* event_kind_name(EventKind k);
+// The kind named `name`; nothing if no kind has that name.
+std::optional<EventKind> parse_event_kind(const std::string& name);
+// True for the rejected_* kinds (LedgerCounts::rejected).
+bool is_rejection(EventKind k);
+
 struct Event {
   int64_t seq = 0;
   double time = 0;
-  std::string kind;  // e.g. rejected_result, duplicate_result, lease_expired, job_failed
+  EventKind kind = EventKind::kRejectedResult;
   std::string job;
   std::string worker;
+  int attempt = 0;  // the attempt it is about; 0 = none (or written before schema 2)
   std::string message;
 };
 
@@ -340,20 +369,35 @@ class Ledger {
   int64_t commits() const;
 
   // Appends an event (e.g. a rejected sample the coordinator saw on DDS).
-  void log_event(const std::string& kind, const std::string& job, const std::string& worker,
+  void log_event(EventKind kind, const std::string& job, const std::string& worker,
                  const std::string& message);
-  // The latest `limit` events (of `kind` only, if non-empty), oldest first.
-  std::vector<Event> events(size_t limit = 100, const std::string& kind = {}) const;
+  // The latest `limit` events (of `kind` only, if given), oldest first.
+  // Throws InputError on a stored event of a kind this tomsweep does not know.
+  std::vector<Event> events(size_t limit = 100, std::optional<EventKind> kind = {}) const;
 
  private:
+  // Why open jobs go back to pending (expire_locked).
+  enum class Release {
+    kLeaseExpired,  // expire_leases: their lease has passed
+    kWorkerLost,    // release_worker: of one worker
+    kInterrupted,   // release_interrupted: every open job, costing nothing
+  };
+
   Ledger(std::string path, Clock clock);
   void open_db(bool create);
   void load_or_store_spec(const nlohmann::json* spec);
   double now() const;
-  void event_locked(const std::string& kind, const std::string& job, const std::string& worker,
-                    const std::string& message);
-  std::vector<std::string> expire_locked(const std::string& where, const std::string& worker,
-                                         int max_lost, const char* reason);
+  void event_locked(EventKind kind, const std::string& job, const std::string& worker,
+                    const std::string& message, int attempt = 0);
+  std::vector<std::string> expire_locked(Release why, const std::string& worker, int max_lost);
+  // record_result's writes for an accepted result committed at `t`.
+  void commit_result_locked(const std::string& job, int attempt, const std::string& worker,
+                            const nlohmann::json& payload, double t);
+  // For recover(): fills this fresh ledger (its jobs inserted) from `log` and
+  // `old_results` (results-log records of the damaged ledger), commits, and
+  // appends to the log what it lacks. Takes mu_ itself.
+  void restore(const LogContents& log, const std::vector<nlohmann::json>& old_results,
+               RecoverReport& rep);
 
   void append_log_locked(const nlohmann::json& rec);
   void log_dataset_locked(const std::string& id, const std::string& hash, int64_t size,

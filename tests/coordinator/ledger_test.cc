@@ -275,7 +275,7 @@ TEST_F(LedgerTest, AnExpiredLeaseReturnsTheJobToPendingAndTheNextAttemptIsNumber
   ASSERT_TRUE(a);
   EXPECT_EQ(a->attempt, 2);
   EXPECT_FALSE(l->renew_lease(id(0), 1, "w1", 30)) << "the abandoned attempt has no lease";
-  EXPECT_EQ(l->events(10, "lease_expired").size(), 1u);
+  EXPECT_EQ(l->events(10, EventKind::kLeaseExpired).size(), 1u);
 }
 
 TEST_F(LedgerTest, AJobFailsForGoodAtTheAttemptLimit) {
@@ -348,8 +348,8 @@ TEST_F(LedgerTest, RetryPutsFailedJobsBackAndKeepsEveryAttemptsStory) {
   r = l->retry({id(0), id(1)});
   EXPECT_TRUE(r.retried.empty());
   EXPECT_EQ(r.not_failed.size(), 2u);
-  EXPECT_EQ(l->events(10, "retried").size(), 1u);
-  EXPECT_NE(l->events(10, "retried")[0].message.find("disk full"), std::string::npos);
+  EXPECT_EQ(l->events(10, EventKind::kRetried).size(), 1u);
+  EXPECT_NE(l->events(10, EventKind::kRetried)[0].message.find("disk full"), std::string::npos);
 }
 
 TEST_F(LedgerTest, TheFirstFinishedAttemptWinsAndLaterResultsAreDroppedAndCounted) {
@@ -372,7 +372,7 @@ TEST_F(LedgerTest, TheFirstFinishedAttemptWinsAndLaterResultsAreDroppedAndCounte
   const auto c = l->counts();
   EXPECT_EQ(c.results, 1);
   EXPECT_EQ(c.duplicates, 2);
-  EXPECT_EQ(l->events(10, "duplicate_result").size(), 2u);
+  EXPECT_EQ(l->events(10, EventKind::kDuplicateResult).size(), 2u);
 }
 
 TEST_F(LedgerTest, RejectsUnknownStaleAndNonFiniteResultsAndLogsThem) {
@@ -395,7 +395,7 @@ TEST_F(LedgerTest, RejectsUnknownStaleAndNonFiniteResultsAndLogsThem) {
   EXPECT_EQ(l->job(id(0))->state, JobState::kAssigned) << "nothing above touched the job";
   EXPECT_EQ(l->counts().results, 0);
   EXPECT_EQ(l->counts().rejected, 8);
-  const auto ev = l->events(100, "rejected_result");
+  const auto ev = l->events(100, EventKind::kRejectedResult);
   ASSERT_EQ(ev.size(), 8u);
   EXPECT_NE(ev[0].message.find("unknown_job"), std::string::npos);
   EXPECT_EQ(ev[0].job, "0123456789abcdef");
@@ -411,7 +411,7 @@ TEST_F(LedgerTest, LosingAWorkerReturnsItsJobsToPending) {
   EXPECT_EQ(l->release_worker("w1", 0), (std::vector<std::string>{id(0)}));
   EXPECT_EQ(l->job(id(0))->state, JobState::kPending);
   EXPECT_EQ(l->job(id(1))->state, JobState::kAssigned);
-  EXPECT_EQ(l->events(10, "lease_released").size(), 1u);
+  EXPECT_EQ(l->events(10, EventKind::kLeaseReleased).size(), 1u);
 }
 
 TEST_F(LedgerTest, JobsHandedBackComeBeforeJobsNeverStarted) {
@@ -481,7 +481,7 @@ TEST_F(LedgerTest, DropsADatasetWhoseHashDoesNotVerifyAndRejectsForeignChunks) {
             ChunkOutcome::kCorrupt);
   EXPECT_EQ(l->dataset_info(id(0))->chunks_stored, 0);
   EXPECT_FALSE(l->dataset_info(id(0))->complete);
-  EXPECT_EQ(l->events(10, "dataset_corrupt").size(), 1u);
+  EXPECT_EQ(l->events(10, EventKind::kDatasetCorrupt).size(), 1u);
   // Unknown dataset, a trainer's id, a bad index, and bytes that differ.
   EXPECT_EQ(l->store_dataset_chunk("feedfeedfeedfeed", "x", 10, 1, 0, a.data(), a.size()),
             ChunkOutcome::kUnknownDataset);
@@ -560,7 +560,7 @@ TEST_F(LedgerTest, CountsWalkASmallCoveringIndexAndOlderLedgersGetIt) {
   EXPECT_NE(plan.find("COVERING INDEX jobs_counts"), std::string::npos) << plan;
 }
 
-// Ledgers reuse their prepared statements (coordinator/ledger/ledger.cc,
+// Ledgers reuse their prepared statements (coordinator/ledger/sql.cc,
 // StatementCache). Ledgers opened and closed one after another — a new
 // connection may get a closed one's address — and two open at once must each
 // read only their own file, and a statement must never keep an earlier call's
@@ -683,7 +683,7 @@ TEST_F(LedgerTest, SurvivesACrashMidCampaign) {
   EXPECT_EQ(all[2].attempt, 1);
   EXPECT_EQ(all[3].state, JobState::kPending);
   EXPECT_EQ(l->results().size(), 2u);
-  EXPECT_TRUE(l->events(10, "lease_expired").empty());
+  EXPECT_TRUE(l->events(10, EventKind::kLeaseExpired).empty());
   // The restarted coordinator re-leases the running job.
   EXPECT_EQ(l->expire_leases(0), (std::vector<std::string>{id(2)}));
   auto a = l->assign(id(2), "w2", 30);
@@ -706,7 +706,7 @@ TEST_F(LedgerTest, EveryWriteOfABatchIsOneCommit) {
     LedgerBatch batch(*l);
     EXPECT_TRUE(l->in_batch());
     run(*l, 1);
-    l->log_event("note", id(1), "w1", "in the batch");
+    l->log_event(EventKind::kMixedBuild, id(1), "w1", "in the batch");
     EXPECT_EQ(l->assign(id(2), "w2", 30)->attempt, 1);
     l->expire_leases(0);
     EXPECT_EQ(l->commits(), start) << "nothing is committed before the batch is";
@@ -716,7 +716,7 @@ TEST_F(LedgerTest, EveryWriteOfABatchIsOneCommit) {
   EXPECT_EQ(l->commits() - start, 1);
   EXPECT_EQ(l->job(id(1))->state, JobState::kDone);
   EXPECT_EQ(l->job(id(2))->state, JobState::kAssigned);
-  EXPECT_EQ(l->events(10, "note").size(), 1u);
+  EXPECT_EQ(l->events(10, EventKind::kMixedBuild).size(), 1u);
   l->check_alive();  // the results count it expects is the committed one
 }
 

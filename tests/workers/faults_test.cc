@@ -46,9 +46,9 @@ void expect_complete_without_failures(const std::string& db) {
     EXPECT_EQ(n[j.id], 1) << j.id;
   }
   EXPECT_EQ(l->counts().by_state.at(coord::JobState::kFailed), 0);
-  EXPECT_TRUE(l->events(100, "attempt_failed").empty())
-      << l->events(1, "attempt_failed")[0].message;
-  EXPECT_TRUE(l->events(100, "job_failed").empty());
+  EXPECT_TRUE(l->events(100, coord::EventKind::kAttemptFailed).empty())
+      << l->events(1, coord::EventKind::kAttemptFailed)[0].message;
+  EXPECT_TRUE(l->events(100, coord::EventKind::kJobFailed).empty());
 }
 
 // The restarted worker's new participant takes the id over once the killed
@@ -210,7 +210,7 @@ TEST(Faults, RetryPutsFailedJobsBackAndRefusesBadArguments) {
   EXPECT_NE(out.find("1 job(s) back in the queue"), std::string::npos) << out;
   auto l = coord::Ledger::open_existing(db);
   EXPECT_EQ(l->job(failed_job)->state, coord::JobState::kPending);
-  EXPECT_EQ(l->events(10, "retried").size(), 1u);
+  EXPECT_EQ(l->events(10, coord::EventKind::kRetried).size(), 1u);
 }
 
 int results_in(const std::string& db) {

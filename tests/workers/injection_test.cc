@@ -52,7 +52,9 @@ TEST(ResultInjection, MalformedAndForeignResultsAreRejectedAndLogged) {
 
   ASSERT_TRUE(eventually(30, [&] {
     try {
-      return coord::Ledger::open_existing(db)->events(100, "rejected_result").size() >= 5;
+      return coord::Ledger::open_existing(db)
+                 ->events(100, coord::EventKind::kRejectedResult)
+                 .size() >= 5;
     } catch (const std::exception&) {
       return false;
     }

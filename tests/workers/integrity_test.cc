@@ -325,7 +325,8 @@ TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) 
   EXPECT_NE(at, std::string::npos) << log;
   EXPECT_EQ(log.find("ignoring campaign", at + 1), std::string::npos)
       << "one line, not one a sample";
-  EXPECT_TRUE(coord::Ledger::open_existing(db)->events(10, "rejected_result").empty());
+  EXPECT_TRUE(
+      coord::Ledger::open_existing(db)->events(10, coord::EventKind::kRejectedResult).empty());
 }
 
 TEST(OneCoordinator, TwoDifferentCampaignsOnOneDomainCompleteSideBySide) {

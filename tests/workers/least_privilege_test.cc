@@ -180,7 +180,7 @@ std::string secure_config(const std::string& folder) {
       {dds::local_config(), dds::security_config(dds::security_files(folder))});
 }
 
-std::vector<coord::Event> events(const std::string& db, const std::string& kind) {
+std::vector<coord::Event> events(const std::string& db, coord::EventKind kind) {
   try {
     return coord::Ledger::open_existing(db)->events(100000, kind);
   } catch (const std::exception&) {
@@ -302,9 +302,10 @@ TEST(SlowLeastPrivilege, ACertifiedForgerGetsNoResultCommittedAndIsLoggedByItsCe
   EXPECT_GE(forged, 1) << out;
   expect_only_real_results(db, "real-worker");
   const std::string who = "(CN=forger,O=tomsweep)";
-  EXPECT_EQ(count_naming(events(db, "rejected_result"), who), forged) << coord.log();
-  EXPECT_GE(count_naming(events(db, "rejected_progress"), who), 1) << coord.log();
-  EXPECT_GE(count_naming(events(db, "rejected_chunk"), who), 1) << coord.log();
+  EXPECT_EQ(count_naming(events(db, coord::EventKind::kRejectedResult), who), forged)
+      << coord.log();
+  EXPECT_GE(count_naming(events(db, coord::EventKind::kRejectedProgress), who), 1) << coord.log();
+  EXPECT_GE(count_naming(events(db, coord::EventKind::kRejectedChunk), who), 1) << coord.log();
   EXPECT_NE(coord.log().find(who), std::string::npos);
   std::string status;
   ASSERT_EQ(e2e::sh(e2e::kTomsweep + " status --db " + db + " --json", &status), 0) << status;
@@ -336,7 +337,9 @@ TEST(SlowLeastPrivilege, AnUncertifiedForgerOnAnOpenDomainIsRejectedByItsPartici
   ASSERT_EQ(std::sscanf(out.c_str(), "guid %63s forged %d", guid, &forged), 2) << out;
   EXPECT_GE(forged, 1) << out;
   expect_only_real_results(db, "real-worker");
-  EXPECT_EQ(count_naming(events(db, "rejected_result"), std::string("participant ") + guid), forged)
+  EXPECT_EQ(count_naming(events(db, coord::EventKind::kRejectedResult),
+                         std::string("participant ") + guid),
+            forged)
       << coord.log();
 }
 

@@ -33,7 +33,7 @@ TEST(MixedBuilds, AWorkerOfAnotherBuildIsServedAndNamedOnceInTheLogAndTheLedger)
   std::vector<coord::Event> events;
   ASSERT_TRUE(eventually(30, [&] {
     try {
-      events = coord::Ledger::open_existing(db)->events(100, "mixed_build");
+      events = coord::Ledger::open_existing(db)->events(100, coord::EventKind::kMixedBuild);
     } catch (const std::exception&) {
       return false;
     }

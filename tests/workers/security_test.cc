@@ -129,7 +129,8 @@ Probe parse_probe(const std::string& s) {
 
 bool has_rejection(const std::string& db, const std::string& job) {
   try {
-    for (const auto& e : coord::Ledger::open_existing(db)->events(10000, "rejected_result"))
+    for (const auto& e :
+         coord::Ledger::open_existing(db)->events(10000, coord::EventKind::kRejectedResult))
       if (e.job == job) return true;
   } catch (const std::exception&) {
   }

@@ -83,7 +83,7 @@ json status_json(const coord::Ledger& l, size_t events) {
   json ev = json::array();
   for (const auto& e : l.events(events))
     ev.push_back({{"time", e.time},
-                  {"kind", e.kind},
+                  {"kind", coord::event_kind_name(e.kind)},
                   {"job", e.job},
                   {"worker", e.worker},
                   {"message", e.message}});
@@ -131,8 +131,8 @@ void print_status(const coord::Ledger& l, size_t events) {
   if (!ev.empty()) {
     std::printf("last %zu event(s):\n", ev.size());
     for (const auto& e : ev)
-      std::printf("  %s  %-16s %s %s %s\n", utc(e.time).c_str(), e.kind.c_str(), e.job.c_str(),
-                  e.worker.c_str(), e.message.c_str());
+      std::printf("  %s  %-16s %s %s %s\n", utc(e.time).c_str(), coord::event_kind_name(e.kind),
+                  e.job.c_str(), e.worker.c_str(), e.message.c_str());
   }
 }
 

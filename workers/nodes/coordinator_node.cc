@@ -368,14 +368,14 @@ class CoordinatorNode {
       if (!s.info.valid || s.info.publication == w_dataset_.instance_handle()) continue;
       const dds::Dataset& d = s.data;
       if (d.campaign_id != id_) {
-        reject("rejected_chunk", d.dataset_id, "",
+        reject(coord::EventKind::kRejectedChunk, d.dataset_id, "",
                "dataset chunk of campaign '" + d.campaign_id + "'");
         continue;
       }
       if (served_.count(d.dataset_id)) continue;  // already complete and served
       if (const std::string why = chunk_problem(s.info, d.dataset_id); !why.empty()) {
         if (senders_.first_time("chunk " + d.dataset_id + " " + why))
-          reject("rejected_chunk", d.dataset_id, "", why);
+          reject(coord::EventKind::kRejectedChunk, d.dataset_id, "", why);
         continue;
       }
       const coord::ChunkOutcome out = ledger_->store_dataset_chunk(
@@ -433,7 +433,8 @@ class CoordinatorNode {
       const std::string why = from ? senders_.announce(id, s.data.host, *from)
                                    : "announced by a writer that left before it was read";
       if (!why.empty()) {
-        if (senders_.first_time("worker " + why)) reject("rejected_worker", "", id, why);
+        if (senders_.first_time("worker " + why))
+          reject(coord::EventKind::kRejectedWorker, "", id, why);
         continue;
       }
       const coord::AnnounceOutcome out = workers_.announce(id, announcement(s.data));
@@ -447,7 +448,7 @@ class CoordinatorNode {
         const std::string what = "worker " + id + " runs " + std::string(s.data.version) +
                                  ", the coordinator " + version();
         spdlog::warn("coordinator: {}; results of this campaign may differ by build", what);
-        ledger_->log_event("mixed_build", "", id, what);
+        ledger_->log_event(coord::EventKind::kMixedBuild, "", id, what);
       }
     }
   }
@@ -480,7 +481,7 @@ class CoordinatorNode {
       if (p.campaign_id != id_) continue;
       if (const std::string why = sender_problem(r_progress_, s.info, p.worker_id); !why.empty()) {
         if (senders_.first_time("progress " + p.job_id + "#" + std::to_string(p.attempt) + why))
-          reject("rejected_progress", p.job_id, p.worker_id, why);
+          reject(coord::EventKind::kRejectedProgress, p.job_id, p.worker_id, why);
         continue;
       }
       const auto j = ledger_->job(p.job_id);
@@ -499,7 +500,7 @@ class CoordinatorNode {
     }
   }
 
-  void reject(const std::string& kind, const std::string& job, const std::string& worker,
+  void reject(coord::EventKind kind, const std::string& job, const std::string& worker,
               const std::string& why) {
     spdlog::warn("coordinator: rejected sample (job '{}', worker '{}'): {}", job, worker, why);
     ledger_->log_event(kind, job, worker, why);
@@ -549,7 +550,7 @@ class CoordinatorNode {
   void carry_out(const coord::ResultVerdict& v, const coord::ResultMessage& r, double run_s) {
     switch (v.action) {
       case coord::ResultAction::kReject:
-        reject("rejected_result", r.job, r.worker, v.why);
+        reject(coord::EventKind::kRejectedResult, r.job, r.worker, v.why);
         return;
       case coord::ResultAction::kWait:
         return;
