@@ -12,6 +12,7 @@
 
 #include "coordinator/ledger/ledger.h"
 #include "coordinator/ledger/ledger_internal.h"
+#include "sim/base/error.h"
 #include "sim/base/files.h"
 
 namespace tom::coord {
@@ -34,8 +35,7 @@ void Ledger::log_dataset_locked(const std::string& id, const std::string& hash, 
   const std::string dir = dataset_copies_dir(path_);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec)
-    throw std::runtime_error(dir + ": cannot create the dataset copies folder: " + ec.message());
+  if (ec) throw IoError(dir + ": cannot create the dataset copies folder: " + ec.message());
   const std::string file = id + "-" + hash + ".tsds";
   write_file_atomically(dir + "/" + file, bytes);
   append_log_locked({{"type", "dataset"},
@@ -62,9 +62,9 @@ void Ledger::commit_batch() {
   const int64_t results = std::exchange(batch_results_, 0);
   batch_open_ = false;
   if (sqlite3_get_autocommit(db_))
-    throw std::runtime_error(path_ +
-                             ": ledger: the batch was rolled back by an earlier error; "
-                             "nothing of it was committed");
+    throw LedgerError(path_ +
+                      ": ledger: the batch was rolled back by an earlier error; "
+                      "nothing of it was committed");
   try {
     exec(db_, "COMMIT");
   } catch (...) {

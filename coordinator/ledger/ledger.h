@@ -47,6 +47,16 @@ class LedgerDamaged : public std::runtime_error {
   explicit LedgerDamaged(const std::string& what) : std::runtime_error(what) {}
 };
 
+// SQLite failed on the ledger (the message names the statement and SQLite's
+// reason: a full disk, a lock held too long), or a batch was rolled back by
+// such a failure. A runtime failure (exit 1). Files beside the ledger that
+// cannot be written or read (the results log, dataset copies, the lock) are
+// tom::IoError; bad input is tom::InputError.
+class LedgerError : public std::runtime_error {
+ public:
+  explicit LedgerError(const std::string& what) : std::runtime_error(what) {}
+};
+
 // The one-coordinator lock of a ledger: flock() on LEDGER.lock, held while
 // the object lives and dropped by the kernel when the process dies (even by
 // SIGKILL), so a stale lock never blocks a restart. The lock file holds the
@@ -55,8 +65,9 @@ class LedgerDamaged : public std::runtime_error {
 class LedgerLock {
  public:
   // Throws InputError "LEDGER: ledger in use by another coordinator (host H
-  // pid P; lock LEDGER.lock)" if another process holds it, std::runtime_error
-  // if the lock file cannot be created.
+  // pid P; lock LEDGER.lock)" if another process holds it (or the lock
+  // cannot be made there: no such folder, no permission), tom::IoError if
+  // the lock file cannot be created otherwise.
   static std::shared_ptr<LedgerLock> acquire(const std::string& ledger_path);
   ~LedgerLock();
   LedgerLock(const LedgerLock&) = delete;
@@ -217,7 +228,7 @@ class Ledger {
   // otherwise throws InputError "PATH: ledger holds campaign 'NAME' with a
   // different spec; changed: KEY: OLD -> NEW; ...". Also InputError if the
   // file is not a tomsweep ledger or has another schema version; other
-  // exceptions (std::runtime_error) on SQLite failures.
+  // LedgerError on SQLite failures.
   static std::unique_ptr<Ledger> open(const std::string& path, const nlohmann::json& spec,
                                       Clock clock = {});
   // Opens an existing ledger whatever its spec (for status and reports).
@@ -357,7 +368,7 @@ class Ledger {
   // it wrote) before. Reads see the batch's writes; other connections do
   // not until the commit. Do not call check_alive or check_integrity inside
   // a batch. begin_batch throws std::logic_error if a batch is open;
-  // commit_batch throws std::logic_error without one, std::runtime_error if
+  // commit_batch throws std::logic_error without one, LedgerError if
   // SQLite failed or had rolled the batch back (then nothing of it counts).
   // abort_batch() rolls back an open batch (no-op without one). Writes of
   // other threads during a batch join it.

@@ -25,9 +25,9 @@ namespace tom::coord::internal {
 
 // SQLite failure with its result code, so open() can tell "not a database"
 // (bad input) from an I/O error (runtime failure).
-class SqlError : public std::runtime_error {
+class SqlError : public LedgerError {
  public:
-  SqlError(int code, const std::string& what) : std::runtime_error(what), code_(code) {}
+  SqlError(int code, const std::string& what) : LedgerError(what), code_(code) {}
   int code() const { return code_; }
   // True for SQLITE_CORRUPT and SQLITE_NOTADB: the file is not (or no longer) a database.
   bool is_damage() const;
@@ -83,7 +83,7 @@ class Tx {
  public:
   // `in_batch`: the ledger has a batch open. SQLite rolls a whole transaction
   // back on some errors (I/O, full disk); then the batch's writes are gone
-  // and nothing may be written outside it (throws std::runtime_error).
+  // and nothing may be written outside it (throws LedgerError).
   explicit Tx(sqlite3* db, bool in_batch = false);
   ~Tx();
   Tx(const Tx&) = delete;

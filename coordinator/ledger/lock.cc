@@ -28,14 +28,14 @@ bool is_bad_place(int err) {
 }
 
 // Opens (creating) the lock file of `ledger_path`; throws InputError for a
-// bad place, std::runtime_error otherwise.
+// bad place, IoError otherwise.
 int open_lock_file(const std::string& ledger_path, const std::string& lock_path) {
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd >= 0) return fd;
   if (is_bad_place(errno))
     throw InputError(ledger_path + ": cannot create the ledger there (" + lock_path + ": " +
                      std::strerror(errno) + ")");
-  throw std::runtime_error(lock_path + ": cannot create the ledger lock: " + std::strerror(errno));
+  throw IoError(lock_path + ": cannot create the ledger lock: " + std::strerror(errno));
 }
 
 // The holder named in lock file `fd` ("unknown holder" if it is empty).
@@ -74,7 +74,7 @@ std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) 
   if (::fstat(fd, &st) != 0) {
     const int err = errno;
     ::close(fd);
-    throw std::runtime_error(lock_path + ": cannot stat the ledger lock: " + std::strerror(err));
+    throw IoError(lock_path + ": cannot stat the ledger lock: " + std::strerror(err));
   }
   const std::pair<dev_t, ino_t> key{st.st_dev, st.st_ino};
   if (auto l = held[key].lock()) {

@@ -110,7 +110,7 @@ void Ledger::open_db(bool create) {
     {
       Stmt s(db_, "PRAGMA journal_mode = WAL");
       if (!s.step() || s.text(0) != "wal")
-        throw std::runtime_error(path_ + ": ledger: cannot switch to WAL mode");
+        throw LedgerError(path_ + ": ledger: cannot switch to WAL mode");
     }
     exec(db_, "PRAGMA synchronous = FULL");
   } catch (const SqlError& e) {

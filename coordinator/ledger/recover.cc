@@ -49,7 +49,7 @@ void move_damaged_aside(const std::string& path, RecoverReport& rep) {
     const std::string from = path + suffix;
     if (!fs::exists(from, ec)) continue;
     fs::rename(from, aside + suffix, ec);
-    if (ec) throw std::runtime_error(from + ": cannot move aside: " + ec.message());
+    if (ec) throw IoError(from + ": cannot move aside: " + ec.message());
     rep.moved.push_back(aside + suffix);
   }
 }

@@ -47,11 +47,8 @@ std::string encode_log_line(const json& rec) {
   return kPrefix + fnv1a64_hex(body.data(), body.size()) + kMiddle + body + "}\n";
 }
 
-std::optional<json> decode_log_line(const std::string& line, std::string* why) {
-  auto bad = [&](const std::string& w) -> std::optional<json> {
-    if (why) *why = w;
-    return std::nullopt;
-  };
+DecodedLine decode_log_line(const std::string& line) {
+  auto bad = [](const std::string& why) { return DecodedLine{std::nullopt, why}; };
   if (line.size() < kPrefixLen + kSumLen + kMiddleLen + 3 ||
       line.compare(0, kPrefixLen, kPrefix) != 0 ||
       line.compare(kPrefixLen + kSumLen, kMiddleLen, kMiddle) != 0 || line.back() != '}')
@@ -68,7 +65,7 @@ std::optional<json> decode_log_line(const std::string& line, std::string* why) {
   }
   if (!rec.is_object() || !rec.contains("type") || !rec["type"].is_string())
     return bad("record has no type");
-  return rec;
+  return {std::move(rec), ""};
 }
 
 LogContents read_results_log(const std::string& path) {
@@ -76,7 +73,7 @@ LogContents read_results_log(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return c;
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot read the results log");
+  if (!in) throw IoError(path + ": cannot read the results log");
   c.exists = true;
   std::stringstream ss;
   ss << in.rdbuf();
@@ -91,12 +88,12 @@ LogContents read_results_log(const std::string& path) {
     }
     const std::string line = all.substr(pos, nl - pos);
     pos = nl + 1;
-    std::string why;
-    const auto rec = decode_log_line(line, &why);
-    if (!rec) {
-      c.damaged.push_back(path + ":" + std::to_string(lineno) + ": " + why);
+    const DecodedLine decoded = decode_log_line(line);
+    if (!decoded.record) {
+      c.damaged.push_back(path + ":" + std::to_string(lineno) + ": " + decoded.why);
       continue;
     }
+    const auto& rec = decoded.record;
     const std::string type = (*rec)["type"];
     if (type == "campaign") {
       if (!c.header) c.header = *rec;
@@ -121,7 +118,7 @@ LogContents read_results_log(const std::string& path) {
 
 ResultsLog::ResultsLog(std::string path) : path_(std::move(path)) {
   fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw std::runtime_error(path_ + ": cannot open results log: " + errno_text());
+  if (fd_ < 0) throw IoError(path_ + ": cannot open results log: " + errno_text());
   // Cut a torn tail so the next line stands alone.
   struct stat st {};
   if (::fstat(fd_, &st) == 0 && st.st_size > 0) {
@@ -135,7 +132,7 @@ ResultsLog::ResultsLog(std::string path) : path_(std::move(path)) {
       const std::string e = errno_text();
       ::close(fd_);
       fd_ = -1;
-      throw std::runtime_error(path_ + ": cannot open results log: " + e);
+      throw IoError(path_ + ": cannot open results log: " + e);
     }
   }
 }

@@ -31,9 +31,13 @@ std::string dataset_copies_dir(const std::string& ledger_path);
 
 // One line for `rec` (with its checksum and the trailing newline).
 std::string encode_log_line(const nlohmann::json& rec);
-// The record of one line (without its newline), or nothing with *why set
-// when the line is not a well-formed, checksummed record.
-std::optional<nlohmann::json> decode_log_line(const std::string& line, std::string* why);
+// What decode_log_line read: the record, or why the line is not one.
+struct DecodedLine {
+  std::optional<nlohmann::json> record;  // empty if the line is not a well-formed record
+  std::string why;                       // set when record is empty
+};
+// The record of one line (without its newline), checked against its checksum.
+DecodedLine decode_log_line(const std::string& line);
 
 // What a results log holds, in file order.
 struct LogContents {
@@ -46,7 +50,7 @@ struct LogContents {
   bool torn_tail = false;                // the last line has no newline (a write cut short)
 };
 // Reads the whole log at `path` (missing file: exists = false). Throws
-// std::runtime_error naming the path if it cannot be read.
+// tom::IoError naming the path if it cannot be read.
 LogContents read_results_log(const std::string& path);
 
 // An open results log, appending only.
@@ -54,7 +58,7 @@ class ResultsLog {
  public:
   // Opens (creating) the log at `path`. A torn last line (no newline) is cut
   // off first so that the next record starts on a line of its own. Throws
-  // std::runtime_error "PATH: cannot open results log: REASON".
+  // tom::IoError "PATH: cannot open results log: REASON".
   explicit ResultsLog(std::string path);
   ~ResultsLog();
   ResultsLog(const ResultsLog&) = delete;

@@ -155,7 +155,7 @@ std::vector<uint8_t> Stmt::blob(int c) const {
 
 Tx::Tx(sqlite3* db, bool in_batch) : db_(db), nested_(sqlite3_get_autocommit(db) == 0) {
   if (in_batch && !nested_)
-    throw std::runtime_error("ledger: the open batch was rolled back by an earlier error");
+    throw LedgerError("ledger: the open batch was rolled back by an earlier error");
   exec(db, nested_ ? "SAVEPOINT tom_call" : "BEGIN IMMEDIATE");
 }
 

@@ -118,14 +118,17 @@ TEST(ResultsLogLine, EveryLineCarriesAChecksumThatCatchesAFlippedByte) {
   ASSERT_EQ(line.back(), '\n');
   const std::string body = line.substr(0, line.size() - 1);
   EXPECT_EQ(json::parse(body).at("rec").at("job"), "abc") << "a line is plain JSON";
-  std::string why;
-  ASSERT_TRUE(decode_log_line(body, &why)) << why;
+  const DecodedLine good = decode_log_line(body);
+  ASSERT_TRUE(good.record) << good.why;
+  EXPECT_EQ(good.why, "");
   for (size_t i = 0; i < body.size(); ++i) {
     std::string bad = body;
     bad[i] = static_cast<char>(bad[i] ^ 0x04);
-    EXPECT_FALSE(decode_log_line(bad, &why)) << "byte " << i << " flipped: " << bad;
+    const DecodedLine d = decode_log_line(bad);
+    EXPECT_FALSE(d.record) << "byte " << i << " flipped: " << bad;
+    EXPECT_NE(d.why, "") << "byte " << i;
   }
-  EXPECT_FALSE(decode_log_line(body.substr(0, body.size() / 2), &why));
+  EXPECT_EQ(decode_log_line(body.substr(0, body.size() / 2)).why, "not a results-log line");
 }
 
 TEST_F(ResultsLogTest, EveryCommittedResultAndDatasetIsInTheLogBesideTheLedger) {
