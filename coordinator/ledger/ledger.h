@@ -185,7 +185,7 @@ struct DatasetInfo {
 };
 
 // What an event records. Stored as its name (event_kind_name), which is what
-// `tomsweep status` shows and docs/orchestration.md lists.
+// `tomsweep status` shows (docs/campaigns.md, table events).
 enum class EventKind {
   kRejectedResult,    // "rejected_result": a result refused (see RecordOutcome)
   kRejectedChunk,     // "rejected_chunk": a dataset chunk refused
@@ -227,12 +227,13 @@ class Ledger {
   // Creates the file if missing. If it exists, it must hold the same spec:
   // otherwise throws InputError "PATH: ledger holds campaign 'NAME' with a
   // different spec; changed: KEY: OLD -> NEW; ...". Also InputError if the
-  // file is not a tomsweep ledger or has another schema version; other
-  // LedgerError on SQLite failures.
+  // file is not a tomsweep ledger or has a newer schema version (an older
+  // one is migrated to kLedgerSchema); LedgerError on SQLite failures.
   static std::unique_ptr<Ledger> open(const std::string& path, const nlohmann::json& spec,
                                       Clock clock = {});
-  // Opens an existing ledger whatever its spec (for status and reports).
-  // Throws InputError if `path` is missing or not a ledger.
+  // Opens an existing ledger whatever its spec (for status and reports),
+  // migrating an older schema as open() does. Throws InputError if `path` is
+  // missing or not a ledger.
   static std::unique_ptr<Ledger> open_existing(const std::string& path, Clock clock = {});
 
   // Rebuilds the ledger at `path` from its results log (and the dataset
