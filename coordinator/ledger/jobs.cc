@@ -81,6 +81,30 @@ bool insert_job(sqlite3* db, const Job& j, int64_t seq, double t) {
   return true;
 }
 
+// Pushes the lease of `job` to t + lease_seconds if (attempt, worker) is its
+// current, open attempt; `start` also marks it (and the attempt) running.
+// False if it is not that attempt.
+bool extend_lease(sqlite3* db, const std::string& job, int attempt, const std::string& worker,
+                  double t, double lease_seconds, bool start) {
+  Stmt u(db, start ? "UPDATE jobs SET state = 'running', lease_deadline = ?, updated = ? "
+                     "WHERE id = ? AND attempt = ? AND worker = ? AND state IN ('assigned', "
+                     "'running')"
+                   : "UPDATE jobs SET lease_deadline = ?, updated = ? "
+                     "WHERE id = ? AND attempt = ? AND worker = ? AND state IN ('assigned', "
+                     "'running')");
+  u.bind(1, t + lease_seconds).bind(2, t).bind(3, job).bind(4, attempt).bind(5, worker).run();
+  if (changes(db) == 0) return false;
+  if (start)
+    Stmt(db,
+         "UPDATE attempts SET outcome = 'running', started = ? WHERE job = ? AND attempt = ? "
+         "AND outcome = 'assigned'")
+        .bind(1, t)
+        .bind(2, job)
+        .bind(3, attempt)
+        .run();
+  return true;
+}
+
 }  // namespace
 
 int Ledger::insert_jobs(const std::vector<Job>& jobs) {
@@ -156,19 +180,7 @@ bool Ledger::mark_running(const std::string& job, int attempt, const std::string
   std::lock_guard<std::mutex> g(mu_);
   RelaxedSync relaxed(db_);
   Tx tx(db_, batch_open_);
-  const double t = now();
-  Stmt u(db_,
-         "UPDATE jobs SET state = 'running', lease_deadline = ?, updated = ? "
-         "WHERE id = ? AND attempt = ? AND worker = ? AND state IN ('assigned', 'running')");
-  u.bind(1, t + lease_seconds).bind(2, t).bind(3, job).bind(4, attempt).bind(5, worker).run();
-  if (changes(db_) == 0) return false;
-  Stmt(db_,
-       "UPDATE attempts SET outcome = 'running', started = ? WHERE job = ? AND attempt = ? "
-       "AND outcome = 'assigned'")
-      .bind(1, t)
-      .bind(2, job)
-      .bind(3, attempt)
-      .run();
+  if (!extend_lease(db_, job, attempt, worker, now(), lease_seconds, true)) return false;
   tx.commit();
   return true;
 }
@@ -178,12 +190,7 @@ bool Ledger::renew_lease(const std::string& job, int attempt, const std::string&
   std::lock_guard<std::mutex> g(mu_);
   RelaxedSync relaxed(db_);
   Tx tx(db_, batch_open_);
-  const double t = now();
-  Stmt u(db_,
-         "UPDATE jobs SET lease_deadline = ?, updated = ? "
-         "WHERE id = ? AND attempt = ? AND worker = ? AND state IN ('assigned', 'running')");
-  u.bind(1, t + lease_seconds).bind(2, t).bind(3, job).bind(4, attempt).bind(5, worker).run();
-  const bool ok = changes(db_) > 0;
+  const bool ok = extend_lease(db_, job, attempt, worker, now(), lease_seconds, false);
   tx.commit();
   return ok;
 }
