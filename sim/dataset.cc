@@ -357,6 +357,75 @@ void read_trajectory(Reader& body, const Dataset& d, uint32_t i, Trajectory& t) 
     if (a >= kNumActions) body.fail("trajectory " + std::to_string(i) + " has an invalid action");
 }
 
+// The header's own fields besides "settings" (encode_dataset writes each):
+// every one present, of its type, and the counts within the settings'
+// ranges; they are checked against the body once it is read.
+struct HeaderCounts {
+  uint64_t maps = 0, trajectories = 0, cells = 0;
+  bool has_beliefs = false;
+};
+
+HeaderCounts header_counts(const json& header, Reader& body) {
+  if (!header.is_object()) body.fail("header is not a JSON object");
+  for (auto it = header.begin(); it != header.end(); ++it) {
+    static const std::set<std::string> known{"format",       "version", "settings",   "maps",
+                                             "trajectories", "cells",   "has_beliefs"};
+    if (!known.count(it.key())) body.fail("header has an unknown field '" + it.key() + "'");
+  }
+  auto field = [&](const char* key) -> const json& {
+    if (!header.contains(key)) body.fail(std::string("header field '") + key + "' is missing");
+    return header.at(key);
+  };
+  // A count as an unsigned integer at most `max`, else a failure naming it.
+  auto count = [&](const char* key, uint64_t max) {
+    const json& v = field(key);
+    if (!v.is_number_unsigned() || v.get<uint64_t>() > max)
+      body.fail(std::string("header field '") + key + "' is " + v.dump().substr(0, 80) +
+                ", not an integer in [0, " + std::to_string(max) + "]");
+    return v.get<uint64_t>();
+  };
+  const json& format = field("format");
+  if (format != "tomsweep-dataset")
+    body.fail("header field 'format' is " + format.dump().substr(0, 80) +
+              ", not \"tomsweep-dataset\"");
+  if (field("version") != kVersion)
+    body.fail("header field 'version' is " + header.at("version").dump().substr(0, 80) +
+              ", the file's is " + std::to_string(kVersion));
+  HeaderCounts c;
+  c.maps = count("maps", 1000000);  // validate(DatasetSettings)'s bound
+  c.trajectories = count("trajectories", UINT32_MAX);
+  c.cells = count("cells", 1000 * 1000);  // the largest map: validate(MapSettings)
+  const json& beliefs = field("has_beliefs");
+  if (!beliefs.is_boolean())
+    body.fail("header field 'has_beliefs' is " + beliefs.dump().substr(0, 80) +
+              ", not true or false");
+  c.has_beliefs = beliefs.get<bool>();
+  return c;
+}
+
+// Each header count against what the body holds (the settings' counts too:
+// maps x trajectories per map x simulation counts is the trajectory count
+// generate_dataset makes).
+void check_header_against_body(const HeaderCounts& c, const Dataset& d, Reader& body) {
+  auto differs = [&](const std::string& field, uint64_t says, uint64_t holds,
+                     const std::string& what) {
+    if (says != holds)
+      body.fail("header field '" + field + "' says " + std::to_string(says) + ", the body holds " +
+                std::to_string(holds) + " " + what);
+  };
+  differs("maps", c.maps, d.maps.size(), "maps");
+  differs("trajectories", c.trajectories, d.trajectories.size(), "trajectories");
+  const uint64_t expected = static_cast<uint64_t>(d.settings.maps) *
+                            static_cast<uint64_t>(d.settings.trajectories) *
+                            d.settings.simulations.size();
+  differs("settings.trajectories", expected, d.trajectories.size(),
+          "trajectories (maps x trajectories x simulation counts)");
+  if (!d.maps.empty()) differs("cells", c.cells, d.maps.front().cells(), "cells a map");
+  if (c.has_beliefs != d.has_beliefs())
+    body.fail(std::string("header field 'has_beliefs' is ") + (c.has_beliefs ? "true" : "false") +
+              ", its settings.own is " + (d.has_beliefs() ? "true" : "false"));
+}
+
 }  // namespace
 
 Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& where) {
@@ -389,11 +458,17 @@ Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& wher
   } catch (const json::exception& e) {
     body.fail(std::string("header is not JSON: ") + e.what());
   }
+  const HeaderCounts counts = header_counts(header, body);
   Dataset d;
   try {
     d.settings = settings_from_json(header.at("settings"), where + ": header settings");
   } catch (const json::exception& e) {
     body.fail(std::string("header: ") + e.what());
+  }
+  try {
+    validate(d.settings);  // its ranges, as plan checks them
+  } catch (const InputError& e) {
+    body.fail(std::string("header settings: ") + e.what());
   }
   const uint64_t blen = body.get<uint64_t>("the body length");
   if (blen != size - 8 - body.pos()) body.fail("body length does not match the file size");
@@ -429,6 +504,7 @@ Dataset decode_dataset(const uint8_t* data, size_t size, const std::string& wher
   d.trajectories.resize(ntraj);
   for (uint32_t i = 0; i < ntraj; ++i) read_trajectory(body, d, i, d.trajectories[i]);
   if (!body.done()) body.fail("trailing bytes after the last trajectory");
+  check_header_against_body(counts, d, body);
   return d;
 }
 

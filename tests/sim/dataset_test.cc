@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include <nlohmann/json.hpp>
 
@@ -248,6 +249,70 @@ TEST(Dataset, ValuesNoWriterMakesAreRefusedEvenUnderACorrectChecksum) {
   d = good;
   d.settings.episode.step_cap = 1;
   EXPECT_NE(refused(d).find("past the header's step cap of 1"), std::string::npos) << refused(d);
+}
+
+// `bytes` with its header JSON changed by `edit` and the checksum recomputed,
+// as a forger who knows the format would write it.
+std::vector<uint8_t> with_header(const std::vector<uint8_t>& bytes,
+                                 const std::function<void(nlohmann::json&)>& edit) {
+  uint64_t hlen = 0;
+  std::memcpy(&hlen, bytes.data() + 12, 8);
+  nlohmann::json h = nlohmann::json::parse(bytes.begin() + 20, bytes.begin() + 20 + hlen);
+  edit(h);
+  const std::string text = h.dump(2);
+  std::vector<uint8_t> out(bytes.begin(), bytes.begin() + 12);
+  const uint64_t n = text.size();
+  out.insert(out.end(), reinterpret_cast<const uint8_t*>(&n),
+             reinterpret_cast<const uint8_t*>(&n) + 8);
+  out.insert(out.end(), text.begin(), text.end());
+  out.insert(out.end(), bytes.begin() + 20 + static_cast<long>(hlen), bytes.end() - 8);
+  const uint64_t sum = fnv1a64(out.data(), out.size());
+  out.insert(out.end(), reinterpret_cast<const uint8_t*>(&sum),
+             reinterpret_cast<const uint8_t*>(&sum) + 8);
+  return out;
+}
+
+TEST(Dataset, AHeaderThatContradictsItsBodyIsRefusedNamingTheFieldUnderACorrectChecksum) {
+  const std::vector<uint8_t> good = encode_dataset(generate_dataset(small(), 1));
+  auto refused = [&](const std::function<void(nlohmann::json&)>& edit) {
+    const std::vector<uint8_t> bytes = with_header(good, edit);
+    try {
+      decode_dataset(bytes.data(), bytes.size(), "forged.tsds");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(refused([](nlohmann::json&) {}), "(accepted)");  // the rewrite itself is sound
+  const std::vector<std::pair<std::function<void(nlohmann::json&)>, std::string>> cases = {
+      {[](nlohmann::json& h) { h["maps"] = 1000000; },
+       "header field 'maps' says 1000000, the body holds 3 maps"},
+      {[](nlohmann::json& h) { h["maps"] = 10000000; },
+       "header field 'maps' is 10000000, not an integer in [0, 1000000]"},
+      {[](nlohmann::json& h) { h["trajectories"] = -5; },
+       "header field 'trajectories' is -5, not an integer"},
+      {[](nlohmann::json& h) { h["trajectories"] = 13; },
+       "header field 'trajectories' says 13, the body holds 12 trajectories"},
+      {[](nlohmann::json& h) { h["cells"] = 7; }, "header field 'cells' says 7"},
+      {[](nlohmann::json& h) { h["has_beliefs"] = false; }, "header field 'has_beliefs' is false"},
+      {[](nlohmann::json& h) { h["format"] = "other"; }, "header field 'format' is \"other\""},
+      {[](nlohmann::json& h) { h["version"] = 9; }, "header field 'version' is 9"},
+      {[](nlohmann::json& h) { h.erase("cells"); }, "header field 'cells' is missing"},
+      {[](nlohmann::json& h) { h["extra"] = 1; }, "header has an unknown field 'extra'"},
+      {[](nlohmann::json& h) { h["settings"]["trajectories"] = -5; },
+       "trajectories per map must be >= 1 (got -5)"},
+      {[](nlohmann::json& h) { h["settings"]["trajectories"] = 5; },
+       "header field 'settings.trajectories' says 15, the body holds 12"},
+      {[](nlohmann::json& h) {
+         h["settings"]["simulations"] = {250, 40};
+       },
+       "header field 'settings.trajectories' says 24, the body holds 12"},
+  };
+  for (const auto& [edit, want] : cases) {
+    const std::string got = refused(edit);
+    EXPECT_NE(got.find("forged.tsds: corrupt dataset: "), std::string::npos) << got;
+    EXPECT_NE(got.find(want), std::string::npos) << want << "\n" << got;
+  }
 }
 
 TEST(Dataset, ADeviceOrPipeIsRefusedInsteadOfReadToItsEnd) {
