@@ -1,11 +1,15 @@
 #include "sim/base/files.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cctype>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
+#include <filesystem>
 
 #include "sim/base/error.h"
 
@@ -105,6 +109,54 @@ void write_file_atomically(const std::string& path, const void* data, size_t siz
     // close() reports a deferred write error (NFS) as well.
     if (::close(fd) != 0 || !ok) fail(path, std::strerror(ok ? errno : e));
   });
+}
+
+namespace {
+
+// The pid of a temporary file's name ("NAME.tmp<pid>-<n>"), or 0 if the name
+// is not of that form.
+pid_t temporary_pid(const std::string& name) {
+  const size_t at = name.rfind(".tmp");
+  if (at == std::string::npos) return 0;
+  const size_t dash = name.find('-', at + 4);
+  if (dash == std::string::npos || dash == at + 4 || dash + 1 == name.size()) return 0;
+  for (size_t i = at + 4; i < name.size(); ++i)
+    if (i != dash && !std::isdigit(static_cast<unsigned char>(name[i]))) return 0;
+  if (dash - (at + 4) > 9) return 0;  // past any pid
+  return static_cast<pid_t>(std::stol(name.substr(at + 4, dash - at - 4)));
+}
+
+bool process_alive(pid_t pid) {
+  return ::kill(pid, 0) == 0 || errno == EPERM;
+}
+
+}  // namespace
+
+std::vector<std::string> remove_stale_temporaries(const std::string& dir, bool recursive) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> removed;
+  std::error_code ec;
+  const auto now = fs::file_time_type::clock::now();
+  auto visit = [&](const fs::directory_entry& e) {
+    std::error_code fec;
+    if (!e.is_regular_file(fec)) return;
+    const pid_t pid = temporary_pid(e.path().filename().string());
+    if (pid <= 0) return;
+    const auto written = e.last_write_time(fec);
+    const bool old = !fec && now - written > std::chrono::seconds(kStaleTemporarySeconds);
+    if (process_alive(pid) && !old) return;
+    if (fs::remove(e.path(), fec)) removed.push_back(e.path().string());
+  };
+  if (recursive) {
+    for (fs::recursive_directory_iterator
+             it(dir, fs::directory_options::skip_permission_denied, ec),
+         end;
+         !ec && it != end; it.increment(ec))
+      visit(*it);
+  } else {
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) visit(*it);
+  }
+  return removed;
 }
 
 void write_file_atomically(const std::string& path, const std::string& bytes) {

@@ -35,6 +35,18 @@ void write_file_atomically_via(const std::string& path,
 // log).
 bool write_all(int fd, const void* data, size_t size);
 
+// Removes what a killed write_file_atomically left in `dir` (and, if
+// `recursive`, its subfolders): files named "NAME.tmp<pid>-<n>" whose pid is
+// no live process on this host, or that are older than kStaleTemporary (the
+// pid may since have been given to another process). A live writer's
+// temporary file is younger and its pid alive, so it is never touched. A
+// folder shared by several hosts is not supported (a pid is only checked
+// here). Returns the paths removed; a missing `dir` is no error; a file that
+// cannot be removed is left (it is tried again at the next open).
+// Thread-safe.
+constexpr int64_t kStaleTemporarySeconds = 24 * 3600;
+std::vector<std::string> remove_stale_temporaries(const std::string& dir, bool recursive = false);
+
 namespace files_testing {
 // Test only (crash tests): when set, called with the final path after the
 // temporary file is written and fsynced and before the rename. Null in

@@ -4,9 +4,12 @@
 
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -144,6 +147,42 @@ TEST(Files, AWriterThatWritesNothingIsAnIoError) {
   expect_io_error([&] { write_file_atomically_via(path, [](const std::string&) {}); }, path,
                   std::strerror(ENOENT));
   EXPECT_TRUE(names(dir).empty());
+}
+
+// A pid no process has: a child that has exited and been reaped.
+pid_t dead_pid() {
+  const pid_t pid = ::fork();
+  if (pid == 0) ::_exit(0);
+  ::waitpid(pid, nullptr, 0);
+  return pid;
+}
+
+TEST(Files, LeftoversOfKilledWritesAreRemovedAndALiveWritersTemporaryFileIsKept) {
+  const std::string dir = folder("stale");
+  const std::string dead = std::to_string(dead_pid()), live = std::to_string(::getpid());
+  auto touch = [&](const std::string& name) {
+    std::ofstream(dir + "/" + name) << "x";
+    return dir + "/" + name;
+  };
+  touch("a.tsds.tmp" + dead + "-0");                        // its writer was killed
+  touch("b.tsds.tmp" + live + "-3");                        // a live writer's, being written
+  const std::string old = touch("c.pt.tmp" + live + "-4");  // a live pid, but two days old
+  fs::last_write_time(old, fs::file_time_type::clock::now() - std::chrono::hours(48));
+  for (const char* other : {"notes.tmp", "x.tmpabc-1", "y.tmp12", "z.tmp-1", "d.tsds"})
+    touch(other);
+  fs::create_directories(dir + "/sub");
+  touch("sub/e.tsds.tmp" + dead + "-1");
+
+  std::vector<std::string> removed = remove_stale_temporaries(dir);
+  std::sort(removed.begin(), removed.end());
+  EXPECT_EQ(removed, (std::vector<std::string>{dir + "/a.tsds.tmp" + dead + "-0", old}));
+  EXPECT_EQ(names(dir), (std::vector<std::string>{"b.tsds.tmp" + live + "-3", "d.tsds", "notes.tmp",
+                                                  "sub", "x.tmpabc-1", "y.tmp12", "z.tmp-1"}));
+  // Not recursive unless asked; then the subfolder's leftover goes too.
+  EXPECT_TRUE(fs::exists(dir + "/sub/e.tsds.tmp" + dead + "-1"));
+  EXPECT_EQ(remove_stale_temporaries(dir, true),
+            std::vector<std::string>{dir + "/sub/e.tsds.tmp" + dead + "-1"});
+  EXPECT_TRUE(remove_stale_temporaries(dir + "/missing", true).empty());
 }
 
 }  // namespace
