@@ -229,10 +229,14 @@ std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& 
 // and rest (the others shape the input or the samples, which the model was
 // trained on: giving one throws InputError naming it); "readings" in the
 // metrics says which were used where not SPEC's.
+// The model's bytes must match model_sum_path(model) (train writes it): a
+// missing or other checksum throws InputError naming the file, unless
+// `unchecked` (eval --unchecked: a model from elsewhere, on the user's word).
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads = 1,
                         const std::vector<std::string>& phases = {},
-                        const nlohmann::json& readings = nlohmann::json::object());
+                        const nlohmann::json& readings = nlohmann::json::object(),
+                        bool unchecked = false);
 
 // The simulation counts of the actors whose trajectories `test` holds
 // (null entries skipped), and the same as "20, 40" for messages. Pure; thread-safe.
@@ -265,5 +269,9 @@ nlohmann::json observer_bound(const std::vector<const sim::Dataset*>& test,
 // The model file train() writes for a run JSON at `run_json`: the same path
 // with ".json" replaced by ".pt" (or ".pt" appended).
 std::string model_path_for(const std::string& run_json);
+
+// The checksum file train() writes beside the model at `model`: MODEL.sum,
+// one line with the FNV-1a 64 (hex) of the model's bytes. Pure.
+std::string model_sum_path(const std::string& model);
 
 }  // namespace tom::sps

@@ -13,6 +13,7 @@
 #include <mutex>
 #include <numeric>
 #include <set>
+#include <sstream>
 
 #include "sim/base/error.h"
 #include "sim/base/files.h"
@@ -127,19 +128,18 @@ std::string file_checksum(const std::string& path) {
   return sim::hex64(sim::fnv1a64(bytes.data(), bytes.size()));
 }
 
-// Writes `ar` to `path` with tom::write_file_atomically; `also` (if set)
-// runs once the temporary file is complete, before it is renamed into place.
-void save_atomically(torch::serialize::OutputArchive& ar, const std::string& path,
-                     const std::string& what,
-                     const std::function<void(const std::string& tmp)>& also = {}) {
-  write_file_atomically_via(path, [&](const std::string& tmp) {
-    try {
-      ar.save_to(tmp);
-    } catch (const c10::Error&) {
-      throw IoError(what + " '" + path + "' cannot be written");
-    }
-    if (also) also(tmp);
-  });
+// The bytes of `ar`, serialised in memory. LibTorch's own file writer must
+// not see a full disk: its writer's destructor throws again after a short
+// write ("unexpected pos"), which ends the process (exit 134) from a
+// destructor no catch can reach.
+std::string archive_bytes(torch::serialize::OutputArchive& ar) {
+  std::ostringstream out(std::ios::binary);
+  ar.save_to(out);
+  return std::move(out).str();
+}
+
+std::string bytes_checksum(const std::string& bytes) {
+  return sim::hex64(sim::fnv1a64(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()));
 }
 
 std::vector<std::pair<std::string, torch::Tensor>> state_tensors(SpsNet& net) {
@@ -238,15 +238,15 @@ void save_checkpoint(const std::string& path, const nlohmann::json& settings_jso
   // Its checksum beside it, written before the checkpoint is renamed into
   // place, with the previous one's kept on a second line: whichever of the
   // two files a crash leaves current, the checkpoint matches a line.
+  const std::string bytes = archive_bytes(ar);
   const std::string sum = path + ".sum";
-  save_atomically(ar, path, "checkpoint", [&](const std::string& tmp) {
-    std::string previous;
-    {
-      std::ifstream in(sum);
-      in >> previous;
-    }
-    write_file_atomically(sum, file_checksum(tmp) + "\n" + previous + "\n");
-  });
+  std::string previous;
+  {
+    std::ifstream in(sum);
+    in >> previous;
+  }
+  write_file_atomically(sum, bytes_checksum(bytes) + "\n" + previous + "\n");
+  write_file_atomically(path, bytes);
 }
 
 // Restores a checkpoint; false if there is none. Throws InputError if it
@@ -358,14 +358,35 @@ std::string resolve_model_path(const std::string& model_path) {
   return (fs::path(model_path).parent_path() / m.filename()).string();
 }
 
-LoadedModel load_model(const std::string& model_path) {
+// The bytes of the model file at `path`, checked against MODEL.sum beside it
+// unless `unchecked`; read once, so the bytes checked are the bytes loaded.
+std::string checked_model_bytes(const std::string& path, bool unchecked) {
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.eof() && !in.good()) throw InputError("model file '" + path + "' cannot be read");
+  if (unchecked) return bytes;
+  const std::string sum_path = model_sum_path(path);
+  std::ifstream sum_in(sum_path);
+  std::string want;
+  if (!(sum_in >> want))
+    throw InputError("model '" + path + "' has no checksum beside it (" + sum_path +
+                     ", written by train); give --unchecked to evaluate it anyway");
+  const std::string got = bytes_checksum(bytes);
+  if (got != want)
+    throw InputError("model '" + path + "' is damaged: its hash is " + got + ", " + sum_path +
+                     " records " + want);
+  return bytes;
+}
+
+LoadedModel load_model(const std::string& model_path, bool unchecked) {
   LoadedModel lm;
   lm.path = resolve_model_path(model_path);
   if (!fs::exists(lm.path)) throw InputError("model file '" + lm.path + "' does not exist");
   if (!fs::is_regular_file(lm.path)) throw InputError("model '" + lm.path + "' is not a file");
+  const std::string bytes = checked_model_bytes(lm.path, unchecked);
   try {
     torch::serialize::InputArchive ar;
-    ar.load_from(lm.path);
+    ar.load_from(bytes.data(), bytes.size());
     c10::IValue v;
     ar.read("meta", v);
     const nlohmann::json meta = nlohmann::json::parse(v.toStringRef());
@@ -390,6 +411,10 @@ LoadedModel load_model(const std::string& model_path) {
 }
 
 }  // namespace
+
+std::string model_sum_path(const std::string& model) {
+  return model + ".sum";
+}
 
 void configure_threads(int threads) {
   static std::once_flag once;
@@ -518,6 +543,9 @@ class Training {
     fs::create_directories(dir, ec);
     if (ec || !fs::is_directory(dir))
       throw InputError("checkpoint directory '" + dir + "' cannot be created");
+    // A checkpoint write killed before its rename left a temporary file.
+    for (const std::string& t : remove_stale_temporaries(dir))
+      std::fprintf(stderr, "removed '%s', left by a killed checkpoint write\n", t.c_str());
     ckpt_ = (fs::path(dir) / "checkpoint.pt").string();
     check_writable(ckpt_, "checkpoint");
     load_checkpoint(ckpt_, settings_json_, fp_, st_, shuffle_rng_, net_, *opt_, best_);
@@ -629,7 +657,11 @@ class Training {
     ar.write("meta", c10::IValue(meta.dump()));
     net_->save(model_ar);
     ar.write("model", model_ar);
-    save_atomically(ar, model_out, "model output");
+    // The model, then its checksum: a crash between the two leaves a model
+    // its .sum does not match, which eval refuses rather than trusts.
+    const std::string bytes = archive_bytes(ar);
+    write_file_atomically(model_out, bytes);
+    write_file_atomically(model_sum_path(model_out), bytes_checksum(bytes) + "\n");
   }
 
   const TrainSettings& s_;
@@ -715,7 +747,8 @@ void apply_eval_readings(const nlohmann::json& readings,
 
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads,
-                        const std::vector<std::string>& phases, const nlohmann::json& readings) {
+                        const std::vector<std::string>& phases, const nlohmann::json& readings,
+                        bool unchecked) {
   const Corpus corpus = make_corpus(test, "eval");
   std::vector<Condition> conds = parse_conditions(conditions, test);
   const std::vector<Phase> ph = parse_phases(phases);
@@ -725,7 +758,7 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   for (const Condition& c : conds) report_global |= c.kind == Condition::kGlobal;
   if (!report_global) conds.insert(conds.begin(), parse_condition("global"));
   if (threads <= 0) throw InputError("eval: threads must be > 0");
-  LoadedModel lm = load_model(model_path);
+  LoadedModel lm = load_model(model_path, unchecked);
   apply_eval_readings(readings, test, &lm);
   if (lm.height != corpus.height || lm.width != corpus.width) {
     throw InputError("eval: the model was trained on " + std::to_string(lm.height) + "x" +

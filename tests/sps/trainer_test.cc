@@ -286,6 +286,12 @@ TEST_F(Trainer, AKillBeforeTheCheckpointsRenameLeavesTheOldOneIntactAndResumable
   const nlohmann::json again = train(crash_settings(), {&own}, dir + "/m.pt", dir + "/ckpt");
   EXPECT_EQ(again["resumed_from_epoch"], 1);
   EXPECT_EQ(again["epochs_run"], 3);
+  // The killed child's temporary file (its pid is gone) went when the
+  // checkpoint folder was opened again.
+  temporaries = 0;
+  for (const auto& e : fs::directory_iterator(dir + "/ckpt"))
+    temporaries += e.path().filename().string().rfind("checkpoint.pt.tmp", 0) == 0;
+  EXPECT_EQ(temporaries, 0);
 }
 
 TEST_F(Trainer, CheckpointOfOtherSettingsIsRefused) {
@@ -532,6 +538,41 @@ TEST_F(Trainer, EvaluateRefusesAMissingOrCorruptModelAndUnknownConditions) {
   EXPECT_EQ(m["conditions"].size(), 1u);
   EXPECT_TRUE(m["belief_kl"].is_null());
   EXPECT_TRUE(m["next_action_accuracy"].is_number());
+}
+
+// The rule for every model a job or `eval` reads: its bytes match the
+// checksum train wrote beside it (MODEL.sum), or the caller says unchecked.
+TEST_F(Trainer, EvaluateUsesAModelOnlyWithItsMatchingChecksumOrWhenToldUnchecked) {
+  const std::string dir = scratch("eval_sum");
+  sim::Dataset test = testing::make_dataset(2, 3, 505);
+  const std::string model = dir + "/m.pt";
+  train(quick(Arch::kNobel, 1), {&own}, model);
+  ASSERT_TRUE(fs::exists(model_sum_path(model)));
+  EXPECT_NO_THROW(evaluate(model, {&test}, {"hidden"}, 1));
+  auto refusal = [&](bool unchecked) {
+    try {
+      evaluate(model, {&test}, {"hidden"}, 1, 1, {}, nlohmann::json::object(), unchecked);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  std::string bytes;
+  {
+    std::ifstream in(model, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] = static_cast<char>(flipped[bytes.size() / 2] ^ 0x01);  // one bit
+  std::ofstream(model, std::ios::binary | std::ios::trunc) << flipped;
+  EXPECT_EQ(refusal(false).rfind("model '" + model + "' is damaged: its hash is ", 0), 0u)
+      << refusal(false);
+  std::ofstream(model, std::ios::binary | std::ios::trunc) << bytes;
+  EXPECT_EQ(refusal(false), "(accepted)");
+  fs::remove(model_sum_path(model));
+  EXPECT_EQ(refusal(false).rfind("model '" + model + "' has no checksum beside it", 0), 0u)
+      << refusal(false);
+  EXPECT_EQ(refusal(true), "(accepted)");
 }
 
 }  // namespace

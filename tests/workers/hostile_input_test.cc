@@ -186,11 +186,30 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
       {"a run JSON that is not JSON", [&] { run_is("{\"model\": "); }, run_json,
        "is not valid JSON"},
       {"a run JSON naming no model", [&] { run_is("{}"); }, run_json, "names no model"},
-      {"a bare model cut short (no run JSON)",
+      {"a bare model cut short (no run JSON), --unchecked",
        [&] {
          std::ofstream(dir + "/bare.pt", std::ios::binary) << good.substr(0, good.size() / 3);
        },
-       dir + "/bare.pt", "cannot be read"},
+       "--unchecked " + dir + "/bare.pt", "model file '" + dir + "/bare.pt' cannot be read"},
+      // A bare model is trusted only with the checksum train wrote beside it.
+      {"a bare model without its checksum",
+       [&] { std::ofstream(dir + "/bare.pt", std::ios::binary) << good; }, dir + "/bare.pt",
+       "model '" + dir + "/bare.pt' has no checksum beside it (" + dir + "/bare.pt.sum"},
+      {"a bare model with one bit flipped under its checksum",
+       [&] {
+         std::string flipped_model = good;
+         flipped_model[good.size() / 2] = static_cast<char>(flipped_model[good.size() / 2] ^ 0x01);
+         std::ofstream(dir + "/bare.pt", std::ios::binary) << flipped_model;
+         fs::copy_file(model + ".sum", dir + "/bare.pt.sum", fs::copy_options::overwrite_existing);
+       },
+       dir + "/bare.pt", "model '" + dir + "/bare.pt' is damaged: its hash is"},
+      {"one bit flipped in the model its run JSON names, run JSON unchanged",
+       [&] {
+         std::string flipped_model = good;
+         flipped_model[good.size() / 2] = static_cast<char>(flipped_model[good.size() / 2] ^ 0x01);
+         model_is(flipped_model);
+       },
+       run_json, "model '" + model + "' is damaged"},
   };
   for (const Damage& d : models) {
     SCOPED_TRACE(d.what);
@@ -201,6 +220,14 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
     EXPECT_EQ(e2e::sh(eval + d.arg, &out), 2) << out;
     EXPECT_NE(out.find(d.says), std::string::npos) << out;
   }
+  // The model itself, copied without its checksum, on the user's word.
+  fs::remove_all(model);
+  model_is(good);
+  std::ofstream(dir + "/bare.pt", std::ios::binary | std::ios::trunc) << good;
+  fs::remove(dir + "/bare.pt.sum");
+  EXPECT_EQ(e2e::sh(eval + "--unchecked " + dir + "/bare.pt", &out), 0) << out;
+  fs::copy_file(model + ".sum", dir + "/bare.pt.sum");
+  EXPECT_EQ(e2e::sh(eval + dir + "/bare.pt", &out), 0) << out;
 }
 
 }  // namespace

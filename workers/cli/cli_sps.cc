@@ -38,6 +38,7 @@ struct EvalCli {
   std::vector<std::string> phases{"all"};
   SettingOptions settings;
   std::string out;
+  bool unchecked = false;
 };
 
 struct BoundCli {
@@ -174,6 +175,7 @@ void run_train(const TrainCli& o) {
     // An earlier run's model at this path would pass for this run's.
     std::error_code ec;
     std::filesystem::remove(model, ec);
+    std::filesystem::remove(sps::model_sum_path(model), ec);
     out.erase("model");
   }
   write_json(out, o.out);
@@ -253,8 +255,8 @@ void run_eval(const EvalCli& o) {
   const nlohmann::json given = o.settings.given();
   for (const char* k : {"visible", "rest"})
     if (given.contains(k)) readings[k] = given.at(k);
-  const nlohmann::json m =
-      sps::evaluate(o.model, pointers(data), o.conditions, s.seed, s.threads, o.phases, readings);
+  const nlohmann::json m = sps::evaluate(o.model, pointers(data), o.conditions, s.seed, s.threads,
+                                         o.phases, readings, o.unchecked);
   if (!o.out.empty()) write_json(m, o.out);
   print_condition_table(m, true);
   auto num = [&](const char* k) {
@@ -306,6 +308,8 @@ void add_eval_command(CLI::App& app) {
     e->settings.add(ev, sps::settings_table(), key,
                     "a test-side reading: replaces the model's own for this evaluation");
   ev->add_option("-o,--output", e->out, "Metrics JSON (without it, only the table is printed)");
+  ev->add_flag("--unchecked", e->unchecked,
+               "Evaluate a model without the checksum train writes beside it (MODEL.pt.sum)");
   ev->callback([e] { run_eval(*e); });
 }
 
