@@ -88,6 +88,103 @@ std::string echoed_in(std::string message, const std::string& text) {
   return message;
 }
 
+// Line `line` (1-based) of `text`, "" past its end.
+std::string line_of(const std::string& text, uint32_t line) {
+  size_t at = 0;
+  for (uint32_t l = 1; l < line && at != std::string::npos; ++l) {
+    at = text.find('\n', at);
+    if (at != std::string::npos) ++at;
+  }
+  if (at == std::string::npos || at >= text.size()) return "";
+  const size_t end = text.find('\n', at);
+  return text.substr(at, end == std::string::npos ? std::string::npos : end - at);
+}
+
+// The dotted key `s` starts with at `*at` as its writer meant it: bare and
+// quoted parts, each unquoted and trimmed, joined by '.'; *at moves past it.
+// "" if no key starts there.
+std::string dotted_key(const std::string& s, size_t* at) {
+  std::string key;
+  size_t i = *at;
+  auto blanks = [&] {
+    while (i < s.size() && (s[i] == ' ' || s[i] == '\t')) ++i;
+  };
+  for (;;) {
+    blanks();
+    std::string part;
+    if (i < s.size() && (s[i] == '"' || s[i] == '\'')) {
+      const char q = s[i++];
+      while (i < s.size() && s[i] != q) {
+        if (q == '"' && s[i] == '\\' && i + 1 < s.size()) ++i;  // an escaped character
+        part += s[i++];
+      }
+      if (i < s.size()) ++i;
+    } else {
+      while (i < s.size() &&
+             (std::isalnum(static_cast<unsigned char>(s[i])) || s[i] == '_' || s[i] == '-'))
+        part += s[i++];
+    }
+    const size_t b = part.find_first_not_of(" \t"), e = part.find_last_not_of(" \t");
+    part = b == std::string::npos ? "" : part.substr(b, e - b + 1);
+    if (part.empty()) break;
+    key += (key.empty() ? "" : ".") + part;
+    blanks();
+    if (i >= s.size() || s[i] != '.') break;
+    ++i;
+  }
+  *at = i;
+  return key;
+}
+
+// The key line `line` of `text` defines, as its writer wrote it (see
+// dotted_key), under the table header above it: "grid.maps" for a `"maps"`
+// under [grid]; a table header's own key for "[a.b]" or "[[a.b]]". "" if the
+// line starts with no key.
+std::string key_written_at(const std::string& text, uint32_t line) {
+  auto header = [](const std::string& l, std::string* key) {
+    size_t at = l.find_first_not_of(" \t");
+    if (at == std::string::npos || l[at] != '[') return false;
+    at = l.find_first_not_of('[', at);
+    if (at == std::string::npos) return false;
+    *key = dotted_key(l, &at);
+    return true;
+  };
+  const std::string l = line_of(text, line);
+  std::string key;
+  if (header(l, &key)) return key;
+  size_t at = 0;
+  key = dotted_key(l, &at);
+  if (key.empty()) return "";
+  for (uint32_t up = line; up > 1; --up) {
+    std::string table;
+    if (header(line_of(text, up - 1), &table)) return table.empty() ? key : table + "." + key;
+  }
+  return key;
+}
+
+// toml++'s message for a redefined key quotes the key from a buffer of its
+// own, which can be garbled ('"mamaps" ' for a second `"maps"`): `what`
+// without that quote, and the key as written on `line` in *key; `what`
+// unchanged for other messages.
+std::string without_echoed_key(const std::string& what, const std::string& text, uint32_t line,
+                               std::string* key) {
+  for (const char* form : {"cannot redefine existing", "cannot insert '"}) {
+    const size_t at = what.find(form);
+    if (at == std::string::npos) continue;
+    const size_t open = what.find('\'', at);
+    if (open == std::string::npos) return what;
+    size_t close = what.find("' as ", open + 1);
+    if (close == std::string::npos) close = what.find("' into ", open + 1);
+    if (close == std::string::npos) close = what.rfind('\'');
+    if (close == open) return what;
+    *key = key_written_at(text, line);
+    if (key->empty()) return what;
+    const size_t from = open > 0 && what[open - 1] == ' ' ? open - 1 : open;
+    return what.substr(0, from) + what.substr(close + 1);
+  }
+  return what;
+}
+
 // "" if `c` names a condition the trainer and the bound both read (their own
 // parser decides, so a campaign cannot accept what its jobs then refuse).
 std::string condition_problem(const std::string& c) {
@@ -929,9 +1026,11 @@ Campaign Parser::parse(const std::string& text) {
   } catch (const toml::parse_error& e) {
     // toml++ may quote a key or value whole: no line of the message is longer
     // than a few echoed values.
-    std::string what(e.description());
+    std::string key;
+    const uint32_t line = e.source().begin.line;
+    std::string what = without_echoed_key(std::string(e.description()), text, line, &key);
     what = echo_text(what, 4 * kMaxEchoedChars);
-    fail(e.source().begin.line, "", "malformed TOML: " + what);
+    fail(line, key, "malformed TOML: " + what);
   }
   Campaign c;
   c.source = source_;

@@ -216,6 +216,23 @@ TEST_F(CampaignFile, RejectsMalformedTomlWithItsLine) {
   EXPECT_TRUE(std::regex_search(msg, std::regex("c\\.toml:(9|10): malformed TOML: "))) << msg;
 }
 
+// toml++ quotes a redefined key from a buffer of its own ('"mamaps" ' for
+// a second `"maps"`); the message names it as written, unquoted and trimmed.
+TEST_F(CampaignFile, ARedefinedKeyIsNamedAsWrittenNotAsTomlEchoesIt) {
+  for (const std::string& line :
+       {"\"maps\" = [3]", "  \"maps\"   = [3]", "'maps' = [3]", "maps = [3]"}) {
+    SCOPED_TRACE(line);
+    expect_error(std::string(kMinimal) + line + "\n", 9, "grid.maps",
+                 "malformed TOML: Error while parsing key-value pair: cannot redefine existing "
+                 "array");
+    const std::string msg = error_of(std::string(kMinimal) + line + "\n");
+    EXPECT_EQ(msg.find('"'), std::string::npos) << msg;
+    EXPECT_EQ(msg.find("mamaps"), std::string::npos) << msg;
+  }
+  expect_error(std::string(kMinimal) + "[ \"grid\" ]\nx = 1\n", 9, "grid",
+               "cannot redefine existing table");
+}
+
 TEST_F(CampaignFile, RejectsAnUnknownTopLevelKey) {
   expect_error(std::string(kMinimal) + "[extra]\nx = 1\n", 9, "extra", "unknown key");
 }
