@@ -13,6 +13,10 @@ namespace {
 const char* const kPalette[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e",
                                 "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
 constexpr int kPaletteSize = sizeof kPalette / sizeof kPalette[0];
+// Automatic linear x ticks: at most this many steps over the axis (so at most
+// one more label), whatever its span: 9 labels of up to 6 digits fit the
+// plot's 510 px; grid() still skips a label that would touch its neighbour.
+constexpr int kMaxXTicks = 8;
 const char* const kBelColor = "#1f77b4";
 const char* const kNobelColor = "#d62728";
 
@@ -29,10 +33,12 @@ std::string tick_text(double v) {
   return buf;
 }
 
-// "Nice" ticks (1, 2, 5 × 10^k) covering [lo, hi], about `target` of them.
-std::vector<double> nice_ticks(double lo, double hi, int target) {
+// "Nice" ticks (1, 2, 5 × 10^k) covering [lo, hi], at most `target` of them
+// (the step is the first nice one at or above span / target); steps of at
+// least 1 if `whole` (an axis of counts).
+std::vector<double> nice_ticks(double lo, double hi, int target, bool whole = false) {
   const double span = hi - lo;
-  const double raw = span / std::max(1, target);
+  const double raw = std::max(span / std::max(1, target), whole ? 1.0 : 0.0);
   const double mag = std::pow(10.0, std::floor(std::log10(raw)));
   double step = mag;
   for (double m : {1.0, 2.0, 5.0, 10.0})
@@ -141,7 +147,7 @@ class SvgChart {
   std::vector<double> x_ticks() const {
     std::vector<double> xt = c_.x_ticks;
     if (!xt.empty()) return xt;
-    if (!c_.log_x) return nice_ticks(x0_, x1_, 8);
+    if (!c_.log_x) return nice_ticks(x0_, x1_, kMaxXTicks, c_.x_whole);
     for (double d = std::floor(x0_); d <= x1_; d += 1)
       for (double m : {1.0, 2.0, 5.0}) {
         const double v = m * std::pow(10.0, d);
@@ -348,6 +354,7 @@ LineChart learning_curve_chart(const std::vector<RunRecord>& runs, const std::st
   LineChart c;
   c.title = title;
   c.x_label = "epoch";
+  c.x_whole = true;
   c.y_label = "validation target accuracy (%)";
   int colour = 0;
   for (const auto& r : runs) {

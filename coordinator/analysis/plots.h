@@ -31,6 +31,7 @@ struct LineChart {
   std::string title, x_label, y_label;
   bool log_x = false;              // needs every x > 0
   std::vector<double> x_ticks;     // empty: chosen automatically
+  bool x_whole = false;            // automatic x ticks at whole numbers only (epochs)
   std::optional<double> y_ref;     // a horizontal reference line (0 for gains)
   std::vector<std::string> notes;  // lines under the chart
   int width = 780, height = 460;

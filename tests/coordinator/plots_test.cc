@@ -2,6 +2,9 @@
 
 #include <cctype>
 #include <cmath>
+#include <regex>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -183,6 +186,40 @@ TEST(Plots, LearningCurveChartPlotsEveryEpochInPercent) {
   const std::string svg = render_svg(c);
   EXPECT_EQ(xml_problem(svg), "");
   EXPECT_NE(svg.find(">epoch</text>"), std::string::npos);
+}
+
+// The x axis's tick labels of `svg` (the numbers under the plot), in order,
+// with their x positions.
+std::vector<std::pair<double, std::string>> x_labels(const std::string& svg) {
+  std::vector<std::pair<double, std::string>> out;
+  const std::regex label(
+      "<text x=\"([0-9.]+)\" y=\"404.00\" text-anchor=\"middle\">([^<]*)</text>");
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), label); it != std::sregex_iterator();
+       ++it)
+    out.emplace_back(std::stod((*it)[1]), (*it)[2]);
+  return out;
+}
+
+// Long runs (700, 5000 epochs) and short ones alike: a bounded number of
+// whole-epoch labels, none touching its neighbour.
+TEST(Plots, LearningCurveEpochLabelsAreWholeFewAndApartAtAnyRunLength) {
+  for (int epochs : {2, 7, 40, 700, 5000, 123456}) {
+    SCOPED_TRACE(std::to_string(epochs) + " epochs");
+    RunRecord r = run("bel", 25, 0.0005, 3, 0.4);
+    r.val_curve.assign(static_cast<size_t>(epochs), 0.3);
+    for (size_t e = 0; e < r.val_curve.size(); ++e) r.val_curve[e] += 1e-5 * static_cast<double>(e);
+    const auto labels = x_labels(render_svg(learning_curve_chart({r}, "curves")));
+    ASSERT_GE(labels.size(), 2u);
+    EXPECT_LE(labels.size(), 9u);
+    for (size_t i = 0; i < labels.size(); ++i) {
+      const std::string& t = labels[i].second;
+      EXPECT_EQ(t.find_first_not_of("0123456789"), std::string::npos) << "'" << t << "'";
+      if (i == 0) continue;
+      // 8 px a character at font-size 12, half of each label either side.
+      const double room = 4.0 * static_cast<double>(t.size() + labels[i - 1].second.size()) + 6;
+      EXPECT_GE(labels[i].first - labels[i - 1].first, room) << labels[i - 1].second << " " << t;
+    }
+  }
 }
 
 }  // namespace
