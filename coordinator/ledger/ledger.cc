@@ -42,8 +42,18 @@ class SqlError : public std::runtime_error {
   int code_;
 };
 
+// A full disk is the machine's fault, not the ledger's: tom::IoError in the
+// form every write uses ("cannot write 'PATH': ..."), naming the ledger file.
+void throw_if_full(sqlite3* db, int rc, const std::string& what) {
+  if ((rc & 0xff) != SQLITE_FULL) return;
+  const char* file = db ? sqlite3_db_filename(db, "main") : nullptr;
+  throw IoError("cannot write ledger '" + std::string(file ? file : "?") + "': " + what);
+}
+
 void check(sqlite3* db, int rc, const char* what) {
   if (rc == SQLITE_OK || rc == SQLITE_ROW || rc == SQLITE_DONE) return;
+  throw_if_full(db, rc,
+                std::string(db ? sqlite3_errmsg(db) : sqlite3_errstr(rc)) + " (in " + what + ")");
   throw SqlError(
       rc, std::string("ledger: ") + what + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc)));
 }
@@ -54,6 +64,7 @@ void exec(sqlite3* db, const char* sql) {
   if (rc != SQLITE_OK) {
     const std::string msg = err ? err : sqlite3_errstr(rc);
     sqlite3_free(err);
+    throw_if_full(db, rc, msg + " (in " + std::string(sql).substr(0, 60) + ")");
     throw SqlError(rc, std::string("ledger: ") + msg + " in: " + std::string(sql).substr(0, 60));
   }
 }

@@ -48,6 +48,8 @@ inline constexpr Range kWorkerInstances{"tests/workers/worker_instances_test.cc"
 inline constexpr Range kMixedBuilds{"tests/workers/mixed_builds_test.cc", 101, 1};
 inline constexpr Range kCliInput{"tests/workers/cli_input_test.cc", 102, 1};
 inline constexpr Range kPoisonedDataset{"tests/workers/poisoned_dataset_test.cc", 103, 3};
+inline constexpr Range kDiskFull{"tests/workers/disk_full_test.cc", 106, 2};
+inline constexpr Range kCampaignEnd{"tests/workers/campaign_end_test.cc", 108, 1};
 inline constexpr Range kCoordinatorBench{"bench/workers_coordinator_bench.cc (default)", 120, 1};
 inline constexpr Range kDds{"tests/workers/dds_test.cc", 150, 18};
 inline constexpr Range kDdsConfig{"tests/workers/dds_config_test.cc", 175, 2};
@@ -60,12 +62,12 @@ inline constexpr Range kLeastPrivilege{"tests/workers/least_privilege_test.cc", 
 inline constexpr Range kSenders{"tests/workers/senders_test.cc", 228, 4};  // 230, 231 in the clear
 
 inline constexpr Range kAll[] = {
-    kWorld,          kDdsDynamic,   kCReader,           kTopics,       kDashboard,
-    kMonitor,        kDeployGuide,  kReassign,          kSignals,      kIntegrity,
-    kFaults,         kHostileInput, kCoordinatorBench,  kDds,          kDdsConfig,
-    kNetns,          kSecurity,     kOrchestratorBench, kOrchestrator, kInjection,
-    kLeastPrivilege, kSenders,      kWorkerInstances,   kMixedBuilds,  kCliInput,
-    kPoisonedDataset};
+    kWorld,           kDdsDynamic,   kCReader,           kTopics,       kDashboard,
+    kMonitor,         kDeployGuide,  kReassign,          kSignals,      kIntegrity,
+    kFaults,          kHostileInput, kCoordinatorBench,  kDds,          kDdsConfig,
+    kNetns,           kSecurity,     kOrchestratorBench, kOrchestrator, kInjection,
+    kLeastPrivilege,  kSenders,      kWorkerInstances,   kMixedBuilds,  kCliInput,
+    kPoisonedDataset, kDiskFull,     kCampaignEnd};
 
 // True if no two of `ranges` share an id and every id is a valid domain.
 template <size_t N>

@@ -256,6 +256,41 @@ TEST(OneCoordinator, SecondCoordinatorOfTheSameCampaignOnTheDomainRefusesToStart
   EXPECT_EQ(first.wait(0), -1) << "the owner keeps running";
 }
 
+// Two coordinators of one campaign started together (separate ledgers, one
+// domain) both used to run. The start-up handshake lets exactly one run: the
+// other exits 2 naming it. Several rounds, since the race is one of timing.
+TEST(OneCoordinator, TwoCoordinatorsStartedTogetherLeaveExactlyOneRunning) {
+  const std::string dir = e2e::fresh_dir("together");
+  for (int round = 0; round < 4; ++round) {
+    SCOPED_TRACE("round " + std::to_string(round));
+    const std::string r = dir + "/" + std::to_string(round);
+    fs::create_directories(r);
+    Process a(e2e::coordinator_args(r + "/a.sqlite", kDomains.arg(8)), r + "/a.log");
+    Process b(e2e::coordinator_args(r + "/b.sqlite", kDomains.arg(8)), r + "/b.log");
+    int code_a = -1, code_b = -1;
+    ASSERT_TRUE(eventually(30,
+                           [&] {
+                             code_a = a.wait(0);
+                             code_b = b.wait(0);
+                             return code_a != -1 || code_b != -1;
+                           }))
+        << a.log() << b.log();
+    // The handshake is over within 2 s of each start: the other one stays.
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+    code_a = a.wait(0);
+    code_b = b.wait(0);
+    const bool a_lost = code_a == 2, b_lost = code_b == 2;
+    ASSERT_TRUE(a_lost != b_lost) << code_a << " " << code_b << "\n" << a.log() << b.log();
+    Process& loser = a_lost ? a : b;
+    Process& winner = a_lost ? b : a;
+    EXPECT_EQ(winner.wait(0), -1) << winner.log();
+    const std::string log = loser.log();
+    EXPECT_NE(log.find(":" + std::to_string(winner.pid())), std::string::npos) << log;
+    EXPECT_NE(log.find("refuses to start"), std::string::npos) << log;
+    winner.kill9();
+  }
+}
+
 // A rival that announces the campaign after its owner (as a second
 // coordinator would if it got past its start-up check) and assigns every job
 // to the worker, or takes it back, again and again: the worker follows only

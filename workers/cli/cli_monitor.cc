@@ -215,6 +215,8 @@ class Trust {
   std::string campaign(const dds::Campaign& c, const std::optional<dds::Guid>& p,
                        std::vector<dds::Job>* released) {
     if (!p) return "writer unknown (left before its sample was read)";
+    // As workers do: a coordinator in its start-up handshake owns nothing yet.
+    if (dds::is_startup_claim(c)) return "a coordinator's start-up claim (it may yet give way)";
     if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, *p)) {
       auto it = held_.find(*p);
       if (it != held_.end()) {

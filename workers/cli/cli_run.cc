@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -158,6 +159,19 @@ std::string open_ledger_for_id(const RunPlan& p) {
   return campaign_id_of(*ledger);
 }
 
+// Ends the process with `code` if it is still alive kCampaignEndGrace from
+// now (the campaign has ended; a frozen peer may stall the DDS teardown).
+void arm_end_bound(int code) {
+  static_assert(kCampaignEndGrace == std::chrono::seconds(6), "the message below says 6 s");
+  exit_at(std::chrono::steady_clock::now() + kCampaignEndGrace, code,
+          "still busy 6 s after the campaign ended (a peer does not acknowledge)");
+}
+
+// The log file of local worker `i`.
+std::string worker_log(const std::string& out, size_t i) {
+  return out + "/worker-" + std::to_string(i) + ".log";
+}
+
 // One `tomsweep worker` process per local worker, on `run`'s domain and network.
 std::vector<pid_t> start_local_workers(const RunOptions& o, const RunPlan& p) {
   std::vector<std::string> net{"--dds-config", "local"};
@@ -170,7 +184,7 @@ std::vector<pid_t> start_local_workers(const RunOptions& o, const RunPlan& p) {
     args.insert(args.end(), net.begin(), net.end());
     args.insert(args.end(),
                 {"--slots", "1", "--campaign", p.campaign_id, "--cache", p.out + "/cache",
-                 "--log-file", p.out + "/worker-" + std::to_string(i) + ".log"});
+                 "--log-file", worker_log(p.out, static_cast<size_t>(i))});
     children.push_back(spawn_worker(args));
   }
   return children;
@@ -191,15 +205,41 @@ CoordinatorOptions run_coordinator_options(const RunOptions& o, const RunPlan& p
   return co;
 }
 
-// Reaps the local workers that have exited (their pid becomes -1); returns
-// how many are still alive.
-int reap_workers(std::vector<pid_t>& children) {
+// Why a worker ended, from the end of its log: its last "tomsweep: " line
+// (main's one-line error: "tomsweep: I/O failure: DIR: no space left ..."),
+// or "" if it wrote none.
+std::string exit_reason(const std::string& log) {
+  std::ifstream in(log, std::ios::binary);
+  if (!in) return "";
+  constexpr std::streamoff kTail = 64 << 10;  // the reason is the last line or close to it
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  in.seekg(size > kTail ? size - kTail : 0);
+  std::string line, reason;
+  while (std::getline(in, line))
+    if (line.rfind("tomsweep: ", 0) == 0) reason = line;
+  return reason;
+}
+
+std::string status_text(int status) {
+  if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) return std::string("signal ") + strsignal(WTERMSIG(status));
+  return "status " + std::to_string(status);
+}
+
+// Reaps the local workers that have exited (their pid becomes -1), naming
+// each one's reason from its log; returns how many are still alive.
+int reap_workers(std::vector<pid_t>& children, const std::string& out) {
   int alive = 0;
-  for (pid_t& p : children) {
+  for (size_t i = 0; i < children.size(); ++i) {
+    pid_t& p = children[i];
     if (p <= 0) continue;
     int status = 0;
     if (waitpid(p, &status, WNOHANG) == p) {
-      spdlog::warn("run: worker process {} exited (status {})", p, status);
+      const std::string log = worker_log(out, i);
+      const std::string why = exit_reason(log);
+      spdlog::warn("run: worker process {} exited ({}){}{} (log {})", p, status_text(status),
+                   why.empty() ? "" : ": ", why, log);
       p = -1;
     } else {
       ++alive;
@@ -213,12 +253,14 @@ struct CoordinatorEnd {
   CampaignOutcome outcome = CampaignOutcome::kStopped;
   std::string failure;
   bool bad_input = false;
+  bool io = false;  // an IoError (a full disk): main's "I/O failure:" line
 };
 
 // Runs the coordinator in this process until the campaign ends, a signal
 // arrives (it stops the coordinator and the workers at once, not at the next
 // tick) or every local worker has exited.
-CoordinatorEnd coordinate(CoordinatorOptions co, std::vector<pid_t>& children) {
+CoordinatorEnd coordinate(CoordinatorOptions co, std::vector<pid_t>& children,
+                          const std::string& out) {
   ProgressLine progress(isatty(STDERR_FILENO) != 0);
   std::atomic<bool> stop{false};
   std::atomic<bool> done{false};
@@ -230,20 +272,28 @@ CoordinatorEnd coordinate(CoordinatorOptions co, std::vector<pid_t>& children) {
   });
   co.on_tick = [&](const coord::LedgerCounts& c) {
     progress.update(c);
-    if (reap_workers(children) == 0) {  // nothing can finish
+    if (reap_workers(children, out) == 0) {  // nothing can finish
       spdlog::error("run: every worker process has exited; stopping");
       stop = true;
     }
   };
+  // The coordinator's teardown is bounded (exit 1 past it: no report was
+  // written); what follows (stopping the local workers, the report) has
+  // bounds of its own.
+  co.on_end = [](bool) { arm_end_bound(1); };
   CoordinatorEnd end;
   try {
     end.outcome = run_coordinator(co, stop);
   } catch (const InputError& e) {
     end.failure = e.what();
     end.bad_input = true;
+  } catch (const IoError& e) {
+    end.failure = e.what();
+    end.io = true;
   } catch (const std::exception& e) {
     end.failure = e.what();
   }
+  exit_at(std::chrono::steady_clock::time_point::max(), 1, "");  // the coordinator is gone
   done = true;
   relay.join();
   progress.finish();
@@ -327,10 +377,11 @@ int run_campaign(const RunOptions& o) {
       p.campaign.name.c_str(), p.campaign_id.c_str(), p.workers, o.domain, p.db.c_str());
   const CoordinatorOptions co = run_coordinator_options(o, p);  // bad --secure: exit 2 here
   std::vector<pid_t> children = start_local_workers(o, p);
-  const CoordinatorEnd end = coordinate(co, children);
+  const CoordinatorEnd end = coordinate(co, children, p.out);
   stop_local_workers(children);
   if (!end.failure.empty()) {
     if (end.bad_input) throw InputError(end.failure);
+    if (end.io) throw IoError(end.failure);
     throw std::runtime_error(end.failure);
   }
   return finish_run(o, p, end.outcome);
@@ -393,6 +444,7 @@ void run_coordinator_cli(const CoordCli& cc) {
   co.max_jobs = cc.max_jobs;
   ProgressLine progress(isatty(STDERR_FILENO) != 0);
   co.on_tick = [&](const coord::LedgerCounts& c) { progress.update(c); };
+  co.on_end = [](bool done) { arm_end_bound(done ? 0 : 1); };
   const CampaignOutcome out = run_coordinator(co, stop_requested());
   progress.finish();
   if (out != CampaignOutcome::kDone) throw std::runtime_error("the campaign did not complete");

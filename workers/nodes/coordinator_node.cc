@@ -102,7 +102,8 @@ class CoordinatorNode {
         r_progress_(participant_, t_progress_, dds::qos::progress()),
         r_result_(participant_, t_result_, dds::qos::result()),
         r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
+        // 16 a key: a rival's claim is not replaced by this one's own sample.
+        r_campaign_(participant_, t_campaign_, dds::qos::campaign().keep_last(16)),
         waitset_(participant_),
         senders_(!o.security_dir.empty(),
                  o.security_dir.empty() ? Roster() : Roster::load(o.security_dir)) {
@@ -149,7 +150,7 @@ class CoordinatorNode {
   }
 
   CampaignOutcome run() {
-    refuse_if_owned_elsewhere();
+    claim_campaign();
     publish_ledger();
     publish_campaign(dds::CampaignState::kRunning);
     auto last_tick = Clock::now() - std::chrono::seconds(10);
@@ -167,6 +168,7 @@ class CoordinatorNode {
         if (const auto end = once_a_second()) {
           outcome =
               *end == coord::CampaignEnd::kDone ? CampaignOutcome::kDone : CampaignOutcome::kFailed;
+          if (o_.on_end) o_.on_end(outcome == CampaignOutcome::kDone);
           break;
         }
       }
@@ -247,11 +249,25 @@ class CoordinatorNode {
   }
 
   // One coordinator per campaign on a domain: another one already running
-  // it (with its own ledger) would hand the same jobs out twice. Listens for
-  // `kOwnerWait` for a live Campaign sample of this campaign from another
-  // writer before publishing anything; throws InputError naming both.
-  void refuse_if_owned_elsewhere() {
+  // it (with its own ledger) would hand the same jobs out twice. A start-up
+  // handshake on tomsweep/Campaign: this coordinator writes its claim
+  // (dds::is_startup_claim), then listens for kOwnerWait. A rival's real
+  // sample (it is past its own handshake) means that one runs; a rival's
+  // claim (it starts now too) is settled by the lower "host:pid" name, which
+  // both sides compute alike. The loser throws InputError naming the winner.
+  // Two claims closer than discovery takes are settled too: the winner of
+  // the earlier window writes real samples once a second, which the later
+  // one sees inside its own window.
+  void claim_campaign() {
     constexpr auto kOwnerWait = std::chrono::milliseconds(2000);
+    dds::Campaign claim;
+    claim.campaign_id = id_;
+    claim.name = campaign_.name;
+    claim.spec_hash = ledger_->spec_hash();
+    claim.state = dds::CampaignState::kRunning;
+    claim.coordinator = coordinator_name_;
+    claim.started_unix_ms = static_cast<int64_t>(std::llround(ledger_->started() * 1000.0));
+    w_campaign_.write(claim);
     const auto end = Clock::now() + kOwnerWait;
     while (Clock::now() < end && !stop_) {
       r_campaign_.wait_for_data(std::chrono::milliseconds(100));
@@ -260,10 +276,19 @@ class CoordinatorNode {
         if (s.info.publication == w_campaign_.instance_handle()) continue;
         const dds::Campaign& c = s.data;
         if (c.campaign_id != id_ || c.state != dds::CampaignState::kRunning) continue;
-        throw InputError("campaign '" + campaign_.name + "' (" + id_ +
-                         ") already has a coordinator on DDS domain " + std::to_string(o_.domain) +
-                         ": " + c.coordinator + "; this coordinator (" + coordinator_name_ +
-                         ", ledger " + o_.db + ") refuses to start");
+        const std::string refusal =
+            "; this coordinator (" + coordinator_name_ + ", ledger " + o_.db + ") refuses to start";
+        if (!dds::is_startup_claim(c))
+          throw InputError("campaign '" + campaign_.name + "' (" + id_ +
+                           ") already has a coordinator on DDS domain " +
+                           std::to_string(o_.domain) + ": " + c.coordinator + refusal);
+        if (c.coordinator < coordinator_name_)
+          throw InputError("campaign '" + campaign_.name + "' (" + id_ + "): coordinator " +
+                           c.coordinator + " started it on DDS domain " +
+                           std::to_string(o_.domain) +
+                           " at the same time and runs it (of coordinators starting together "
+                           "the lower host:pid runs)" +
+                           refusal);
       }
     }
   }

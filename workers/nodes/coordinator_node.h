@@ -8,6 +8,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -35,7 +36,19 @@ struct CoordinatorOptions {
   bool release_on_stop = false;
   // Called about once a second from the coordinator's thread.
   std::function<void(const coord::LedgerCounts&)> on_tick;
+  // Called once from the coordinator's thread when the campaign has ended
+  // (done or failed), before the closing publications and the DDS
+  // teardown: the command arms its exit bound there (kCampaignEndGrace).
+  std::function<void(bool done)> on_end;
 };
+
+// How long a coordinator may take from the campaign's end to its exit: the
+// closing acknowledgement waits (2 s each for the Job and Campaign writers)
+// and deleting its DDS entities, which a frozen peer (a SIGSTOPped worker
+// that never acknowledges) can stall. Past it `coordinator` and `run` end
+// anyway (workers/cli/signals.h exit_at); nothing is lost: the ledger
+// committed every result.
+inline constexpr std::chrono::seconds kCampaignEndGrace{6};
 
 // What the campaign ended as.
 enum class CampaignOutcome { kDone, kFailed, kStopped };

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/base/error.h"
+#include "sim/base/files.h"
 #include "workers/dds/dds.h"
 #include "workers/nodes/dataset_cache.h"
 #include "workers/nodes/job_runner.h"
@@ -129,6 +130,12 @@ class WorkerNode {
         o.slots > 0 ? o.slots : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     fs::create_directories(cache_dir_ + "/checkpoints");
     fs::create_directories(cache_dir_ + "/runs");
+    // What killed writers left (the cache may be shared by the workers of
+    // one `run`: a live worker's temporary files keep their live pid).
+    const auto stale = remove_stale_temporaries(cache_dir_, true);
+    if (!stale.empty())
+      spdlog::info("worker {}: removed {} temporary file(s) of killed writes in {} (first: {})",
+                   id_, stale.size(), cache_dir_, stale.front());
     waitset_.attach_data(r_job_, 1);
     waitset_.attach_data(r_dataset_, 2);
     waitset_.attach_data(r_campaign_, 3);
@@ -185,7 +192,7 @@ class WorkerNode {
     w_result_.wait_for_acks(stop_ ? std::chrono::milliseconds(300) : std::chrono::seconds(2));
     if (const std::string f = fatal(); !f.empty()) {
       spdlog::error("worker {}: {}; stopping", id_, f);
-      throw std::runtime_error(f);
+      throw IoError(f);  // main: "tomsweep: I/O failure: ...", exit 1
     }
     spdlog::info("worker {}: stopped", id_);
     return 0;
@@ -273,6 +280,8 @@ class WorkerNode {
       if (!s.info.valid) continue;
       const dds::Campaign& c = s.data;
       if (!o_.campaign.empty() && c.campaign_id != o_.campaign) continue;
+      // A coordinator in its start-up handshake may yet give way to a rival.
+      if (dds::is_startup_claim(c)) continue;
       const auto from = senders_.participant_of(r_campaign_, s.info.publication);
       if (!from) continue;  // its writer left before we read it: not an owner
       const bool running = c.state == dds::CampaignState::kRunning;
@@ -413,7 +422,10 @@ class WorkerNode {
     // The coordinator's word on a job this worker finished: committed (done),
     // or failed for good, which settles only a failure report; a valid
     // result is re-sent until the job is done.
-    if (j.state == dds::JobState::kDone) release(outbox_.acknowledge_done(j.job_id));
+    if (j.state == dds::JobState::kDone) {
+      release(outbox_.acknowledge_done(j.job_id));
+      drop_checkpoint_of_done(j.job_id);
+    }
     if (j.state == dds::JobState::kFailed) release(outbox_.acknowledge_failed(j.job_id));
     // The participant of a planner job's worker may send its dataset's chunks.
     if (j.kind == dds::JobKind::kPlan && !j.worker_participant.empty())
@@ -432,6 +444,24 @@ class WorkerNode {
     if (running_.count(j.job_id) || outbox_.contains(j.job_id, j.attempt)) return;
     if (static_cast<int>(running_.size()) >= slots_) return;  // the lease will hand it on
     start(j);
+  }
+
+  // A job done here or elsewhere needs no checkpoint (~13 MB) to resume; an
+  // attempt still running here (being cancelled) drops it when reaped.
+  void drop_checkpoint_of_done(const std::string& job_id) {
+    if (running_.count(job_id)) {
+      done_elsewhere_.insert(job_id);
+      return;
+    }
+    const std::string dir = cache_dir_ + "/checkpoints/" + job_id;
+    std::error_code ec;
+    if (!fs::exists(dir, ec)) return;
+    fs::remove_all(dir, ec);
+    if (ec)
+      spdlog::warn("worker {}: cannot remove the checkpoint of done job {} ({}): {}", id_, job_id,
+                   dir, ec.message());
+    else
+      spdlog::info("worker {}: job {} is done; its checkpoint {} removed", id_, job_id, dir);
   }
 
   void start(const dds::Job& j) {
@@ -556,6 +586,10 @@ class WorkerNode {
     for (const std::string& id : over) {
       auto it = running_.find(id);
       if (it->second->thread.joinable()) it->second->thread.join();
+      if (done_elsewhere_.erase(id)) {
+        std::error_code ec;
+        fs::remove_all(cache_dir_ + "/checkpoints/" + id, ec);
+      }
       // Its progress (the lease heartbeat) ended with the attempt.
       unregister_quietly(w_progress_, it->second->progress, "progress");
       running_.erase(it);
@@ -628,6 +662,7 @@ class WorkerNode {
   const std::atomic<bool>& stop_;
   std::string id_;
   std::string cache_dir_;
+  std::set<std::string> done_elsewhere_;  // done jobs with an attempt still running here
   DatasetCache datasets_;
   Outbox outbox_;  // results until the coordinator acknowledges them
   std::set<std::pair<std::string, uint32_t>> results_written_;  // (job, attempt) sent on DDS

@@ -368,6 +368,11 @@ Qos dataset() {
 }
 }  // namespace qos
 
+bool is_startup_claim(const Campaign& c) {
+  return c.state == CampaignState::kRunning && c.jobs_total == 0 && c.jobs_done == 0 &&
+         c.jobs_pending == 0 && c.jobs_assigned == 0 && c.jobs_running == 0 && c.jobs_failed == 0;
+}
+
 Dataset dataset_chunk_header(const std::string& campaign, const std::string& id,
                              const std::string& content_hash, uint64_t total_bytes,
                              uint32_t total_chunks, uint32_t index) {

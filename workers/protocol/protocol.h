@@ -126,6 +126,13 @@ Dataset dataset_chunk_header(const std::string& campaign, const std::string& id,
                              const std::string& content_hash, uint64_t total_bytes,
                              uint32_t total_chunks, uint32_t index);
 
+// A coordinator's start-up claim on tomsweep/Campaign: state running with
+// every count 0 (a campaign holds at least one job, so no real sample is
+// one). A coordinator writes it before it listens for a rival of the same
+// campaign (docs/orchestration.md, "One coordinator per campaign"); workers
+// follow no coordinator on a claim alone. Pure.
+bool is_startup_claim(const Campaign& c);
+
 // Topic names (stable; any DDS tool on the domain can subscribe to them).
 inline constexpr const char* kCampaignTopic = "tomsweep/Campaign";
 inline constexpr const char* kJobTopic = "tomsweep/Job";
