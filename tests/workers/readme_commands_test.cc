@@ -1,10 +1,14 @@
 // The README's command lines and numbers, checked against the program:
-// every `tomsweep report` form its heading names parses as written, and
+// every command line names a real subcommand and only options its --help
+// lists, every `tomsweep report` form its heading names parses as written, and
 // the domain id range it (and docs/deploy.md, docs/dds.md) states is the one the
 // domain option accepts (workers/dds/dds_config.h, one source). No DDS.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <map>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -50,6 +54,72 @@ TEST(ReadmeCommands, EveryReportCommandOfItsHeadingParsesAsWrittenAndReachesItsI
     // Past the options, refused for the input that does not exist.
     EXPECT_NE(out.find("missing."), std::string::npos) << cmd << "\n" << out;
     EXPECT_EQ(out.find("--help"), std::string::npos) << cmd << "\n" << out;
+  }
+}
+
+// Every tomsweep command line of the README: the lines of its ```sh blocks
+// and its `tomsweep ...` spans, each cut at "&&", "|" and a "# comment".
+std::vector<std::string> readme_command_lines() {
+  const std::string readme = doc("README.md");
+  std::vector<std::string> pieces;
+  const std::regex block("```sh\n([\\s\\S]*?)```");
+  for (auto it = std::sregex_iterator(readme.begin(), readme.end(), block);
+       it != std::sregex_iterator(); ++it) {
+    std::istringstream lines((*it)[1].str());
+    for (std::string line; std::getline(lines, line);) pieces.push_back(line);
+  }
+  const std::regex span("`(tomsweep [^`]*)`");
+  for (auto it = std::sregex_iterator(readme.begin(), readme.end(), span);
+       it != std::sregex_iterator(); ++it)
+    pieces.push_back((*it)[1]);
+  std::vector<std::string> commands;
+  for (std::string p : pieces) {
+    if (const size_t hash = p.find(" #"); hash != std::string::npos) p.resize(hash);
+    std::string rest = p;
+    for (size_t cut; (cut = rest.find_first_of("&|")) != std::string::npos;) {
+      commands.push_back(rest.substr(0, cut));
+      const size_t next = rest.find_first_not_of("&|", cut);
+      rest = next == std::string::npos ? "" : rest.substr(next);
+    }
+    commands.push_back(rest);
+  }
+  std::vector<std::string> out;
+  const std::regex tomsweep("^\\s*(?:build/workers/)?tomsweep\\s");
+  for (const std::string& c : commands)
+    if (std::regex_search(c, tomsweep)) out.push_back(c);
+  return out;
+}
+
+// Each README command names a subcommand of tomsweep and only options that
+// subcommand's --help lists (checked word by word: "-o", "--no-include-final").
+TEST(ReadmeCommands, EveryCommandLineNamesARealSubcommandAndOnlyItsOptions) {
+  const std::vector<std::string> commands = readme_command_lines();
+  ASSERT_GE(commands.size(), 30u) << "the README's command lines were not found";
+  std::map<std::string, std::string> help;  // subcommand -> its --help text
+  for (const std::string& command : commands) {
+    SCOPED_TRACE(command);
+    std::istringstream words(command);
+    std::vector<std::string> w;
+    for (std::string x; words >> x;) w.push_back(x);
+    ASSERT_GE(w.size(), 2u);
+    const std::string sub = w[1];
+    if (!help.count(sub)) {
+      std::string text;
+      ASSERT_EQ(e2e::sh(e2e::kTomsweep + " " + sub + " --help", &text), 0)
+          << "'" << sub << "' is no tomsweep subcommand:\n"
+          << text;
+      help[sub] = text;
+    }
+    for (size_t i = 2; i < w.size(); ++i) {
+      std::string opt = w[i];
+      opt.erase(std::remove(opt.begin(), opt.end(), '['), opt.end());
+      opt.erase(std::remove(opt.begin(), opt.end(), ']'), opt.end());
+      if (opt.size() < 2 || opt[0] != '-') continue;
+      opt = opt.substr(0, opt.find('='));
+      const std::regex listed("(^|[^A-Za-z0-9-])" + opt + "([^A-Za-z0-9-]|$)");
+      EXPECT_TRUE(std::regex_search(help[sub], listed))
+          << "tomsweep " << sub << " has no option " << opt;
+    }
   }
 }
 
