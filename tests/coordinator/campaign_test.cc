@@ -213,7 +213,9 @@ TEST_F(CampaignFile, ASymlinkLoopIsReportedAsALoopNotAsAMissingFile) {
 
 TEST_F(CampaignFile, RejectsMalformedTomlWithItsLine) {
   const std::string msg = error_of(std::string(kMinimal) + "lr = [0.1,\n");
-  EXPECT_TRUE(std::regex_search(msg, std::regex("c\\.toml:(9|10): malformed TOML: "))) << msg;
+  EXPECT_TRUE(
+      std::regex_search(msg, std::regex("c\\.toml:(9|10): (key 'grid\\.lr': )?malformed TOML: ")))
+      << msg;
 }
 
 // toml++ quotes a redefined key from a buffer of its own ('"mamaps" ' for
