@@ -221,7 +221,7 @@ TEST_F(CampaignFile, RejectsMalformedTomlWithItsLine) {
 // toml++ quotes a redefined key from a buffer of its own ('"mamaps" ' for
 // a second `"maps"`); the message names it as written, unquoted and trimmed.
 TEST_F(CampaignFile, ARedefinedKeyIsNamedAsWrittenNotAsTomlEchoesIt) {
-  for (const std::string& line :
+  for (const std::string line :
        {"\"maps\" = [3]", "  \"maps\"   = [3]", "'maps' = [3]", "maps = [3]"}) {
     SCOPED_TRACE(line);
     expect_error(std::string(kMinimal) + line + "\n", 9, "grid.maps",

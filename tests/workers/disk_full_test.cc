@@ -108,9 +108,11 @@ TEST(DiskFull, ACoordinatorWhoseLedgerCannotCommitNamesTheLedger) {
   std::string out;
   const int rc = on_small_disk(small, script, &out);
   EXPECT_EQ(rc, 1) << out;
-  EXPECT_NE(
-      out.find("tomsweep: I/O failure: cannot write ledger '" + db + "': database or disk is full"),
-      std::string::npos)
+  // SQLite names the file by its full, normalised path.
+  const std::string named = std::filesystem::path(db).lexically_normal().string();
+  EXPECT_NE(out.find("tomsweep: I/O failure: cannot write ledger '" + named +
+                     "': database or disk is full"),
+            std::string::npos)
       << out;
 }
 

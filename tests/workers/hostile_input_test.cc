@@ -190,7 +190,7 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
        [&] {
          std::ofstream(dir + "/bare.pt", std::ios::binary) << good.substr(0, good.size() / 3);
        },
-       "--unchecked " + dir + "/bare.pt", "model file '" + dir + "/bare.pt' cannot be read"},
+       dir + "/bare.pt --unchecked", "model file '" + dir + "/bare.pt' cannot be read"},
       // A bare model is trusted only with the checksum train wrote beside it.
       {"a bare model without its checksum",
        [&] { std::ofstream(dir + "/bare.pt", std::ios::binary) << good; }, dir + "/bare.pt",
@@ -225,7 +225,7 @@ TEST(HostileInput, DamagedDatasetsAndModelsAreRefusedWithExitTwo) {
   model_is(good);
   std::ofstream(dir + "/bare.pt", std::ios::binary | std::ios::trunc) << good;
   fs::remove(dir + "/bare.pt.sum");
-  EXPECT_EQ(e2e::sh(eval + "--unchecked " + dir + "/bare.pt", &out), 0) << out;
+  EXPECT_EQ(e2e::sh(eval + dir + "/bare.pt --unchecked", &out), 0) << out;
   fs::copy_file(model + ".sum", dir + "/bare.pt.sum");
   EXPECT_EQ(e2e::sh(eval + dir + "/bare.pt", &out), 0) << out;
 }
