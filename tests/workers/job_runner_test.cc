@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <optional>
@@ -232,6 +234,64 @@ TEST(JobRunner, ACancelledPlannerFinishesItsEpisodesButReturnsNoResult) {
                        options("plan_cancel"), ctx),
                JobCancelled);
   EXPECT_EQ(ctx.latest.message, "episodes");
+}
+
+// A trainer's checkpoint in the cache is resumed only if it is this job's
+// and intact: one of another job's settings, or with a byte changed, is
+// discarded (logged, or said on stderr), and training starts over.
+TEST(JobRunner, AForeignOrDamagedCheckpointInTheCacheIsDiscardedAndTrainingStartsOver) {
+  const RunnerOptions o = options("foreign_ckpt");
+  FakeContext ctx;
+  {
+    FakeContext maker;
+    coord::PlanJob p = tiny_plan("train");
+    p.maps = 3;
+    run_job(job("d1", dds::JobKind::kPlan, coord::to_json(p)), o, maker);
+    const std::string path = o.cache_dir + "/d1.tsd";
+    sim::write_dataset(
+        sim::decode_dataset(maker.published.at("d1").data(), maker.published.at("d1").size(), "d1"),
+        path);
+    ctx.files["d1"] = path;
+  }
+  provide_dataset(ctx, "t1", o);
+  auto trainer = [](double lr) {
+    coord::TrainJob t;
+    t.arch = "nobel";
+    t.lr = lr;
+    t.maps = 3;
+    t.train_dataset = "d1";
+    t.test_datasets = {"t1"};
+    t.training = {{"max_epochs", 1}, {"min_epochs", 0}, {"validation_maps", 1}};
+    return coord::to_json(t);
+  };
+  auto resumed_from = [](const JobOutput& out) {
+    return json::parse(out.payload_json).at("train").at("resumed_from_epoch").get<int>();
+  };
+  const JobOutput first = run_job(job("a", dds::JobKind::kTrain, trainer(0.001)), o, ctx);
+  EXPECT_EQ(resumed_from(first), 0);
+  const std::string ckpt = o.cache_dir + "/checkpoints/a";
+  ASSERT_TRUE(std::filesystem::exists(ckpt + "/checkpoint.pt"));
+  // Its own intact checkpoint: resumed (1 epoch of 1: nothing left to train).
+  EXPECT_EQ(resumed_from(run_job(job("a", dds::JobKind::kTrain, trainer(0.001)), o, ctx)), 1);
+  // Another job's (other settings) in this job's place: discarded.
+  std::filesystem::copy(ckpt, o.cache_dir + "/checkpoints/b");
+  const JobOutput foreign = run_job(job("b", dds::JobKind::kTrain, trainer(0.002)), o, ctx);
+  EXPECT_EQ(resumed_from(foreign), 0);
+  ASSERT_FALSE(ctx.warnings.empty());
+  EXPECT_NE(ctx.warnings.back().find("job b: discarding checkpoint"), std::string::npos)
+      << ctx.warnings.back();
+  EXPECT_NE(ctx.warnings.back().find("other settings"), std::string::npos) << ctx.warnings.back();
+  // Its own, with one byte changed: not resumed.
+  {
+    const std::string file = ckpt + "/checkpoint.pt";
+    const auto at = static_cast<std::streamoff>(std::filesystem::file_size(file) / 2);
+    std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(at);
+    const char was = static_cast<char>(f.get());
+    f.seekp(at);
+    f.put(static_cast<char>(was ^ 0x5a));
+  }
+  EXPECT_EQ(resumed_from(run_job(job("a", dds::JobKind::kTrain, trainer(0.001)), o, ctx)), 0);
 }
 
 // The InputError message of run_job for `descriptor` ("" if none).
