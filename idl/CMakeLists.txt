@@ -10,4 +10,7 @@ idlc_generate(TARGET tom_idl_generated
 
 add_library(tom_idl STATIC ${CMAKE_CURRENT_BINARY_DIR}/tomsweep.c)
 target_include_directories(tom_idl PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(tom_idl PUBLIC CycloneDDS::ddsc)
+# The generated C needs Cyclone's headers only (no dds_* call): ddsc itself is
+# linked by tom_dds alone.
+get_target_property(TOM_DDSC_INCLUDES CycloneDDS::ddsc INTERFACE_INCLUDE_DIRECTORIES)
+target_include_directories(tom_idl SYSTEM PUBLIC ${TOM_DDSC_INCLUDES})

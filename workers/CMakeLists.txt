@@ -5,13 +5,14 @@ find_package(OpenSSL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
-# Thin RAII over Cyclone DDS's C API: the only code that calls dds_*.
+# Thin RAII over Cyclone DDS's C API: the only code that calls dds_*, and the
+# only target that links ddsc (privately: its headers do not include the C API).
 file(GLOB TOM_DDS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dds/*.cc)
 add_library(tom_dds ${TOM_DDS_SOURCES})
 target_include_directories(tom_dds PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tom_dds
-  PUBLIC tom_base CycloneDDS::ddsc
-  PRIVATE tom_warnings)
+  PUBLIC tom_base
+  PRIVATE CycloneDDS::ddsc tom_warnings nlohmann_json::nlohmann_json)
 
 # tomsweep's messages, topics, QoS and sender checks.
 file(GLOB TOM_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/protocol/*.cc)

@@ -15,6 +15,8 @@
 #include <type_traits>
 #include <utility>
 
+#include "workers/dds/c_api.h"
+
 namespace tom::dds {
 
 static_assert(std::is_same_v<Handle, dds_entity_t>, "Handle must be dds_entity_t");
@@ -23,19 +25,11 @@ static_assert(std::is_same_v<InstanceHandle, dds_instance_handle_t>,
 
 namespace {
 
+using capi::check;
+using capi::to_dds;
+
 // ---------------------------------------------------------------------------
 // Small helpers
-
-dds_duration_t to_dds(Duration d) {
-  if (d == kInfinite) return DDS_INFINITY;
-  return d.count() < 0 ? 0 : static_cast<dds_duration_t>(d.count());
-}
-
-// Throws Error if rc is a DDS error code; returns rc otherwise.
-int32_t check(int32_t rc, const std::string& call) {
-  if (rc < 0) throw Error(call, rc);
-  return rc;
-}
 
 std::string with_topic(const char* call, const std::string& topic) {
   return std::string(call) + " [" + topic + "]";
@@ -333,9 +327,7 @@ Participant::Participant(uint32_t domain_id, const std::string& config) : domain
 Guid Participant::guid() const {
   dds_guid_t g;
   check(dds_get_guid(handle(), &g), "dds_get_guid");
-  Guid out;
-  std::memcpy(out.data(), g.v, out.size());
-  return out;
+  return capi::to_guid(g);
 }
 
 Participant::~Participant() {
@@ -574,8 +566,7 @@ MatchedStatus ReaderBase::matched_status() const {
 std::optional<Guid> ReaderBase::writer_participant(InstanceHandle publication) const {
   dds_builtintopic_endpoint_t* e = dds_get_matched_publication_data(handle(), publication);
   if (!e) return std::nullopt;
-  Guid out;
-  std::memcpy(out.data(), e->participant_key.v, out.size());
+  const Guid out = capi::to_guid(e->participant_key);
   dds_builtintopic_free_endpoint(e);
   return out;
 }

@@ -1,51 +1,27 @@
-// Built-in topics and type-lookup readers (dds_dynamic.h). Sample values are
-// decoded by walking the topic descriptor's serializer ops (dds_opcodes.h),
-// which give every field's offset and C layout, alongside the complete XTypes
-// TypeObject, which gives the field and enum literal names.
+// Built-in topics and type-lookup readers (dds_dynamic.h). The names of a
+// learnt type come from its complete TypeObject (type_shape.h), its values
+// from the descriptor's serializer ops (sample_json.h).
 #include "workers/dds/dds_dynamic.h"
 
 #include <dds/dds.h>
-#include <dds/ddsi/ddsi_xqos.h>
-// after ddsi_xqos.h, which it needs
-#include <dds/ddsi/ddsi_typelib.h>
-#include <dds/ddsi/ddsi_xt_impl.h>
-#include <dds/ddsi/ddsi_xt_typeinfo.h>
-#include <dds/ddsrt/heap.h>
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <set>
 #include <stdexcept>
 
-#include <nlohmann/json.hpp>
+#include "workers/dds/c_api.h"
+#include "workers/dds/sample_json.h"
+#include "workers/dds/type_shape.h"
 
 namespace tom::dds {
 
 namespace {
 
-using Json = nlohmann::ordered_json;
-
-int32_t check(int32_t rc, const std::string& call) {
-  if (rc < 0) throw Error(call, rc);
-  return rc;
-}
-
-dds_duration_t to_dds(Duration d) {
-  if (d == kInfinite) return DDS_INFINITY;
-  return d.count() < 0 ? 0 : static_cast<dds_duration_t>(d.count());
-}
-
-std::string hex_guid(const dds_guid_t& g) {
-  static const char* digits = "0123456789abcdef";
-  std::string s;
-  for (unsigned char c : g.v) {
-    s += digits[c >> 4];
-    s += digits[c & 15];
-  }
-  return s;
-}
+using capi::check;
+using capi::to_dds;
+using capi::to_hex;
 
 std::string printable(const unsigned char* p, size_t n) {
   std::string s;
@@ -126,517 +102,6 @@ EndpointQos endpoint_qos(const dds_qos_t* q) {
   return e;
 }
 
-// ---------------------------------------------------------------------------
-// Names from the complete TypeObject
-
-// What the TypeObject says about one type: member names (structs), literal
-// names (enums), the element shape (collections).
-struct Shape {
-  enum class Kind { kPlain, kStruct, kEnum, kCollection, kUnion };
-  Kind kind = Kind::kPlain;
-  std::vector<std::string> names;
-  std::vector<std::shared_ptr<Shape>> members;
-  std::shared_ptr<Shape> base;  // struct inheritance
-  std::map<int32_t, std::string> literals;
-  std::shared_ptr<Shape> element;
-};
-
-class ShapeBuilder {
- public:
-  ShapeBuilder(Handle participant, Duration timeout) : pp_(participant), timeout_(timeout) {}
-
-  std::shared_ptr<Shape> of(const DDS_XTypes_TypeIdentifier& id) {
-    switch (id._d) {
-      case DDS_XTypes_TI_PLAIN_SEQUENCE_SMALL:
-        return collection(id._u.seq_sdefn.element_identifier);
-      case DDS_XTypes_TI_PLAIN_SEQUENCE_LARGE:
-        return collection(id._u.seq_ldefn.element_identifier);
-      case DDS_XTypes_TI_PLAIN_ARRAY_SMALL:
-        return collection(id._u.array_sdefn.element_identifier);
-      case DDS_XTypes_TI_PLAIN_ARRAY_LARGE:
-        return collection(id._u.array_ldefn.element_identifier);
-      case DDS_XTypes_EK_COMPLETE:
-        return named(id);
-      default:
-        return std::make_shared<Shape>();
-    }
-  }
-
- private:
-  std::shared_ptr<Shape> collection(const DDS_XTypes_TypeIdentifier* elem) {
-    auto s = std::make_shared<Shape>();
-    s->kind = Shape::Kind::kCollection;
-    s->element = elem ? of(*elem) : std::make_shared<Shape>();
-    return s;
-  }
-
-  std::shared_ptr<Shape> named(const DDS_XTypes_TypeIdentifier& id) {
-    const std::string key(reinterpret_cast<const char*>(id._u.equivalence_hash),
-                          sizeof id._u.equivalence_hash);
-    if (auto it = cache_.find(key); it != cache_.end()) return it->second;
-    auto s = std::make_shared<Shape>();
-    cache_[key] = s;  // before recursing: recursive types end here
-    dds_typeobj_t* obj = nullptr;
-    const dds_return_t rc =
-        dds_get_typeobj(pp_, reinterpret_cast<const dds_typeid_t*>(&id), to_dds(timeout_), &obj);
-    if (rc != DDS_RETCODE_OK || !obj) return s;  // names unknown: fields print as field<i>
-    const DDS_XTypes_TypeObject& to = obj->x;
-    if (to._d == DDS_XTypes_EK_COMPLETE) {
-      const DDS_XTypes_CompleteTypeObject& c = to._u.complete;
-      switch (c._d) {
-        case DDS_XTypes_TK_STRUCTURE: {
-          const auto& st = c._u.struct_type;
-          s->kind = Shape::Kind::kStruct;
-          if (st.header.base_type._d != DDS_XTypes_TK_NONE) s->base = of(st.header.base_type);
-          for (uint32_t i = 0; i < st.member_seq._length; ++i) {
-            const auto& m = st.member_seq._buffer[i];
-            s->names.emplace_back(m.detail.name);
-            s->members.push_back(of(m.common.member_type_id));
-          }
-          break;
-        }
-        case DDS_XTypes_TK_ENUM: {
-          const auto& en = c._u.enumerated_type;
-          s->kind = Shape::Kind::kEnum;
-          for (uint32_t i = 0; i < en.literal_seq._length; ++i)
-            s->literals[en.literal_seq._buffer[i].common.value] =
-                en.literal_seq._buffer[i].detail.name;
-          break;
-        }
-        case DDS_XTypes_TK_ALIAS: {
-          auto target = of(c._u.alias_type.body.common.related_type);
-          *s = *target;
-          break;
-        }
-        case DDS_XTypes_TK_SEQUENCE:
-          s->kind = Shape::Kind::kCollection;
-          s->element = of(c._u.sequence_type.element.common.type);
-          break;
-        case DDS_XTypes_TK_ARRAY:
-          s->kind = Shape::Kind::kCollection;
-          s->element = of(c._u.array_type.element.common.type);
-          break;
-        case DDS_XTypes_TK_UNION:
-          s->kind = Shape::Kind::kUnion;
-          break;
-        default:
-          break;
-      }
-    }
-    dds_free_typeobj(obj);
-    return s;
-  }
-
-  Handle pp_;
-  Duration timeout_;
-  std::map<std::string, std::shared_ptr<Shape>> cache_;
-};
-
-// ---------------------------------------------------------------------------
-// Values from the serializer ops
-
-class Decoder {
- public:
-  explicit Decoder(std::size_t max_elements) : max_(max_elements) {}
-
-  // The members of a struct at `base` described by ops up to their RTS.
-  Json object(const uint32_t* ops, const char* base, const Shape* shape) const {
-    Json obj = Json::object();
-    std::size_t index = 0;
-    members(ops, base, shape, obj, index);
-    return obj;
-  }
-
- private:
-  static std::string member_name(const Shape* s, std::size_t i) {
-    if (s && i < s->names.size()) return s->names[i];
-    return "field" + std::to_string(i);
-  }
-  static const Shape* member_shape(const Shape* s, std::size_t i) {
-    return s && i < s->members.size() ? s->members[i].get() : nullptr;
-  }
-  static const Shape* element_shape(const Shape* s) { return s ? s->element.get() : nullptr; }
-
-  void members(const uint32_t* ops, const char* base, const Shape* shape, Json& obj,
-               std::size_t& index) const {
-    for (const uint32_t* op = ops;;) {
-      const uint32_t insn = *op;
-      switch (DDS_OP(insn)) {
-        case DDS_OP_RTS:
-          return;
-        case DDS_OP_DLC:
-          ++op;
-          break;
-        case DDS_OP_JSR:
-          members(op + DDS_OP_JUMP(insn), base, shape, obj, index);
-          ++op;
-          break;
-        case DDS_OP_ADR: {
-          if (DDS_OP_TYPE(insn) == DDS_OP_VAL_EXT && (DDS_OP_FLAGS(insn) & DDS_OP_FLAG_BASE)) {
-            // The base type's members come first, in the same object.
-            std::size_t base_index = 0;
-            members(op + DDS_OP_JUMP(op[2]), base + op[1], shape ? shape->base.get() : nullptr, obj,
-                    base_index);
-            op += next(op, 3);
-            break;
-          }
-          std::size_t len = 0;
-          Json v = value(op, base, member_shape(shape, index), &len);
-          obj[member_name(shape, index)] = std::move(v);
-          ++index;
-          op += len;
-          break;
-        }
-        case DDS_OP_PLC:
-        case DDS_OP_PLM:
-          throw std::runtime_error("mutable (parameter-list) types are not supported");
-        default:
-          throw std::runtime_error("unexpected serializer op in topic descriptor");
-      }
-    }
-  }
-
-  // Length of an op with a [next-insn, elem-insn] word at op[at], or `fallback`.
-  static std::size_t next(const uint32_t* op, std::size_t at_least) {
-    const uint32_t n = DDS_OP_ADR_JMP(op[at_least - 1]);
-    return n ? n : at_least;
-  }
-
-  static std::size_t simple_size(enum dds_stream_typecode t, uint32_t insn) {
-    switch (t) {
-      case DDS_OP_VAL_1BY:
-      case DDS_OP_VAL_BLN:
-        return 1;
-      case DDS_OP_VAL_2BY:
-        return 2;
-      case DDS_OP_VAL_4BY:
-        return 4;
-      case DDS_OP_VAL_8BY:
-        return 8;
-      case DDS_OP_VAL_STR:
-        return sizeof(char*);
-      case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BMK:
-        return DDS_OP_TYPE_SZ(insn);
-      default:
-        return 0;
-    }
-  }
-
-  static Json number(double d) {
-    if (!std::isfinite(d)) return nullptr;
-    return d;
-  }
-
-  // A value of simple type t (flags from insn) at p.
-  static Json simple(enum dds_stream_typecode t, uint32_t insn, const char* p, const Shape* s) {
-    const uint32_t f = DDS_OP_FLAGS(insn);
-    const bool sgn = f & DDS_OP_FLAG_SGN;
-    switch (t) {
-      case DDS_OP_VAL_1BY: {
-        if (sgn) return static_cast<int>(*reinterpret_cast<const int8_t*>(p));
-        return static_cast<unsigned>(*reinterpret_cast<const uint8_t*>(p));
-      }
-      case DDS_OP_VAL_2BY: {
-        int16_t v;
-        std::memcpy(&v, p, 2);
-        if (sgn) return v;
-        return static_cast<uint16_t>(v);
-      }
-      case DDS_OP_VAL_4BY: {
-        if (f & DDS_OP_FLAG_FP) {
-          float v;
-          std::memcpy(&v, p, 4);
-          return number(v);
-        }
-        int32_t v;
-        std::memcpy(&v, p, 4);
-        if (sgn) return v;
-        return static_cast<uint32_t>(v);
-      }
-      case DDS_OP_VAL_8BY: {
-        if (f & DDS_OP_FLAG_FP) {
-          double v;
-          std::memcpy(&v, p, 8);
-          return number(v);
-        }
-        int64_t v;
-        std::memcpy(&v, p, 8);
-        if (sgn) return v;
-        return static_cast<uint64_t>(v);
-      }
-      case DDS_OP_VAL_BLN:
-        return *reinterpret_cast<const bool*>(p);
-      case DDS_OP_VAL_STR: {
-        const char* str = *reinterpret_cast<const char* const*>(p);
-        if (!str) return (f & DDS_OP_FLAG_OPT) ? Json(nullptr) : Json("");
-        return std::string(str);
-      }
-      case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BMK: {
-        uint64_t v = 0;
-        switch (DDS_OP_TYPE_SZ(insn)) {
-          case 1:
-            v = *reinterpret_cast<const uint8_t*>(p);
-            break;
-          case 2:
-            v = *reinterpret_cast<const uint16_t*>(p);
-            break;
-          case 4:
-            v = *reinterpret_cast<const uint32_t*>(p);
-            break;
-          default:
-            std::memcpy(&v, p, 8);
-            break;
-        }
-        if (t == DDS_OP_VAL_ENU && s && s->kind == Shape::Kind::kEnum) {
-          auto it = s->literals.find(static_cast<int32_t>(v));
-          if (it != s->literals.end()) return it->second;
-        }
-        return v;
-      }
-      default:
-        return nullptr;
-    }
-  }
-
-  // Elements [0, n) of a collection whose elements start at p.
-  Json elements(uint32_t n, const std::function<Json(uint32_t)>& at) const {
-    Json arr = Json::array();
-    const uint32_t shown = max_ && n > max_ ? static_cast<uint32_t>(max_) : n;
-    for (uint32_t i = 0; i < shown; ++i) arr.push_back(at(i));
-    if (shown < n) arr.push_back("...(+" + std::to_string(n - shown) + " more)");
-    return arr;
-  }
-
-  // The element of a complex collection: a struct's members, or the one ADR
-  // op (at offset 0) of a nested collection or union.
-  Json complex_element(enum dds_stream_typecode sub, const uint32_t* elem_ops, const char* p,
-                       const Shape* s) const {
-    if (sub == DDS_OP_VAL_STU) return object(elem_ops, p, s);
-    std::size_t len = 0;
-    return value(elem_ops, p, s, &len);
-  }
-
-  // Words of an op of simple type t (0: not a simple type, the op says).
-  static std::size_t simple_op_len(enum dds_stream_typecode t) {
-    switch (t) {
-      case DDS_OP_VAL_1BY:
-      case DDS_OP_VAL_2BY:
-      case DDS_OP_VAL_4BY:
-      case DDS_OP_VAL_8BY:
-      case DDS_OP_VAL_BLN:
-      case DDS_OP_VAL_STR:
-        return 2;
-      case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BST:
-        return 3;
-      case DDS_OP_VAL_BMK:
-        return 4;
-      default:
-        return 0;
-    }
-  }
-
-  // Elements [0, n) at buf of the SEQ/BSQ/ARR op: bounded strings, simple
-  // values, or complex elements of size op[size_at] whose ops op[jump_at]
-  // points to.
-  Json collection_items(const uint32_t* op, const char* buf, uint32_t n, std::size_t size_at,
-                        std::size_t jump_at, const Shape* s) const {
-    const uint32_t insn = op[0];
-    const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
-    const Shape* es = element_shape(s);
-    if (sub == DDS_OP_VAL_BST) {
-      const uint32_t size = op[size_at];
-      return elements(n, [&](uint32_t i) {
-        const char* e = buf + std::size_t{i} * size;
-        return Json(std::string(e, strnlen(e, size)));
-      });
-    }
-    if (const std::size_t size = simple_size(sub, insn)) {
-      return elements(
-          n, [&](uint32_t i) { return simple(sub, insn, buf + std::size_t{i} * size, es); });
-    }
-    const uint32_t size = op[size_at];
-    const uint32_t* eops = op + DDS_OP_JUMP(op[jump_at]);
-    return elements(
-        n, [&](uint32_t i) { return complex_element(sub, eops, buf + std::size_t{i} * size, es); });
-  }
-
-  Json value(const uint32_t* op, const char* base, const Shape* s, std::size_t* len) const {
-    const uint32_t insn = op[0];
-    const enum dds_stream_typecode t = DDS_OP_TYPE(insn);
-    const char* p = base + op[1];
-    const bool external = DDS_OP_TYPE_FLAGS(insn) & DDS_OP_FLAG_EXT;
-    if (const std::size_t words = simple_op_len(t)) *len = words;
-    if (external && t != DDS_OP_VAL_EXT && t != DDS_OP_VAL_STR) {
-      p = *reinterpret_cast<const char* const*>(p);  // optional: absent is null
-      if (!p) {
-        if (t == DDS_OP_VAL_SEQ || t == DDS_OP_VAL_BSQ || t == DDS_OP_VAL_ARR ||
-            t == DDS_OP_VAL_UNI)
-          *len = collection_len(op);
-        return nullptr;
-      }
-    }
-    switch (t) {
-      case DDS_OP_VAL_1BY:
-      case DDS_OP_VAL_2BY:
-      case DDS_OP_VAL_4BY:
-      case DDS_OP_VAL_8BY:
-      case DDS_OP_VAL_BLN:
-      case DDS_OP_VAL_STR:
-      case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BMK:
-        return simple(t, insn, p, s);
-      case DDS_OP_VAL_BST:
-        return std::string(p, strnlen(p, op[2]));
-      case DDS_OP_VAL_SEQ:
-      case DDS_OP_VAL_BSQ: {
-        *len = collection_len(op);
-        const auto* seq = reinterpret_cast<const dds_sequence_t*>(p);
-        const char* buf = reinterpret_cast<const char*>(seq->_buffer);
-        if (!buf) return Json::array();
-        const std::size_t x = t == DDS_OP_VAL_BSQ ? 1 : 0;  // a BSQ has its bound first
-        return collection_items(op, buf, seq->_length, 2 + x, 3 + x, s);
-      }
-      case DDS_OP_VAL_ARR:
-        *len = collection_len(op);
-        return collection_items(op, p, op[2], 4, 3, s);
-      case DDS_OP_VAL_UNI: {
-        *len = collection_len(op);
-        // Only the discriminator is decoded (no tomsweep type has a union).
-        const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
-        Json u = Json::object();
-        u["_d"] = simple(sub, sub == DDS_OP_VAL_ENU ? insn : 0, p, nullptr);
-        u["_u"] = "(union value not decoded)";
-        return u;
-      }
-      case DDS_OP_VAL_EXT: {
-        *len = next(op, 3);
-        if (external) {
-          p = *reinterpret_cast<const char* const*>(p);
-          if (!p) return nullptr;
-        }
-        return object(op + DDS_OP_JUMP(op[2]), p, s);
-      }
-      default:
-        throw std::runtime_error("unsupported member type in topic descriptor");
-    }
-  }
-
-  // Number of words of a SEQ/BSQ/ARR/UNI op.
-  static std::size_t collection_len(const uint32_t* op) {
-    const uint32_t insn = op[0];
-    const enum dds_stream_typecode t = DDS_OP_TYPE(insn);
-    const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
-    const std::size_t x = t == DDS_OP_VAL_BSQ ? 1 : 0;
-    if (t == DDS_OP_VAL_UNI) return next(op, 4);
-    if (t == DDS_OP_VAL_ARR) {
-      switch (sub) {
-        case DDS_OP_VAL_ENU:
-          return 4;
-        case DDS_OP_VAL_BMK:
-        case DDS_OP_VAL_BST:
-          return 5;
-        default:
-          return simple_size(sub, insn) ? 3 : next(op, 4);
-      }
-    }
-    switch (sub) {
-      case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BST:
-        return 3 + x;
-      case DDS_OP_VAL_BMK:
-        return 4 + x;
-      default:
-        return simple_size(sub, insn) ? 2 + x : next(op, 4 + x);
-    }
-  }
-
-  std::size_t max_;
-};
-
-// Whether any key member (at any nesting) is a string or a sequence: then
-// the serialized key has no fixed size.
-bool has_variable_key(const uint32_t* ops, int depth = 0) {
-  if (depth > 16) return true;
-  for (const uint32_t* op = ops;;) {
-    const uint32_t insn = *op;
-    switch (DDS_OP(insn)) {
-      case DDS_OP_RTS:
-        return false;
-      case DDS_OP_DLC:
-        ++op;
-        continue;
-      case DDS_OP_JSR:
-        if (has_variable_key(op + DDS_OP_JUMP(insn), depth + 1)) return true;
-        ++op;
-        continue;
-      case DDS_OP_ADR:
-        break;
-      default:
-        return true;  // mutable types: be safe
-    }
-    const enum dds_stream_typecode t = DDS_OP_TYPE(insn);
-    const bool key = DDS_OP_FLAGS(insn) & DDS_OP_FLAG_KEY;
-    if (t == DDS_OP_VAL_EXT) {
-      if (key && has_variable_key(op + DDS_OP_JUMP(op[2]), depth + 1)) return true;
-      const uint32_t n = DDS_OP_ADR_JMP(op[2]);
-      op += n ? n : 3;
-      continue;
-    }
-    if (key &&
-        (t == DDS_OP_VAL_STR || t == DDS_OP_VAL_BST || t == DDS_OP_VAL_SEQ || t == DDS_OP_VAL_BSQ))
-      return true;
-    if (key && t == DDS_OP_VAL_ARR) {
-      const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
-      if (sub == DDS_OP_VAL_STR || sub == DDS_OP_VAL_BST) return true;
-    }
-    // Skip the op: the same lengths as Decoder uses.
-    switch (t) {
-      case DDS_OP_VAL_ENU:
-      case DDS_OP_VAL_BST:
-        op += 3;
-        break;
-      case DDS_OP_VAL_BMK:
-        op += 4;
-        break;
-      case DDS_OP_VAL_SEQ:
-      case DDS_OP_VAL_BSQ:
-      case DDS_OP_VAL_ARR:
-      case DDS_OP_VAL_UNI: {
-        // Reuse the decoder's rules through a tiny local copy.
-        const enum dds_stream_typecode sub = DDS_OP_SUBTYPE(insn);
-        const std::size_t x = t == DDS_OP_VAL_BSQ ? 1 : 0;
-        const bool simple_sub = sub == DDS_OP_VAL_1BY || sub == DDS_OP_VAL_2BY ||
-                                sub == DDS_OP_VAL_4BY || sub == DDS_OP_VAL_8BY ||
-                                sub == DDS_OP_VAL_BLN || sub == DDS_OP_VAL_STR;
-        auto jump = [&](std::size_t at_least) {
-          const uint32_t n = DDS_OP_ADR_JMP(op[at_least - 1]);
-          return n ? n : at_least;
-        };
-        if (t == DDS_OP_VAL_UNI) {
-          op += jump(4);
-        } else if (t == DDS_OP_VAL_ARR) {
-          op += sub == DDS_OP_VAL_ENU                              ? 4
-                : (sub == DDS_OP_VAL_BMK || sub == DDS_OP_VAL_BST) ? 5
-                : simple_sub                                       ? 3
-                                                                   : jump(4);
-        } else {
-          op += sub == DDS_OP_VAL_ENU || sub == DDS_OP_VAL_BST ? 3 + x
-                : sub == DDS_OP_VAL_BMK                        ? 4 + x
-                : simple_sub                                   ? 2 + x
-                                                               : jump(4 + x);
-        }
-        break;
-      }
-      default:
-        op += 2;
-        break;
-    }
-  }
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------
@@ -706,7 +171,7 @@ struct Discovery::Impl {
           check(dds_take(rd_participant, buf, info, 64, 64), "dds_take(DCPSParticipant)");
       for (int32_t i = 0; i < n; ++i) {
         const auto* s = static_cast<const dds_builtintopic_participant_t*>(buf[i]);
-        const std::string guid = hex_guid(s->key);
+        const std::string guid = to_hex(s->key);
         if (info[i].instance_state != DDS_IST_ALIVE) {
           changed |= participants.erase(guid) > 0;
           continue;
@@ -745,7 +210,7 @@ struct Discovery::Impl {
       const int32_t n = check(dds_take(rd, buf, info, 64, 64), "dds_take(DCPSPublication)");
       for (int32_t i = 0; i < n; ++i) {
         const auto* s = static_cast<const dds_builtintopic_endpoint_t*>(buf[i]);
-        const std::string guid = hex_guid(s->key);
+        const std::string guid = to_hex(s->key);
         if (info[i].instance_state != DDS_IST_ALIVE) {
           changed |= endpoints.erase(guid) > 0;
           continue;
@@ -753,7 +218,7 @@ struct Discovery::Impl {
         if (!info[i].valid_data) continue;
         EndpointInfo e;
         e.guid = guid;
-        e.participant_guid = hex_guid(s->participant_key);
+        e.participant_guid = to_hex(s->participant_key);
         e.writer = writer;
         e.topic = s->topic_name ? s->topic_name : "";
         e.type = s->type_name ? s->type_name : "";
@@ -847,41 +312,57 @@ struct DynamicReader::Impl {
 
 namespace {
 
-// The XTypes type information one of `writers` sent with its discovery data
-// (read from a private DCPSPublication reader: the loaned sample owns it), as
-// a copy the caller frees with ddsi_typeinfo_fini and ddsrt_free; sets
-// *type_name. Throws Error if no writer sent any.
-ddsi_typeinfo_t* writers_type_info(Handle pp, const std::vector<EndpointInfo>& writers,
-                                   const std::string& where, std::string* type_name) {
-  const Handle rd =
-      check(dds_create_reader(pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
-            "dds_create_reader(DCPSPublication)" + where);
-  std::set<std::string> guids;
-  for (const auto& w : writers) guids.insert(w.guid);
-  ddsi_typeinfo_t* typeinfo = nullptr;
-  void* buf[64] = {nullptr};
-  dds_sample_info_t info[64];
-  const int32_t n = dds_read(rd, buf, info, 64, 64);
-  for (int32_t i = 0; i < n && !typeinfo; ++i) {
-    if (!info[i].valid_data) continue;
-    const auto* s = static_cast<const dds_builtintopic_endpoint_t*>(buf[i]);
-    if (!guids.count(hex_guid(s->key))) continue;
-    const dds_typeinfo_t* ti = nullptr;
-    if (dds_builtintopic_get_endpoint_type_info(const_cast<dds_builtintopic_endpoint_t*>(s), &ti) ==
-            DDS_RETCODE_OK &&
-        ti) {
-      typeinfo = ddsi_typeinfo_dup(ti);
-      *type_name = s->type_name ? s->type_name : "";
+// The XTypes type information one of `writers` sent with its discovery data,
+// read from a private DCPSPublication reader. The loaned sample owns it, so
+// the loan is held as long as this object lives. Throws Error if no writer
+// sent any.
+class WritersTypeInfo {
+ public:
+  WritersTypeInfo(Handle pp, const std::vector<EndpointInfo>& writers, const std::string& where)
+      : rd_(check(dds_create_reader(pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
+                  "dds_create_reader(DCPSPublication)" + where)) {
+    std::set<std::string> guids;
+    for (const auto& w : writers) guids.insert(w.guid);
+    dds_sample_info_t info[kMax];
+    n_ = dds_read(rd_, buf_, info, kMax, kMax);
+    for (int32_t i = 0; i < n_ && !info_; ++i) {
+      if (!info[i].valid_data) continue;
+      auto* s = static_cast<dds_builtintopic_endpoint_t*>(buf_[i]);
+      if (!guids.count(to_hex(s->key))) continue;
+      const dds_typeinfo_t* ti = nullptr;
+      if (dds_builtintopic_get_endpoint_type_info(s, &ti) == DDS_RETCODE_OK && ti) {
+        info_ = ti;
+        type_name_ = s->type_name ? s->type_name : "";
+      }
+    }
+    if (!info_) {
+      release();
+      throw Error("dds_builtintopic_get_endpoint_type_info" + where +
+                      " (no writer sent XTypes type information)",
+                  DDS_RETCODE_PRECONDITION_NOT_MET);
     }
   }
-  if (n > 0) dds_return_loan(rd, buf, n);
-  dds_delete(rd);
-  if (!typeinfo)
-    throw Error("dds_builtintopic_get_endpoint_type_info" + where +
-                    " (no writer sent XTypes type information)",
-                DDS_RETCODE_PRECONDITION_NOT_MET);
-  return typeinfo;
-}
+  ~WritersTypeInfo() { release(); }
+  WritersTypeInfo(const WritersTypeInfo&) = delete;
+  WritersTypeInfo& operator=(const WritersTypeInfo&) = delete;
+
+  const dds_typeinfo_t* get() const { return info_; }
+  const std::string& type_name() const { return type_name_; }
+
+ private:
+  static constexpr int32_t kMax = 64;
+  void release() {
+    if (n_ > 0) dds_return_loan(rd_, buf_, n_);
+    n_ = 0;
+    dds_delete(rd_);
+  }
+
+  Handle rd_;
+  void* buf_[kMax] = {nullptr};
+  int32_t n_ = 0;
+  const dds_typeinfo_t* info_ = nullptr;
+  std::string type_name_;
+};
 
 // A reader QoS every one of `writers` matches; transient-local only if they
 // all keep history and `history` asks for it.
@@ -943,14 +424,11 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
   d.options = options;
   if (writers.empty()) throw std::invalid_argument("DynamicReader: no writer of " + topic);
   const std::string where = " [" + topic + "]";
-  ddsi_typeinfo_t* typeinfo = writers_type_info(d.pp, writers, where, &d.type_name);
-  const dds_return_t rc = dds_create_topic_descriptor(DDS_FIND_SCOPE_GLOBAL, d.pp, typeinfo,
+  const WritersTypeInfo typeinfo(d.pp, writers, where);
+  d.type_name = typeinfo.type_name();
+  const dds_return_t rc = dds_create_topic_descriptor(DDS_FIND_SCOPE_GLOBAL, d.pp, typeinfo.get(),
                                                       to_dds(timeout), &d.descriptor);
-  if (rc != DDS_RETCODE_OK) {
-    ddsi_typeinfo_fini(typeinfo);
-    ddsrt_free(typeinfo);
-    throw Error("dds_create_topic_descriptor" + where, rc);
-  }
+  if (rc != DDS_RETCODE_OK) throw Error("dds_create_topic_descriptor" + where, rc);
   // Cyclone 0.10.2 marks the looked-up descriptor of a type with a string
   // key as having a fixed-size (<= 16 byte) key; the first sample then makes
   // dds_stream_extract_key_from_data write a string into a 16-byte key
@@ -961,11 +439,7 @@ DynamicReader::DynamicReader(const Participant& p, const std::string& topic,
     const_cast<uint32_t&>(d.descriptor->m_flagset) &=
         ~(DDS_TOPIC_FIXED_KEY | DDS_TOPIC_FIXED_KEY_XCDR2);
 
-  ShapeBuilder names(d.pp, timeout);
-  d.shape = names.of(
-      *reinterpret_cast<const DDS_XTypes_TypeIdentifier*>(ddsi_typeinfo_complete_typeid(typeinfo)));
-  ddsi_typeinfo_fini(typeinfo);
-  ddsrt_free(typeinfo);
+  d.shape = complete_shape(d.pp, typeinfo.get(), timeout);
 
   d.qos = matching_qos(writers, options.history);
   dds_qos_t* native = native_qos(d.qos);
@@ -997,13 +471,11 @@ std::vector<std::string> DynamicReader::take_json(std::size_t max) {
   std::vector<dds_sample_info_t> info(max);
   const uint32_t m = static_cast<uint32_t>(max);
   const int32_t n = check(dds_take(d.reader, buf.data(), info.data(), max, m), "dds_take");
-  const Decoder decoder(d.options.max_elements);
   try {
     for (int32_t i = 0; i < n; ++i) {
       if (!info[i].valid_data) continue;
       out.push_back(
-          decoder.object(d.descriptor->m_ops, static_cast<const char*>(buf[i]), d.shape.get())
-              .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+          sample_json(d.descriptor->m_ops, buf[i], d.shape.get(), d.options.max_elements));
     }
   } catch (...) {
     if (n > 0) dds_return_loan(d.reader, buf.data(), n);
