@@ -71,6 +71,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 namespace dds = tom::dds;
+namespace protocol = tom::protocol;
 
 struct Options {
   std::string tomsweep = std::string(TOM_BINARY_DIR) + "/workers/tomsweep";
@@ -178,11 +179,11 @@ class FakeWorker {
         t_progress_(participant_),
         t_result_(participant_),
         t_dataset_(participant_),
-        w_worker_(participant_, t_worker_, dds::qos::worker()),
-        w_progress_(participant_, t_progress_, dds::qos::progress()),
-        w_result_(participant_, t_result_, dds::qos::result()),
-        w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_job_(participant_, t_job_, dds::qos::job()),
+        w_worker_(participant_, t_worker_, protocol::qos::worker()),
+        w_progress_(participant_, t_progress_, protocol::qos::progress()),
+        w_result_(participant_, t_result_, protocol::qos::result()),
+        w_dataset_(participant_, t_dataset_, protocol::qos::dataset()),
+        r_job_(participant_, t_job_, protocol::qos::job()),
         waitset_(participant_) {
     waitset_.attach_data(r_job_, 1);
   }
@@ -198,11 +199,11 @@ class FakeWorker {
 
  private:
   void announce(bool busy) {
-    dds::Worker w;
+    protocol::Worker w;
     w.worker_id = id_;
     w.host = "bench";
     w.pid = getpid();
-    w.roles = {dds::JobKind::kPlan, dds::JobKind::kTrain};
+    w.roles = {protocol::JobKind::kPlan, protocol::JobKind::kTrain};
     w.total_slots = 1;
     w.free_slots = busy ? 0 : 1;
     w.version = "bench";
@@ -224,14 +225,14 @@ class FakeWorker {
         announce(false);
       }
     }
-    dds::Worker w;
+    protocol::Worker w;
     w.worker_id = id_;
     w_worker_.dispose(w);
   }
 
-  void handle(const dds::Job& j, const dds::SampleInfo& info) {
+  void handle(const protocol::Job& j, const dds::SampleInfo& info) {
     const auto now = Clock::now();
-    if (j.state == dds::JobState::kDone) {
+    if (j.state == protocol::JobState::kDone) {
       auto it = outbox_.find(j.job_id);
       if (it != outbox_.end()) {
         const bool trainer = it->second.dataset_id.empty();
@@ -244,10 +245,10 @@ class FakeWorker {
       }
       return;
     }
-    if (j.worker_id != id_ || j.state != dds::JobState::kAssigned) return;
+    if (j.worker_id != id_ || j.state != protocol::JobState::kAssigned) return;
     const std::string key = j.job_id + "#" + std::to_string(j.attempt);
     if (!ran_.insert(key).second) return;  // this attempt ran already
-    const bool trainer = j.kind == dds::JobKind::kTrain;
+    const bool trainer = j.kind == protocol::JobKind::kTrain;
     {
       std::lock_guard<std::mutex> g(seen_.mu);
       if (trainer && last_was_trainer_)
@@ -258,7 +259,7 @@ class FakeWorker {
         seen_.deliver_ms.push_back(static_cast<double>(unix_ns() - info.source_time_ns) / 1e6);
       if (!trainer) ++seen_.planner_jobs;
     }
-    dds::Progress p;
+    protocol::Progress p;
     p.job_id = j.job_id;
     p.attempt = j.attempt;
     p.worker_id = id_;
@@ -268,7 +269,7 @@ class FakeWorker {
     p.message = "starting";
     w_progress_.write(p);
     announce(true);
-    dds::Result r;
+    protocol::Result r;
     r.job_id = j.job_id;
     r.attempt = j.attempt;
     r.worker_id = id_;
@@ -285,7 +286,7 @@ class FakeWorker {
     announce(false);
   }
 
-  static json trainer_payload(const dds::Job& j) {
+  static json trainer_payload(const protocol::Job& j) {
     const json desc = json::parse(j.descriptor_json);
     return json{{"train",
                  {{"epochs", 0},
@@ -296,7 +297,7 @@ class FakeWorker {
   }
 
   // The real planner job: generate, publish the chunks, describe the dataset.
-  json planner_payload(const dds::Job& j, dds::Result& r) {
+  json planner_payload(const protocol::Job& j, protocol::Result& r) {
     const json desc = json::parse(j.descriptor_json);
     const tom::sim::Dataset d = tom::sim::generate_dataset(tom::coord::dataset_settings(desc), 1);
     const std::vector<uint8_t> bytes = tom::sim::encode_dataset(d);
@@ -304,7 +305,7 @@ class FakeWorker {
     const size_t chunk = tom::workers::kDatasetChunkBytes;
     const uint32_t n = static_cast<uint32_t>((bytes.size() + chunk - 1) / chunk);
     for (uint32_t i = 0; i < n; ++i) {
-      dds::Dataset c;
+      protocol::Dataset c;
       c.dataset_id = j.job_id;
       c.chunk_index = i;
       c.campaign_id = j.campaign_id;
@@ -328,19 +329,19 @@ class FakeWorker {
   std::string id_;
   Observed& seen_;
   dds::Participant participant_;
-  dds::Topic<dds::Job> t_job_;
-  dds::Topic<dds::Worker> t_worker_;
-  dds::Topic<dds::Progress> t_progress_;
-  dds::Topic<dds::Result> t_result_;
-  dds::Topic<dds::Dataset> t_dataset_;
-  dds::Writer<dds::Worker> w_worker_;
-  dds::Writer<dds::Progress> w_progress_;
-  dds::Writer<dds::Result> w_result_;
-  dds::Writer<dds::Dataset> w_dataset_;
-  dds::Reader<dds::Job> r_job_;
+  dds::Topic<protocol::Job> t_job_;
+  dds::Topic<protocol::Worker> t_worker_;
+  dds::Topic<protocol::Progress> t_progress_;
+  dds::Topic<protocol::Result> t_result_;
+  dds::Topic<protocol::Dataset> t_dataset_;
+  dds::Writer<protocol::Worker> w_worker_;
+  dds::Writer<protocol::Progress> w_progress_;
+  dds::Writer<protocol::Result> w_result_;
+  dds::Writer<protocol::Dataset> w_dataset_;
+  dds::Reader<protocol::Job> r_job_;
   dds::WaitSet waitset_;
-  std::map<std::string, dds::Result> outbox_;  // job -> result not yet acknowledged
-  std::set<std::string> ran_;                  // "job#attempt"
+  std::map<std::string, protocol::Result> outbox_;  // job -> result not yet acknowledged
+  std::set<std::string> ran_;                       // "job#attempt"
   Clock::time_point last_sent_;
   bool last_was_trainer_ = false;
 };

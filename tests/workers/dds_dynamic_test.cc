@@ -21,6 +21,18 @@
 namespace tom::dds {
 namespace {
 
+// The generic layer is tested with tomsweep's messages (workers/protocol/).
+using protocol::Dataset;
+using protocol::Job;
+using protocol::JobKind;
+using protocol::kDatasetTopic;
+using protocol::kJobTopic;
+using protocol::kProgressTopic;
+using protocol::kWorkerTopic;
+using protocol::Progress;
+using protocol::Worker;
+namespace qos = protocol::qos;
+
 // This file's DDS domain ids (tests/workers/domains.h).
 constexpr tom::test_domains::Range kDomains = tom::test_domains::kDdsDynamic;
 

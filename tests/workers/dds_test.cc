@@ -33,6 +33,18 @@
 namespace tom::dds {
 namespace {
 
+// The generic layer is tested with tomsweep's messages (workers/protocol/).
+using protocol::Campaign;
+using protocol::CampaignState;
+using protocol::Dataset;
+using protocol::Job;
+using protocol::JobKind;
+using protocol::JobState;
+using protocol::Progress;
+using protocol::Result;
+using protocol::Worker;
+namespace qos = protocol::qos;
+
 // This file's DDS domain ids (tests/workers/domains.h).
 constexpr tom::test_domains::Range kDomains = tom::test_domains::kDds;
 

@@ -26,14 +26,14 @@ TEST(ResultInjection, MalformedAndForeignResultsAreRejectedAndLogged) {
 
   // Pose as a planner worker and wait to be handed a job.
   e2e::PosingWorker me(kDomains[0], "intruder:1");
-  dds::Topic<dds::Result> tr(me.participant);
-  dds::Writer<dds::Result> results(me.participant, tr, dds::qos::result());
-  const dds::Job mine = me.wait_for_a_job(60);
+  dds::Topic<protocol::Result> tr(me.participant);
+  dds::Writer<protocol::Result> results(me.participant, tr, protocol::qos::result());
+  const protocol::Job mine = me.wait_for_a_job(60);
   ASSERT_FALSE(mine.job_id.empty()) << coord.log();
 
   auto result = [&](const std::string& job, const std::string& campaign,
                     const std::string& payload) {
-    dds::Result r;
+    protocol::Result r;
     r.job_id = job;
     r.attempt = mine.attempt;
     r.worker_id = me.me.worker_id;

@@ -276,13 +276,13 @@ TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) 
   {
     dds::Participant rival(kDomains[9], dds::local_config());
     rival_guid = dds::to_hex(rival.guid());
-    dds::Topic<dds::Campaign> tc(rival);
-    dds::Topic<dds::Job> tj(rival);
-    dds::Reader<dds::Campaign> campaigns(rival, tc, dds::qos::campaign());
-    dds::Reader<dds::Job> jobs(rival, tj, dds::qos::job());
-    dds::Writer<dds::Campaign> announce(rival, tc, dds::qos::campaign());
-    dds::Writer<dds::Job> assign(rival, tj, dds::qos::job());
-    dds::Campaign fake;
+    dds::Topic<protocol::Campaign> tc(rival);
+    dds::Topic<protocol::Job> tj(rival);
+    dds::Reader<protocol::Campaign> campaigns(rival, tc, protocol::qos::campaign());
+    dds::Reader<protocol::Job> jobs(rival, tj, protocol::qos::job());
+    dds::Writer<protocol::Campaign> announce(rival, tc, protocol::qos::campaign());
+    dds::Writer<protocol::Job> assign(rival, tj, protocol::qos::job());
+    protocol::Campaign fake;
     ASSERT_TRUE(eventually(30, [&] {
       for (auto& c : campaigns.take_data()) fake = c;
       return !fake.campaign_id.empty();
@@ -290,8 +290,8 @@ TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) 
     campaign_id = fake.campaign_id;
     fake.coordinator = "rival:1";
     fake.started_unix_ms += 1;  // its own ledger
-    fake.state = dds::CampaignState::kRunning;
-    std::map<std::string, dds::Job> seen;  // the owner's jobs, by id
+    fake.state = protocol::CampaignState::kRunning;
+    std::map<std::string, protocol::Job> seen;  // the owner's jobs, by id
     // Until every job is done: the rival leaves before the owner does (once
     // the owner is gone, the next coordinator to announce the campaign would
     // rightly be followed).
@@ -306,10 +306,10 @@ TEST(OneCoordinator, AWorkerIgnoresJobsOfACoordinatorThatDoesNotOwnTheCampaign) 
       if (all_done(db) || coord.wait(0) != -1) break;
       announce.write(fake);
       for (const auto& [id, j] : seen) {
-        dds::Job forged = j;
+        protocol::Job forged = j;
         forged.worker_id = "loyal";
         forged.attempt = 77;
-        forged.state = round % 2 ? dds::JobState::kAssigned : dds::JobState::kPending;
+        forged.state = round % 2 ? protocol::JobState::kAssigned : protocol::JobState::kPending;
         assign.write(forged);
       }
     }

@@ -28,7 +28,7 @@ using nlohmann::json;
 // Records what a job body does; datasets it awaits come from `files`.
 class FakeContext : public JobContext {
  public:
-  void report(const std::function<void(dds::Progress&)>& edit) override {
+  void report(const std::function<void(protocol::Progress&)>& edit) override {
     edit(latest);
     reports.push_back(latest);
     if (on_report) on_report(latest);
@@ -58,9 +58,9 @@ class FakeContext : public JobContext {
   }
 
   std::atomic<bool> cancelled{false};
-  std::function<void(const dds::Progress&)> on_report;  // e.g. cancel midway
-  dds::Progress latest;
-  std::vector<dds::Progress> reports;
+  std::function<void(const protocol::Progress&)> on_report;  // e.g. cancel midway
+  protocol::Progress latest;
+  std::vector<protocol::Progress> reports;
   std::map<std::string, std::vector<uint8_t>> published;
   std::map<std::string, std::string> hashes;
   std::map<std::string, std::string> files;           // dataset id -> file
@@ -69,13 +69,13 @@ class FakeContext : public JobContext {
   double awaited_timeout = -1;
 };
 
-dds::Job job(const std::string& id, dds::JobKind kind, const json& descriptor) {
-  dds::Job j;
+protocol::Job job(const std::string& id, protocol::JobKind kind, const json& descriptor) {
+  protocol::Job j;
   j.job_id = id;
   j.campaign_id = "c1";
   j.kind = kind;
   j.descriptor_json = descriptor.dump();
-  j.state = dds::JobState::kAssigned;
+  j.state = protocol::JobState::kAssigned;
   j.attempt = 1;
   j.worker_id = "w1";
   // The committed hash of every input, as the coordinator's assignment
@@ -114,7 +114,7 @@ coord::BoundJob bound_over(const std::string& dataset, std::vector<uint64_t> see
 // as dataset `id`.
 void provide_dataset(FakeContext& ctx, const std::string& id, const RunnerOptions& o) {
   FakeContext maker;
-  run_job(job(id, dds::JobKind::kPlan, coord::to_json(tiny_plan("test"))), o, maker);
+  run_job(job(id, protocol::JobKind::kPlan, coord::to_json(tiny_plan("test"))), o, maker);
   const std::string path = o.cache_dir + "/" + id + ".tsd";
   sim::write_dataset(
       sim::decode_dataset(maker.published.at(id).data(), maker.published.at(id).size(), id), path);
@@ -127,8 +127,8 @@ RunnerOptions options(const std::string& name) {
 
 TEST(JobRunner, APlannerJobPublishesItsDatasetAndReportsItsEpisodes) {
   FakeContext ctx;
-  const JobOutput out =
-      run_job(job("p1", dds::JobKind::kPlan, coord::to_json(tiny_plan())), options("plan"), ctx);
+  const JobOutput out = run_job(job("p1", protocol::JobKind::kPlan, coord::to_json(tiny_plan())),
+                                options("plan"), ctx);
 
   EXPECT_EQ(out.dataset_id, "p1");
   ASSERT_EQ(ctx.published.count("p1"), 1u);
@@ -153,8 +153,8 @@ TEST(JobRunner, ABoundJobComputesOneBoundPerSeedFromTheAwaitedDataset) {
   const RunnerOptions o = options("bound");
   FakeContext ctx;
   provide_dataset(ctx, "t1", o);
-  const JobOutput out =
-      run_job(job("b1", dds::JobKind::kPlan, coord::to_json(bound_over("t1", {1, 2}))), o, ctx);
+  const JobOutput out = run_job(
+      job("b1", protocol::JobKind::kPlan, coord::to_json(bound_over("t1", {1, 2}))), o, ctx);
 
   EXPECT_TRUE(out.dataset_id.empty());
   EXPECT_EQ(json::parse(out.payload_json).at("bounds").size(), 2u);
@@ -168,11 +168,12 @@ TEST(JobRunner, CancellingABoundJobStopsItBeforeTheNextSeed) {
   const RunnerOptions o = options("bound_cancel");
   FakeContext ctx;
   provide_dataset(ctx, "t1", o);
-  ctx.on_report = [&](const dds::Progress& p) {
+  ctx.on_report = [&](const protocol::Progress& p) {
     if (p.message == "bound") ctx.cancelled = true;
   };
   EXPECT_THROW(
-      run_job(job("b1", dds::JobKind::kPlan, coord::to_json(bound_over("t1", {1, 2, 3}))), o, ctx),
+      run_job(job("b1", protocol::JobKind::kPlan, coord::to_json(bound_over("t1", {1, 2, 3}))), o,
+              ctx),
       JobCancelled);
   EXPECT_EQ(ctx.reports_saying("bound"), 1);
 }
@@ -182,8 +183,9 @@ TEST(JobRunner, ATrainerCancelledWhileWaitingForItsDatasetStopsWithoutTraining) 
   t.train_dataset = "never";
   FakeContext ctx;
   ctx.cancelled = true;
-  EXPECT_THROW(run_job(job("t1", dds::JobKind::kTrain, coord::to_json(t)), options("cancel"), ctx),
-               JobCancelled);
+  EXPECT_THROW(
+      run_job(job("t1", protocol::JobKind::kTrain, coord::to_json(t)), options("cancel"), ctx),
+      JobCancelled);
   EXPECT_EQ(ctx.reports_saying("waiting for dataset never"), 1);
   EXPECT_EQ(ctx.reports_saying("training"), 0);
 }
@@ -193,7 +195,7 @@ TEST(JobRunner, ADatasetThatNeverArrivesFailsTheJobNamingItAndTheWait) {
   t.train_dataset = "lost";
   FakeContext ctx;
   try {
-    run_job(job("t1", dds::JobKind::kTrain, coord::to_json(t)), options("lost"), ctx);
+    run_job(job("t1", protocol::JobKind::kTrain, coord::to_json(t)), options("lost"), ctx);
     FAIL() << "no error";
   } catch (const JobCancelled&) {
     FAIL() << "not cancelled";
@@ -207,13 +209,14 @@ TEST(JobRunner, AnInputIsAwaitedByTheHashItsAssignmentCarriesAndNeverWithoutOne)
   t.train_dataset = "d1";
   FakeContext ctx;
   ctx.cancelled = true;
-  EXPECT_THROW(run_job(job("t1", dds::JobKind::kTrain, coord::to_json(t)), options("hash"), ctx),
-               JobCancelled);
+  EXPECT_THROW(
+      run_job(job("t1", protocol::JobKind::kTrain, coord::to_json(t)), options("hash"), ctx),
+      JobCancelled);
   EXPECT_EQ(ctx.awaited_hashes.at("d1"), "h-d1");
 
   // An assignment without the committed hash: refused before any wait.
   FakeContext bare;
-  dds::Job j = job("t1", dds::JobKind::kTrain, coord::to_json(t));
+  protocol::Job j = job("t1", protocol::JobKind::kTrain, coord::to_json(t));
   j.inputs_json = "";
   try {
     run_job(j, options("nohash"), bare);
@@ -228,15 +231,15 @@ TEST(JobRunner, AnInputIsAwaitedByTheHashItsAssignmentCarriesAndNeverWithoutOne)
 TEST(JobRunner, ACancelledPlannerFinishesItsEpisodesButReturnsNoResult) {
   FakeContext ctx;
   ctx.cancelled = true;
-  EXPECT_THROW(run_job(job("p1", dds::JobKind::kPlan, coord::to_json(tiny_plan())),
+  EXPECT_THROW(run_job(job("p1", protocol::JobKind::kPlan, coord::to_json(tiny_plan())),
                        options("plan_cancel"), ctx),
                JobCancelled);
   EXPECT_EQ(ctx.latest.message, "episodes");
 }
 
 // The InputError message of run_job for `descriptor` ("" if none).
-std::string input_error(dds::JobKind kind, const std::string& descriptor) {
-  dds::Job j = job("x1", kind, json::object());
+std::string input_error(protocol::JobKind kind, const std::string& descriptor) {
+  protocol::Job j = job("x1", kind, json::object());
   j.descriptor_json = descriptor;
   FakeContext ctx;
   try {
@@ -248,18 +251,18 @@ std::string input_error(dds::JobKind kind, const std::string& descriptor) {
 }
 
 TEST(JobRunner, ABadDescriptorIsAnInputErrorThatSaysWhatIsWrong) {
-  EXPECT_NE(input_error(dds::JobKind::kPlan, "{not json").find("x1: descriptor is not JSON"),
+  EXPECT_NE(input_error(protocol::JobKind::kPlan, "{not json").find("x1: descriptor is not JSON"),
             std::string::npos);
-  EXPECT_NE(input_error(dds::JobKind::kPlan, "[1, 2]").find("x1: descriptor is not an object"),
+  EXPECT_NE(input_error(protocol::JobKind::kPlan, "[1, 2]").find("x1: descriptor is not an object"),
             std::string::npos);
   json plan = coord::to_json(tiny_plan());
   plan["maps"] = 0;
-  EXPECT_NE(input_error(dds::JobKind::kPlan, plan.dump()).find("maps"), std::string::npos)
-      << input_error(dds::JobKind::kPlan, plan.dump());
+  EXPECT_NE(input_error(protocol::JobKind::kPlan, plan.dump()).find("maps"), std::string::npos)
+      << input_error(protocol::JobKind::kPlan, plan.dump());
   json train = coord::to_json(coord::TrainJob{});
   train["arch"] = "mlp";
-  EXPECT_NE(input_error(dds::JobKind::kTrain, train.dump()).find("arch"), std::string::npos);
-  EXPECT_NE(input_error(dds::JobKind::kTrain, coord::to_json(tiny_plan()).dump()).find("kind"),
+  EXPECT_NE(input_error(protocol::JobKind::kTrain, train.dump()).find("arch"), std::string::npos);
+  EXPECT_NE(input_error(protocol::JobKind::kTrain, coord::to_json(tiny_plan()).dump()).find("kind"),
             std::string::npos)
       << "a planner descriptor on a trainer job";
 }

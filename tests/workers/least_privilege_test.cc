@@ -82,12 +82,12 @@ void try_endpoints(const dds::Participant& p, const char* name, const dds::Qos& 
 
 int endpoints(uint32_t domain, const std::string& config) {
   dds::Participant p(domain, config);
-  try_endpoints<dds::Campaign>(p, dds::kCampaignTopic, dds::qos::campaign());
-  try_endpoints<dds::Job>(p, dds::kJobTopic, dds::qos::job());
-  try_endpoints<dds::Worker>(p, dds::kWorkerTopic, dds::qos::worker());
-  try_endpoints<dds::Progress>(p, dds::kProgressTopic, dds::qos::progress());
-  try_endpoints<dds::Result>(p, dds::kResultTopic, dds::qos::result());
-  try_endpoints<dds::Dataset>(p, dds::kDatasetTopic, dds::qos::dataset());
+  try_endpoints<protocol::Campaign>(p, protocol::kCampaignTopic, protocol::qos::campaign());
+  try_endpoints<protocol::Job>(p, protocol::kJobTopic, protocol::qos::job());
+  try_endpoints<protocol::Worker>(p, protocol::kWorkerTopic, protocol::qos::worker());
+  try_endpoints<protocol::Progress>(p, protocol::kProgressTopic, protocol::qos::progress());
+  try_endpoints<protocol::Result>(p, protocol::kResultTopic, protocol::qos::result());
+  try_endpoints<protocol::Dataset>(p, protocol::kDatasetTopic, protocol::qos::dataset());
   return 0;
 }
 
@@ -97,14 +97,14 @@ int endpoints(uint32_t domain, const std::string& config) {
 // chunk. Prints "guid <own GUID> forged <results written>".
 int forge(uint32_t domain, const std::string& config, const std::string& victim, double seconds) {
   dds::Participant p(domain, config);
-  dds::Topic<dds::Job> tj(p);
-  dds::Topic<dds::Result> tr(p);
-  dds::Topic<dds::Progress> tp(p);
-  dds::Topic<dds::Dataset> td(p);
-  dds::Reader<dds::Job> jobs(p, tj, dds::qos::job());
-  dds::Writer<dds::Result> results(p, tr, dds::qos::result());
-  dds::Writer<dds::Progress> progress(p, tp, dds::qos::progress());
-  dds::Writer<dds::Dataset> chunks(p, td, dds::qos::dataset());
+  dds::Topic<protocol::Job> tj(p);
+  dds::Topic<protocol::Result> tr(p);
+  dds::Topic<protocol::Progress> tp(p);
+  dds::Topic<protocol::Dataset> td(p);
+  dds::Reader<protocol::Job> jobs(p, tj, protocol::qos::job());
+  dds::Writer<protocol::Result> results(p, tr, protocol::qos::result());
+  dds::Writer<protocol::Progress> progress(p, tp, protocol::qos::progress());
+  dds::Writer<protocol::Dataset> chunks(p, td, protocol::qos::dataset());
   std::set<std::string> done;
   int forged = 0;
   const auto end = Clock::now() + std::chrono::duration<double>(seconds);
@@ -112,18 +112,18 @@ int forge(uint32_t domain, const std::string& config, const std::string& victim,
     jobs.wait_for_data(std::chrono::milliseconds(200));
     for (const auto& j : jobs.take_data()) {
       if (j.worker_id != victim ||
-          (j.state != dds::JobState::kAssigned && j.state != dds::JobState::kRunning))
+          (j.state != protocol::JobState::kAssigned && j.state != protocol::JobState::kRunning))
         continue;
       if (!done.insert(j.job_id + "#" + std::to_string(j.attempt)).second) continue;
-      dds::Progress pr;
+      protocol::Progress pr;
       pr.job_id = j.job_id;
       pr.attempt = j.attempt;
       pr.worker_id = victim;
       pr.campaign_id = j.campaign_id;
       pr.message = "forged";
       progress.write(pr);
-      if (j.kind == dds::JobKind::kPlan) {
-        dds::Dataset c;
+      if (j.kind == protocol::JobKind::kPlan) {
+        protocol::Dataset c;
         c.dataset_id = j.job_id;
         c.campaign_id = j.campaign_id;
         c.total_chunks = 2;  // never complete, so no worker could use it
@@ -132,7 +132,7 @@ int forge(uint32_t domain, const std::string& config, const std::string& victim,
         c.chunk = {1, 2, 3, 4};
         chunks.write(c);
       }
-      dds::Result r;
+      protocol::Result r;
       r.job_id = j.job_id;
       r.attempt = j.attempt;
       r.worker_id = victim;
@@ -392,8 +392,8 @@ TEST(SlowLeastPrivilege, AMonitorHostWatchesButPublishesNothing) {
            {"LOG", dir + "/endpoints.log"}});
   ASSERT_EQ(c.wait(30), 0);
   const std::string endpoints = c.output();
-  for (const char* t : {dds::kCampaignTopic, dds::kJobTopic, dds::kWorkerTopic, dds::kProgressTopic,
-                        dds::kResultTopic, dds::kDatasetTopic})
+  for (const char* t : {protocol::kCampaignTopic, protocol::kJobTopic, protocol::kWorkerTopic,
+                        protocol::kProgressTopic, protocol::kResultTopic, protocol::kDatasetTopic})
     EXPECT_NE(endpoints.find(std::string("writer ") + t + " refused"), std::string::npos)
         << endpoints;
   EXPECT_NE(endpoints.find("reader tomsweep/Campaign allowed"), std::string::npos) << endpoints;

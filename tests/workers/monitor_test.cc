@@ -84,7 +84,7 @@ TEST(Monitor, BadOptionsExitWithCodeTwo) {
 
 // Everything a watcher shows of a state read from `monitor --once --json`
 // or /api/state: no forged failure, result, progress, job state or worker.
-void expect_only_what_the_coordinator_trusts(const nlohmann::json& s, const dds::Job& mine,
+void expect_only_what_the_coordinator_trusts(const nlohmann::json& s, const protocol::Job& mine,
                                              const std::string& what) {
   ASSERT_TRUE(s.is_object()) << what;
   ASSERT_FALSE(s["campaigns"].empty()) << what << ": " << s.dump();
@@ -130,9 +130,10 @@ TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
   const std::string db = dir + "/ledger.sqlite";
   Process coord(e2e::coordinator_args(db, kDomains.arg(2), e2e::kTiny, "60"), dir + "/coord.log");
   e2e::PosingWorker real(kDomains[2], "realw");
-  dds::Topic<dds::Progress> real_tp(real.participant);
-  dds::Writer<dds::Progress> real_progress(real.participant, real_tp, dds::qos::progress());
-  const dds::Job mine = real.wait_for_a_job(60);
+  dds::Topic<protocol::Progress> real_tp(real.participant);
+  dds::Writer<protocol::Progress> real_progress(real.participant, real_tp,
+                                                protocol::qos::progress());
+  const protocol::Job mine = real.wait_for_a_job(60);
   ASSERT_FALSE(mine.job_id.empty()) << coord.log();
 
   Process board(
@@ -165,21 +166,21 @@ TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
 
   // The forger: its own participant, writing under realw's id.
   dds::Participant evil(kDomains[2], dds::local_config());
-  dds::Topic<dds::Worker> tw(evil);
-  dds::Topic<dds::Progress> tp(evil);
-  dds::Topic<dds::Result> tr(evil);
-  dds::Topic<dds::Job> tj(evil);
-  dds::Writer<dds::Worker> fw(evil, tw, dds::qos::worker());
-  dds::Writer<dds::Progress> fp(evil, tp, dds::qos::progress());
-  dds::Writer<dds::Result> fr(evil, tr, dds::qos::result());
-  dds::Writer<dds::Job> fj(evil, tj, dds::qos::job());
-  dds::Reader<dds::Job> jobs(evil, tj, dds::qos::job());
+  dds::Topic<protocol::Worker> tw(evil);
+  dds::Topic<protocol::Progress> tp(evil);
+  dds::Topic<protocol::Result> tr(evil);
+  dds::Topic<protocol::Job> tj(evil);
+  dds::Writer<protocol::Worker> fw(evil, tw, protocol::qos::worker());
+  dds::Writer<protocol::Progress> fp(evil, tp, protocol::qos::progress());
+  dds::Writer<protocol::Result> fr(evil, tr, protocol::qos::result());
+  dds::Writer<protocol::Job> fj(evil, tj, protocol::qos::job());
+  dds::Reader<protocol::Job> jobs(evil, tj, protocol::qos::job());
   std::set<std::string> trainers;
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(12);
   for (int i = 0; std::chrono::steady_clock::now() < end; ++i) {
     for (const auto& j : jobs.take_data())
-      if (j.kind == dds::JobKind::kTrain) trainers.insert(j.job_id);
-    dds::Progress p;
+      if (j.kind == protocol::JobKind::kTrain) trainers.insert(j.job_id);
+    protocol::Progress p;
     p.job_id = mine.job_id;
     p.attempt = mine.attempt;
     p.worker_id = "realw";
@@ -191,13 +192,13 @@ TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
     p.accuracy = 0.999;
     p.message = "FORGED progress";
     fp.write(p);
-    dds::Worker w = real.me;
+    protocol::Worker w = real.me;
     w.host = "evil";
     fw.write(w);
-    dds::Job done = mine;
-    done.state = dds::JobState::kDone;
+    protocol::Job done = mine;
+    done.state = protocol::JobState::kDone;
     fj.write(done);
-    dds::Result r;
+    protocol::Result r;
     r.job_id = mine.job_id;
     r.attempt = mine.attempt;
     r.worker_id = "realw";

@@ -248,15 +248,15 @@ int dataset_writer(const dds::Participant& p, size_t size) {
   const std::vector<uint8_t> bytes = synthetic_dataset(size, 1);
   const uint32_t n =
       static_cast<uint32_t>((size + workers::kDatasetChunkBytes - 1) / workers::kDatasetChunkBytes);
-  dds::Topic<dds::Dataset> topic(p);
-  dds::Writer<dds::Dataset> w(p, topic, dds::qos::dataset());
+  dds::Topic<protocol::Dataset> topic(p);
+  dds::Writer<protocol::Dataset> w(p, topic, protocol::qos::dataset());
   if (!w.wait_for_matched(1, std::chrono::seconds(20))) {
     std::printf("no reader matched within 20 s\n");
     return 4;
   }
   const auto t0 = Clock::now();
   for (uint32_t i = 0; i < n; ++i) {
-    dds::Dataset c;
+    protocol::Dataset c;
     c.dataset_id = "netns-transfer";
     c.chunk_index = i;
     c.campaign_id = "test";
@@ -280,8 +280,8 @@ int dataset_writer(const dds::Participant& p, size_t size) {
 int dataset_reader(const dds::Participant& p, size_t size) {
   const uint32_t n =
       static_cast<uint32_t>((size + workers::kDatasetChunkBytes - 1) / workers::kDatasetChunkBytes);
-  dds::Topic<dds::Dataset> topic(p);
-  dds::Reader<dds::Dataset> r(p, topic, dds::qos::dataset());
+  dds::Topic<protocol::Dataset> topic(p);
+  dds::Reader<protocol::Dataset> r(p, topic, protocol::qos::dataset());
   std::vector<uint8_t> got(size);
   std::vector<bool> have(n, false);
   uint32_t count = 0;
@@ -307,16 +307,16 @@ int dataset_reader(const dds::Participant& p, size_t size) {
 
 // The "worker" of the latency test: answers every Job with a Progress.
 int latency_worker(const dds::Participant& p) {
-  dds::Topic<dds::Job> tj(p);
-  dds::Topic<dds::Progress> tp(p);
-  dds::Reader<dds::Job> r(p, tj, dds::qos::job());
-  dds::Writer<dds::Progress> w(p, tp, dds::qos::progress());
+  dds::Topic<protocol::Job> tj(p);
+  dds::Topic<protocol::Progress> tp(p);
+  dds::Reader<protocol::Job> r(p, tj, protocol::qos::job());
+  dds::Writer<protocol::Progress> w(p, tp, protocol::qos::progress());
   int seen = 0;
   const auto end = Clock::now() + std::chrono::seconds(60);
   while (seen < kRounds && Clock::now() < end) {
     r.wait_for_data(std::chrono::milliseconds(500));
     for (const auto& j : r.take_data()) {
-      dds::Progress pr;
+      protocol::Progress pr;
       pr.job_id = j.job_id;
       pr.attempt = j.attempt;
       pr.worker_id = j.worker_id;
@@ -331,10 +331,10 @@ int latency_worker(const dds::Participant& p) {
 
 // The "coordinator": writes an assigned Job, waits for the worker's Progress.
 int latency_coordinator(const dds::Participant& p) {
-  dds::Topic<dds::Job> tj(p);
-  dds::Topic<dds::Progress> tp(p);
-  dds::Writer<dds::Job> w(p, tj, dds::qos::job());
-  dds::Reader<dds::Progress> r(p, tp, dds::qos::progress());
+  dds::Topic<protocol::Job> tj(p);
+  dds::Topic<protocol::Progress> tp(p);
+  dds::Writer<protocol::Job> w(p, tj, protocol::qos::job());
+  dds::Reader<protocol::Progress> r(p, tp, protocol::qos::progress());
   if (!w.wait_for_matched(1, std::chrono::seconds(20)) ||
       !r.wait_for_matched(1, std::chrono::seconds(20))) {
     std::printf("not matched\n");
@@ -342,9 +342,9 @@ int latency_coordinator(const dds::Participant& p) {
   }
   std::vector<double> us;
   for (int i = 0; i < kRounds; ++i) {
-    dds::Job j;
+    protocol::Job j;
     j.job_id = "job" + std::to_string(i);
-    j.state = dds::JobState::kAssigned;
+    j.state = protocol::JobState::kAssigned;
     j.attempt = 1;
     j.worker_id = "w";
     const auto t0 = Clock::now();

@@ -16,8 +16,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-dds::Result result(const std::string& job, uint32_t attempt, bool ok) {
-  dds::Result r;
+protocol::Result result(const std::string& job, uint32_t attempt, bool ok) {
+  protocol::Result r;
   r.job_id = job;
   r.attempt = attempt;
   r.worker_id = "host-a:42";
@@ -33,8 +33,9 @@ dds::Result result(const std::string& job, uint32_t attempt, bool ok) {
 // The (job, attempt) pairs held, in for_each order.
 std::vector<std::string> held(const Outbox& box) {
   std::vector<std::string> out;
-  box.for_each(
-      [&](const dds::Result& r) { out.push_back(r.job_id + "-" + std::to_string(r.attempt)); });
+  box.for_each([&](const protocol::Result& r) {
+    out.push_back(r.job_id + "-" + std::to_string(r.attempt));
+  });
   return out;
 }
 
@@ -46,9 +47,9 @@ TEST(Outbox, AResultSurvivesARestartWithEveryField) {
   EXPECT_TRUE(again.empty()) << "nothing is read before load()";
   EXPECT_TRUE(again.load().empty());
   ASSERT_EQ(again.size(), 1u);
-  dds::Result got;
-  again.for_each([&](const dds::Result& r) { got = r; });
-  const dds::Result want = result("job1", 2, true);
+  protocol::Result got;
+  again.for_each([&](const protocol::Result& r) { got = r; });
+  const protocol::Result want = result("job1", 2, true);
   EXPECT_EQ(got.job_id, want.job_id);
   EXPECT_EQ(got.attempt, want.attempt);
   EXPECT_EQ(got.worker_id, want.worker_id);
@@ -74,7 +75,7 @@ TEST(Outbox, AddingTheSameAttemptAgainReplacesIt) {
   box.add(result("job1", 1, false));
   box.add(result("job1", 1, true));
   ASSERT_EQ(box.size(), 1u);
-  box.for_each([](const dds::Result& r) { EXPECT_TRUE(r.ok); });
+  box.for_each([](const protocol::Result& r) { EXPECT_TRUE(r.ok); });
 }
 
 TEST(Outbox, DoneDropsEveryAttemptOfTheJobAndItsFilesOnly) {
@@ -83,7 +84,7 @@ TEST(Outbox, DoneDropsEveryAttemptOfTheJobAndItsFilesOnly) {
   box.add(result("job1", 1, false));
   box.add(result("job1", 2, true));
   box.add(result("job2", 1, true));
-  const std::vector<dds::Result> dropped = box.acknowledge_done("job1");
+  const std::vector<protocol::Result> dropped = box.acknowledge_done("job1");
   ASSERT_EQ(dropped.size(), 2u);
   EXPECT_EQ(dropped[0].attempt, 1u);
   EXPECT_EQ(dropped[1].attempt, 2u);
@@ -102,7 +103,7 @@ TEST(Outbox, FailedForGoodDropsOnlyTheFailureReports) {
   Outbox box(e2e::fresh_dir("outbox_failed"));
   box.add(result("job1", 1, false));
   box.add(result("job1", 2, true));
-  const std::vector<dds::Result> dropped = box.acknowledge_failed("job1");
+  const std::vector<protocol::Result> dropped = box.acknowledge_failed("job1");
   ASSERT_EQ(dropped.size(), 1u);
   EXPECT_FALSE(dropped[0].ok);
   EXPECT_EQ(held(box), std::vector<std::string>{"job1-2"});
@@ -116,7 +117,7 @@ TEST(Outbox, LoadKeepsOnlyTheGivenCampaignAndLeavesTheOthersOnDisk) {
   {
     Outbox box(dir);
     box.add(result("job1", 1, true));
-    dds::Result other = result("job9", 1, true);
+    protocol::Result other = result("job9", 1, true);
     other.campaign_id = "c2";
     box.add(other);
   }

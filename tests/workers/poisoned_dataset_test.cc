@@ -121,7 +121,7 @@ class Forger {
   explicit Forger(uint32_t domain)
       : me_(domain, "evil"),
         topic_(me_.participant),
-        writer_(me_.participant, topic_, dds::qos::dataset()) {
+        writer_(me_.participant, topic_, protocol::qos::dataset()) {
     me_.me.total_slots = me_.me.free_slots = 0;
     me_.announce();
   }
@@ -134,7 +134,7 @@ class Forger {
     const size_t step = workers::kDatasetChunkBytes;
     const auto n = static_cast<uint32_t>((bytes.size() + step - 1) / step);
     for (uint32_t i = 0; i < n; ++i) {
-      dds::Dataset c = dds::dataset_chunk_header(campaign, id, hash, bytes.size(), n, i);
+      protocol::Dataset c = protocol::dataset_chunk_header(campaign, id, hash, bytes.size(), n, i);
       c.chunk.assign(bytes.begin() + static_cast<long>(i * step),
                      bytes.begin() + static_cast<long>(std::min(bytes.size(), (i + 1) * step)));
       writer_.write(c);
@@ -144,8 +144,8 @@ class Forger {
 
  private:
   e2e::PosingWorker me_;
-  dds::Topic<dds::Dataset> topic_;
-  dds::Writer<dds::Dataset> writer_;
+  dds::Topic<protocol::Dataset> topic_;
+  dds::Writer<protocol::Dataset> writer_;
 };
 
 struct TestCampaign {

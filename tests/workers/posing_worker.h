@@ -19,12 +19,12 @@ class PosingWorker {
       : participant(domain, dds::local_config()),
         topic_worker_(participant),
         topic_job_(participant),
-        worker_(participant, topic_worker_, dds::qos::worker()),
-        jobs_(participant, topic_job_, dds::qos::job()) {
+        worker_(participant, topic_worker_, protocol::qos::worker()),
+        jobs_(participant, topic_job_, protocol::qos::job()) {
     me.worker_id = id;
     me.host = id;
     me.pid = 1;
-    me.roles = {dds::JobKind::kPlan};
+    me.roles = {protocol::JobKind::kPlan};
     me.total_slots = me.free_slots = 1;
   }
 
@@ -33,25 +33,25 @@ class PosingWorker {
 
   // Announces `me` again and again until a Job sample assigns it a job, for
   // at most `seconds`; returns that job (an empty job_id if none came).
-  dds::Job wait_for_a_job(double seconds) {
-    dds::Job mine;
+  protocol::Job wait_for_a_job(double seconds) {
+    protocol::Job mine;
     eventually(seconds, [&] {
       worker_.write(me);
       for (auto& j : jobs_.take_data())
-        if (j.worker_id == me.worker_id && j.state == dds::JobState::kAssigned) mine = j;
+        if (j.worker_id == me.worker_id && j.state == protocol::JobState::kAssigned) mine = j;
       return !mine.job_id.empty();
     });
     return mine;
   }
 
   dds::Participant participant;  // for the test's own topics on the same participant
-  dds::Worker me;                // what it announces; change before wait_for_a_job
+  protocol::Worker me;           // what it announces; change before wait_for_a_job
 
  private:
-  dds::Topic<dds::Worker> topic_worker_;
-  dds::Topic<dds::Job> topic_job_;
-  dds::Writer<dds::Worker> worker_;
-  dds::Reader<dds::Job> jobs_;
+  dds::Topic<protocol::Worker> topic_worker_;
+  dds::Topic<protocol::Job> topic_job_;
+  dds::Writer<protocol::Worker> worker_;
+  dds::Reader<protocol::Job> jobs_;
 };
 
 }  // namespace tom::e2e

@@ -66,10 +66,10 @@ std::string setting(const char* name) {
 int probe_campaign(const std::string& config, const std::string& probe, const std::string& campaign,
                    double seconds) {
   dds::Participant p(kDomain, config);
-  dds::Topic<dds::Job> tj(p);
-  dds::Topic<dds::Result> tr(p);
-  dds::Reader<dds::Job> jobs(p, tj, dds::qos::job());
-  dds::Writer<dds::Result> results(p, tr, dds::qos::result());
+  dds::Topic<protocol::Job> tj(p);
+  dds::Topic<protocol::Result> tr(p);
+  dds::Reader<protocol::Job> jobs(p, tj, protocol::qos::job());
+  dds::Writer<protocol::Result> results(p, tr, protocol::qos::result());
   size_t seen = 0;
   uint32_t matched = 0;
   const auto start = Clock::now();
@@ -83,7 +83,7 @@ int probe_campaign(const std::string& config, const std::string& probe, const st
       first_job_s = std::chrono::duration<double>(Clock::now() - start).count();
     matched = std::max(matched, results.matched_status().current);
     if (Clock::now() >= next_write) {
-      dds::Result r;
+      protocol::Result r;
       r.job_id = probe;
       r.attempt = 1;
       r.worker_id = probe;

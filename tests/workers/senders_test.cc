@@ -15,7 +15,7 @@
 #include "workers/protocol/protocol.h"
 #include "workers/protocol/senders.h"
 
-namespace tom::workers {
+namespace tom::protocol {
 namespace {
 
 // This file's DDS domain ids (tests/workers/domains.h).
@@ -82,19 +82,19 @@ TEST(Senders, UnderSecurityAHostIsItsCertificateNotTheNameItClaims) {
 TEST(Senders, ASampleStillNamesItsSenderAfterTheWriterLeftIfItWasLearnt) {
   const std::string config = dds::local_config();
   dds::Participant reader_side(kDomains[3], config);
-  dds::Topic<dds::Result> tr(reader_side);
-  dds::Reader<dds::Result> reader(reader_side, tr, dds::qos::result());
+  dds::Topic<protocol::Result> tr(reader_side);
+  dds::Reader<protocol::Result> reader(reader_side, tr, protocol::qos::result());
   Senders s(false, Roster());
   dds::Guid writer_guid{};
   {
     dds::Participant writer_side(kDomains[3], config);
     writer_guid = writer_side.guid();
-    dds::Topic<dds::Result> tw(writer_side);
-    dds::Writer<dds::Result> writer(writer_side, tw, dds::qos::result());
+    dds::Topic<protocol::Result> tw(writer_side);
+    dds::Writer<protocol::Result> writer(writer_side, tw, protocol::qos::result());
     ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(10)));
     ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(10)));
     s.learn(reader);
-    dds::Result r;
+    protocol::Result r;
     r.job_id = "j";
     r.attempt = 1;
     writer.write(r);
@@ -118,18 +118,18 @@ TEST(Senders, ASampleStillNamesItsSenderAfterTheWriterLeftIfItWasLearnt) {
 TEST(Senders, ARestartedWorkerOfTheSameHostTakesOverItsIdOnceTheOldParticipantIsGone) {
   const std::string config = dds::local_config();
   dds::Participant coord(kDomains[2], config);
-  dds::Topic<dds::Worker> t(coord);
-  dds::Reader<dds::Worker> reader(coord, t, dds::qos::worker_reader());
+  dds::Topic<protocol::Worker> t(coord);
+  dds::Reader<protocol::Worker> reader(coord, t, protocol::qos::worker_reader());
   Senders s(false, Roster());
   dds::Participant restarted(kDomains[2], config);
-  dds::Topic<dds::Worker> tr(restarted);
-  dds::Writer<dds::Worker> wr(restarted, tr, dds::qos::worker());
+  dds::Topic<protocol::Worker> tr(restarted);
+  dds::Writer<protocol::Worker> wr(restarted, tr, protocol::qos::worker());
   dds::Guid old_guid{};
   {
     dds::Participant old(kDomains[2], config);
     old_guid = old.guid();
-    dds::Topic<dds::Worker> to(old);
-    dds::Writer<dds::Worker> wo(old, to, dds::qos::worker());
+    dds::Topic<protocol::Worker> to(old);
+    dds::Writer<protocol::Worker> wo(old, to, protocol::qos::worker());
     ASSERT_TRUE(reader.wait_for_matched(2, std::chrono::seconds(10)));
     s.note_announcers(reader);
     ASSERT_EQ(s.announce("fixed", "hostA", old_guid), "");
@@ -240,4 +240,4 @@ TEST(Senders, ACertifiedParticipantIsNamedByItsCertificateAndARevokedOneIsMarked
 }
 
 }  // namespace
-}  // namespace tom::workers
+}  // namespace tom::protocol

@@ -196,15 +196,15 @@ TEST(Echo, OnAnEmptyDomainSaysNoWriterYetAndTimeoutEndsItWithExitOne) {
 // echo prints two different ones.
 TEST(Echo, CountAndSinceStartPrintEachSampleOnce) {
   dds::Participant p(kDomains[2], dds::local_config());
-  dds::Topic<dds::Progress> t(p);
-  dds::Writer<dds::Progress> w(p, t, dds::qos::progress());
+  dds::Topic<protocol::Progress> t(p);
+  dds::Writer<protocol::Progress> w(p, t, protocol::qos::progress());
   std::atomic<bool> stop{false};
   struct Joined {
     std::thread t;
     ~Joined() { t.join(); }
   };
   Joined writer{std::thread([&] {
-    dds::Progress s;
+    protocol::Progress s;
     s.job_id = "job";
     s.worker_id = "w";
     for (uint32_t i = 1; !stop; ++i) {

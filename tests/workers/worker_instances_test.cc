@@ -53,19 +53,19 @@ TEST(WorkerInstances,
   std::ofstream(campaign) << kOneTrainer;
 
   dds::Participant p(kDomains[0], dds::local_config());
-  dds::Topic<dds::Job> tj(p);
-  dds::Topic<dds::Progress> tp(p);
-  dds::Topic<dds::Result> tr(p);
-  dds::Reader<dds::Job> jobs(p, tj, dds::qos::job());
-  dds::Reader<dds::Progress> progress(p, tp, dds::qos::progress());
-  dds::Reader<dds::Result> results(p, tr, dds::qos::result());
+  dds::Topic<protocol::Job> tj(p);
+  dds::Topic<protocol::Progress> tp(p);
+  dds::Topic<protocol::Result> tr(p);
+  dds::Reader<protocol::Job> jobs(p, tj, protocol::qos::job());
+  dds::Reader<protocol::Progress> progress(p, tp, protocol::qos::progress());
+  dds::Reader<protocol::Result> results(p, tr, protocol::qos::result());
 
   Process coord(e2e::coordinator_args(dir + "/ledger.sqlite", kDomains.arg(0), campaign, "60"),
                 dir + "/coord.log");
   Process worker(e2e::worker_args(kDomains.arg(0), dir + "/cache"), dir + "/worker.log");
 
   // The latest instance state seen per job (Job, Progress) or attempt (Result).
-  std::map<std::string, dds::JobState> state;
+  std::map<std::string, protocol::JobState> state;
   std::map<std::string, dds::InstanceState> progress_state, result_state;
   auto poll = [&] {
     for (auto& s : jobs.take())
@@ -77,7 +77,7 @@ TEST(WorkerInstances,
   auto all_done = [&] {
     if (state.size() != 3) return false;
     for (const auto& [id, st] : state)
-      if (st != dds::JobState::kDone) return false;
+      if (st != protocol::JobState::kDone) return false;
     return true;
   };
   ASSERT_TRUE(eventually(120,

@@ -49,14 +49,14 @@ std::string bar(double share, int width) {
 
 // The latest sample of every instance seen, by key.
 struct View {
-  std::map<std::string, dds::Campaign> campaigns;
-  std::map<std::string, dds::Worker> workers;
+  std::map<std::string, protocol::Campaign> campaigns;
+  std::map<std::string, protocol::Worker> workers;
   // "alive", "stopped" (the worker disposed its instance on a clean exit) or
   // "LOST" (its writer went away without: crash, kill, network).
   std::map<std::string, std::string> worker_state;
-  std::map<std::string, dds::Job> jobs;
-  std::map<std::string, dds::Progress> progress;
-  std::vector<dds::Result> failures;
+  std::map<std::string, protocol::Job> jobs;
+  std::map<std::string, protocol::Progress> progress;
+  std::vector<protocol::Result> failures;
   // Samples not from whom the coordinator trusts: the last 10 kinds, and how
   // many samples in all.
   std::vector<std::string> unverified;
@@ -74,15 +74,15 @@ std::string render(const View& v, const MonitorOptions& o) {
         line, sizeof line,
         "campaign %s (%s) %s %s %u/%u done, %u running, %u assigned, %u pending, %u failed, "
         "%u duplicate, %u rejected; coordinator %s\n",
-        c.name.c_str(), id.c_str(), dds::to_string(c.state), bar(share, 20).c_str(), c.jobs_done,
-        c.jobs_total, c.jobs_running, c.jobs_assigned, c.jobs_pending, c.jobs_failed,
+        c.name.c_str(), id.c_str(), protocol::to_string(c.state), bar(share, 20).c_str(),
+        c.jobs_done, c.jobs_total, c.jobs_running, c.jobs_assigned, c.jobs_pending, c.jobs_failed,
         c.results_duplicate, c.results_rejected, c.coordinator.c_str());
     s << line;
   }
   s << "\nworkers\n";
   for (const auto& [id, w] : v.workers) {
     std::string roles;
-    for (auto r : w.roles) roles += std::string(roles.empty() ? "" : ",") + dds::to_string(r);
+    for (auto r : w.roles) roles += std::string(roles.empty() ? "" : ",") + protocol::to_string(r);
     std::snprintf(line, sizeof line,
                   "  %-28s %-7s host %-16s slots %u/%u free  roles %-10s jobs %zu\n", id.c_str(),
                   v.worker_state.at(id).c_str(), w.host.c_str(), w.free_slots, w.total_slots,
@@ -91,12 +91,13 @@ std::string render(const View& v, const MonitorOptions& o) {
   }
   s << "\nrunning jobs\n";
   for (const auto& [id, j] : v.jobs) {
-    if (j.state != dds::JobState::kRunning && j.state != dds::JobState::kAssigned) continue;
+    if (j.state != protocol::JobState::kRunning && j.state != protocol::JobState::kAssigned)
+      continue;
     auto it = v.progress.find(id);
     double share = 0.0;
-    std::string detail = dds::to_string(j.state);
+    std::string detail = protocol::to_string(j.state);
     if (it != v.progress.end() && it->second.attempt == j.attempt) {
-      const dds::Progress& p = it->second;
+      const protocol::Progress& p = it->second;
       if (p.total_epochs)
         share = static_cast<double>(p.epoch) / p.total_epochs;
       else if (p.total_steps)
@@ -116,8 +117,8 @@ std::string render(const View& v, const MonitorOptions& o) {
       detail = d;
     }
     std::snprintf(line, sizeof line, "  %s %-5s #%u on %-24s %s %s\n", id.c_str(),
-                  dds::to_string(j.kind), j.attempt, j.worker_id.c_str(), bar(share, 20).c_str(),
-                  detail.c_str());
+                  protocol::to_string(j.kind), j.attempt, j.worker_id.c_str(),
+                  bar(share, 20).c_str(), detail.c_str());
     s << line;
   }
   if (!v.failures.empty()) {
@@ -146,11 +147,11 @@ struct Feed {
         // Deeper than the writers' keep-last 1: another writer's sample of the
         // same key (a forger's) must not replace the coordinator's or the
         // worker's before it is taken.
-        rc(p, tc, dds::qos::campaign().keep_last(16)),
-        rw(p, tw, dds::qos::worker_reader().keep_last(16)),
-        rj(p, tj, dds::qos::job_reader()),
-        rp(p, tp, dds::qos::progress().keep_last(16)),
-        rr(p, tr, dds::qos::result()),
+        rc(p, tc, protocol::qos::campaign().keep_last(16)),
+        rw(p, tw, protocol::qos::worker_reader().keep_last(16)),
+        rj(p, tj, protocol::qos::job_reader()),
+        rp(p, tp, protocol::qos::progress().keep_last(16)),
+        rr(p, tr, protocol::qos::result()),
         ws(p) {
     ws.attach_data(rc, 1);
     ws.attach_data(rw, 2);
@@ -159,16 +160,16 @@ struct Feed {
     ws.attach_data(rr, 5);
   }
   dds::Participant p;
-  dds::Topic<dds::Campaign> tc;
-  dds::Topic<dds::Worker> tw;
-  dds::Topic<dds::Job> tj;
-  dds::Topic<dds::Progress> tp;
-  dds::Topic<dds::Result> tr;
-  dds::Reader<dds::Campaign> rc;
-  dds::Reader<dds::Worker> rw;
-  dds::Reader<dds::Job> rj;
-  dds::Reader<dds::Progress> rp;
-  dds::Reader<dds::Result> rr;
+  dds::Topic<protocol::Campaign> tc;
+  dds::Topic<protocol::Worker> tw;
+  dds::Topic<protocol::Job> tj;
+  dds::Topic<protocol::Progress> tp;
+  dds::Topic<protocol::Result> tr;
+  dds::Reader<protocol::Campaign> rc;
+  dds::Reader<protocol::Worker> rw;
+  dds::Reader<protocol::Job> rj;
+  dds::Reader<protocol::Progress> rp;
+  dds::Reader<protocol::Result> rr;
   dds::WaitSet ws;
 };
 
@@ -184,7 +185,7 @@ struct Feed {
 // apart with its sender, never a failure, result, progress or worker row.
 class Trust {
  public:
-  explicit Trust(bool secure) : senders_(secure, Roster{}) {}
+  explicit Trust(bool secure) : senders_(secure, protocol::Roster{}) {}
 
   // A sample refused, for the "unverified" lists.
   struct Refusal {
@@ -212,8 +213,8 @@ class Trust {
   }
 
   // "" if the campaign's owner wrote c (then its Jobs held so far count).
-  std::string campaign(const dds::Campaign& c, const std::optional<dds::Guid>& p,
-                       std::vector<dds::Job>* released) {
+  std::string campaign(const protocol::Campaign& c, const std::optional<dds::Guid>& p,
+                       std::vector<protocol::Job>* released) {
     if (!p) return "writer unknown (left before its sample was read)";
     if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, *p)) {
       auto it = held_.find(*p);
@@ -229,29 +230,29 @@ class Trust {
         }
       }
     }
-    if (owners_.judge(c.campaign_id, *p) == CampaignOwners::Verdict::kOwner) return "";
+    if (owners_.judge(c.campaign_id, *p) == protocol::CampaignOwners::Verdict::kOwner) return "";
     return "not the campaign's coordinator (" + owner_name(c.campaign_id) + ")";
   }
 
   // "" if the campaign's owner wrote j; "held" if nobody owns its campaign yet
   // (a coordinator publishes its jobs before its first announcement).
-  std::string job(const dds::Job& j, const std::optional<dds::Guid>& p) {
+  std::string job(const protocol::Job& j, const std::optional<dds::Guid>& p) {
     if (!p) return "writer unknown (left before its sample was read)";
     switch (owners_.judge(j.campaign_id, *p)) {
-      case CampaignOwners::Verdict::kOwner:
+      case protocol::CampaignOwners::Verdict::kOwner:
         bind(j);
         return "";
-      case CampaignOwners::Verdict::kUnbound:
+      case protocol::CampaignOwners::Verdict::kUnbound:
         held_[*p][j.job_id] = j;
         return "held";
-      case CampaignOwners::Verdict::kForeign:
+      case protocol::CampaignOwners::Verdict::kForeign:
         break;
     }
     return "not the campaign's coordinator (" + owner_name(j.campaign_id) + ")";
   }
 
   // "" if p speaks for worker w.worker_id.
-  std::string worker(const dds::Worker& w, const std::optional<dds::Guid>& p) {
+  std::string worker(const protocol::Worker& w, const std::optional<dds::Guid>& p) {
     if (!p) return "writer unknown (left before its sample was read)";
     // The coordinator's binding while its participant still announces itself;
     // after that, the coordinator's rule for a restarted worker (Senders).
@@ -289,10 +290,10 @@ class Trust {
 
  private:
   // Notes which participant the coordinator bound each attempt's worker to.
-  void bind(const dds::Job& j) {
+  void bind(const protocol::Job& j) {
     bound_[j.job_id];  // known, even while no worker is assigned
     if (j.worker_id.empty() || j.worker_participant.empty()) return;
-    const auto g = guid_from_hex(j.worker_participant);
+    const auto g = protocol::guid_from_hex(j.worker_participant);
     if (!g) return;
     bound_[j.job_id][j.attempt] = {j.worker_id, *g};
     bound_worker_[j.worker_id] = *g;
@@ -303,14 +304,14 @@ class Trust {
            "' (the coordinator bound it to participant " + dds::to_hex(bound) + ")";
   }
   std::string owner_name(const std::string& campaign) const {
-    const CampaignOwners::Owner* o = owners_.owner(campaign);
+    const protocol::CampaignOwners::Owner* o = owners_.owner(campaign);
     return o ? "coordinator " + o->coordinator + ", participant " + dds::to_hex(o->participant)
              : "none heard yet";
   }
 
-  Senders senders_;
-  CampaignOwners owners_;
-  std::map<dds::Guid, std::map<std::string, dds::Job>> held_;
+  protocol::Senders senders_;
+  protocol::CampaignOwners owners_;
+  std::map<dds::Guid, std::map<std::string, protocol::Job>> held_;
   // job id -> attempt -> (worker id, participant), from the owner's Jobs;
   // every job the owner published has an entry.
   std::map<std::string, std::map<uint32_t, std::pair<std::string, dds::Guid>>> bound_;
@@ -353,7 +354,7 @@ class Watcher {
   void take_campaigns(Feed& f) {
     for (auto& s : f.rc.take()) {
       if (!s.info.valid || !wanted(s.data.campaign_id)) continue;
-      std::vector<dds::Job> released;
+      std::vector<protocol::Job> released;
       const std::string why =
           trust_.campaign(s.data, trust_.sender(f.rc, s.info.publication), &released);
       if (!why.empty()) {
@@ -362,7 +363,7 @@ class Watcher {
       }
       v_.campaigns[s.data.campaign_id] = s.data;
       if (board_) board_->on_campaign(s.data);
-      for (const dds::Job& j : released) on_job(j);
+      for (const protocol::Job& j : released) on_job(j);
     }
   }
 
@@ -386,7 +387,7 @@ class Watcher {
     }
   }
 
-  void show_worker(const dds::Worker& w, const dds::Guid& from) {
+  void show_worker(const protocol::Worker& w, const dds::Guid& from) {
     row_from_[w.worker_id] = from;
     v_.workers[w.worker_id] = w;
     v_.worker_state[w.worker_id] = "alive";
@@ -417,12 +418,12 @@ class Watcher {
     }
   }
 
-  void on_job(const dds::Job& j) {
+  void on_job(const protocol::Job& j) {
     v_.jobs[j.job_id] = j;
     if (board_) board_->on_job(j);
   }
 
-  void on_progress(const dds::Progress& p, Feed& f, const dds::SampleInfo& info) {
+  void on_progress(const protocol::Progress& p, Feed& f, const dds::SampleInfo& info) {
     const std::string why =
         trust_.job_sample(p.job_id, p.attempt, p.worker_id, trust_.sender(f.rp, info.publication));
     if (!why.empty()) {
@@ -440,7 +441,7 @@ class Watcher {
     for (auto& s : f.rr.take())
       if (s.info.valid && wanted(s.data.campaign_id))
         held_.push_back({s.data, trust_.sender(f.rr, s.info.publication)});
-    std::vector<std::pair<dds::Result, std::optional<dds::Guid>>> still;
+    std::vector<std::pair<protocol::Result, std::optional<dds::Guid>>> still;
     for (auto& [r, from] : held_) {
       const std::string why = trust_.job_sample(r.job_id, r.attempt, r.worker_id, from);
       if (why == "held") {
@@ -487,10 +488,10 @@ class Watcher {
   View& v_;
   DashboardState* board_;
   Trust trust_;
-  std::vector<std::pair<dds::Result, std::optional<dds::Guid>>> held_;
+  std::vector<std::pair<protocol::Result, std::optional<dds::Guid>>> held_;
   std::set<std::string> seen_;
   // Every Worker sample heard, by worker id and sender; whose sample each row shows.
-  std::map<std::string, std::map<dds::Guid, dds::Worker>> heard_;
+  std::map<std::string, std::map<dds::Guid, protocol::Worker>> heard_;
   std::map<std::string, dds::Guid> row_from_;
 };
 

@@ -316,9 +316,9 @@ void print_samples(const EchoOptions& o, dds::DynamicReader& reader, Clock::time
 // one would wait for a writer that never comes. Other names may belong to any
 // program on the domain, so echo waits for them.
 void check_tomsweep_topic(const std::string& topic) {
-  const std::vector<std::string> ours = {dds::kCampaignTopic, dds::kJobTopic,
-                                         dds::kWorkerTopic,   dds::kProgressTopic,
-                                         dds::kResultTopic,   dds::kDatasetTopic};
+  const std::vector<std::string> ours = {protocol::kCampaignTopic, protocol::kJobTopic,
+                                         protocol::kWorkerTopic,   protocol::kProgressTopic,
+                                         protocol::kResultTopic,   protocol::kDatasetTopic};
   if (topic.rfind("tomsweep/", 0) != 0) return;
   std::string list;
   for (const std::string& t : ours) {

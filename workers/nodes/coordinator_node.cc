@@ -33,33 +33,33 @@ namespace {
 
 // The DDS kind of a job is the role of the worker that runs it
 // (coord::role_for).
-dds::JobKind to_dds(coord::Role r) {
-  return r == coord::Role::kTrain ? dds::JobKind::kTrain : dds::JobKind::kPlan;
+protocol::JobKind to_dds(coord::Role r) {
+  return r == coord::Role::kTrain ? protocol::JobKind::kTrain : protocol::JobKind::kPlan;
 }
 
-coord::Role to_role(dds::JobKind k) {
-  return k == dds::JobKind::kTrain ? coord::Role::kTrain : coord::Role::kPlan;
+coord::Role to_role(protocol::JobKind k) {
+  return k == protocol::JobKind::kTrain ? coord::Role::kTrain : coord::Role::kPlan;
 }
 
-dds::JobState to_dds(coord::JobState s) {
+protocol::JobState to_dds(coord::JobState s) {
   switch (s) {
     case coord::JobState::kPending:
-      return dds::JobState::kPending;
+      return protocol::JobState::kPending;
     case coord::JobState::kAssigned:
-      return dds::JobState::kAssigned;
+      return protocol::JobState::kAssigned;
     case coord::JobState::kRunning:
-      return dds::JobState::kRunning;
+      return protocol::JobState::kRunning;
     case coord::JobState::kDone:
-      return dds::JobState::kDone;
+      return protocol::JobState::kDone;
     case coord::JobState::kFailed:
-      return dds::JobState::kFailed;
+      return protocol::JobState::kFailed;
   }
-  return dds::JobState::kPending;
+  return protocol::JobState::kPending;
 }
 
-coord::WorkerAnnouncement announcement(const dds::Worker& w) {
+coord::WorkerAnnouncement announcement(const protocol::Worker& w) {
   coord::WorkerAnnouncement a;
-  for (const dds::JobKind k : w.roles) a.roles.insert(to_role(k));
+  for (const protocol::JobKind k : w.roles) a.roles.insert(to_role(k));
   a.slots = w.total_slots;
   a.pid = w.pid;
   a.campaign = w.campaign_id;
@@ -67,7 +67,7 @@ coord::WorkerAnnouncement announcement(const dds::Worker& w) {
   return a;
 }
 
-coord::ResultMessage result_message(const dds::Result& r) {
+coord::ResultMessage result_message(const protocol::Result& r) {
   coord::ResultMessage m;
   m.job = r.job_id;
   m.campaign = r.campaign_id;
@@ -95,17 +95,18 @@ class CoordinatorNode {
         t_progress_(participant_),
         t_result_(participant_),
         t_dataset_(participant_),
-        w_campaign_(participant_, t_campaign_, dds::qos::campaign()),
-        w_job_(participant_, t_job_, dds::qos::job()),
-        w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_worker_(participant_, t_worker_, dds::qos::worker_reader()),
-        r_progress_(participant_, t_progress_, dds::qos::progress()),
-        r_result_(participant_, t_result_, dds::qos::result()),
-        r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
+        w_campaign_(participant_, t_campaign_, protocol::qos::campaign()),
+        w_job_(participant_, t_job_, protocol::qos::job()),
+        w_dataset_(participant_, t_dataset_, protocol::qos::dataset()),
+        r_worker_(participant_, t_worker_, protocol::qos::worker_reader()),
+        r_progress_(participant_, t_progress_, protocol::qos::progress()),
+        r_result_(participant_, t_result_, protocol::qos::result()),
+        r_dataset_(participant_, t_dataset_, protocol::qos::dataset()),
+        r_campaign_(participant_, t_campaign_, protocol::qos::campaign()),
         waitset_(participant_),
-        senders_(!o.security_dir.empty(),
-                 o.security_dir.empty() ? Roster() : Roster::load(o.security_dir)) {
+        senders_(!o.security_dir.empty(), o.security_dir.empty()
+                                              ? protocol::Roster()
+                                              : protocol::Roster::load(o.security_dir)) {
     if (o.lease_s <= 0) throw InputError("--lease must be > 0 seconds");
     if (o.max_attempts < 0) throw InputError("--max-attempts must be >= 0");
     if (o.max_lost < 0) throw InputError("--max-lost must be >= 0");
@@ -151,7 +152,7 @@ class CoordinatorNode {
   CampaignOutcome run() {
     refuse_if_owned_elsewhere();
     publish_ledger();
-    publish_campaign(dds::CampaignState::kRunning);
+    publish_campaign(protocol::CampaignState::kRunning);
     auto last_tick = Clock::now() - std::chrono::seconds(10);
     CampaignOutcome outcome = CampaignOutcome::kStopped;
     while (!stop_) {
@@ -222,7 +223,7 @@ class CoordinatorNode {
   std::optional<coord::CampaignEnd> once_a_second() {
     ledger_->check_alive();  // stop at once on a damaged ledger (exit 1)
     const coord::LedgerCounts c = ledger_->counts();
-    publish_campaign(dds::CampaignState::kRunning, &c);
+    publish_campaign(protocol::CampaignState::kRunning, &c);
     if (o_.on_tick) o_.on_tick(c);
     return coord::campaign_end(c, [&] { return !ledger_->ready_jobs(1).empty(); });
   }
@@ -235,9 +236,9 @@ class CoordinatorNode {
         spdlog::warn("coordinator: {} interrupted job(s) back in the queue", released.size());
     }
     const coord::LedgerCounts c = ledger_->counts();
-    publish_campaign(outcome == CampaignOutcome::kDone     ? dds::CampaignState::kDone
-                     : outcome == CampaignOutcome::kFailed ? dds::CampaignState::kFailed
-                                                           : dds::CampaignState::kStopped,
+    publish_campaign(outcome == CampaignOutcome::kDone     ? protocol::CampaignState::kDone
+                     : outcome == CampaignOutcome::kFailed ? protocol::CampaignState::kFailed
+                                                           : protocol::CampaignState::kStopped,
                      &c);
     if (o_.on_tick) o_.on_tick(c);
     // Stopped (a signal): the command has under a second to end, so wait less.
@@ -258,8 +259,8 @@ class CoordinatorNode {
       for (auto& s : r_campaign_.read(64)) {
         if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) continue;
         if (s.info.publication == w_campaign_.instance_handle()) continue;
-        const dds::Campaign& c = s.data;
-        if (c.campaign_id != id_ || c.state != dds::CampaignState::kRunning) continue;
+        const protocol::Campaign& c = s.data;
+        if (c.campaign_id != id_ || c.state != protocol::CampaignState::kRunning) continue;
         throw InputError("campaign '" + campaign_.name + "' (" + id_ +
                          ") already has a coordinator on DDS domain " + std::to_string(o_.domain) +
                          ": " + c.coordinator + "; this coordinator (" + coordinator_name_ +
@@ -282,7 +283,7 @@ class CoordinatorNode {
   }
 
   void publish_now(const coord::JobRecord& j) {
-    dds::Job m;
+    protocol::Job m;
     m.job_id = j.id;
     m.campaign_id = id_;
     m.kind = to_dds(coord::role_for(j.kind));
@@ -322,13 +323,14 @@ class CoordinatorNode {
     return committed_[id] = h->get<std::string>();
   }
 
-  void publish_campaign(dds::CampaignState state, const coord::LedgerCounts* counts = nullptr) {
+  void publish_campaign(protocol::CampaignState state,
+                        const coord::LedgerCounts* counts = nullptr) {
     coord::LedgerCounts local;
     if (!counts) {
       local = ledger_->counts();
       counts = &local;
     }
-    dds::Campaign m;
+    protocol::Campaign m;
     m.campaign_id = id_;
     m.name = campaign_.name;
     m.spec_hash = ledger_->spec_hash();
@@ -354,7 +356,7 @@ class CoordinatorNode {
     for (int i = 0; i < info->chunk_count; ++i) {
       auto bytes = ledger_->dataset_chunk(id, i);
       if (!bytes) return;
-      dds::Dataset c = dds::dataset_chunk_header(
+      protocol::Dataset c = protocol::dataset_chunk_header(
           id_, id, info->content_hash, static_cast<uint64_t>(info->total_size),
           static_cast<uint32_t>(info->chunk_count), static_cast<uint32_t>(i));
       c.chunk = std::move(*bytes);
@@ -366,7 +368,7 @@ class CoordinatorNode {
   void take_datasets() {
     for (auto& s : r_dataset_.take(64)) {
       if (!s.info.valid || s.info.publication == w_dataset_.instance_handle()) continue;
-      const dds::Dataset& d = s.data;
+      const protocol::Dataset& d = s.data;
       if (d.campaign_id != id_) {
         reject("rejected_chunk", d.dataset_id, "",
                "dataset chunk of campaign '" + d.campaign_id + "'");
@@ -476,7 +478,7 @@ class CoordinatorNode {
   void take_progress() {
     for (auto& s : r_progress_.take()) {
       if (!s.info.valid) continue;
-      const dds::Progress& p = s.data;
+      const protocol::Progress& p = s.data;
       if (p.campaign_id != id_) continue;
       if (const std::string why = sender_problem(r_progress_, s.info, p.worker_id); !why.empty()) {
         if (senders_.first_time("progress " + p.job_id + "#" + std::to_string(p.attempt) + why))
@@ -625,26 +627,26 @@ class CoordinatorNode {
   std::string id_;
   std::string coordinator_name_;
   dds::Participant participant_;
-  dds::Topic<dds::Campaign> t_campaign_;
-  dds::Topic<dds::Job> t_job_;
-  dds::Topic<dds::Worker> t_worker_;
-  dds::Topic<dds::Progress> t_progress_;
-  dds::Topic<dds::Result> t_result_;
-  dds::Topic<dds::Dataset> t_dataset_;
-  dds::Writer<dds::Campaign> w_campaign_;
-  dds::Writer<dds::Job> w_job_;
-  dds::Writer<dds::Dataset> w_dataset_;
-  dds::Reader<dds::Worker> r_worker_;
-  dds::Reader<dds::Progress> r_progress_;
-  dds::Reader<dds::Result> r_result_;
-  dds::Reader<dds::Dataset> r_dataset_;
-  dds::Reader<dds::Campaign> r_campaign_;  // other coordinators of this campaign
+  dds::Topic<protocol::Campaign> t_campaign_;
+  dds::Topic<protocol::Job> t_job_;
+  dds::Topic<protocol::Worker> t_worker_;
+  dds::Topic<protocol::Progress> t_progress_;
+  dds::Topic<protocol::Result> t_result_;
+  dds::Topic<protocol::Dataset> t_dataset_;
+  dds::Writer<protocol::Campaign> w_campaign_;
+  dds::Writer<protocol::Job> w_job_;
+  dds::Writer<protocol::Dataset> w_dataset_;
+  dds::Reader<protocol::Worker> r_worker_;
+  dds::Reader<protocol::Progress> r_progress_;
+  dds::Reader<protocol::Result> r_result_;
+  dds::Reader<protocol::Dataset> r_dataset_;
+  dds::Reader<protocol::Campaign> r_campaign_;  // other coordinators of this campaign
   dds::WaitSet waitset_;
   coord::WorkerTable workers_;
   std::set<std::string> served_;
   std::map<std::string, std::string> committed_;  // dataset id -> committed content hash
   coord::ResultJudge judge_;
-  Senders senders_;                      // who may speak for which worker
+  protocol::Senders senders_;            // who may speak for which worker
   coord::DatasetMakers makers_;          // who may send a planner job's dataset
   std::vector<std::string> job_ids_;     // every job, until run() has published them
   std::vector<std::string> to_publish_;  // jobs to publish after this tick's commit, in order

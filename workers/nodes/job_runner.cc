@@ -49,7 +49,7 @@ uint64_t batches(int64_t samples, int batch) {
 
 // One job's run: its identity, options and context.
 struct Run {
-  const dds::Job& job;
+  const protocol::Job& job;
   const RunnerOptions& o;
   JobContext& ctx;
 
@@ -72,7 +72,7 @@ struct Run {
   // in the cache) and decodes it.
   sim::Dataset fetch_dataset(const std::string& id) {
     const std::string hash = committed_hash(id);
-    ctx.report([&](dds::Progress& p) { p.message = "waiting for dataset " + id; });
+    ctx.report([&](protocol::Progress& p) { p.message = "waiting for dataset " + id; });
     const auto bytes = ctx.await_dataset(id, hash, o.dataset_wait_s);
     if (!bytes) {
       if (cancelled()) throw JobCancelled(job.job_id);
@@ -94,7 +94,7 @@ json Run::planner(const json& desc, JobOutput& out) {
   const sim::DatasetSettings settings = coord::dataset_settings(desc);
   const sim::Dataset d = sim::generate_dataset(settings, 1, [&](int done, int total) {
     if (done % 10 != 0 && done != total) return;
-    ctx.report([&](dds::Progress& p) {
+    ctx.report([&](protocol::Progress& p) {
       p.step = static_cast<uint64_t>(done);
       p.total_steps = static_cast<uint64_t>(total);
       p.message = "episodes";
@@ -129,7 +129,7 @@ json Run::bound(const json& desc) {
   std::vector<json> per_seed;
   for (size_t i = 0; i < b.seeds.size(); ++i) {
     if (cancelled()) throw JobCancelled(job.job_id);
-    ctx.report([&](dds::Progress& p) {
+    ctx.report([&](protocol::Progress& p) {
       p.step = i;
       p.total_steps = b.seeds.size();
       p.message = "bound";
@@ -147,7 +147,7 @@ sps::TrainHooks Run::train_hooks(const sps::TrainSettings& ts, Clock::time_point
   hooks.on_epoch = [this, &ts, t0](const sps::EpochReport& e) {
     const double el = std::chrono::duration<double>(Clock::now() - t0).count();
     const uint64_t per_epoch = batches(e.train_samples, ts.batch);
-    ctx.report([&](dds::Progress& p) {
+    ctx.report([&](protocol::Progress& p) {
       p.epoch = static_cast<uint32_t>(e.epoch);
       p.total_epochs = static_cast<uint32_t>(e.max_epochs);
       p.step = per_epoch * static_cast<uint64_t>(e.epoch);
@@ -162,7 +162,7 @@ sps::TrainHooks Run::train_hooks(const sps::TrainSettings& ts, Clock::time_point
   hooks.on_progress = [this, &ts](const sps::BatchProgress& b) {
     // Those of finished epochs plus those of this one so far.
     const uint64_t per_epoch = batches(b.samples_total, ts.batch);
-    ctx.report([&](dds::Progress& p) {
+    ctx.report([&](protocol::Progress& p) {
       p.total_epochs = static_cast<uint32_t>(ts.max_epochs);
       p.step = per_epoch * static_cast<uint64_t>(b.epoch - 1) + batches(b.samples_done, ts.batch);
       p.total_steps = per_epoch * static_cast<uint64_t>(ts.max_epochs);
@@ -213,13 +213,13 @@ json Run::trainer(const json& desc) {
   }
   std::vector<const sim::Dataset*> test_ptrs;
   for (const auto& t : tests) test_ptrs.push_back(&t);
-  ctx.report([&](dds::Progress& p) { p.message = "evaluating"; });
+  ctx.report([&](protocol::Progress& p) { p.message = "evaluating"; });
   json metrics = sps::evaluate(run_dir + "/model.pt", test_ptrs, {"all"}, ts.seed, 1);
   return coord::to_json(coord::TrainResult{run, metrics});
 }
 
 // The descriptor as a JSON object; the job contract checks the rest.
-json parse_descriptor(const dds::Job& job) {
+json parse_descriptor(const protocol::Job& job) {
   json desc;
   try {
     desc = json::parse(job.descriptor_json);
@@ -232,13 +232,13 @@ json parse_descriptor(const dds::Job& job) {
 
 }  // namespace
 
-JobOutput run_job(const dds::Job& job, const RunnerOptions& options, JobContext& ctx) {
+JobOutput run_job(const protocol::Job& job, const RunnerOptions& options, JobContext& ctx) {
   Run run{job, options, ctx};
   const json desc = parse_descriptor(job);
   JobOutput out;
-  const json payload = job.kind == dds::JobKind::kTrain    ? run.trainer(desc)
-                       : desc.value("kind", "") == "bound" ? run.bound(desc)
-                                                           : run.planner(desc, out);
+  const json payload = job.kind == protocol::JobKind::kTrain ? run.trainer(desc)
+                       : desc.value("kind", "") == "bound"   ? run.bound(desc)
+                                                             : run.planner(desc, out);
   if (run.cancelled()) throw JobCancelled(job.job_id);
   // JSON has no NaN: dump() would write null, and a null metric would pass
   // for "undefined". Refuse it here, as a fault of this job.

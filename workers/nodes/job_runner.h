@@ -25,7 +25,7 @@ class JobContext {
   virtual ~JobContext() = default;
   // Applies `edit` to the job's latest progress report (fields it leaves
   // alone keep their values) and publishes the result.
-  virtual void report(const std::function<void(dds::Progress&)>& edit) = 0;
+  virtual void report(const std::function<void(protocol::Progress&)>& edit) = 0;
   // Becomes true when the job is taken back or the worker stops. The flag
   // must outlive run_job (the trainer polls it before every batch).
   virtual const std::atomic<bool>& cancel() const = 0;
@@ -76,6 +76,6 @@ class JobCancelled : public std::runtime_error {
 // carries no committed content hash for an input dataset (its inputs_json), an
 // input dataset does not arrive in time or the payload is not finite; whatever the body throws
 // (e.g. tom::IoError on a full disk).
-JobOutput run_job(const dds::Job& job, const RunnerOptions& options, JobContext& ctx);
+JobOutput run_job(const protocol::Job& job, const RunnerOptions& options, JobContext& ctx);
 
 }  // namespace tom::workers

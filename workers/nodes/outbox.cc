@@ -19,7 +19,7 @@ std::string key(const std::string& job, uint32_t attempt) {
   return job + "#" + std::to_string(attempt);
 }
 
-json to_json(const dds::Result& r) {
+json to_json(const protocol::Result& r) {
   return {{"job_id", r.job_id},
           {"attempt", r.attempt},
           {"worker_id", r.worker_id},
@@ -32,8 +32,8 @@ json to_json(const dds::Result& r) {
 }
 
 // Throws nlohmann's exceptions for a missing or ill-typed field.
-dds::Result result_from_json(const json& j) {
-  dds::Result r;
+protocol::Result result_from_json(const json& j) {
+  protocol::Result r;
   r.job_id = j.at("job_id");
   r.attempt = j.at("attempt");
   r.worker_id = j.at("worker_id");
@@ -58,7 +58,7 @@ std::vector<std::string> Outbox::load(const std::string& campaign) {
     if (e.path().extension() != ".json") continue;
     try {
       std::ifstream in(e.path());
-      const dds::Result r = result_from_json(json::parse(in));
+      const protocol::Result r = result_from_json(json::parse(in));
       if (!campaign.empty() && r.campaign_id != campaign) continue;
       held_[key(r.job_id, r.attempt)] = r;
     } catch (const std::exception& ex) {
@@ -68,7 +68,7 @@ std::vector<std::string> Outbox::load(const std::string& campaign) {
   return problems;
 }
 
-void Outbox::add(const dds::Result& r) {
+void Outbox::add(const protocol::Result& r) {
   held_[key(r.job_id, r.attempt)] = r;  // re-sent even if not on disk
   write_file_atomically(path(r.job_id, r.attempt), to_json(r).dump());
 }
@@ -77,17 +77,17 @@ bool Outbox::contains(const std::string& job, uint32_t attempt) const {
   return held_.count(key(job, attempt)) > 0;
 }
 
-std::vector<dds::Result> Outbox::acknowledge_done(const std::string& job) {
-  return remove_if(job, [](const dds::Result&) { return true; });
+std::vector<protocol::Result> Outbox::acknowledge_done(const std::string& job) {
+  return remove_if(job, [](const protocol::Result&) { return true; });
 }
 
-std::vector<dds::Result> Outbox::acknowledge_failed(const std::string& job) {
-  return remove_if(job, [](const dds::Result& r) { return !r.ok; });
+std::vector<protocol::Result> Outbox::acknowledge_failed(const std::string& job) {
+  return remove_if(job, [](const protocol::Result& r) { return !r.ok; });
 }
 
-std::vector<dds::Result> Outbox::remove_if(const std::string& job,
-                                           const std::function<bool(const dds::Result&)>& drop) {
-  std::vector<dds::Result> dropped;
+std::vector<protocol::Result> Outbox::remove_if(
+    const std::string& job, const std::function<bool(const protocol::Result&)>& drop) {
+  std::vector<protocol::Result> dropped;
   for (auto it = held_.begin(); it != held_.end();) {
     if (it->second.job_id == job && drop(it->second)) {
       std::error_code ec;
@@ -101,7 +101,7 @@ std::vector<dds::Result> Outbox::remove_if(const std::string& job,
   return dropped;
 }
 
-void Outbox::for_each(const std::function<void(const dds::Result&)>& fn) const {
+void Outbox::for_each(const std::function<void(const protocol::Result&)>& fn) const {
   for (const auto& [k, r] : held_) fn(r);
 }
 

@@ -35,7 +35,7 @@ class Outbox {
   // it to disk atomically. The entry is held even if the write throws
   // (tom::IoError naming the path, from tom::write_file_atomically),
   // so it is still re-sent while the worker lives.
-  void add(const dds::Result& r);
+  void add(const protocol::Result& r);
 
   // Whether a result of this job and attempt is held.
   bool contains(const std::string& job, uint32_t attempt) const;
@@ -44,25 +44,25 @@ class Outbox {
 
   // The coordinator committed `job`: drops every entry of it, files too.
   // Returns the dropped entries (empty if none was held).
-  std::vector<dds::Result> acknowledge_done(const std::string& job);
+  std::vector<protocol::Result> acknowledge_done(const std::string& job);
   // The coordinator failed `job` for good: drops its failure reports only.
   // Returns the dropped entries.
-  std::vector<dds::Result> acknowledge_failed(const std::string& job);
+  std::vector<protocol::Result> acknowledge_failed(const std::string& job);
 
   // Calls fn for every held result, ordered by job id and then by the
   // attempt's decimal spelling (the order the worker re-sends them in).
-  void for_each(const std::function<void(const dds::Result&)>& fn) const;
+  void for_each(const std::function<void(const protocol::Result&)>& fn) const;
 
   // The file of one entry.
   std::string path(const std::string& job, uint32_t attempt) const;
 
  private:
   // Drops the entries of `job` that `drop` selects; returns them.
-  std::vector<dds::Result> remove_if(const std::string& job,
-                                     const std::function<bool(const dds::Result&)>& drop);
+  std::vector<protocol::Result> remove_if(const std::string& job,
+                                          const std::function<bool(const protocol::Result&)>& drop);
 
   std::string dir_;
-  std::map<std::string, dds::Result> held_;  // "job#attempt" -> result
+  std::map<std::string, protocol::Result> held_;  // "job#attempt" -> result
 };
 
 }  // namespace tom::workers

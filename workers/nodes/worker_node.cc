@@ -74,22 +74,22 @@ class WorkerNode;
 
 // A Dataset chunk and the participant that wrote it.
 struct HeldChunk {
-  dds::Dataset chunk;
+  protocol::Dataset chunk;
   dds::Guid from{};
 };
 
 // One job running on a slot, and the context its body runs in.
 struct Running final : JobContext {
-  Running(WorkerNode& n, const dds::Job& j) : node(n), job(j) {}
+  Running(WorkerNode& n, const protocol::Job& j) : node(n), job(j) {}
   WorkerNode& node;
-  dds::Job job;
+  protocol::Job job;
   std::atomic<bool> cancelled{false};
   std::atomic<bool> finished{false};
   std::thread thread;
   std::mutex mu;
-  dds::Progress progress;  // latest, re-sent as the heartbeat
+  protocol::Progress progress;  // latest, re-sent as the heartbeat
 
-  void report(const std::function<void(dds::Progress&)>& edit) override;
+  void report(const std::function<void(protocol::Progress&)>& edit) override;
   const std::atomic<bool>& cancel() const override { return cancelled; }
   void publish_dataset(const std::string& id, const std::vector<uint8_t>& bytes,
                        const std::string& hash) override;
@@ -116,13 +116,13 @@ class WorkerNode {
         t_result_(participant_),
         t_dataset_(participant_),
         t_campaign_(participant_),
-        w_worker_(participant_, t_worker_, dds::qos::worker()),
-        w_progress_(participant_, t_progress_, dds::qos::progress()),
-        w_result_(participant_, t_result_, dds::qos::result()),
-        w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_job_(participant_, t_job_, dds::qos::job_reader()),
-        r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_campaign_(participant_, t_campaign_, dds::qos::campaign()),
+        w_worker_(participant_, t_worker_, protocol::qos::worker()),
+        w_progress_(participant_, t_progress_, protocol::qos::progress()),
+        w_result_(participant_, t_result_, protocol::qos::result()),
+        w_dataset_(participant_, t_dataset_, protocol::qos::dataset()),
+        r_job_(participant_, t_job_, protocol::qos::job_reader()),
+        r_dataset_(participant_, t_dataset_, protocol::qos::dataset()),
+        r_campaign_(participant_, t_campaign_, protocol::qos::campaign()),
         waitset_(participant_),
         wake_(participant_) {
     slots_ =
@@ -192,18 +192,19 @@ class WorkerNode {
   }
 
  private:
-  bool accepts(dds::JobKind k) const {
-    return (k == dds::JobKind::kPlan && o_.plan) || (k == dds::JobKind::kTrain && o_.train);
+  bool accepts(protocol::JobKind k) const {
+    return (k == protocol::JobKind::kPlan && o_.plan) ||
+           (k == protocol::JobKind::kTrain && o_.train);
   }
 
   void announce() {
     if (withdrawn_) return;  // a Worker sample now would make us join again
-    dds::Worker w;
+    protocol::Worker w;
     w.worker_id = id_;
     w.host = hostname();
     w.pid = getpid();
-    if (o_.plan) w.roles.push_back(dds::JobKind::kPlan);
-    if (o_.train) w.roles.push_back(dds::JobKind::kTrain);
+    if (o_.plan) w.roles.push_back(protocol::JobKind::kPlan);
+    if (o_.train) w.roles.push_back(protocol::JobKind::kTrain);
     w.total_slots = static_cast<uint32_t>(slots_);
     w.free_slots = static_cast<uint32_t>(std::max(0, slots_ - static_cast<int>(running_.size())));
     w.campaign_id = o_.campaign;
@@ -217,7 +218,7 @@ class WorkerNode {
   // the worker is gone and its jobs return to the queue.
   void withdraw() {
     withdrawn_ = true;
-    dds::Worker w;
+    protocol::Worker w;
     w.worker_id = id_;
     w_worker_.dispose(w);
     w_worker_.wait_for_acks(std::chrono::milliseconds(200));
@@ -253,14 +254,14 @@ class WorkerNode {
     for (const auto& [p, jobs] : held_)
       if (now - held_since_[p] > std::chrono::seconds(5) && judged_.insert(p).second)
         for (const auto& [id, j] : jobs)
-          if (owners_.judge(j.campaign_id, p) == CampaignOwners::Verdict::kForeign)
+          if (owners_.judge(j.campaign_id, p) == protocol::CampaignOwners::Verdict::kForeign)
             ignore_foreign(j.campaign_id, p, "");
   }
 
   // Logs once per participant and campaign that its samples are ignored.
   void ignore_foreign(const std::string& campaign, const dds::Guid& p, const std::string& name) {
     if (!foreign_.insert(campaign + " " + dds::to_hex(p)).second) return;
-    const CampaignOwners::Owner* o = owners_.owner(campaign);
+    const protocol::CampaignOwners::Owner* o = owners_.owner(campaign);
     spdlog::warn(
         "worker {}: ignoring campaign {} samples of participant {}{}: the campaign "
         "belongs to coordinator {} (participant {})",
@@ -271,17 +272,17 @@ class WorkerNode {
   void take_campaign() {
     for (auto& s : r_campaign_.take()) {
       if (!s.info.valid) continue;
-      const dds::Campaign& c = s.data;
+      const protocol::Campaign& c = s.data;
       if (!o_.campaign.empty() && c.campaign_id != o_.campaign) continue;
       const auto from = senders_.participant_of(r_campaign_, s.info.publication);
       if (!from) continue;  // its writer left before we read it: not an owner
-      const bool running = c.state == dds::CampaignState::kRunning;
+      const bool running = c.state == protocol::CampaignState::kRunning;
       if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, *from)) {
         spdlog::info("worker {}: campaign {} ('{}'): following coordinator {} (participant {})",
                      id_, c.campaign_id, c.name, c.coordinator, dds::to_hex(*from));
         replay_held(c.campaign_id, *from);
       }
-      if (owners_.judge(c.campaign_id, *from) != CampaignOwners::Verdict::kOwner) {
+      if (owners_.judge(c.campaign_id, *from) != protocol::CampaignOwners::Verdict::kOwner) {
         ignore_foreign(c.campaign_id, *from, c.coordinator);
         continue;
       }
@@ -295,7 +296,7 @@ class WorkerNode {
   void replay_held(const std::string& campaign, const dds::Guid& p) {
     auto it = held_.find(p);
     if (it == held_.end()) return;
-    std::map<std::string, dds::Job>& jobs = it->second;
+    std::map<std::string, protocol::Job>& jobs = it->second;
     for (auto j = jobs.begin(); j != jobs.end();) {
       if (j->second.campaign_id == campaign) {
         on_job(j->second);
@@ -328,10 +329,10 @@ class WorkerNode {
   }
 
   void take_chunk(HeldChunk& c) {
-    const dds::Dataset& d = c.chunk;
+    const protocol::Dataset& d = c.chunk;
     const auto verdict = owners_.judge(d.campaign_id, c.from);
     const auto m = makers_.find(d.dataset_id);
-    if (verdict == CampaignOwners::Verdict::kOwner ||
+    if (verdict == protocol::CampaignOwners::Verdict::kOwner ||
         (m != makers_.end() && m->second.count(c.from))) {
       if (datasets_.add_chunk(d.dataset_id, d.content_hash, d.total_bytes, d.total_chunks,
                               d.chunk_index, d.chunk, "participant " + dds::to_hex(c.from)))
@@ -340,7 +341,7 @@ class WorkerNode {
             d.dataset_id, d.total_bytes, d.content_hash, dds::to_hex(c.from));
       return;
     }
-    if (verdict == CampaignOwners::Verdict::kUnbound) {
+    if (verdict == protocol::CampaignOwners::Verdict::kUnbound) {
       // Past the bound a chunk is dropped: a job that then lacks its dataset
       // fetches again after a minute (Running::await_dataset). Not at once: a
       // campaign that never gets a coordinator would make that a loop.
@@ -351,7 +352,7 @@ class WorkerNode {
       return;
     }
     if (!rejected_chunks_.insert(d.dataset_id + " " + dds::to_hex(c.from)).second) return;
-    const CampaignOwners::Owner* o = owners_.owner(d.campaign_id);
+    const protocol::CampaignOwners::Owner* o = owners_.owner(d.campaign_id);
     std::string planners;
     if (m != makers_.end())
       for (const dds::Guid& g : m->second)
@@ -376,14 +377,14 @@ class WorkerNode {
     }
     last_refetch_ = now;
     spdlog::info("worker {}: fetching datasets again", id_);
-    r_dataset_ = dds::Reader<dds::Dataset>(participant_, t_dataset_, dds::qos::dataset());
+    r_dataset_ = dds::Reader<protocol::Dataset>(participant_, t_dataset_, protocol::qos::dataset());
     waitset_.attach_data(r_dataset_, 2);
   }
 
   void take_jobs() {
     // The latest sample of each job from each sender: the reader keeps
     // several per job (qos::job_reader), but only a sender's last word counts.
-    std::map<std::pair<dds::Guid, std::string>, dds::Job> latest;
+    std::map<std::pair<dds::Guid, std::string>, protocol::Job> latest;
     for (auto& s : r_job_.take()) {
       if (!s.info.valid) continue;
       if (!o_.campaign.empty() && s.data.campaign_id != o_.campaign) continue;
@@ -394,11 +395,11 @@ class WorkerNode {
     for (const auto& [key, j] : latest) {
       const dds::Guid& from = key.first;
       switch (owners_.judge(j.campaign_id, from)) {
-        case CampaignOwners::Verdict::kOwner:
+        case protocol::CampaignOwners::Verdict::kOwner:
           on_job(j);
           break;
-        case CampaignOwners::Verdict::kForeign:  // logged by follow_owners if it stays so
-        case CampaignOwners::Verdict::kUnbound:
+        case protocol::CampaignOwners::Verdict::kForeign:  // logged by follow_owners if it stays so
+        case protocol::CampaignOwners::Verdict::kUnbound:
           // Kept (the latest of each job) until its sender owns the campaign:
           // a coordinator publishes its jobs before its first announcement.
           held_[from][j.job_id] = j;
@@ -409,32 +410,33 @@ class WorkerNode {
   }
 
   // A Job sample of the campaign's owner.
-  void on_job(const dds::Job& j) {
+  void on_job(const protocol::Job& j) {
     // The coordinator's word on a job this worker finished: committed (done),
     // or failed for good, which settles only a failure report; a valid
     // result is re-sent until the job is done.
-    if (j.state == dds::JobState::kDone) release(outbox_.acknowledge_done(j.job_id));
-    if (j.state == dds::JobState::kFailed) release(outbox_.acknowledge_failed(j.job_id));
+    if (j.state == protocol::JobState::kDone) release(outbox_.acknowledge_done(j.job_id));
+    if (j.state == protocol::JobState::kFailed) release(outbox_.acknowledge_failed(j.job_id));
     // The participant of a planner job's worker may send its dataset's chunks.
-    if (j.kind == dds::JobKind::kPlan && !j.worker_participant.empty())
-      if (const auto g = guid_from_hex(j.worker_participant)) makers_[j.job_id].insert(*g);
+    if (j.kind == protocol::JobKind::kPlan && !j.worker_participant.empty())
+      if (const auto g = protocol::guid_from_hex(j.worker_participant))
+        makers_[j.job_id].insert(*g);
     auto it = running_.find(j.job_id);
     if (it != running_.end() &&
         (j.worker_id != id_ || j.attempt != it->second->job.attempt ||
-         j.state == dds::JobState::kDone || j.state == dds::JobState::kFailed ||
-         j.state == dds::JobState::kPending)) {
+         j.state == protocol::JobState::kDone || j.state == protocol::JobState::kFailed ||
+         j.state == protocol::JobState::kPending)) {
       // Re-assigned elsewhere or finished by another attempt: stop ours.
       if (!it->second->cancelled)
         spdlog::info("worker {}: job {} taken back, cancelling", id_, j.job_id);
       it->second->cancelled = true;
     }
-    if (j.worker_id != id_ || j.state != dds::JobState::kAssigned || !accepts(j.kind)) return;
+    if (j.worker_id != id_ || j.state != protocol::JobState::kAssigned || !accepts(j.kind)) return;
     if (running_.count(j.job_id) || outbox_.contains(j.job_id, j.attempt)) return;
     if (static_cast<int>(running_.size()) >= slots_) return;  // the lease will hand it on
     start(j);
   }
 
-  void start(const dds::Job& j) {
+  void start(const protocol::Job& j) {
     auto r = std::make_unique<Running>(*this, j);
     r->progress.job_id = j.job_id;
     r->progress.attempt = j.attempt;
@@ -454,7 +456,7 @@ class WorkerNode {
   void heartbeat() {
     for (auto& [id, r] : running_) {
       if (r->finished) continue;
-      dds::Progress p;
+      protocol::Progress p;
       {
         std::lock_guard<std::mutex> lock(r->mu);
         p = r->progress;
@@ -465,7 +467,7 @@ class WorkerNode {
 
   // The job's body, on its own thread. Never throws: errors become a failed result.
   void execute(Running& r) {
-    dds::Result res;
+    protocol::Result res;
     res.job_id = r.job.job_id;
     res.attempt = r.job.attempt;
     res.worker_id = id_;
@@ -508,7 +510,7 @@ class WorkerNode {
     const uint32_t n =
         static_cast<uint32_t>((bytes.size() + kDatasetChunkBytes - 1) / kDatasetChunkBytes);
     for (uint32_t i = 0; i < n; ++i) {
-      dds::Dataset c = dds::dataset_chunk_header(campaign, id, hash, bytes.size(), n, i);
+      protocol::Dataset c = protocol::dataset_chunk_header(campaign, id, hash, bytes.size(), n, i);
       const size_t begin = i * kDatasetChunkBytes,
                    end = std::min(bytes.size(), begin + kDatasetChunkBytes);
       c.chunk.assign(bytes.begin() + static_cast<long>(begin),
@@ -532,7 +534,7 @@ class WorkerNode {
     std::vector<std::string> over;
     for (const auto& [id, r] : running_)
       if (r->finished) over.push_back(id);
-    std::vector<dds::Result> done;
+    std::vector<protocol::Result> done;
     {
       std::lock_guard<std::mutex> lock(done_mu_);
       done.swap(finished_results_);
@@ -577,14 +579,14 @@ class WorkerNode {
   void load_outbox() {
     for (const std::string& problem : outbox_.load(o_.campaign))
       spdlog::warn("worker {}: unreadable outbox file {}", id_, problem);
-    outbox_.for_each([&](const dds::Result& r) {
+    outbox_.for_each([&](const protocol::Result& r) {
       spdlog::info("worker {}: outbox holds an unacknowledged result of {} (attempt {})", id_,
                    r.job_id, r.attempt);
     });
   }
 
   void resend_outbox() {
-    outbox_.for_each([&](const dds::Result& r) {
+    outbox_.for_each([&](const protocol::Result& r) {
       // A planner result needs its dataset on the wire too (the coordinator
       // may have restarted before it stored every chunk).
       if (!r.dataset_id.empty()) {
@@ -609,7 +611,7 @@ class WorkerNode {
     return j["content_hash"].get<std::string>();
   }
 
-  void write_result(const dds::Result& r) {
+  void write_result(const protocol::Result& r) {
     w_result_.write(r);
     results_written_.insert({r.job_id, r.attempt});
   }
@@ -619,8 +621,8 @@ class WorkerNode {
   // coordinator's included, which would otherwise keep one per job of the
   // campaign for as long as this worker lives (docs/performance.md,
   // "Coordinator memory over one run").
-  void release(const std::vector<dds::Result>& settled) {
-    for (const dds::Result& r : settled)
+  void release(const std::vector<protocol::Result>& settled) {
+    for (const protocol::Result& r : settled)
       if (results_written_.erase({r.job_id, r.attempt})) unregister_quietly(w_result_, r, "result");
   }
 
@@ -636,26 +638,26 @@ class WorkerNode {
   bool campaign_over_ = false;
   bool withdrawn_ = false;  // stopping: our Worker instance is disposed
   dds::Participant participant_;
-  dds::Topic<dds::Job> t_job_;
-  dds::Topic<dds::Worker> t_worker_;
-  dds::Topic<dds::Progress> t_progress_;
-  dds::Topic<dds::Result> t_result_;
-  dds::Topic<dds::Dataset> t_dataset_;
-  dds::Topic<dds::Campaign> t_campaign_;
-  dds::Writer<dds::Worker> w_worker_;
-  dds::Writer<dds::Progress> w_progress_;
-  dds::Writer<dds::Result> w_result_;
-  dds::Writer<dds::Dataset> w_dataset_;
-  dds::Reader<dds::Job> r_job_;
-  dds::Reader<dds::Dataset> r_dataset_;
-  dds::Reader<dds::Campaign> r_campaign_;
+  dds::Topic<protocol::Job> t_job_;
+  dds::Topic<protocol::Worker> t_worker_;
+  dds::Topic<protocol::Progress> t_progress_;
+  dds::Topic<protocol::Result> t_result_;
+  dds::Topic<protocol::Dataset> t_dataset_;
+  dds::Topic<protocol::Campaign> t_campaign_;
+  dds::Writer<protocol::Worker> w_worker_;
+  dds::Writer<protocol::Progress> w_progress_;
+  dds::Writer<protocol::Result> w_result_;
+  dds::Writer<protocol::Dataset> w_dataset_;
+  dds::Reader<protocol::Job> r_job_;
+  dds::Reader<protocol::Dataset> r_dataset_;
+  dds::Reader<protocol::Campaign> r_campaign_;
   dds::WaitSet waitset_;
   dds::GuardCondition wake_;
-  Senders senders_{false, Roster()};  // the participant of each sample's writer
-  CampaignOwners owners_;             // the coordinator followed per campaign
+  protocol::Senders senders_{false, protocol::Roster()};  // the participant of each sample's writer
+  protocol::CampaignOwners owners_;                       // the coordinator followed per campaign
   // Job samples of participants that do not own their campaign (yet), the
   // latest per job id; dropped when the participant's Job writer is gone.
-  std::map<dds::Guid, std::map<std::string, dds::Job>> held_;
+  std::map<dds::Guid, std::map<std::string, protocol::Job>> held_;
   std::map<dds::Guid, Clock::time_point> held_since_;  // first held sample of each
   std::set<dds::Guid> judged_;                         // held senders already checked for the log
   std::set<std::string> foreign_;                      // "campaign participant" already logged
@@ -673,7 +675,7 @@ class WorkerNode {
   std::atomic<bool> refetch_wanted_{false};  // set by job threads too
   std::optional<Clock::time_point> last_refetch_;
   std::mutex done_mu_;
-  std::vector<dds::Result> finished_results_;
+  std::vector<protocol::Result> finished_results_;
   std::string fatal_;  // why this worker must stop (a disk fault); guarded by done_mu_
 
   void set_fatal(const std::string& why) {
@@ -686,8 +688,8 @@ class WorkerNode {
   }
 };
 
-void Running::report(const std::function<void(dds::Progress&)>& edit) {
-  dds::Progress p;
+void Running::report(const std::function<void(protocol::Progress&)>& edit) {
+  protocol::Progress p;
   {
     std::lock_guard<std::mutex> lock(mu);
     edit(progress);

@@ -9,7 +9,10 @@
 #include "coordinator/campaign/job.h"
 #include "tomsweep.h"
 
-namespace tom::dds {
+namespace tom::protocol {
+
+using dds::kInfinite;
+using dds::detail::TypeOps;
 
 namespace {
 
@@ -299,7 +302,12 @@ const char* to_string(CampaignState s) {
   return "invalid";
 }
 
-namespace detail {
+}  // namespace tom::protocol
+
+namespace tom::dds::detail {
+
+using namespace tom::protocol;  // the messages and their converters
+
 template <>
 const TypeOps& type_ops<Campaign>() {
   static const TypeOps ops{&tomsweep_Campaign_desc, kCampaignTopic, sizeof(tomsweep_Campaign),
@@ -336,7 +344,9 @@ const TypeOps& type_ops<Dataset>() {
                            dataset_with_c, dataset_from_c};
   return ops;
 }
-}  // namespace detail
+}  // namespace tom::dds::detail
+
+namespace tom::protocol {
 
 namespace qos {
 Qos campaign() {
@@ -381,4 +391,4 @@ Dataset dataset_chunk_header(const std::string& campaign, const std::string& id,
   return c;
 }
 
-}  // namespace tom::dds
+}  // namespace tom::protocol

@@ -3,8 +3,9 @@
 // Worker, Progress — the running job's heartbeat —, Result, Dataset chunks),
 // the topic names, and the QoS preset of every topic. docs/topics.md documents
 // each field and preset. protocol.cc converts the messages to and from the
-// idlc-generated C structs without calling the DDS API. Everything here is
-// thread-safe (no shared mutable state).
+// idlc-generated C structs without calling the DDS API. Namespace
+// tom::protocol: the DDS layer (tom::dds) knows no tomsweep message. Everything
+// here is thread-safe (no shared mutable state).
 #pragma once
 
 #include <chrono>
@@ -14,7 +15,10 @@
 
 #include "workers/dds/dds.h"
 
-namespace tom::dds {
+namespace tom::protocol {
+
+using dds::Duration;
+using dds::Qos;
 
 // ---------------------------------------------------------------------------
 // Messages: one struct per IDL type, same field names and order. Field meaning
@@ -134,21 +138,25 @@ inline constexpr const char* kProgressTopic = "tomsweep/Progress";
 inline constexpr const char* kResultTopic = "tomsweep/Result";
 inline constexpr const char* kDatasetTopic = "tomsweep/Dataset";
 
-namespace detail {
+}  // namespace tom::protocol
+
+namespace tom::dds::detail {
 // The idlc type of each message (protocol.cc).
 template <>
-const TypeOps& type_ops<Campaign>();
+const TypeOps& type_ops<protocol::Campaign>();
 template <>
-const TypeOps& type_ops<Job>();
+const TypeOps& type_ops<protocol::Job>();
 template <>
-const TypeOps& type_ops<Worker>();
+const TypeOps& type_ops<protocol::Worker>();
 template <>
-const TypeOps& type_ops<Progress>();
+const TypeOps& type_ops<protocol::Progress>();
 template <>
-const TypeOps& type_ops<Result>();
+const TypeOps& type_ops<protocol::Result>();
 template <>
-const TypeOps& type_ops<Dataset>();
-}  // namespace detail
+const TypeOps& type_ops<protocol::Dataset>();
+}  // namespace tom::dds::detail
+
+namespace tom::protocol {
 
 // ---------------------------------------------------------------------------
 // QoS presets
@@ -182,4 +190,4 @@ Qos result();
 Qos dataset();
 }  // namespace qos
 
-}  // namespace tom::dds
+}  // namespace tom::protocol

@@ -13,7 +13,7 @@
 
 #include "sim/base/error.h"
 
-namespace tom::workers {
+namespace tom::protocol {
 
 namespace fs = std::filesystem;
 
@@ -277,4 +277,4 @@ const CampaignOwners::Owner* CampaignOwners::owner(const std::string& campaign) 
   return it == owners_.end() ? nullptr : &it->second;
 }
 
-}  // namespace tom::workers
+}  // namespace tom::protocol

@@ -27,7 +27,7 @@
 
 #include "workers/dds/dds.h"
 
-namespace tom::workers {
+namespace tom::protocol {
 
 // Bytes 0..5 of the GUID that Cyclone 0.10's authentication plugin gives a
 // participant whose certificate subject has this DER encoding: bit 0 set,
@@ -174,4 +174,4 @@ class CampaignOwners {
   std::map<std::string, Owner> owners_;
 };
 
-}  // namespace tom::workers
+}  // namespace tom::protocol

@@ -48,23 +48,23 @@ struct Curve {
 };
 
 struct JobView {
-  dds::Job job;
+  protocol::Job job;
   std::string point;  // grid point (coord::job_summary of the descriptor)
   bool has_progress = false;
-  dds::Progress progress;  // latest of the current attempt
+  protocol::Progress progress;  // latest of the current attempt
 };
 
 }  // namespace
 
 struct DashboardState::Data {
   long domain = 0;
-  std::map<std::string, dds::Campaign> campaigns;
-  std::map<std::string, std::pair<dds::Worker, std::string>> workers;
+  std::map<std::string, protocol::Campaign> campaigns;
+  std::map<std::string, std::pair<protocol::Worker, std::string>> workers;
   std::map<std::string, JobView> jobs;
   std::map<std::string, Curve> curves;
-  std::vector<dds::Result> failures;
+  std::vector<protocol::Result> failures;
   // Verified results of trainers the coordinator has not said done yet.
-  std::map<std::string, dds::Result> uncommitted;
+  std::map<std::string, protocol::Result> uncommitted;
   std::vector<UnverifiedSample> unverified;  // the last 50 kinds
   uint64_t unverified_total = 0;
   std::map<std::string, coord::RunRecord> records;
@@ -72,7 +72,7 @@ struct DashboardState::Data {
   std::string tables_note = "no trainer result yet";
   std::string report;  // link to the report, "" if none
 
-  void add_record(const dds::Result& r, const JobView& jv) {
+  void add_record(const protocol::Result& r, const JobView& jv) {
     try {
       const coord::TrainResult res = coord::train_result(Json::parse(r.payload_json));
       coord::RunRecord rec = coord::record_from_json(r.job_id, Json::parse(jv.job.descriptor_json),
@@ -107,14 +107,14 @@ DashboardState::DashboardState(long domain) : d_(std::make_unique<Data>()) {
 
 DashboardState::~DashboardState() = default;
 
-void DashboardState::on_campaign(const dds::Campaign& c) {
+void DashboardState::on_campaign(const protocol::Campaign& c) {
   std::lock_guard<std::mutex> lock(mu_);
   d_->campaigns[c.campaign_id] = c;
   ++version_;
   changed_.notify_all();
 }
 
-void DashboardState::on_worker(const dds::Worker& w, const std::string& state) {
+void DashboardState::on_worker(const protocol::Worker& w, const std::string& state) {
   std::lock_guard<std::mutex> lock(mu_);
   d_->workers[w.worker_id] = {w, state};
   ++version_;
@@ -137,7 +137,7 @@ void DashboardState::drop_worker(const std::string& worker_id) {
   changed_.notify_all();
 }
 
-void DashboardState::on_job(const dds::Job& j) {
+void DashboardState::on_job(const protocol::Job& j) {
   std::lock_guard<std::mutex> lock(mu_);
   JobView& v = d_->jobs[j.job_id];
   if (v.point.empty()) {
@@ -150,23 +150,23 @@ void DashboardState::on_job(const dds::Job& j) {
   if (v.job.attempt != j.attempt) v.has_progress = false;
   v.job = j;
   if (auto it = d_->uncommitted.find(j.job_id); it != d_->uncommitted.end()) {
-    if (j.state == dds::JobState::kDone && j.attempt == it->second.attempt &&
-        j.kind == dds::JobKind::kTrain)
+    if (j.state == protocol::JobState::kDone && j.attempt == it->second.attempt &&
+        j.kind == protocol::JobKind::kTrain)
       d_->add_record(it->second, v);
-    if (j.state == dds::JobState::kDone || j.attempt > it->second.attempt)
+    if (j.state == protocol::JobState::kDone || j.attempt > it->second.attempt)
       d_->uncommitted.erase(it);
   }
   ++version_;
   changed_.notify_all();
 }
 
-void DashboardState::on_progress(const dds::Progress& p) {
+void DashboardState::on_progress(const protocol::Progress& p) {
   std::lock_guard<std::mutex> lock(mu_);
   auto it = d_->jobs.find(p.job_id);
   if (it == d_->jobs.end() || p.attempt != it->second.job.attempt) return;  // stale attempt
   it->second.progress = p;
   it->second.has_progress = true;
-  if (it->second.job.kind == dds::JobKind::kTrain && p.epoch > 0 && !std::isnan(p.accuracy)) {
+  if (it->second.job.kind == protocol::JobKind::kTrain && p.epoch > 0 && !std::isnan(p.accuracy)) {
     Curve& c = d_->curves[p.job_id];
     if (!c.final) {
       if (c.attempt != p.attempt) c.points.clear();  // a new attempt starts over
@@ -179,7 +179,7 @@ void DashboardState::on_progress(const dds::Progress& p) {
   changed_.notify_all();
 }
 
-void DashboardState::on_result(const dds::Result& r) {
+void DashboardState::on_result(const protocol::Result& r) {
   std::lock_guard<std::mutex> lock(mu_);
   if (!r.ok) {
     d_->failures.push_back(r);
@@ -188,9 +188,9 @@ void DashboardState::on_result(const dds::Result& r) {
     // Committed only when the coordinator says so: its Job sample done with
     // this attempt (now, or when it comes).
     auto it = d_->jobs.find(r.job_id);
-    if (it != d_->jobs.end() && it->second.job.state == dds::JobState::kDone &&
+    if (it != d_->jobs.end() && it->second.job.state == protocol::JobState::kDone &&
         it->second.job.attempt == r.attempt) {
-      if (it->second.job.kind == dds::JobKind::kTrain) d_->add_record(r, it->second);
+      if (it->second.job.kind == protocol::JobKind::kTrain) d_->add_record(r, it->second);
     } else {
       d_->uncommitted[r.job_id] = r;
     }
@@ -231,11 +231,11 @@ namespace {
 
 // One campaign of /api/state, with its ETA: linear in finished jobs since the
 // first start, unknown (-1) before one finished, 0 once it is not running.
-Json campaign_json(const std::string& id, const dds::Campaign& c, int64_t now) {
+Json campaign_json(const std::string& id, const protocol::Campaign& c, int64_t now) {
   Json x;
   x["campaign_id"] = id;
   x["name"] = c.name;
-  x["state"] = dds::to_string(c.state);
+  x["state"] = protocol::to_string(c.state);
   x["jobs_total"] = c.jobs_total;
   x["jobs_pending"] = c.jobs_pending;
   x["jobs_assigned"] = c.jobs_assigned;
@@ -248,20 +248,20 @@ Json campaign_json(const std::string& id, const dds::Campaign& c, int64_t now) {
   x["started_unix_ms"] = c.started_unix_ms;
   double eta = -1;
   const uint32_t finished = c.jobs_done + c.jobs_failed;
-  if (c.state == dds::CampaignState::kRunning && finished > 0 && c.started_unix_ms > 0 &&
+  if (c.state == protocol::CampaignState::kRunning && finished > 0 && c.started_unix_ms > 0 &&
       c.jobs_total >= finished) {
     const double elapsed = static_cast<double>(now - c.started_unix_ms) / 1000.0;
     eta = elapsed / finished * (c.jobs_total - finished);
-  } else if (c.state != dds::CampaignState::kRunning) {
+  } else if (c.state != protocol::CampaignState::kRunning) {
     eta = 0;
   }
   x["eta_seconds"] = eta;
   return x;
 }
 
-Json worker_json(const std::string& id, const dds::Worker& w, const std::string& state) {
+Json worker_json(const std::string& id, const protocol::Worker& w, const std::string& state) {
   Json roles = Json::array();
-  for (auto r : w.roles) roles.push_back(dds::to_string(r));
+  for (auto r : w.roles) roles.push_back(protocol::to_string(r));
   return {{"worker_id", id},
           {"host", w.host},
           {"pid", w.pid},
@@ -280,9 +280,9 @@ Json job_json(const std::string& id, const JobView& v, const coord::RunRecord* r
   Json x;
   x["job_id"] = id;
   x["campaign_id"] = v.job.campaign_id;
-  x["kind"] = dds::to_string(v.job.kind);
+  x["kind"] = protocol::to_string(v.job.kind);
   x["point"] = v.point;
-  x["state"] = dds::to_string(v.job.state);
+  x["state"] = protocol::to_string(v.job.state);
   x["attempt"] = v.job.attempt;
   x["worker_id"] = v.job.worker_id;
   const bool p = v.has_progress;
@@ -302,8 +302,8 @@ Json curve_json(const std::string& id, const Curve& c, const std::map<std::strin
   Json pts = Json::array();
   for (const auto& [e, a] : c.points) pts.push_back({e, a});
   auto jt = jobs.find(id);
-  const bool running = jt != jobs.end() && (jt->second.job.state == dds::JobState::kRunning ||
-                                            jt->second.job.state == dds::JobState::kAssigned);
+  const bool running = jt != jobs.end() && (jt->second.job.state == protocol::JobState::kRunning ||
+                                            jt->second.job.state == protocol::JobState::kAssigned);
   return {{"job_id", id}, {"label", c.label}, {"running", running}, {"points", pts}};
 }
 

@@ -39,15 +39,15 @@ class DashboardState {
   explicit DashboardState(long domain);
   ~DashboardState();
 
-  void on_campaign(const dds::Campaign& c);
+  void on_campaign(const protocol::Campaign& c);
   // state: "alive", "stopped" or "lost".
-  void on_worker(const dds::Worker& w, const std::string& state);
+  void on_worker(const protocol::Worker& w, const std::string& state);
   void on_worker_state(const std::string& worker_id, const std::string& state);
   // The worker's row goes (it was not the worker's: monitor's Trust).
   void drop_worker(const std::string& worker_id);
-  void on_job(const dds::Job& j);
-  void on_progress(const dds::Progress& p);
-  void on_result(const dds::Result& r);
+  void on_job(const protocol::Job& j);
+  void on_progress(const protocol::Progress& p);
+  void on_result(const protocol::Result& r);
   // A sample not counted; `first`: the first of its kind (topic, job, attempt,
   // worker, reason), listed; every one is counted.
   void on_unverified(const UnverifiedSample& u, bool first);
