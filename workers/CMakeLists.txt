@@ -44,7 +44,15 @@ target_link_libraries(tom_nodes
 file(GLOB TOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc
      ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/*.cc)
 list(REMOVE_ITEM TOM_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
-add_library(tom_cli ${TOM_CLI_SOURCES})
+# The dashboard's page is cli/dashboard/page.html, compiled in as bytes.
+set(TOM_PAGE_HTML ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/page.html)
+set(TOM_PAGE_CC ${TOM_BUILD_ID_DIR}/dashboard_page.cc)
+add_custom_command(OUTPUT ${TOM_PAGE_CC}
+  COMMAND ${CMAKE_COMMAND} -DIN=${TOM_PAGE_HTML} -DOUT=${TOM_PAGE_CC}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/embed_page.cmake
+  DEPENDS ${TOM_PAGE_HTML} ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/embed_page.cmake
+  COMMENT "tomsweep dashboard page")
+add_library(tom_cli ${TOM_CLI_SOURCES} ${TOM_PAGE_CC})
 target_include_directories(tom_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tom_cli
   PUBLIC tom_nodes CLI11::CLI11 spdlog::spdlog

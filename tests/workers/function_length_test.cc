@@ -1,8 +1,9 @@
 // The project's rule that no function in sim/, sps/, coordinator/ or workers/
 // runs over 80 lines (issue 13), checked on the source tree. A function is a
 // brace block whose enclosing blocks are all namespaces, classes or structs;
-// its length counts the lines from its opening to its closing brace. Data
-// written as one string literal is exempt by name (kExempt).
+// its length counts the lines from its opening to its closing brace. No
+// function is exempt: the dashboard's page is an HTML file
+// (workers/cli/dashboard/page.html), compiled in at build time.
 #include <gtest/gtest.h>
 
 #include <cctype>
@@ -19,8 +20,6 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr int kMaxLines = 80;
-// workers/cli/dashboard/dashboard_page.cc: the dashboard's HTML page, one raw string.
-const std::set<std::string> kExempt = {"workers/cli/dashboard/dashboard_page.cc:dashboard_page"};
 
 // The source with comments and the contents of string and character
 // literals blanked out (newlines kept, so line numbers stay).
@@ -115,7 +114,8 @@ std::vector<Long> long_functions(const std::string& rel, const std::string& text
   return found;
 }
 
-std::vector<Long> scan_tree() {
+// The long functions of the tree; `files` gets every file read.
+std::vector<Long> scan_tree(std::set<std::string>* files) {
   std::vector<Long> all;
   const fs::path root = TOM_SOURCE_DIR;
   for (const char* dir : {"sim", "sps", "coordinator", "workers"}) {
@@ -126,6 +126,7 @@ std::vector<Long> scan_tree() {
       std::stringstream ss;
       ss << in.rdbuf();
       const std::string rel = fs::relative(e.path(), root).string();
+      files->insert(rel);
       for (Long& l : long_functions(rel, ss.str())) all.push_back(std::move(l));
     }
   }
@@ -143,21 +144,19 @@ TEST(FunctionLength, TheScannerFindsALongFunctionAndIgnoresScopesAndLiterals) {
   ASSERT_EQ(found.size(), 2u);
   EXPECT_EQ(found[0].name, "t.cc:f");
   EXPECT_EQ(found[0].lines, 88);          // lines 3..90
-  EXPECT_EQ(found[1].name, "t.cc:page");  // a raw string counts, hence kExempt
+  EXPECT_EQ(found[1].name, "t.cc:page");  // a raw string counts
 }
 
 TEST(FunctionLength, NoFunctionInTheLibrariesRunsOverEightyLines) {
   std::string report;
-  std::set<std::string> exempt_seen;
-  for (const Long& l : scan_tree()) {
-    if (kExempt.count(l.name))
-      exempt_seen.insert(l.name);
-    else
-      report += "  " + l.where + " " + l.name + ": " + std::to_string(l.lines) + " lines\n";
-  }
+  std::set<std::string> files;
+  for (const Long& l : scan_tree(&files))
+    report += "  " + l.where + " " + l.name + ": " + std::to_string(l.lines) + " lines\n";
   EXPECT_TRUE(report.empty()) << "functions over " << kMaxLines << " lines:\n" << report;
-  // The scan reached the tree: the exempt page is long and was found.
-  EXPECT_EQ(exempt_seen, kExempt);
+  // The scan reached the tree: a file of each library folder was read.
+  for (const char* f : {"sim/belief.cc", "sps/encoding.cc", "coordinator/dispatch.cc",
+                        "workers/cli/dashboard/dashboard.cc"})
+    EXPECT_EQ(files.count(f), 1u) << f << " was not scanned";
 }
 
 }  // namespace

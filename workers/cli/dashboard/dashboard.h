@@ -106,7 +106,8 @@ class DashboardServer {
 };
 
 // The dashboard page (HTML, CSS and JavaScript in one document, nothing
-// fetched from elsewhere).
+// fetched from elsewhere): workers/cli/dashboard/page.html, compiled in at
+// build time. A static NUL-terminated string; thread-safe.
 const char* dashboard_page();
 
 }  // namespace tom::workers
