@@ -1,6 +1,10 @@
-// tomsweep run / coordinator / worker / monitor: the orchestrator's commands.
+// tomsweep run / coordinator / worker: the orchestrator's commands (monitor
+// is cli_monitor.cc).
+#include <poll.h>
 #include <signal.h>
+#include <sys/eventfd.h>
 #include <sys/prctl.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -35,6 +39,19 @@ namespace tom::workers {
 namespace fs = std::filesystem;
 
 namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// How long the local workers of `run` have after SIGTERM before SIGKILL, all
+// of them together: when the campaign has ended, and after a signal, when the
+// whole command has kStopGrace (the rest of it closes the ledger and exits).
+constexpr auto kWorkerStopWait = std::chrono::milliseconds(5000);
+constexpr auto kWorkerStopWaitAfterSignal = std::chrono::milliseconds(400);
+static_assert(kWorkerStopWaitAfterSignal < kStopGrace,
+              "the workers' stop leaves part of the command's grace");
+// Only where the kernel has no pidfd_open (Linux < 5.3): how often an exit
+// is looked for instead.
+constexpr auto kReapPoll = std::chrono::milliseconds(50);
 
 // --peers, --interface, --secure: the multi-host options (docs/deploy.md).
 void add_host_options(CLI::App* cmd, dds::HostOptions& h) {
@@ -208,6 +225,14 @@ int reap_workers(std::vector<pid_t>& children) {
   return alive;
 }
 
+// Waits until one of `fds` is readable (a negative one is ignored).
+void wait_readable(std::initializer_list<int> fds) {
+  std::vector<pollfd> p;
+  for (int fd : fds) p.push_back({fd, POLLIN, 0});
+  while (::poll(p.data(), p.size(), -1) < 0 && errno == EINTR) {
+  }
+}
+
 // The coordinator's outcome, or the error that ended it.
 struct CoordinatorEnd {
   CampaignOutcome outcome = CampaignOutcome::kStopped;
@@ -221,9 +246,10 @@ struct CoordinatorEnd {
 CoordinatorEnd coordinate(CoordinatorOptions co, std::vector<pid_t>& children) {
   ProgressLine progress(isatty(STDERR_FILENO) != 0);
   std::atomic<bool> stop{false};
-  std::atomic<bool> done{false};
+  const int done_fd = ::eventfd(0, EFD_CLOEXEC);
+  if (done_fd < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
   std::thread relay([&, pids = children] {
-    while (!done && !stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    wait_readable({stop_fd(), done_fd});
     if (!stop_requested()) return;
     stop = true;
     for (pid_t p : pids) kill(p, SIGTERM);
@@ -244,32 +270,52 @@ CoordinatorEnd coordinate(CoordinatorOptions co, std::vector<pid_t>& children) {
   } catch (const std::exception& e) {
     end.failure = e.what();
   }
-  done = true;
+  const uint64_t one = 1;
+  ssize_t n = ::write(done_fd, &one, sizeof one);
+  (void)n;
   relay.join();
+  ::close(done_fd);
   progress.finish();
   return end;
 }
 
-// Stops the local workers: SIGTERM, then SIGKILL for one that outlasts its
-// grace. After a signal the whole command has kStopGrace; a worker that needs
-// longer loses nothing (its results wait in its outbox).
+// Reaps child `p` if it exits before `deadline`; true if it did. Woken by the
+// exit itself (a pidfd), not by polling.
+bool reap_by(pid_t p, Clock::time_point deadline) {
+  const int fd = static_cast<int>(::syscall(SYS_pidfd_open, p, 0));
+  bool reaped = false;
+  for (;;) {
+    const pid_t r = waitpid(p, nullptr, WNOHANG);
+    reaped = r == p || (r < 0 && errno == ECHILD);  // ECHILD: reaped already
+    if (reaped) break;
+    const auto left = std::chrono::ceil<std::chrono::milliseconds>(deadline - Clock::now());
+    if (left.count() <= 0) break;
+    if (fd < 0) {
+      std::this_thread::sleep_for(std::min<std::chrono::milliseconds>(left, kReapPoll));
+      continue;
+    }
+    pollfd w{fd, POLLIN, 0};
+    ::poll(&w, 1, static_cast<int>(left.count()));
+  }
+  if (fd >= 0) ::close(fd);
+  return reaped;
+}
+
+// Stops the local workers: SIGTERM, then SIGKILL for those that outlast
+// their common wait (kWorkerStopWait, or kWorkerStopWaitAfterSignal). A
+// worker that needs longer loses nothing (its results wait in its outbox).
 void stop_local_workers(std::vector<pid_t>& children) {
   for (pid_t p : children)
     if (p > 0) kill(p, SIGTERM);
-  const int polls = stop_requested() ? 8 : 100;
+  const auto deadline =
+      Clock::now() + (stop_requested() ? kWorkerStopWaitAfterSignal : kWorkerStopWait);
   for (pid_t& p : children) {
     if (p <= 0) continue;
-    for (int i = 0; i < polls; ++i) {
-      if (waitpid(p, nullptr, WNOHANG) == p) {
-        p = -1;
-        break;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    if (p > 0) {
+    if (!reap_by(p, deadline)) {
       kill(p, SIGKILL);
       waitpid(p, nullptr, 0);
     }
+    p = -1;
   }
 }
 

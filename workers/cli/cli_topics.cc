@@ -22,6 +22,7 @@
 #include "workers/dds/dds.h"
 #include "workers/dds/dds_config.h"
 #include "workers/dds/dds_dynamic.h"
+#include "workers/nodes/loop.h"
 #include "workers/protocol/protocol.h"
 
 namespace tom::workers {
@@ -30,6 +31,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using Json = nlohmann::ordered_json;
+
+// The longest a loop waits for discovery or data before it looks at the clock
+// and the stop flag again (a signal ends a command within kStopGrace).
+constexpr auto kPassTimeout = std::chrono::milliseconds(100);
+static_assert(kPassTimeout < kStopGrace, "a stop is seen within the grace");
+// `topics --watch` reprints a changed view at most this often.
+constexpr auto kReprintEvery = std::chrono::seconds(1);
 
 struct DomainOptions {
   long domain = 0;
@@ -169,15 +177,15 @@ void run_topics(const TopicsOptions& o) {
   const auto start = Clock::now();
   const auto settle = std::chrono::duration<double>(o.seconds);
   bool dirty = true;
-  auto last_print = start - std::chrono::seconds(10);
+  Ticker reprint(kReprintEvery);
   const bool tty = isatty(STDOUT_FILENO) != 0;
   while (!stop_requested()) {
-    disc.wait(std::chrono::milliseconds(100));
+    disc.wait(kPassTimeout);
     dirty |= disc.update();
     const auto now = Clock::now();
     if (now - start < settle) continue;
     if (!o.watch) break;
-    if (dirty && now - last_print >= std::chrono::seconds(1)) {
+    if (dirty && reprint.due(now)) {
       const Json j = topics_json(disc, o.d.domain);
       if (o.json) {
         std::puts(j.dump().c_str());
@@ -188,7 +196,6 @@ void run_topics(const TopicsOptions& o) {
       }
       std::fflush(stdout);
       dirty = false;
-      last_print = now;
     }
   }
   if (o.watch) return;
@@ -253,7 +260,7 @@ std::vector<dds::EndpointInfo> wait_for_writers(const EchoOptions& o, dds::Disco
   const auto start = Clock::now();
   bool said_waiting = false, said_hint = false;
   while (!stop_requested() && Clock::now() < deadline) {
-    disc.wait(std::chrono::milliseconds(100));
+    disc.wait(kPassTimeout);
     disc.update();
     if (auto writers = remote_writers(disc, o.topic); !writers.empty()) return writers;
     const auto waited = Clock::now() - start;
@@ -278,7 +285,7 @@ std::vector<dds::EndpointInfo> wait_for_writers(const EchoOptions& o, dds::Disco
 // QoS is matched to all of them, and checks that one sent its type.
 std::vector<dds::EndpointInfo> settle_writers(const EchoOptions& o, dds::Discovery& disc) {
   for (int i = 0; i < 3; ++i) {
-    disc.wait(std::chrono::milliseconds(100));
+    disc.wait(kPassTimeout);
     disc.update();
   }
   std::vector<dds::EndpointInfo> writers = remote_writers(disc, o.topic);
@@ -296,7 +303,7 @@ void print_samples(const EchoOptions& o, dds::DynamicReader& reader, Clock::time
   auto expired = [&] { return Clock::now() >= deadline; };
   long printed = 0;
   while (!stop_requested() && !expired() && (o.count == 0 || printed < o.count)) {
-    reader.wait_for_data(std::chrono::milliseconds(100));
+    reader.wait_for_data(kPassTimeout);
     for (const auto& line : reader.take_json()) {
       std::fputs((o.json ? line : text_line(line)).c_str(), stdout);
       std::fputc('\n', stdout);

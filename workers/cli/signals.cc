@@ -1,8 +1,10 @@
 #include "workers/cli/signals.h"
 
+#include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <mutex>
@@ -22,10 +24,20 @@ std::atomic<Clock::rep> g_deadline{Clock::time_point::max().time_since_epoch().c
 std::atomic<int> g_deadline_code{1};
 std::atomic<const char*> g_deadline_what{""};
 
+// The self-pipe behind stop_fd(): [0] read end, [1] write end (non-blocking).
+int g_pipe[2] = {-1, -1};
+
 void on_signal(int sig) {
   int none = 0;
   g_signal.compare_exchange_strong(none, sig);
   g_stop = true;
+  // write(2) is async-signal-safe; a full pipe is readable already. The
+  // interrupted code's errno is kept.
+  const int saved = errno;
+  const char byte = 1;
+  ssize_t n = ::write(g_pipe[1], &byte, 1);
+  (void)n;
+  errno = saved;
 }
 
 void say(const char* text) {
@@ -63,6 +75,7 @@ void install_stop_signals(int exit_code) {
   g_stop_code = exit_code;
   static std::once_flag once;
   std::call_once(once, [] {
+    if (::pipe2(g_pipe, O_CLOEXEC) == 0) ::fcntl(g_pipe[1], F_SETFL, O_NONBLOCK);
     struct sigaction sa {};
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);
@@ -74,6 +87,10 @@ void install_stop_signals(int exit_code) {
 
 const std::atomic<bool>& stop_requested() {
   return g_stop;
+}
+
+int stop_fd() {
+  return g_pipe[0];
 }
 
 int stop_signal() {

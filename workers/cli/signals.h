@@ -26,6 +26,12 @@ void install_stop_signals(int exit_code);
 // The flag the handlers set; poll it. Lives for the whole process.
 const std::atomic<bool>& stop_requested();
 
+// A descriptor that turns readable at the first stop signal and stays so (the
+// handlers write to a pipe nobody reads), for a thread that waits in poll(2)
+// instead of polling stop_requested(); -1 before install_stop_signals(). Do
+// not read or close it. Thread-safe.
+int stop_fd();
+
 // The first signal received (SIGINT or SIGTERM), 0 if none.
 int stop_signal();
 
