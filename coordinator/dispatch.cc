@@ -144,7 +144,7 @@ ResultVerdict reject(std::string why) {
 }  // namespace
 
 ResultVerdict ResultJudge::judge(const ResultMessage& r, const ResultFacts& facts) {
-  if (!facts.sender_problem.empty()) return reject(facts.sender_problem);
+  if (facts.sender_problem) return reject(*facts.sender_problem);
   if (r.campaign != facts.campaign) return reject("result for campaign '" + r.campaign + "'");
   if (!facts.job) return reject("unknown job");
   const JobRecord& job = *facts.job;

@@ -125,11 +125,11 @@ struct ResultMessage {
 
 // What the coordinator knows when it judges a result.
 struct ResultFacts {
-  std::string campaign;                // this coordinator's campaign id
-  std::string sender_problem;          // "" if the sender may speak for the worker
-  std::optional<JobRecord> job;        // the job named, if the ledger has it
-  std::optional<int> winner_attempt;   // attempt of its committed result, if any
-  std::optional<DatasetInfo> dataset;  // a planner job's stored dataset, if any
+  std::string campaign;                       // this coordinator's campaign id
+  std::optional<std::string> sender_problem;  // why the sender may not speak for the worker
+  std::optional<JobRecord> job;               // the job named, if the ledger has it
+  std::optional<int> winner_attempt;          // attempt of its committed result, if any
+  std::optional<DatasetInfo> dataset;         // a planner job's stored dataset, if any
 };
 
 enum class ResultAction {

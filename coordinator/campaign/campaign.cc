@@ -88,13 +88,14 @@ std::string echoed_in(std::string message, const std::string& text) {
   return message;
 }
 
-// "" if `c` names a condition the trainer and the bound both read (their own
-// parser decides, so a campaign cannot accept what its jobs then refuse).
-std::string condition_problem(const std::string& c) {
-  if (c == "all") return "";
+// nullopt if `c` names a condition the trainer and the bound both read (their
+// own parser decides, so a campaign cannot accept what its jobs then refuse);
+// otherwise why not.
+std::optional<std::string> condition_problem(const std::string& c) {
+  if (c == "all") return std::nullopt;
   try {
     sps::parse_condition(c);
-    return "";
+    return std::nullopt;
   } catch (const InputError& e) {
     return echoed_in(e.what(), c);
   }
@@ -513,8 +514,7 @@ void Parser::parse_bound(const toml::table& root, Campaign& c) {
         fail(v, key, std::string("expected an array of condition names, got ") + type_name(v));
       for (const toml::node& e : *a) {
         const std::string cond = scalar(e, key, Kind::kString, 0, 0, false, {}).get<std::string>();
-        const std::string why = condition_problem(cond);
-        if (!why.empty()) fail(e, key, why);
+        if (const auto why = condition_problem(cond)) fail(e, key, *why);
         b.conditions.push_back(cond);
       }
       if (b.conditions.empty()) fail(v, key, "give at least one condition (or omit the key)");

@@ -34,45 +34,45 @@ dds::Guid guid(uint8_t host, uint8_t process) {
 TEST(Senders, AWorkerIdBelongsToTheParticipantThatAnnouncedItFirst) {
   Senders s(false, Roster());
   const dds::Guid a = guid(1, 1), b = guid(2, 2);
-  EXPECT_EQ(s.announce("w1", "hostA", a), "");
-  EXPECT_EQ(s.announce("w1", "hostA", a), "");  // its own updates
-  EXPECT_EQ(s.check("w1", a), "");
-  const std::string why = s.check("w1", b);
+  EXPECT_EQ(s.announce("w1", "hostA", a), std::nullopt);
+  EXPECT_EQ(s.announce("w1", "hostA", a), std::nullopt);  // its own updates
+  EXPECT_EQ(s.check("w1", a), std::nullopt);
+  const std::string why = s.check("w1", b).value_or("");
   EXPECT_NE(why.find(dds::to_hex(b)), std::string::npos) << why;  // names the real sender
   EXPECT_NE(why.find("w1"), std::string::npos) << why;
   // Another participant cannot take a live worker's id, even claiming its host.
-  EXPECT_NE(s.announce("w1", "hostA", b), "");
-  EXPECT_NE(s.check("w1", b), "");
-  EXPECT_NE(s.check("never-announced", a), "");
+  EXPECT_NE(s.announce("w1", "hostA", b), std::nullopt);
+  EXPECT_NE(s.check("w1", b), std::nullopt);
+  EXPECT_NE(s.check("never-announced", a), std::nullopt);
 }
 
 TEST(Senders, ADepartedWorkersIdPassesOnlyToALiveParticipantOfTheSameHost) {
   Senders s(false, Roster());
   const dds::Guid old = guid(1, 1), restarted = guid(1, 2), stranger = guid(3, 3);
-  ASSERT_EQ(s.announce("hostA:100", "hostA", old), "");
+  ASSERT_EQ(s.announce("hostA:100", "hostA", old), std::nullopt);
   s.gone("hostA:100");
   // Not announced yet: nobody speaks for the departed worker.
-  EXPECT_NE(s.check("hostA:100", restarted), "");
+  EXPECT_NE(s.check("hostA:100", restarted), std::nullopt);
   // The worker restarted on hostA re-sends its outbox as the old id.
-  ASSERT_EQ(s.announce("hostA:200", "hostA", restarted), "");
-  EXPECT_EQ(s.check("hostA:100", restarted), "");
-  ASSERT_EQ(s.announce("hostC:300", "hostC", stranger), "");
-  EXPECT_NE(s.check("hostA:100", stranger), "");
-  EXPECT_NE(s.announce("hostA:100", "hostC", stranger), "");
+  ASSERT_EQ(s.announce("hostA:200", "hostA", restarted), std::nullopt);
+  EXPECT_EQ(s.check("hostA:100", restarted), std::nullopt);
+  ASSERT_EQ(s.announce("hostC:300", "hostC", stranger), std::nullopt);
+  EXPECT_NE(s.check("hostA:100", stranger), std::nullopt);
+  EXPECT_NE(s.announce("hostA:100", "hostC", stranger), std::nullopt);
   // A named worker restarted on its host takes its id back.
-  EXPECT_EQ(s.announce("hostA:100", "hostA", restarted), "");
-  EXPECT_NE(s.check("hostA:100", old), "");
+  EXPECT_EQ(s.announce("hostA:100", "hostA", restarted), std::nullopt);
+  EXPECT_NE(s.check("hostA:100", old), std::nullopt);
 }
 
 TEST(Senders, UnderSecurityAHostIsItsCertificateNotTheNameItClaims) {
   Senders s(true, Roster());
   const dds::Guid old = guid(1, 1), same_cert = guid(1, 2), other_cert = guid(2, 3);
-  ASSERT_EQ(s.announce("w", "hostA", old), "");
+  ASSERT_EQ(s.announce("w", "hostA", old), std::nullopt);
   s.gone("w");
-  ASSERT_EQ(s.announce("x", "somewhere", same_cert), "");
-  EXPECT_EQ(s.check("w", same_cert), "");  // same certificate, whatever it claims
-  ASSERT_EQ(s.announce("y", "hostA", other_cert), "");
-  EXPECT_NE(s.check("w", other_cert), "");  // claims hostA, has another certificate
+  ASSERT_EQ(s.announce("x", "somewhere", same_cert), std::nullopt);
+  EXPECT_EQ(s.check("w", same_cert), std::nullopt);  // same certificate, whatever it claims
+  ASSERT_EQ(s.announce("y", "hostA", other_cert), std::nullopt);
+  EXPECT_NE(s.check("w", other_cert), std::nullopt);  // claims hostA, has another certificate
   EXPECT_NE(s.describe(other_cert).find("not in this coordinator's peers/"), std::string::npos);
 }
 
@@ -132,20 +132,21 @@ TEST(Senders, ARestartedWorkerOfTheSameHostTakesOverItsIdOnceTheOldParticipantIs
     dds::Writer<protocol::Worker> wo(old, to, protocol::qos::worker());
     ASSERT_TRUE(reader.wait_for_matched(2, std::chrono::seconds(10)));
     s.note_announcers(reader);
-    ASSERT_EQ(s.announce("fixed", "hostA", old_guid), "");
+    ASSERT_EQ(s.announce("fixed", "hostA", old_guid), std::nullopt);
     EXPECT_FALSE(s.departed("fixed"));
     EXPECT_FALSE(s.departed("never-announced"));
     // While the old participant still has its writer, the id stays its own.
-    EXPECT_NE(s.announce("fixed", "hostA", restarted.guid()), "");
+    EXPECT_NE(s.announce("fixed", "hostA", restarted.guid()), std::nullopt);
   }  // the old worker's process is gone
   ASSERT_TRUE(e2e::eventually(10, [&] { return reader.matched_status().current == 1; }));
   s.note_announcers(reader);
   EXPECT_TRUE(s.departed("fixed")) << "gone, although its instance never said so";
-  EXPECT_NE(s.announce("fixed", "hostC", restarted.guid()), "") << "another host";
-  EXPECT_EQ(s.announce("fixed", "hostA", restarted.guid()), "");
+  EXPECT_NE(s.announce("fixed", "hostC", restarted.guid()), std::nullopt) << "another host";
+  EXPECT_EQ(s.announce("fixed", "hostA", restarted.guid()), std::nullopt);
   EXPECT_FALSE(s.departed("fixed")) << "the restarted participant holds it now";
-  EXPECT_EQ(s.check("fixed", restarted.guid()), "");
-  EXPECT_NE(s.check("fixed", old_guid), "") << "the old participant speaks for it no more";
+  EXPECT_EQ(s.check("fixed", restarted.guid()), std::nullopt);
+  EXPECT_NE(s.check("fixed", old_guid), std::nullopt)
+      << "the old participant speaks for it no more";
 }
 
 TEST(CampaignOwners, ACampaignBelongsToItsFirstAnnouncerAndOthersAreForeign) {
@@ -229,8 +230,9 @@ TEST(Senders, ACertifiedParticipantIsNamedByItsCertificateAndARevokedOneIsMarked
   EXPECT_EQ(e->subject, "CN=gone,O=tomsweep");
   EXPECT_TRUE(e->revoked);
   EXPECT_TRUE(s.revoked(gone.guid()));
-  EXPECT_NE(s.announce("gone:1", "gone", gone.guid()), "");
-  EXPECT_NE(s.check("gone:1", gone.guid()).find("revoked certificate CN=gone"), std::string::npos);
+  EXPECT_NE(s.announce("gone:1", "gone", gone.guid()), std::nullopt);
+  EXPECT_NE(s.check("gone:1", gone.guid()).value_or("").find("revoked certificate CN=gone"),
+            std::string::npos);
   EXPECT_THROW(
       {
         Roster r;

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <vector>
 
 #include "sim/base/error.h"
@@ -89,8 +90,9 @@ void check_number_options(CLI::App& app) {
 
 namespace {
 
-// "" if every item of a `delim`-separated list is non-empty.
-std::string empty_item_problem(std::string value, char delim) {
+// nullopt if every item of a `delim`-separated list is non-empty; otherwise
+// what is empty.
+std::optional<std::string> empty_item_problem(std::string value, char delim) {
   // CLI11 also reads "[5,6]" as a list, and drops its empty items too.
   if (value.size() >= 2 && value.front() == '[' && value.back() == ']')
     value = value.substr(1, value.size() - 2);
@@ -98,7 +100,7 @@ std::string empty_item_problem(std::string value, char delim) {
   const std::string d(1, delim);
   if (value.front() == delim || value.back() == delim || value.find(d + d) != std::string::npos)
     return "an empty item in the list (two '" + d + "' in a row, or one at an end)";
-  return "";
+  return std::nullopt;
 }
 
 }  // namespace
@@ -140,9 +142,8 @@ void check_list_items(CLI::App& app, int argc, const char* const* argv) {
     }
     if (o->get_delimiter() == '\0') continue;
     for (const std::string& v : values) {
-      const std::string why = empty_item_problem(v, o->get_delimiter());
-      if (!why.empty())
-        throw InputError(path + (path.empty() ? "" : " ") + name + " '" + v + "': " + why);
+      if (const auto why = empty_item_problem(v, o->get_delimiter()))
+        throw InputError(path + (path.empty() ? "" : " ") + name + " '" + v + "': " + *why);
     }
   }
 }

@@ -21,12 +21,20 @@
 #include "workers/cli/signals.h"
 #include "workers/dds/dds.h"
 #include "workers/dds/dds_config.h"
+#include "workers/nodes/loop.h"
 #include "workers/protocol/protocol.h"
 #include "workers/protocol/senders.h"
 
 namespace tom::workers {
 
 namespace {
+
+// The longest the loop waits for a sample before it looks at the clock and
+// the stop flag again (a signal ends the command within kStopGrace).
+constexpr auto kPassTimeout = std::chrono::milliseconds(100);
+static_assert(kPassTimeout < kStopGrace, "a stop is seen within the grace");
+// The terminal view is redrawn this often.
+constexpr auto kRedrawEvery = std::chrono::seconds(1);
 
 struct MonitorOptions {
   long domain = 0;
@@ -260,8 +268,8 @@ class Trust {
       if (it->second == *p) return "";
       if (announcers_.count(it->second)) return not_bound(*p, w.worker_id, it->second);
     }
-    const std::string why = senders_.announce(w.worker_id, w.host, *p);
-    return why.empty() ? "" : "sent by " + dds::to_hex(*p) + ": " + why;
+    const auto why = senders_.announce(w.worker_id, w.host, *p);
+    return why ? "sent by " + dds::to_hex(*p) + ": " + *why : "";
   }
 
   // The participant the coordinator's Jobs bound worker_id to; nullopt if none.
@@ -550,10 +558,10 @@ void run_monitor(const MonitorOptions& o) {
   View v;
   Watcher watcher(o, v, dash.board.get());
   const bool tty = isatty(STDOUT_FILENO) != 0;
-  auto last_draw = start - std::chrono::seconds(10);
+  Ticker redraw(kRedrawEvery);
   const auto& stop = stop_requested();
   while (!stop) {
-    feed.ws.wait(std::chrono::milliseconds(100));
+    feed.ws.wait(kPassTimeout);
     watcher.take(feed);
     if (dash.server) continue;  // the page draws; nothing to print
     const auto now = std::chrono::steady_clock::now();
@@ -561,10 +569,7 @@ void run_monitor(const MonitorOptions& o) {
       if (now - start >= std::chrono::duration<double>(o.seconds)) break;
       continue;
     }
-    if (now - last_draw >= std::chrono::seconds(1)) {
-      last_draw = now;
-      draw(v, o, tty);
-    }
+    if (redraw.due(now)) draw(v, o, tty);
   }
   if (o.once && o.json)
     std::puts(dash.board->json(0, std::chrono::milliseconds(0)).c_str());

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
 
 #include <spdlog/spdlog.h>
@@ -16,6 +17,7 @@
 #include "sim/base/error.h"
 #include "workers/dds/dds.h"
 #include "workers/nodes/dataset_cache.h"
+#include "workers/nodes/loop.h"
 #include "workers/nodes/version.h"
 #include "workers/protocol/protocol.h"
 #include "workers/protocol/senders.h"
@@ -30,6 +32,16 @@ std::string campaign_id_of(const coord::Ledger& ledger) {
 }
 
 namespace {
+
+// The longest the loop waits without an event: expired leases return to the
+// queue and the queue is assigned at least this often.
+constexpr auto kPassTimeout = std::chrono::milliseconds(200);
+// How often the ledger file is checked and the counts are published.
+constexpr auto kCountsEvery = std::chrono::seconds(1);
+static_assert(kPassTimeout < kCountsEvery, "the counts step rides on the loop's passes");
+
+// The WaitSet tokens of the readers: a pass takes only from those that fired.
+enum ReaderToken : dds::WaitSet::Token { kWorkers = 1, kProgress, kResults, kDatasets };
 
 // The DDS kind of a job is the role of the worker that runs it
 // (coord::role_for).
@@ -139,10 +151,10 @@ class CoordinatorNode {
     if (!o.security_dir.empty())
       spdlog::info("coordinator: DDS Security; {} certificate(s) known from {}/peers",
                    senders_.known_certificates(), o.security_dir);
-    waitset_.attach_data(r_worker_, 1);
-    waitset_.attach_data(r_progress_, 2);
-    waitset_.attach_data(r_result_, 3);
-    waitset_.attach_data(r_dataset_, 4);
+    waitset_.attach_data(r_worker_, kWorkers);
+    waitset_.attach_data(r_progress_, kProgress);
+    waitset_.attach_data(r_result_, kResults);
+    waitset_.attach_data(r_dataset_, kDatasets);
     // One 1 KiB record per job for the whole campaign, not 4 KiB
     // (docs/performance.md, "Coordinator memory"). A secure domain's
     // permissions do not let the coordinator read tomsweep/Job.
@@ -153,18 +165,16 @@ class CoordinatorNode {
     refuse_if_owned_elsewhere();
     publish_ledger();
     publish_campaign(protocol::CampaignState::kRunning);
-    auto last_tick = Clock::now() - std::chrono::seconds(10);
+    Ticker every_second(kCountsEvery);
     CampaignOutcome outcome = CampaignOutcome::kStopped;
     while (!stop_) {
-      waitset_.wait(std::chrono::milliseconds(200));
+      const Fired fired{waitset_.wait(kPassTimeout)};
       for (const dds::ReaderBase* r : std::initializer_list<const dds::ReaderBase*>{
                &r_worker_, &r_progress_, &r_result_, &r_dataset_})
         senders_.learn(*r);
-      tick();
+      tick(fired);
       flush_publishes();
-      const auto now = Clock::now();
-      if (now - last_tick >= std::chrono::seconds(1)) {
-        last_tick = now;
+      if (every_second.due()) {
         if (const auto end = once_a_second()) {
           outcome =
               *end == coord::CampaignEnd::kDone ? CampaignOutcome::kDone : CampaignOutcome::kFailed;
@@ -195,14 +205,14 @@ class CoordinatorNode {
   // transaction and one fsync (plus one for the results log). Nothing of it
   // is published before the commit, so no worker sees a result acknowledged
   // or a job assigned that a crash could still undo.
-  void tick() {
+  void tick(const Fired& fired) {
     coord::LedgerBatch batch(*ledger_);
-    take_datasets();
+    if (fired(kDatasets)) take_datasets();
     senders_.note_announcers(r_worker_);
     drop_departed_workers();  // before take_workers binds anyone new
-    take_workers();
-    take_progress();
-    take_results();
+    if (fired(kWorkers)) take_workers();
+    if (fired(kProgress)) take_progress();
+    if (fired(kResults)) take_results();
     expire_leases();
     assign();
     batch.commit();
@@ -375,9 +385,9 @@ class CoordinatorNode {
         continue;
       }
       if (served_.count(d.dataset_id)) continue;  // already complete and served
-      if (const std::string why = chunk_problem(s.info, d.dataset_id); !why.empty()) {
-        if (senders_.first_time("chunk " + d.dataset_id + " " + why))
-          reject("rejected_chunk", d.dataset_id, "", why);
+      if (const auto why = chunk_problem(s.info, d.dataset_id)) {
+        if (senders_.first_time("chunk " + d.dataset_id + " " + *why))
+          reject("rejected_chunk", d.dataset_id, "", *why);
         continue;
       }
       const coord::ChunkOutcome out = ledger_->store_dataset_chunk(
@@ -422,7 +432,7 @@ class CoordinatorNode {
       if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) {
         // Only the worker's own participant may withdraw it.
         if (s.info.instance_state == dds::InstanceState::kDisposed && from &&
-            !senders_.check(id, *from).empty())
+            senders_.check(id, *from))
           continue;
         if (s.info.instance_state != dds::InstanceState::kAlive) {
           senders_.gone(id);
@@ -432,10 +442,11 @@ class CoordinatorNode {
       }
       if (!s.data.campaign_id.empty() && s.data.campaign_id != id_)
         continue;  // serves another campaign
-      const std::string why = from ? senders_.announce(id, s.data.host, *from)
-                                   : "announced by a writer that left before it was read";
-      if (!why.empty()) {
-        if (senders_.first_time("worker " + why)) reject("rejected_worker", "", id, why);
+      const std::optional<std::string> why =
+          from ? senders_.announce(id, s.data.host, *from)
+               : "announced by a writer that left before it was read";
+      if (why) {
+        if (senders_.first_time("worker " + *why)) reject("rejected_worker", "", id, *why);
         continue;
       }
       const coord::AnnounceOutcome out = workers_.announce(id, announcement(s.data));
@@ -480,9 +491,9 @@ class CoordinatorNode {
       if (!s.info.valid) continue;
       const protocol::Progress& p = s.data;
       if (p.campaign_id != id_) continue;
-      if (const std::string why = sender_problem(r_progress_, s.info, p.worker_id); !why.empty()) {
-        if (senders_.first_time("progress " + p.job_id + "#" + std::to_string(p.attempt) + why))
-          reject("rejected_progress", p.job_id, p.worker_id, why);
+      if (const auto why = sender_problem(r_progress_, s.info, p.worker_id)) {
+        if (senders_.first_time("progress " + p.job_id + "#" + std::to_string(p.attempt) + *why))
+          reject("rejected_progress", p.job_id, p.worker_id, *why);
         continue;
       }
       const auto j = ledger_->job(p.job_id);
@@ -507,17 +518,19 @@ class CoordinatorNode {
     ledger_->log_event(kind, job, worker, why);
   }
 
-  // "" if the writer of a sample may speak for worker_id (senders.h).
-  std::string sender_problem(const dds::ReaderBase& reader, const dds::SampleInfo& info,
-                             const std::string& worker_id) {
+  // nullopt if the writer of a sample may speak for worker_id (senders.h);
+  // otherwise why not.
+  std::optional<std::string> sender_problem(const dds::ReaderBase& reader,
+                                            const dds::SampleInfo& info,
+                                            const std::string& worker_id) {
     const auto from = senders_.participant_of(reader, info.publication);
     if (!from) return "sent by a writer that left before its sample was read";
     return senders_.check(worker_id, *from);
   }
 
-  // "" if a chunk of dataset `id` (a planner job's id) comes from the
-  // participant of a worker that was asked to make it.
-  std::string chunk_problem(const dds::SampleInfo& info, const std::string& id) {
+  // nullopt if a chunk of dataset `id` (a planner job's id) comes from the
+  // participant of a worker that was asked to make it; otherwise why not.
+  std::optional<std::string> chunk_problem(const dds::SampleInfo& info, const std::string& id) {
     const auto from = senders_.participant_of(r_dataset_, info.publication);
     if (!from) return "sent by a writer that left before its chunk was read";
     const auto j = ledger_->job(id);
@@ -525,9 +538,9 @@ class CoordinatorNode {
     if (asked.empty())
       return "chunk of dataset '" + id + "', which no worker was asked to make, sent by " +
              senders_.describe(*from);
-    std::string why;
+    std::optional<std::string> why;
     for (const auto& w : asked)
-      if ((why = senders_.check(w, *from)).empty()) return "";
+      if (!(why = senders_.check(w, *from))) return std::nullopt;
     return why;
   }
 

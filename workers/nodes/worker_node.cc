@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 #include <utility>
@@ -25,6 +26,7 @@
 #include "workers/dds/dds.h"
 #include "workers/nodes/dataset_cache.h"
 #include "workers/nodes/job_runner.h"
+#include "workers/nodes/loop.h"
 #include "workers/nodes/outbox.h"
 #include "workers/nodes/version.h"
 #include "workers/protocol/protocol.h"
@@ -37,12 +39,19 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+// The longest the loop waits without an event: owners are followed, held
+// chunks looked at again and finished jobs reaped at least this often.
+constexpr auto kPassTimeout = std::chrono::milliseconds(250);
+
+// The WaitSet tokens: a pass takes only from the readers that fired.
+enum WaitToken : dds::WaitSet::Token { kJobs = 1, kDatasets, kCampaigns, kJobFinished };
+
 // Free space below which a failed write is blamed on the disk.
 constexpr uint64_t kMinFreeBytes = 64ull << 20;
 
 // Why `dir` cannot take writes ("DIR: no space left (N KiB free)", "DIR: not
-// writable: REASON"), or "" if it can.
-std::string disk_problem(const std::string& dir) {
+// writable: REASON"), or nullopt if it can.
+std::optional<std::string> disk_problem(const std::string& dir) {
   struct statvfs st {};
   if (::statvfs(dir.c_str(), &st) == 0) {
     const uint64_t free_bytes = static_cast<uint64_t>(st.f_bavail) * st.f_frsize;
@@ -56,7 +65,8 @@ std::string disk_problem(const std::string& dir) {
   const std::string why = ok ? "" : std::strerror(errno);
   ::close(fd);
   ::unlink(probe.c_str());
-  return ok ? "" : dir + ": not writable: " + why;
+  if (ok) return std::nullopt;
+  return dir + ": not writable: " + why;
 }
 
 std::string default_cache_dir() {
@@ -129,12 +139,12 @@ class WorkerNode {
         o.slots > 0 ? o.slots : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     fs::create_directories(cache_dir_ + "/checkpoints");
     fs::create_directories(cache_dir_ + "/runs");
-    waitset_.attach_data(r_job_, 1);
-    waitset_.attach_data(r_dataset_, 2);
-    waitset_.attach_data(r_campaign_, 3);
+    waitset_.attach_data(r_job_, kJobs);
+    waitset_.attach_data(r_dataset_, kDatasets);
+    waitset_.attach_data(r_campaign_, kCampaigns);
     // A finished job wakes the loop at once: its result goes out without
     // waiting for the next timeout (that wait was most of a tiny job's cost).
-    waitset_.attach_guard(wake_, 4);
+    waitset_.attach_guard(wake_, kJobFinished);
     load_outbox();
   }
 
@@ -152,11 +162,12 @@ class WorkerNode {
     announce();
     auto last_beat = Clock::now();
     while (!stop_ && !campaign_over_ && fatal().empty()) {
-      waitset_.wait(std::chrono::milliseconds(250));
+      const Fired fired{waitset_.wait(kPassTimeout)};
       follow_owners();
-      take_campaign();
-      take_jobs();  // before the chunks: it names the planner each dataset may come from
-      take_datasets();
+      if (fired(kCampaigns)) take_campaign();
+      // Before the chunks: it names the planner each dataset may come from.
+      if (fired(kJobs)) take_jobs();
+      take_datasets(fired(kDatasets));
       if (refetch_wanted_.exchange(false)) refetch_datasets();
       reap();
       const auto now = Clock::now();
@@ -312,11 +323,18 @@ class WorkerNode {
   // chunks of a campaign whose coordinator is not known yet wait (up to
   // kHeldChunkBytes) until it is. Whatever is accepted is still used only if
   // its bytes hash to the committed content hash (DatasetCache::verified).
-  void take_datasets() {
+  // `arrived_new`: the reader has samples to take (else only the held ones are
+  // looked at again).
+  void take_datasets(bool arrived_new) {
     // The chunks held back earlier, then the new ones, in arrival order.
     std::vector<HeldChunk> arrived;
     arrived.swap(held_chunks_);
     held_bytes_ = 0;
+    if (arrived_new) take_new_chunks(arrived);
+    for (HeldChunk& c : arrived) take_chunk(c);
+  }
+
+  void take_new_chunks(std::vector<HeldChunk>& arrived) {
     for (auto& s : r_dataset_.take(64)) {
       if (!s.info.valid) continue;
       if (!o_.campaign.empty() && s.data.campaign_id != o_.campaign) continue;
@@ -325,7 +343,6 @@ class WorkerNode {
       if (*from == participant_.guid()) continue;  // our own planner's: cached as made
       arrived.push_back({std::move(s.data), *from});
     }
-    for (HeldChunk& c : arrived) take_chunk(c);
   }
 
   void take_chunk(HeldChunk& c) {
@@ -378,7 +395,7 @@ class WorkerNode {
     last_refetch_ = now;
     spdlog::info("worker {}: fetching datasets again", id_);
     r_dataset_ = dds::Reader<protocol::Dataset>(participant_, t_dataset_, protocol::qos::dataset());
-    waitset_.attach_data(r_dataset_, 2);
+    waitset_.attach_data(r_dataset_, kDatasets);
   }
 
   void take_jobs() {
@@ -486,8 +503,8 @@ class WorkerNode {
       // A full or unwritable cache is this host's fault, not the job's: no
       // failure is reported (it would use an attempt); the worker stops and
       // the coordinator re-queues the job when its liveliness is lost.
-      if (const std::string disk = disk_problem(cache_dir_); !disk.empty()) {
-        set_fatal(disk + " (job " + r.job.job_id + ": " + e.what() + ")");
+      if (const auto disk = disk_problem(cache_dir_)) {
+        set_fatal(*disk + " (job " + r.job.job_id + ": " + e.what() + ")");
         r.finished = true;
         wake_.trigger();
         return;

@@ -164,18 +164,18 @@ std::string Senders::describe(const dds::Guid& p) const {
   return s + " (" + (e->revoked ? "revoked certificate " : "") + e->subject + ")";
 }
 
-std::string Senders::announce(const std::string& worker_id, const std::string& host,
-                              const dds::Guid& p) {
+std::optional<std::string> Senders::announce(const std::string& worker_id, const std::string& host,
+                                             const dds::Guid& p) {
   if (revoked(p)) return describe(p) + " announced worker '" + worker_id + "'";
   auto it = workers_.find(worker_id);
   if (it == workers_.end()) {
     workers_[worker_id] = Binding{p, host_of(p, host), true};
-    return "";
+    return std::nullopt;
   }
   Binding& b = it->second;
   if (b.participant == p) {
     b.live = true;
-    return "";
+    return std::nullopt;
   }
   const bool holder_gone = announcers_known_ && !announcers_.count(b.participant);
   if (b.live && !(holder_gone && b.host == host_of(p, host)))
@@ -185,7 +185,7 @@ std::string Senders::announce(const std::string& worker_id, const std::string& h
     return describe(p) + " announced worker '" + worker_id + "' of another host (" +
            describe(b.participant) + ", departed)";
   b = Binding{p, host_of(p, host), true};
-  return "";
+  return std::nullopt;
 }
 
 void Senders::gone(const std::string& worker_id) {
@@ -193,17 +193,17 @@ void Senders::gone(const std::string& worker_id) {
   if (it != workers_.end()) it->second.live = false;
 }
 
-std::string Senders::check(const std::string& worker_id, const dds::Guid& p) const {
+std::optional<std::string> Senders::check(const std::string& worker_id, const dds::Guid& p) const {
   if (revoked(p)) return "sent by " + describe(p);
   const auto it = workers_.find(worker_id);
   if (it == workers_.end())
     return "sent by " + describe(p) + " as worker '" + worker_id +
            "', which never announced itself on tomsweep/Worker";
   const Binding& b = it->second;
-  if (b.participant == p) return "";
+  if (b.participant == p) return std::nullopt;
   if (!b.live)
     for (const auto& [id, other] : workers_)
-      if (other.live && other.participant == p && other.host == b.host) return "";
+      if (other.live && other.participant == p && other.host == b.host) return std::nullopt;
   return "sent by " + describe(p) + ", not by worker '" + worker_id + "' (" +
          describe(b.participant) + ")";
 }

@@ -86,20 +86,21 @@ class Senders {
   // not yet taken shows on no sample of its own once that one is taken).
   bool departed(const std::string& worker_id) const;
   // A tomsweep/Worker sample for worker_id, claiming `host`, written by p.
-  // Returns "" if p speaks for worker_id from now on; otherwise why not
+  // Returns nullopt if p speaks for worker_id from now on; otherwise why not
   // (the id belongs to another live participant, or to a departed one on
   // another host, or p's certificate is revoked). A participant of the same
   // host takes over the id of one whose Worker writer is gone (a restarted
   // worker with a fixed --id), even before its instance ended.
-  std::string announce(const std::string& worker_id, const std::string& host, const dds::Guid& p);
+  std::optional<std::string> announce(const std::string& worker_id, const std::string& host,
+                                      const dds::Guid& p);
   // The worker's tomsweep/Worker instance ended (disposed, or no writer left):
   // its participant no longer holds the id, and a later participant of the
   // same host may take it over (a restarted worker re-sending its outbox).
   void gone(const std::string& worker_id);
-  // "" if p may send samples as worker_id: p announced it, or it departed and
-  // p is a live announced participant of the same host. Otherwise why not,
-  // naming p as describe() does.
-  std::string check(const std::string& worker_id, const dds::Guid& p) const;
+  // nullopt if p may send samples as worker_id: p announced it, or it
+  // departed and p is a live announced participant of the same host.
+  // Otherwise why not, naming p as describe() does.
+  std::optional<std::string> check(const std::string& worker_id, const dds::Guid& p) const;
   // The participant worker_id is bound to (live or departed); nullopt if it
   // never announced itself.
   std::optional<dds::Guid> participant(const std::string& worker_id) const;
