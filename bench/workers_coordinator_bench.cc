@@ -59,7 +59,7 @@
 
 #include "coordinator/campaign/jobs.h"
 #include "sim/dataset.h"
-#include "sim/stats.h"
+#include "sim/episode_stats.h"
 #include "tests/workers/domains.h"
 #include "workers/dds/dds.h"
 #include "workers/nodes/dataset_cache.h"

@@ -1,4 +1,4 @@
-#include "sim/stats.h"
+#include "sim/episode_stats.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,5 @@
-// Summary statistics of a dataset, as printed by `tomsweep inspect`.
+// Summary statistics of a dataset's episodes, as printed by `tomsweep inspect`
+// (the statistics of result tables are coordinator/analysis/stats.h).
 #pragma once
 
 #include <string>

@@ -195,13 +195,9 @@ void configure_threads(int threads);
 // non-empty, a checkpoint is written there after every epoch and a run with
 // the same settings and data resumes from it, ending bit-identical to an
 // uninterrupted run. `hooks` (TrainHooks) report progress and take a cancel.
-// Returns the run JSON: {"settings", "model", "epochs_run", "best_epoch",
-// "best_val_target_accuracy", "train_samples", "val_samples", "val_maps",
-// "unplaceable_samples", "train_simulations", "history": [{"epoch", "lr", "loss": {target, action,
-// position, belief, l1, l2}, "val_target_accuracy", "val_action_accuracy", "samples_per_s"}],
-// "cancelled", "resumed_from_epoch" (the checkpoint's epoch, 0 = a fresh
-// start)}. Calls configure_threads(settings.threads). Not reentrant with
-// other LibTorch work in the same process that needs other thread counts.
+// Returns the run JSON (its keys: docs/sps.md, "Run JSON"; "resumed_from_epoch"
+// is the checkpoint's epoch, 0 for a fresh start). Calls configure_threads(settings.threads). Not
+// reentrant with other LibTorch work in the same process that needs other thread counts.
 nlohmann::json train(const TrainSettings& settings, const std::vector<const sim::Dataset*>& data,
                      const std::string& model_out, const std::string& checkpoint_dir = {},
                      const TrainHooks& hooks = {});
@@ -216,13 +212,8 @@ std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& 
 // empty or {"all"} every phase; unknown names throw InputError. Samples
 // (min_history, include_final, window) follow the model's settings;
 // distractor placement per condition is fixed by `seed` and is the one
-// observer_bound() uses. Returns the metrics JSON: {"conditions": {name:
-// {"target_accuracy", "samples", "skipped", "bound", "bound_history",
-// "bound_agnostic", "ceiling", "motion", "phases": {phase: {"target_accuracy",
-// "samples", "bound", "bound_history", "bound_agnostic", "ceiling", "motion"}}}},
-// "next_action_accuracy",
-// "next_position_accuracy", "belief_kl" (null for nobel or belief-less data), "model", "seed",
-// "arch", "train_simulations", "min_history", "include_final", "window"}. Samples of `global` (and
+// observer_bound() uses. Returns the metrics JSON (its keys: docs/sps.md,
+// "Metrics JSON"; "belief_kl" is null for nobel or belief-less data). Samples of `global` (and
 // the action, position and belief numbers) come from the trajectories whose simulation count equals
 // the training data's, or all trajectories if no such count is present.
 // `readings` ({key: value}) replaces the model's test-side readings, visible
@@ -252,11 +243,8 @@ std::string counts_text(const std::set<uint32_t>& counts);
 // agnostic window observer otherwise: not a bound but what the input is known to allow, with
 // no step counted as known). `train_simulations` picks the base
 // trajectories as in evaluate() (0: the first simulation count of the first
-// dataset). Returns {"conditions": {name: {"samples", "skipped", "bound",
-// "bound_history", "bound_agnostic", "ceiling", "motion", "phases": {...}}}, "seed", "window",
-// "include_final",
-// "min_history", "distractors", "train_simulations"}. Torch-free work only;
-// thread-safe.
+// dataset). Returns the bound JSON (its keys: docs/sps.md, "Bound JSON").
+// Torch-free work only; thread-safe.
 nlohmann::json observer_bound(const std::vector<const sim::Dataset*>& test,
                               const std::vector<std::string>& conditions,
                               const std::vector<std::string>& phases, const TrainSettings& settings,

@@ -2,8 +2,8 @@
 // "Jobs"): the kinds and states of a job and their names, the descriptor of
 // each kind of job and the result payloads, each with one to_json / from_json
 // pair that validates once. Everything else passes these structs; the ledger
-// and the DDS topics carry their JSON. Torch-free and light: workers/dds/dds.cc
-// includes it.
+// and the DDS topics carry their JSON. Torch-free and light:
+// workers/protocol/protocol.cc includes it for the names of states and kinds.
 //
 // Versions: every document is version kJobContractVersion. Version 1 writes no
 // "version" key, so the ids of jobs in existing ledgers (hashes of the

@@ -16,7 +16,7 @@
 
 #include "sim/base/error.h"
 #include "sim/base/rng.h"
-#include "sim/stats.h"
+#include "sim/episode_stats.h"
 #include "tests/crash_child.h"
 
 namespace tom::sim {

@@ -1,6 +1,8 @@
-// Subcommand registration for the tomsweep CLI. Each add_*_commands() adds its
-// subcommands to `app`; their callbacks run the command inside App::parse and
-// report bad input by throwing tom::InputError (exit 2 in main).
+// The tomsweep CLI: one add_*_commands() per cli_*.cc file, each adding its
+// subcommands to `app` (main.cc calls them all), and the option checks and
+// helpers the commands share (cli_common.cc). The callbacks run the command
+// inside App::parse and report bad input by throwing tom::InputError (exit 2
+// in main).
 #pragma once
 
 #include <CLI/CLI.hpp>

@@ -11,7 +11,7 @@
 #include "coordinator/campaign/jobs.h"
 #include "sim/base/error.h"
 #include "sim/dataset.h"
-#include "sim/stats.h"
+#include "sim/episode_stats.h"
 #include "sps/api.h"
 #include "workers/nodes/dataset_cache.h"
 #include "workers/nodes/version.h"
