@@ -5,13 +5,14 @@ find_package(OpenSSL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
-# Thin RAII over Cyclone DDS's C API: the only code that calls dds_*.
+# Thin RAII over Cyclone DDS's C API: the only code that calls dds_*, and the
+# only target that links ddsc (privately: its headers do not include the C API).
 file(GLOB TOM_DDS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dds/*.cc)
 add_library(tom_dds ${TOM_DDS_SOURCES})
 target_include_directories(tom_dds PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tom_dds
-  PUBLIC tom_base CycloneDDS::ddsc
-  PRIVATE tom_warnings)
+  PUBLIC tom_base
+  PRIVATE CycloneDDS::ddsc tom_warnings nlohmann_json::nlohmann_json)
 
 # tomsweep's messages, topics, QoS and sender checks.
 file(GLOB TOM_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/protocol/*.cc)
@@ -43,7 +44,15 @@ target_link_libraries(tom_nodes
 file(GLOB TOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc
      ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/*.cc)
 list(REMOVE_ITEM TOM_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
-add_library(tom_cli ${TOM_CLI_SOURCES})
+# The dashboard's page is cli/dashboard/page.html, compiled in as bytes.
+set(TOM_PAGE_HTML ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/page.html)
+set(TOM_PAGE_CC ${TOM_BUILD_ID_DIR}/dashboard_page.cc)
+add_custom_command(OUTPUT ${TOM_PAGE_CC}
+  COMMAND ${CMAKE_COMMAND} -DIN=${TOM_PAGE_HTML} -DOUT=${TOM_PAGE_CC}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/embed_page.cmake
+  DEPENDS ${TOM_PAGE_HTML} ${CMAKE_CURRENT_SOURCE_DIR}/cli/dashboard/embed_page.cmake
+  COMMENT "tomsweep dashboard page")
+add_library(tom_cli ${TOM_CLI_SOURCES} ${TOM_PAGE_CC})
 target_include_directories(tom_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tom_cli
   PUBLIC tom_nodes CLI11::CLI11 spdlog::spdlog

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
 
 #include <spdlog/spdlog.h>
@@ -18,6 +19,7 @@
 #include "sim/base/error.h"
 #include "workers/dds/dds.h"
 #include "workers/nodes/dataset_cache.h"
+#include "workers/nodes/loop.h"
 #include "workers/nodes/version.h"
 #include "workers/protocol/protocol.h"
 #include "workers/protocol/senders.h"
@@ -33,35 +35,45 @@ std::string campaign_id_of(const coord::Ledger& ledger) {
 
 namespace {
 
+// The longest the loop waits without an event: expired leases return to the
+// queue and the queue is assigned at least this often.
+constexpr auto kPassTimeout = std::chrono::milliseconds(200);
+// How often the ledger file is checked and the counts are published.
+constexpr auto kCountsEvery = std::chrono::seconds(1);
+static_assert(kPassTimeout < kCountsEvery, "the counts step rides on the loop's passes");
+
+// The WaitSet tokens of the readers: a pass takes only from those that fired.
+enum ReaderToken : dds::WaitSet::Token { kWorkers = 1, kProgress, kResults, kDatasets };
+
 // The DDS kind of a job is the role of the worker that runs it
 // (coord::role_for).
-dds::JobKind to_dds(coord::Role r) {
-  return r == coord::Role::kTrain ? dds::JobKind::kTrain : dds::JobKind::kPlan;
+protocol::JobKind to_dds(coord::Role r) {
+  return r == coord::Role::kTrain ? protocol::JobKind::kTrain : protocol::JobKind::kPlan;
 }
 
-coord::Role to_role(dds::JobKind k) {
-  return k == dds::JobKind::kTrain ? coord::Role::kTrain : coord::Role::kPlan;
+coord::Role to_role(protocol::JobKind k) {
+  return k == protocol::JobKind::kTrain ? coord::Role::kTrain : coord::Role::kPlan;
 }
 
-dds::JobState to_dds(coord::JobState s) {
+protocol::JobState to_dds(coord::JobState s) {
   switch (s) {
     case coord::JobState::kPending:
-      return dds::JobState::kPending;
+      return protocol::JobState::kPending;
     case coord::JobState::kAssigned:
-      return dds::JobState::kAssigned;
+      return protocol::JobState::kAssigned;
     case coord::JobState::kRunning:
-      return dds::JobState::kRunning;
+      return protocol::JobState::kRunning;
     case coord::JobState::kDone:
-      return dds::JobState::kDone;
+      return protocol::JobState::kDone;
     case coord::JobState::kFailed:
-      return dds::JobState::kFailed;
+      return protocol::JobState::kFailed;
   }
-  return dds::JobState::kPending;
+  return protocol::JobState::kPending;
 }
 
-coord::WorkerAnnouncement announcement(const dds::Worker& w) {
+coord::WorkerAnnouncement announcement(const protocol::Worker& w) {
   coord::WorkerAnnouncement a;
-  for (const dds::JobKind k : w.roles) a.roles.insert(to_role(k));
+  for (const protocol::JobKind k : w.roles) a.roles.insert(to_role(k));
   a.slots = w.total_slots;
   a.pid = w.pid;
   a.campaign = w.campaign_id;
@@ -69,7 +81,7 @@ coord::WorkerAnnouncement announcement(const dds::Worker& w) {
   return a;
 }
 
-coord::ResultMessage result_message(const dds::Result& r) {
+coord::ResultMessage result_message(const protocol::Result& r) {
   coord::ResultMessage m;
   m.job = r.job_id;
   m.campaign = r.campaign_id;
@@ -97,18 +109,19 @@ class CoordinatorNode {
         t_progress_(participant_),
         t_result_(participant_),
         t_dataset_(participant_),
-        w_campaign_(participant_, t_campaign_, dds::qos::campaign()),
-        w_job_(participant_, t_job_, dds::qos::job()),
-        w_dataset_(participant_, t_dataset_, dds::qos::dataset()),
-        r_worker_(participant_, t_worker_, dds::qos::worker_reader()),
-        r_progress_(participant_, t_progress_, dds::qos::progress()),
-        r_result_(participant_, t_result_, dds::qos::result()),
-        r_dataset_(participant_, t_dataset_, dds::qos::dataset()),
+        w_campaign_(participant_, t_campaign_, protocol::qos::campaign()),
+        w_job_(participant_, t_job_, protocol::qos::job()),
+        w_dataset_(participant_, t_dataset_, protocol::qos::dataset()),
+        r_worker_(participant_, t_worker_, protocol::qos::worker_reader()),
+        r_progress_(participant_, t_progress_, protocol::qos::progress()),
+        r_result_(participant_, t_result_, protocol::qos::result()),
+        r_dataset_(participant_, t_dataset_, protocol::qos::dataset()),
         // 16 a key: a rival's claim is not replaced by this one's own sample.
-        r_campaign_(participant_, t_campaign_, dds::qos::campaign().keep_last(16)),
+        r_campaign_(participant_, t_campaign_, protocol::qos::campaign().keep_last(16)),
         waitset_(participant_),
-        senders_(!o.security_dir.empty(),
-                 o.security_dir.empty() ? Roster() : Roster::load(o.security_dir)) {
+        senders_(!o.security_dir.empty(), o.security_dir.empty()
+                                              ? protocol::Roster()
+                                              : protocol::Roster::load(o.security_dir)) {
     if (o.lease_s <= 0) throw InputError("--lease must be > 0 seconds");
     if (o.max_attempts < 0) throw InputError("--max-attempts must be >= 0");
     if (o.max_lost < 0) throw InputError("--max-lost must be >= 0");
@@ -149,10 +162,10 @@ class CoordinatorNode {
     if (!o.security_dir.empty())
       spdlog::info("coordinator: DDS Security; {} certificate(s) known from {}/peers",
                    senders_.known_certificates(), o.security_dir);
-    waitset_.attach_data(r_worker_, 1);
-    waitset_.attach_data(r_progress_, 2);
-    waitset_.attach_data(r_result_, 3);
-    waitset_.attach_data(r_dataset_, 4);
+    waitset_.attach_data(r_worker_, kWorkers);
+    waitset_.attach_data(r_progress_, kProgress);
+    waitset_.attach_data(r_result_, kResults);
+    waitset_.attach_data(r_dataset_, kDatasets);
     // One 1 KiB record per job for the whole campaign, not 4 KiB
     // (docs/performance.md, "Coordinator memory"). A secure domain's
     // permissions do not let the coordinator read tomsweep/Job.
@@ -162,19 +175,17 @@ class CoordinatorNode {
   CampaignOutcome run() {
     claim_campaign();
     publish_ledger();
-    publish_campaign(dds::CampaignState::kRunning);
-    auto last_tick = Clock::now() - std::chrono::seconds(10);
+    publish_campaign(protocol::CampaignState::kRunning);
+    Ticker every_second(kCountsEvery);
     CampaignOutcome outcome = CampaignOutcome::kStopped;
     while (!stop_) {
-      waitset_.wait(std::chrono::milliseconds(200));
+      const Fired fired{waitset_.wait(kPassTimeout)};
       for (const dds::ReaderBase* r : std::initializer_list<const dds::ReaderBase*>{
                &r_worker_, &r_progress_, &r_result_, &r_dataset_})
         senders_.learn(*r);
-      tick();
+      tick(fired);
       flush_publishes();
-      const auto now = Clock::now();
-      if (now - last_tick >= std::chrono::seconds(1)) {
-        last_tick = now;
+      if (every_second.due()) {
         if (const auto end = once_a_second()) {
           outcome =
               *end == coord::CampaignEnd::kDone ? CampaignOutcome::kDone : CampaignOutcome::kFailed;
@@ -206,14 +217,14 @@ class CoordinatorNode {
   // transaction and one fsync (plus one for the results log). Nothing of it
   // is published before the commit, so no worker sees a result acknowledged
   // or a job assigned that a crash could still undo.
-  void tick() {
+  void tick(const Fired& fired) {
     coord::LedgerBatch batch(*ledger_);
-    take_datasets();
+    if (fired(kDatasets)) take_datasets();
     senders_.note_announcers(r_worker_);
     drop_departed_workers();  // before take_workers binds anyone new
-    take_workers();
-    take_progress();
-    take_results();
+    if (fired(kWorkers)) take_workers();
+    if (fired(kProgress)) take_progress();
+    if (fired(kResults)) take_results();
     expire_leases();
     assign();
     batch.commit();
@@ -240,7 +251,7 @@ class CoordinatorNode {
       flush_publishes();
     }
     const coord::LedgerCounts c = ledger_->counts();
-    publish_campaign(dds::CampaignState::kRunning, &c);
+    publish_campaign(protocol::CampaignState::kRunning, &c);
     if (o_.on_tick) o_.on_tick(c);
     return coord::campaign_end(c, [&] { return !ledger_->ready_jobs(1).empty(); });
   }
@@ -280,9 +291,9 @@ class CoordinatorNode {
         spdlog::warn("coordinator: {} interrupted job(s) back in the queue", released.size());
     }
     const coord::LedgerCounts c = ledger_->counts();
-    publish_campaign(outcome == CampaignOutcome::kDone     ? dds::CampaignState::kDone
-                     : outcome == CampaignOutcome::kFailed ? dds::CampaignState::kFailed
-                                                           : dds::CampaignState::kStopped,
+    publish_campaign(outcome == CampaignOutcome::kDone     ? protocol::CampaignState::kDone
+                     : outcome == CampaignOutcome::kFailed ? protocol::CampaignState::kFailed
+                                                           : protocol::CampaignState::kStopped,
                      &c);
     if (o_.on_tick) o_.on_tick(c);
     // Stopped (a signal): the command has under a second to end, so wait less.
@@ -294,7 +305,7 @@ class CoordinatorNode {
   // One coordinator per campaign on a domain: another one already running
   // it (with its own ledger) would hand the same jobs out twice. A start-up
   // handshake on tomsweep/Campaign: this coordinator writes its claim
-  // (dds::is_startup_claim), then listens for kOwnerWait. A rival's real
+  // (protocol::is_startup_claim), then listens for kOwnerWait. A rival's real
   // sample (it is past its own handshake) means that one runs; a rival's
   // claim (it starts now too) is settled by the lower "host:pid" name, which
   // both sides compute alike. The loser throws InputError naming the winner.
@@ -303,11 +314,11 @@ class CoordinatorNode {
   // one sees inside its own window.
   void claim_campaign() {
     constexpr auto kOwnerWait = std::chrono::milliseconds(2000);
-    dds::Campaign claim;
+    protocol::Campaign claim;
     claim.campaign_id = id_;
     claim.name = campaign_.name;
     claim.spec_hash = ledger_->spec_hash();
-    claim.state = dds::CampaignState::kRunning;
+    claim.state = protocol::CampaignState::kRunning;
     claim.coordinator = coordinator_name_;
     claim.started_unix_ms = static_cast<int64_t>(std::llround(ledger_->started() * 1000.0));
     w_campaign_.write(claim);
@@ -317,11 +328,11 @@ class CoordinatorNode {
       for (auto& s : r_campaign_.read(64)) {
         if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) continue;
         if (s.info.publication == w_campaign_.instance_handle()) continue;
-        const dds::Campaign& c = s.data;
-        if (c.campaign_id != id_ || c.state != dds::CampaignState::kRunning) continue;
+        const protocol::Campaign& c = s.data;
+        if (c.campaign_id != id_ || c.state != protocol::CampaignState::kRunning) continue;
         const std::string refusal =
             "; this coordinator (" + coordinator_name_ + ", ledger " + o_.db + ") refuses to start";
-        if (!dds::is_startup_claim(c))
+        if (!protocol::is_startup_claim(c))
           throw InputError("campaign '" + campaign_.name + "' (" + id_ +
                            ") already has a coordinator on DDS domain " +
                            std::to_string(o_.domain) + ": " + c.coordinator + refusal);
@@ -350,7 +361,7 @@ class CoordinatorNode {
   }
 
   void publish_now(const coord::JobRecord& j) {
-    dds::Job m;
+    protocol::Job m;
     m.job_id = j.id;
     m.campaign_id = id_;
     m.kind = to_dds(coord::role_for(j.kind));
@@ -390,13 +401,14 @@ class CoordinatorNode {
     return committed_[id] = h->get<std::string>();
   }
 
-  void publish_campaign(dds::CampaignState state, const coord::LedgerCounts* counts = nullptr) {
+  void publish_campaign(protocol::CampaignState state,
+                        const coord::LedgerCounts* counts = nullptr) {
     coord::LedgerCounts local;
     if (!counts) {
       local = ledger_->counts();
       counts = &local;
     }
-    dds::Campaign m;
+    protocol::Campaign m;
     m.campaign_id = id_;
     m.name = campaign_.name;
     m.spec_hash = ledger_->spec_hash();
@@ -422,7 +434,7 @@ class CoordinatorNode {
     for (int i = 0; i < info->chunk_count; ++i) {
       auto bytes = ledger_->dataset_chunk(id, i);
       if (!bytes) return;
-      dds::Dataset c = dds::dataset_chunk_header(
+      protocol::Dataset c = protocol::dataset_chunk_header(
           id_, id, info->content_hash, static_cast<uint64_t>(info->total_size),
           static_cast<uint32_t>(info->chunk_count), static_cast<uint32_t>(i));
       c.chunk = std::move(*bytes);
@@ -434,16 +446,16 @@ class CoordinatorNode {
   void take_datasets() {
     for (auto& s : r_dataset_.take(64)) {
       if (!s.info.valid || s.info.publication == w_dataset_.instance_handle()) continue;
-      const dds::Dataset& d = s.data;
+      const protocol::Dataset& d = s.data;
       if (d.campaign_id != id_) {
         reject(coord::EventKind::kRejectedChunk, d.dataset_id, "",
                "dataset chunk of campaign '" + d.campaign_id + "'");
         continue;
       }
       if (served_.count(d.dataset_id)) continue;  // already complete and served
-      if (const std::string why = chunk_problem(s.info, d.dataset_id); !why.empty()) {
-        if (senders_.first_time("chunk " + d.dataset_id + " " + why))
-          reject(coord::EventKind::kRejectedChunk, d.dataset_id, "", why);
+      if (const auto why = chunk_problem(s.info, d.dataset_id)) {
+        if (senders_.first_time("chunk " + d.dataset_id + " " + *why))
+          reject(coord::EventKind::kRejectedChunk, d.dataset_id, "", *why);
         continue;
       }
       const coord::ChunkOutcome out = ledger_->store_dataset_chunk(
@@ -488,7 +500,7 @@ class CoordinatorNode {
       if (!s.info.valid || s.info.instance_state != dds::InstanceState::kAlive) {
         // Only the worker's own participant may withdraw it.
         if (s.info.instance_state == dds::InstanceState::kDisposed && from &&
-            !senders_.check(id, *from).empty())
+            senders_.check(id, *from))
           continue;
         if (s.info.instance_state != dds::InstanceState::kAlive) {
           senders_.gone(id);
@@ -498,11 +510,12 @@ class CoordinatorNode {
       }
       if (!s.data.campaign_id.empty() && s.data.campaign_id != id_)
         continue;  // serves another campaign
-      const std::string why = from ? senders_.announce(id, s.data.host, *from)
-                                   : "announced by a writer that left before it was read";
-      if (!why.empty()) {
-        if (senders_.first_time("worker " + why))
-          reject(coord::EventKind::kRejectedWorker, "", id, why);
+      const std::optional<std::string> why =
+          from ? senders_.announce(id, s.data.host, *from)
+               : "announced by a writer that left before it was read";
+      if (why) {
+        if (senders_.first_time("worker " + *why))
+          reject(coord::EventKind::kRejectedWorker, "", id, *why);
         continue;
       }
       const coord::AnnounceOutcome out = workers_.announce(id, announcement(s.data));
@@ -545,11 +558,11 @@ class CoordinatorNode {
   void take_progress() {
     for (auto& s : r_progress_.take()) {
       if (!s.info.valid) continue;
-      const dds::Progress& p = s.data;
+      const protocol::Progress& p = s.data;
       if (p.campaign_id != id_) continue;
-      if (const std::string why = sender_problem(r_progress_, s.info, p.worker_id); !why.empty()) {
-        if (senders_.first_time("progress " + p.job_id + "#" + std::to_string(p.attempt) + why))
-          reject(coord::EventKind::kRejectedProgress, p.job_id, p.worker_id, why);
+      if (const auto why = sender_problem(r_progress_, s.info, p.worker_id)) {
+        if (senders_.first_time("progress " + p.job_id + "#" + std::to_string(p.attempt) + *why))
+          reject(coord::EventKind::kRejectedProgress, p.job_id, p.worker_id, *why);
         continue;
       }
       const auto j = ledger_->job(p.job_id);
@@ -574,17 +587,19 @@ class CoordinatorNode {
     ledger_->log_event(kind, job, worker, why);
   }
 
-  // "" if the writer of a sample may speak for worker_id (senders.h).
-  std::string sender_problem(const dds::ReaderBase& reader, const dds::SampleInfo& info,
-                             const std::string& worker_id) {
+  // nullopt if the writer of a sample may speak for worker_id (senders.h);
+  // otherwise why not.
+  std::optional<std::string> sender_problem(const dds::ReaderBase& reader,
+                                            const dds::SampleInfo& info,
+                                            const std::string& worker_id) {
     const auto from = senders_.participant_of(reader, info.publication);
     if (!from) return "sent by a writer that left before its sample was read";
     return senders_.check(worker_id, *from);
   }
 
-  // "" if a chunk of dataset `id` (a planner job's id) comes from the
-  // participant of a worker that was asked to make it.
-  std::string chunk_problem(const dds::SampleInfo& info, const std::string& id) {
+  // nullopt if a chunk of dataset `id` (a planner job's id) comes from the
+  // participant of a worker that was asked to make it; otherwise why not.
+  std::optional<std::string> chunk_problem(const dds::SampleInfo& info, const std::string& id) {
     const auto from = senders_.participant_of(r_dataset_, info.publication);
     if (!from) return "sent by a writer that left before its chunk was read";
     const auto j = ledger_->job(id);
@@ -592,9 +607,9 @@ class CoordinatorNode {
     if (asked.empty())
       return "chunk of dataset '" + id + "', which no worker was asked to make, sent by " +
              senders_.describe(*from);
-    std::string why;
+    std::optional<std::string> why;
     for (const auto& w : asked)
-      if ((why = senders_.check(w, *from)).empty()) return "";
+      if (!(why = senders_.check(w, *from))) return std::nullopt;
     return why;
   }
 
@@ -694,26 +709,26 @@ class CoordinatorNode {
   std::string id_;
   std::string coordinator_name_;
   dds::Participant participant_;
-  dds::Topic<dds::Campaign> t_campaign_;
-  dds::Topic<dds::Job> t_job_;
-  dds::Topic<dds::Worker> t_worker_;
-  dds::Topic<dds::Progress> t_progress_;
-  dds::Topic<dds::Result> t_result_;
-  dds::Topic<dds::Dataset> t_dataset_;
-  dds::Writer<dds::Campaign> w_campaign_;
-  dds::Writer<dds::Job> w_job_;
-  dds::Writer<dds::Dataset> w_dataset_;
-  dds::Reader<dds::Worker> r_worker_;
-  dds::Reader<dds::Progress> r_progress_;
-  dds::Reader<dds::Result> r_result_;
-  dds::Reader<dds::Dataset> r_dataset_;
-  dds::Reader<dds::Campaign> r_campaign_;  // other coordinators of this campaign
+  dds::Topic<protocol::Campaign> t_campaign_;
+  dds::Topic<protocol::Job> t_job_;
+  dds::Topic<protocol::Worker> t_worker_;
+  dds::Topic<protocol::Progress> t_progress_;
+  dds::Topic<protocol::Result> t_result_;
+  dds::Topic<protocol::Dataset> t_dataset_;
+  dds::Writer<protocol::Campaign> w_campaign_;
+  dds::Writer<protocol::Job> w_job_;
+  dds::Writer<protocol::Dataset> w_dataset_;
+  dds::Reader<protocol::Worker> r_worker_;
+  dds::Reader<protocol::Progress> r_progress_;
+  dds::Reader<protocol::Result> r_result_;
+  dds::Reader<protocol::Dataset> r_dataset_;
+  dds::Reader<protocol::Campaign> r_campaign_;  // other coordinators of this campaign
   dds::WaitSet waitset_;
   coord::WorkerTable workers_;
   std::set<std::string> served_;
   std::map<std::string, std::string> committed_;  // dataset id -> committed content hash
   coord::ResultJudge judge_;
-  Senders senders_;                      // who may speak for which worker
+  protocol::Senders senders_;            // who may speak for which worker
   coord::DatasetMakers makers_;          // who may send a planner job's dataset
   std::vector<std::string> job_ids_;     // every job, until run() has published them
   // Adaptive campaigns: the full grid, and the plan at the last count of done jobs.
