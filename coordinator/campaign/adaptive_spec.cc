@@ -38,6 +38,30 @@ int64_t int_of(const std::string& source, const toml::node& n, const std::string
   return *v;
 }
 
+// adaptive.looks: ascending seed counts in [2, max_seeds].
+std::vector<int> parse_looks(const std::string& source, const toml::node& v, const std::string& key,
+                             int max_seeds) {
+  std::vector<int> looks;
+  const toml::array* arr = v.as_array();
+  if (!arr || arr->empty()) fail(source, v, key, "expected a non-empty array of seed counts");
+  for (const toml::node& x : *arr) {
+    const int64_t n = int_of(source, x, key);
+    if (n < 2)
+      fail(source, x, key, "a look needs at least 2 seeds per arm, got " + std::to_string(n));
+    if (n > max_seeds)
+      fail(source, x, key,
+           "look " + std::to_string(n) + " is above the maximum, the " + std::to_string(max_seeds) +
+               " seeds of grid.seed");
+    if (!looks.empty() && n <= looks.back())
+      fail(source, x, key, "looks must be strictly ascending");
+    looks.push_back(static_cast<int>(n));
+  }
+  return looks;
+}
+
+void check_rules(const std::string& source, const toml::node& node, const toml::table& t,
+                 const toml::node* looks_node, const Campaign& c, Campaign::Adaptive& a);
+
 }  // namespace
 
 const std::vector<std::string>& adaptive_table_ids() {
@@ -79,20 +103,7 @@ Campaign::Adaptive parse_adaptive(const toml::table& root, const std::string& so
       a.rung_seeds = static_cast<int>(n);
     } else if (name == "looks") {
       looks_node = &v;
-      const toml::array* arr = v.as_array();
-      if (!arr || arr->empty()) fail(source, v, key, "expected a non-empty array of seed counts");
-      for (const toml::node& x : *arr) {
-        const int64_t n = int_of(source, x, key);
-        if (n < 2)
-          fail(source, x, key, "a look needs at least 2 seeds per arm, got " + std::to_string(n));
-        if (n > max_seeds)
-          fail(source, x, key,
-               "look " + std::to_string(n) + " is above the maximum, the " +
-                   std::to_string(max_seeds) + " seeds of grid.seed");
-        if (!a.looks.empty() && n <= a.looks.back())
-          fail(source, x, key, "looks must be strictly ascending");
-        a.looks.push_back(static_cast<int>(n));
-      }
+      a.looks = parse_looks(source, v, key, max_seeds);
     } else if (name == "spending") {
       a.spending = text_of(source, v, key, {"obrien-fleming", "pocock"});
     } else if (name == "futility") {
@@ -116,10 +127,19 @@ Campaign::Adaptive parse_adaptive(const toml::table& root, const std::string& so
            "unknown key (known: lr, seeds, rung_seeds, looks, spending, futility, tables)");
     }
   }
+  check_rules(source, *node, *t, looks_node, c, a);
+  return a;
+}
+
+namespace {
+// The checks that relate the keys to each other and to the grid.
+void check_rules(const std::string& source, const toml::node& node, const toml::table& t,
+                 const toml::node* looks_node, const Campaign& c, Campaign::Adaptive& a) {
+  const int max_seeds = static_cast<int>(c.seeds.size());
   const bool has_pair = std::count(c.archs.begin(), c.archs.end(), "bel") &&
                         std::count(c.archs.begin(), c.archs.end(), "nobel");
   if (a.sequential && !has_pair)
-    fail(source, *node, "adaptive.seeds",
+    fail(source, node, "adaptive.seeds",
          "sequential seeds test BEL - NoBEL cells, and grid.arch has no bel/nobel pair");
   if (a.sequential) {
     if (a.looks.empty()) {
@@ -130,16 +150,16 @@ Campaign::Adaptive parse_adaptive(const toml::table& root, const std::string& so
       }
     }
     if (a.looks.back() != max_seeds)
-      fail(source, looks_node ? *looks_node : *node, "adaptive.looks",
+      fail(source, looks_node ? *looks_node : node, "adaptive.looks",
            "the last look must be the maximum, the " + std::to_string(max_seeds) +
                " seeds of grid.seed, got " + std::to_string(a.looks.back()));
   } else if (looks_node) {
     fail(source, *looks_node, "adaptive.looks", "looks need seeds = \"sequential\"");
   }
-  if (!a.halving && t->contains("rung_seeds"))
-    fail(source, *t->get("rung_seeds"), "adaptive.rung_seeds", "rung_seeds needs lr = \"halving\"");
-  return a;
+  if (!a.halving && t.contains("rung_seeds"))
+    fail(source, *t.get("rung_seeds"), "adaptive.rung_seeds", "rung_seeds needs lr = \"halving\"");
 }
+}  // namespace
 
 json adaptive_to_json(const Campaign::Adaptive& a) {
   return {{"lr", a.halving ? "halving" : "fixed"},

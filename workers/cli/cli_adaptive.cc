@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -48,6 +49,8 @@ struct ReplayArgs {
 
 void replay(const ReplayArgs& a) {
   const coord::Campaign c = coord::load_campaign(a.campaign);
+  if (!c.adaptive.present)
+    throw InputError(a.campaign + ": no [adaptive] table: nothing to replay");
   const auto results = read_ledgers(a.ledgers);
   const coord::Replay r = coord::replay_adaptive(c, results);
   const std::string md = coord::render_replay_markdown(r);
@@ -94,6 +97,90 @@ double measured_val_sd(const std::vector<coord::RunRecord>& records) {
   return df ? std::sqrt(ss / df) : 0;
 }
 
+// The sequential rule against the fixed design, per map count; fills the simulations.
+void sequential_section(const coord::Campaign& c, const SimArgs& a,
+                        const std::vector<coord::CellSpread>& spreads, std::ostringstream& o,
+                        std::map<int, coord::SequentialSim>& under_null) {
+  o << "\n## Sequential seeds, against the fixed " << c.seeds.size() << "-seed design\n\n"
+    << "| maps | cells | effect | rejected, sequential | rejected, fixed | conclusions differ | "
+       "mean seeds per arm | stopped at each look |\n|---|---|---|---|---|---|---|---|\n";
+  std::map<int, std::vector<coord::CellSpread>> by_maps;
+  for (const auto& s : spreads) by_maps[s.maps].push_back(s);
+  for (const auto& [m, cells] : by_maps)
+    for (double effect : {0.0, a.effect}) {
+      const auto s = coord::simulate_sequential(c, cells, effect, a.campaigns,
+                                                a.seed + static_cast<uint64_t>(m));
+      if (effect == 0) under_null[m] = s;
+      std::string stops;
+      for (double x : s.stopped_at) stops += (stops.empty() ? "" : " / ") + fixed(x, 3);
+      o << "| " << m << " | " << s.cells << " | " << fixed(effect, 1) << " | "
+        << fixed(s.reject_sequential, 4) << " | " << fixed(s.reject_fixed, 4) << " | "
+        << fixed(s.disagree, 4) << " | " << fixed(s.mean_seeds, 2) << " | " << stops << " |\n";
+    }
+  o << "\nUnder effect 0 the rejected share is the type I error per cell; under the effect "
+       "it is the power. Cells are drawn independently (the real ones share runs).\n";
+}
+
+// The halving rule on a one-best-rate profile; returns its simulation.
+coord::HalvingSim halving_section(const coord::Campaign& c, const SimArgs& a,
+                                  const std::vector<coord::RunRecord>& records,
+                                  std::ostringstream& o) {
+  const double val_sd = a.val_sd > 0 ? a.val_sd : measured_val_sd(records);
+  if (val_sd <= 0) throw InputError("simulate: give --val-sd POINTS or a --ledger with seeds");
+  std::vector<double> means;
+  for (size_t i = 0; i < c.lr.size(); ++i)
+    means.push_back(-a.rate_gap *
+                    std::abs(static_cast<double>(i) - static_cast<double>((c.lr.size() - 1) / 2)));
+  o << "\n## Learning-rate halving\n\nTrue validation means " << fixed(a.rate_gap, 2)
+    << " points apart, one best rate (number " << (c.lr.size() - 1) / 2 + 1 << " of " << c.lr.size()
+    << "); seed s.d. " << fixed(val_sd, 2) << " points.\n\n";
+  const auto h = coord::simulate_halving(c, means, val_sd, a.campaigns, a.seed);
+  o << "| keeps the best rate | fixed design keeps it | runs per (maps, arch) | full grid runs | "
+       "seeds of the chosen rate |\n|---|---|---|---|---|\n| "
+    << fixed(h.keep_best, 4) << " | " << fixed(h.keep_best_fixed, 4) << " | "
+    << fixed(h.mean_runs, 2) << " | " << c.lr.size() * c.seeds.size() << " | "
+    << fixed(h.mean_final_seeds, 2) << " |\n";
+  return h;
+}
+
+// Core-hours: a run's cost taken proportional to its map count, scaled so
+// the full grid costs --full-core-hours.
+void core_hours_section(const coord::Campaign& c, const SimArgs& a,
+                        const std::map<int, coord::SequentialSim>& under_null,
+                        const std::optional<coord::HalvingSim>& halving, std::ostringstream& o) {
+  const double n = static_cast<double>(c.seeds.size());
+  const double per_group_axes = [&] {
+    double k = 1;
+    for (const auto& [name, v] : c.axes) k *= static_cast<double>(v.size());
+    return k;
+  }();
+  double full = 0, seq = 0, halv = 0, both = 0;
+  for (int m : c.maps) {
+    auto seeds_at = [&](const std::map<int, coord::SequentialSim>& sims) {
+      if (sims.empty()) return n;
+      auto it = sims.lower_bound(m);
+      if (it == sims.end()) --it;
+      return it->second.mean_seeds;
+    };
+    const double e_seeds = seeds_at(under_null);
+    const double rates = static_cast<double>(c.lr.size());
+    const double h_runs = !halving ? rates * n : halving->mean_runs;
+    const double h_final = !halving ? n : halving->mean_final_seeds;
+    const double w = m * per_group_axes * c.archs.size();
+    full += w * rates * n;
+    seq += w * rates * e_seeds;
+    halv += w * (h_runs + (n - h_final));
+    both += w * (h_runs + std::max(0.0, e_seeds - h_final));
+  }
+  auto hours = [&](double x) { return fixed(a.full_core_hours * x / full, 1); };
+  o << "\n## Estimated core-hours (runs weighted by map count; full grid "
+    << fixed(a.full_core_hours, 0) << ")\n\n| design | core-hours |\n|---|---|\n"
+    << "| every run | " << hours(full) << " |\n"
+    << "| sequential seeds only (no effect anywhere) | " << hours(seq) << " |\n"
+    << "| halving only | " << hours(halv) << " |\n"
+    << "| both | " << hours(both) << " |\n";
+}
+
 void simulate(const SimArgs& a) {
   const coord::Campaign c = coord::load_campaign(a.campaign);
   if (!c.adaptive.present)
@@ -128,80 +215,11 @@ void simulate(const SimArgs& a) {
                         : "measured in " + std::to_string(records.size()) + " runs")
     << ".\n\n";
   for (const auto& s : coord::describe_adaptive(c)) o << "- " << s << "\n";
-  std::map<int, coord::SequentialSim> under_null, under_effect;
-  if (c.adaptive.sequential) {
-    o << "\n## Sequential seeds, against the fixed " << c.seeds.size() << "-seed design\n\n"
-      << "| maps | cells | effect | rejected, sequential | rejected, fixed | conclusions differ | "
-         "mean seeds per arm | stopped at each look |\n|---|---|---|---|---|---|---|---|\n";
-    std::map<int, std::vector<coord::CellSpread>> by_maps;
-    for (const auto& s : spreads) by_maps[s.maps].push_back(s);
-    for (const auto& [m, cells] : by_maps)
-      for (double effect : {0.0, a.effect}) {
-        const auto s = coord::simulate_sequential(c, cells, effect, a.campaigns,
-                                                  a.seed + static_cast<uint64_t>(m));
-        (effect == 0 ? under_null : under_effect)[m] = s;
-        std::string stops;
-        for (double x : s.stopped_at) stops += (stops.empty() ? "" : " / ") + fixed(x, 3);
-        o << "| " << m << " | " << s.cells << " | " << fixed(effect, 1) << " | "
-          << fixed(s.reject_sequential, 4) << " | " << fixed(s.reject_fixed, 4) << " | "
-          << fixed(s.disagree, 4) << " | " << fixed(s.mean_seeds, 2) << " | " << stops << " |\n";
-      }
-    o << "\nUnder effect 0 the rejected share is the type I error per cell; under the effect "
-         "it is the power. Cells are drawn independently (the real ones share runs).\n";
-  }
-  std::map<std::string, coord::HalvingSim> halving;
-  if (c.adaptive.halving) {
-    const double val_sd = a.val_sd > 0 ? a.val_sd : measured_val_sd(records);
-    if (val_sd <= 0) throw InputError("simulate: give --val-sd POINTS or a --ledger with seeds");
-    std::vector<double> means;
-    for (size_t i = 0; i < c.lr.size(); ++i)
-      means.push_back(-a.rate_gap * std::abs(static_cast<double>(i) - (c.lr.size() - 1) / 2.0));
-    o << "\n## Learning-rate halving\n\nTrue validation means " << fixed(a.rate_gap, 2)
-      << " points apart, peaked in the middle of the " << c.lr.size() << " rates; seed s.d. "
-      << fixed(val_sd, 2) << " points.\n\n";
-    const auto h = coord::simulate_halving(c, means, val_sd, a.campaigns, a.seed);
-    halving["all"] = h;
-    o << "| keeps the best rate | fixed design keeps it | runs per (maps, arch) | full grid runs | "
-         "seeds of the chosen rate |\n|---|---|---|---|---|\n| "
-      << fixed(h.keep_best, 4) << " | " << fixed(h.keep_best_fixed, 4) << " | "
-      << fixed(h.mean_runs, 2) << " | " << c.lr.size() * c.seeds.size() << " | "
-      << fixed(h.mean_final_seeds, 2) << " |\n";
-  }
-  // Core-hours: a run's cost taken proportional to its map count, scaled so
-  // the full grid costs --full-core-hours.
-  if (a.full_core_hours > 0) {
-    const double n = static_cast<double>(c.seeds.size());
-    const double per_group_axes = [&] {
-      double k = 1;
-      for (const auto& [name, v] : c.axes) k *= static_cast<double>(v.size());
-      return k;
-    }();
-    double full = 0, seq = 0, halv = 0, both = 0;
-    for (int m : c.maps) {
-      auto seeds_at = [&](const std::map<int, coord::SequentialSim>& sims) {
-        if (sims.empty()) return n;
-        auto it = sims.lower_bound(m);
-        if (it == sims.end()) --it;
-        return it->second.mean_seeds;
-      };
-      const double e_seeds = seeds_at(under_null);
-      const double rates = static_cast<double>(c.lr.size());
-      const double h_runs = halving.empty() ? rates * n : halving["all"].mean_runs;
-      const double h_final = halving.empty() ? n : halving["all"].mean_final_seeds;
-      const double w = m * per_group_axes * c.archs.size();
-      full += w * rates * n;
-      seq += w * rates * e_seeds;
-      halv += w * (h_runs + (n - h_final));
-      both += w * (h_runs + std::max(0.0, e_seeds - h_final));
-    }
-    auto hours = [&](double x) { return fixed(a.full_core_hours * x / full, 1); };
-    o << "\n## Estimated core-hours (runs weighted by map count; full grid "
-      << fixed(a.full_core_hours, 0) << ")\n\n| design | core-hours |\n|---|---|\n"
-      << "| every run | " << hours(full) << " |\n"
-      << "| sequential seeds only (no effect anywhere) | " << hours(seq) << " |\n"
-      << "| halving only | " << hours(halv) << " |\n"
-      << "| both | " << hours(both) << " |\n";
-  }
+  std::map<int, coord::SequentialSim> under_null;
+  if (c.adaptive.sequential) sequential_section(c, a, spreads, o, under_null);
+  std::optional<coord::HalvingSim> halving;
+  if (c.adaptive.halving) halving = halving_section(c, a, records, o);
+  if (a.full_core_hours > 0) core_hours_section(c, a, under_null, halving, o);
   std::printf("%s", o.str().c_str());
   if (!a.out.empty()) write_file_atomically(a.out, o.str());
 }
