@@ -26,14 +26,6 @@ std::string group_name(int maps, const std::string& axes) {
   return "maps=" + std::to_string(maps) + (axes.empty() ? "" : " " + axes);
 }
 
-std::string fixed(double v, int digits) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(digits);
-  o << v;
-  return o.str();
-}
-
 // The trainer jobs of one (map count, axes): arch -> lr -> job id by seed index.
 struct Group {
   int maps = 0;
@@ -344,7 +336,7 @@ std::vector<std::string> describe_adaptive(const Campaign& c) {
     std::vector<double> t;
     for (int n : a.looks) t.push_back(static_cast<double>(n) / a.looks.back());
     const Boundaries b = group_sequential_bounds(parse_spending(a.spending), c.alpha, t);
-    for (double v : b.z) z += (z.empty() ? "" : ", ") + fixed(v, 3);
+    for (double v : b.z) z += (z.empty() ? "" : ", ") + format_fixed(v, 3);
     out.push_back("seeds sequential: looks at " + looks + " seeds per arm, " + a.spending +
                   " alpha spending (two-sided alpha " + format_double(c.alpha) +
                   ", |z| boundaries " + z + "), futile below conditional power " +
@@ -360,6 +352,14 @@ std::vector<RunRecord> plan_records(const AdaptivePlan& plan,
     if (plan.table_jobs.count(id))
       if (const auto r = results.find(id); r != results.end()) out.push_back(r->second);
   return out;
+}
+
+std::string format_fixed(double v, int digits) {
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(digits);
+  o << v;
+  return o.str();
 }
 
 std::vector<std::string> AdaptivePlan::status_lines() const {
@@ -411,7 +411,7 @@ std::string render_adaptive_markdown(const AdaptivePlan& plan) {
         for (const RateScore& s : h.rungs[r].rates)
           o << "| " << group_name(h.maps, h.axes) << " " << h.arch << " | " << r + 1 << " | "
             << h.rungs[r].seeds << " | " << format_double(s.lr) << " | " << s.runs << " | "
-            << fixed(100 * s.mean_val, 2) << " | "
+            << format_fixed(100 * s.mean_val, 2) << " | "
             << (h.rungs[r].decided ? (s.kept ? "yes" : "no") : "running") << " |\n";
   }
   bool cells = false;
@@ -426,9 +426,10 @@ std::string render_adaptive_markdown(const AdaptivePlan& plan) {
         for (const auto& k : c.keys) row += (row.empty() ? "" : " ") + k;
         o << "| " << group_name(c.maps, c.axes).substr(5) << " | " << c.table << " | "
           << (row.empty() ? c.condition : row) << " | " << (c.look ? std::to_string(c.look) : "-")
-          << " | " << c.seeds << " | " << format_diff(c.diff) << " | " << fixed(c.z, 2) << " | "
-          << fixed(c.boundary, 3) << " | " << (c.p ? fixed(*c.p, 3) : "n/a") << " | "
-          << (c.p_adjusted ? fixed(*c.p_adjusted, 3) : "-") << " | " << c.decision << " |\n";
+          << " | " << c.seeds << " | " << format_diff(c.diff) << " | " << format_fixed(c.z, 2)
+          << " | " << format_fixed(c.boundary, 3) << " | " << (c.p ? format_fixed(*c.p, 3) : "n/a")
+          << " | " << (c.p_adjusted ? format_fixed(*c.p_adjusted, 3) : "-") << " | " << c.decision
+          << " |\n";
       }
   }
   return o.str();

@@ -118,6 +118,9 @@ std::vector<RunRecord> plan_records(const AdaptivePlan& plan,
 // `options`. Leaves both alone for another campaign. Thread-safe as Ledger is.
 void adapt_report(const Ledger& ledger, std::vector<RunRecord>& records, ReportOptions& options);
 
+// `v` with `digits` decimals ("0.043"), as every adaptive table prints. Pure.
+std::string format_fixed(double v, int digits);
+
 // The decisions as Markdown (rungs, then every cell) and as CSV (one row per
 // cell: maps, axes, table, keys, condition, look, seeds, diff, z, boundary, p,
 // p_adjusted, power, decision). Pure.

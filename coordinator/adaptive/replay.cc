@@ -7,14 +7,6 @@
 namespace tom::coord {
 namespace {
 
-std::string fixed(double v, int digits) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(digits);
-  o << v;
-  return o.str();
-}
-
 const TableRow* find_row(const std::vector<TableSet>& sets, const std::string& axes_label,
                          const CellDecision& c) {
   for (const TableSet& s : sets) {
@@ -116,7 +108,7 @@ std::string render_replay_markdown(const Replay& r) {
   std::ostringstream o;
   o << "## Replay against the full grid\n\n"
     << "Runs used: " << r.runs_used << " of " << r.runs_full << " ("
-    << fixed(100.0 * r.runs_used / std::max(1, r.runs_full), 1) << "%). Cells with the same "
+    << format_fixed(100.0 * r.runs_used / std::max(1, r.runs_full), 1) << "%). Cells with the same "
     << "conclusion as the full grid: " << r.agree << " of " << r.rows.size() << ".\n\n";
   for (const std::string& s : r.rates) o << "- " << s << "\n";
   for (const std::string& s : r.plan.status_lines()) o << "- " << s << "\n";
@@ -128,10 +120,10 @@ std::string render_replay_markdown(const Replay& r) {
     for (const auto& k : d.keys) row += (row.empty() ? "" : " ") + k;
     o << "| " << d.maps << (d.axes.empty() ? "" : " " + d.axes) << " | " << d.table << " | "
       << (row.empty() ? "-" : row) << " | " << format_diff(x.full_diff) << " | "
-      << (x.full_p ? fixed(*x.full_p, 3) : "n/a") << " | "
+      << (x.full_p ? format_fixed(*x.full_p, 3) : "n/a") << " | "
       << (x.full_significant ? "significant" : "not significant") << " | " << d.decision << " | "
       << (d.look ? std::to_string(d.look) : "-") << " | " << d.seeds << " | " << format_diff(d.diff)
-      << " | " << (d.p_adjusted ? fixed(*d.p_adjusted, 3) : "-") << " | "
+      << " | " << (d.p_adjusted ? format_fixed(*d.p_adjusted, 3) : "-") << " | "
       << (x.agree ? "yes" : "**no**") << " |\n";
   }
   return o.str();

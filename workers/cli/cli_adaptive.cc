@@ -23,14 +23,6 @@
 namespace tom::workers {
 namespace {
 
-std::string fixed(double v, int digits) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(digits);
-  o << v;
-  return o.str();
-}
-
 // Trainer results of every ledger by job id; the first ledger holding a job wins.
 std::map<std::string, coord::RunRecord> read_ledgers(const std::vector<std::string>& paths) {
   std::map<std::string, coord::RunRecord> out;
@@ -112,10 +104,12 @@ void sequential_section(const coord::Campaign& c, const SimArgs& a,
                                                 a.seed + static_cast<uint64_t>(m));
       if (effect == 0) under_null[m] = s;
       std::string stops;
-      for (double x : s.stopped_at) stops += (stops.empty() ? "" : " / ") + fixed(x, 3);
-      o << "| " << m << " | " << s.cells << " | " << fixed(effect, 1) << " | "
-        << fixed(s.reject_sequential, 4) << " | " << fixed(s.reject_fixed, 4) << " | "
-        << fixed(s.disagree, 4) << " | " << fixed(s.mean_seeds, 2) << " | " << stops << " |\n";
+      for (double x : s.stopped_at)
+        stops += (stops.empty() ? "" : " / ") + coord::format_fixed(x, 3);
+      o << "| " << m << " | " << s.cells << " | " << coord::format_fixed(effect, 1) << " | "
+        << coord::format_fixed(s.reject_sequential, 4) << " | "
+        << coord::format_fixed(s.reject_fixed, 4) << " | " << coord::format_fixed(s.disagree, 4)
+        << " | " << coord::format_fixed(s.mean_seeds, 2) << " | " << stops << " |\n";
     }
   o << "\nUnder effect 0 the rejected share is the type I error per cell; under the effect "
        "it is the power. Cells are drawn independently (the real ones share runs).\n";
@@ -131,15 +125,15 @@ coord::HalvingSim halving_section(const coord::Campaign& c, const SimArgs& a,
   for (size_t i = 0; i < c.lr.size(); ++i)
     means.push_back(-a.rate_gap *
                     std::abs(static_cast<double>(i) - static_cast<double>((c.lr.size() - 1) / 2)));
-  o << "\n## Learning-rate halving\n\nTrue validation means " << fixed(a.rate_gap, 2)
+  o << "\n## Learning-rate halving\n\nTrue validation means " << coord::format_fixed(a.rate_gap, 2)
     << " points apart, one best rate (number " << (c.lr.size() - 1) / 2 + 1 << " of " << c.lr.size()
-    << "); seed s.d. " << fixed(val_sd, 2) << " points.\n\n";
+    << "); seed s.d. " << coord::format_fixed(val_sd, 2) << " points.\n\n";
   const auto h = coord::simulate_halving(c, means, val_sd, a.campaigns, a.seed);
   o << "| keeps the best rate | fixed design keeps it | runs per (maps, arch) | full grid runs | "
        "seeds of the chosen rate |\n|---|---|---|---|---|\n| "
-    << fixed(h.keep_best, 4) << " | " << fixed(h.keep_best_fixed, 4) << " | "
-    << fixed(h.mean_runs, 2) << " | " << c.lr.size() * c.seeds.size() << " | "
-    << fixed(h.mean_final_seeds, 2) << " |\n";
+    << coord::format_fixed(h.keep_best, 4) << " | " << coord::format_fixed(h.keep_best_fixed, 4)
+    << " | " << coord::format_fixed(h.mean_runs, 2) << " | " << c.lr.size() * c.seeds.size()
+    << " | " << coord::format_fixed(h.mean_final_seeds, 2) << " |\n";
   return h;
 }
 
@@ -172,9 +166,9 @@ void core_hours_section(const coord::Campaign& c, const SimArgs& a,
     halv += w * (h_runs + (n - h_final));
     both += w * (h_runs + std::max(0.0, e_seeds - h_final));
   }
-  auto hours = [&](double x) { return fixed(a.full_core_hours * x / full, 1); };
+  auto hours = [&](double x) { return coord::format_fixed(a.full_core_hours * x / full, 1); };
   o << "\n## Estimated core-hours (runs weighted by map count; full grid "
-    << fixed(a.full_core_hours, 0) << ")\n\n| design | core-hours |\n|---|---|\n"
+    << coord::format_fixed(a.full_core_hours, 0) << ")\n\n| design | core-hours |\n|---|---|\n"
     << "| every run | " << hours(full) << " |\n"
     << "| sequential seeds only (no effect anywhere) | " << hours(seq) << " |\n"
     << "| halving only | " << hours(halv) << " |\n"
@@ -211,7 +205,7 @@ void simulate(const SimArgs& a) {
   std::ostringstream o;
   o << "# Simulated adaptive campaigns: " << c.name << "\n\n"
     << a.campaigns << " campaigns per scenario, seed " << a.seed << ", spreads "
-    << (records.empty() ? "given (--sd " + fixed(a.sd, 2) + ")"
+    << (records.empty() ? "given (--sd " + coord::format_fixed(a.sd, 2) + ")"
                         : "measured in " + std::to_string(records.size()) + " runs")
     << ".\n\n";
   for (const auto& s : coord::describe_adaptive(c)) o << "- " << s << "\n";
