@@ -1,5 +1,8 @@
 // tomsweep monitor --http: the live web dashboard, during a real tiny
 // campaign, in headless Chromium (DDS domains: kDashboard).
+// Before httplib.h, whose system headers' macros break Eigen (via sim/).
+#include "coordinator/campaign/campaign.h"
+
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
@@ -15,6 +18,7 @@
 #include "tests/headless_chromium.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "workers/cli/dashboard/dashboard.h"
 
 namespace tom {
 namespace {
@@ -165,6 +169,34 @@ TEST(SlowDashboard, FollowsATinyCampaignLiveInHeadlessChromium) {
 
   mon.terminate();
   EXPECT_EQ(mon.wait(2.0), 0) << mon.log();
+}
+
+TEST(Dashboard, AnAdaptiveCampaignShowsItsPlanFromTheCommittedResults) {
+  const coord::Campaign c =
+      coord::load_campaign(std::string(TOM_SOURCE_DIR) + "/tests/data/adaptive_tiny.toml");
+  workers::DashboardState board(1);
+  protocol::Campaign m;
+  m.campaign_id = c.hash();
+  m.name = c.name;
+  m.spec_json = c.canonical().dump();
+  m.state = protocol::CampaignState::kRunning;
+  board.on_campaign(m);
+  const json state = json::parse(board.json(0, std::chrono::milliseconds(0)));
+  ASSERT_EQ(state["campaigns"].size(), 1u);
+  const json& lines = state["campaigns"][0]["adaptive"];
+  ASSERT_TRUE(lines.is_array()) << state.dump();
+  EXPECT_EQ(lines[0], "8 of 16 trainer runs of the full grid so far");
+  EXPECT_EQ(lines[1], "maps=2 bel: rung 1 (2 rates x 2 seeds) running");
+  // A campaign without [adaptive] has no such key.
+  m.campaign_id = "other";
+  m.spec_json = coord::load_campaign(e2e::kTiny).canonical().dump();
+  board.on_campaign(m);
+  const json both = json::parse(board.json(0, std::chrono::milliseconds(0)));
+  for (const json& x : both["campaigns"]) {
+    if (x["campaign_id"] == "other") {
+      EXPECT_FALSE(x.contains("adaptive"));
+    }
+  }
 }
 
 TEST(Dashboard, APortInUseOrAMalformedAddressExitsWithCodeTwo) {

@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "coordinator/adaptive/plan.h"
 #include "coordinator/analysis/results.h"
 #include "coordinator/analysis/tables.h"
 #include "coordinator/campaign/jobs.h"
@@ -68,9 +69,15 @@ struct DashboardState::Data {
   std::vector<UnverifiedSample> unverified;  // the last 50 kinds
   uint64_t unverified_total = 0;
   std::map<std::string, coord::RunRecord> records;
+  // Adaptive campaigns: the full grid's jobs, and the plan's status lines,
+  // replayed on the committed results as the coordinator plans them.
+  std::map<std::string, std::pair<coord::Campaign, std::vector<coord::Job>>> grids;
+  std::map<std::string, std::vector<std::string>> adaptive;
   std::string tables_html;
   std::string tables_note = "no trainer result yet";
   std::string report;  // link to the report, "" if none
+
+  void update_adaptive();
 
   void add_record(const protocol::Result& r, const JobView& jv) {
     try {
@@ -88,6 +95,7 @@ struct DashboardState::Data {
       tables_note = "result of " + r.job_id + " could not be read: " + e.what();
       return;
     }
+    update_adaptive();
     std::vector<coord::RunRecord> all;
     for (const auto& [id, rec] : records) all.push_back(rec);
     try {
@@ -101,6 +109,21 @@ struct DashboardState::Data {
   }
 };
 
+void DashboardState::Data::update_adaptive() {
+  for (const auto& [id, grid] : grids) {
+    try {
+      const coord::AdaptivePlan p = coord::plan_adaptive(grid.first, grid.second, records);
+      std::vector<std::string> lines = {
+          std::to_string(p.trainer_wanted) + " of " + std::to_string(p.trainer_jobs) +
+          " trainer runs of the full grid" + (p.complete ? ", complete" : " so far")};
+      for (const std::string& l : p.status_lines()) lines.push_back(l);
+      adaptive[id] = lines;
+    } catch (const std::exception& e) {
+      adaptive[id] = {std::string("adaptive plan not known: ") + e.what()};
+    }
+  }
+}
+
 DashboardState::DashboardState(long domain) : d_(std::make_unique<Data>()) {
   d_->domain = domain;
 }
@@ -110,6 +133,18 @@ DashboardState::~DashboardState() = default;
 void DashboardState::on_campaign(const protocol::Campaign& c) {
   std::lock_guard<std::mutex> lock(mu_);
   d_->campaigns[c.campaign_id] = c;
+  if (!d_->grids.count(c.campaign_id) && c.spec_json.find("\"adaptive\"") != std::string::npos) {
+    try {
+      coord::Campaign spec = coord::campaign_from_spec(Json::parse(c.spec_json));
+      if (spec.adaptive.present) {
+        auto jobs = coord::expand_jobs(spec, coord::kDefaultMaxJobs);
+        d_->grids[c.campaign_id] = {std::move(spec), std::move(jobs)};
+        d_->update_adaptive();
+      }
+    } catch (const std::exception& e) {
+      d_->adaptive[c.campaign_id] = {std::string("adaptive plan not known: ") + e.what()};
+    }
+  }
   ++version_;
   changed_.notify_all();
 }
@@ -231,8 +266,10 @@ namespace {
 
 // One campaign of /api/state, with its ETA: linear in finished jobs since the
 // first start, unknown (-1) before one finished, 0 once it is not running.
-Json campaign_json(const std::string& id, const protocol::Campaign& c, int64_t now) {
+Json campaign_json(const std::string& id, const protocol::Campaign& c, int64_t now,
+                   const std::vector<std::string>* adaptive) {
   Json x;
+  if (adaptive) x["adaptive"] = *adaptive;
   x["campaign_id"] = id;
   x["name"] = c.name;
   x["state"] = protocol::to_string(c.state);
@@ -319,7 +356,11 @@ std::string DashboardState::json(uint64_t since, std::chrono::milliseconds max_w
   j["version"] = version_;
   j["now_unix_ms"] = now;
   j["campaigns"] = Json::array();
-  for (const auto& [id, c] : d.campaigns) j["campaigns"].push_back(campaign_json(id, c, now));
+  for (const auto& [id, c] : d.campaigns) {
+    const auto a = d.adaptive.find(id);
+    j["campaigns"].push_back(
+        campaign_json(id, c, now, a == d.adaptive.end() ? nullptr : &a->second));
+  }
   j["workers"] = Json::array();
   for (const auto& [id, w] : d.workers) j["workers"].push_back(worker_json(id, w.first, w.second));
   j["jobs"] = Json::array();
