@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "sim/base/error.h"
+#include "tests/support/files.h"
 
 namespace tom::coord {
 namespace {
@@ -32,13 +33,7 @@ arch = ["nobel", "bel"]
 
 class CampaignFile : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("tomsweep-campaign-" + std::string(info->name()) + "-" + std::to_string(getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = test::fresh_dir("campaign_" + test::current_test_name()); }
   void TearDown() override { fs::remove_all(dir_); }
 
   std::string write(const std::string& text, const std::string& name = "c.toml") {
@@ -754,9 +749,8 @@ TEST_F(CampaignFile, AWorldSweepRefusesWhatOnlyTrainingUses) {
 }
 
 TEST(CampaignDocs, DocsCampaignsMdHoldsTheGeneratedTableOfEverySection) {
-  std::ifstream f(std::string(TOM_SOURCE_DIR) + "/docs/campaigns.md");
-  ASSERT_TRUE(f);
-  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::string text = test::slurp(std::string(TOM_SOURCE_DIR) + "/docs/campaigns.md");
+  ASSERT_FALSE(text.empty());
   for (const char* section : {"planner", "map", "view", "training"}) {
     const std::string table = settings_markdown(section);
     EXPECT_NE(table.find("| `"), std::string::npos) << section << " has no keys";

@@ -20,6 +20,7 @@
 
 #include "coordinator/ledger/ledger.h"
 #include "sim/base/error.h"
+#include "tests/support/files.h"
 
 namespace tom::coord {
 namespace {
@@ -65,11 +66,7 @@ void run_sql(const std::string& path, const std::string& sql) {
 class LedgerSchemaTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("tomsweep-schema-" + std::string(info->name()) + "-" + std::to_string(getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    dir_ = test::fresh_dir("schema_" + test::current_test_name());
     path_ = (dir_ / "campaign.db").string();
     jobs_ = expand_jobs(campaign_);
   }

@@ -20,6 +20,7 @@
 
 #include "sim/base/error.h"
 #include "sim/dataset.h"
+#include "tests/support/files.h"
 
 namespace tom::coord {
 namespace {
@@ -41,11 +42,7 @@ arch = ["bel"]
 class LedgerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("tomsweep-ledger-" + std::string(info->name()) + "-" + std::to_string(getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    dir_ = test::fresh_dir("ledger_" + test::current_test_name());
     path_ = (dir_ / "campaign.db").string();
     campaign_ = tiny();
     jobs_ = expand_jobs(campaign_);  // test set, train set, trainer seed 1, trainer seed 2

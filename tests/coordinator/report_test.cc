@@ -20,6 +20,7 @@
 #include "sim/base/error.h"
 #include "sim/base/rng.h"
 #include "tests/headless_chromium.h"
+#include "tests/support/files.h"
 
 namespace tom::coord {
 namespace {
@@ -88,18 +89,12 @@ std::vector<RunRecord> campaign(uint64_t seed, bool extra = false) {
 // Named, so GCC 12 does not warn about a braced temporary's std::set (a false positive).
 const ReportOptions kDefaults;
 
+// A folder path with nothing at it: write_report creates the folder.
 fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::path(TOM_BINARY_DIR) / "test_output" / name;
-  fs::remove_all(dir);
-  return dir;
+  return test::scratch_path("report_" + name);
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::slurp;
 
 // Splits a CSV without quoted fields (what the synthetic campaign produces).
 std::vector<std::vector<std::string>> simple_csv(const std::string& text) {

@@ -16,6 +16,7 @@
 #include "coordinator/ledger/ledger.h"
 #include "sim/base/error.h"
 #include "sim/dataset.h"
+#include "tests/support/files.h"
 
 namespace tom::coord {
 namespace {
@@ -23,10 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
+using test::slurp;
 
 void spit(const std::string& p, const std::string& text) {
   std::ofstream(p, std::ios::binary | std::ios::trunc) << text;
@@ -35,11 +33,7 @@ void spit(const std::string& p, const std::string& text) {
 class ResultsLogTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("tomsweep-rlog-" + std::string(info->name()) + "-" + std::to_string(getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    dir_ = test::fresh_dir("rlog_" + test::current_test_name());
     path_ = (dir_ / "ledger.sqlite").string();
     campaign_ = parse_campaign(R"(name = "tiny"
 [grid]

@@ -19,6 +19,7 @@
 #include "sim/base/rng.h"
 #include "sim/episode_stats.h"
 #include "tests/crash_child.h"
+#include "tests/support/files.h"
 
 namespace tom::sim {
 namespace {
@@ -31,8 +32,10 @@ DatasetSettings small() {
   return s;
 }
 
+// A path in this process's own scratch folder.
 std::string temp_path(const std::string& name) {
-  return (testing::TempDir() + "/tomsweep_" + name);
+  static const std::string dir = test::fresh_dir("dataset_test");
+  return dir + "/" + name;
 }
 
 TEST(Dataset, HoldsMapsTimesTrajectoriesInMapOrder) {

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "sim/base/error.h"
+#include "tests/support/files.h"
 
 namespace tom {
 namespace {
@@ -29,16 +30,10 @@ namespace fs = std::filesystem;
 
 // A fresh, empty folder per test.
 std::string folder(const std::string& name) {
-  const fs::path p = fs::path(::testing::TempDir()) / ("tomsweep_files_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
+  return test::fresh_dir("files_" + name);
 }
 
-std::string read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
+using test::slurp;
 
 // The names in `dir`, to see that no temporary file is left.
 std::vector<std::string> names(const std::string& dir) {
@@ -62,12 +57,12 @@ void expect_io_error(const std::function<void()>& write, const std::string& path
 TEST(Files, WritesTheBytesAndReplacesTheOldFileLeavingNoTemporaryFile) {
   const std::string dir = folder("replace"), path = dir + "/a.json";
   write_file_atomically(path, std::string("old"));
-  EXPECT_EQ(read(path), "old");
+  EXPECT_EQ(slurp(path), "old");
   const std::vector<uint8_t> bytes = {0, 1, 2, 255, '\n'};
   write_file_atomically(path, bytes);
-  EXPECT_EQ(read(path), std::string("\0\1\2\xff\n", 5));
+  EXPECT_EQ(slurp(path), std::string("\0\1\2\xff\n", 5));
   write_file_atomically(path, "", 0);
-  EXPECT_EQ(read(path), "");
+  EXPECT_EQ(slurp(path), "");
   EXPECT_EQ(names(dir), std::vector<std::string>{"a.json"});
 }
 
@@ -77,7 +72,7 @@ TEST(Files, AFileInTheWorkingFolderHasNoFolderInItsPath) {
   fs::current_path(dir);
   write_file_atomically("here.txt", std::string("x"));
   fs::current_path(was);
-  EXPECT_EQ(read(dir + "/here.txt"), "x");
+  EXPECT_EQ(slurp(dir + "/here.txt"), "x");
 }
 
 TEST(Files, AMissingFolderIsAnIoErrorNamingThePathAndTheReason) {
@@ -110,7 +105,7 @@ TEST(Files, AWriteThatRunsOutOfRoomKeepsTheOldFileAndRemovesTheTemporaryFile) {
                   std::strerror(EFBIG));
   ::setrlimit(RLIMIT_FSIZE, &was);
   std::signal(SIGXFSZ, old_handler);
-  EXPECT_EQ(read(path), "old");
+  EXPECT_EQ(slurp(path), "old");
   EXPECT_EQ(names(dir), std::vector<std::string>{"d.tsds"});
 }
 
@@ -121,7 +116,7 @@ TEST(Files, AWriterThatTakesAFileNameWritesTheTemporaryFile) {
     given = tmp;
     std::ofstream(tmp, std::ios::binary) << "model";
   });
-  EXPECT_EQ(read(path), "model");
+  EXPECT_EQ(slurp(path), "model");
   EXPECT_EQ(given.rfind(path + ".tmp", 0), 0u) << given;
   // No dot after ".tmp": LibTorch names an archive's records by the file
   // name up to its last dot, so they stay "m.pt/...".
@@ -138,7 +133,7 @@ TEST(Files, AWriterThatThrowsLeavesTheOldFileAndNoTemporaryFile) {
                                            throw std::logic_error("broken");
                                          }),
                std::logic_error);
-  EXPECT_EQ(read(path), "old");
+  EXPECT_EQ(slurp(path), "old");
   EXPECT_EQ(names(dir), std::vector<std::string>{"m.pt"});
 }
 

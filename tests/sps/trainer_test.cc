@@ -11,18 +11,16 @@
 #include "sps/net.h"
 #include "tests/crash_child.h"
 #include "tests/sps/fixture.h"
+#include "tests/support/files.h"
 
 namespace tom::sps {
 namespace {
 
 namespace fs = std::filesystem;
 
-// A fresh directory per test under the build tree.
+// A fresh directory per test.
 std::string scratch(const std::string& name) {
-  const fs::path p = fs::path(TOM_BINARY_DIR) / "sps_test_scratch" / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
+  return test::fresh_dir("sps_" + name);
 }
 
 TrainSettings quick(Arch arch, int epochs) {
@@ -266,16 +264,12 @@ TEST_F(Trainer, AKillBeforeTheCheckpointsRenameLeavesTheOldOneIntactAndResumable
             },
             &stop));
   const std::string ckpt = dir + "/ckpt/checkpoint.pt";
-  auto bytes = [](const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  };
-  const std::string before = bytes(ckpt);
+  const std::string before = test::slurp(ckpt);
   ASSERT_FALSE(before.empty());
   ASSERT_TRUE(crash_test::run_child_and_kill_before_rename(
       "Trainer.CrashChildWritesTheNextCheckpoint", dir, dir + ".log"))
       << "see " << dir << ".log";
-  EXPECT_TRUE(bytes(ckpt) == before) << "the checkpoint changed";  // not printed: megabytes
+  EXPECT_TRUE(test::slurp(ckpt) == before) << "the checkpoint changed";  // not printed: megabytes
   // The child got as far as a whole temporary checkpoint (left behind).
   int temporaries = 0;
   for (const auto& e : fs::directory_iterator(dir + "/ckpt"))
@@ -557,11 +551,7 @@ TEST_F(Trainer, EvaluateUsesAModelOnlyWithItsMatchingChecksumOrWhenToldUnchecked
     }
     return std::string("(accepted)");
   };
-  std::string bytes;
-  {
-    std::ifstream in(model, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+  const std::string bytes = test::slurp(model);
   std::string flipped = bytes;
   flipped[bytes.size() / 2] = static_cast<char>(flipped[bytes.size() / 2] ^ 0x01);  // one bit
   std::ofstream(model, std::ios::binary | std::ios::trunc) << flipped;

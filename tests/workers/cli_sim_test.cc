@@ -27,8 +27,10 @@ CmdResult tomsweep(const std::string& args) {
   return r;
 }
 
+// A path in this process's own scratch folder.
 std::string tmp(const std::string& name) {
-  return testing::TempDir() + "/cli_sim_" + name;
+  static const std::string dir = tom::test::fresh_dir("cli_sim");
+  return dir + "/" + name;
 }
 
 TEST(CliPlan, WritesADatasetAndASummaryLine) {

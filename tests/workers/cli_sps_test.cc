@@ -30,8 +30,10 @@ CmdResult tomsweep(const std::string& args, const std::string& cwd = "") {
   return r;
 }
 
+// A path in this process's own scratch folder.
 std::string tmp(const std::string& name) {
-  return testing::TempDir() + "/cli_sps_" + name;
+  static const std::string dir = tom::test::fresh_dir("cli_sps");
+  return dir + "/" + name;
 }
 
 const std::string& test_set() {

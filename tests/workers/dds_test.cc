@@ -28,6 +28,7 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/files.h"
 #include "tests/workers/domains.h"
 
 namespace tom::dds {
@@ -248,11 +249,8 @@ std::string canonical_xml(std::string s) {
 // ---------------------------------------------------------------------------
 
 TEST(DdsConfig, LocalConfigStringMatchesTheDeployFile) {
-  std::ifstream in(kDeployFile);
-  ASSERT_TRUE(in) << kDeployFile;
-  std::stringstream file;
-  file << in.rdbuf();
-  EXPECT_EQ(canonical_xml(file.str()), canonical_xml(local_config()));
+  ASSERT_TRUE(std::ifstream(kDeployFile)) << kDeployFile;
+  EXPECT_EQ(canonical_xml(test::slurp(kDeployFile)), canonical_xml(local_config()));
 }
 
 TEST(DdsConfig, RejectsAParticipantIndexBeyondThePortMapping) {

@@ -22,19 +22,14 @@
 #include <vector>
 
 #include "tests/eventually.h"
+#include "tests/support/files.h"
 
 namespace tom::e2e {
 
 inline const std::string kTomsweep = std::string(TOM_BINARY_DIR) + "/workers/tomsweep";
 inline const std::string kTiny = std::string(TOM_SOURCE_DIR) + "/tests/data/tiny.toml";
 
-// The whole content of a file ("" if it cannot be read).
-inline std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using tom::test::slurp;
 
 // A child process running tomsweep with `args`, output appended to `log`.
 // Killed with SIGKILL on destruction if still running.
@@ -125,13 +120,9 @@ inline std::vector<std::string> coordinator_args(const std::string& db, const st
   return args;
 }
 
-// A fresh folder under the test temp dir.
+// A fresh folder under the test temp dir (tests/support/files.h).
 inline std::string fresh_dir(const std::string& name) {
-  const std::string d =
-      std::string(testing::TempDir()) + "/tomsweep_e2e_" + name + "_" + std::to_string(getpid());
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
+  return tom::test::fresh_dir("e2e_" + name);
 }
 
 // `first`, then `prefix` + key + "=" + value for every setting: the

@@ -8,12 +8,12 @@
 
 #include <cctype>
 #include <filesystem>
-#include <fstream>
 #include <regex>
 #include <set>
-#include <sstream>
 #include <string>
 #include <vector>
+
+#include "tests/support/files.h"
 
 namespace {
 
@@ -122,12 +122,9 @@ std::vector<Long> scan_tree(std::set<std::string>* files) {
     for (const auto& e : fs::recursive_directory_iterator(root / dir)) {
       const std::string ext = e.path().extension().string();
       if (ext != ".cc" && ext != ".h") continue;
-      std::ifstream in(e.path());
-      std::stringstream ss;
-      ss << in.rdbuf();
       const std::string rel = fs::relative(e.path(), root).string();
       files->insert(rel);
-      for (Long& l : long_functions(rel, ss.str())) all.push_back(std::move(l));
+      for (Long& l : long_functions(rel, tom::test::slurp(e.path()))) all.push_back(std::move(l));
     }
   }
   return all;

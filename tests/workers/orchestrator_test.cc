@@ -216,10 +216,7 @@ TEST(Orchestrator, BadCampaignFilesExitWithCodeTwoAndNameFileAndLine) {
           ? "ok"
           : "fail";
   EXPECT_EQ(log, "ok");
-  std::ifstream in(dir + "/bad.log");
-  std::stringstream s;
-  s << in.rdbuf();
-  const std::string all = s.str();
+  const std::string all = e2e::slurp(dir + "/bad.log");
   for (int k = 0; k < 5; ++k)
     EXPECT_NE(all.find("bad" + std::to_string(k) + ".toml" + cases[k].says), std::string::npos)
         << all;

@@ -29,9 +29,9 @@ using json = nlohmann::json;
 // Runs tomsweep with `args`; stdout to *out, stderr to *err; returns the exit code.
 int tomsweep(const std::string& args, std::string* out, std::string* err,
              const std::string& env = {}) {
+  static const std::string dir = e2e::fresh_dir("topics_cli");
   static int n = 0;
-  const std::string base = std::string(testing::TempDir()) + "/tomsweep_topics_" +
-                           std::to_string(getpid()) + "_" + std::to_string(n++);
+  const std::string base = dir + "/" + std::to_string(n++);
   const int rc = e2e::sh("(" + env + " " + e2e::kTomsweep + " " + args + " > " + base + ".out 2> " +
                          base + ".err)");
   *out = e2e::slurp(base + ".out");
