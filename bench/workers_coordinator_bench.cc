@@ -60,6 +60,7 @@
 #include "coordinator/campaign/jobs.h"
 #include "sim/dataset.h"
 #include "sim/episode_stats.h"
+#include "tests/support/fake_worker.h"
 #include "tests/workers/domains.h"
 #include "workers/dds/dds.h"
 #include "workers/nodes/dataset_cache.h"
@@ -173,19 +174,19 @@ class FakeWorker {
   FakeWorker(int index, uint32_t domain, const std::string& config, Observed& seen)
       : id_("bench:" + std::to_string(index)),
         seen_(seen),
-        participant_(domain, config),
-        t_job_(participant_),
-        t_worker_(participant_),
-        t_progress_(participant_),
-        t_result_(participant_),
-        t_dataset_(participant_),
-        w_worker_(participant_, t_worker_, protocol::qos::worker()),
-        w_progress_(participant_, t_progress_, protocol::qos::progress()),
-        w_result_(participant_, t_result_, protocol::qos::result()),
-        w_dataset_(participant_, t_dataset_, protocol::qos::dataset()),
-        r_job_(participant_, t_job_, protocol::qos::job()),
-        waitset_(participant_) {
-    waitset_.attach_data(r_job_, 1);
+        base_(domain, id_, config),
+        t_progress_(base_.participant),
+        t_result_(base_.participant),
+        t_dataset_(base_.participant),
+        w_progress_(base_.participant, t_progress_, protocol::qos::progress()),
+        w_result_(base_.participant, t_result_, protocol::qos::result()),
+        w_dataset_(base_.participant, t_dataset_, protocol::qos::dataset()),
+        waitset_(base_.participant) {
+    base_.me.host = "bench";
+    base_.me.pid = getpid();
+    base_.me.roles = {protocol::JobKind::kPlan, protocol::JobKind::kTrain};
+    base_.me.version = "bench";
+    waitset_.attach_data(base_.jobs(), 1);
   }
 
   void run(const std::atomic<bool>& stop) {
@@ -199,15 +200,8 @@ class FakeWorker {
 
  private:
   void announce(bool busy) {
-    protocol::Worker w;
-    w.worker_id = id_;
-    w.host = "bench";
-    w.pid = getpid();
-    w.roles = {protocol::JobKind::kPlan, protocol::JobKind::kTrain};
-    w.total_slots = 1;
-    w.free_slots = busy ? 0 : 1;
-    w.version = "bench";
-    w_worker_.write(w);
+    base_.me.free_slots = busy ? 0 : 1;
+    base_.announce();
   }
 
   void loop(const std::atomic<bool>& stop) {
@@ -215,7 +209,7 @@ class FakeWorker {
     auto last_resend = Clock::now();
     while (!stop) {
       waitset_.wait(std::chrono::milliseconds(100));
-      for (auto& s : r_job_.take()) {
+      for (auto& s : base_.jobs().take()) {
         if (!s.info.valid) continue;
         handle(s.data, s.info);
       }
@@ -225,9 +219,7 @@ class FakeWorker {
         announce(false);
       }
     }
-    protocol::Worker w;
-    w.worker_id = id_;
-    w_worker_.dispose(w);
+    base_.withdraw();
   }
 
   void handle(const protocol::Job& j, const dds::SampleInfo& info) {
@@ -328,17 +320,13 @@ class FakeWorker {
 
   std::string id_;
   Observed& seen_;
-  dds::Participant participant_;
-  dds::Topic<protocol::Job> t_job_;
-  dds::Topic<protocol::Worker> t_worker_;
+  tom::test::FakeWorker base_;  // participant, Worker announcement, Job reader
   dds::Topic<protocol::Progress> t_progress_;
   dds::Topic<protocol::Result> t_result_;
   dds::Topic<protocol::Dataset> t_dataset_;
-  dds::Writer<protocol::Worker> w_worker_;
   dds::Writer<protocol::Progress> w_progress_;
   dds::Writer<protocol::Result> w_result_;
   dds::Writer<protocol::Dataset> w_dataset_;
-  dds::Reader<protocol::Job> r_job_;
   dds::WaitSet waitset_;
   std::map<std::string, protocol::Result> outbox_;  // job -> result not yet acknowledged
   std::set<std::string> ran_;                       // "job#attempt"

@@ -4,9 +4,9 @@
 #include <gtest/gtest.h>
 
 #include "coordinator/ledger/ledger.h"
+#include "tests/support/fake_worker.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "tests/workers/posing_worker.h"
 #include "workers/dds/dds.h"
 #include "workers/protocol/protocol.h"
 
@@ -25,7 +25,7 @@ TEST(ResultInjection, MalformedAndForeignResultsAreRejectedAndLogged) {
   Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "60"), dir + "/coord.log");
 
   // Pose as a planner worker and wait to be handed a job.
-  e2e::PosingWorker me(kDomains[0], "intruder:1");
+  test::FakeWorker me(kDomains[0], "intruder:1");
   dds::Topic<protocol::Result> tr(me.participant);
   dds::Writer<protocol::Result> results(me.participant, tr, protocol::qos::result());
   const protocol::Job mine = me.wait_for_a_job(60);

@@ -6,9 +6,9 @@
 #include <gtest/gtest.h>
 
 #include "coordinator/ledger/ledger.h"
+#include "tests/support/fake_worker.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "tests/workers/posing_worker.h"
 #include "workers/nodes/version.h"
 
 namespace tom {
@@ -25,7 +25,7 @@ TEST(MixedBuilds, AWorkerOfAnotherBuildIsServedAndNamedOnceInTheLogAndTheLedger)
   const std::string db = dir + "/ledger.sqlite";
   Process coord(e2e::coordinator_args(db, kDomains.arg(0), e2e::kTiny, "60"), dir + "/coord.log");
 
-  e2e::PosingWorker old(kDomains[0], "old-build:1");
+  test::FakeWorker old(kDomains[0], "old-build:1");
   old.me.version = "tomsweep 0.0.9 (0123456789ab)";
   // Announced again and again until handed a job: named once all the same.
   ASSERT_FALSE(old.wait_for_a_job(60).job_id.empty()) << coord.log();

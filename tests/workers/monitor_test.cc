@@ -8,9 +8,9 @@
 #include <thread>
 
 #include "coordinator/ledger/ledger.h"
+#include "tests/support/fake_worker.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "tests/workers/posing_worker.h"
 #include "workers/dds/dds.h"
 #include "workers/protocol/protocol.h"
 
@@ -129,7 +129,7 @@ TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
   const std::string dir = e2e::fresh_dir("monitor_forged");
   const std::string db = dir + "/ledger.sqlite";
   Process coord(e2e::coordinator_args(db, kDomains.arg(2), e2e::kTiny, "60"), dir + "/coord.log");
-  e2e::PosingWorker real(kDomains[2], "realw");
+  test::FakeWorker real(kDomains[2], "realw");
   dds::Topic<protocol::Progress> real_tp(real.participant);
   dds::Writer<protocol::Progress> real_progress(real.participant, real_tp,
                                                 protocol::qos::progress());

@@ -21,9 +21,9 @@
 #include "coordinator/campaign/jobs.h"
 #include "coordinator/ledger/ledger.h"
 #include "sim/dataset.h"
+#include "tests/support/fake_worker.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
-#include "tests/workers/posing_worker.h"
 #include "workers/dds/dds.h"
 #include "workers/nodes/dataset_cache.h"
 #include "workers/protocol/protocol.h"
@@ -143,7 +143,7 @@ class Forger {
   std::string guid() const { return dds::to_hex(me_.participant.guid()); }
 
  private:
-  e2e::PosingWorker me_;
+  test::FakeWorker me_;
   dds::Topic<protocol::Dataset> topic_;
   dds::Writer<protocol::Dataset> writer_;
 };
