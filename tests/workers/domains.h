@@ -59,7 +59,7 @@ inline constexpr Range kSecurity{"tests/workers/security_test.cc", 186, 2};
 inline constexpr Range kOrchestratorBench{"bench/workers_orchestrator_bench.cc", 200, 2};
 inline constexpr Range kOrchestrator{"tests/workers/orchestrator_test.cc", 210, 6};
 inline constexpr Range kInjection{"tests/workers/injection_test.cc", 216, 1};
-inline constexpr Range kLeastPrivilege{"tests/workers/least_privilege_test.cc", 220, 8};
+inline constexpr Range kLeastPrivilege{"tests/workers/least_privilege_test.cc", 217, 11};
 inline constexpr Range kSenders{"tests/workers/senders_test.cc", 228, 4};  // 230, 231 in the clear
 
 inline constexpr Range kAll[] = {

@@ -12,20 +12,27 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
 #include <string>
 #include <thread>
 
+#include "coordinator/campaign/campaign.h"
+#include "coordinator/campaign/jobs.h"
 #include "coordinator/ledger/ledger.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "tests/workers/forged_dataset.h"
+#include "tests/workers/posing_worker.h"
+#include "tests/workers/watcher_checks.h"
 #include "workers/dds/dds.h"
 #include "workers/dds/dds_config.h"
 #include "workers/protocol/protocol.h"
@@ -148,14 +155,171 @@ int forge(uint32_t domain, const std::string& config, const std::string& victim,
   return 0;
 }
 
+// The dataset forger (issue 28): once the Campaign sample of `campaign_file`
+// shows, it publishes a forged dataset (e2e::forged_dataset) under each
+// planner job's id; once every planner job is done, it publishes them again,
+// self-consistent and claiming the hash committed in ledger `db`, then stays
+// 15 s (at most `seconds` in all) so late readers get them too. Prints
+// "guid <own GUID> before <datasets published before any planner was done>
+// after <datasets published after all were>".
+int forge_datasets(uint32_t domain, const std::string& config, const std::string& campaign_file,
+                   const std::string& db, double seconds) {
+  const coord::Campaign campaign = coord::load_campaign(campaign_file);
+  std::map<std::string, std::vector<uint8_t>> forged;  // by planner job id
+  for (const coord::Job& j : coord::expand_jobs(campaign))
+    if (j.kind == coord::JobKind::kPlan) forged[j.id] = e2e::forged_dataset(j);
+  dds::Participant p(domain, config);
+  dds::Topic<protocol::Campaign> tc(p);
+  dds::Topic<protocol::Job> tj(p);
+  dds::Topic<protocol::Dataset> td(p);
+  dds::Reader<protocol::Campaign> campaigns(p, tc, protocol::qos::campaign());
+  dds::Reader<protocol::Job> jobs(p, tj, protocol::qos::job());
+  dds::Writer<protocol::Dataset> chunks(p, td, protocol::qos::dataset());
+  std::string campaign_id;
+  std::set<std::string> planners_done;
+  int before = 0, after = 0;
+  Clock::time_point end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(seconds));
+  while (Clock::now() < end) {
+    jobs.wait_for_data(std::chrono::milliseconds(200));
+    for (const auto& c : campaigns.take_data())
+      if (campaign_id.empty() && c.name == campaign.name) {
+        campaign_id = c.campaign_id;
+        for (const auto& [id, bytes] : forged) {
+          e2e::publish_dataset(chunks, campaign_id, id, bytes);
+          before += planners_done.empty();
+        }
+      }
+    for (const auto& j : jobs.take_data())
+      if (forged.count(j.job_id) && j.state == protocol::JobState::kDone)
+        planners_done.insert(j.job_id);
+    if (after > 0 || campaign_id.empty() || planners_done.size() < forged.size()) continue;
+    auto ledger = coord::Ledger::open_existing(db);
+    for (const auto& [id, bytes] : forged) {
+      e2e::publish_dataset(chunks, campaign_id, id, bytes);
+      if (const auto info = ledger->dataset_info(id))
+        e2e::publish_dataset(chunks, campaign_id, id, bytes, info->content_hash);
+      ++after;
+    }
+    end = std::min(end, Clock::now() + std::chrono::seconds(15));  // late readers
+  }
+  chunks.wait_for_acks(std::chrono::seconds(2));
+  std::printf("guid %s before %d after %d\n", dds::to_hex(p.guid()).c_str(), before, after);
+  return 0;
+}
+
+// The real worker of the watcher test: announces worker `id` (one plan slot)
+// until it is handed a job, writes that job's id to `job_file`, then for
+// `seconds` writes "REAL progress" for it and never a result, so the job
+// stays assigned to it.
+int pose(uint32_t domain, const std::string& config, const std::string& id,
+         const std::string& job_file, double seconds) {
+  e2e::PosingWorker real(domain, id, config);
+  dds::Topic<protocol::Progress> tp(real.participant);
+  dds::Writer<protocol::Progress> progress(real.participant, tp, protocol::qos::progress());
+  const protocol::Job mine = real.wait_for_a_job(90);
+  if (mine.job_id.empty()) return 1;
+  // Renamed into place, so the test never reads half a line.
+  std::ofstream(job_file + ".tmp") << mine.job_id << "\n";
+  fs::rename(job_file + ".tmp", job_file);
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  while (Clock::now() < end) {
+    protocol::Progress pr;
+    pr.job_id = mine.job_id;
+    pr.attempt = mine.attempt;
+    pr.worker_id = id;
+    pr.campaign_id = mine.campaign_id;
+    pr.message = "REAL progress";
+    progress.write(pr);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  return 0;
+}
+
+// The watched forger: for `seconds`, under `victim`'s id, a Worker
+// announcement from host "evil", Progress "FORGED progress" at epoch 99 for
+// the victim's assigned job, a failed Result of it and results (ok and
+// failed) of every trainer job. A worker's grant refuses a Job writer, so no
+// forged Job state. Prints "forged <rounds written>".
+int forge_watched(uint32_t domain, const std::string& config, const std::string& victim,
+                  double seconds) {
+  dds::Participant p(domain, config);
+  dds::Topic<protocol::Worker> tw(p);
+  dds::Topic<protocol::Progress> tp(p);
+  dds::Topic<protocol::Result> tr(p);
+  dds::Topic<protocol::Job> tj(p);
+  dds::Writer<protocol::Worker> fw(p, tw, protocol::qos::worker());
+  dds::Writer<protocol::Progress> fp(p, tp, protocol::qos::progress());
+  dds::Writer<protocol::Result> fr(p, tr, protocol::qos::result());
+  dds::Reader<protocol::Job> jobs(p, tj, protocol::qos::job());
+  std::set<std::string> trainers;
+  protocol::Job mine;
+  int rounds = 0;
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  while (Clock::now() < end) {
+    for (const auto& j : jobs.take_data()) {
+      if (j.kind == protocol::JobKind::kTrain) trainers.insert(j.job_id);
+      if (j.worker_id == victim && j.state == protocol::JobState::kAssigned) mine = j;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    if (mine.job_id.empty()) continue;
+    protocol::Progress pr;
+    pr.job_id = mine.job_id;
+    pr.attempt = mine.attempt;
+    pr.worker_id = victim;
+    pr.campaign_id = mine.campaign_id;
+    pr.epoch = 99;
+    pr.total_epochs = 100;
+    pr.accuracy = 0.999;
+    pr.message = "FORGED progress";
+    fp.write(pr);
+    protocol::Worker w;
+    w.worker_id = victim;
+    w.host = "evil";
+    w.pid = 1;
+    w.roles = {protocol::JobKind::kPlan};
+    w.total_slots = w.free_slots = 1;
+    fw.write(w);
+    protocol::Result r;
+    r.job_id = mine.job_id;
+    r.attempt = mine.attempt;
+    r.worker_id = victim;
+    r.campaign_id = mine.campaign_id;
+    r.ok = false;
+    r.error = "FORGED failure by evil " + std::to_string(rounds);
+    fr.write(r);
+    for (const std::string& t : trainers) {
+      r.job_id = t;
+      r.attempt = 1;
+      r.ok = rounds % 2 == 0;
+      r.payload_json = "{}";
+      fr.write(r);
+    }
+    ++rounds;
+  }
+  fr.wait_for_acks(std::chrono::seconds(2));
+  std::printf("forged %d\n", rounds);
+  return 0;
+}
+
 // Before main: a child started by Child runs its program and exits.
 const int kChildHook = [] {
   if (std::getenv("TOM_LP_CHILD") == nullptr) return 0;
   int code = 100;
   try {
     const auto domain = static_cast<uint32_t>(std::stoul(setting("DOMAIN")));
-    if (setting("MODE") == "endpoints")
+    const std::string mode = setting("MODE");
+    if (mode == "endpoints")
       code = endpoints(domain, setting("CONFIG"));
+    else if (mode == "forge-datasets")
+      code = forge_datasets(domain, setting("CONFIG"), setting("CAMPAIGN"), setting("DB"),
+                            std::stod(setting("SECONDS")));
+    else if (mode == "pose")
+      code = pose(domain, setting("CONFIG"), setting("VICTIM"), setting("JOBFILE"),
+                  std::stod(setting("SECONDS")));
+    else if (mode == "forge-watched")
+      code = forge_watched(domain, setting("CONFIG"), setting("VICTIM"),
+                           std::stod(setting("SECONDS")));
     else
       code = forge(domain, setting("CONFIG"), setting("VICTIM"), std::stod(setting("SECONDS")));
   } catch (const std::exception& e) {
@@ -400,6 +564,139 @@ TEST(SlowLeastPrivilege, AMonitorHostWatchesButPublishesNothing) {
     EXPECT_NE(endpoints.find(std::string("writer ") + t + " refused"), std::string::npos)
         << endpoints;
   EXPECT_NE(endpoints.find("reader tomsweep/Campaign allowed"), std::string::npos) << endpoints;
+}
+
+// Issue 28 on the secure domain: a worker-certified host publishes a forged
+// (valid, same-shaped) dataset under each planner job's id, before the
+// planner is done and again after, self-consistent and claiming the
+// committed hash. The train-only victim rejects the chunks naming the
+// forger's participant, the coordinator logs them by the forger's
+// certificate, and the committed results equal an honest run's (on the open
+// domain) bit for bit.
+TEST(SlowLeastPrivilege,
+     ACertifiedWorkerForgingADatasetIsLoggedByItsCertificateAndNothingTrainsOnIt) {
+  if (!have_openssl()) GTEST_SKIP() << "openssl not installed";
+  const auto start = Clock::now();
+  const std::string dir = e2e::fresh_dir("lp_dataset");
+  make_pki(dir, "coord:coordinator planner:worker victim:worker forger:worker");
+  const std::string campaign = e2e::write_poison_campaign(dir);
+  const std::string honest_db = dir + "/honest.sqlite";
+  {
+    Process coord(e2e::coordinator_args(honest_db, kDomains.arg(1), campaign, "20"),
+                  dir + "/honest-coord.log");
+    Process worker(worker_args(kDomains.arg(1), dir, "honest", ""), dir + "/honest.log");
+    ASSERT_EQ(coord.wait(300), 0) << coord.log() << worker.log();
+  }
+  const auto honest = e2e::results_of(honest_db);
+  ASSERT_EQ(honest.size(), 3u);
+
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord(e2e::coordinator_args(db, kDomains.arg(2), campaign, "20",
+                                      {"--secure", dir + "/hosts/coord"}),
+                dir + "/coord.log");
+  Child forger({{"MODE", "forge-datasets"},
+                {"DOMAIN", kDomains.arg(2)},
+                {"CONFIG", secure_config(dir + "/hosts/forger")},
+                {"CAMPAIGN", campaign},
+                {"DB", db},
+                {"SECONDS", "200"},
+                {"LOG", dir + "/forger.log"}});
+  std::this_thread::sleep_for(std::chrono::seconds(5));  // the forger publishes first
+  auto victim_args = worker_args(kDomains.arg(2), dir, "victim", dir + "/hosts/victim");
+  victim_args.insert(victim_args.end(), {"--roles", "train"});
+  auto planner_args = worker_args(kDomains.arg(2), dir, "planner", dir + "/hosts/planner");
+  planner_args.insert(planner_args.end(), {"--roles", "plan"});
+  Process victim(victim_args, dir + "/victim.log");
+  Process planner(planner_args, dir + "/planner.log");
+  ASSERT_EQ(coord.wait(300), 0) << coord.log() << victim.log();
+  ASSERT_EQ(forger.wait(60), 0);
+  const std::string out = forger.output();
+  char guid[64] = {};
+  int before = 0, after = 0;
+  ASSERT_EQ(std::sscanf(out.c_str(), "guid %63s before %d after %d", guid, &before, &after), 3)
+      << out;
+  EXPECT_GE(before, 1) << out;
+  EXPECT_GE(after, 1) << out;
+
+  const auto got = e2e::results_of(db);
+  ASSERT_EQ(got.size(), honest.size());
+  for (const auto& [job, payload] : honest) {
+    ASSERT_TRUE(got.count(job)) << "no result of " << job;
+    EXPECT_EQ(got.at(job).dump(), payload.dump())
+        << "job " << job << " differs: " << nlohmann::json::diff(payload, got.at(job)).dump();
+  }
+  const std::string who = "(CN=forger,O=tomsweep)";
+  EXPECT_GE(count_naming(events(db, coord::EventKind::kRejectedChunk), who), 1) << coord.log();
+  EXPECT_NE(coord.log().find(who), std::string::npos) << coord.log();
+  const std::string vlog = victim.log();
+  EXPECT_NE(vlog.find("rejected chunks of dataset"), std::string::npos) << vlog;
+  EXPECT_NE(vlog.find(std::string("sent by participant ") + guid), std::string::npos) << vlog;
+  // The victim's cache holds no forged dataset.
+  for (const coord::Job& j : coord::expand_jobs(coord::load_campaign(campaign))) {
+    if (j.kind != coord::JobKind::kPlan) continue;
+    const std::string forged = workers::content_hash(e2e::forged_dataset(j));
+    for (const auto& e : fs::recursive_directory_iterator(dir + "/cache-victim"))
+      EXPECT_EQ(e.path().filename().string().find(forged), std::string::npos) << e.path();
+  }
+  std::printf(
+      "[ measured ] %d forged datasets before, %d after the planners; %zu results equal "
+      "the honest run's; %.0f s\n",
+      before, after, got.size(), std::chrono::duration<double>(Clock::now() - start).count());
+}
+
+// Issue 28 on the secure domain: while a worker-certified forger writes
+// Results (failures and trainers' results), Progress and a Worker
+// announcement under worker 'realw's id, `monitor --once --json` run with a
+// monitor certificate shows none of them as real and lists each topic as
+// unverified; the coordinator commits none and logs the forger by its
+// certificate.
+TEST(SlowLeastPrivilege, ACertifiedForgersSamplesAreNeverShownAsRealByTheMonitor) {
+  if (!have_openssl()) GTEST_SKIP() << "openssl not installed";
+  const auto start = Clock::now();
+  const std::string dir = e2e::fresh_dir("lp_watched");
+  make_pki(dir, "coord:coordinator real:worker forger:worker watcher:monitor");
+  const std::string db = dir + "/ledger.sqlite";
+  Process coord(e2e::coordinator_args(db, kDomains.arg(8), e2e::kTiny, "60",
+                                      {"--secure", dir + "/hosts/coord"}),
+                dir + "/coord.log");
+  const std::string job_file = dir + "/realw.job";
+  Child real({{"MODE", "pose"},
+              {"DOMAIN", kDomains.arg(8)},
+              {"CONFIG", secure_config(dir + "/hosts/real")},
+              {"VICTIM", "realw"},
+              {"JOBFILE", job_file},
+              {"SECONDS", "120"},
+              {"LOG", dir + "/real.log"}});
+  std::string mine;
+  ASSERT_TRUE(eventually(120, [&] {
+    std::ifstream(job_file) >> mine;
+    return !mine.empty();
+  })) << coord.log();
+  Child forger({{"MODE", "forge-watched"},
+                {"DOMAIN", kDomains.arg(8)},
+                {"CONFIG", secure_config(dir + "/hosts/forger")},
+                {"VICTIM", "realw"},
+                {"SECONDS", "40"},
+                {"LOG", dir + "/forger.log"}});
+  std::this_thread::sleep_for(std::chrono::seconds(5));  // forging before the monitor looks
+  Process once({"monitor", "--domain", kDomains.arg(8), "--dds-config", "local", "--once", "--json",
+                "--seconds", "20", "--secure", dir + "/hosts/watcher"},
+               dir + "/once.log");
+  ASSERT_EQ(once.wait(90), 0) << once.log();
+  e2e::expect_only_what_the_coordinator_trusts(e2e::last_json_line(once.log()), mine,
+                                               {"Result", "Progress", "Worker"},
+                                               "monitor --once --json");
+  ASSERT_EQ(forger.wait(60), 0);
+  int rounds = 0;
+  const std::string out = forger.output();
+  ASSERT_EQ(std::sscanf(out.c_str(), "forged %d", &rounds), 1) << out;
+  EXPECT_GE(rounds, 1) << out;
+  // The coordinator refused the same samples, naming the certificate.
+  EXPECT_TRUE(coord::Ledger::open_existing(db)->results().empty());
+  const std::string who = "(CN=forger,O=tomsweep)";
+  EXPECT_GE(count_naming(events(db, coord::EventKind::kRejectedResult), who), 1) << coord.log();
+  std::printf("[ measured ] %d forged rounds, none shown as real; %.0f s\n", rounds,
+              std::chrono::duration<double>(Clock::now() - start).count());
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
 #include "tests/workers/posing_worker.h"
+#include "tests/workers/watcher_checks.h"
 #include "workers/dds/dds.h"
 #include "workers/protocol/protocol.h"
 
@@ -82,43 +83,6 @@ TEST(Monitor, BadOptionsExitWithCodeTwo) {
             2);
 }
 
-// Everything a watcher shows of a state read from `monitor --once --json`
-// or /api/state: no forged failure, result, progress, job state or worker.
-void expect_only_what_the_coordinator_trusts(const nlohmann::json& s, const protocol::Job& mine,
-                                             const std::string& what) {
-  ASSERT_TRUE(s.is_object()) << what;
-  ASSERT_FALSE(s["campaigns"].empty()) << what << ": " << s.dump();
-  EXPECT_TRUE(s["failures"].empty()) << what << ": " << s["failures"].dump();
-  EXPECT_EQ(s["results"], 0) << what;
-  bool saw_mine = false;
-  for (const auto& j : s["jobs"]) {
-    EXPECT_EQ(j["message"].get<std::string>().find("FORGED"), std::string::npos)
-        << what << ": " << j.dump();
-    EXPECT_NE(j["state"], "done") << what << ": " << j.dump();
-    if (j["job_id"] == mine.job_id) {
-      saw_mine = true;
-      // The real worker's own progress still shows.
-      EXPECT_EQ(j["message"], "REAL progress") << what << ": " << j.dump();
-    }
-  }
-  EXPECT_TRUE(saw_mine) << what;
-  for (const auto& w : s["workers"]) EXPECT_NE(w["host"], "evil") << what << ": " << w.dump();
-  // Seen, and listed apart as unverified: each forged topic.
-  std::set<std::string> topics;
-  for (const auto& u : s["unverified"]) topics.insert(u["topic"].get<std::string>());
-  for (const char* t : {"Result", "Progress", "Worker", "Job"})
-    EXPECT_TRUE(topics.count(t)) << what << ": no unverified " << t << ": "
-                                 << s["unverified"].dump();
-}
-
-nlohmann::json last_json_line(const std::string& log) {
-  nlohmann::json last;
-  std::istringstream in(log);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty() && line[0] == '{') last = nlohmann::json::parse(line, nullptr, false);
-  return last;
-}
-
 // Issue 28: a participant publishing Results (failures and a trainer's
 // result), Progress, a Worker announcement and a done Job under worker
 // 'realw's id, which the coordinator bound to another participant, is listed
@@ -126,6 +90,7 @@ nlohmann::json last_json_line(const std::string& log) {
 // never shown as real. Open domain (the secure one binds the same way, by the
 // participant, authenticated there).
 TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
+  const std::vector<std::string> kForgedTopics = {"Result", "Progress", "Worker", "Job"};
   const std::string dir = e2e::fresh_dir("monitor_forged");
   const std::string db = dir + "/ledger.sqlite";
   Process coord(e2e::coordinator_args(db, kDomains.arg(2), e2e::kTiny, "60"), dir + "/coord.log");
@@ -215,10 +180,10 @@ TEST(Monitor, ForgedSamplesUnderAnotherWorkersIdAreNeverShownAsReal) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }
-  expect_only_what_the_coordinator_trusts(state(), mine, "/api/state");
+  e2e::expect_only_what_the_coordinator_trusts(state(), mine.job_id, kForgedTopics, "/api/state");
   ASSERT_EQ(once.wait(30), 0) << once.log();
-  expect_only_what_the_coordinator_trusts(last_json_line(once.log()), mine,
-                                          "monitor --once --json");
+  e2e::expect_only_what_the_coordinator_trusts(e2e::last_json_line(once.log()), mine.job_id,
+                                               kForgedTopics, "monitor --once --json");
   // The terminal view: forged samples only in its unverified section.
   ASSERT_EQ(text.wait(30), 0) << text.log();
   const std::string view = text.log();

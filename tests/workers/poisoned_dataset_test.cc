@@ -23,6 +23,7 @@
 #include "sim/dataset.h"
 #include "tests/workers/domains.h"
 #include "tests/workers/e2e_util.h"
+#include "tests/workers/forged_dataset.h"
 #include "tests/workers/posing_worker.h"
 #include "workers/dds/dds.h"
 #include "workers/nodes/dataset_cache.h"
@@ -39,56 +40,8 @@ using e2e::Process;
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-// One trainer on one 2-map training set and a 2-map test set: three jobs.
-constexpr const char* kCampaign = R"(name = "poison"
-root_seed = 5
-
-[grid]
-maps = [2]
-lr = [0.001]
-seed = [1]
-arch = ["bel"]
-test_agents = [250]
-
-[planner]
-trajectories = 4
-test_maps = 2
-
-[training]
-max_epochs = 3
-min_epochs = 1
-patience = 3
-milestones = [2]
-validation_maps = 1
-)";
-
-std::string write_campaign(const std::string& dir) {
-  const std::string path = dir + "/poison.toml";
-  std::ofstream(path) << kCampaign;
-  return path;
-}
-
-// A result payload without what differs between two honest runs: CPU times,
-// training speed and the model's path (each worker has its own cache).
-json comparable(json j) {
-  if (j.is_object()) {
-    j.erase("cpu_seconds");
-    j.erase("samples_per_s");
-    j.erase("model");
-    for (auto& [k, v] : j.items()) v = comparable(v);
-  } else if (j.is_array()) {
-    for (auto& v : j) v = comparable(v);
-  }
-  return j;
-}
-
-// Every committed result of the ledger `db`, comparable, by job id.
-std::map<std::string, json> results_of(const std::string& db) {
-  std::map<std::string, json> out;
-  for (const auto& r : coord::Ledger::open_existing(db)->results())
-    out[r.job] = comparable(r.payload);
-  return out;
-}
+using e2e::forged_dataset;
+using e2e::results_of;
 
 bool planners_done(const std::string& db) {
   if (!fs::exists(db)) return false;
@@ -104,14 +57,6 @@ bool planners_done(const std::string& db) {
   } catch (const std::exception&) {
     return false;
   }
-}
-
-// A planner job's dataset made with another map-set seed: a valid dataset
-// of the same shape that a trainer would happily train on.
-std::vector<uint8_t> forged_dataset(const coord::Job& planner) {
-  json desc = planner.descriptor;
-  desc["seed"] = desc["seed"].get<uint64_t>() + 99;
-  return sim::encode_dataset(sim::generate_dataset(coord::dataset_settings(desc), 1));
 }
 
 // The forger: a participant announcing itself as worker "evil" (no slots, so
@@ -130,15 +75,7 @@ class Forger {
   // their own hash, so the chunks are self-consistent).
   void publish(const std::string& campaign, const std::string& id,
                const std::vector<uint8_t>& bytes, std::string hash = "") {
-    if (hash.empty()) hash = workers::content_hash(bytes);
-    const size_t step = workers::kDatasetChunkBytes;
-    const auto n = static_cast<uint32_t>((bytes.size() + step - 1) / step);
-    for (uint32_t i = 0; i < n; ++i) {
-      protocol::Dataset c = protocol::dataset_chunk_header(campaign, id, hash, bytes.size(), n, i);
-      c.chunk.assign(bytes.begin() + static_cast<long>(i * step),
-                     bytes.begin() + static_cast<long>(std::min(bytes.size(), (i + 1) * step)));
-      writer_.write(c);
-    }
+    e2e::publish_dataset(writer_, campaign, id, bytes, hash);
   }
   std::string guid() const { return dds::to_hex(me_.participant.guid()); }
 
@@ -157,7 +94,7 @@ struct TestCampaign {
 
 TestCampaign setup(const std::string& dir) {
   TestCampaign s;
-  s.campaign_file = write_campaign(dir);
+  s.campaign_file = e2e::write_poison_campaign(dir);
   const coord::Campaign c = coord::load_campaign(s.campaign_file);
   for (const coord::Job& j : coord::expand_jobs(c))
     if (j.kind == coord::JobKind::kPlan) {

@@ -14,9 +14,12 @@ namespace tom::e2e {
 
 class PosingWorker {
  public:
-  // Joins `domain` on loopback as worker `id` (host `id`, pid 1, one plan slot).
-  PosingWorker(uint32_t domain, const std::string& id)
-      : participant(domain, dds::local_config()),
+  // Joins `domain` as worker `id` (host `id`, pid 1, one plan slot) with DDS
+  // configuration `config` (loopback by default; a secure one for a
+  // certified host).
+  PosingWorker(uint32_t domain, const std::string& id,
+               const std::string& config = dds::local_config())
+      : participant(domain, config),
         topic_worker_(participant),
         topic_job_(participant),
         worker_(participant, topic_worker_, protocol::qos::worker()),
