@@ -238,9 +238,9 @@ int pose(uint32_t domain, const std::string& config, const std::string& id,
 
 // The watched forger: for `seconds`, under `victim`'s id, a Worker
 // announcement from host "evil", Progress "FORGED progress" at epoch 99 for
-// the victim's assigned job, a failed Result of it and results (ok and
-// failed) of every trainer job. A worker's grant refuses a Job writer, so no
-// forged Job state. Prints "forged <rounds written>".
+// the victim's assigned (or running) job, a failed Result of it and results
+// (ok and failed) of every trainer job. A worker's grant refuses a Job
+// writer, so no forged Job state. Prints "forged <rounds written>".
 int forge_watched(uint32_t domain, const std::string& config, const std::string& victim,
                   double seconds) {
   dds::Participant p(domain, config);
@@ -259,7 +259,9 @@ int forge_watched(uint32_t domain, const std::string& config, const std::string&
   while (Clock::now() < end) {
     for (const auto& j : jobs.take_data()) {
       if (j.kind == protocol::JobKind::kTrain) trainers.insert(j.job_id);
-      if (j.worker_id == victim && j.state == protocol::JobState::kAssigned) mine = j;
+      if (j.worker_id == victim &&
+          (j.state == protocol::JobState::kAssigned || j.state == protocol::JobState::kRunning))
+        mine = j;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     if (mine.job_id.empty()) continue;
