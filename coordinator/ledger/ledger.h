@@ -397,6 +397,7 @@ class Ledger {
 
   Ledger(std::string path, Clock clock);
   void open_db(bool create);
+  static bool create_whole(const std::string& path, const nlohmann::json& spec, const Clock& clock);
   void load_or_store_spec(const nlohmann::json* spec);
   double now() const;
   void event_locked(EventKind kind, const std::string& job, const std::string& worker,

@@ -75,6 +75,41 @@ InputError spec_changed(const std::string& path, const std::string& name, const 
 
 }  // namespace
 
+// A new ledger is made whole beside its path and then linked in, so that a
+// reader (status, the dashboard, a test) never opens one that is still
+// empty or holds no campaign yet. If another process made the ledger
+// meanwhile, ours is dropped and theirs opened (the spec check then
+// applies). True if this call made the ledger.
+bool Ledger::create_whole(const std::string& path, const json& spec, const Clock& clock) {
+  const std::filesystem::path p(path);
+  // A killed creator's leftovers ("ledger.sqlite.tmp<pid>-<n>" and its -wal, -shm).
+  remove_stale_temporaries(p.has_parent_path() ? p.parent_path().string() : ".", false,
+                           p.filename().string() + ".tmp");
+  std::string tmp;
+  auto in_our_name = [&](std::string what) {
+    for (size_t at; !tmp.empty() && (at = what.find(tmp)) != std::string::npos;)
+      what.replace(at, tmp.size(), path);
+    return what;
+  };
+  try {
+    return create_file_atomically_via(path, [&](const std::string& t) {
+      tmp = t;
+      Ledger fresh(t, clock);
+      fresh.open_db(true);
+      fresh.load_or_store_spec(&spec);
+      // Closing the only connection checkpoints the WAL and removes it, so
+      // the file alone holds the ledger when it is linked in.
+      exec(fresh.db_, "PRAGMA wal_checkpoint(TRUNCATE)");
+    });
+  } catch (const IoError& e) {
+    throw IoError(in_our_name(e.what()));
+  } catch (const InputError& e) {
+    throw InputError(in_our_name(e.what()));
+  } catch (const SqlError& e) {
+    throw LedgerError(in_our_name(e.what()));
+  }
+}
+
 Ledger::Ledger(std::string path, Clock clock) : path_(std::move(path)), clock_(std::move(clock)) {}
 
 Ledger::~Ledger() {
@@ -157,10 +192,12 @@ std::unique_ptr<Ledger> Ledger::open(const std::string& path, const json& spec, 
       throw LedgerDamaged(path + ": ledger missing, but " + std::to_string(log.results.size()) +
                           " result(s) were committed to it" + recover_hint(path));
   }
+  const bool made = !std::filesystem::exists(path, ec) && create_whole(path, spec, clock);
   std::unique_ptr<Ledger> l(new Ledger(path, std::move(clock)));
   try {
     l->open_db(true);
     l->load_or_store_spec(&spec);
+    if (made) l->created_ = true;
   } catch (const InputError& e) {
     if (!has_log(path) || std::string(e.what()).find("different spec") != std::string::npos) throw;
     rethrow_as_damage(path, e);

@@ -100,6 +100,32 @@ void write_file_atomically_via(const std::string& path,
   sync_folder(path);
 }
 
+bool create_file_atomically_via(const std::string& path,
+                                const std::function<void(const std::string& tmp)>& write_to) {
+  const std::string tmp = temp_path(path);
+  try {
+    write_to(tmp);
+  } catch (...) {
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  if (!sync_file(tmp)) {
+    const std::string why = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    fail(path, why);
+  }
+  if (files_testing::before_rename) files_testing::before_rename(path);
+  const bool linked = ::link(tmp.c_str(), path.c_str()) == 0;
+  const int e = errno;
+  ::unlink(tmp.c_str());
+  if (!linked) {
+    if (e == EEXIST) return false;
+    fail(path, std::strerror(e));
+  }
+  sync_folder(path);
+  return true;
+}
+
 void write_file_atomically(const std::string& path, const void* data, size_t size) {
   write_file_atomically_via(path, [&](const std::string& tmp) {
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
@@ -115,7 +141,14 @@ namespace {
 
 // The pid of a temporary file's name ("NAME.tmp<pid>-<n>"), or 0 if the name
 // is not of that form.
-pid_t temporary_pid(const std::string& name) {
+pid_t temporary_pid(std::string name) {
+  for (const char* companion : {"-wal", "-shm", "-journal"}) {
+    const size_t n = std::strlen(companion);
+    if (name.size() > n && name.compare(name.size() - n, n, companion) == 0) {
+      name.resize(name.size() - n);
+      break;
+    }
+  }
   const size_t at = name.rfind(".tmp");
   if (at == std::string::npos) return 0;
   const size_t dash = name.find('-', at + 4);
@@ -132,7 +165,8 @@ bool process_alive(pid_t pid) {
 
 }  // namespace
 
-std::vector<std::string> remove_stale_temporaries(const std::string& dir, bool recursive) {
+std::vector<std::string> remove_stale_temporaries(const std::string& dir, bool recursive,
+                                                  const std::string& name_prefix) {
   namespace fs = std::filesystem;
   std::vector<std::string> removed;
   std::error_code ec;
@@ -140,7 +174,9 @@ std::vector<std::string> remove_stale_temporaries(const std::string& dir, bool r
   auto visit = [&](const fs::directory_entry& e) {
     std::error_code fec;
     if (!e.is_regular_file(fec)) return;
-    const pid_t pid = temporary_pid(e.path().filename().string());
+    const std::string name = e.path().filename().string();
+    if (name.compare(0, name_prefix.size(), name_prefix) != 0) return;
+    const pid_t pid = temporary_pid(name);
     if (pid <= 0) return;
     const auto written = e.last_write_time(fec);
     const bool old = !fec && now - written > std::chrono::seconds(kStaleTemporarySeconds);

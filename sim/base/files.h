@@ -30,6 +30,14 @@ void write_file_atomically(const std::string& path, const std::vector<uint8_t>& 
 void write_file_atomically_via(const std::string& path,
                                const std::function<void(const std::string& tmp)>& write_to);
 
+// The same, but for a file that must not be replaced: the temporary file is
+// linked to `path` instead of renamed over it. Returns false (the temporary
+// file removed, nothing else touched) if `path` already exists; throws as
+// above otherwise. For files opened by their readers the moment they appear
+// (a new ledger): they see no file or the whole one.
+bool create_file_atomically_via(const std::string& path,
+                                const std::function<void(const std::string& tmp)>& write_to);
+
 // write() of all `size` bytes to `fd`, retrying on EINTR and short writes;
 // false with errno set on failure (for appends to an open file: the results
 // log).
@@ -38,14 +46,17 @@ bool write_all(int fd, const void* data, size_t size);
 // Removes what a killed write_file_atomically left in `dir` (and, if
 // `recursive`, its subfolders): files named "NAME.tmp<pid>-<n>" whose pid is
 // no live process on this host, or that are older than kStaleTemporary (the
-// pid may since have been given to another process). A live writer's
+// pid may since have been given to another process), and SQLite's companions
+// of such a file ("...-<n>-wal", "-shm", "-journal"). If `name_prefix` is
+// given, only files whose name starts with it are looked at. A live writer's
 // temporary file is younger and its pid alive, so it is never touched. A
 // folder shared by several hosts is not supported (a pid is only checked
 // here). Returns the paths removed; a missing `dir` is no error; a file that
 // cannot be removed is left (it is tried again at the next open).
 // Thread-safe.
 constexpr int64_t kStaleTemporarySeconds = 24 * 3600;
-std::vector<std::string> remove_stale_temporaries(const std::string& dir, bool recursive = false);
+std::vector<std::string> remove_stale_temporaries(const std::string& dir, bool recursive = false,
+                                                  const std::string& name_prefix = "");
 
 namespace files_testing {
 // Test only (crash tests): when set, called with the final path after the

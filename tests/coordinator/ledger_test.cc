@@ -85,6 +85,36 @@ TEST_F(LedgerTest, CreatesAFreshLedgerAndResumesItWithTheSameSpec) {
   EXPECT_EQ(e->spec_hash(), campaign_.hash());
 }
 
+TEST_F(LedgerTest, ANewLedgerAppearsOnlyWholeSoAReaderNeverFindsItEmpty) {
+  // A reader opening the path the moment it exists (status, a test waiting
+  // for the coordinator) found an empty file (CI, 2026-12-23).
+  constexpr int kRounds = 20;
+  auto path_of = [&](int round) { return (dir_ / ("r" + std::to_string(round) + ".db")).string(); };
+  std::atomic<int> round{0}, seen{0}, refused{0};
+  std::string first_refusal;
+  std::thread reader([&] {
+    for (int r; (r = round.load()) < kRounds;) {
+      if (!fs::exists(path_of(r))) continue;
+      try {
+        (void)Ledger::open_existing(path_of(r))->spec_hash();
+        ++seen;
+      } catch (const std::exception& e) {
+        if (refused++ == 0) first_refusal = e.what();
+      }
+    }
+  });
+  for (int r = 0; r < kRounds; ++r) {
+    EXPECT_TRUE(Ledger::open(path_of(r), campaign_.canonical())->created());
+    round = r + 1;
+  }
+  reader.join();
+  EXPECT_EQ(refused.load(), 0) << first_refusal;
+  EXPECT_GT(seen.load(), 0);
+  // Nothing of the creation is left beside the ledgers.
+  for (const auto& e : fs::directory_iterator(dir_))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+}
+
 TEST_F(LedgerTest, ALockOnAFreshRelativePathIsHeldOnceByItsProcessAndRefusedToAnother) {
   // 'run --db fresh.sqlite' in an empty folder locks, creates the ledger, then
   // its coordinator locks again: it refused itself (issue 28).

@@ -180,5 +180,33 @@ TEST(Files, LeftoversOfKilledWritesAreRemovedAndALiveWritersTemporaryFileIsKept)
   EXPECT_TRUE(remove_stale_temporaries(dir + "/missing", true).empty());
 }
 
+TEST(Files, ACreatedFileAppearsWholeAndNeverReplacesOneThatIsThere) {
+  const std::string dir = folder("create");
+  const std::string path = dir + "/new.db";
+  bool absent_before_link = false;
+  EXPECT_TRUE(create_file_atomically_via(path, [&](const std::string& tmp) {
+    std::ofstream(tmp) << "whole";
+    absent_before_link = !fs::exists(path);
+  }));
+  EXPECT_TRUE(absent_before_link);
+  EXPECT_EQ(slurp(path), "whole");
+  EXPECT_FALSE(create_file_atomically_via(
+      path, [&](const std::string& tmp) { std::ofstream(tmp) << "second"; }));
+  EXPECT_EQ(slurp(path), "whole");
+  EXPECT_EQ(names(dir), std::vector<std::string>{"new.db"});
+}
+
+TEST(Files, SqliteCompanionsOfAKilledWriteGoAndAPrefixLimitsWhatIsLookedAt) {
+  const std::string dir = folder("companions");
+  const std::string dead = std::to_string(dead_pid());
+  for (const std::string& name : std::vector<std::string>{
+           "l.sqlite.tmp" + dead + "-0", "l.sqlite.tmp" + dead + "-0-wal",
+           "l.sqlite.tmp" + dead + "-0-shm", "m.pt.tmp" + dead + "-1", "l.sqlite-wal"})
+    std::ofstream(dir + "/" + name) << "x";
+  std::vector<std::string> removed = remove_stale_temporaries(dir, false, "l.sqlite.tmp");
+  EXPECT_EQ(removed.size(), 3u);
+  EXPECT_EQ(names(dir), (std::vector<std::string>{"l.sqlite-wal", "m.pt.tmp" + dead + "-1"}));
+}
+
 }  // namespace
 }  // namespace tom
