@@ -17,6 +17,7 @@
 #include "sim/base/rng.h"
 #include "sim/dataset.h"
 #include "sps/api.h"
+#include "sps/encoding.h"
 #include "sps/pipeline.h"
 
 namespace tom::sps {

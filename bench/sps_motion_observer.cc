@@ -27,6 +27,7 @@
 #include "sim/dataset.h"
 #include "sps/api.h"
 #include "sps/encoding.h"
+#include "sps/placement.h"
 #include "sps/samples.h"
 
 namespace {

@@ -34,6 +34,7 @@
 #include "sim/base/rng.h"
 #include "sim/dataset.h"
 #include "sps/api.h"
+#include "sps/encoding.h"
 #include "sps/loss.h"
 #include "sps/net.h"
 #include "sps/pipeline.h"

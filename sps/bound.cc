@@ -1,6 +1,7 @@
 // The ideal-observer bound as a command of its own (torch-free).
 #include "sim/base/error.h"
 #include "sps/api.h"
+#include "sps/placement.h"
 #include "sps/samples.h"
 
 namespace tom::sps {

@@ -11,6 +11,7 @@
 #include "sim/base/rng.h"
 #include "sps/api.h"
 #include "sps/loss.h"
+#include "sps/placement.h"
 #include "sps/samples.h"
 
 namespace tom::sps {

@@ -1,19 +1,57 @@
-// The data of one train/eval/bound call and the seeded placement of a
-// condition's objects over its samples. Torch-free, shared by the trainer,
-// evaluation and the ideal-observer bound so that all three see the same
-// samples with the same objects. Private to sps/ (the public API is api.h).
+// Samples: which steps of which trajectories an SPS call uses, their labels
+// and phases, and the corpus of datasets they come from. Torch-free; pure
+// functions of their arguments; thread-safe. Private to sps/ (the public API
+// is api.h).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "sim/dataset.h"
 #include "sim/view.h"
-#include "sps/encoding.h"
+#include "sps/api.h"
 
 namespace tom::sps {
+
+// One sample: step t of trajectory `traj` of dataset `dataset`. t = T (the
+// actor on the target) only with SampleOptions::include_final.
+struct SampleRef {
+  int32_t dataset = 0;
+  int32_t traj = 0;
+  int32_t t = 0;
+};
+
+// Which steps of a trajectory become samples, and how far back the input looks.
+struct SampleOptions {
+  int min_history = 0;        // keep t >= min_history
+  bool include_final = true;  // add t = T of trajectories that reached the target
+  int window = kDefaultWindow;
+  SampleSet sample_set = SampleSet::kEvery;
+};
+SampleOptions sample_options(const TrainSettings& s);
+
+// Appends the samples of every trajectory of `d` whose simulation count is
+// `simulations` (0 = any).
+void append_samples(const sim::Dataset& d, int dataset_index, const SampleOptions& opt,
+                    uint32_t simulations, std::vector<SampleRef>* out);
+
+// Labels of step t: a_t and p_{t+1}, or "stay" and p_T at t = T. With the
+// input holding a_t (InputAction::kCurrent) the next pair: a_{t+1}, p_{t+2}.
+int action_label(const sim::Trajectory& tr, int t, InputAction input = InputAction::kPrevious);
+int position_label(const sim::Trajectory& tr, int t, InputAction input = InputAction::kPrevious);
+// The action the input's action planes show at step t: a_{t-1} (-1 at t = 0)
+// or a_t ("stay" at t = T).
+int input_action_at(const sim::Trajectory& tr, int t, InputAction input);
+
+// Where the sample stands relative to the actor's first sight of the target.
+enum class Phase : uint8_t { kUnseen = 0, kSighting = 1, kLater = 2, kFinal = 3 };
+constexpr int kPhases = 4;
+const char* phase_name(Phase p);             // "unseen", "sighting", "later", "final"
+Phase parse_phase(const std::string& name);  // throws InputError listing the names
+// A step on the target is `final`: t = T, and with planner.pad_to every
+// step the actor stays there.
+Phase phase_of(const sim::Trajectory& tr, int t);
 
 // The datasets of one call with a field of view per map. Holds pointers
 // (not owned) that must outlive it. Read-only after make_corpus: thread-safe.
@@ -48,102 +86,6 @@ void check_window(const Corpus& c, int window, const std::string& what);
 // than its step cap): the result would be empty rather than wrong.
 void check_min_history(const Corpus& c, int min_history, const std::string& what);
 
-// Samples with their objects placed under one condition.
-struct PlacedSet {
-  std::vector<SampleRef> refs;
-  std::vector<Objects> objects;
-  std::vector<Phase> phases;
-  std::vector<float> bound;           // the ideal window observer's expected accuracy
-  std::vector<float> bound_history;   // the same for an observer of the whole history
-  std::vector<float> bound_agnostic;  // the window observer that is not told the phase
-  std::vector<float> ceiling;         // the history observer not told the phase: no input beats it
-  std::vector<float> motion;          // the motion observer: what an observer of the input reaches
-  int skipped = 0;                    // in the population but not placeable
-};
-
-// Places objects under `cond` for every sample of `refs` in its population,
-// sample i with the RNG seeded derive_seed(seed, i), by the distractor rule,
-// window and readings of `s`; computes the observers when `with_bounds`.
-PlacedSet place_all(const Corpus& c, const std::vector<SampleRef>& refs, const Condition& cond,
-                    const TrainSettings& s, uint64_t seed, bool with_bounds);
-
-// The seed of condition `name`'s placement under the evaluation seed.
-uint64_t condition_seed(uint64_t seed, const std::string& name);
-
-// Expected accuracy of picking uniformly among the objects `possible(cell)`
-// admits: 1/|candidates| if the target is one of them, a uniform guess over
-// all objects if none is. Thread-safe.
-template <typename Possible>
-double uniform_among(const Objects& objects, int target, Possible possible) {
-  int candidates = 0;
-  bool target_in = false;
-  for (int cell : objects.cells) {
-    if (cell == kAbsent || !possible(static_cast<size_t>(cell))) continue;
-    ++candidates;
-    target_in = target_in || cell == target;
-  }
-  if (candidates == 0) {
-    int present = 0;
-    for (int cell : objects.cells) present += cell != kAbsent;
-    return 1.0 / present;
-  }
-  return target_in ? 1.0 / candidates : 0.0;
-}
-
-// The ideal observer's expected accuracy on one placed sample: uniform among
-// the objects the input cannot rule out. Unseen: the target is in no cell
-// viewed in the window (or, with `history`, ever); sighting: it is in the
-// current view and in no cell viewed before within the window (or ever);
-// later and final: known (1). With detection < 1 this is the accuracy of
-// that exclusion rule, not the Bayes optimum.
-double ideal_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
-                      bool history);
-// The same window observer when it is not told whether the target came into
-// view at t (the actor has not reacted to it yet, so the input cannot show
-// it): before and at the sighting it can only rule out objects viewed at
-// t-W..t-1, uniformly among the rest (the exact Bayes optimum for that
-// input); later and final count as known (1). With `history` it rules out
-// objects viewed at 0..t-1: no observer of the input can do better before
-// or at the sighting (the input is part of the history and the phase cannot
-// be read from it), so this is the ceiling.
-double agnostic_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
-                         bool history = false);
-// The observers of an input that holds a_t (InputAction::kCurrent). The actor
-// reacts to what it sees with a_t, so the input may tell the phase; granting
-// that generously, before the sighting the observer rules out every object
-// viewed at 0..t (or t-W..t with `history` false), at the sighting it picks
-// among the objects newly in view that a_t brings one step closer (all newly
-// viewed ones if the target is not among them), later and final count as
-// known. With `history` it is the ceiling of that input. Thread-safe.
-double action_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
-                       const sim::Map& map, const sim::Trajectory& tr, int t, bool history);
-// The phase-agnostic observers when distractors go only on cells seen by t
-// (DistractorRule::kSeenEmpty): an object on a cell never in view up to t
-// can only be the target, so it picks among those if any, else among the
-// objects newly in view at t; later and final count as known. With `history`
-// it knows every cell viewed (the Bayes optimum for that input); without, the
-// window's cells only (an approximation). Thread-safe.
-double seen_empty_observer(Phase phase, const Objects& objects, int target, const StepContext& ctx,
-                           bool history);
-// A real observer of the input, told nothing: it picks uniformly among the
-// objects viewed within the window before t that every move since the object
-// first came into view (within the window) has brought one step closer on the
-// map (the actor walks a shortest path to a target it has seen), if any
-// object passes; otherwise it is the agnostic window observer. Unlike the
-// four above it does not count the later and final steps as known, so a
-// network can reach it: a floor of what the input allows, not a bound
-// (docs/fidelity.md, "After the sighting"). `ctx` is step_context(map, view,
-// tr, t, window). Thread-safe.
-double motion_observer(const Objects& objects, int target, const StepContext& ctx,
-                       const sim::Map& map, const sim::FieldOfView& view, const sim::Trajectory& tr,
-                       int t, int window);
-// The rule of motion_observer for one cell: viewed within the window before t,
-// and every move since it first came into view there brought the actor one
-// step closer. Thread-safe.
-bool approached_since_seen(size_t cell, const StepContext& ctx, const sim::Map& map,
-                           const sim::FieldOfView& view, const sim::Trajectory& tr, int t,
-                           int window);
-
 // The sample lists eval and bound use: `base` holds the trajectories of the
 // training actor (`train_simulations`, or all if absent from the data),
 // `every` all of them.
@@ -156,17 +98,7 @@ EvalPools eval_pools(const Corpus& c, const SampleOptions& opt, uint32_t train_s
 // in the first dataset's settings, else its first trajectory's.
 uint32_t first_simulations(const Corpus& c);
 
-// Parses condition and phase names ("all" or empty = every one).
-std::vector<Condition> parse_conditions(const std::vector<std::string>& names,
-                                        const std::vector<const sim::Dataset*>& test);
+// Parses phase names ("all" or empty = every one).
 std::vector<Phase> parse_phases(const std::vector<std::string>& names);
-
-// The JSON entry of one condition: {"samples", "skipped", "bound",
-// "bound_history", "bound_agnostic", "ceiling", "motion", "target_accuracy" (only with
-// `correct`, one flag per sample of `s`), "phases": {name: {"samples", "bound",
-// "bound_history", "bound_agnostic", "ceiling", "motion", "target_accuracy"}} for each of
-// `phases`}. Means are null without samples.
-nlohmann::json condition_entry(const PlacedSet& s, const std::vector<uint8_t>* correct,
-                               const std::vector<Phase>& phases);
 
 }  // namespace tom::sps

@@ -7,7 +7,7 @@
 
 #include "sim/base/error.h"
 #include "sps/api.h"
-#include "sps/encoding.h"
+#include "sps/placement.h"
 
 namespace tom::sps {
 
@@ -371,7 +371,7 @@ std::string model_path_for(const std::string& run_json) {
   return run_json + ".pt";
 }
 
-// Condition names live here, not in encoding.cc, so that campaign files are
+// Condition names live here, not in placement.cc, so that campaign files are
 // checked by the same parser without linking LibTorch (tom_sps_settings).
 namespace {
 int parse_k(const std::string& name, size_t at) {

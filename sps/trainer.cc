@@ -25,6 +25,7 @@
 #include "sps/loss.h"
 #include "sps/net.h"
 #include "sps/pipeline.h"
+#include "sps/placement.h"
 #include "sps/samples.h"
 
 namespace tom::sps {

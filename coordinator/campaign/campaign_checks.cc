@@ -16,7 +16,7 @@
 #include "sim/dataset.h"
 #include "sim/settings.h"
 #include "sps/api.h"
-#include "sps/encoding.h"
+#include "sps/placement.h"
 
 namespace tom::coord::campaign_detail {
 

@@ -6,6 +6,7 @@
 
 #include <thread>
 
+#include "sps/encoding.h"
 #include "sps/net.h"
 #include "tests/sps/fixture.h"
 

@@ -8,6 +8,7 @@
 
 #include "sim/base/error.h"
 #include "sps/encoding.h"
+#include "sps/placement.h"
 #include "sps/samples.h"
 #include "tests/sps/fixture.h"
 

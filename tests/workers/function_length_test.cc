@@ -151,7 +151,7 @@ TEST(FunctionLength, NoFunctionInTheLibrariesRunsOverEightyLines) {
     report += "  " + l.where + " " + l.name + ": " + std::to_string(l.lines) + " lines\n";
   EXPECT_TRUE(report.empty()) << "functions over " << kMaxLines << " lines:\n" << report;
   // The scan reached the tree: a file of each library folder was read.
-  for (const char* f : {"sim/belief.cc", "sps/encoding.cc", "coordinator/dispatch.cc",
+  for (const char* f : {"sim/belief.cc", "sps/placement.cc", "coordinator/dispatch.cc",
                         "workers/cli/dashboard/dashboard.cc"})
     EXPECT_EQ(files.count(f), 1u) << f << " was not scanned";
 }
