@@ -1,7 +1,7 @@
 // The shape of a settings table: one entry per setting a user can give, with
 // its one spelling, type, default, admissible range and help text. sim
 // (sim::settings_table) and sps (sps::settings_table) each own one; campaign
-// parsing (coordinator/campaign/campaign.cc), the dataset header, the trainer's JSON and
+// parsing (coordinator/campaign/campaign_parser.cc), the dataset header, the trainer's JSON and
 // docs/campaigns.md are all driven by them. Torch-free; everything here is
 // pure and thread-safe.
 #pragma once

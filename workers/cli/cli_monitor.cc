@@ -195,6 +195,16 @@ class Trust {
  public:
   explicit Trust(bool secure) : senders_(secure, protocol::Roster{}) {}
 
+  // What Trust says of one sample: it counts, it waits for the Job that
+  // would vouch for it, or it is listed apart with `why`.
+  struct Verdict {
+    enum Kind : uint8_t { kTrusted, kHeld, kRefused } kind = kTrusted;
+    std::string why;
+    static Verdict trusted() { return {}; }
+    static Verdict held() { return {kHeld, {}}; }
+    static Verdict refused(std::string why) { return {kRefused, std::move(why)}; }
+  };
+
   // A sample refused, for the "unverified" lists.
   struct Refusal {
     std::string topic, job_id, worker_id, detail, reason;
@@ -220,12 +230,13 @@ class Trust {
     return senders_.participant_of(r, h);
   }
 
-  // "" if the campaign's owner wrote c (then its Jobs held so far count).
-  std::string campaign(const protocol::Campaign& c, const std::optional<dds::Guid>& p,
-                       std::vector<protocol::Job>* released) {
-    if (!p) return "writer unknown (left before its sample was read)";
+  // Trusted if the campaign's owner wrote c (then its Jobs held so far count).
+  Verdict campaign(const protocol::Campaign& c, const std::optional<dds::Guid>& p,
+                   std::vector<protocol::Job>* released) {
+    if (!p) return Verdict::refused("writer unknown (left before its sample was read)");
     // As workers do: a coordinator in its start-up handshake owns nothing yet.
-    if (protocol::is_startup_claim(c)) return "a coordinator's start-up claim (it may yet give way)";
+    if (protocol::is_startup_claim(c))
+      return Verdict::refused("a coordinator's start-up claim (it may yet give way)");
     if (owners_.announce(c.campaign_id, c.coordinator, c.started_unix_ms, *p)) {
       auto it = held_.find(*p);
       if (it != held_.end()) {
@@ -240,38 +251,39 @@ class Trust {
         }
       }
     }
-    if (owners_.judge(c.campaign_id, *p) == protocol::CampaignOwners::Verdict::kOwner) return "";
-    return "not the campaign's coordinator (" + owner_name(c.campaign_id) + ")";
+    if (owners_.judge(c.campaign_id, *p) == protocol::CampaignOwners::Verdict::kOwner)
+      return Verdict::trusted();
+    return Verdict::refused("not the campaign's coordinator (" + owner_name(c.campaign_id) + ")");
   }
 
-  // "" if the campaign's owner wrote j; "held" if nobody owns its campaign yet
-  // (a coordinator publishes its jobs before its first announcement).
-  std::string job(const protocol::Job& j, const std::optional<dds::Guid>& p) {
-    if (!p) return "writer unknown (left before its sample was read)";
+  // Trusted if the campaign's owner wrote j; held if nobody owns its campaign
+  // yet (a coordinator publishes its jobs before its first announcement).
+  Verdict job(const protocol::Job& j, const std::optional<dds::Guid>& p) {
+    if (!p) return Verdict::refused("writer unknown (left before its sample was read)");
     switch (owners_.judge(j.campaign_id, *p)) {
       case protocol::CampaignOwners::Verdict::kOwner:
         bind(j);
-        return "";
+        return Verdict::trusted();
       case protocol::CampaignOwners::Verdict::kUnbound:
         held_[*p][j.job_id] = j;
-        return "held";
+        return Verdict::held();
       case protocol::CampaignOwners::Verdict::kForeign:
         break;
     }
-    return "not the campaign's coordinator (" + owner_name(j.campaign_id) + ")";
+    return Verdict::refused("not the campaign's coordinator (" + owner_name(j.campaign_id) + ")");
   }
 
-  // "" if p speaks for worker w.worker_id.
-  std::string worker(const protocol::Worker& w, const std::optional<dds::Guid>& p) {
-    if (!p) return "writer unknown (left before its sample was read)";
+  // Trusted if p speaks for worker w.worker_id.
+  Verdict worker(const protocol::Worker& w, const std::optional<dds::Guid>& p) {
+    if (!p) return Verdict::refused("writer unknown (left before its sample was read)");
     // The coordinator's binding while its participant still announces itself;
     // after that, the coordinator's rule for a restarted worker (Senders).
     if (const auto it = bound_worker_.find(w.worker_id); it != bound_worker_.end()) {
-      if (it->second == *p) return "";
+      if (it->second == *p) return Verdict::trusted();
       if (announcers_.count(it->second)) return not_bound(*p, w.worker_id, it->second);
     }
     const auto why = senders_.announce(w.worker_id, w.host, *p);
-    return why ? "sent by " + dds::to_hex(*p) + ": " + *why : "";
+    return why ? Verdict::refused("sent by " + dds::to_hex(*p) + ": " + *why) : Verdict::trusted();
   }
 
   // The participant the coordinator's Jobs bound worker_id to; nullopt if none.
@@ -281,21 +293,22 @@ class Trust {
     return it->second;
   }
 
-  // "" if the participant the coordinator bound the sample's worker to for
-  // job_id and attempt sent it; "held" if the job is not known yet.
-  std::string job_sample(const std::string& job_id, uint32_t attempt, const std::string& worker,
-                         const std::optional<dds::Guid>& p) const {
-    if (!p) return "writer unknown (left before its sample was read)";
+  // Trusted if the participant the coordinator bound the sample's worker to
+  // for job_id and attempt sent it; held if the job is not known yet.
+  Verdict job_sample(const std::string& job_id, uint32_t attempt, const std::string& worker,
+                     const std::optional<dds::Guid>& p) const {
+    if (!p) return Verdict::refused("writer unknown (left before its sample was read)");
     const auto jt = bound_.find(job_id);
-    if (jt == bound_.end()) return "held";
+    if (jt == bound_.end()) return Verdict::held();
     const auto at = jt->second.find(attempt);
     if (at == jt->second.end())
-      return "sent by " + dds::to_hex(*p) + ": the coordinator assigned attempt " +
-             std::to_string(attempt) + " of this job to no worker";
+      return Verdict::refused("sent by " + dds::to_hex(*p) + ": the coordinator assigned attempt " +
+                              std::to_string(attempt) + " of this job to no worker");
     if (at->second.first != worker)
-      return "sent by " + dds::to_hex(*p) + ": the coordinator assigned this attempt to worker '" +
-             at->second.first + "', not '" + worker + "'";
-    return at->second.second == *p ? "" : not_bound(*p, worker, at->second.second);
+      return Verdict::refused("sent by " + dds::to_hex(*p) +
+                              ": the coordinator assigned this attempt to worker '" +
+                              at->second.first + "', not '" + worker + "'");
+    return at->second.second == *p ? Verdict::trusted() : not_bound(*p, worker, at->second.second);
   }
 
  private:
@@ -308,10 +321,10 @@ class Trust {
     bound_[j.job_id][j.attempt] = {j.worker_id, *g};
     bound_worker_[j.worker_id] = *g;
   }
-  static std::string not_bound(const dds::Guid& p, const std::string& worker,
-                               const dds::Guid& bound) {
-    return "sent by participant " + dds::to_hex(p) + ", not by worker '" + worker +
-           "' (the coordinator bound it to participant " + dds::to_hex(bound) + ")";
+  static Verdict not_bound(const dds::Guid& p, const std::string& worker, const dds::Guid& bound) {
+    return Verdict::refused("sent by participant " + dds::to_hex(p) + ", not by worker '" + worker +
+                            "' (the coordinator bound it to participant " + dds::to_hex(bound) +
+                            ")");
   }
   std::string owner_name(const std::string& campaign) const {
     const protocol::CampaignOwners::Owner* o = owners_.owner(campaign);
@@ -343,11 +356,11 @@ class Watcher {
     // known, decides whose Worker sample is the worker's row.
     for (auto& s : f.rj.take())
       if (s.info.valid && wanted(s.data.campaign_id)) {
-        const std::string why = trust_.job(s.data, trust_.sender(f.rj, s.info.publication));
-        if (why.empty())
+        const Trust::Verdict v = trust_.job(s.data, trust_.sender(f.rj, s.info.publication));
+        if (v.kind == Trust::Verdict::kTrusted)
           on_job(s.data);
-        else if (why != "held")
-          refuse("Job", s.data.job_id, s.data.attempt, s.data.worker_id, "", why);
+        else if (v.kind == Trust::Verdict::kRefused)
+          refuse("Job", s.data.job_id, s.data.attempt, s.data.worker_id, "", v.why);
       }
     take_workers(f);
     recheck_workers();
@@ -365,10 +378,10 @@ class Watcher {
     for (auto& s : f.rc.take()) {
       if (!s.info.valid || !wanted(s.data.campaign_id)) continue;
       std::vector<protocol::Job> released;
-      const std::string why =
+      const Trust::Verdict v =
           trust_.campaign(s.data, trust_.sender(f.rc, s.info.publication), &released);
-      if (!why.empty()) {
-        refuse("Campaign", "", 0, "", s.data.campaign_id + " by " + s.data.coordinator, why);
+      if (v.kind != Trust::Verdict::kTrusted) {
+        refuse("Campaign", "", 0, "", s.data.campaign_id + " by " + s.data.coordinator, v.why);
         continue;
       }
       v_.campaigns[s.data.campaign_id] = s.data;
@@ -383,9 +396,9 @@ class Watcher {
         if (!s.data.campaign_id.empty() && !wanted(s.data.campaign_id)) continue;
         const auto from = trust_.sender(f.rw, s.info.publication);
         if (from) heard_[s.data.worker_id][*from] = s.data;
-        const std::string why = trust_.worker(s.data, from);
-        if (!why.empty()) {
-          refuse("Worker", "", 0, s.data.worker_id, "host " + s.data.host, why);
+        const Trust::Verdict v = trust_.worker(s.data, from);
+        if (v.kind != Trust::Verdict::kTrusted) {
+          refuse("Worker", "", 0, s.data.worker_id, "host " + s.data.host, v.why);
           continue;
         }
         show_worker(s.data, *from);
@@ -412,9 +425,9 @@ class Watcher {
       const std::string id = it->first;
       const dds::Guid from = it->second;
       ++it;
-      const std::string why = trust_.worker(v_.workers[id], from);
-      if (why.empty()) continue;
-      refuse("Worker", "", 0, id, "host " + v_.workers[id].host, why);
+      const Trust::Verdict v = trust_.worker(v_.workers[id], from);
+      if (v.kind == Trust::Verdict::kTrusted) continue;
+      refuse("Worker", "", 0, id, "host " + v_.workers[id].host, v.why);
       const auto bound = trust_.bound_worker(id);
       const auto& heard = heard_[id];
       if (bound && heard.count(*bound)) {
@@ -434,11 +447,12 @@ class Watcher {
   }
 
   void on_progress(const protocol::Progress& p, Feed& f, const dds::SampleInfo& info) {
-    const std::string why =
+    const Trust::Verdict v =
         trust_.job_sample(p.job_id, p.attempt, p.worker_id, trust_.sender(f.rp, info.publication));
-    if (!why.empty()) {
+    if (v.kind != Trust::Verdict::kTrusted) {
       refuse("Progress", p.job_id, p.attempt, p.worker_id, p.message,
-             why == "held" ? "job not announced by the campaign's coordinator" : why);
+             v.kind == Trust::Verdict::kHeld ? "job not announced by the campaign's coordinator"
+                                             : v.why);
       return;
     }
     v_.progress[p.job_id] = p;
@@ -453,13 +467,14 @@ class Watcher {
         held_.push_back({s.data, trust_.sender(f.rr, s.info.publication)});
     std::vector<std::pair<protocol::Result, std::optional<dds::Guid>>> still;
     for (auto& [r, from] : held_) {
-      const std::string why = trust_.job_sample(r.job_id, r.attempt, r.worker_id, from);
-      if (why == "held") {
+      const Trust::Verdict v = trust_.job_sample(r.job_id, r.attempt, r.worker_id, from);
+      if (v.kind == Trust::Verdict::kHeld) {
         still.emplace_back(std::move(r), from);
         continue;
       }
-      if (!why.empty()) {
-        refuse("Result", r.job_id, r.attempt, r.worker_id, r.ok ? "ok" : "failed: " + r.error, why);
+      if (v.kind == Trust::Verdict::kRefused) {
+        refuse("Result", r.job_id, r.attempt, r.worker_id, r.ok ? "ok" : "failed: " + r.error,
+               v.why);
         continue;
       }
       if (board_) board_->on_result(r);
