@@ -2,7 +2,11 @@
 
 #include <cmath>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <stdexcept>
+#include <tuple>
+#include <vector>
 
 #include <boost/math/distributions/normal.hpp>
 
@@ -107,7 +111,9 @@ double alpha_spent(Spending s, double alpha, double t) {
   return 2 - 2 * normal_cdf(z / std::sqrt(t));
 }
 
-Boundaries group_sequential_bounds(Spending s, double alpha, const std::vector<double>& t) {
+namespace {
+
+Boundaries integrate_bounds(Spending s, double alpha, const std::vector<double>& t) {
   if (!(alpha > 0 && alpha < 1)) throw std::invalid_argument("alpha must be in (0, 1)");
   if (t.empty() || std::abs(t.back() - 1) > 1e-12)
     throw std::invalid_argument("the last information fraction must be 1");
@@ -143,6 +149,22 @@ Boundaries group_sequential_bounds(Spending s, double alpha, const std::vector<d
     b.alive.push_back(dens.back().f);
   }
   return b;
+}
+
+}  // namespace
+
+Boundaries group_sequential_bounds(Spending s, double alpha, const std::vector<double>& t) {
+  using Key = std::tuple<int, double, std::vector<double>>;
+  static std::mutex mu;
+  static std::map<Key, Boundaries> memo;
+  const Key key{static_cast<int>(s), alpha, t};
+  {
+    std::lock_guard<std::mutex> g(mu);
+    if (const auto it = memo.find(key); it != memo.end()) return it->second;
+  }
+  Boundaries b = integrate_bounds(s, alpha, t);  // throws on a bad design: nothing kept
+  std::lock_guard<std::mutex> g(mu);
+  return memo.emplace(key, std::move(b)).first->second;
 }
 
 double stagewise_p(const Boundaries& b, int k, double z) {

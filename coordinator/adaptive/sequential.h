@@ -38,6 +38,8 @@ struct Boundaries {
 };
 
 // Throws std::invalid_argument unless 0 < t_1 < ... < t_K = 1 and 0 < alpha < 1.
+// Memoised per process: a campaign's design is fixed and the integration
+// takes ~10 ms, which the coordinator would otherwise pay whenever a job ends.
 Boundaries group_sequential_bounds(Spending s, double alpha, const std::vector<double>& t);
 
 // Stage-wise ordering adjusted p of a stop at look k (0-based) with statistic

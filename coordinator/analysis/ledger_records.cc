@@ -4,12 +4,14 @@
 
 namespace tom::coord {
 
+RunRecord run_record(const Ledger& ledger, const ResultRecord& r) {
+  const TrainResult res = train_result(r.payload, ledger.path() + ": job " + r.job + ": payload");
+  return record_from_json(r.job, r.descriptor, res.run, res.metrics);
+}
+
 std::vector<RunRecord> run_records(const Ledger& ledger) {
   std::vector<RunRecord> out;
-  for (const auto& r : ledger.results(JobKind::kTrain)) {
-    const TrainResult res = train_result(r.payload, ledger.path() + ": job " + r.job + ": payload");
-    out.push_back(record_from_json(r.job, r.descriptor, res.run, res.metrics));
-  }
+  for (const auto& r : ledger.results(JobKind::kTrain)) out.push_back(run_record(ledger, r));
   return out;
 }
 

@@ -14,6 +14,9 @@ namespace tom::coord {
 // is {"train": <run JSON>, "metrics": <metrics JSON>}; throws InputError
 // naming the job if one is not. Thread-safe as Ledger is.
 std::vector<RunRecord> run_records(const Ledger& ledger);
+// The RunRecord of one committed trainer result of `ledger` (run_records'
+// rule for one). Throws InputError naming the job.
+RunRecord run_record(const Ledger& ledger, const ResultRecord& r);
 
 // Every placement seed of every committed bound job, in job order (empty for a
 // campaign without bound jobs). Throws InputError naming the job if a payload is

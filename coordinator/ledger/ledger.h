@@ -344,6 +344,12 @@ class Ledger {
   // Committed results (of `kind` only, if given) in job seq order.
   std::vector<ResultRecord> results(std::optional<JobKind> kind = std::nullopt) const;
   std::optional<ResultRecord> result(const std::string& job) const;
+  // Committed results of `kind` stored after `*cursor` (0: from the first),
+  // in commit order; advances *cursor past them. A committed result never
+  // changes, so a caller that keeps what it read sees each one once (the
+  // adaptive coordinator's plan, which would otherwise reread every result
+  // whenever a job ends). Thread-safe.
+  std::vector<ResultRecord> results_after(JobKind kind, int64_t* cursor) const;
 
   // Stores chunk `index` (0-based, < chunk_count) of dataset `dataset` (a
   // planner job id) whose whole content has `total_size` bytes and hash

@@ -223,6 +223,23 @@ std::optional<ResultRecord> Ledger::result(const std::string& job) const {
   return read_result(s);
 }
 
+std::vector<ResultRecord> Ledger::results_after(JobKind kind, int64_t* cursor) const {
+  // kResultQuery's columns, then the row id (column 7).
+  static const char* kSql =
+      "SELECT r.job, j.kind, j.descriptor, r.attempt, r.worker, r.payload, r.committed, r.rowid "
+      "FROM results r JOIN jobs j ON j.id = r.job WHERE j.kind = ? AND r.rowid > ? "
+      "ORDER BY r.rowid";
+  std::lock_guard<std::mutex> g(mu_);
+  Stmt s(db_, kSql);
+  s.bind(1, kind_name(kind)).bind(2, *cursor);
+  std::vector<ResultRecord> out;
+  while (s.step()) {
+    out.push_back(read_result(s));
+    *cursor = s.i64(7);
+  }
+  return out;
+}
+
 void Ledger::event_locked(EventKind kind, const std::string& job, const std::string& worker,
                           const std::string& message, int attempt) {
   Stmt(db_,

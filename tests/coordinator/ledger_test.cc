@@ -379,6 +379,28 @@ TEST_F(LedgerTest, RetryPutsFailedJobsBackAndKeepsEveryAttemptsStory) {
   EXPECT_NE(l->events(10, EventKind::kRetried)[0].message.find("disk full"), std::string::npos);
 }
 
+TEST_F(LedgerTest, ResultsAfterACursorAreEachCommittedResultOnceInCommitOrderOfOneKind) {
+  auto l = open();
+  l->insert_jobs(jobs_);  // test set, train set, trainer seed 1, trainer seed 2
+  int64_t cursor = 0;
+  EXPECT_TRUE(l->results_after(JobKind::kTrain, &cursor).empty());
+  EXPECT_EQ(cursor, 0);
+  run(*l, 0);
+  run(*l, 1);
+  EXPECT_TRUE(l->results_after(JobKind::kTrain, &cursor).empty());  // planner results only
+  run(*l, 3);  // seed 2 before seed 1: commit order, not job order
+  run(*l, 2);
+  const auto first = l->results_after(JobKind::kTrain, &cursor);
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_EQ(first[0].job, id(3));
+  EXPECT_EQ(first[1].job, id(2));
+  EXPECT_EQ(first[1].payload, json({{"job", 2}}));
+  // A later result of a done job is dropped, so nothing new follows.
+  EXPECT_TRUE(l->results_after(JobKind::kTrain, &cursor).empty());
+  int64_t from_start = 0;
+  EXPECT_EQ(l->results_after(JobKind::kPlan, &from_start).size(), 2u);
+}
+
 TEST_F(LedgerTest, TheFirstFinishedAttemptWinsAndLaterResultsAreDroppedAndCounted) {
   auto l = open();
   l->insert_jobs(jobs_);

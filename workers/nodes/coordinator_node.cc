@@ -260,22 +260,34 @@ class CoordinatorNode {
   // they changed, inserts the jobs the plan now wants (and publishes them if
   // asked). Returns the number inserted. The plan reads the ledger alone, so
   // a restarted coordinator decides the same.
+  // Each result is read once (results_after) and each job is looked up in
+  // the ledger once, so a campaign of N runs costs O(N) reads in all; only
+  // the plan itself, arithmetic over the records, is redone per change.
   int extend_plan(bool publish_new) {
     const coord::LedgerCounts c = ledger_->counts();
     const size_t done = static_cast<size_t>(c.by_state.at(coord::JobState::kDone));
     if (plan_ && done == planned_at_done_) return 0;
-    std::map<std::string, coord::RunRecord> results;
-    for (coord::RunRecord& r : coord::run_records(*ledger_)) results[r.job_id] = std::move(r);
-    plan_ = coord::plan_adaptive(campaign_, all_jobs_, results);
+    for (const coord::ResultRecord& r : ledger_->results_after(coord::JobKind::kTrain, &cursor_))
+      results_[r.job] = coord::run_record(*ledger_, r);
+    plan_ = coord::plan_adaptive(campaign_, all_jobs_, results_);
     planned_at_done_ = done;
-    const std::set<std::string> wanted(plan_->wanted.begin(), plan_->wanted.end());
     std::vector<coord::Job> add;
-    for (const coord::Job& j : all_jobs_)
-      if (wanted.count(j.id) && !ledger_->job(j.id)) add.push_back(j);
+    for (const std::string& id : plan_->wanted) {
+      if (in_ledger_.count(id)) continue;
+      if (ledger_->job(id)) {
+        in_ledger_.insert(id);
+        continue;
+      }
+      if (job_index_.empty())
+        for (size_t i = 0; i < all_jobs_.size(); ++i) job_index_[all_jobs_[i].id] = i;
+      add.push_back(all_jobs_[job_index_.at(id)]);
+    }
     if (add.empty()) return 0;
     const int n = ledger_->insert_jobs(add);
-    for (const coord::Job& j : add)
+    for (const coord::Job& j : add) {
+      in_ledger_.insert(j.id);
       if (publish_new) publish(j.id);
+    }
     const std::vector<std::string> lines = plan_->status_lines();
     spdlog::info("coordinator: adaptive plan: {} new job(s), {} of {} trainer runs so far", n,
                  plan_->trainer_wanted, plan_->trainer_jobs);
@@ -728,13 +740,17 @@ class CoordinatorNode {
   std::set<std::string> served_;
   std::map<std::string, std::string> committed_;  // dataset id -> committed content hash
   coord::ResultJudge judge_;
-  protocol::Senders senders_;            // who may speak for which worker
-  coord::DatasetMakers makers_;          // who may send a planner job's dataset
-  std::vector<std::string> job_ids_;     // every job, until run() has published them
+  protocol::Senders senders_;         // who may speak for which worker
+  coord::DatasetMakers makers_;       // who may send a planner job's dataset
+  std::vector<std::string> job_ids_;  // every job, until run() has published them
   // Adaptive campaigns: the full grid, and the plan at the last count of done jobs.
   std::vector<coord::Job> all_jobs_;
   std::optional<coord::AdaptivePlan> plan_;
   size_t planned_at_done_ = 0;
+  std::map<std::string, coord::RunRecord> results_;  // trainer results read so far
+  int64_t cursor_ = 0;                               // results_after's cursor
+  std::set<std::string> in_ledger_;                  // wanted jobs known to be inserted
+  std::map<std::string, size_t> job_index_;          // id -> index in all_jobs_
   std::vector<std::string> to_publish_;  // jobs to publish after this tick's commit, in order
   std::set<std::string> queued_;         // the same, for dedup
 };
