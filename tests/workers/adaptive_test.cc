@@ -93,6 +93,15 @@ TEST(Adaptive, ACoordinatorKilledInTheMiddleResumesToTheSameDecisions) {
   ASSERT_TRUE(eventually(180, [&] { return ledger_jobs(db) > 10; })) << coord->log();
   coord->kill9();
   Process coord2(cargs, dir + "/coord2.log");
+  // The text monitor shows the plan's lines under the campaign.
+  std::string view;
+  EXPECT_EQ(e2e::sh(e2e::kTomsweep + " monitor --once --seconds 4 --dds-config local --domain " +
+                        kDomains.arg(2),
+                    &view),
+            0)
+      << view;
+  EXPECT_NE(view.find("  adaptive: "), std::string::npos) << view;
+  EXPECT_NE(view.find("trainer runs of the full grid"), std::string::npos) << view;
   ASSERT_EQ(coord2.wait(240), 0) << coord2.log();
   EXPECT_NE(coord2.log().find("resuming"), std::string::npos);
   const nlohmann::json s = status_json(db);

@@ -71,7 +71,8 @@ struct View {
   uint64_t unverified_total = 0;
 };
 
-std::string render(const View& v, const MonitorOptions& o) {
+// `board` (may be null) gives each adaptive campaign's plan lines.
+std::string render(const View& v, const MonitorOptions& o, const DashboardState* board) {
   std::ostringstream s;
   char line[512];
   s << "tomsweep monitor, DDS domain " << o.domain << "\n\n";
@@ -86,6 +87,8 @@ std::string render(const View& v, const MonitorOptions& o) {
         c.jobs_done, c.jobs_total, c.jobs_running, c.jobs_assigned, c.jobs_pending, c.jobs_failed,
         c.results_duplicate, c.results_rejected, c.coordinator.c_str());
     s << line;
+    if (board)
+      for (const std::string& l : board->adaptive_lines(id)) s << "  adaptive: " << l << "\n";
   }
   s << "\nworkers\n";
   for (const auto& [id, w] : v.workers) {
@@ -541,9 +544,9 @@ Dashboard start_dashboard(const HttpAddress& http, const MonitorOptions& o) {
   return d;
 }
 
-void draw(const View& v, const MonitorOptions& o, bool tty) {
+void draw(const View& v, const MonitorOptions& o, const DashboardState* board, bool tty) {
   if (tty) std::fputs("\x1b[H\x1b[2J", stdout);
-  std::fputs(render(v, o).c_str(), stdout);
+  std::fputs(render(v, o, board).c_str(), stdout);
   if (!tty) std::fputs("\n", stdout);
   std::fflush(stdout);
 }
@@ -571,7 +574,8 @@ void run_monitor(const MonitorOptions& o) {
   Feed feed(static_cast<uint32_t>(o.domain),
             dds::host_config(dds_config(o.config), o.config != "auto", o.host));
   Dashboard dash = http ? start_dashboard(*http, o) : Dashboard{};
-  if (o.json) dash.board = std::make_unique<DashboardState>(o.domain);
+  // The text view prints the adaptive plan's lines from the same state.
+  if (!dash.board) dash.board = std::make_unique<DashboardState>(o.domain);
   View v;
   Watcher watcher(o, v, dash.board.get());
   const bool tty = isatty(STDOUT_FILENO) != 0;
@@ -586,12 +590,12 @@ void run_monitor(const MonitorOptions& o) {
       if (now - start >= std::chrono::duration<double>(o.seconds)) break;
       continue;
     }
-    if (redraw.due(now)) draw(v, o, tty);
+    if (redraw.due(now)) draw(v, o, dash.board.get(), tty);
   }
   if (o.once && o.json)
     std::puts(dash.board->json(0, std::chrono::milliseconds(0)).c_str());
   else if (o.once)
-    std::fputs(render(v, o).c_str(), stdout);
+    std::fputs(render(v, o, dash.board.get()).c_str(), stdout);
   std::fflush(stdout);
   // Deleting the participant can block in Cyclone (a receive thread waiting
   // for a datagram a firewall drops): the view is out, so bound it.

@@ -346,6 +346,12 @@ Json curve_json(const std::string& id, const Curve& c, const std::map<std::strin
 
 }  // namespace
 
+std::vector<std::string> DashboardState::adaptive_lines(const std::string& id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto it = d_->adaptive.find(id);
+  return it == d_->adaptive.end() ? std::vector<std::string>{} : it->second;
+}
+
 std::string DashboardState::json(uint64_t since, std::chrono::milliseconds max_wait) const {
   std::unique_lock<std::mutex> lock(mu_);
   if (since > 0) changed_.wait_for(lock, max_wait, [&] { return closing_ || version_ > since; });

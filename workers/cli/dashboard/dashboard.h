@@ -51,6 +51,10 @@ class DashboardState {
   // A sample not counted; `first`: the first of its kind (topic, job, attempt,
   // worker, reason), listed; every one is counted.
   void on_unverified(const UnverifiedSample& u, bool first);
+  // The adaptive plan's status lines of campaign `id` (the page's lines under
+  // its progress bar; the text monitor prints them too); empty for a
+  // campaign that is not adaptive or not seen. Thread-safe.
+  std::vector<std::string> adaptive_lines(const std::string& id) const;
   // The link the page shows for the final report ("" : none).
   void set_report_link(const std::string& url);
 
