@@ -77,8 +77,12 @@ bool write_all(int fd, const void* data, size_t size) {
   return true;
 }
 
-void write_file_atomically_via(const std::string& path,
-                               const std::function<void(const std::string& tmp)>& write_to) {
+namespace {
+
+// The temporary file beside `path`, written by `write_to` and fsynced; on
+// failure it is removed and the error thrown.
+std::string write_temporary(const std::string& path,
+                            const std::function<void(const std::string& tmp)>& write_to) {
   const std::string tmp = temp_path(path);
   try {
     write_to(tmp);
@@ -92,6 +96,14 @@ void write_file_atomically_via(const std::string& path,
     fail(path, why);
   }
   if (files_testing::before_rename) files_testing::before_rename(path);
+  return tmp;
+}
+
+}  // namespace
+
+void write_file_atomically_via(const std::string& path,
+                               const std::function<void(const std::string& tmp)>& write_to) {
+  const std::string tmp = write_temporary(path, write_to);
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string why = std::strerror(errno);
     ::unlink(tmp.c_str());
@@ -102,19 +114,7 @@ void write_file_atomically_via(const std::string& path,
 
 bool create_file_atomically_via(const std::string& path,
                                 const std::function<void(const std::string& tmp)>& write_to) {
-  const std::string tmp = temp_path(path);
-  try {
-    write_to(tmp);
-  } catch (...) {
-    ::unlink(tmp.c_str());
-    throw;
-  }
-  if (!sync_file(tmp)) {
-    const std::string why = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    fail(path, why);
-  }
-  if (files_testing::before_rename) files_testing::before_rename(path);
+  const std::string tmp = write_temporary(path, write_to);
   const bool linked = ::link(tmp.c_str(), path.c_str()) == 0;
   const int e = errno;
   ::unlink(tmp.c_str());
