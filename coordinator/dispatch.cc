@@ -119,8 +119,10 @@ int assign_ready(const WorkerTable& workers, BusyCount& busy, JobQueue& queue) {
 
 namespace {
 
-// "" if a well-formed (JSON) payload fits a job of `kind`; else why not.
-std::string payload_problem(JobKind kind, const json& payload, const ResultFacts& facts) {
+// Why a well-formed (JSON) payload does not fit a job of `kind`; nullopt if
+// it does.
+std::optional<std::string> payload_problem(JobKind kind, const json& payload,
+                                           const ResultFacts& facts) {
   try {
     if (kind == JobKind::kPlan) {
       const PlanResult p = plan_result(payload);
@@ -134,7 +136,7 @@ std::string payload_problem(JobKind kind, const json& payload, const ResultFacts
   } catch (const InputError& e) {
     return e.what();
   }
-  return "";
+  return std::nullopt;
 }
 
 ResultVerdict reject(std::string why) {
@@ -170,8 +172,8 @@ ResultVerdict ResultJudge::judge(const ResultMessage& r, const ResultFacts& fact
   // The result counts only once the dataset itself is in the ledger.
   if (job.kind == JobKind::kPlan && (!facts.dataset || !facts.dataset->complete))
     return {ResultAction::kWait, {}, {}};
-  if (std::string why = payload_problem(job.kind, payload, facts); !why.empty())
-    return reject(std::move(why));
+  if (std::optional<std::string> why = payload_problem(job.kind, payload, facts))
+    return reject(std::move(*why));
   return {ResultAction::kRecord, {}, std::move(payload)};
 }
 

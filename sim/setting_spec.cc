@@ -65,7 +65,8 @@ std::string setting_domain_text(const SettingSpec& s, bool markdown) {
 
 namespace {
 
-std::string check_number(const SettingSpec& s, double v, const std::string& shown) {
+// Why `v` (shown as `shown`) is outside the range of `s`, or nullopt if inside.
+std::optional<std::string> check_number(const SettingSpec& s, double v, const std::string& shown) {
   if (!std::isfinite(v)) return "must be a finite number";
   if (s.lo_open ? !(v > s.lo) : !(v >= s.lo))
     return std::string("must be ") + (s.lo_open ? "> " : ">= ") + bound_text(s.lo) + ", got " +
@@ -73,7 +74,7 @@ std::string check_number(const SettingSpec& s, double v, const std::string& show
   if (s.hi_open ? !(v < s.hi) : !(v <= s.hi))
     return std::string("must be ") + (s.hi_open ? "< " : "<= ") + bound_text(s.hi) + ", got " +
            shown;
-  return "";
+  return std::nullopt;
 }
 
 }  // namespace
@@ -97,7 +98,7 @@ bool setting_type_ok(const SettingSpec& s, const json& v) {
   return false;
 }
 
-std::string check_setting(const SettingSpec& s, const json& v) {
+std::optional<std::string> check_setting(const SettingSpec& s, const json& v) {
   const std::string wrong = std::string("expected ") + setting_type_text(s.type) + ", got " +
                             (v.is_number_integer() ? "an integer" : v.type_name());
   switch (s.type) {
@@ -108,12 +109,13 @@ std::string check_setting(const SettingSpec& s, const json& v) {
       if (!v.is_number()) return wrong;
       return check_number(s, v.get<double>(), v.dump());
     case SettingType::kBool:
-      return v.is_boolean() ? "" : wrong;
+      if (!v.is_boolean()) return wrong;
+      return std::nullopt;
     case SettingType::kString: {
       if (!v.is_string()) return wrong;
       const std::string x = v.get<std::string>();
       if (s.choices.empty() || std::find(s.choices.begin(), s.choices.end(), x) != s.choices.end())
-        return "";
+        return std::nullopt;
       std::string list;
       for (const auto& c : s.choices) list += (list.empty() ? "" : ", ") + c;
       return "unknown value \"" + x + "\" (valid: " + list + ")";
@@ -122,15 +124,14 @@ std::string check_setting(const SettingSpec& s, const json& v) {
       if (!v.is_array()) return wrong;
       for (size_t i = 0; i < v.size(); ++i) {
         if (!v[i].is_number_integer()) return wrong;
-        if (std::string why = check_number(s, v[i].get<double>(), v[i].dump()); !why.empty())
-          return why;
+        if (auto why = check_number(s, v[i].get<double>(), v[i].dump())) return why;
         if (i > 0 && v[i].get<int64_t>() <= v[i - 1].get<int64_t>())
           return "values must be strictly increasing";
       }
-      return "";
+      return std::nullopt;
     }
   }
-  return "";
+  return std::nullopt;
 }
 
 const SettingSpec* find_setting(const std::vector<SettingSpec>& table, const std::string& name) {

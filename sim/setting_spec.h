@@ -7,6 +7,7 @@
 #pragma once
 
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -83,9 +84,9 @@ const char* setting_type_text(SettingType t);
 
 // Why `v` is not an admissible value of `s` ("expected an integer, got a
 // string", "must be >= 1, got 0", "unknown value \"x\" (valid: a, b)", "values
-// must be strictly increasing"), or "" if it is. Integers are admitted where a
-// number is expected.
-std::string check_setting(const SettingSpec& s, const nlohmann::json& v);
+// must be strictly increasing"), or nullopt if it is. Integers are admitted
+// where a number is expected.
+std::optional<std::string> check_setting(const SettingSpec& s, const nlohmann::json& v);
 
 // A library's table from its keys (structs with a `spec` and a getter `get`
 // of its settings struct, null for a key that is no field): each spec in

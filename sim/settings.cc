@@ -150,8 +150,8 @@ void read_header_section(DatasetSettings& s, const char* header, const json& j,
     if (!k || !k->header || std::string(k->header) != header)
       throw InputError(where + ": unknown key '" + it.key() + "'");
     set_setting(s, it.key(), it.value(), where);
-    if (const std::string why = check_setting(k->spec, it.value()); !why.empty())
-      throw InputError(where + ": key '" + it.key() + "' " + why);
+    if (const auto why = check_setting(k->spec, it.value()))
+      throw InputError(where + ": key '" + it.key() + "' " + *why);
   }
 }
 

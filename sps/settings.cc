@@ -289,8 +289,8 @@ const std::vector<SettingSpec>& settings_table() {
 void validate(const TrainSettings& s) {
   for (const Key& k : keys()) {
     if (!k.get) continue;
-    const std::string why = check_setting(k.spec, k.get(s));
-    if (!why.empty()) throw InputError("train settings: " + std::string(k.spec.name) + " " + why);
+    if (const auto why = check_setting(k.spec, k.get(s)))
+      throw InputError("train settings: " + std::string(k.spec.name) + " " + *why);
   }
 }
 

@@ -259,9 +259,9 @@ std::vector<std::map<std::string, json>> world_points(const Campaign& c) {
   return out;
 }
 
-std::string path_lookup_problem(const std::string& path) {
+std::optional<std::string> path_lookup_problem(const std::string& path) {
   struct stat st {};
-  if (::stat(path.c_str(), &st) == 0 || errno == ENOENT) return "";
+  if (::stat(path.c_str(), &st) == 0 || errno == ENOENT) return std::nullopt;
   std::string why = std::strerror(errno);
   if (!why.empty()) why[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(why[0])));
   return why;
@@ -269,8 +269,8 @@ std::string path_lookup_problem(const std::string& path) {
 
 Campaign load_campaign(const std::string& path, uint64_t max_jobs) {
   // A symlink loop is not "no such file" (which exists() would say).
-  if (const std::string why = path_lookup_problem(path); !why.empty())
-    throw InputError(path + ": cannot read campaign file: " + why);
+  if (const auto why = path_lookup_problem(path))
+    throw InputError(path + ": cannot read campaign file: " + *why);
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
     throw InputError(path + ": cannot read campaign file: no such file");

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -107,10 +108,10 @@ std::string setting_section(const std::string& name);
 // given: the trainer computes in single precision, so every float setting of
 // [training] (sps::settings_table(): l1, l2, lr, gamma, dropout, ...) must fit
 // a float, |v| <= FLT_MAX (l1 = 1e308 failed every attempt with "value cannot
-// be converted to type float without overflow", issue 28). "" if it fits, or
-// if `s` is not a float setting of [training]. Campaign files and the CLI's
-// settings options (workers/cli/cli_settings.h) both apply it. Pure.
-std::string trainer_float_problem(const SettingSpec& s, double v);
+// be converted to type float without overflow", issue 28). nullopt if it
+// fits, or if `s` is not a float setting of [training]. Campaign files and the
+// CLI's settings options (workers/cli/cli_settings.h) both apply it. Pure.
+std::optional<std::string> trainer_float_problem(const SettingSpec& s, double v);
 
 // Every setting name of `section` ("planner", "map", "view", "training"), in
 // documentation order. Thread-safe.
@@ -139,12 +140,12 @@ constexpr uint64_t kDefaultMaxJobs = 100000;
 // Thread-safe.
 Campaign load_campaign(const std::string& path, uint64_t max_jobs = kDefaultMaxJobs);
 
-// Why `path` cannot be looked up: "" if it exists or simply does not
+// Why `path` cannot be looked up: nullopt if it exists or simply does not
 // (ENOENT), else the reason in lower case, e.g. "too many levels of symbolic
 // links" for a symlink loop, which std::filesystem::exists reports as absent,
 // or "permission denied", "not a directory". For the messages of every file a
 // campaign, a ledger or their commands name. Thread-safe.
-std::string path_lookup_problem(const std::string& path);
+std::optional<std::string> path_lookup_problem(const std::string& path);
 
 // Same as load_campaign on text already in memory; `source` names it in
 // messages. Thread-safe.

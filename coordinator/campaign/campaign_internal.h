@@ -32,8 +32,8 @@ const std::vector<Setting>& registry();
 const Setting* find_setting(const std::string& name);
 const Setting* find_setting(const std::string& section, const std::string& name);
 
-// The message for a former spelling of a setting ("" if `name` is none).
-std::string renamed(const std::string& name);
+// The message for a former spelling of a setting (nullopt if `name` is none).
+std::optional<std::string> renamed(const std::string& name);
 
 // The trainer's entry for a [bound] key (window, distractors, a reading...).
 const SettingSpec* sps_spec(const std::string& name);

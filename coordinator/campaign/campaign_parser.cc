@@ -27,8 +27,8 @@ void Parser::parse_section(const toml::table& root, const char* name, json& out)
   for (auto&& [k, v] : *t) {
     const std::string key = std::string(name) + "." + std::string(k.str());
     const Setting* s = find_setting(name, std::string(k.str()));
-    if (const std::string now = renamed(std::string(k.str())); !s && !now.empty())
-      fail(k.source().begin.line, key, now);
+    if (const auto now = renamed(std::string(k.str())); !s && now)
+      fail(k.source().begin.line, key, *now);
     if (!s)
       fail(k.source().begin.line, key, "unknown key (known: " + join(setting_names(name)) + ")");
     out[std::string(k.str())] = setting_value(*s, v, key);
@@ -77,8 +77,7 @@ void Parser::parse_grid(const toml::table& root, Campaign& c) {
       for (auto& [x, line] : values) c.test_agents.push_back(x.get<int>());
     } else {
       const Setting* s = find_setting(name);
-      if (const std::string now = renamed(name); !s && !now.empty())
-        fail(k.source().begin.line, key, now);
+      if (const auto now = renamed(name); !s && now) fail(k.source().begin.line, key, *now);
       if (!s)
         fail(k.source().begin.line, key,
              "unknown grid axis (known: maps, lr, seed, arch, test_agents, or a setting of "

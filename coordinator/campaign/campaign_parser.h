@@ -133,8 +133,7 @@ class Parser {
   void check_trainer_float(const Setting& s, const json& v, uint32_t line,
                            const std::string& key) const {
     if (!v.is_number()) return;
-    const std::string why = trainer_float_problem(s, v.get<double>());
-    if (!why.empty()) fail(line, key, why);
+    if (const auto why = trainer_float_problem(s, v.get<double>())) fail(line, key, *why);
   }
 
   // A grid axis: a non-empty array of distinct scalars. Returns the values

@@ -2,6 +2,7 @@
 // trainer's tables, their defaults, sections and markdown.
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,10 +35,10 @@ const Setting* find_setting(const std::string& section, const std::string& name)
   return (s && section == s->section) ? s : nullptr;
 }
 
-// The message for a former spelling of a setting ("" if `name` is none).
-std::string renamed(const std::string& name) {
+// The message for a former spelling of a setting (nullopt if `name` is none).
+std::optional<std::string> renamed(const std::string& name) {
   const Setting* s = renamed_setting(registry(), name);
-  if (!s) return "";
+  if (!s) return std::nullopt;
   return std::string("renamed: write ") + s->section + "." + s->name + " (the trainer's name)";
 }
 
@@ -68,11 +69,11 @@ std::string setting_section(const std::string& name) {
   return s ? s->section : "";
 }
 
-std::string trainer_float_problem(const SettingSpec& s, double v) {
+std::optional<std::string> trainer_float_problem(const SettingSpec& s, double v) {
   constexpr double kMax = std::numeric_limits<float>::max();
   if (s.type != SettingType::kFloat || s.section != std::string("training") || !std::isfinite(v) ||
       std::abs(v) <= kMax)
-    return "";
+    return std::nullopt;
   return "must be at most " + json(kMax).dump() +
          " in magnitude (the largest float: the trainer computes in single precision), got " +
          json(v).dump();

@@ -278,8 +278,8 @@ BoundJob bound_job(const json& j, const std::string& where) {
       const SettingSpec* spec = tom::find_setting(sps::settings_table(), it.key());
       if (std::find(keys.begin(), keys.end(), it.key()) == keys.end() || !spec)
         f.fail("readings", "unknown reading '" + it.key() + "'");
-      if (const std::string why = check_setting(*spec, it.value()); !why.empty())
-        f.fail("readings", it.key() + " " + why);
+      if (const auto why = check_setting(*spec, it.value()))
+        f.fail("readings", it.key() + " " + *why);
     }
   }
   f.no_other_keys();

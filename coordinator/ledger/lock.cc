@@ -66,8 +66,8 @@ std::shared_ptr<LedgerLock> LedgerLock::acquire(const std::string& ledger_path) 
   static std::map<std::pair<dev_t, ino_t>, std::weak_ptr<LedgerLock>> held;
   std::lock_guard<std::mutex> g(mu);
   // A ledger path that cannot be looked up (a symlink loop) gets no lock file.
-  if (const std::string why = path_lookup_problem(ledger_path); !why.empty())
-    throw InputError(ledger_path + ": cannot create the ledger there (" + why + ")");
+  if (const auto why = path_lookup_problem(ledger_path))
+    throw InputError(ledger_path + ": cannot create the ledger there (" + *why + ")");
   const std::string lock_path = ledger_path + ".lock";
   const int fd = open_lock_file(ledger_path, lock_path);
   struct stat st {};

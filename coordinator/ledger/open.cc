@@ -183,8 +183,8 @@ void Ledger::load_or_store_spec(const json* spec) {
 
 std::unique_ptr<Ledger> Ledger::open(const std::string& path, const json& spec, Clock clock) {
   if (!spec.is_object()) throw InputError(path + ": ledger spec must be a JSON object");
-  if (const std::string why = path_lookup_problem(path); !why.empty())
-    throw InputError(path + ": cannot open the ledger: " + why);
+  if (const auto why = path_lookup_problem(path))
+    throw InputError(path + ": cannot open the ledger: " + *why);
   std::error_code ec;
   if (!std::filesystem::exists(path, ec) && has_log(path)) {
     const LogContents log = read_results_log(results_log_path(path));
@@ -215,8 +215,8 @@ std::unique_ptr<Ledger> Ledger::open(const std::string& path, const json& spec, 
 
 std::unique_ptr<Ledger> Ledger::open_existing(const std::string& path, Clock clock) {
   // A symlink loop is not "no such ledger file" (which exists() would say).
-  if (const std::string why = path_lookup_problem(path); !why.empty())
-    throw InputError(path + ": cannot open the ledger: " + why);
+  if (const auto why = path_lookup_problem(path))
+    throw InputError(path + ": cannot open the ledger: " + *why);
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     if (!std::filesystem::exists(path, ec) && has_log(path))

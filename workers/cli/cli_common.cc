@@ -56,7 +56,8 @@ void check_domain(long domain) {
 
 void check_number_options(CLI::App& app) {
   // CLI11 converts unsigned text with strtoull in base 0, so "010" would be
-  // octal 8: plain decimal digits only, no leading zero.
+  // octal 8: plain decimal digits only, no leading zero. (A CLI11 validator
+  // answers "" for a valid text: its contract, not this project's style.)
   static const CLI::Validator unsigned_text(
       [](std::string& text) -> std::string {
         uint64_t v = 0;

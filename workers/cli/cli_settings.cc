@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cstdlib>
+#include <optional>
 #include <stdexcept>
 
 #include "coordinator/campaign/campaign.h"
@@ -108,10 +109,9 @@ json SettingOptions::given() const {
     // The table's range and choices, as a campaign file gets them: the
     // option's help states them, so a value outside them is refused here.
     auto checked = [&](json v, const std::string& text) {
-      std::string why = check_setting(*e.spec, v);
-      if (why.empty() && v.is_number())
-        why = coord::trainer_float_problem(*e.spec, v.get<double>());
-      if (!why.empty()) throw InputError(opt + " " + text + ": " + why);
+      std::optional<std::string> why = check_setting(*e.spec, v);
+      if (!why && v.is_number()) why = coord::trainer_float_problem(*e.spec, v.get<double>());
+      if (why) throw InputError(opt + " " + text + ": " + *why);
       return v;
     };
     if (e.flag) {

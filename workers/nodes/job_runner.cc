@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -24,21 +25,19 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-// Path of the first NaN or infinity in `j` ("" if none), e.g. "metrics.belief_kl".
-std::string non_finite_at(const json& j, const std::string& path = "") {
+// Path of the first NaN or infinity in `j` (nullopt if none), e.g.
+// "metrics.belief_kl"; "." for `j` itself.
+std::optional<std::string> non_finite_at(const json& j, const std::string& path = "") {
   if (j.is_number_float() && !std::isfinite(j.get<double>())) return path.empty() ? "." : path;
   if (j.is_object()) {
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      std::string at = non_finite_at(it.value(), path.empty() ? it.key() : path + "." + it.key());
-      if (!at.empty()) return at;
-    }
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (auto at = non_finite_at(it.value(), path.empty() ? it.key() : path + "." + it.key()))
+        return at;
   } else if (j.is_array()) {
-    for (size_t i = 0; i < j.size(); ++i) {
-      std::string at = non_finite_at(j[i], path + "[" + std::to_string(i) + "]");
-      if (!at.empty()) return at;
-    }
+    for (size_t i = 0; i < j.size(); ++i)
+      if (auto at = non_finite_at(j[i], path + "[" + std::to_string(i) + "]")) return at;
   }
-  return "";
+  return std::nullopt;
 }
 
 // Batches of `batch` samples needed for `samples` samples.
@@ -242,8 +241,8 @@ JobOutput run_job(const protocol::Job& job, const RunnerOptions& options, JobCon
   if (run.cancelled()) throw JobCancelled(job.job_id);
   // JSON has no NaN: dump() would write null, and a null metric would pass
   // for "undefined". Refuse it here, as a fault of this job.
-  if (const std::string at = non_finite_at(payload); !at.empty())
-    throw std::runtime_error("result holds a non-finite number at " + at);
+  if (const auto at = non_finite_at(payload))
+    throw std::runtime_error("result holds a non-finite number at " + *at);
   out.payload_json = payload.dump();
   return out;
 }
