@@ -194,7 +194,9 @@ void configure_threads(int threads);
 // (best-validation) model to `model_out` atomically. If `checkpoint_dir` is
 // non-empty, a checkpoint is written there after every epoch and a run with
 // the same settings and data resumes from it, ending bit-identical to an
-// uninterrupted run. `hooks` (TrainHooks) report progress and take a cancel.
+// uninterrupted run. `hooks` (TrainHooks) report progress and take a cancel,
+// which is also checked before training starts (a cancelled call returns
+// {"cancelled": true} and writes nothing).
 // Returns the run JSON (its keys: docs/sps.md, "Run JSON"; "resumed_from_epoch"
 // is the checkpoint's epoch, 0 for a fresh start). Calls configure_threads(settings.threads). Not
 // reentrant with other LibTorch work in the same process that needs other thread counts.
@@ -223,11 +225,14 @@ std::vector<std::string> all_conditions(const std::vector<const sim::Dataset*>& 
 // The model's bytes must match model_sum_path(model) (train writes it): a
 // missing or other checksum throws InputError naming the file, unless
 // `unchecked` (eval --unchecked: a model from elsewhere, on the user's word).
+// `cancel` (not owned, may be null) is checked before each condition: once
+// true, evaluate returns at once with what it has and "cancelled": true (a
+// worker told to stop must not spend the seconds a full evaluation takes).
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads = 1,
                         const std::vector<std::string>& phases = {},
                         const nlohmann::json& readings = nlohmann::json::object(),
-                        bool unchecked = false);
+                        bool unchecked = false, const std::atomic<bool>* cancel = nullptr);
 
 // The simulation counts of the actors whose trajectories `test` holds
 // (null entries skipped), and the same as "20, 40" for messages. Pure; thread-safe.

@@ -570,7 +570,10 @@ nlohmann::json train(const TrainSettings& settings, const std::vector<const sim:
   check_writable(model_out, "model output");
   configure_threads(settings.threads);
   keep_freed_memory();
+  auto cancelled = [&] { return hooks.cancel != nullptr && hooks.cancel->load(); };
+  if (cancelled()) return {{"cancelled", true}};
   const TrainData td = prepare_training(settings, corpus);
+  if (cancelled()) return {{"cancelled", true}};
   Training t(settings, corpus, td, checkpoint_dir, hooks);
   t.run();
   return t.finish(model_out);
@@ -609,7 +612,7 @@ void apply_eval_readings(const nlohmann::json& readings,
 nlohmann::json evaluate(const std::string& model_path, const std::vector<const sim::Dataset*>& test,
                         const std::vector<std::string>& conditions, uint64_t seed, int threads,
                         const std::vector<std::string>& phases, const nlohmann::json& readings,
-                        bool unchecked) {
+                        bool unchecked, const std::atomic<bool>* cancel) {
   const Corpus corpus = make_corpus(test, "eval");
   std::vector<Condition> conds = parse_conditions(conditions, test);
   const std::vector<Phase> ph = parse_phases(phases);
@@ -649,6 +652,10 @@ nlohmann::json evaluate(const std::string& model_path, const std::vector<const s
   metrics["next_position_accuracy"] = nullptr;
   metrics["belief_kl"] = nullptr;
   for (const Condition& c : conds) {
+    if (cancel != nullptr && cancel->load()) {
+      metrics["cancelled"] = true;
+      break;
+    }
     const std::vector<SampleRef>& pool = c.kind == Condition::kAgent ? pools.every : pools.base;
     const PlacedSet s = place_all(corpus, pool, c, lm.settings, condition_seed(seed, c.name), true);
     std::vector<uint8_t> correct(s.refs.size(), 0);

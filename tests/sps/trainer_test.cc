@@ -520,6 +520,28 @@ TEST_F(Trainer, EvaluateReportsEveryConditionWithSamplesAndSkips) {
   EXPECT_THROW(evaluate(dir + "/m.pt", {&test}, {"global"}, 9, 1, {"finale"}), InputError);
 }
 
+TEST_F(Trainer, ACancelBeforeTrainingOrDuringEvaluationReturnsAtOnceMarkedCancelled) {
+  // A worker told to stop must not first finish the setup or the whole
+  // evaluation (CI: a SIGTERM there hit the stop watchdog, 2026-12-24).
+  const std::string dir = scratch("cancel_early");
+  std::atomic<bool> stop{true};
+  const nlohmann::json run =
+      train(quick(Arch::kBel, 1), {&own}, dir + "/never.pt", "", hooks(nullptr, &stop));
+  EXPECT_TRUE(run["cancelled"].get<bool>());
+  EXPECT_FALSE(fs::exists(dir + "/never.pt"));
+  train(quick(Arch::kBel, 1), {&own}, dir + "/m.pt");
+  sim::Dataset test = testing::make_dataset(3, 6, 303);
+  const nlohmann::json m =
+      evaluate(dir + "/m.pt", {&test}, {"all"}, 9, 1, {}, nlohmann::json::object(), false, &stop);
+  EXPECT_TRUE(m["cancelled"].get<bool>());
+  EXPECT_TRUE(m["conditions"].empty());
+  stop = false;
+  const nlohmann::json whole =
+      evaluate(dir + "/m.pt", {&test}, {"all"}, 9, 1, {}, nlohmann::json::object(), false, &stop);
+  EXPECT_FALSE(whole.contains("cancelled"));
+  EXPECT_EQ(whole, evaluate(dir + "/m.pt", {&test}, {"all"}, 9));
+}
+
 TEST_F(Trainer, EvaluateRefusesAMissingOrCorruptModelAndUnknownConditions) {
   const std::string dir = scratch("eval_bad");
   sim::Dataset test = testing::make_dataset(2, 3, 505);

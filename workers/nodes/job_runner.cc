@@ -213,7 +213,9 @@ json Run::trainer(const json& desc) {
   std::vector<const sim::Dataset*> test_ptrs;
   for (const auto& t : tests) test_ptrs.push_back(&t);
   ctx.report([&](protocol::Progress& p) { p.message = "evaluating"; });
-  json metrics = sps::evaluate(run_dir + "/model.pt", test_ptrs, {"all"}, ts.seed, 1);
+  json metrics = sps::evaluate(run_dir + "/model.pt", test_ptrs, {"all"}, ts.seed, 1, {},
+                               json::object(), false, &ctx.cancel());
+  if (cancelled()) throw JobCancelled(job.job_id);
   return coord::to_json(coord::TrainResult{run, metrics});
 }
 
