@@ -109,6 +109,21 @@ class Decoder {
     return d;
   }
 
+  // A 4- or 8-byte value at p: floating point, signed or unsigned by `flags`.
+  template <typename Float, typename Signed, typename Unsigned>
+  static Json wide(const char* p, uint32_t flags) {
+    static_assert(sizeof(Float) == sizeof(Signed) && sizeof(Signed) == sizeof(Unsigned));
+    if (flags & DDS_OP_FLAG_FP) {
+      Float v;
+      std::memcpy(&v, p, sizeof v);
+      return number(v);
+    }
+    Signed v;
+    std::memcpy(&v, p, sizeof v);
+    if (flags & DDS_OP_FLAG_SGN) return v;
+    return static_cast<Unsigned>(v);
+  }
+
   // A value of simple type t (flags from insn) at p.
   static Json simple(enum dds_stream_typecode t, uint32_t insn, const char* p, const Shape* s) {
     const uint32_t f = DDS_OP_FLAGS(insn);
@@ -124,28 +139,10 @@ class Decoder {
         if (sgn) return v;
         return static_cast<uint16_t>(v);
       }
-      case DDS_OP_VAL_4BY: {
-        if (f & DDS_OP_FLAG_FP) {
-          float v;
-          std::memcpy(&v, p, 4);
-          return number(v);
-        }
-        int32_t v;
-        std::memcpy(&v, p, 4);
-        if (sgn) return v;
-        return static_cast<uint32_t>(v);
-      }
-      case DDS_OP_VAL_8BY: {
-        if (f & DDS_OP_FLAG_FP) {
-          double v;
-          std::memcpy(&v, p, 8);
-          return number(v);
-        }
-        int64_t v;
-        std::memcpy(&v, p, 8);
-        if (sgn) return v;
-        return static_cast<uint64_t>(v);
-      }
+      case DDS_OP_VAL_4BY:
+        return wide<float, int32_t, uint32_t>(p, f);
+      case DDS_OP_VAL_8BY:
+        return wide<double, int64_t, uint64_t>(p, f);
       case DDS_OP_VAL_BLN:
         return *reinterpret_cast<const bool*>(p);
       case DDS_OP_VAL_STR: {
