@@ -134,6 +134,7 @@ class CoordinatorNode {
       if (campaign_.adaptive.present) {
         // The plan's jobs so far; the rest follow from results (extend_plan).
         all_jobs_ = coord::expand_jobs(campaign_, o.max_jobs);
+        for (size_t i = 0; i < all_jobs_.size(); ++i) job_index_[all_jobs_[i].id] = i;
         inserted = extend_plan(/*publish_new=*/false);
         for (const coord::JobRecord& j : ledger_->jobs()) job_ids_.push_back(j.id);
       } else {
@@ -278,8 +279,6 @@ class CoordinatorNode {
         in_ledger_.insert(id);
         continue;
       }
-      if (job_index_.empty())
-        for (size_t i = 0; i < all_jobs_.size(); ++i) job_index_[all_jobs_[i].id] = i;
       add.push_back(all_jobs_[job_index_.at(id)]);
     }
     if (add.empty()) return 0;
