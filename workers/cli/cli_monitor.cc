@@ -575,7 +575,7 @@ void run_monitor(const MonitorOptions& o) {
             dds::host_config(dds_config(o.config), o.config != "auto", o.host));
   Dashboard dash = http ? start_dashboard(*http, o) : Dashboard{};
   // The text view prints the adaptive plan's lines from the same state.
-  if (!dash.board) dash.board = std::make_unique<DashboardState>(o.domain);
+  if (!dash.board) dash.board = std::make_unique<DashboardState>(o.domain, /*tables=*/o.json);
   View v;
   Watcher watcher(o, v, dash.board.get());
   const bool tty = isatty(STDOUT_FILENO) != 0;

@@ -77,6 +77,8 @@ struct DashboardState::Data {
   std::string tables_note = "no trainer result yet";
   std::string report;  // link to the report, "" if none
 
+  bool tables = true;  // render the tables as results come (DashboardState's `tables`)
+
   void update_adaptive();
 
   void add_record(const protocol::Result& r, const JobView& jv) {
@@ -96,6 +98,7 @@ struct DashboardState::Data {
       return;
     }
     update_adaptive();
+    if (!tables) return;
     std::vector<coord::RunRecord> all;
     for (const auto& [id, rec] : records) all.push_back(rec);
     try {
@@ -124,8 +127,9 @@ void DashboardState::Data::update_adaptive() {
   }
 }
 
-DashboardState::DashboardState(long domain) : d_(std::make_unique<Data>()) {
+DashboardState::DashboardState(long domain, bool tables) : d_(std::make_unique<Data>()) {
   d_->domain = domain;
+  d_->tables = tables;
 }
 
 DashboardState::~DashboardState() = default;

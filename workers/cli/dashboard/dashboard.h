@@ -36,7 +36,10 @@ struct UnverifiedSample {
 // updates, HTTP threads read.
 class DashboardState {
  public:
-  explicit DashboardState(long domain);
+  // Without `tables` the results' tables are never rendered (the text
+  // monitor, which shows only the adaptive lines, would pay for them on
+  // every result); json() then holds an empty "tables_html".
+  explicit DashboardState(long domain, bool tables = true);
   ~DashboardState();
 
   void on_campaign(const protocol::Campaign& c);
